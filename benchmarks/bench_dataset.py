@@ -5,7 +5,9 @@ with 1 and 2 workers of one Dr.Jit thread each, into fresh folders; reports samp
 the 2-vs-1 scaling ratio, and the dataset overhead as a fraction of the time spent in the
 renderer.  Overhead = serialising the sample's files (every EXR, JSON and NPZ is written again
 and timed) + hashing them; computing the camera products (ground truth, sensor exposure, the
-plenoptic white image) is work of the simulator and is reported separately.
+plenoptic white image) is work of the simulator and is reported separately.  A plenoptic camera
+that no sweep changes has its microlens table and principal rays written once for the dataset
+(``DIR/cameras/``); that one-off write is counted in the serialisation time too.
 
 Usage: python benchmarks/bench_dataset.py [--samples 16] [--spp 16]
 """
@@ -54,8 +56,8 @@ uniform = [1600.0, 2000.0]
             overhead = (s["write_seconds"] + s["hash_seconds"]) / s["render_seconds"]
             print(f"workers={workers}: {s['rendered']} samples in {s['seconds']:.1f} s = {per_hour:.0f} samples/h; "
                   f"scene setup {s['setup_seconds']:.1f} s, render {s['render_seconds']:.1f} s, "
-                  f"write {s['write_seconds']:.2f} s, hash {s['hash_seconds']:.2f} s "
-                  f"-> overhead {100 * overhead:.2f} % of render time")
+                  f"products and files {s['write_seconds']:.2f} s, hash {s['hash_seconds']:.2f} s "
+                  f"({100 * overhead:.1f} % of render time, camera products included; overhead proper below)")
         io = _serialisation_seconds(tmp / "w1")
         s1 = results[1]
         print(f"serialisation of all {s1['rendered']} samples' files {io:.2f} s + hashing {s1['hash_seconds']:.2f} s "
@@ -71,7 +73,8 @@ uniform = [1600.0, 2000.0]
 
 
 def _serialisation_seconds(root: Path) -> float:
-    """Seconds to write every file of every sample again (EXR through sim.exr, JSON, NPZ)."""
+    """Seconds to write every file of every sample, and the shared camera files, again (EXR through sim.exr,
+    JSON, NPZ)."""
     import json
     import time
 
@@ -82,7 +85,8 @@ def _serialisation_seconds(root: Path) -> float:
     out = Path(tempfile.mkdtemp(prefix="rewrite-"))
     total = 0.0
     try:
-        for i, f in enumerate(sorted((root / "samples").rglob("*"))):
+        # the samples' files and the camera geometry stored once for the dataset (amortised over its samples)
+        for i, f in enumerate(sorted([*(root / "samples").rglob("*"), *(root / "cameras").rglob("*")])):
             if not f.is_file():
                 continue
             dest = out / f"{i}{f.suffix}"

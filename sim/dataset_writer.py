@@ -7,6 +7,9 @@ Layout::
     DIR/index.jsonl               one JSON line per finished sample: status, seed, parameters,
                                   SHA-256 of every file; the last line for an index wins
     DIR/calibration/<session>/    calibration sessions, rendered once per dataset
+    DIR/cameras/<camera>/         products that depend on a camera alone (a plenoptic camera's
+                                  microlenses.npz, principal_rays.exr), stored once when every
+                                  sample has the same camera; manifest.json holds their SHA-256
     DIR/samples/<id>/             one folder per sample: <camera>/radiance.exr, camera.json, …,
                                   sample.json (resolved scene, seed, versions, git commit)
 
@@ -39,10 +42,16 @@ __all__ = [
     "verify_dataset",
     "render_dataset_session",
     "session_folder",
+    "shared_cameras",
+    "write_shared_cameras",
+    "CAMERAS_DIR",
     "CONVENTIONS",
 ]
 
-DATASET_FORMAT_VERSION = 1
+DATASET_FORMAT_VERSION = 2  # 2: camera geometry stored once (DIR/cameras/)
+
+#: Folder of the camera products stored once per dataset.
+CAMERAS_DIR = "cameras"
 
 #: Units and conventions recorded in every dataset.json.
 CONVENTIONS = {
@@ -90,7 +99,7 @@ def prepare_dataset_folder(spec: DatasetSpec, root: str | Path, *, force: bool =
                     f"{str(root)!r} holds dataset {old.get('name')!r} made from a different spec "
                     f"(hash {str(old.get('spec_hash'))[:12]} vs {spec.spec_hash[:12]}); use --force to replace it"
                 )
-            for name in ("index.jsonl", "samples", "calibration", "dataset.json"):
+            for name in ("index.jsonl", "samples", "calibration", CAMERAS_DIR, "dataset.json"):
                 p = root / name
                 if p.is_dir():
                     shutil.rmtree(p)
@@ -111,6 +120,8 @@ def prepare_dataset_folder(spec: DatasetSpec, root: str | Path, *, force: bool =
             "seeds": "sample i: scene seed SeedSequence(root_seed, spawn_key=(i, 0)), draws spawn_key=(i, 1)",
             "conventions": CONVENTIONS,
             "channels": _channel_dictionary(spec),
+            "camera_geometry": {name: {"folder": f"{CAMERAS_DIR}/{name}", "files": files}
+                                for name, files in shared_cameras(spec).items()},
             "provenance": provenance(),
         })
     return root
@@ -155,11 +166,66 @@ def _files_of(folder: Path) -> dict[str, str]:
     return {str(p.relative_to(folder)): sha256_file(p) for p in sorted(folder.rglob("*")) if p.is_file()}
 
 
-def render_sample(sample: SampleSpec, root: str | Path, *, threads: int | None = None) -> dict[str, Any]:
+def shared_cameras(spec: DatasetSpec) -> dict[str, list[str]]:
+    """Camera name → its camera-only product files, for every camera that is the same in all samples.
+
+    Such files (a plenoptic camera's microlens table and principal rays) are stored once in
+    ``DIR/cameras/<camera>/``; a camera whose optics or pose is swept keeps them per sample.
+    """
+    if not spec.samples:
+        return {}
+    out = {}
+    for cam in spec.samples[0].scene.cameras:
+        files = tuple(getattr(cam, "geometry_files", ()))
+        if not files:
+            continue
+        key = cam.geometry_key()
+        same = all(next((c.geometry_key() for c in s.scene.cameras if c.name == cam.name), None) == key
+                   for s in spec.samples[1:])
+        if same:
+            out[cam.name] = list(files)
+    return out
+
+
+def write_shared_cameras(spec: DatasetSpec, root: str | Path) -> list[str]:
+    """Write the files of :func:`shared_cameras` not yet stored (staged, renamed into place); returns the
+    cameras written."""
+    import tempfile
+
+    root = Path(root)
+    done = []
+    cams = {c.name: c for c in spec.samples[0].scene.cameras} if spec.samples else {}
+    for name, files in shared_cameras(spec).items():
+        final = root / CAMERAS_DIR / name
+        if final.exists():
+            continue
+        final.parent.mkdir(parents=True, exist_ok=True)
+        stage = Path(tempfile.mkdtemp(prefix=f".{name}.staging-", dir=final.parent))
+        try:
+            written = cams[name].write_geometry(stage)
+            if sorted(written) != sorted(files):
+                raise RuntimeError(f"camera {name!r} wrote {written}, expected {files}")
+            write_json(stage / "manifest.json", {
+                "camera": name,
+                "geometry_key": json.loads(cams[name].geometry_key()),
+                "files": {f: sha256_file(stage / f) for f in sorted(written)},
+                "note": "the same for every sample of the dataset (samples/<id>/<camera>/ omits these files)",
+            })
+            os.replace(stage, final)
+        finally:
+            if stage.exists():
+                shutil.rmtree(stage, ignore_errors=True)
+        done.append(name)
+    return done
+
+
+def render_sample(sample: SampleSpec, root: str | Path, *, threads: int | None = None,
+                  omit: dict[str, list[str]] | None = None) -> dict[str, Any]:
     """Render one sample into ``root/samples/<id>`` and return its index record.
 
     Runs in a Dask worker or in the calling process.  A stale folder of an unfinished
-    earlier attempt is replaced.
+    earlier attempt is replaced.  ``omit``: camera name → files stored once for the dataset
+    (:func:`shared_cameras`), not written into the sample.
     """
     from sim.render_job import render_scene
 
@@ -181,8 +247,11 @@ def render_sample(sample: SampleSpec, root: str | Path, *, threads: int | None =
         manifest_name="sample.json",
         timestamp=False,
         extra_manifest={"sample": {"index": sample.index, "id": sample.sample_id, "params": sample.params,
-                                   "seed": sample.seed}},
+                                   "seed": sample.seed},
+                        "shared_camera_files": {f"{cam}/{f}": f"{CAMERAS_DIR}/{cam}/{f}"
+                                                for cam, files in sorted((omit or {}).items()) for f in files}},
         timings=timings,
+        omit_products={cam: frozenset(files) for cam, files in (omit or {}).items()},
     )
     t1 = time.perf_counter()
     files = {f"samples/{sample.sample_id}/{k}": v for k, v in _files_of(folder).items()}
@@ -273,6 +342,24 @@ def verify_dataset(root: str | Path) -> list[str]:
                     problems.append(f"{p.relative_to(root)}: missing")
                 elif sha256_file(p) != digest:
                     problems.append(f"{p.relative_to(root)}: corrupt (SHA-256 differs from the session manifest)")
+    for name, entry in sorted(card.get("camera_geometry", {}).items()):
+        folder = root / entry["folder"]
+        manifest = folder / "manifest.json"
+        if not manifest.exists():
+            problems.append(f"{entry['folder']}: missing (never finished)")
+            continue
+        listed = json.loads(manifest.read_text(encoding="utf-8")).get("files", {})
+        for rel in entry["files"]:
+            p = folder / rel
+            if rel not in listed or not p.exists():
+                problems.append(f"{entry['folder']}/{rel}: missing")
+            elif sha256_file(p) != listed[rel]:
+                problems.append(f"{entry['folder']}/{rel}: corrupt (SHA-256 differs from the camera manifest)")
+            elif p.suffix == ".exr":
+                try:
+                    read_exr(p)
+                except Exception as exc:  # noqa: BLE001 - any decoder failure means a bad file
+                    problems.append(f"{entry['folder']}/{rel}: unreadable EXR ({type(exc).__name__})")
     # every complete sample must hold the same files, per camera, as the others
     reference: set[str] = set()
     for rec in index.values():

@@ -9,6 +9,7 @@ render in :mod:`sim.plenoptic_products`.
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -134,6 +135,24 @@ class PlenopticCamera:
         from sim.plenoptic_products import write_products
 
         return write_products(self, context) + write_camera_products(context, sensor=self.sensor, ground_truth=False)
+
+    @property
+    def geometry_files(self) -> tuple[str, ...]:
+        """Products that depend on this camera alone (optics, pose), not on the scene or the sensor."""
+        from sim.plenoptic_products import CAMERA_GEOMETRY_FILES
+
+        return CAMERA_GEOMETRY_FILES
+
+    def geometry_key(self) -> str:
+        """JSON of everything :attr:`geometry_files` depend on: equal keys, identical files."""
+        d = self.to_dict()
+        return json.dumps({k: d[k] for k in ("name", "resolution_px", "to_world", "parameters")}, sort_keys=True)
+
+    def write_geometry(self, folder: Any) -> list[str]:
+        """Write :attr:`geometry_files` into ``folder`` (:func:`sim.plenoptic_products.write_camera_geometry`)."""
+        from sim.plenoptic_products import write_camera_geometry
+
+        return write_camera_geometry(self, folder)
 
     def to_dict(self) -> dict[str, Any]:
         """The ``camera.json`` description: pose, the parameter file (papers' names, SI) and derived values."""

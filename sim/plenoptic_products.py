@@ -27,6 +27,7 @@ file                   content
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -36,7 +37,7 @@ from sim.exr import write_exr
 from sim.plenoptic_geometry import NO_LENS
 from sim.png import tone_map, write_png
 
-__all__ = ["write_products", "PRODUCT_FILES"]
+__all__ = ["write_products", "write_camera_geometry", "PRODUCT_FILES", "CAMERA_GEOMETRY_FILES"]
 
 PRODUCT_FILES = ("microlenses.npz", "principal_rays.exr", "depth.exr", "white.exr", "preview.png")
 
@@ -53,11 +54,14 @@ def _surface_hits(mitsuba_scene: Any, origin: np.ndarray, direction: np.ndarray,
     return np.asarray(t, dtype=np.float64)
 
 
-def write_products(camera: Any, context: Any) -> list[str]:
-    """Write :data:`PRODUCT_FILES` into ``context.folder``; returns their names."""
-    o = camera.optics
-    folder = context.folder
-    table = camera.microlens_table()
+#: Products that depend on the camera alone (optics and pose), not on the scene: a dataset whose
+#: samples share the camera stores them once (``DIR/cameras/<camera>/``) instead of per sample.
+CAMERA_GEOMETRY_FILES = ("microlenses.npz", "principal_rays.exr")
+
+_RAY_NAMES = ("origin.X", "origin.Y", "origin.Z", "direction.X", "direction.Y", "direction.Z")
+
+
+def _write_microlenses(camera: Any, table: Any, folder: Path) -> None:
     M = camera.to_world()
     with atomic_path(folder / "microlenses.npz") as tmp:
         np.savez_compressed(
@@ -72,39 +76,71 @@ def write_products(camera: Any, context: Any) -> list[str]:
             centre_world_m=table.centre_camera @ M[:3, :3].T + M[:3, 3],
         )
 
+
+def _write_rays(camera: Any, rays: dict[str, np.ndarray], folder: Path) -> None:
+    write_exr(folder / "principal_rays.exr", rays,
+              {"camera": camera.name, "frame": "world", "unit": "m", "no_lens": int(NO_LENS),
+               "definition": "ray through the pixel centre and the centre of its microlens (nearest micro-image "
+                             "centre), refracted by the main lens; origin on the main-lens plane"})
+
+
+def _trace(camera: Any, table: Any, mitsuba_scene: Any | None) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Principal-ray channels of every pixel and, with a Mitsuba scene, their depth channels (else empty)."""
+    o = camera.optics
+    M = camera.to_world()
     cols, rows = o.resolution
-    names = ("origin.X", "origin.Y", "origin.Z", "direction.X", "direction.Y", "direction.Z")
-    rays = {n: np.empty((rows, cols), np.float32) for n in names}
-    valid = np.empty((rows, cols), np.uint32)
-    lens_id = np.empty((rows, cols), np.uint32)
-    depth = np.empty((rows, cols), np.float32)
-    distance = np.empty((rows, cols), np.float32)
-    virtual = np.empty((rows, cols), np.float32)
+    rays = {n: np.empty((rows, cols), np.float32) for n in _RAY_NAMES}
+    rays["valid"] = np.empty((rows, cols), np.uint32)
+    rays["lens_id"] = np.empty((rows, cols), np.uint32)
+    depth = {n: np.empty((rows, cols), np.float32) for n in ("depth", "distance", "virtual_depth")} \
+        if mitsuba_scene is not None else {}
     step = max(1, (1 << 20) // cols)
     for r0 in range(0, rows, step):
         sl = slice(r0, min(rows, r0 + step))
         r = camera.principal_rays(table, sl)
         for k in range(3):
-            rays[names[k]][sl] = r["origin"][..., k]
-            rays[names[3 + k]][sl] = r["direction"][..., k]
-        valid[sl] = r["valid"]
-        lens_id[sl] = np.where(r["lens_id"] >= 0, r["lens_id"], NO_LENS).astype(np.uint32)
+            rays[_RAY_NAMES[k]][sl] = r["origin"][..., k]
+            rays[_RAY_NAMES[3 + k]][sl] = r["direction"][..., k]
+        rays["valid"][sl] = r["valid"]
+        rays["lens_id"][sl] = np.where(r["lens_id"] >= 0, r["lens_id"], NO_LENS).astype(np.uint32)
+        if mitsuba_scene is None:
+            continue
         n = r["valid"].size
-        t = _surface_hits(context.mitsuba_scene, r["origin"].reshape(n, 3), r["direction"].reshape(n, 3),
+        t = _surface_hits(mitsuba_scene, r["origin"].reshape(n, 3), r["direction"].reshape(n, 3),
                           r["valid"].reshape(n)).reshape(r["valid"].shape)
-        dz = r["direction"] @ M[:3, 2]  # direction's camera-frame Z
-        z = t * dz
+        z = t * (r["direction"] @ M[:3, 2])  # distance times the direction's camera-frame Z
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             b = o.image_distance(z)
             sv = np.where(np.isfinite(z), (o.L - b) / o.l_m, np.inf)
-        depth[sl], distance[sl], virtual[sl] = np.where(np.isfinite(t), z, np.inf), t, sv
-    meta = {"camera": camera.name, "frame": "world", "unit": "m", "scene": context.scene.name}
-    write_exr(folder / "principal_rays.exr", {**rays, "valid": valid, "lens_id": lens_id},
-              dict(meta, no_lens=int(NO_LENS), definition="ray through the pixel centre and the centre of its "
-                   "microlens (nearest micro-image centre), refracted by the main lens; origin on the main-lens plane"))
-    write_exr(folder / "depth.exr", {"depth": depth, "distance": distance, "virtual_depth": virtual},
-              dict(meta, definition="depth: camera-frame Z of the principal ray's first surface hit [m]; distance: "
-                   "along the ray [m]; virtual_depth: S_v/l_m of the hit's main-lens image [-]; inf: no hit"))
+        depth["depth"][sl], depth["distance"][sl], depth["virtual_depth"][sl] = np.where(np.isfinite(t), z, np.inf), t, sv
+    return rays, depth
+
+
+def write_camera_geometry(camera: Any, folder: str | Path) -> list[str]:
+    """Write :data:`CAMERA_GEOMETRY_FILES` of ``camera`` into ``folder``; returns their names."""
+    folder = Path(folder)
+    table = camera.microlens_table()
+    _write_microlenses(camera, table, folder)
+    rays, _ = _trace(camera, table, None)
+    _write_rays(camera, rays, folder)
+    return list(CAMERA_GEOMETRY_FILES)
+
+
+def write_products(camera: Any, context: Any) -> list[str]:
+    """Write :data:`PRODUCT_FILES` into ``context.folder``, except those named in ``context.omit``
+    (a dataset storing the camera geometry once); returns the names written."""
+    folder = context.folder
+    omit = set(getattr(context, "omit", ()))
+    table = camera.microlens_table()
+    if "microlenses.npz" not in omit:
+        _write_microlenses(camera, table, folder)
+    rays, depth = _trace(camera, table, context.mitsuba_scene)
+    if "principal_rays.exr" not in omit:
+        _write_rays(camera, rays, folder)
+    write_exr(folder / "depth.exr", depth,
+              {"camera": camera.name, "frame": "world", "unit": "m", "scene": context.scene.name,
+               "definition": "depth: camera-frame Z of the principal ray's first surface hit [m]; distance: "
+                             "along the ray [m]; virtual_depth: S_v/l_m of the hit's main-lens image [-]; inf: no hit"})
 
     sensor = context.mitsuba_scene.sensors()[context.sensor_index]
     white = sensor.render_white(context.scene.render.spp, context.scene.seed)
@@ -119,4 +155,4 @@ def write_products(camera: Any, context: Any) -> list[str]:
     else:
         rgb = img[..., 0]
     write_png(folder / "preview.png", tone_map(rgb))
-    return list(PRODUCT_FILES)
+    return [f for f in PRODUCT_FILES if f not in omit]

@@ -55,6 +55,7 @@ class ProductContext:
     radiance : ndarray (rows, cols, n_bands)  The rendered band radiance [W m⁻² sr⁻¹].
     quadrature : SpectralQuadrature           The spectral quadrature used.
     folder : Path                The camera's (staging) output folder.
+    omit : frozenset[str]        Product files not to write here (a dataset stores them once).
     """
 
     scene: Scene
@@ -64,6 +65,7 @@ class ProductContext:
     radiance: Any
     quadrature: SpectralQuadrature
     folder: Path
+    omit: frozenset[str] = frozenset()
 
 
 def sha256_file(path: str | Path) -> str:
@@ -150,6 +152,7 @@ def render_scene(
     timestamp: bool = True,
     extra_manifest: dict[str, Any] | None = None,
     timings: dict[str, float] | None = None,
+    omit_products: dict[str, frozenset[str]] | None = None,
 ) -> dict[str, Path]:
     """Render every camera of ``scene`` and write the output folder.
 
@@ -164,6 +167,8 @@ def render_scene(
     extra_manifest : dict  Further entries for the manifest (e.g. the sample's parameters).
     timings : dict         If given, receives seconds spent building the Mitsuba scene (``"setup"``),
                            in the renderer (``"render"``) and in total (``"total"``).
+    omit_products : dict   Camera name → product files its ``extra_products`` hook skips (datasets
+                           store a shared camera's geometry once, ``DIR/cameras/<camera>/``).
 
     Returns
     -------
@@ -237,7 +242,8 @@ def render_scene(
             outputs[cam.name] = out_dir / cam.name / "radiance.exr"
             files += [f"{cam.name}/radiance.exr", f"{cam.name}/camera.json"]
             context = ProductContext(scene=scene, camera=cam, mitsuba_scene=mscene, sensor_index=index,
-                                     radiance=image, quadrature=quad, folder=cdir)
+                                     radiance=image, quadrature=quad, folder=cdir,
+                                     omit=frozenset((omit_products or {}).get(cam.name, ())))
             files += [f"{cam.name}/{name}" for name in cam.extra_products(context)]
         lams, extra = ground_truth_extras(scene)
         gt_files = write_ground_truth(scene.world, stage / GROUND_TRUTH_DIR, wavelengths=lams, extra=extra)

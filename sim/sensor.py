@@ -103,6 +103,7 @@ class FixedPattern:
     column : ndarray (cols,) float32              Striping pattern z_c [-] (× amplitude(t) = e⁻).
     defects : ndarray (rows, cols) uint8          0 good, 1 dead, 2 stuck.
     stuck_level : ndarray (rows, cols) uint32     DN of stuck pixels (0 elsewhere) [DN].
+    dead_px, stuck_px : (rows, cols) index arrays Where ``defects`` is 1 and 2 (for writing frames fast).
     """
 
     dark_current: NDArray[np.float32]
@@ -110,6 +111,8 @@ class FixedPattern:
     column: NDArray[np.float32]
     defects: NDArray[np.uint8]
     stuck_level: NDArray[np.uint32]
+    dead_px: tuple[NDArray[np.intp], NDArray[np.intp]]
+    stuck_px: tuple[NDArray[np.intp], NDArray[np.intp]]
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -142,8 +145,12 @@ def _fixed_pattern(seed: int, rows: int, cols: int, mu: float, sd: float, prnu_r
     maps = (dark, prnu, column, defects, stuck_level)
     for a in maps:
         a.flags.writeable = False  # shared by every sensor with the same key
+    dead_px = np.divmod(np.sort(chosen[:n_dead]), cols)
+    stuck_px = np.divmod(np.sort(chosen[n_dead:]), cols)
+    for a in (*dead_px, *stuck_px):
+        a.flags.writeable = False
     return FixedPattern(dark_current=dark, prnu=prnu, column=column, defects=defects.reshape(rows, cols),
-                        stuck_level=stuck_level.reshape(rows, cols))
+                        stuck_level=stuck_level.reshape(rows, cols), dead_px=dead_px, stuck_px=stuck_px)
 
 
 def _num(v: Any, name: str, unit: str) -> float:
@@ -365,38 +372,43 @@ class SensorModel:
                 raise ValueError(f"sensor {self.name!r}: a Bayer mosaic needs 3 bands (R, G, B); got {list(bands.names)}")
             out = np.empty((rows, cols), np.uint32)
 
-            def mosaic(sl: slice) -> NDArray[np.float64]:
-                mu = np.empty((sl.stop - sl.start, cols))
+            k32 = k.astype(np.float32)
+
+            def mosaic(sl: slice) -> NDArray[np.float32]:
+                mu = np.empty((sl.stop - sl.start, cols), np.float32)
                 even = (sl.start % 2 == 0)
                 for dy in (0, 1):
                     r = 0 if (dy == 0) == even else 1  # first row of the chunk with parity dy
                     for dx in (0, 1):
                         b = 2 * dy + dx - (dy == 1)  # R G / G B
-                        np.multiply(L[sl][r::2, dx::2, b], k[b], out=mu[r::2, dx::2])
+                        np.multiply(L[sl][r::2, dx::2, b], k32[b], out=mu[r::2, dx::2])
                 return mu
 
             self._to_dn(mosaic, out, fp, shot_rng, read_rng)
             return out
         out = np.empty((rows, cols, nb), np.uint32)
         for b in range(nb):
-            self._to_dn(lambda sl: L[sl, :, b] * k[b], out[..., b], fp, shot_rng, read_rng)
+            self._to_dn(lambda sl: L[sl, :, b].astype(np.float32) * np.float32(k[b]), out[..., b], fp, shot_rng, read_rng)
         return out
 
     def _to_dn(self, mu_of_rows: Any, out: NDArray[np.uint32], fp: FixedPattern, shot_rng: np.random.Generator,
                read_rng: np.random.Generator) -> None:
-        """Fill ``out`` (rows, cols) with DN from the mean photo-electrons ``mu_of_rows(row slice)`` [e⁻]."""
+        """Fill ``out`` (rows, cols) with DN from the mean photo-electrons ``mu_of_rows(row slice)`` [e⁻]
+        (a fresh float32 array this method may overwrite)."""
         rows, cols = out.shape
         stripes = fp.column * np.float32(self.striping_amplitude())
         fw, gain, off, top = np.float32(self.full_well), np.float32(self.gain), np.float32(self.offset), self.adc_max
         cap = self.full_well + 50.0 * math.sqrt(self.full_well) + 100.0  # P(Poisson(cap) <= full_well) < 1e-300
         t = np.float32(self.integration_time)
         step = max(1, _CHUNK_PIXELS // cols)
+        scratch = np.empty((min(step, rows), cols), np.float32)
         for r0 in range(0, rows, step):
             sl = slice(r0, min(rows, r0 + step))
             mu = mu_of_rows(sl)
             mu *= fp.prnu[sl]
-            mu += fp.dark_current[sl] * t
-            np.minimum(mu, cap, out=mu)
+            dark = np.multiply(fp.dark_current[sl], t, out=scratch[: mu.shape[0]])
+            mu += dark
+            np.minimum(mu, np.float32(cap), out=mu)
             v = self._shot(mu, shot_rng) if self.temporal_noise else mu.astype(np.float32)
             np.minimum(v, fw, out=v)
             v += stripes
@@ -410,19 +422,18 @@ class SensorModel:
             np.rint(v, out=v)
             np.clip(v, 0.0, float(top), out=v)
             out[sl] = v
-        dead = fp.defects == DEFECT_DEAD
-        stuck = fp.defects == DEFECT_STUCK
-        out[dead] = np.uint32(round(self.offset))
-        out[stuck] = fp.stuck_level[stuck]
+        out[fp.dead_px] = np.uint32(round(self.offset))
+        out[fp.stuck_px] = fp.stuck_level[fp.stuck_px]
 
-    def _shot(self, mu: NDArray[np.float64], rng: np.random.Generator) -> NDArray[np.float32]:
-        """Charge [e⁻] with shot noise: Poisson(μ), or N(μ, μ) rounded where μ >= poisson_threshold."""
+    def _shot(self, mu: NDArray[np.float32], rng: np.random.Generator) -> NDArray[np.float32]:
+        """Charge [e⁻] with shot noise: Poisson(μ), or N(μ, μ) rounded where μ >= poisson_threshold
+        (``mu`` float32, overwritten)."""
         if self.poisson_threshold == math.inf:
             return rng.poisson(mu).astype(np.float32)
         high = mu >= self.poisson_threshold
         n_high = int(np.count_nonzero(high))
         if n_high == mu.size:  # the common case on bright frames: no masking
-            m = mu.astype(np.float32)
+            m = mu
             z = rng.standard_normal(m.shape, dtype=np.float32)
             z *= np.sqrt(m)
             m += z

@@ -50,9 +50,10 @@ class LabCamera:
 class SampleView:
     """One sample of a dataset."""
 
-    def __init__(self, root: Path, record: dict[str, Any]) -> None:
+    def __init__(self, root: Path, record: dict[str, Any], shared: dict[str, Path] | None = None) -> None:
         self.root = root
         self.record = record
+        self._shared = shared or {}  # camera name → folder of its products stored once for the dataset
         self.id: str = record["id"]
         self.index: int = record["index"]
         self.params: dict[str, Any] = record.get("params", {})
@@ -79,16 +80,20 @@ class SampleView:
         return out
 
     def ground_truth(self) -> dict[str, Any]:
-        """The sample's resolved scene, noise-free radiance and every other file, for scoring only."""
+        """The sample's resolved scene, noise-free radiance and every other file, for scoring only (a
+        camera's geometry stored once for the dataset, ``DIR/cameras/<camera>/``, included)."""
         gt: dict[str, Any] = {"sample": json.loads((self.folder / "sample.json").read_text(encoding="utf-8"))}
         for cam in self.cameras:
             cdir = self.folder / cam
             entry: dict[str, Any] = {"camera": json.loads((cdir / "camera.json").read_text(encoding="utf-8"))}
-            for exr in sorted(cdir.rglob("*.exr")):
-                entry[str(exr.relative_to(cdir))] = read_exr(exr)
-            for npz in sorted(cdir.rglob("*.npz")):
-                with np.load(npz, allow_pickle=False) as z:
-                    entry[str(npz.relative_to(cdir))] = {k: z[k] for k in z.files}
+            for base in (self._shared.get(cam), cdir):  # a sample's own file wins over the shared one
+                if base is None:
+                    continue
+                for exr in sorted(base.rglob("*.exr")):
+                    entry[str(exr.relative_to(base))] = read_exr(exr)
+                for npz in sorted(base.rglob("*.npz")):
+                    with np.load(npz, allow_pickle=False) as z:
+                        entry[str(npz.relative_to(base))] = {k: z[k] for k in z.files}
             gt[cam] = entry
         return gt
 
@@ -112,6 +117,7 @@ class DatasetReader:
             raise FileNotFoundError(f"not a dataset folder (no dataset.json): {str(self.root)!r}")
         self.card: dict[str, Any] = json.loads(card.read_text(encoding="utf-8"))
         self._index = read_index(self.root)
+        self._shared = {name: self.root / e["folder"] for name, e in self.card.get("camera_geometry", {}).items()}
 
     @property
     def name(self) -> str:
@@ -125,13 +131,13 @@ class DatasetReader:
         for i in sorted(self._index):
             rec = self._index[i]
             if status is None or rec.get("status") == status:
-                yield SampleView(self.root, rec)
+                yield SampleView(self.root, rec, self._shared)
 
     def sample(self, key: int | str) -> SampleView:
         """One sample by index or id."""
         for rec in self._index.values():
             if rec["index"] == key or rec["id"] == key:
-                return SampleView(self.root, rec)
+                return SampleView(self.root, rec, self._shared)
         raise KeyError(f"dataset {self.name!r} has no recorded sample {key!r}")
 
     def calibration_sessions(self) -> dict[str, Path]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import shutil
 import sys
 import time
@@ -9,8 +10,8 @@ from pathlib import Path
 from typing import Any, Callable
 
 from sim.dataset_spec import DatasetSpec, load_dataset_spec
-from sim.dataset_writer import (append_index, prepare_dataset_folder, read_index, render_dataset_session,
-                                render_sample, session_folder)
+from sim.dataset_writer import (CAMERAS_DIR, append_index, prepare_dataset_folder, read_index,
+                                render_dataset_session, render_sample, session_folder, write_shared_cameras)
 from validation.executor import Executor
 from validation.progress import Progress
 
@@ -62,8 +63,17 @@ def run_dataset(
     summary = {"rendered": 0, "skipped": skipped, "failed": 0, "setup_seconds": 0.0, "render_seconds": 0.0,
                "write_seconds": 0.0, "hash_seconds": 0.0}
     t0 = time.perf_counter()
-    for stale in [*(root / "samples").glob(".*.staging-*"), *(root / "calibration").glob(".*.staging-*")]:
+    for stale in [*(root / "samples").glob(".*.staging-*"), *(root / "calibration").glob(".*.staging-*"),
+                  *(root / CAMERAS_DIR).glob(".*.staging-*")]:
         shutil.rmtree(stale, ignore_errors=True)  # staging folders of a killed run
+    # camera-only products (plenoptic microlens table, principal rays) of cameras shared by all samples:
+    # written once here, omitted from the samples (the card, written with the folder, decides which)
+    card = json.loads((root / "dataset.json").read_text(encoding="utf-8"))
+    omit = {name: list(entry["files"]) for name, entry in card.get("camera_geometry", {}).items()}
+    if omit and (todo or any(not (root / CAMERAS_DIR / n).exists() for n in omit)):
+        written = write_shared_cameras(spec, root)
+        if written:
+            tell(f"camera geometry stored once for the dataset: {', '.join(f'{CAMERAS_DIR}/{n}/' for n in written)}")
     sessions = [s for s in spec.sessions if not session_folder(root, s["name"]).exists()]
     summary["failed_sessions"] = []
     if (sessions and spec.samples) or todo:
@@ -78,7 +88,7 @@ def run_dataset(
                         tell(f"calibration session {sess['name']!r} failed twice: {error}")
                         summary["failed_sessions"].append({"session": sess["name"], "error": error})
             bar = Progress(len(spec.samples), f"dataset {spec.name}", done=skipped) if progress and todo else None
-            for sample, record, error in ex.run(render_sample, todo, root=str(root), threads=threads):
+            for sample, record, error in ex.run(render_sample, todo, root=str(root), threads=threads, omit=omit):
                 if record is None:
                     record = {"index": sample.index, "id": sample.sample_id, "status": "failed", "seed": sample.seed,
                               "params": sample.params, "error": error, "files": {}}

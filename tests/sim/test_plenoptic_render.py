@@ -310,3 +310,11 @@ def test_render_scene_writes_plenoptic_ground_truth(tmp_path):
     png = (folder / "preview.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and int.from_bytes(png[16:20], "big") == 192
     assert out["lf"] == folder / "radiance.exr"
+    # the camera-only files a dataset stores once are the files a render writes, byte for byte
+    from sim.plenoptic_products import write_camera_geometry
+
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    assert write_camera_geometry(cam, shared) == ["microlenses.npz", "principal_rays.exr"]
+    for f in ("microlenses.npz", "principal_rays.exr"):
+        assert (shared / f).read_bytes() == (folder / f).read_bytes(), f

@@ -61,6 +61,13 @@ def test_local_cluster_two_workers_then_noop_rerun(tmp_path):
     gt = view.ground_truth()
     assert gt["sample"]["sample"]["params"]["plate.back_plate.temperature"] == 900.0
     assert "ground_truth.exr" in gt["nir"] and "principal_rays.exr" in gt["plenoptic"]
+    # the plenoptic camera is the same in every sample: its geometry is stored once, not per sample
+    shared = out / "cameras" / "plenoptic"
+    assert sorted(p.name for p in shared.iterdir()) == ["manifest.json", "microlenses.npz", "principal_rays.exr"]
+    assert not list((out / "samples").rglob("principal_rays.exr")) and not list((out / "samples").rglob("microlenses.npz"))
+    assert (out / "samples" / "000002" / "plenoptic" / "depth.exr").exists()
+    assert gt["sample"]["shared_camera_files"]["plenoptic/principal_rays.exr"] == "cameras/plenoptic/principal_rays.exr"
+    assert read_index(out)[0]["files"].keys().isdisjoint({"samples/000000/plenoptic/principal_rays.exr"})
     assert set(reader.calibration_sessions()) == {"darks", "blackbody"}
     assert (out / "calibration" / "blackbody" / "nir" / "session.json").exists()
 
@@ -136,6 +143,29 @@ def test_verify_catches_truncated_and_edited_files(tmp_path):
     frame = next((out / "calibration" / "darks" / "nir").rglob("frame_0000.exr"))
     frame.write_bytes(frame.read_bytes()[:-10])
     assert any("calibration/darks/nir" in p and "corrupt" in p for p in verify_dataset(out))
+    rays = out / "cameras" / "plenoptic" / "principal_rays.exr"
+    rays.write_bytes(rays.read_bytes()[:-10])
+    assert any("cameras/plenoptic/principal_rays.exr: corrupt" in p for p in verify_dataset(out))
+    (out / "cameras" / "plenoptic" / "microlenses.npz").unlink()
+    assert any("cameras/plenoptic/microlenses.npz: missing" in p for p in verify_dataset(out))
+
+
+def test_camera_geometry_is_shared_only_when_no_sample_changes_the_camera(tmp_path):
+    """The smoke sweep leaves the plenoptic camera alone: its geometry is shared.  A sweep over the
+    camera's pose changes the principal rays, so they stay with each sample (the pinhole NIR camera has
+    no camera-only products either way)."""
+    from sim.dataset_spec import load_dataset_spec
+    from sim.dataset_writer import shared_cameras
+
+    spec = tmp_path / "s.toml"
+    spec.write_text(smoke_text(sessions=False))
+    assert shared_cameras(load_dataset_spec(spec)) == {"plenoptic": ["microlenses.npz", "principal_rays.exr"]}
+    spec.write_text(smoke_text(sessions=False) + """
+[[sweep]]
+key = "camera.plenoptic.position"
+values = [[0.0, -0.300, 0.0225], [0.0, -0.310, 0.0225]]
+""")
+    assert shared_cameras(load_dataset_spec(spec)) == {}
 
 
 @pytest.mark.parametrize("edit, match", [
