@@ -187,15 +187,15 @@ def shared_cameras(spec: DatasetSpec) -> dict[str, list[str]]:
     return out
 
 
-def write_shared_cameras(spec: DatasetSpec, root: str | Path) -> list[str]:
-    """Write the files of :func:`shared_cameras` not yet stored (staged, renamed into place); returns the
-    cameras written."""
+def write_shared_cameras(spec: DatasetSpec, root: str | Path, shared: dict[str, list[str]]) -> list[str]:
+    """Write the files of the ``shared`` cameras (name → files, as :func:`shared_cameras` and the card's
+    ``camera_geometry`` say) not yet stored (staged, renamed into place); returns the cameras written."""
     import tempfile
 
     root = Path(root)
     done = []
     cams = {c.name: c for c in spec.samples[0].scene.cameras} if spec.samples else {}
-    for name, files in shared_cameras(spec).items():
+    for name, files in shared.items():
         final = root / CAMERAS_DIR / name
         if final.exists():
             continue

@@ -145,8 +145,8 @@ class PlenopticCamera:
 
     def geometry_key(self) -> str:
         """JSON of everything :attr:`geometry_files` depend on: equal keys, identical files."""
-        d = self.to_dict()
-        return json.dumps({k: d[k] for k in ("name", "resolution_px", "to_world", "parameters")}, sort_keys=True)
+        return json.dumps({"name": self.name, "to_world": self.to_world().tolist(), "parameters": self.optics.to_dict()},
+                          sort_keys=True)
 
     def write_geometry(self, folder: Any) -> list[str]:
         """Write :attr:`geometry_files` into ``folder`` (:func:`sim.plenoptic_products.write_camera_geometry`)."""

@@ -71,7 +71,7 @@ def run_dataset(
     card = json.loads((root / "dataset.json").read_text(encoding="utf-8"))
     omit = {name: list(entry["files"]) for name, entry in card.get("camera_geometry", {}).items()}
     if omit and (todo or any(not (root / CAMERAS_DIR / n).exists() for n in omit)):
-        written = write_shared_cameras(spec, root)
+        written = write_shared_cameras(spec, root, omit)
         if written:
             tell(f"camera geometry stored once for the dataset: {', '.join(f'{CAMERAS_DIR}/{n}/' for n in written)}")
     sessions = [s for s in spec.sessions if not session_folder(root, s["name"]).exists()]
