@@ -40,14 +40,15 @@ def planck_radiance(wavelength: Any, temperature: Any) -> Any:
     return dr.select(temperature > 0, a * dr.rcp(dr.exp(x) - 1.0), 0.0)
 
 
-def one_minus_exp_neg(x: Any) -> Any:
+def one_minus_exp_neg(x: Any, exp_neg_x: Any = None) -> Any:
     """1 − exp(−x) without cancellation for small x >= 0 [-].
 
     Below x = 0.1 a sixth-order Taylor series (truncation < 2e-9 relative); above, the
-    direct form, whose float32 cancellation error is < 1e-6 relative there.
+    direct form, whose float32 cancellation error is < 1e-6 relative there.  ``exp_neg_x``:
+    exp(−x) when the caller has it already.
     """
     series = x * (1.0 - x * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 24.0 - x * (1.0 / 120.0 - x * (1.0 / 720.0))))))
-    return dr.select(x < 0.1, series, 1.0 - dr.exp(-x))
+    return dr.select(x < 0.1, series, 1.0 - (dr.exp(-x) if exp_neg_x is None else exp_neg_x))
 
 
 def fresnel_reflectance(cos_theta: Any, n: Any, k: Any) -> Any:

@@ -327,7 +327,8 @@ def make_emissive_grid() -> type:
                 t_delta = dr.select(tiny, big, dr.abs(inv_dq))
                 t_next = dr.select(tiny, big, t0 + (mi.Vector3f(cell) + dr.select(pos, 1.0, 0.0) - q0) * inv_dq)
                 t = mi.Float(t0)
-                depth = mi.Float(0.0)  # ∫ g ds so far: τ_λ = exp(−s_λ · depth) needs no state per wavelength
+                depth = mi.Float(0.0)  # ∫ g ds so far (the returned τ_λ = exp(−s_λ · depth), exact)
+                trans = [mi.Float(1.0) for _ in range(n)]  # running τ_λ up to the current step
                 alive = mi.Bool(valid)
                 while alive:
                     t_exit = dr.minimum(dr.minimum(dr.minimum(t_next.x, t_next.y), t_next.z), t1)
@@ -346,7 +347,12 @@ def make_emissive_grid() -> type:
                         for i in range(n):
                             a, b = planck[i]
                             B = a * dr.rcp(dr.exp(b * inv_T) - 1.0)
-                            dL = B * dr.exp(-factors[i] * depth) * drp.one_minus_exp_neg(factors[i] * x)
+                            # one exponential per wavelength and step: the step's transmittance e gives the
+                            # running τ (τ ← τ e) and the absorptance 1 − e (series where κx is small)
+                            xi = factors[i] * x
+                            e_step = dr.exp(-xi)
+                            dL = B * trans[i] * drp.one_minus_exp_neg(xi, e_step)
+                            trans[i] *= e_step
                             L[i] += dL
                             if weighted:
                                 LT[i] += dL * v[0]
