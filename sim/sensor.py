@@ -64,8 +64,8 @@ __all__ = ["SensorModel", "FixedPattern", "electrons_per_band_radiance", "DEFECT
 DEFECT_GOOD, DEFECT_DEAD, DEFECT_STUCK = 0, 1, 2
 _RESPONSES = ("linear", "gamma", "knee")
 _BAYER = ("none", "RGGB")
-#: Rows processed at once: bounds temporaries and keeps them warm in memory [-].
-_CHUNK_PIXELS = 1 << 20
+#: Pixels processed at once (whole rows): bounds temporaries and keeps them in cache [-].
+_CHUNK_PIXELS = 1 << 18  # 1 MB of float32: best of 2^16-2^20 on the 28.8 Mpx benchmark frame
 
 
 def electrons_per_band_radiance(response: SpectralResponse, *, pixel_area: float, integration_time: float,
