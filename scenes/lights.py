@@ -302,7 +302,7 @@ class Projector:
         u = _vec3(self.up, f"{w} up", "-")
         d = np.subtract(t, p)
         if np.linalg.norm(d) == 0:
-            raise ValueError(f"{w}: look_at equals position")
+            raise ValueError(f"{w}: look_at equals position {list(p)} [m]; the light needs a direction")
         if np.linalg.norm(np.cross(d, u)) < 1e-9 * np.linalg.norm(d) * np.linalg.norm(u):
             raise ValueError(f"{w}: up {u} is parallel to the projection direction")
         object.__setattr__(self, "position", p)

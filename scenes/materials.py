@@ -63,7 +63,7 @@ def _check_wavelength_grid(lam: NDArray[np.float64], name: str) -> None:
             hint = " — metres converted from nanometres twice (metres given in a *_nm key)?"
         else:
             hint = ""
-        raise ValueError(f"{name} must be in metres within [1e-8, 1e-3]; got [{lam.min()!r}, {lam.max()!r}]{hint}")
+        raise ValueError(f"{name} must be in metres within [1e-8, 1e-3]; got [{float(lam.min())!r}, {float(lam.max())!r}] m{hint}")
     if lam.size > 1 and not np.all(np.diff(lam) > 0):
         raise ValueError(f"{name} must be strictly increasing")
 
@@ -355,7 +355,7 @@ def material_from_dict(spec: dict[str, Any], where: str = "material") -> Materia
             raise ValueError(f"missing key(s) {sorted(missing)}")
         ang = np.asarray(spec["angle_deg"], float)
         if ang.size and (ang.min() < 0 or ang.max() > 90):
-            raise ValueError(f"angle_deg must be within [0, 90] degrees; got [{ang.min()!r}, {ang.max()!r}]")
+            raise ValueError(f"angle_deg must be within [0, 90] degrees; got [{float(ang.min())!r}, {float(ang.max())!r}] deg")
         return TabulatedMaterial(
             wavelength=np.asarray(spec["wavelength_nm"], float) * 1e-9,
             angle=np.radians(np.asarray(spec["angle_deg"], float)),

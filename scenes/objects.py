@@ -262,7 +262,8 @@ class UniformVolume:
         lo = _vec3(self.bounds_min, f"volume {self.name!r} bounds_min")
         hi = _vec3(self.bounds_max, f"volume {self.name!r} bounds_max")
         if not all(b > a for a, b in zip(lo, hi)):
-            raise ValueError(f"volume {self.name!r}: bounds_max must exceed bounds_min on every axis [m]")
+            raise ValueError(f"volume {self.name!r}: bounds_max must exceed bounds_min on every axis [m]; got bounds_min "
+                             f"{list(lo)}, bounds_max {list(hi)}")
         object.__setattr__(self, "bounds_min", lo)
         object.__setattr__(self, "bounds_max", hi)
         if self.geometry not in ("box", "sphere"):

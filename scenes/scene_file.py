@@ -37,6 +37,8 @@ def read_toml(path: str | Path, what: str = "file") -> dict[str, Any]:
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"{what} not found: {str(path)!r}")
+    if not path.is_file():
+        raise ValueError(f"{what} must be a TOML file; {str(path)!r} is a folder")
     try:
         return tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:

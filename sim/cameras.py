@@ -41,7 +41,7 @@ def set_look_at_pose(camera: Any) -> None:
     u = _vec3(camera.up, f"{w} up")
     d = np.subtract(t, p)
     if np.linalg.norm(d) == 0:
-        raise ValueError(f"{w}: look_at equals position")
+        raise ValueError(f"{w}: look_at equals position {list(p)} [m]; the camera needs a viewing direction")
     if np.linalg.norm(np.cross(d, u)) < 1e-9 * np.linalg.norm(d) * np.linalg.norm(u):
         raise ValueError(f"{w}: up {u} is parallel to the viewing direction")
     object.__setattr__(camera, "position", p)

@@ -52,12 +52,40 @@ def session_entries(entries: list[Any]) -> list[tuple[str, dict[str, Any]]]:
             raise ValueError(f"dataset.sessions[{i}] must be a session name or a table; got {e!r}")
         if name not in SESSION_PARAMS:
             raise ValueError(f"dataset.sessions[{i}]: unknown session {name!r}; available: {sorted(SESSION_PARAMS)}")
-        check_keys(params, SESSION_PARAMS[name], f"dataset.sessions[{i}] ({name})")
+        where = f"dataset.sessions[{i}] ({name})"
+        check_keys(params, SESSION_PARAMS[name], where)
+        _check_values(params, where)
         out.append((name, params))
     names = [n for n, _ in out]
     if len(set(names)) != len(names):
         raise ValueError(f"dataset.sessions lists a session twice: {names}")
     return out
+
+
+def _is_number(v: Any) -> bool:
+    import math
+
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _check_values(params: dict[str, Any], where: str) -> None:
+    """Range checks of session parameters, so that a bad value fails before anything is rendered."""
+    for key in ("frames", "spp", "poses"):
+        if key in params and (isinstance(params[key], bool) or not isinstance(params[key], int) or params[key] < 1):
+            raise ValueError(f"{where}: {key} must be an integer >= 1; got {params[key]!r}")
+    scalar = {"distance": ("m", 0.0, 100.0), "integration_time_s": ("s", 0.0, 10.0)}
+    for key, (unit, lo, hi) in scalar.items():
+        if key in params and not (_is_number(params[key]) and lo < params[key] <= hi):
+            raise ValueError(f"{where}: {key} must be a number in ({lo:g}, {hi:g}] {unit}; got {params[key]!r}")
+    lists = {"integration_times_s": ("s", lambda v: 0.0 < v <= 10.0, "in (0, 10]"),
+             "setpoints_degC": ("degC", lambda v: v > -273.15, "above -273.15 (0 K)"),
+             "levels": ("of the ADC range", lambda v: 0.0 < v < 1.0, "in (0, 1)")}
+    for key, (unit, ok, text) in lists.items():
+        if key not in params:
+            continue
+        v = params[key]
+        if not isinstance(v, list) or not v or not all(_is_number(x) and ok(x) for x in v):
+            raise ValueError(f"{where}: {key} must be a non-empty list of numbers {text} {unit}; got {v!r}")
 
 
 def _is_visible(camera: Any) -> bool:

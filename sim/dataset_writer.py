@@ -28,6 +28,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from scenes.atomic_write import atomic_path
 from sim.dataset_spec import DatasetSpec, SampleSpec
 from sim.provenance import provenance
 from sim.render_job import sha256_file, write_json
@@ -36,6 +37,7 @@ __all__ = [
     "DATASET_FORMAT_VERSION",
     "prepare_dataset_folder",
     "read_index",
+    "repair_index",
     "append_index",
     "render_sample",
     "sample_folder",
@@ -127,23 +129,44 @@ def prepare_dataset_folder(spec: DatasetSpec, root: str | Path, *, force: bool =
     return root
 
 
-def read_index(root: str | Path) -> dict[int, dict[str, Any]]:
-    """Last record per sample index in ``index.jsonl`` (a truncated final line is ignored)."""
+def read_index(root: str | Path, bad_lines: list[int] | None = None) -> dict[int, dict[str, Any]]:
+    """Last record per sample index in ``index.jsonl``.
+
+    A line that is not a sample record (cut short by a killed run) is skipped, and its
+    number (1-based) appended to ``bad_lines`` when given.
+    """
     path = Path(root) / "index.jsonl"
     out: dict[int, dict[str, Any]] = {}
     if not path.exists():
         return out
-    for line in path.read_text(encoding="utf-8").splitlines():
+    for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
         line = line.strip()
         if not line:
             continue
         try:
             rec = json.loads(line)
         except json.JSONDecodeError:
-            continue  # a line cut short by a killed run
+            rec = None
         if isinstance(rec, dict) and isinstance(rec.get("index"), int):
             out[rec["index"]] = rec
+        elif bad_lines is not None:
+            bad_lines.append(number)
     return out
+
+
+def repair_index(root: str | Path) -> int:
+    """Rewrite ``index.jsonl`` without the lines that are not sample records (left by a killed run);
+    returns how many were dropped.  Done before a run appends to it, so a finished dataset's index is clean."""
+    path = Path(root) / "index.jsonl"
+    bad: list[int] = []
+    read_index(root, bad)
+    if not bad:
+        return 0
+    lines = path.read_text(encoding="utf-8").splitlines()
+    keep = [ln for i, ln in enumerate(lines, 1) if i not in set(bad) and ln.strip()]
+    with atomic_path(path) as tmp:
+        Path(tmp).write_text("".join(ln + "\n" for ln in keep), encoding="utf-8")
+    return len(bad)
 
 
 def append_index(root: str | Path, record: dict[str, Any]) -> None:
@@ -312,23 +335,44 @@ def _required_files(sample_record: dict[str, Any], card: dict[str, Any]) -> list
     return req
 
 
+def _check_file(root: Path, path: Path, digest: str | None, listing: str) -> str | None:
+    """The problem with one listed file (missing, SHA-256 differs from ``listing``, EXR not decodable), or None."""
+    from sim.exr import read_exr
+
+    rel = path.relative_to(root).as_posix()
+    if digest is None or not path.exists():
+        return f"{rel}: missing"
+    if sha256_file(path) != digest:
+        return f"{rel}: corrupt (SHA-256 differs from {listing})"
+    if path.suffix == ".exr":
+        try:
+            read_exr(path)
+        except Exception as exc:  # noqa: BLE001 - any decoder failure means a bad file
+            return f"{rel}: unreadable EXR ({type(exc).__name__})"
+    return None
+
+
 def verify_dataset(root: str | Path) -> list[str]:
-    """Re-hash every file listed in the index and check each sample against the dataset card.
+    """Re-hash every file listed in the index, the sessions' and the shared cameras' manifests, decode every
+    EXR, and check each sample against the dataset card.
 
     Returns
     -------
     list of str  One line per problem (missing sample, missing file, hash mismatch,
                  unreadable EXR); empty when the dataset is complete and intact.
     """
-    from sim.exr import read_exr
-
     root = Path(root)
     card_path = root / "dataset.json"
     if not card_path.exists():
         raise FileNotFoundError(f"not a dataset folder (no dataset.json): {str(root)!r}")
-    card = json.loads(card_path.read_text(encoding="utf-8"))
-    index = read_index(root)
-    problems = []
+    try:
+        card = json.loads(card_path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{str(card_path)!r} is not valid JSON ({exc}): the dataset card is damaged") from None
+    bad_lines: list[int] = []
+    index = read_index(root, bad_lines)
+    problems: list[str | None] = [f"index.jsonl line {n}: not a sample record (cut short by a killed run? "
+                                  f"rerun 'pyrosynth dataset' to finish and repair)" for n in bad_lines]
     for sess in card.get("spec", {}).get("sessions", []):
         folder = session_folder(root, sess["name"])
         if not folder.exists():
@@ -336,12 +380,8 @@ def verify_dataset(root: str | Path) -> list[str]:
             continue
         for manifest in sorted([*folder.glob("manifest.json"), *folder.glob("*/manifest.json")]):
             listed = json.loads(manifest.read_text(encoding="utf-8")).get("files", {})
-            for rel, digest in sorted(listed.items()):
-                p = manifest.parent / rel
-                if not p.exists():
-                    problems.append(f"{p.relative_to(root)}: missing")
-                elif sha256_file(p) != digest:
-                    problems.append(f"{p.relative_to(root)}: corrupt (SHA-256 differs from the session manifest)")
+            problems += [_check_file(root, manifest.parent / rel, digest, "the session manifest")
+                         for rel, digest in sorted(listed.items())]
     for name, entry in sorted(card.get("camera_geometry", {}).items()):
         folder = root / entry["folder"]
         manifest = folder / "manifest.json"
@@ -349,17 +389,7 @@ def verify_dataset(root: str | Path) -> list[str]:
             problems.append(f"{entry['folder']}: missing (never finished)")
             continue
         listed = json.loads(manifest.read_text(encoding="utf-8")).get("files", {})
-        for rel in entry["files"]:
-            p = folder / rel
-            if rel not in listed or not p.exists():
-                problems.append(f"{entry['folder']}/{rel}: missing")
-            elif sha256_file(p) != listed[rel]:
-                problems.append(f"{entry['folder']}/{rel}: corrupt (SHA-256 differs from the camera manifest)")
-            elif p.suffix == ".exr":
-                try:
-                    read_exr(p)
-                except Exception as exc:  # noqa: BLE001 - any decoder failure means a bad file
-                    problems.append(f"{entry['folder']}/{rel}: unreadable EXR ({type(exc).__name__})")
+        problems += [_check_file(root, folder / rel, listed.get(rel), "the camera manifest") for rel in entry["files"]]
     # every complete sample must hold the same files, per camera, as the others
     reference: set[str] = set()
     for rec in index.values():
@@ -380,17 +410,5 @@ def verify_dataset(root: str | Path) -> list[str]:
         own = {rel.split("/", 2)[2] for rel in listed}
         for missing in sorted(reference - own):
             problems.append(f"sample {rec['id']}: lacks {missing}, which the other samples have")
-        for rel, digest in sorted(listed.items()):
-            p = root / rel
-            if not p.exists():
-                problems.append(f"{rel}: missing")
-                continue
-            if sha256_file(p) != digest:
-                problems.append(f"{rel}: corrupt (SHA-256 differs from index)")
-                continue
-            if p.suffix == ".exr":
-                try:
-                    read_exr(p)
-                except Exception as exc:  # noqa: BLE001 - any decoder failure means a bad file
-                    problems.append(f"{rel}: unreadable EXR ({type(exc).__name__})")
-    return problems
+        problems += [_check_file(root, root / rel, digest, "index") for rel, digest in sorted(listed.items())]
+    return [p for p in problems if p is not None]

@@ -107,5 +107,5 @@ def check_invertible(camera_matrix: ArrayLike, distortion: ArrayLike, resolution
     ray = s * x.reshape(1, -1, 2)
     a, b, cc, d = _jacobian(ray[..., 0], ray[..., 1], c)
     if not (np.all(np.isfinite(x)) and err_px < 1e-6 and np.all(a * d - b * cc > 0)):
-        raise ValueError(f"{where}: lens distortion {list(np.asarray(distortion, float))} is not invertible over the "
+        raise ValueError(f"{where}: lens distortion {np.asarray(distortion, float).tolist()} is not invertible over the "
                          f"{cols}x{rows} px image (round trip {err_px:.3g} px) — coefficients too strong or of the wrong sign?")

@@ -50,7 +50,7 @@ def use_variant(variant: str = DEFAULT_VARIANT) -> Any:
 
     Raises
     ------
-    ValueError    Unknown or unsupported variant.
+    ValueError    Unknown or unsupported variant, or a CUDA variant without a GPU.
     RuntimeError  LLVM variant requested but no libLLVM 19 found (install ``libllvm19``).
     """
     if variant not in SUPPORTED_VARIANTS:
@@ -65,7 +65,12 @@ def use_variant(variant: str = DEFAULT_VARIANT) -> Any:
         os.environ["DRJIT_LIBLLVM_PATH"] = path
     import mitsuba as mi
 
-    mi.set_variant(variant)
+    try:
+        mi.set_variant(variant)
+    except ImportError as exc:  # e.g. a CUDA variant on a machine without an NVIDIA GPU and driver
+        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise ValueError(f"variant {variant!r} cannot start on this machine ({reason}); "
+                         f"use {DEFAULT_VARIANT} (CPU)") from None
     if variant not in _registered:
         from sim.plugins import register_all
 

@@ -90,10 +90,21 @@ def rig_cameras(t: dict[str, Any], where: str, base_dir: str | Path = ".") -> tu
         if name not in RIG_PRESETS:
             raise ValueError(f"{where}.preset must be one of {sorted(RIG_PRESETS)}; got {name!r}")
         base = RIG_PRESETS[name]()
+        # precedence: the preset's per-camera values < the user's rig-level keys < the user's [rig.left/right];
+        # a rig-level sensor table without its own preset adjusts each camera's preset sensor (both keep
+        # their own fixed pattern unless it sets fixed_pattern_seed)
+        user_shared = {k: t.pop(k) for k in list(t) if k in _CAMERA_KEYS}
         for side in ("left", "right"):
+            own = dict(base[side])
+            for k, v in user_shared.items():
+                if k == "sensor" and isinstance(v, dict) and "preset" not in v and isinstance(own.get(k), dict):
+                    own[k] = {**own[k], **v}
+                else:
+                    own[k] = v
             if side in t:
                 check_keys(t[side], _CAMERA_KEYS, f"{where}.{side}")
-                base[side] = {**base[side], **t.pop(side)}
+                own.update(t.pop(side))
+            base[side] = own
         t = {**base, **t}
     for key in ("rotation_left_to_right", "translation_left_to_right"):
         if key not in t:

@@ -37,6 +37,7 @@ from scenes.atomic_write import atomic_path
 from scenes.scene_file import check_keys, read_toml
 from sim.provenance import provenance
 from sim.render_job import write_json
+from validation.case_params import PARAMS, check_case_params
 from validation.executor import Executor
 from validation.metrics import METRIC_UNITS
 from validation.progress import Progress
@@ -62,11 +63,15 @@ class AblationSpec:
         return [dict(zip(keys, combo)) for combo in itertools.product(*[v for _, v in self.factors])]
 
 
-def set_param(params: dict[str, Any], key: str, value: Any) -> dict[str, Any]:
+def set_param(params: dict[str, Any], key: str, value: Any, declared: frozenset[str] = frozenset()) -> dict[str, Any]:
     """A copy of ``params`` with the dotted path ``key`` set to ``value`` (the path must exist, except
-    for keys inside a camera's ``sensor``, which may add overrides to its preset)."""
+    for keys inside a camera's ``sensor``, which may add overrides to its preset, and for top-level
+    parameters the case's runner ``declared`` but the suite leaves at their defaults)."""
     out = copy.deepcopy(params)
     parts = key.split(".")
+    if len(parts) == 1 and key in declared:
+        out[key] = value
+        return out
     node: Any = out
     for i, part in enumerate(parts[:-1]):
         if isinstance(node, list):
@@ -85,6 +90,15 @@ def set_param(params: dict[str, Any], key: str, value: Any) -> dict[str, Any]:
         raise ValueError(f"factor {key!r}: {last!r} does not exist in the case params")
     node[last] = value
     return out
+
+
+def _setting_params(case: Case, setting: dict[str, Any]) -> dict[str, Any]:
+    """The case's params with one setting's factor values in place."""
+    declared = frozenset(PARAMS[case.runner][0])
+    params = case.params
+    for k, v in setting.items():
+        params = set_param(params, k, v, declared)
+    return params
 
 
 def load_ablation(path: str | Path) -> AblationSpec:
@@ -114,10 +128,10 @@ def load_ablation(path: str | Path) -> AblationSpec:
         factors.append((str(f["key"]), tuple(f["values"])))
     spec = AblationSpec(name=str(a["name"]), case=cases[a["case"]], factors=tuple(factors), seeds=tuple(seeds),
                         metric=metric, source=str(path))
-    for setting in spec.settings():  # fail on a bad path before any rendering
-        params = spec.case.params
-        for k, v in setting.items():
-            params = set_param(params, k, v)
+    for setting in spec.settings():  # fail on a bad path or value before any rendering
+        params = _setting_params(spec.case, setting)
+        where = f"ablation setting {', '.join(f'{k} = {v!r}' for k, v in setting.items())}: case {spec.case.name!r}"
+        check_case_params(spec.case.runner, params, where)
     return spec
 
 
@@ -130,10 +144,7 @@ def _job(item: tuple[int, dict[str, Any], int], *, case: Case, workdir: str, thr
 
         use_variant()
         dr.set_thread_count(max(1, int(threads)))
-    params = case.params
-    for k, v in setting.items():
-        params = set_param(params, k, v)
-    params = {**params, "seed": seed}
+    params = {**_setting_params(case, setting), "seed": seed}
     res = run_case(replace(case, params=params), Path(workdir) / f"job_{index:04d}")
     return {"metrics": res.metrics, "timings": res.timings}
 

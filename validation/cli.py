@@ -97,6 +97,8 @@ def _validate(args: argparse.Namespace) -> int:
     from validation.suite import load_suite
     from validation.validate import format_scorecard, run_suite
 
+    if args.out.exists() and not args.out.is_dir():
+        raise ValueError(f"--out must be a folder; {str(args.out)!r} is a file")
     suite = load_suite(args.suite)
     scorecard, _ = run_suite(suite, args.out, progress=not args.no_progress, only=args.case)
     print(format_scorecard(scorecard))
@@ -108,6 +110,8 @@ def _validate(args: argparse.Namespace) -> int:
 def _ablate(args: argparse.Namespace) -> int:
     from validation.ablation import load_ablation, run_ablation
 
+    if args.out.exists() and not args.out.is_dir():
+        raise ValueError(f"--out must be a folder; {str(args.out)!r} is a file")
     spec = load_ablation(args.spec)
     result = run_ablation(spec, args.out, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress)
     print(f"metrics: {args.out / 'metrics.csv'} ({result['rows']} rows)")
@@ -124,6 +128,9 @@ def _dataset(args: argparse.Namespace) -> int:
 
         if args.folder is None:
             raise ValueError("usage: pyrosynth dataset verify DIR")
+        for flag, value in (("--out", args.out), ("--workers", args.workers), ("--scheduler", args.scheduler)):
+            if value is not None:
+                raise ValueError(f"pyrosynth dataset verify takes only DIR; {flag} does not apply")
         problems = verify_dataset(args.folder)
         for line in problems:
             print(line)

@@ -11,8 +11,9 @@ from typing import Any, Callable
 
 from sim.dataset_spec import DatasetSpec, load_dataset_spec
 from sim.dataset_writer import (CAMERAS_DIR, append_index, prepare_dataset_folder, read_index,
-                                render_dataset_session, render_sample, session_folder, write_shared_cameras)
-from validation.executor import Executor
+                                render_dataset_session, render_sample, repair_index, session_folder,
+                                write_shared_cameras)
+from validation.executor import Executor, check_scheduler
 from validation.progress import Progress
 
 __all__ = ["run_dataset"]
@@ -55,7 +56,11 @@ def run_dataset(
     tell = say or (lambda m: print(f"pyrosynth: {m}", file=sys.stderr))
     if not isinstance(spec, DatasetSpec):
         spec = load_dataset_spec(spec)
+    check_scheduler(scheduler)  # an unreachable cluster is refused before the folder is made
     root = prepare_dataset_folder(spec, out, force=force)
+    dropped = repair_index(root)
+    if dropped:
+        tell(f"index.jsonl: dropped {dropped} line(s) a killed run cut short")
     index = read_index(root)
     todo = [s for s in spec.samples if not _complete(index.get(s.index), root)]
     skipped = len(spec.samples) - len(todo)

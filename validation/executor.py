@@ -20,7 +20,29 @@ import uuid
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
-__all__ = ["Executor"]
+__all__ = ["Executor", "connect", "check_scheduler"]
+
+
+def connect(address: str, timeout: str = "30s") -> Any:
+    """A ``dask.distributed.Client`` of the scheduler at ``address``.
+
+    Raises
+    ------
+    ValueError  No scheduler answers there (one line naming the address).
+    """
+    from dask.distributed import Client
+
+    try:
+        return Client(address, timeout=timeout)
+    except (OSError, TimeoutError, ValueError) as exc:
+        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise ValueError(f"--scheduler {address!r}: no Dask scheduler answers there within {timeout} ({reason})") from None
+
+
+def check_scheduler(address: str | None, timeout: str = "30s") -> None:
+    """Fail early (before any folder is written) when ``address`` names no reachable scheduler."""
+    if address is not None:
+        connect(address, timeout).close()
 
 
 class Executor:
@@ -57,7 +79,7 @@ class Executor:
         from dask.distributed import Client, LocalCluster
 
         if self.scheduler is not None:
-            self._client = Client(self.scheduler, timeout="30s")
+            self._client = connect(self.scheduler)
         else:
             self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
                                          dashboard_address=None, silence_logs=logging.ERROR)

@@ -21,11 +21,13 @@ the suite; ``pyrosynth validate --check`` exits 1 when any is broken.
 from __future__ import annotations
 
 import importlib
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from scenes.scene_file import check_keys, read_toml
+from validation.case_params import check_case_params
 from validation.metrics import METRIC_UNITS, check_threshold
 
 __all__ = ["Threshold", "Case", "Suite", "CaseResult", "load_suite", "suite_names", "RUNNERS", "run_case"]
@@ -147,12 +149,17 @@ def load_suite(name_or_path: str | Path) -> Suite:
         ths = []
         for t in c.get("thresholds", []):
             check_keys(t, {"metric", "op", "value", "group"}, f"{where} threshold", {"metric", "op", "value"})
+            v = t["value"]
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ValueError(f"{where} threshold {t['metric']!r}: value must be a finite number; got {v!r}")
             try:
-                ths.append(Threshold(metric=t["metric"], op=t["op"], value=float(t["value"]), group=t.get("group")))
+                ths.append(Threshold(metric=t["metric"], op=t["op"], value=float(v), group=t.get("group")))
             except ValueError as exc:
                 raise ValueError(f"{where}: {exc}") from None
+        params = c.get("params", {})
+        check_case_params(c["runner"], params, where)  # a bad key or value fails here, before any rendering
         cases.append(Case(name=c["name"], runner=c["runner"], description=c.get("description", ""),
-                          params=dict(c.get("params", {})), thresholds=tuple(ths)))
+                          params=dict(params), thresholds=tuple(ths)))
     names = [c.name for c in cases]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:

@@ -73,6 +73,19 @@ def test_rig_preset_extrinsics_and_pose():
     np.testing.assert_allclose((scaled.project(X) + 0.5) * 2, left.project(X) + 0.5, atol=1e-9)
 
 
+def test_rig_level_keys_override_the_preset_and_sides_override_them():
+    """Keys at rig level apply to both cameras of a preset rig (a sensor table without a preset adjusts each
+    camera's preset sensor); [rig.left] / [rig.right] still win."""
+    t = {**RIG, "sensor": {"integration_time": 5e-3}, "intrinsics_px": [520.0, 520.0, 160.0, 128.0],
+         "right": {"intrinsics_px": [510.0, 510.0, 159.0, 127.0]}}
+    left, right = rig_cameras(t, "rig 'stereo'")
+    assert left.sensor.integration_time == right.sensor.integration_time == 5e-3
+    assert (left.sensor.fixed_pattern_seed, right.sensor.fixed_pattern_seed) == (11, 12)  # the preset's, kept
+    assert left.camera_matrix[0, 0] == 520.0 and right.camera_matrix[0, 0] == 510.0
+    left, right = rig_cameras({**RIG, "sensor": {"preset": "ingaas_xeva_like", "fixed_pattern_seed": 99}}, "rig")
+    assert left.sensor.fixed_pattern_seed == right.sensor.fixed_pattern_seed == 99
+
+
 @pytest.mark.parametrize("change, message", [
     ({"left": {"distortion": [-3.0, 0, 0, 0, 0]}}, "not invertible"),
     ({"left": {"intrinsics_px": [-5.0, 500.0, 160.0, 128.0]}}, "fx, fy > 0"),

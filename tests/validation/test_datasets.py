@@ -127,6 +127,14 @@ def test_verify_catches_truncated_and_edited_files(tmp_path):
     spec = tmp_path / "s.toml"
     spec.write_text(smoke_text().replace("values = [800.0, 900.0, 1000.0]", "values = [800.0]"))
     run_dataset(spec, out, workers=0, progress=False, say=lambda m: None)
+    # a line that is no sample record (what a killed run leaves) is reported, and the next run repairs it
+    from sim.dataset_writer import repair_index
+
+    idx = out / "index.jsonl"
+    lines = idx.read_text().splitlines()
+    idx.write_text("\n".join([lines[0], '{"index": 1, "st', *lines[1:]]) + "\n")
+    assert any("index.jsonl line 2: not a sample record" in p for p in verify_dataset(out))
+    assert repair_index(out) == 1 and verify_dataset(out) == [] and len(read_index(out)) == 2
     exr = out / "samples" / "000000" / "nir" / "radiance.exr"
     data = exr.read_bytes()
     exr.write_bytes(data[: len(data) // 2])
@@ -172,6 +180,11 @@ values = [[0.0, -0.300, 0.0225], [0.0, -0.310, 0.0225]]
     (lambda t: t.replace("plate.back_plate.temperature", "plate.back_plate.colour"), "does not exist"),
     (lambda t: t.replace("values = [800.0, 900.0, 1000.0]", "values = []"), "non-empty"),
     (lambda t: t.replace("samples_per_point = 2", "samples_per_point = 2\nspp = -1"), "spp must be an integer >= 1"),
+    (lambda t: t.replace('{ name = "darks", frames = 4 }', '{ name = "darks", frames = 0 }'), "frames must be an integer"),
+    (lambda t: t.replace('{ name = "darks", frames = 4 }', '{ name = "darks", integration_times_s = [-1e-4] }'),
+     "integration_times_s must be a non-empty list of numbers in (0, 10] s"),
+    (lambda t: t.replace('{ name = "blackbody", frames = 2 }', '{ name = "blackbody", setpoints_degC = [-300.0] }'),
+     "setpoints_degC must be a non-empty list of numbers above -273.15"),
 ])
 def test_bad_spec_exits_2_before_rendering(tmp_path, edit, match):
     spec = tmp_path / "s.toml"

@@ -32,6 +32,16 @@ pipelines = [ {{ calibration = "band_response", method = "ratio_band", group = "
 """
 
 
+def ablation_spec(tmp_path: Path, body: str, header: str = "") -> Path:
+    """The mini suite and an ablation spec of its ``soot`` case (``header``: extra [ablation] lines, ``body``: the
+    factors) written into ``tmp_path``; returns the spec's path."""
+    suite = tmp_path / "mini.toml"
+    suite.write_text(SUITE.format(limit=0.2))
+    spec = tmp_path / "abl.toml"
+    spec.write_text(f'[ablation]\nname = "alpha"\nsuite = "{suite}"\ncase = "soot"\n{header}\n{body}\n')
+    return spec
+
+
 def cli(*args: str) -> subprocess.CompletedProcess:
     env = dict(os.environ)
     env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
@@ -59,20 +69,8 @@ def test_check_mode_fails_exactly_when_a_threshold_breaks(tmp_path, limit, statu
 
 
 def test_ablation_writes_tidy_metrics_and_plots(tmp_path):
-    suite = tmp_path / "mini.toml"
-    suite.write_text(SUITE.format(limit=0.2))
-    spec = tmp_path / "abl.toml"
-    spec.write_text(f"""
-[ablation]
-name = "alpha"
-suite = "{suite}"
-case = "soot"
-seeds = [0, 1]
-metric = "bias_pct"
-[[factor]]
-key = "alpha"
-values = [1.0, 1.39]
-""")
+    spec = ablation_spec(tmp_path, '[[factor]]\nkey = "alpha"\nvalues = [1.0, 1.39]',
+                         'seeds = [0, 1]\nmetric = "bias_pct"')
     out = tmp_path / "abl"
     r = cli("ablate", str(spec), "--out", str(out), "--no-progress")
     assert r.returncode == 0, r.stderr
@@ -93,20 +91,69 @@ values = [1.0, 1.39]
     (lambda t: t.replace("values = [1.0, 1.39]", "values = []"), "non-empty list"),
 ])
 def test_bad_ablation_specs_exit_2(tmp_path, edit, message):
-    suite = tmp_path / "mini.toml"
-    suite.write_text(SUITE.format(limit=0.2))
-    spec = tmp_path / "abl.toml"
-    spec.write_text(edit(f"""
-[ablation]
-name = "alpha"
-suite = "{suite}"
-case = "soot"
-[[factor]]
-key = "alpha"
-values = [1.0, 1.39]
-"""))
+    spec = ablation_spec(tmp_path, '[[factor]]\nkey = "alpha"\nvalues = [1.0, 1.39]')
+    spec.write_text(edit(spec.read_text()))
     r = cli("ablate", str(spec), "--out", str(tmp_path / "abl"))
     assert r.returncode == 2 and message in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda t: t.replace("thickness = 0.02", "thickness = 0.02\nthicknes = 0.03"), "unknown key(s) ['thicknes']"),
+    (lambda t: t.replace("alpha = 1.39", "alpha = -1.0"), "params.alpha must be a number in (0, 4] -; got -1.0"),
+    (lambda t: t.replace("thickness = 0.02", "thickness = 0.0"), "params.thickness must be a number in (0, 10] m"),
+    (lambda t: t.replace("gain = 3.2", "gain = -1.0"), "gain"),
+    (lambda t: t.replace("resolution = [12, 9]", "resolution = [0, 9]"), "resolution"),
+    (lambda t: t.replace('method = "ratio_band"', 'method = "ratio_nope"'), "params.pipelines[0].method must be one of"),
+    (lambda t: t.replace("value = 0.2", "value = nan"), "value must be a finite number; got nan"),
+])
+def test_bad_suite_params_exit_2_before_rendering(tmp_path, edit, message):
+    """A suite file's case parameters are checked when it loads: one line naming the key, nothing written."""
+    suite = tmp_path / "mini.toml"
+    suite.write_text(edit(SUITE.format(limit=0.2)))
+    out = tmp_path / "o"
+    r = cli("validate", "--suite", str(suite), "--out", str(out))
+    assert r.returncode == 2 and message in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("factor, message", [
+    ('key = "camera.sensor.read_nois"\nvalues = [20.0]', "read_nois"),
+    ('key = "camera.sensor.read_noise"\nvalues = [-20.0]', "read_noise"),
+    ('key = "thickness"\nvalues = [0.01, -0.01]', "thickness = -0.01"),
+])
+def test_ablation_settings_are_checked_before_running(tmp_path, factor, message):
+    spec = ablation_spec(tmp_path, f"[[factor]]\n{factor}")
+    out = tmp_path / "abl"
+    r = cli("ablate", str(spec), "--out", str(out))
+    assert r.returncode == 2 and message in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert not out.exists()
+
+
+def test_shipped_ablations_load():
+    """Every ablation spec in scenes/ablations/ loads (each setting's case parameters checked); a factor may
+    set a parameter the suite leaves at its default (plates_emissivity_error's emissivity_error)."""
+    from validation.ablation import load_ablation
+
+    specs = sorted((ROOT / "scenes" / "ablations").glob("*.toml"))
+    assert len(specs) >= 3
+    for path in specs:
+        assert load_ablation(path).settings()
+
+
+def test_output_folder_that_is_a_file_exits_2(tmp_path):
+    f = tmp_path / "file"
+    f.write_text("x")
+    for args in (("validate", "--out", str(f)), ("ablate", str(ROOT / "scenes/ablations/soot_dispersion.toml"), "--out", str(f))):
+        r = cli(*args)
+        assert r.returncode == 2 and "is a file" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_unreachable_scheduler_is_refused_in_one_line():
+    from validation.executor import check_scheduler
+
+    check_scheduler(None)
+    with pytest.raises(ValueError, match="no Dask scheduler answers there"):
+        check_scheduler("tcp://127.0.0.1:1", timeout="2s")
 
 
 def test_unknown_suite_and_case_exit_2(tmp_path):

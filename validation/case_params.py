@@ -1,0 +1,249 @@
+"""Checks of a validation case's ``params`` before anything renders.
+
+Every runner of :data:`validation.suite.RUNNERS` declares here the parameters it reads,
+each with its kind, unit and range, so that a suite or ablation file with an unknown key,
+a value out of range, a camera that cannot be built or a method that does not exist fails
+at load time with one line naming the case, the key, the value and the unit (exit status
+2 on the command line) instead of failing as a case at run time.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+__all__ = ["check_case_params", "PARAMS"]
+
+Check = Callable[[Any, str], None]
+
+
+def _fmt(v: Any) -> str:
+    return repr(v)
+
+
+def _is_num(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def number(unit: str, lo: float | None = None, hi: float | None = None, *, lo_open: bool = True,
+           hi_open: bool = False) -> Check:
+    """A finite number in the interval (lo, hi] (ends open or closed as given; None = unbounded)."""
+    def check(v: Any, where: str) -> None:
+        ok = _is_num(v)
+        if ok and lo is not None:
+            ok = v > lo if lo_open else v >= lo
+        if ok and hi is not None:
+            ok = v < hi if hi_open else v <= hi
+        if not ok:
+            a = "(" if lo_open else "["
+            b = ")" if hi_open else "]"
+            span = f"{a}{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}{b}"
+            raise ValueError(f"{where} must be a number in {span} {unit}; got {_fmt(v)}")
+    return check
+
+
+def numbers(unit: str, lo: float | None = None, hi: float | None = None, **kw: bool) -> Check:
+    """A non-empty list of such numbers."""
+    one = number(unit, lo, hi, **kw)
+
+    def check(v: Any, where: str) -> None:
+        if not isinstance(v, list) or not v:
+            raise ValueError(f"{where} must be a non-empty list of numbers [{unit}]; got {_fmt(v)}")
+        for i, x in enumerate(v):
+            one(x, f"{where}[{i}]")
+    return check
+
+
+def integer(lo: int, hi: int | None = None) -> Check:
+    def check(v: Any, where: str) -> None:
+        if isinstance(v, bool) or not isinstance(v, int) or v < lo or (hi is not None and v > hi):
+            span = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
+            raise ValueError(f"{where} must be an integer {span}; got {_fmt(v)}")
+    return check
+
+
+def boolean(v: Any, where: str) -> None:
+    if not isinstance(v, bool):
+        raise ValueError(f"{where} must be true or false; got {_fmt(v)}")
+
+
+def text(v: Any, where: str) -> None:
+    if not isinstance(v, str) or not v:
+        raise ValueError(f"{where} must be a non-empty string; got {_fmt(v)}")
+
+
+def choice(*options: str) -> Check:
+    def check(v: Any, where: str) -> None:
+        if v not in options:
+            raise ValueError(f"{where} must be one of {list(options)}; got {_fmt(v)}")
+    return check
+
+
+def scene_ref(v: Any, where: str) -> None:
+    """``"preset:<name>"`` of a shipped preset, or the path of a scene file."""
+    from validation.cases._common import load_doc
+
+    text(v, where)
+    try:
+        load_doc(v)
+    except (FileNotFoundError, ValueError) as exc:
+        raise ValueError(f"{where}: {exc}") from None
+
+
+def camera(v: Any, where: str) -> None:
+    """A camera table as in a scene file (built here, sensor included, without rendering)."""
+    from sim.cameras import camera_from_dict
+
+    camera_from_dict(v, where)
+
+
+def cameras(v: Any, where: str) -> None:
+    if not isinstance(v, list) or not v:
+        raise ValueError(f"{where} must be a non-empty list of camera tables; got {_fmt(v)}")
+    for i, c in enumerate(v):
+        camera(c, f"{where}[{i}]")
+
+
+def render(v: Any, where: str) -> None:
+    """A ``[render]`` table."""
+    from sim.scene import _render_settings
+
+    if not isinstance(v, dict):
+        raise ValueError(f"{where} must be a table; got {_fmt(v)}")
+    try:
+        _render_settings(v)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{where}: {exc}") from None
+
+
+def points(v: Any, where: str) -> None:
+    if not isinstance(v, list) or not all(isinstance(p, list) and len(p) == 3 and all(_is_num(x) for x in p) for p in v):
+        raise ValueError(f"{where} must be a list of [x, y, z] points [m]; got {_fmt(v)}")
+
+
+def calibration_model(v: Any, where: str) -> None:
+    from recon.registry import CALIBRATION_MODELS
+
+    if v not in CALIBRATION_MODELS:
+        raise ValueError(f"{where} must be one of {list(CALIBRATION_MODELS.names())}; got {_fmt(v)}")
+
+
+def calibration_models(v: Any, where: str) -> None:
+    if not isinstance(v, list) or not v:
+        raise ValueError(f"{where} must be a non-empty list of calibration model names; got {_fmt(v)}")
+    for i, m in enumerate(v):
+        calibration_model(m, f"{where}[{i}]")
+
+
+def _table(v: Any, where: str, fields: dict[str, Check], required: set[str]) -> None:
+    from scenes.scene_file import check_keys
+
+    if not isinstance(v, dict):
+        raise ValueError(f"{where} must be a table; got {_fmt(v)}")
+    check_keys(v, set(fields), where, required)
+    for k, c in fields.items():
+        if k in v:
+            c(v[k], f"{where}.{k}")
+
+
+def pipelines(*, camera_key: bool) -> Check:
+    """A non-empty list of ``{calibration, method, group, options, ...}`` tables checked against recon's registries."""
+    from recon.registry import METHODS
+
+    def method(v: Any, where: str) -> None:
+        if v not in METHODS:
+            raise ValueError(f"{where} must be one of {list(METHODS.names())}; got {_fmt(v)}")
+
+    fields: dict[str, Check] = {"calibration": calibration_model, "method": method, "group": text,
+                                "options": lambda v, w: None, "channels": lambda v, w: None,
+                                "check_spread": boolean}
+    if camera_key:
+        fields["camera"] = text
+
+    def check(v: Any, where: str) -> None:
+        if not isinstance(v, list) or not v:
+            raise ValueError(f"{where} must be a non-empty list of pipeline tables; got {_fmt(v)}")
+        for i, pipe in enumerate(v):
+            w = f"{where}[{i}]"
+            _table(pipe, w, fields, {"calibration", "method", "group"} | ({"camera"} if camera_key else set()))
+            options = pipe.get("options", {})
+            if not isinstance(options, dict):
+                raise ValueError(f"{w}.options must be a table; got {_fmt(options)}")
+            try:
+                METHODS.check_options(pipe["method"], options)
+            except ValueError as exc:
+                raise ValueError(f"{w}.options: {exc}") from None
+    return check
+
+
+def readouts(v: Any, where: str) -> None:
+    if not isinstance(v, list) or not v:
+        raise ValueError(f"{where} must be a non-empty list of readout tables; got {_fmt(v)}")
+    for i, r in enumerate(v):
+        _table(r, f"{where}[{i}]", {"label": lambda x, w: None, "bayer": choice("none", "RGGB"),
+                                   "informational": boolean}, set())
+
+
+_COMMON: dict[str, Check] = {"seed": integer(0)}
+_LEVEL = number("of the ADC range", 0.0, 1.0, hi_open=True)
+_FRAMES = integer(1)
+#: What validation.cases.flames._calibrate_on_cavity reads (the cavity set-point series a lab records).
+_CAVITY: dict[str, Check] = {"calibration_scene": scene_ref, "setpoints_degC": numbers("degC", -273.15),
+                             "calibration_frames": _FRAMES}
+
+#: Runner name → (parameters it reads → check, required parameters).
+PARAMS: dict[str, tuple[dict[str, Check], set[str]]] = {
+    "blackbody_setpoints": ({
+        "scene": scene_ref, "cameras": cameras, "render": render,
+        "setpoints_degC": numbers("degC", -273.15), "test_degC": numbers("degC", -273.15),
+        "noise": boolean, "frames": _FRAMES, "level": _LEVEL, "target": text,
+        "noise_free_adc_bits": integer(1, 32), "pipelines": pipelines(camera_key=True),
+    }, {"cameras", "setpoints_degC", "pipelines"}),
+    "calibration_models": ({
+        "camera": camera, "distance": number("m", 0.0), "size": number("m", 0.0), "spp": integer(1),
+        "setpoints_K": numbers("K", 0.0), "frames": _FRAMES, "level": _LEVEL,
+        "levels": numbers("of the ADC range", 0.0, 1.0, hi_open=True), "models": calibration_models,
+        "expect_best": calibration_model,
+    }, {"camera", "setpoints_K"}),
+    "plates_angle": ({
+        "scene": scene_ref, "camera": camera, "camera_name": text, "render": render,
+        "calibration_K": numbers("K", 0.0), "calibration_model": calibration_model, "calibration_spp": integer(1),
+        "frames": _FRAMES, "level": _LEVEL, "emissivity_error": number("(relative)", -1.0, 1.0, hi_open=True),
+        "corrected_max_angle_deg": number("deg", 0.0, 90.0, lo_open=False, hi_open=True),
+    }, {"calibration_K"}),
+    "grey_plates_ratio": ({
+        "camera": camera, "render": render, "temperature": number("K", 0.0),
+        "emissivities": numbers("-", 0.0, 1.0), "max_spread_pct": number("%", 0.0), "frames": _FRAMES,
+        "pipelines": pipelines(camera_key=False), **_CAVITY,
+    }, {"camera", "temperature", "emissivities", "pipelines"}),
+    "soot_ratio_bias": ({
+        "camera": camera, "render": render, "temperature": number("K", 0.0), "alpha": number("-", 0.0, 4.0),
+        "soot_volume_fraction": number("-", 0.0, 1e-3), "thickness": number("m", 0.0, 10.0),
+        "pipelines": pipelines(camera_key=False), **_CAVITY,
+    }, {"camera", "temperature", "alpha", "soot_volume_fraction", "thickness", "pipelines"}),
+    "candle_ratio": ({
+        "scene": scene_ref, "camera": camera, "render": render, **_CAVITY, "frames": _FRAMES,
+        "level": _LEVEL, "min_emission_fraction": number("-", 0.0, 1.0, lo_open=False, hi_open=True),
+        "probes": points, "readouts": readouts, "pipelines": pipelines(camera_key=False),
+    }, {"camera", "pipelines"}),
+}
+
+
+def check_case_params(runner: str, params: dict[str, Any], where: str) -> None:
+    """ValueError (one line naming ``where``, the key, value and unit) unless ``params`` suit ``runner``."""
+    from scenes.scene_file import check_keys
+
+    fields, required = PARAMS[runner]
+    fields = {**_COMMON, **fields}
+    if not isinstance(params, dict):
+        raise ValueError(f"{where}.params must be a table; got {_fmt(params)}")
+    check_keys(params, set(fields), f"{where}.params", required)
+    for key, check in fields.items():
+        if key in params:
+            check(params[key], f"{where}.params.{key}")
+    if runner == "calibration_models":
+        models = params.get("models", ["polynomial", "power", "ew2", "ew3"])
+        best = params.get("expect_best", "ew3")
+        if best not in models:
+            raise ValueError(f"{where}.params.expect_best must be one of the compared models {models}; got {best!r}")
