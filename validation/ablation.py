@@ -8,6 +8,7 @@
     case = "calibration_models"    # the case to repeat
     seeds = [0, 1, 2]              # independent noise realisations per setting
     metric = "mae_K"               # metric plotted against each factor (all are in metrics.csv)
+    groups = ["table1 ew3"]        # optional: the metric groups plotted (default: all of them)
 
     [[factor]]                     # a factor: a dotted path into the case's params and its values
     key = "camera.sensor.read_noise"
@@ -27,6 +28,7 @@ from __future__ import annotations
 import copy
 import csv
 import itertools
+import warnings
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -55,6 +57,7 @@ class AblationSpec:
     factors: tuple[tuple[str, tuple], ...]
     seeds: tuple[int, ...]
     metric: str
+    groups: tuple[str, ...] = ()
     source: str = ""
 
     def settings(self) -> list[dict[str, Any]]:
@@ -107,7 +110,7 @@ def load_ablation(path: str | Path) -> AblationSpec:
     doc = read_toml(path, "ablation spec")
     check_keys(doc, {"ablation", "factor"}, "ablation spec", {"ablation", "factor"})
     a = doc["ablation"]
-    check_keys(a, {"name", "suite", "case", "seeds", "metric", "description"}, "ablation", {"name", "case"})
+    check_keys(a, {"name", "suite", "case", "seeds", "metric", "groups", "description"}, "ablation", {"name", "case"})
     suite = load_suite(a.get("suite", "default") if "/" not in str(a.get("suite", "")) else path.parent / a["suite"])
     cases = {c.name: c for c in suite.cases}
     if a["case"] not in cases:
@@ -119,6 +122,9 @@ def load_ablation(path: str | Path) -> AblationSpec:
     metric = a.get("metric", "mae_K")
     if metric not in METRIC_UNITS:
         raise ValueError(f"ablation.metric must be one of {sorted(METRIC_UNITS)}; got {metric!r}")
+    groups = a.get("groups", [])
+    if not isinstance(groups, list) or not all(isinstance(g, str) and g for g in groups):
+        raise ValueError(f"ablation.groups must be a list of metric group names; got {groups!r}")
     factors = []
     raw = doc["factor"] if isinstance(doc["factor"], list) else [doc["factor"]]
     for i, f in enumerate(raw):
@@ -127,7 +133,7 @@ def load_ablation(path: str | Path) -> AblationSpec:
             raise ValueError(f"factor[{i}] ({f['key']!r}): values must be a non-empty list; got {f['values']!r}")
         factors.append((str(f["key"]), tuple(f["values"])))
     spec = AblationSpec(name=str(a["name"]), case=cases[a["case"]], factors=tuple(factors), seeds=tuple(seeds),
-                        metric=metric, source=str(path))
+                        metric=metric, groups=tuple(groups), source=str(path))
     for setting in spec.settings():  # fail on a bad path or value before any rendering
         params = _setting_params(spec.case, setting)
         where = f"ablation setting {', '.join(f'{k} = {v!r}' for k, v in setting.items())}: case {spec.case.name!r}"
@@ -200,6 +206,11 @@ def _plots(spec: AblationSpec, rows: list[dict[str, Any]], out: Path) -> list[st
         numeric = all(isinstance(x, (int, float)) for x in xs)
         fig, ax = plt.subplots(figsize=(6.4, 4.0))
         groups = sorted({r["group"] for r in rows if r["metric"] == spec.metric})
+        if spec.groups:
+            missing = [g for g in spec.groups if g not in groups]
+            if missing:
+                warnings.warn(f"ablation.groups: no results for {missing}; groups of {spec.case.name!r}: {groups}")
+            groups = [g for g in spec.groups if g in groups]
         for g in groups:
             mean, lo, hi = [], [], []
             for x in xs:

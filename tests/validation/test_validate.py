@@ -89,6 +89,7 @@ def test_ablation_writes_tidy_metrics_and_plots(tmp_path):
     (lambda t: t.replace('key = "alpha"', 'key = "nosuch"'), "does not exist in the case params"),
     (lambda t: t.replace('case = "soot"', 'case = "other"'), "has no case 'other'"),
     (lambda t: t.replace("values = [1.0, 1.39]", "values = []"), "non-empty list"),
+    (lambda t: t.replace('case = "soot"', 'case = "soot"\ngroups = "grey assumption"'), "ablation.groups must be a list"),
 ])
 def test_bad_ablation_specs_exit_2(tmp_path, edit, message):
     spec = ablation_spec(tmp_path, '[[factor]]\nkey = "alpha"\nvalues = [1.0, 1.39]')
@@ -138,6 +139,8 @@ def test_shipped_ablations_load():
     assert len(specs) >= 3
     for path in specs:
         assert load_ablation(path).settings()
+    assert load_ablation(ROOT / "scenes/ablations/plates_emissivity_error.toml").groups == (
+        "silver true temperature 0–60°", "blackbody true temperature 0–60°")
 
 
 def test_output_folder_that_is_a_file_exits_2(tmp_path):
