@@ -19,7 +19,7 @@ are constants.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -123,6 +123,13 @@ class Registry:
 
     def __contains__(self, name: object) -> bool:
         return name in self.entries
+
+    def __iter__(self) -> Iterator[str]:
+        """Registered names, in registration order."""
+        return iter(self.entries)
+
+    def __len__(self) -> int:
+        return len(self.entries)
 
     def __getitem__(self, name: str) -> Any:
         if not isinstance(name, str):

@@ -79,7 +79,8 @@ def _channel_dictionary(spec: DatasetSpec) -> dict[str, Any]:
     for cam in scene.cameras if scene else ():
         cams[cam.name] = {
             "model": getattr(cam, "model", "pinhole"),
-            "radiance.exr": {b: "band radiance [W m^-2 sr^-1], float32" for b in cam.bands.names},
+            "radiance.exr": {b: f"{getattr(cam, 'pixel_quantity', 'band radiance')} [W m^-2 sr^-1], float32"
+                             for b in cam.bands.names},
         }
     return cams
 

@@ -186,7 +186,7 @@ def surface_ground_truth(mitsuba_scene: Any, sensor_index: int, resolution: tupl
         units[f"emissivity_{name}"] = "-"
         units[f"radiance_temperature_{name}"] = "K"
     channels["object_id"] = object_id.reshape(rows, cols)
-    units["object_id"] = "- (uint32; 0 = no surface)"
+    units["object_id"] = "- (uint32; 1 + plate index; 0 = no plate: nothing, or a calibration target)"
     header = {
         "quantity": "per-pixel surface ground truth from pixel-centre rays",
         "units": units,

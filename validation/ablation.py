@@ -28,6 +28,7 @@ from __future__ import annotations
 import copy
 import csv
 import itertools
+import shutil
 import warnings
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -151,7 +152,9 @@ def _job(item: tuple[int, dict[str, Any], int], *, case: Case, workdir: str, thr
         use_variant()
         dr.set_thread_count(max(1, int(threads)))
     params = {**_setting_params(case, setting), "seed": seed}
-    res = run_case(replace(case, params=params), Path(workdir) / f"job_{index:04d}")
+    scratch = Path(workdir) / f"job_{index:04d}"
+    res = run_case(replace(case, params=params), scratch)
+    shutil.rmtree(scratch, ignore_errors=True)  # a job that ran leaves no scratch; a failed one's stays for inspection
     return {"metrics": res.metrics, "timings": res.timings}
 
 
@@ -182,6 +185,9 @@ def run_ablation(spec: AblationSpec, out: str | Path, *, workers: int | None = 0
         w.writeheader()
         for r in sorted(rows, key=lambda r: tuple(str(r[k]) for k in fields[:-2])):
             w.writerow(r)
+    work = out / "work"
+    if work.is_dir() and not any(work.iterdir()):
+        work.rmdir()
     plots = _plots(spec, rows, out)
     write_json(out / "ablation.json", {"name": spec.name, "source": spec.source, "case": spec.case.name,
                                         "factors": [{"key": k, "values": [_cell(v) for v in vals]} for k, vals in spec.factors],

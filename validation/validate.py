@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import sys
+import shutil
 import time
 import traceback
 from pathlib import Path
@@ -65,6 +66,7 @@ def run_suite(
                                "params": case.params}
         try:
             res = run_case(case, work / case.name)
+            shutil.rmtree(work / case.name, ignore_errors=True)  # scratch of a case that ran; a crashed one's stays
             results[case.name] = res
             checks = res.check(case.thresholds)
             rec.update(metrics=res.metrics, checks=checks,
@@ -81,6 +83,8 @@ def run_suite(
         if bar:
             bar.advance(failed=not rec["passed"])
     t_cases = time.perf_counter() - t0
+    if not any(work.iterdir()):
+        work.rmdir()
     n_pass = sum(r["passed"] for r in records)
     scorecard: dict[str, Any] = {
         "suite": suite.name,

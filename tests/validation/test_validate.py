@@ -58,6 +58,7 @@ def test_check_mode_fails_exactly_when_a_threshold_breaks(tmp_path, limit, statu
     assert r.returncode == status, r.stdout + r.stderr
     card = json.loads((out / "scorecard.json").read_text())
     assert card["passed"] is (status == 0)
+    assert not (out / "work").exists()  # the cases' scratch goes once they ran
     check = card["cases"][0]["checks"][0]
     assert check["group"] == "grey assumption" and (check["passed"] is (status == 0))
     html = (out / "report.html").read_text()
@@ -83,6 +84,7 @@ def test_ablation_writes_tidy_metrics_and_plots(tmp_path):
     assert (out / "alpha_bias_pct.png").stat().st_size > 1000
     record = json.loads((out / "ablation.json").read_text())
     assert record["n_jobs"] == 4 and record["failures"] == []
+    assert not (out / "work").exists()  # finished jobs leave no scratch
 
 
 @pytest.mark.parametrize("edit, message", [
