@@ -148,6 +148,10 @@ def run_plates_angle(case: Case, workdir: Path) -> CaseResult:
                        dark=dark_signals)
         with timer("recon"):
             radiance_t = run_method("radiance_temperature", MethodInputs(frame=fr, camera=nominal, calibration=models))
+        map_here = maps is None and angle >= 40  # the report's maps: every plate, each with its own ε(θ)
+        if map_here:
+            est_map = np.full(gt["temperature"].shape, np.nan)
+            scored = np.zeros(gt["temperature"].shape, bool)
         for k, plate in enumerate(scene.world.plates):
             mask = _erode(gt["object_id"] == k + 1)
             table = emissivity_table(plate.material, lam, error=eps_error, name=plate.name)
@@ -168,10 +172,11 @@ def run_plates_angle(case: Case, workdir: Path) -> CaseResult:
                     metrics[f"{group} {angle:.0f}°"] = temperature_metrics(vals, truth)
                     if kind == "true temperature" and angle <= max_corr:
                         est_all.setdefault(f"{plate.name} true temperature 0–{max_corr:.0f}°", []).append(vals)
-            if maps is None and angle >= 40 and plate.name == scene.world.plates[-1].name:
-                maps = {"truth": np.where(gt["object_id"] > 0, gt["temperature"], np.nan),
-                        "estimate": np.where(gt["object_id"] > 0, _uncrop(corrected.temperature, roi, mask.shape), np.nan),
-                        "angle": angle}
+            if map_here:
+                est_map[mask] = _uncrop(corrected.temperature, roi, mask.shape)[mask]
+                scored |= mask
+        if map_here:
+            maps = {"truth": np.where(scored, gt["temperature"], np.nan), "estimate": est_map, "angle": angle}
     with timer("scoring"):
         for group, vals in est_all.items():
             v = np.concatenate(vals)
@@ -188,8 +193,9 @@ def run_plates_angle(case: Case, workdir: Path) -> CaseResult:
                        {"label": "angular emissivity ε(θ) (corrected)", "y": curves[f"{plate.name} true temperature"]},
                        {"label": "truth", "y": truth_line, "style": "k--"}]}
     if maps is not None:
-        result.figures["maps"] = {"kind": "maps", "title": f"corrected temperature at {maps['angle']:.0f}°",
-                                  "truth": maps["truth"], "estimate": maps["estimate"], "unit": "K"}
+        result.figures["maps"] = {"kind": "maps", "unit": "K", "truth": maps["truth"], "estimate": maps["estimate"],
+                                  "title": f"ε(θ)-corrected true temperature of every plate at {maps['angle']:.0f}° "
+                                           f"(plate interiors)"}
     result.tables["mean temperature per angle [K]"] = [
         {"angle [deg]": a, **{g: curves[g][i] for g in curves}} for i, a in enumerate(angles)]
     # the paper's observations: the metal's apparent temperature rises with angle (Fig. 7), so a constant
