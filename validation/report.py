@@ -7,6 +7,9 @@ Runners describe figures as data (:class:`CaseResult.figures`), never as pixels:
 * ``{"kind": "curves", "title", "x", "xlabel", "ylabel", "series": [{"label", "y", "yerr"?, "style"?}]}``;
 * ``{"kind": "image", "title", "image"}`` — a preview (grey or RGB array in [0, 1]).
 
+Maps and images take an optional ``"rot90"``: quarter turns counter-clockwise for display
+(e.g. so that world up is up on a rolled camera); the data are not changed.
+
 Plots are drawn with matplotlib (Agg) and embedded as base64 PNG, so the report is one
 file a person can open anywhere.
 """
@@ -43,13 +46,17 @@ def figure_png(spec: dict[str, Any]) -> str:
     import matplotlib.pyplot as plt
 
     kind = spec["kind"]
+    turn = int(spec.get("rot90", 0))
     if kind == "maps":
-        truth = np.asarray(spec["truth"], float)
-        est = np.asarray(spec["estimate"], float)
+        truth = np.rot90(np.asarray(spec["truth"], float), turn)
+        est = np.rot90(np.asarray(spec["estimate"], float), turn)
         err = est - truth
         fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
         finite = np.isfinite(truth) & np.isfinite(est)
-        lo, hi = (np.nanpercentile(truth[finite], [1, 99]) if finite.any() else (0, 1))
+        both = np.concatenate([truth[finite], est[finite]])
+        lo, hi = (np.percentile(both, [1, 99]) if both.size else (0.0, 1.0))
+        if hi - lo <= 1e-9 * max(abs(hi), 1.0):  # a uniform field: a ±1 % scale around it
+            lo, hi = lo - 0.01 * abs(lo) - 1e-9, hi + 0.01 * abs(hi) + 1e-9
         for ax, data, title in ((axes[0], truth, "ground truth"), (axes[1], est, "recovered")):
             im = ax.imshow(data, cmap="inferno", vmin=lo, vmax=hi)
             ax.set_title(f"{title} [{spec.get('unit', 'K')}]")
@@ -60,7 +67,7 @@ def figure_png(spec: dict[str, Any]) -> str:
         axes[2].set_title(f"error (recovered − truth) [{spec.get('unit', 'K')}]")
         axes[2].axis("off")
         fig.colorbar(im, ax=axes[2], fraction=0.046)
-        fig.suptitle(spec.get("title", ""))
+        fig.suptitle(spec.get("title", ""), y=1.04)
         return _png(fig)
     if kind == "curves":
         fig, ax = plt.subplots(figsize=(6.4, 4.0))
@@ -80,7 +87,7 @@ def figure_png(spec: dict[str, Any]) -> str:
         return _png(fig)
     if kind == "image":
         fig, ax = plt.subplots(figsize=(6, 4.5))
-        img = np.clip(np.asarray(spec["image"], float), 0, 1)
+        img = np.rot90(np.clip(np.asarray(spec["image"], float), 0, 1), turn)
         ax.imshow(img, cmap="gray" if img.ndim == 2 else None)
         ax.axis("off")
         ax.set_title(spec.get("title", ""))

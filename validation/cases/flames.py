@@ -109,6 +109,24 @@ def _closest_pixels(mscene: Any, sensor_index: int, resolution: tuple[int, int],
     return out
 
 
+def _upright_turns(mscene: Any, cam: Any, scene: Any) -> int:
+    """Quarter turns (counter-clockwise) that show the flame upright: the image direction of world +z through the
+    flame's axis, from the pixels whose rays pass closest to two points on it."""
+    from scenes.fields import GridField
+
+    field = next((v for v in scene.world.volumes if isinstance(v, GridField)), None)
+    if field is None:
+        return 0
+    lo, hi = np.asarray(field.bounds_min, float), np.asarray(field.bounds_max, float)
+    c = (lo + hi) / 2
+    pts = np.array([[c[0], c[1], lo[2] + 0.3 * (hi[2] - lo[2])], [c[0], c[1], lo[2] + 0.7 * (hi[2] - lo[2])]])
+    (r0, c0), (r1, c1) = _closest_pixels(mscene, 0, cam.resolution, pts)
+    du, dv = c1 - c0, r1 - r0  # columns to the right, rows down
+    if abs(du) > abs(dv):
+        return 1 if du > 0 else -1  # right → up: one turn counter-clockwise; left → up: one clockwise
+    return 2 if dv > 0 else 0
+
+
 def run_candle_ratio(case: Case, workdir: Path) -> CaseResult:
     """See the module docstring.  Params: ``scene``, ``camera`` (RGB table with a sensor), ``setpoints_degC``,
     ``pipelines`` (``{calibration, method, options?, group}``), ``readouts`` (``{label, bayer,
@@ -166,11 +184,12 @@ def run_candle_ratio(case: Case, workdir: Path) -> CaseResult:
                                             "group": group, "value": m["p50_rel_pct"], "passed": None,
                                             "informational": True})
     first = next(iter(estimates))
+    turn = _upright_turns(mscene, cam, scene)
     result.figures["maps"] = {"kind": "maps", "title": f"candle: ratio temperature ({first}) vs emission-weighted truth",
-                              "truth": np.where(scored, truth, np.nan),
+                              "truth": np.where(scored, truth, np.nan), "rot90": turn,
                               "estimate": np.where(scored, estimates[first], np.nan), "unit": "K"}
     preview = image[..., :3] / max(float(np.percentile(image[..., 0], 99.5)), 1e-30)
-    result.figures["preview"] = {"kind": "image", "title": "candle, band radiance R/G/B (normalised)",
+    result.figures["preview"] = {"kind": "image", "title": "candle, band radiance R/G/B (normalised)", "rot90": turn,
                                  "image": np.clip(preview, 0, 1) ** (1 / 2.2)}
     probes = np.array(p.get("probes", []), float).reshape(-1, 3)
     if probes.size:
