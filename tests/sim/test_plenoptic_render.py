@@ -318,3 +318,28 @@ def test_render_scene_writes_plenoptic_ground_truth(tmp_path):
     assert write_camera_geometry(cam, shared) == ["microlenses.npz", "principal_rays.exr"]
     for f in ("microlenses.npz", "principal_rays.exr"):
         assert (shared / f).read_bytes() == (folder / f).read_bytes(), f
+
+
+def test_three_lens_types_image_a_point_where_project_says(mi):
+    """The raytrix_r8_like MLA (three focal lengths 0.42/0.56/0.35 mm, pentagonal stop): spots of a point source at
+    three depths sit where project() puts them for every lens type — no type is offset (mean over ~30 spots each
+    within 0.1 px; observed <= 0.05 px at 256 spp) — and the sharp spots of the 0.35 mm type, in focus at these
+    depths, each within 0.1 px (observed 0.08 px).  The blurred spots of the other types scatter more (0.2-0.5 px:
+    their blur discs, up to 11 px, reach the micro-image edge and the neighbours' spots)."""
+    from sim.plenoptic import preset_parameters
+
+    o = PlenopticOptics(**{**preset_parameters("raytrix_r8_like"), "resolution": (384, 320)})
+    table = microlens_table(o)
+    offsets: dict[int, list] = {0: [], 1: [], 2: []}
+    for P in ([0.2e-3, 0.1e-3, 0.26], [-0.3e-3, 0.2e-3, 0.24], [0.1e-3, -0.25e-3, 0.22]):
+        P = np.array(P)
+        img = render_point_source(mi, o, P, spp=256)
+        proj = project_camera(o, table, P[None])
+        for k, pos in zip(proj.lens_id[proj.unclipped], proj.position_px[proj.unclipped]):
+            offsets[int(table.lens_type[k])].append(centroid(img, *pos, r=14.0) - pos)
+    for t, v in offsets.items():
+        v = np.array(v)
+        assert len(v) >= 20, t
+        assert np.hypot(*v.mean(axis=0)) < 0.1, (t, v.mean(axis=0))
+    sharp = np.array(offsets[int(np.argmin(o.f_MLA))])
+    assert np.hypot(*sharp.T).max() < 0.1
