@@ -214,6 +214,27 @@ def white_image(mi, o, spp, seed=3):
     return sensor.render_white(spp, seed)
 
 
+def white_centroids(w, o, table):
+    """Calibration paper eqs. (1)–(2) on a white image: binarise at 0.8 of the plateau, intensity-weighted centroid
+    (u, v) [px] of each micro-image not cut by the sensor edge (nor a noise speck), and the row of the microlens
+    table whose written micro-image centre is nearest."""
+    level = np.median(w[w > 0.5 * w.max()])
+    lab, _ = ndimage.label(w > 0.8 * level)
+    rows, cols = w.shape
+    area = math.pi * (o.p * (1 + o.l_m / o.L) / o.pixel_pitch / 2) ** 2
+    cents = []
+    for idx, sl in enumerate(ndimage.find_objects(lab)):
+        inside = lab[sl] == idx + 1
+        if sl[0].start < 2 or sl[1].start < 2 or sl[0].stop > rows - 2 or sl[1].stop > cols - 2 or inside.sum() < 0.2 * area:
+            continue
+        vv, uu = np.mgrid[sl]
+        I = w[sl] * inside
+        cents.append([(uu * I).sum() / I.sum(), (vv * I).sum() / I.sum()])
+    cents = np.array(cents)
+    nearest = np.array([np.hypot(*(table.micro_image_centre_px - c).T).argmin() for c in cents], int)
+    return cents, nearest
+
+
 def test_white_image_centroids_are_the_written_micro_image_centres(mi):
     """Calibration paper eqs. (1)–(2): binarise the white image, take intensity-weighted centroids of the
     micro-images; they match ``micro_image_centre_px`` within 0.2 px (not the lens centres, off axis)."""
@@ -221,22 +242,9 @@ def test_white_image_centroids_are_the_written_micro_image_centres(mi):
     o = PlenopticOptics(**dict(HEX_PENTAGON, resolution=(448, 320), mla_rotation_deg=4.0))
     table = microlens_table(o)
     w = white_image(mi, o, spp=512)
-    level = np.median(w[w > 0.5 * w.max()])
-    lab, n = ndimage.label(w > 0.8 * level)
-    rows, cols = w.shape
-    area = math.pi * (o.p * (1 + o.l_m / o.L) / o.pixel_pitch / 2) ** 2
-    err_image, err_lens = [], []
-    for idx, sl in enumerate(ndimage.find_objects(lab)):
-        inside = lab[sl] == idx + 1
-        if sl[0].start < 2 or sl[1].start < 2 or sl[0].stop > rows - 2 or sl[1].stop > cols - 2 or inside.sum() < 0.2 * area:
-            continue  # cut by the sensor edge, or a noise speck
-        vv, uu = np.mgrid[sl]
-        I = w[sl] * inside
-        c = np.array([(uu * I).sum(), (vv * I).sum()]) / I.sum()  # eqs. (1)–(2)
-        err_image.append(np.hypot(*(table.micro_image_centre_px - c).T).min())
-        k = np.hypot(*(table.micro_image_centre_px - c).T).argmin()
-        err_lens.append(np.hypot(*(table.centre_px[k] - c)))
-    err_image, err_lens = np.array(err_image), np.array(err_lens)
+    cents, k = white_centroids(w, o, table)
+    err_image = np.hypot(*(cents - table.micro_image_centre_px[k]).T)
+    err_lens = np.hypot(*(cents - table.centre_px[k]).T)
     assert len(err_image) > 30
     assert err_image.max() < 0.2  # the issue's bound; observed max ~0.15 px (MC noise, cos⁴ asymmetry)
     assert err_lens.max() > 1.0  # the lens centres sit (1 + l_m/L) closer to the axis: > 1 px at the edge here
@@ -343,3 +351,26 @@ def test_three_lens_types_image_a_point_where_project_says(mi):
         assert np.hypot(*v.mean(axis=0)) < 0.1, (t, v.mean(axis=0))
     sharp = np.array(offsets[int(np.argmin(o.f_MLA))])
     assert np.hypot(*sharp.T).max() < 0.1
+
+
+@pytest.mark.parametrize("sides", [5, 0])
+def test_r8_white_centroids_sit_on_the_written_centres_when_micro_images_do_not_overlap(mi, sides):
+    """The three-type R8 MLA with its stop closed to 85 % (gaps between micro-images): eqs. (1)–(2) centroids sit on
+    ``micro_image_centre_px`` within the issue's 0.2 px (observed max 0.19–0.20 px, median 0.06–0.08 px at 256 spp),
+    with no offset per lens type (observed <= 0.03 px), pentagonal or round stop.  At the matched aperture the
+    blurred micro-image edges overlap their neighbours', and the pentagon's vertex-versus-edge asymmetry along v
+    turns that overlap into a per-type offset of up to 0.12 px (test_presets: the white_plate preset)."""
+    from sim.plenoptic import preset_parameters
+
+    base = PlenopticOptics(**{**preset_parameters("raytrix_r8_like"), "resolution": (384, 288)})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FNumberMismatchWarning)
+        o = PlenopticOptics(**{**preset_parameters("raytrix_r8_like"), "resolution": (384, 288),
+                               "main_aperture_sides": sides, "D": 0.85 * base.D})
+    table = microlens_table(o)
+    cents, k = white_centroids(white_image(mi, o, spp=256), o, table)
+    offsets, types = cents - table.micro_image_centre_px[k], table.lens_type[k]
+    assert len(offsets) > 40 and set(types) == {0, 1, 2}
+    assert np.hypot(*offsets.T).max() < 0.2
+    for t in range(3):
+        assert np.hypot(*offsets[types == t].mean(axis=0)) < 0.06

@@ -218,9 +218,12 @@ def test_white_plate_gives_a_white_image(tmp_path):
     err = np.array([np.hypot(*(table["micro_image_centre_px"] - c).T).min() for c in cents])
     assert len(err) >= 40
     # the issue's 0.2 px holds for the typical micro-image (median observed 0.13 px at 64 spp, 0.09 px at 4096 spp);
-    # the worst of the ~53 is ~0.3 px at 64 spp and still 0.15-0.25 px at 4096 spp: the micro-image edges are blurred
-    # by d/2 |l_m/f - 1| (up to 11 px for the F = 0.56 mm type) and overlap those of neighbours of the other two types,
-    # which surround a lens 3-fold, not 6-fold, symmetrically; binarising that on the pixel grid biases eqs. (1)–(2)
+    # the worst of the ~53 is ~0.3 px at 64 spp and still 0.15-0.25 px at 4096 spp: at the matched aperture the
+    # micro-image edges, blurred by d/2 |l_m/f - 1| (up to 11 px for the f = 0.56 mm type), overlap the neighbours',
+    # and the pentagonal stop's vertex-versus-edge asymmetry along v makes that overlap a per-type offset (type 0:
+    # +0.12 px in v).  With the stop closed to 85 % (no overlap) the offsets vanish and every centroid is within
+    # 0.2 px (test_plenoptic_render: test_r8_white_centroids_sit_on_the_written_centres_...), so the bias is the
+    # estimator's on overlapping micro-images, not the written centres'; point spots show no per-type offset either
     assert np.median(err) < 0.2
     assert err.max() < 0.5
 
