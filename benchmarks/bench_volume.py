@@ -11,7 +11,7 @@ mean's deviation from the quadrature image are printed);
 three responses (4 sampled wavelengths per ray).  Same resolution, same spp, one run.
 Each renderer is run once to compile its kernels, then timed on a second run.
 
-Usage: python benchmarks/bench_volume.py [--res 512] [--grid 128] [--spp 16]
+Usage: python benchmarks/bench_volume.py [--res 512] [--grid 128] [--spp 16] [--step-study]
 """
 
 from __future__ import annotations
@@ -28,6 +28,8 @@ def main() -> None:
     ap.add_argument("--grid", type=int, default=128)
     ap.add_argument("--spp", type=int, default=16)
     ap.add_argument("--nodes", type=int, default=8)
+    ap.add_argument("--step-study", action="store_true",
+                    help="also time the quadrature at step_voxels 0.25, 1 and 2 against a 0.125-voxel reference")
     args = ap.parse_args()
 
     from sim.mitsuba_setup import use_variant
@@ -57,22 +59,26 @@ def main() -> None:
     # ---- ours, both estimators
     quad = SpectralQuadrature(bands=bands, nodes_per_band=args.nodes)
     timings, images = {}, {}
-    for estimator in ("quadrature", "tracking"):
+
+    def ours(estimator: str, step_voxels: float) -> tuple[float, np.ndarray]:
         grid = {
-        "type": "emissive_grid",
-        "temperature": mi.TensorXf(f.temperature.astype(np.float32)[..., None]),
-        "absorption": mi.TensorXf(f.absorption.astype(np.float32)[..., None]),
-        "absorption_model": "soot",
-        "step_voxels": 0.5,
-        "estimator": estimator,
-        "to_world": mi.ScalarTransform4f(M.tolist()),
+            "type": "emissive_grid",
+            "temperature": mi.TensorXf(f.temperature.astype(np.float32)[..., None]),
+            "absorption": mi.TensorXf(f.absorption.astype(np.float32)[..., None]),
+            "absorption_model": "soot",
+            "step_voxels": step_voxels,
+            "estimator": estimator,
+            "to_world": mi.ScalarTransform4f(M.tolist()),
         }
-        ours = mi.load_dict({"type": "scene", "integrator": {"type": "thermal_transfer", "max_depth": 1, "flame": grid},
-                             "sensor": sensor})
-        render_bands(ours, quad, spp=1, seed=0)  # compile
+        scene = mi.load_dict({"type": "scene", "integrator": {"type": "thermal_transfer", "max_depth": 1, "flame": grid},
+                              "sensor": sensor})
+        render_bands(scene, quad, spp=1, seed=0)  # compile
         t0 = time.perf_counter()
-        images[estimator] = render_bands(ours, quad, spp=args.spp, seed=1)
-        timings[estimator] = time.perf_counter() - t0
+        image = render_bands(scene, quad, spp=args.spp, seed=1)
+        return time.perf_counter() - t0, image
+
+    for estimator in ("quadrature", "tracking"):
+        timings[estimator], images[estimator] = ours(estimator, 0.5)
 
     # ---- volpath, absorbing-only heterogeneous medium on the same grid
     kappa650 = f.soot.absorption_coefficient(650e-9, f.absorption).astype(np.float32)
@@ -113,6 +119,14 @@ def main() -> None:
     print(f"flame peak band radiance R: {exact.max():.4g} W m^-2 sr^-1; tracking vs quadrature: "
           f"total R {mc.sum() / exact.sum() - 1:+.2e}, pixel noise (rms rel., pixels > 10 % of peak) "
           f"{np.sqrt(np.mean((mc[bright] / exact[bright] - 1) ** 2)):.1%}")
+    if args.step_study:  # the quadrature's step error (O(h²)) against its time
+        _, ref = ours("quadrature", 0.125)
+        R = ref[..., 0]
+        for h in (0.25, 0.5, 1.0, 2.0):
+            t, img = (timings["quadrature"], images["quadrature"]) if h == 0.5 else ours("quadrature", h)
+            err = np.max(np.abs(img[..., 0][bright] / R[bright] - 1))
+            print(f"quadrature step {h:5.3g} voxel: {t:6.2f} s (ratio to volpath {t / t_vol:.2f}); max relative "
+                  f"difference to the 0.125-voxel image {err:.2e} (pixels > 10 % of peak), total R {img[..., 0].sum() / R.sum() - 1:+.2e}")
 
 
 if __name__ == "__main__":
