@@ -166,7 +166,10 @@ def repair_index(root: str | Path) -> int:
     lines = path.read_text(encoding="utf-8").splitlines()
     keep = [ln for i, ln in enumerate(lines, 1) if i not in set(bad) and ln.strip()]
     with atomic_path(path) as tmp:
-        Path(tmp).write_text("".join(ln + "\n" for ln in keep), encoding="utf-8")
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write("".join(ln + "\n" for ln in keep))
+            f.flush()
+            os.fsync(f.fileno())
     return len(bad)
 
 
@@ -211,9 +214,25 @@ def shared_cameras(spec: DatasetSpec) -> dict[str, list[str]]:
     return out
 
 
+def _manifest_files(manifest: Path) -> dict[str, str] | None:
+    """The ``files`` table of a manifest, or None when it is missing or not valid JSON."""
+    try:
+        listed = json.loads(manifest.read_text(encoding="utf-8")).get("files")
+    except (OSError, json.JSONDecodeError, AttributeError):
+        return None
+    return listed if isinstance(listed, dict) else None
+
+
+def _intact(folder: Path, files: list[str]) -> bool:
+    """Whether ``folder/manifest.json`` lists ``files`` and every one still has its SHA-256."""
+    listed = _manifest_files(folder / "manifest.json")
+    return listed is not None and all(f in listed and (folder / f).is_file() and sha256_file(folder / f) == listed[f]
+                                      for f in files)
+
+
 def write_shared_cameras(spec: DatasetSpec, root: str | Path, shared: dict[str, list[str]]) -> list[str]:
     """Write the files of the ``shared`` cameras (name → files, as :func:`shared_cameras` and the card's
-    ``camera_geometry`` say) not yet stored (staged, renamed into place); returns the cameras written."""
+    ``camera_geometry`` say) not yet stored intact (staged, renamed into place); returns the cameras written."""
     import tempfile
 
     root = Path(root)
@@ -222,7 +241,9 @@ def write_shared_cameras(spec: DatasetSpec, root: str | Path, shared: dict[str, 
     for name, files in shared.items():
         final = root / CAMERAS_DIR / name
         if final.exists():
-            continue
+            if _intact(final, files):
+                continue
+            shutil.rmtree(final)  # damaged (edited, truncated, manifest lost): written again
         final.parent.mkdir(parents=True, exist_ok=True)
         stage = Path(tempfile.mkdtemp(prefix=f".{name}.staging-", dir=final.parent))
         try:
@@ -380,16 +401,23 @@ def verify_dataset(root: str | Path) -> list[str]:
             problems.append(f"calibration/{sess['name']}: missing (never finished)")
             continue
         for manifest in sorted([*folder.glob("manifest.json"), *folder.glob("*/manifest.json")]):
-            listed = json.loads(manifest.read_text(encoding="utf-8")).get("files", {})
+            listed = _manifest_files(manifest)
+            if listed is None:
+                problems.append(f"{manifest.relative_to(root).as_posix()}: not a valid manifest (delete "
+                                f"calibration/{sess['name']}/ and rerun to record the session again)")
+                continue
             problems += [_check_file(root, manifest.parent / rel, digest, "the session manifest")
                          for rel, digest in sorted(listed.items())]
     for name, entry in sorted(card.get("camera_geometry", {}).items()):
         folder = root / entry["folder"]
         manifest = folder / "manifest.json"
         if not manifest.exists():
-            problems.append(f"{entry['folder']}: missing (never finished)")
+            problems.append(f"{entry['folder']}: missing (never finished; a rerun writes it)")
             continue
-        listed = json.loads(manifest.read_text(encoding="utf-8")).get("files", {})
+        listed = _manifest_files(manifest)
+        if listed is None:
+            problems.append(f"{entry['folder']}/manifest.json: not a valid manifest (a rerun writes the folder again)")
+            continue
         problems += [_check_file(root, folder / rel, listed.get(rel), "the camera manifest") for rel in entry["files"]]
     # every complete sample must hold the same files, per camera, as the others
     reference: set[str] = set()

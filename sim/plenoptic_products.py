@@ -1,5 +1,9 @@
 """Files a plenoptic camera writes next to ``radiance.exr`` with every render.
 
+A dataset whose samples share the camera stores ``microlenses.npz`` and ``principal_rays.exr``
+(:data:`CAMERA_GEOMETRY_FILES`, which depend on the camera alone) once, in ``DIR/cameras/<camera>/``,
+and its samples omit them (``ProductContext.omit``).
+
 =====================  ===================================================================
 file                   content
 =====================  ===================================================================

@@ -103,7 +103,8 @@ class FixedPattern:
     column : ndarray (cols,) float32              Striping pattern z_c [-] (× amplitude(t) = e⁻).
     defects : ndarray (rows, cols) uint8          0 good, 1 dead, 2 stuck.
     stuck_level : ndarray (rows, cols) uint32     DN of stuck pixels (0 elsewhere) [DN].
-    dead_px, stuck_px : (rows, cols) index arrays Where ``defects`` is 1 and 2 (for writing frames fast).
+    dead_px, stuck_px : tuple of 2 int arrays    (row indices, column indices) where ``defects`` is 1 and 2
+                                                  (for writing frames fast).
     """
 
     dark_current: NDArray[np.float32]

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 __all__ = ["check_case_params", "PARAMS"]
@@ -91,18 +92,22 @@ def scene_ref(v: Any, where: str) -> None:
         raise ValueError(f"{where}: {exc}") from None
 
 
-def camera(v: Any, where: str) -> None:
-    """A camera table as in a scene file (built here, sensor included, without rendering)."""
+def camera(v: Any, where: str, base_dir: str | Path = ".") -> None:
+    """A camera table as in a scene file (built here, sensor included, without rendering); relative file
+    paths in it (``bands``, ``filter``) start from ``base_dir``, as when the case builds its scene."""
     from sim.cameras import camera_from_dict
 
-    camera_from_dict(v, where)
+    try:
+        camera_from_dict(v, where, base_dir)
+    except FileNotFoundError as exc:
+        raise ValueError(f"{where}: {exc}") from None
 
 
-def cameras(v: Any, where: str) -> None:
+def cameras(v: Any, where: str, base_dir: str | Path = ".") -> None:
     if not isinstance(v, list) or not v:
         raise ValueError(f"{where} must be a non-empty list of camera tables; got {_fmt(v)}")
     for i, c in enumerate(v):
-        camera(c, f"{where}[{i}]")
+        camera(c, f"{where}[{i}]", base_dir)
 
 
 def render(v: Any, where: str) -> None:
@@ -125,7 +130,7 @@ def points(v: Any, where: str) -> None:
 def calibration_model(v: Any, where: str) -> None:
     from recon.registry import CALIBRATION_MODELS
 
-    if v not in CALIBRATION_MODELS:
+    if not isinstance(v, str) or v not in CALIBRATION_MODELS:
         raise ValueError(f"{where} must be one of {list(CALIBRATION_MODELS.names())}; got {_fmt(v)}")
 
 
@@ -152,7 +157,7 @@ def pipelines(*, camera_key: bool) -> Check:
     from recon.registry import METHODS
 
     def method(v: Any, where: str) -> None:
-        if v not in METHODS:
+        if not isinstance(v, str) or v not in METHODS:
             raise ValueError(f"{where} must be one of {list(METHODS.names())}; got {_fmt(v)}")
 
     fields: dict[str, Check] = {"calibration": calibration_model, "method": method, "group": text,
@@ -192,13 +197,17 @@ _FRAMES = integer(1)
 _CAVITY: dict[str, Check] = {"calibration_scene": scene_ref, "setpoints_degC": numbers("degC", -273.15),
                              "calibration_frames": _FRAMES}
 
+#: Runner name → the scene its cases build when ``params`` names none (camera files resolve from its folder).
+DEFAULT_SCENES = {"blackbody_setpoints": "preset:blackbody_calibration", "plates_angle": "preset:plates_stereo_nir",
+                  "candle_ratio": "preset:candle_lightfield"}
+
 #: Runner name → (parameters it reads → check, required parameters).
 PARAMS: dict[str, tuple[dict[str, Check], set[str]]] = {
     "blackbody_setpoints": ({
         "scene": scene_ref, "cameras": cameras, "render": render,
         "setpoints_degC": numbers("degC", -273.15), "test_degC": numbers("degC", -273.15),
         "noise": boolean, "frames": _FRAMES, "level": _LEVEL, "target": text,
-        "noise_free_adc_bits": integer(1, 32), "pipelines": pipelines(camera_key=True),
+        "noise_free_adc_bits": integer(1, 24), "pipelines": pipelines(camera_key=True),
     }, {"cameras", "setpoints_degC", "pipelines"}),
     "calibration_models": ({
         "camera": camera, "distance": number("m", 0.0), "size": number("m", 0.0), "spp": integer(1),
@@ -218,7 +227,7 @@ PARAMS: dict[str, tuple[dict[str, Check], set[str]]] = {
         "pipelines": pipelines(camera_key=False), **_CAVITY,
     }, {"camera", "temperature", "emissivities", "pipelines"}),
     "soot_ratio_bias": ({
-        "camera": camera, "render": render, "temperature": number("K", 0.0), "alpha": number("-", 0.0, 4.0),
+        "camera": camera, "render": render, "temperature": number("K", 0.0), "alpha": number("-", 0.0, 4.0, lo_open=False),
         "soot_volume_fraction": number("-", 0.0, 1e-3), "thickness": number("m", 0.0, 10.0),
         "pipelines": pipelines(camera_key=False), **_CAVITY,
     }, {"camera", "temperature", "alpha", "soot_volume_fraction", "thickness", "pipelines"}),
@@ -240,8 +249,17 @@ def check_case_params(runner: str, params: dict[str, Any], where: str) -> None:
         raise ValueError(f"{where}.params must be a table; got {_fmt(params)}")
     check_keys(params, set(fields), f"{where}.params", required)
     for key, check in fields.items():
-        if key in params:
+        if key in params and check not in (camera, cameras):
             check(params[key], f"{where}.params.{key}")
+    scene = params.get("scene", DEFAULT_SCENES.get(runner))
+    base: str | Path = "."
+    if scene is not None:
+        from validation.cases._common import load_doc
+
+        base = load_doc(scene)[1]
+    for key, check in fields.items():
+        if key in params and check in (camera, cameras):
+            check(params[key], f"{where}.params.{key}", base)
     if runner == "calibration_models":
         models = params.get("models", ["polynomial", "power", "ew2", "ew3"])
         best = params.get("expect_best", "ew3")

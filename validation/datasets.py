@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import shutil
 import sys
 import time
 from pathlib import Path
+from collections.abc import Iterator
 from typing import Any, Callable
 
 from sim.dataset_spec import DatasetSpec, load_dataset_spec
@@ -58,6 +60,30 @@ def run_dataset(
         spec = load_dataset_spec(spec)
     check_scheduler(scheduler)  # an unreachable cluster is refused before the folder is made
     root = prepare_dataset_folder(spec, out, force=force)
+    with _exclusive(root):
+        return _run(spec, root, workers=workers, scheduler=scheduler, threads_per_worker=threads_per_worker,
+                    progress=progress, tell=tell)
+
+
+@contextlib.contextmanager
+def _exclusive(root: Path) -> Iterator[None]:
+    """Hold ``root/.lock`` for the run: a second ``pyrosynth dataset`` on the same folder is refused."""
+    import fcntl
+
+    with open(root / ".lock", "a+", encoding="utf-8") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            raise ValueError(f"{str(root)!r} is being written by another 'pyrosynth dataset' run; wait for it to "
+                             f"finish (one run per dataset folder at a time)") from None
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+def _run(spec: DatasetSpec, root: Path, *, workers: int | None, scheduler: str | None,
+         threads_per_worker: int | None, progress: bool, tell: Callable[[str], None]) -> dict[str, Any]:
     dropped = repair_index(root)
     if dropped:
         tell(f"index.jsonl: dropped {dropped} line(s) a killed run cut short")

@@ -6,14 +6,15 @@ A suite file (TOML, ``validation/suites/<name>.toml``) lists cases:
 
     name = "default"
     [[case]]
-    name = "blackbody_ratio"
-    runner = "blackbody_ratio"          # a name in RUNNERS
+    name = "blackbody_setpoints"
+    runner = "blackbody_setpoints"      # a name in RUNNERS
     description = "..."
-    params = { method = "ratio_band", setpoints_degC = [800, 850, 900, 950, 1000] }
+    params = { cameras = [...], pipelines = [...], setpoints_degC = [800, 850, 900, 950, 1000] }
     thresholds = [ { metric = "max_rel_pct", op = "<=", value = 0.5 } ]
 
-A runner (``module:function`` in :data:`RUNNERS`) receives the case and a work folder,
-renders what it needs with ``sim``, hands ``recon`` only the lab view, scores the
+Each case's ``params`` are checked on loading against what its runner declares
+(:mod:`validation.case_params`).  A runner (``module:function`` in :data:`RUNNERS`)
+receives the case and a work folder, renders what it needs with ``sim``, hands ``recon`` only the lab view, scores the
 result against ground truth and returns a :class:`CaseResult`.  Thresholds live with
 the suite; ``pyrosynth validate --check`` exits 1 when any is broken.
 """

@@ -327,10 +327,14 @@ def make_emissive_grid() -> type:
                 t_delta = dr.select(tiny, big, dr.abs(inv_dq))
                 t_next = dr.select(tiny, big, t0 + (mi.Vector3f(cell) + dr.select(pos, 1.0, 0.0) - q0) * inv_dq)
                 t = mi.Float(t0)
-                depth = mi.Float(0.0)  # ∫ g ds so far (the returned τ_λ = exp(−s_λ · depth), exact)
+                depth = mi.Float(0.0)  # ∫ g ds so far (the returned τ_λ = exp(−s_λ · depth))
                 trans = [mi.Float(1.0) for _ in range(n)]  # running τ_λ up to the current step
                 alive = mi.Bool(valid)
                 while alive:
+                    # the running τ restarts from the exact exp(−s·depth) in every macrocell, so its float32
+                    # rounding builds up over one cell's steps (≤ ~30) rather than the whole ray
+                    for i in range(n):
+                        trans[i] = dr.exp(-factors[i] * depth)
                     t_exit = dr.minimum(dr.minimum(dr.minimum(t_next.x, t_next.y), t_next.z), t1)
                     flat = (cell.z * dims[1] + cell.y) * dims[0] + cell.x
                     occupied = dr.gather(mi.Bool, self._occupancy, mi.UInt32(flat), alive)

@@ -156,6 +156,10 @@ def test_verify_catches_truncated_and_edited_files(tmp_path):
     assert any("cameras/plenoptic/principal_rays.exr: corrupt" in p for p in verify_dataset(out))
     (out / "cameras" / "plenoptic" / "microlenses.npz").unlink()
     assert any("cameras/plenoptic/microlenses.npz: missing" in p for p in verify_dataset(out))
+    (out / "cameras" / "plenoptic" / "manifest.json").write_text("{")
+    assert any("cameras/plenoptic/manifest.json: not a valid manifest" in p for p in verify_dataset(out))
+    run_dataset(spec, out, workers=0, progress=False, say=lambda m: None)  # writes the damaged camera folder again
+    assert not any("cameras/" in p for p in verify_dataset(out))
 
 
 def test_camera_geometry_is_shared_only_when_no_sample_changes_the_camera(tmp_path):
@@ -174,6 +178,20 @@ key = "camera.plenoptic.position"
 values = [[0.0, -0.300, 0.0225], [0.0, -0.310, 0.0225]]
 """)
     assert shared_cameras(load_dataset_spec(spec)) == {}
+
+
+def test_a_second_run_on_the_same_folder_is_refused(tmp_path):
+    from validation.datasets import _exclusive
+
+    spec = tmp_path / "s.toml"
+    spec.write_text(smoke_text(sessions=False).replace("samples_per_point = 2", "samples_per_point = 1")
+                    .replace("values = [800.0, 900.0, 1000.0]", "values = [800.0]"))
+    out = tmp_path / "ds"
+    run_dataset(spec, out, workers=0, progress=False, say=lambda m: None)
+    with _exclusive(out):  # as another process's run would hold it
+        with pytest.raises(ValueError, match="being written by another 'pyrosynth dataset' run"):
+            run_dataset(spec, out, workers=0, progress=False, say=lambda m: None)
+    assert run_dataset(spec, out, workers=0, progress=False, say=lambda m: None)["skipped"] == 1
 
 
 @pytest.mark.parametrize("edit, match", [

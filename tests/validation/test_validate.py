@@ -102,7 +102,7 @@ def test_bad_ablation_specs_exit_2(tmp_path, edit, message):
 
 @pytest.mark.parametrize("edit, message", [
     (lambda t: t.replace("thickness = 0.02", "thickness = 0.02\nthicknes = 0.03"), "unknown key(s) ['thicknes']"),
-    (lambda t: t.replace("alpha = 1.39", "alpha = -1.0"), "params.alpha must be a number in (0, 4] -; got -1.0"),
+    (lambda t: t.replace("alpha = 1.39", "alpha = -1.0"), "params.alpha must be a number in [0, 4] -; got -1.0"),
     (lambda t: t.replace("thickness = 0.02", "thickness = 0.0"), "params.thickness must be a number in (0, 10] m"),
     (lambda t: t.replace("gain = 3.2", "gain = -1.0"), "gain"),
     (lambda t: t.replace("resolution = [12, 9]", "resolution = [0, 9]"), "resolution"),
@@ -175,3 +175,24 @@ def test_default_suite_loads_and_every_case_has_thresholds():
     names = {c.name for c in suite.cases}
     assert {"blackbody_setpoints", "calibration_models", "plates_angle", "candle_ratio"} <= names
     assert all(c.thresholds for c in suite.cases)
+
+
+def test_case_param_checks_accept_what_the_runners_accept():
+    """Edge values the runners take are not refused (α = 0: grey soot), camera files resolve from the folder the
+    case builds its scene in, and a list where a name belongs is one clear line."""
+    import tomllib
+
+    from validation.case_params import check_case_params
+
+    params = tomllib.loads(SUITE.format(limit=0.2))["case"][0]["params"]
+    check_case_params("soot_ratio_bias", {**params, "alpha": 0.0}, "case 'soot'")
+    bad = {**params, "pipelines": [{"calibration": ["band_response"], "method": "ratio_band", "group": "g"}]}
+    with pytest.raises(ValueError, match=r"pipelines\[0\]\.calibration must be one of"):
+        check_case_params("soot_ratio_bias", bad, "case 'soot'")
+    # the plates_angle case builds its scene from scenes/presets/: a camera file path starts there
+    cam = {"name": "nir", "bands": "../../sim/data/bands/ingaas.csv", "resolution": [8, 6], "fov_deg": 10.0,
+           "position": [0.0, -0.5, 0.0], "look_at": [0.0, 0.0, 0.0]}
+    check_case_params("plates_angle", {"calibration_K": [600.0, 700.0], "camera": cam}, "case 'p'")
+    with pytest.raises(ValueError, match="case 'p'.params.camera"):
+        check_case_params("plates_angle", {"calibration_K": [600.0, 700.0],
+                                           "camera": {**cam, "bands": "nope.csv"}}, "case 'p'")
