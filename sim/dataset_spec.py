@@ -292,7 +292,23 @@ def load_dataset_spec(path: str | Path) -> DatasetSpec:
     return _expand(spec, base_path.parent)
 
 
+def _check_random_ranges(spec: DatasetSpec, base_dir: Path) -> None:
+    """Every value a ``uniform`` range's ends or a ``choice`` list allows must make a valid scene, so that a
+    range reaching into invalid values fails here whatever the seed draws."""
+    for sweep in spec.sweeps:
+        if sweep.kind not in ("uniform", "choice"):
+            continue
+        for v in sweep.args:
+            doc = copy.deepcopy(spec.base_doc)
+            _set(doc, sweep.key, v)
+            try:
+                parse_scene(doc, base_dir, source=f"{spec.source}#{sweep.key}")
+            except (ValueError, TypeError, FileNotFoundError) as exc:
+                raise ValueError(f"sweep {sweep.key!r}: {sweep.kind} allows {v!r}, which is not a valid value: {exc}") from None
+
+
 def _expand(spec: DatasetSpec, base_dir: Path) -> DatasetSpec:
+    _check_random_ranges(spec, base_dir)
     grid = [s for s in spec.sweeps if s.is_grid]
     rand = [s for s in spec.sweeps if not s.is_grid]
     points = list(itertools.product(*[s.args for s in grid])) if grid else [()]
