@@ -29,6 +29,8 @@ from typing import Any, Union
 import numpy as np
 from numpy.typing import NDArray
 
+from scenes.objects import set_look_at_pose, vec3
+
 __all__ = [
     "BlackbodySpectrum",
     "GaussianLineSpectrum",
@@ -43,16 +45,6 @@ __all__ = [
 
 #: √(8 ln 2): FWHM of a Gaussian in units of its standard deviation [-].
 FWHM_PER_SIGMA = math.sqrt(8.0 * math.log(2.0))
-
-
-def _vec3(v: Any, name: str, unit: str = "m") -> tuple[float, float, float]:
-    try:
-        t = tuple(float(x) for x in v)
-    except TypeError:
-        raise ValueError(f"{name} must be a list of 3 numbers [{unit}]; got {v!r}") from None
-    if len(t) != 3 or not all(math.isfinite(x) for x in t):
-        raise ValueError(f"{name} must be 3 finite numbers [{unit}]; got {v!r}")
-    return t  # type: ignore[return-value]
 
 
 def _positive(v: Any, name: str, unit: str) -> float:
@@ -217,7 +209,7 @@ class PointLamp:
     kind = "point"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "position", _vec3(self.position, f"light {self.name!r} position"))
+        object.__setattr__(self, "position", vec3(self.position, f"light {self.name!r} position"))
         object.__setattr__(self, "radiant_flux", _positive(self.radiant_flux, f"light {self.name!r} radiant_flux", "W"))
 
     def to_dict(self) -> dict[str, Any]:
@@ -247,7 +239,7 @@ class DirectionalLight:
     kind = "directional"
 
     def __post_init__(self) -> None:
-        d = np.array(_vec3(self.direction, f"light {self.name!r} direction", "-"))
+        d = np.array(vec3(self.direction, f"light {self.name!r} direction", "-"))
         if np.linalg.norm(d) == 0:
             raise ValueError(f"light {self.name!r} direction must be a non-zero vector")
         object.__setattr__(self, "direction", tuple(float(x) for x in d / np.linalg.norm(d)))
@@ -297,17 +289,7 @@ class Projector:
 
     def __post_init__(self) -> None:
         w = f"light {self.name!r}"
-        p = _vec3(self.position, f"{w} position")
-        t = _vec3(self.look_at, f"{w} look_at")
-        u = _vec3(self.up, f"{w} up", "-")
-        d = np.subtract(t, p)
-        if np.linalg.norm(d) == 0:
-            raise ValueError(f"{w}: look_at equals position {list(p)} [m]; the light needs a direction")
-        if np.linalg.norm(np.cross(d, u)) < 1e-9 * np.linalg.norm(d) * np.linalg.norm(u):
-            raise ValueError(f"{w}: up {u} is parallel to the projection direction")
-        object.__setattr__(self, "position", p)
-        object.__setattr__(self, "look_at", t)
-        object.__setattr__(self, "up", u)
+        set_look_at_pose(self, w, "projection direction", "the light needs a direction")
         fov = float(self.fov_deg)
         if not 0 < fov < 170:
             raise ValueError(f"{w} fov_deg must be within (0, 170) degrees; got {self.fov_deg!r}")

@@ -28,17 +28,37 @@ from scenes.fields import ABSORPTION_MODELS, GridField, SootOptics
 from scenes.materials import Material
 
 __all__ = ["Plate", "UniformVolume", "Volume", "World", "plate_frame", "facing_normal", "effective_tilt_axis", "resolve_pose",
-           "rectangle_corners"]
+           "rectangle_corners", "vec3", "set_look_at_pose"]
 
 
-def _vec3(v: object, name: str) -> tuple[float, float, float]:
+def vec3(v: object, name: str, unit: str = "m") -> tuple[float, float, float]:
+    """Three finite numbers [``unit``] as a float tuple (ValueError naming ``name`` otherwise)."""
     try:
         t = tuple(float(x) for x in v)  # type: ignore[union-attr]
     except TypeError:
-        raise ValueError(f"{name} must be a list of 3 numbers [m]; got {v!r}") from None
+        raise ValueError(f"{name} must be a list of 3 numbers [{unit}]; got {v!r}") from None
     if len(t) != 3 or not all(math.isfinite(x) for x in t):
-        raise ValueError(f"{name} must be 3 finite numbers; got {v!r}")
+        raise ValueError(f"{name} must be 3 finite numbers [{unit}]; got {v!r}")
     return t  # type: ignore[return-value]
+
+
+def set_look_at_pose(obj: object, where: str, direction: str, need: str) -> None:
+    """Validate a frozen object's ``position``, ``look_at`` [m] and ``up`` and store them as float tuples.
+
+    ``direction`` names the look direction in the error for an ``up`` parallel to it, ``need`` ends the
+    error for ``look_at`` = ``position`` (e.g. "viewing direction", "the camera needs a viewing direction").
+    """
+    p = vec3(obj.position, f"{where} position")  # type: ignore[attr-defined]
+    t = vec3(obj.look_at, f"{where} look_at")  # type: ignore[attr-defined]
+    u = vec3(obj.up, f"{where} up", "-")  # type: ignore[attr-defined]
+    d = np.subtract(t, p)
+    if np.linalg.norm(d) == 0:
+        raise ValueError(f"{where}: look_at equals position {list(p)} [m]; {need}")
+    if np.linalg.norm(np.cross(d, u)) < 1e-9 * np.linalg.norm(d) * np.linalg.norm(u):
+        raise ValueError(f"{where}: up {u} is parallel to the {direction}")
+    object.__setattr__(obj, "position", p)
+    object.__setattr__(obj, "look_at", t)
+    object.__setattr__(obj, "up", u)
 
 
 def _unit(v: tuple[float, float, float], name: str) -> NDArray[np.float64]:
@@ -114,16 +134,16 @@ def resolve_pose(where: str, center: tuple, normal: tuple, up: tuple, facing: tu
     With ``facing`` the normal comes from :func:`facing_normal`; ``up`` is kept unless it is
     parallel to that normal, in which case the tilt axis (in the object's plane) is used.
     """
-    center = _vec3(center, f"{where} center")
-    up = _vec3(up, f"{where} up")
-    tilt = _vec3(tilt_axis, f"{where} tilt_axis")
+    center = vec3(center, f"{where} center")
+    up = vec3(up, f"{where} up")
+    tilt = vec3(tilt_axis, f"{where} tilt_axis")
     if facing is None:
         if float(angle_deg) != 0.0:
             raise ValueError(f"{where}: angle_deg needs 'facing' (the point the angle is measured to)")
-        normal = _vec3(normal, f"{where} normal")
+        normal = vec3(normal, f"{where} normal")
         plate_frame(normal, up)
         return center, normal, up, None, tilt
-    facing = _vec3(facing, f"{where} facing")
+    facing = vec3(facing, f"{where} facing")
     n = facing_normal(center, facing, angle_deg, tilt, where)
     tilt = tuple(float(x) for x in effective_tilt_axis(center, facing, tilt, where))
     if np.linalg.norm(np.cross(_unit(up, f"{where} up"), n)) < 1e-6:
@@ -259,8 +279,8 @@ class UniformVolume:
     soot: SootOptics = SootOptics()
 
     def __post_init__(self) -> None:
-        lo = _vec3(self.bounds_min, f"volume {self.name!r} bounds_min")
-        hi = _vec3(self.bounds_max, f"volume {self.name!r} bounds_max")
+        lo = vec3(self.bounds_min, f"volume {self.name!r} bounds_min")
+        hi = vec3(self.bounds_max, f"volume {self.name!r} bounds_max")
         if not all(b > a for a, b in zip(lo, hi)):
             raise ValueError(f"volume {self.name!r}: bounds_max must exceed bounds_min on every axis [m]; got bounds_min "
                              f"{list(lo)}, bounds_max {list(hi)}")

@@ -17,36 +17,16 @@ from typing import Any
 
 import numpy as np
 
+from scenes.objects import set_look_at_pose as _look_at_pose
 from scenes.scene_file import check_keys
 from sim.spectral import BandSet, SpectralResponse, load_band_set
 
 __all__ = ["PinholeCamera", "camera_from_dict", "bands_from_table", "CAMERA_MODELS"]
 
 
-def _vec3(v: Any, name: str) -> tuple[float, float, float]:
-    try:
-        t = tuple(float(x) for x in v)
-    except TypeError:
-        raise ValueError(f"{name} must be a list of 3 numbers [m]; got {v!r}") from None
-    if len(t) != 3 or not all(math.isfinite(x) for x in t):
-        raise ValueError(f"{name} must be 3 finite numbers [m]; got {v!r}")
-    return t  # type: ignore[return-value]
-
-
 def set_look_at_pose(camera: Any) -> None:
     """Validate a frozen camera's ``position``, ``look_at`` and ``up`` [m] and store them as float tuples."""
-    w = f"camera {camera.name!r}"
-    p = _vec3(camera.position, f"{w} position")
-    t = _vec3(camera.look_at, f"{w} look_at")
-    u = _vec3(camera.up, f"{w} up")
-    d = np.subtract(t, p)
-    if np.linalg.norm(d) == 0:
-        raise ValueError(f"{w}: look_at equals position {list(p)} [m]; the camera needs a viewing direction")
-    if np.linalg.norm(np.cross(d, u)) < 1e-9 * np.linalg.norm(d) * np.linalg.norm(u):
-        raise ValueError(f"{w}: up {u} is parallel to the viewing direction")
-    object.__setattr__(camera, "position", p)
-    object.__setattr__(camera, "look_at", t)
-    object.__setattr__(camera, "up", u)
+    _look_at_pose(camera, f"camera {camera.name!r}", "viewing direction", "the camera needs a viewing direction")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
