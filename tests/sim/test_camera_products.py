@@ -3,10 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import cv2
 import numpy as np
@@ -14,7 +10,8 @@ import pytest
 
 from sim.exr import read_exr
 
-ROOT = Path(__file__).resolve().parents[2]
+from _cli import run_cli
+
 
 SCENE = """
 name = "raw"
@@ -43,13 +40,6 @@ size = [0.4, 0.4]
 temperature = 600.0
 material = { type = "grey", emissivity = 0.9 }
 """
-
-
-def run_cli(*args: str) -> subprocess.CompletedProcess:
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
-    return subprocess.run([sys.executable, "-m", "validation.cli", *args], capture_output=True, text=True, cwd=ROOT,
-                          env=env, timeout=600)
 
 
 def test_raw_frames_rig_and_calibration_files_through_the_cli(tmp_path):

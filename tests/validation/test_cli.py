@@ -3,15 +3,12 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
+from _cli import run_cli
+
 
 GOOD = """
 name = "t"
@@ -31,13 +28,6 @@ size = [0.4, 0.4]
 temperature = 1000.0
 material = { type = "grey", emissivity = 0.5 }
 """
-
-
-def run_cli(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
-    return subprocess.run([sys.executable, "-m", "validation.cli", *args], capture_output=True, text=True, cwd=cwd,
-                          env=env, timeout=600)
 
 
 def test_render_writes_documented_outputs(tmp_path):

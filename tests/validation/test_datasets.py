@@ -5,8 +5,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -16,6 +14,8 @@ import pytest
 from sim.dataset_writer import read_index, verify_dataset
 from validation.dataset_reader import DatasetReader
 from validation.datasets import run_dataset
+
+from _cli import start_cli as cli
 
 ROOT = Path(__file__).resolve().parents[2]
 SMOKE = ROOT / "scenes" / "datasets" / "smoke.toml"
@@ -28,13 +28,6 @@ def smoke_text(*, sessions: bool = True) -> str:
     if not sessions:
         text = "\n".join(line for line in text.splitlines() if not line.startswith("sessions ="))
     return text
-
-
-def cli(*args, **kw):
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
-    return subprocess.Popen([sys.executable, "-m", "validation.cli", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, cwd=ROOT, env=env, **kw)
 
 
 def test_local_cluster_two_workers_then_noop_rerun(tmp_path):

@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import csv
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+
+from _cli import run_cli as cli
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -40,13 +39,6 @@ def ablation_spec(tmp_path: Path, body: str, header: str = "") -> Path:
     spec = tmp_path / "abl.toml"
     spec.write_text(f'[ablation]\nname = "alpha"\nsuite = "{suite}"\ncase = "soot"\n{header}\n{body}\n')
     return spec
-
-
-def cli(*args: str) -> subprocess.CompletedProcess:
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
-    return subprocess.run([sys.executable, "-m", "validation.cli", *args], capture_output=True, text=True, cwd=ROOT,
-                          env=env, timeout=900)
 
 
 @pytest.mark.parametrize("limit, status", [(0.2, 0), (1e-9, 1)])
