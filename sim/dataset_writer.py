@@ -224,10 +224,10 @@ def _manifest_files(manifest: Path) -> dict[str, str] | None:
 
 
 def _intact(folder: Path, files: list[str]) -> bool:
-    """Whether ``folder/manifest.json`` lists ``files`` and every one still has its SHA-256."""
+    """Whether ``folder/manifest.json`` lists ``files`` and every one passes :func:`_check_file` (present, its
+    SHA-256, decodable)."""
     listed = _manifest_files(folder / "manifest.json")
-    return listed is not None and all(f in listed and (folder / f).is_file() and sha256_file(folder / f) == listed[f]
-                                      for f in files)
+    return listed is not None and all(_check_file(folder, folder / f, listed.get(f), "manifest") is None for f in files)
 
 
 def write_shared_cameras(spec: DatasetSpec, root: str | Path, shared: dict[str, list[str]]) -> list[str]:
