@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-__all__ = ["check_keys", "number", "integer", "vector", "choice", "string"]
+__all__ = ["check_keys", "is_number", "number", "integer", "vector", "choice", "string"]
 
 
 def check_keys(table: dict[str, Any], allowed: set[str], where: str, required: set[str] = frozenset()) -> None:
@@ -18,6 +18,11 @@ def check_keys(table: dict[str, Any], allowed: set[str], where: str, required: s
     missing = sorted(required - set(table))
     if missing:
         raise ValueError(f"{where}: missing required key(s) {missing}")
+
+
+def is_number(v: Any) -> bool:
+    """Whether ``v`` is a finite int or float (not a bool)."""
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def number(table: dict, key: str, where: str, unit: str, default: float | None = None, *, lo: float | None = None,

@@ -26,6 +26,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from scenes._keys import is_number
 from scenes.scene_file import check_keys
 
 __all__ = ["render_session", "session_entries", "SESSION_PARAMS"]
@@ -62,12 +63,6 @@ def session_entries(entries: list[Any]) -> list[tuple[str, dict[str, Any]]]:
     return out
 
 
-def _is_number(v: Any) -> bool:
-    import math
-
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
 def _check_values(params: dict[str, Any], where: str) -> None:
     """Range checks of session parameters, so that a bad value fails before anything is rendered."""
     for key in ("frames", "spp", "poses"):
@@ -75,7 +70,7 @@ def _check_values(params: dict[str, Any], where: str) -> None:
             raise ValueError(f"{where}: {key} must be an integer >= 1; got {params[key]!r}")
     scalar = {"distance": ("m", 0.0, 100.0), "integration_time_s": ("s", 0.0, 10.0)}
     for key, (unit, lo, hi) in scalar.items():
-        if key in params and not (_is_number(params[key]) and lo < params[key] <= hi):
+        if key in params and not (is_number(params[key]) and lo < params[key] <= hi):
             raise ValueError(f"{where}: {key} must be a number in ({lo:g}, {hi:g}] {unit}; got {params[key]!r}")
     lists = {"integration_times_s": ("s", lambda v: 0.0 < v <= 10.0, "in (0, 10]"),
              "setpoints_degC": ("degC", lambda v: v > -273.15, "above -273.15 (0 K)"),
@@ -84,7 +79,7 @@ def _check_values(params: dict[str, Any], where: str) -> None:
         if key not in params:
             continue
         v = params[key]
-        if not isinstance(v, list) or not v or not all(_is_number(x) and ok(x) for x in v):
+        if not isinstance(v, list) or not v or not all(is_number(x) and ok(x) for x in v):
             raise ValueError(f"{where}: {key} must be a non-empty list of numbers {text} {unit}; got {v!r}")
 
 

@@ -9,10 +9,11 @@ at load time with one line naming the case, the key, the value and the unit (exi
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+from scenes._keys import is_number
 
 __all__ = ["check_case_params", "PARAMS"]
 
@@ -23,15 +24,11 @@ def _fmt(v: Any) -> str:
     return repr(v)
 
 
-def _is_num(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
 def number(unit: str, lo: float | None = None, hi: float | None = None, *, lo_open: bool = True,
            hi_open: bool = False) -> Check:
     """A finite number in the interval (lo, hi] (ends open or closed as given; None = unbounded)."""
     def check(v: Any, where: str) -> None:
-        ok = _is_num(v)
+        ok = is_number(v)
         if ok and lo is not None:
             ok = v > lo if lo_open else v >= lo
         if ok and hi is not None:
@@ -123,7 +120,7 @@ def render(v: Any, where: str) -> None:
 
 
 def points(v: Any, where: str) -> None:
-    if not isinstance(v, list) or not all(isinstance(p, list) and len(p) == 3 and all(_is_num(x) for x in p) for p in v):
+    if not isinstance(v, list) or not all(isinstance(p, list) and len(p) == 3 and all(is_number(x) for x in p) for p in v):
         raise ValueError(f"{where} must be a list of [x, y, z] points [m]; got {_fmt(v)}")
 
 
