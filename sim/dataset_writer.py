@@ -189,10 +189,6 @@ def append_index(root: str | Path, record: dict[str, Any]) -> None:
         os.fsync(f.fileno())
 
 
-def _files_of(folder: Path) -> dict[str, str]:
-    return {str(p.relative_to(folder)): sha256_file(p) for p in sorted(folder.rglob("*")) if p.is_file()}
-
-
 def shared_cameras(spec: DatasetSpec) -> dict[str, list[str]]:
     """Camera name → its camera-only product files, for every camera that is the same in all samples.
 
@@ -299,7 +295,10 @@ def render_sample(sample: SampleSpec, root: str | Path, *, threads: int | None =
         omit_products={cam: frozenset(files) for cam, files in (omit or {}).items()},
     )
     t1 = time.perf_counter()
-    files = {f"samples/{sample.sample_id}/{k}": v for k, v in _files_of(folder).items()}
+    # sample.json already holds the SHA-256 of every other file of the sample (render_scene hashed them once)
+    listed = json.loads((folder / "sample.json").read_text(encoding="utf-8"))["files"]
+    listed = {**listed, "sample.json": sha256_file(folder / "sample.json")}
+    files = {f"samples/{sample.sample_id}/{k}": v for k, v in sorted(listed.items())}
     return {
         "index": sample.index,
         "id": sample.sample_id,
@@ -309,8 +308,8 @@ def render_sample(sample: SampleSpec, root: str | Path, *, threads: int | None =
         "files": files,
         "setup_seconds": round(timings["setup"], 4),
         "render_seconds": round(timings["render"], 4),
-        "write_seconds": round(timings["total"] - timings["render"] - timings["setup"], 4),
-        "hash_seconds": round(time.perf_counter() - t1, 4),
+        "write_seconds": round(timings["total"] - timings["render"] - timings["setup"] - timings["hash"], 4),
+        "hash_seconds": round(timings["hash"] + time.perf_counter() - t1, 4),
     }
 
 

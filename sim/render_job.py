@@ -166,7 +166,8 @@ def render_scene(
                            and seed give byte-identical files.
     extra_manifest : dict  Further entries for the manifest (e.g. the sample's parameters).
     timings : dict         If given, receives seconds spent building the Mitsuba scene (``"setup"``),
-                           in the renderer (``"render"``) and in total (``"total"``).
+                           in the renderer (``"render"``), hashing the files for the manifest (``"hash"``)
+                           and in total (``"total"``).
     omit_products : dict   Camera name → product files its ``extra_products`` hook skips (datasets
                            store a shared camera's geometry once, ``DIR/cameras/<camera>/``).
 
@@ -248,12 +249,15 @@ def render_scene(
         lams, extra = ground_truth_extras(scene)
         gt_files = write_ground_truth(scene.world, stage / GROUND_TRUTH_DIR, wavelengths=lams, extra=extra)
         files += [f"{GROUND_TRUTH_DIR}/{name}" for name in gt_files]
+        t_hash = time.perf_counter()
+        digests = {f: sha256_file(stage / f) for f in files}
+        hashing = time.perf_counter() - t_hash
         manifest: dict[str, Any] = {
             "tool": "pyrosynth render",
             "scene": scene.to_dict(),
             "seed": scene.seed,
             "provenance": provenance(),
-            "files": {f: sha256_file(stage / f) for f in files},
+            "files": digests,
         }
         if timestamp:
             manifest["created_utc"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
@@ -265,7 +269,7 @@ def render_scene(
             shutil.rmtree(stage, ignore_errors=True)
     outputs["manifest"] = out_dir / manifest_name
     if timings is not None:
-        timings.update(setup=setup, render=rendering, total=time.perf_counter() - t_start)
+        timings.update(setup=setup, render=rendering, hash=hashing, total=time.perf_counter() - t_start)
     outputs["ground_truth"] = out_dir / GROUND_TRUTH_DIR
     return outputs
 
