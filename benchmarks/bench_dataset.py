@@ -27,7 +27,7 @@ def main() -> None:
     ap.add_argument("--samples", type=int, default=16)
     ap.add_argument("--spp", type=int, default=16)
     args = ap.parse_args()
-    from validation.datasets import run_dataset
+    from pyrosynth.validation.datasets.runner import run_dataset
 
     tmp = Path(tempfile.mkdtemp(prefix="bench-dataset-"))
     spec = tmp / "spec.toml"
@@ -73,14 +73,14 @@ uniform = [1600.0, 2000.0]
 
 
 def _serialisation_seconds(root: Path) -> float:
-    """Seconds to write every file of every sample, and the shared camera files, again (EXR through sim.exr,
+    """Seconds to write every file of every sample, and the shared camera files, again (EXR through pyrosynth.sim.io.exr,
     JSON, NPZ)."""
     import json
     import time
 
     import numpy as np
 
-    from sim.exr import read_exr, write_exr
+    from pyrosynth.sim.io.exr import read_exr, write_exr
 
     out = Path(tempfile.mkdtemp(prefix="rewrite-"))
     total = 0.0

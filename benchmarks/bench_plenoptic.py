@@ -1,10 +1,10 @@
 """Plenoptic sensor speed and memory: a full-resolution ``raytrix_r8_like`` raw render of the ``candle_lightfield``
 preset next to Mitsuba's stock ``perspective`` camera with the same pixel count, spp and field of view.
 
-Scene: the preset as written (the semi-empirical candle of ``scenes.flames``, 45 mm, 128×48×48 voxels, 300 mm from
+Scene: the preset as written (the semi-empirical candle of ``pyrosynth.scenes.flames``, 45 mm, 128×48×48 voxels, 300 mm from
 the camera, 0.5-voxel ray-marching steps, 22.5 °C background) with the spp overridden; the perspective camera
 takes the plenoptic camera's pose and the field of view of its virtual image plane.  Both cameras go through
-:func:`sim.render.render_bands` with the ``thermal_transfer`` integrator, RGB bands at 8 Gauss nodes each
+:func:`pyrosynth.sim.mitsuba.render.render_bands` with the ``thermal_transfer`` integrator, RGB bands at 8 Gauss nodes each
 (24 wavelengths per ray).  Each camera renders in a fresh process (kernel compilation, ~1 s, is included), which
 reports its wall and CPU time (all threads; the fairer measure on a shared machine), rays per second and peak
 resident memory (``ru_maxrss``: NumPy, Dr.Jit's LLVM buffers and everything else; NumPy's own peak from
@@ -39,7 +39,7 @@ PRESET = ROOT / "scenes" / "presets" / "candle_lightfield.toml"
 def scene_doc(camera: str, spp: int, variant: str) -> dict:
     import tomllib
 
-    from sim.plenoptic_camera import plenoptic_from_dict
+    from pyrosynth.sim.plenoptic.camera import plenoptic_from_dict
 
     doc = tomllib.loads(PRESET.read_text(encoding="utf-8"))
     doc["render"].update(spp=spp, variant=variant)
@@ -56,11 +56,11 @@ def scene_doc(camera: str, spp: int, variant: str) -> dict:
 def child(camera: str, scale: float, spp: int, variant: str) -> dict:
     import drjit as dr
 
-    from sim.mitsuba_setup import use_variant
-    from sim.render import render_bands
-    from sim.render_job import ProductContext
-    from sim.scene import mitsuba_scene_dict, parse_scene
-    from sim.spectral import SpectralQuadrature
+    from pyrosynth.sim.mitsuba.variant import use_variant
+    from pyrosynth.sim.mitsuba.render import render_bands
+    from pyrosynth.validation.jobs.render import ProductContext
+    from pyrosynth.sim.mitsuba.scene import mitsuba_scene_dict, parse_scene
+    from pyrosynth.sim.physics.spectral import SpectralQuadrature
 
     mi = use_variant(variant)
     scene = parse_scene(scene_doc(camera, spp, variant), PRESET.parent)

@@ -24,14 +24,14 @@ import time
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 
 import numpy as np  # noqa: E402
 
 
 def bench_sensor(shape: tuple[int, int], repeats: int) -> None:
-    from sim.sensor_presets import sensor_preset
-    from sim.spectral import load_band_set
+    from pyrosynth.sim.sensor.presets import sensor_preset
+    from pyrosynth.sim.physics.spectral import load_band_set
 
     rgb = load_band_set("rgb_raytrix")
     rows, cols = shape
@@ -56,8 +56,8 @@ def bench_sensor(shape: tuple[int, int], repeats: int) -> None:
 
 
 def bench_stereo(spp: int, member: str = "angle_60") -> None:
-    from sim.render_job import render_scene
-    from sim.scene import load_scene
+    from pyrosynth.validation.jobs.render import render_scene
+    from pyrosynth.sim.mitsuba.scene import load_scene
 
     series = load_scene(Path(__file__).resolve().parents[1] / "scenes" / "presets" / "plates_stereo_nir.toml")
     scene = next(sc for label, _, sc in series.members if label == member).with_overrides(spp=spp)

@@ -19,7 +19,7 @@ def main() -> None:
     ap.add_argument("--suite", default="default")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
-    from validation.validate import run_suite
+    from pyrosynth.validation.validate import run_suite
 
     out = args.out or Path(tempfile.mkdtemp(prefix="bench-validate-"))
     t0 = time.perf_counter()

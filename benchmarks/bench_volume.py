@@ -32,14 +32,14 @@ def main() -> None:
                     help="also time the quadrature at step_voxels 0.25, 1 and 2 against a 0.125-voxel reference")
     args = ap.parse_args()
 
-    from sim.mitsuba_setup import use_variant
+    from pyrosynth.sim.mitsuba.variant import use_variant
 
     mi = use_variant("llvm_ad_spectral")
     import drjit as dr
 
-    from scenes.fields import gaussian_flame
-    from sim.render import render_bands
-    from sim.spectral import SpectralQuadrature, load_band_set
+    from pyrosynth.scenes.fields import gaussian_flame
+    from pyrosynth.sim.mitsuba.render import render_bands
+    from pyrosynth.sim.physics.spectral import SpectralQuadrature, load_band_set
 
     n = args.grid
     f = gaussian_flame(shape=(n, n, n), radius=0.006, height=0.05, peak_soot_volume_fraction=4e-6)

@@ -3,9 +3,9 @@
 It sees only what a lab would have (images of digital numbers, calibration-session
 images, blackbody set-points, integration times, nominal camera data, a plate's
 rotation-stage angle, a known ε(λ, θ) table).  It never imports ``scenes`` or the
-renderer and never reads ground truth; ``tests/recon/test_architecture.py`` enforces
-this.  It may use the shared physics laws in :mod:`sim.constants`, :mod:`sim.radiometry`
-and :mod:`sim.fresnel`.
+renderer and never reads ground truth; ``tests/test_architecture.py`` enforces
+this.  It may use the shared physics laws of :mod:`pyrosynth.sim.physics`
+(constants, radiometry, Fresnel) and nothing else of ``sim``.
 
 Modules
 -------

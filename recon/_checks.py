@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from sim.radiometry import validate_temperature, validate_wavelength
+from pyrosynth.sim.physics.radiometry import validate_temperature, validate_wavelength
 
 __all__ = [
     "describe",

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from recon.camera_data import NominalChannel
-from recon.lab_data import BlackbodySeries
-from recon.registry import CALIBRATION_MODELS, Registry, fit_calibration
+from pyrosynth.recon.camera_data import NominalChannel
+from pyrosynth.recon.lab_data import BlackbodySeries
+from pyrosynth.recon.registry import CALIBRATION_MODELS, Registry, fit_calibration
 
 __all__ = ["ResidualStatistics", "CalibrationComparison", "calibration_residuals", "compare_calibration_models"]
 

@@ -4,7 +4,7 @@ These are the manufacturer's (or the lab's own) *nominal* numbers — the recons
 never sees the responses the forward model really used, only what is written on the
 data sheet.  A channel's band radiance is L_b(T) = ∫ ε(λ) B_λ(λ, T) S(λ) dλ [W m⁻² sr⁻¹]
 with the nominal relative response S [-] (piecewise linear, zero outside the table), as
-in :func:`sim.radiometry.band_radiance`.
+in :func:`pyrosynth.sim.physics.radiometry.band_radiance`.
 
 Effective wavelength
 --------------------
@@ -25,9 +25,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from recon._checks import frozen_array, positive_scalar, temperature_array, wavelength_scalar
-from sim.constants import C2
-from sim.radiometry import BandInverter, band_radiance, validate_wavelength
+from pyrosynth.recon._checks import frozen_array, positive_scalar, temperature_array, wavelength_scalar
+from pyrosynth.sim.physics.constants import C2
+from pyrosynth.sim.physics.radiometry import BandInverter, band_radiance, validate_wavelength
 
 __all__ = ["NominalChannel", "NominalCamera", "effective_wavelength"]
 
@@ -106,7 +106,7 @@ class NominalChannel:
 
     def band_radiance(self, temperature: ArrayLike, emissivity: ArrayLike | None = None) -> NDArray[np.float64]:
         """Band radiance ∫ ε B_λ(T) S dλ [W m⁻² sr⁻¹] at ``temperature`` [K]; ``emissivity`` [-] as
-        :func:`sim.radiometry.band_radiance` (scalar, or sampled on :attr:`wavelength`)."""
+        :func:`pyrosynth.sim.physics.radiometry.band_radiance` (scalar, or sampled on :attr:`wavelength`)."""
         return band_radiance(temperature, self.wavelength, self.response, emissivity)
 
     def band_temperature(self, radiance: ArrayLike) -> NDArray[np.float64]:
@@ -126,7 +126,7 @@ class NominalChannel:
 
     @property
     def inverter(self) -> BandInverter:
-        """The :class:`sim.radiometry.BandInverter` of the nominal response (built on first use)."""
+        """The :class:`pyrosynth.sim.physics.radiometry.BandInverter` of the nominal response (built on first use)."""
         if not self._inverter:
             t_min, t_max = INVERSION_RANGE_K
             self._inverter.append(

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from recon._checks import (
+from pyrosynth.recon._checks import (
     celsius_to_kelvin,
     describe,
     frozen_array,
@@ -50,7 +50,7 @@ class Frame:
         Integration (exposure) time t [s], > 0.
     dark : mapping of str to ndarray, optional
         Dark frame of each channel at this integration time [DN], broadcastable to the image
-        (a measured dark, or :meth:`recon.preprocessing.DarkModel.dark_frame`).
+        (a measured dark, or :meth:`pyrosynth.recon.preprocessing.DarkModel.dark_frame`).
     saturation_dn : float, optional
         Raw level at or above which a pixel is saturated [DN]; such pixels give NaN.
     """

@@ -2,14 +2,14 @@
 
 Each takes a :class:`MethodInputs` (what the lab has for one exposure) and keyword
 options, and returns a :class:`TemperatureResult`.  They are registered by name in
-:mod:`recon.registry`; call them through :func:`recon.registry.run_method`.
+:mod:`pyrosynth.recon.registry`; call them through :func:`pyrosynth.recon.registry.run_method`.
 
 Signal threshold (all methods)
     A pixel is NaN when, in any channel the method reads, the net signal (raw − dark)
     per unit integration time is below ``min_signal_fraction`` × the smallest net
     signal per unit time of that channel's blackbody calibration (default 0.1: a tenth of
     the coolest set-point's signal, well into extrapolation for every fitted model), is
-    not > 0, is saturated (:attr:`recon.lab_data.Frame.saturation_dn`), or where the
+    not > 0, is saturated (:attr:`pyrosynth.recon.lab_data.Frame.saturation_dn`), or where the
     formula itself has no answer (ratio out of range, inversion outside its range).
 """
 
@@ -22,11 +22,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from recon._checks import ReadOnlyMapping, finite_array, frozen_mapping, wavelength_scalar
-from recon.camera_data import NominalCamera, NominalChannel
-from recon.lab_data import Frame
-from recon.ratio import band_ratio_inverter, ratio_temperature_Wien
-from recon.true_temperature import EmissivityTable, observation_angle, true_temperature_band, true_temperature_Wien
+from pyrosynth.recon._checks import ReadOnlyMapping, finite_array, frozen_mapping, wavelength_scalar
+from pyrosynth.recon.camera_data import NominalCamera, NominalChannel
+from pyrosynth.recon.lab_data import Frame
+from pyrosynth.recon.ratio import band_ratio_inverter, ratio_temperature_Wien
+from pyrosynth.recon.true_temperature import EmissivityTable, observation_angle, true_temperature_band, true_temperature_Wien
 
 __all__ = [
     "MethodInputs",
@@ -52,7 +52,7 @@ class MethodInputs:
     frame : Frame                    Raw signals, dark, integration time [DN, s].
     camera : NominalCamera           Nominal band responses and effective wavelengths.
     calibration : mapping of str to fitted model
-                                     Per-channel blackbody calibration (``recon.registry.fit_calibration``).
+                                     Per-channel blackbody calibration (``pyrosynth.recon.registry.fit_calibration``).
     emissivity : EmissivityTable, optional  Known ε(λ, θ) of the surface (true-temperature methods).
     observation_angle : float or ndarray, optional
                                      Observation angle θ from the surface normal [rad]: the
@@ -68,16 +68,16 @@ class MethodInputs:
 
     def __post_init__(self) -> None:
         if not isinstance(self.frame, Frame):
-            raise TypeError(f"frame must be a recon.lab_data.Frame; got {type(self.frame).__name__}")
+            raise TypeError(f"frame must be a pyrosynth.recon.lab_data.Frame; got {type(self.frame).__name__}")
         if not isinstance(self.camera, NominalCamera):
-            raise TypeError(f"camera must be a recon.camera_data.NominalCamera; got {type(self.camera).__name__}")
+            raise TypeError(f"camera must be a pyrosynth.recon.camera_data.NominalCamera; got {type(self.camera).__name__}")
         cal = frozen_mapping(self.calibration, "calibration")
         for name, model in cal.items():
             if getattr(model, "channel", None) != name:
                 raise ValueError(f"calibration[{name!r}] is a model of channel {getattr(model, 'channel', None)!r}")
         object.__setattr__(self, "calibration", cal)
         if self.emissivity is not None and not isinstance(self.emissivity, EmissivityTable):
-            raise TypeError(f"emissivity must be a recon.true_temperature.EmissivityTable; got {type(self.emissivity).__name__}")
+            raise TypeError(f"emissivity must be a pyrosynth.recon.true_temperature.EmissivityTable; got {type(self.emissivity).__name__}")
         if self.observation_angle is not None:
             th = observation_angle(self.observation_angle)
             try:
@@ -224,7 +224,7 @@ def ratio_band(
     """Two-colour temperature from the exact band-radiance ratio of the nominal responses.
 
     L₁/L₂ comes from a calibration that knows band radiance (``band_response``) and is
-    inverted by :class:`recon.ratio.BandRatioInverter` for ε ∝ λ^−α (``alpha`` [-], 0 = grey).
+    inverted by :class:`pyrosynth.recon.ratio.BandRatioInverter` for ε ∝ λ^−α (``alpha`` [-], 0 = grey).
     """
     c1, c2 = _channel_pair(inputs, channels)
     m1, m2 = _model(inputs, c1, "band_radiance"), _model(inputs, c2, "band_radiance")

@@ -1,6 +1,6 @@
 """The stereo-NIR paper's calibration models: T_R as a function of net signal I_D and integration time t_i.
 
-All three share the interface described in :mod:`recon.radiometric_calibration`
+All three share the interface described in :mod:`pyrosynth.recon.radiometric_calibration`
 (``temperature``, ``signal``, ``rate_range``, ``to_dict``).  I_D is the dark-subtracted,
 temporally averaged signal [DN]; t_i the integration time [s].
 
@@ -12,7 +12,7 @@ Extended wavelength, eqs. 9–11 (Petrocelli, Sentenac & Le Maoult; the "[8]" mo
   λ_x is an "extended effective wavelength" [m]; c₂ is the exact hc/k (the paper prints
   14388 K µm: the fitted a's absorb the difference, T_R is unaffected).  Inversion solves
   the cubic/quartic in x = 1/T on the calibrated range ×(1/1.25, 1.25) where it is
-  monotone (vectorised table start + Newton, :mod:`recon._monotone`); outside → NaN.
+  monotone (vectorised table start + Newton, :mod:`pyrosynth.recon._monotone`); outside → NaN.
   The model assumes I_D ∝ t_i (linear ADC), which the paper checks at 75 % of full scale.
 
 Polynomial, eq. 13
@@ -36,12 +36,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 
-from recon._checks import finite_array, temperature_array
-from recon._monotone import invert_monotone, is_monotone
-from recon.camera_data import NominalChannel
-from recon.lab_data import BlackbodySeries
-from recon.radiometric_calibration import rate_range, signal_and_time
-from sim.constants import C2
+from pyrosynth.recon._checks import finite_array, temperature_array
+from pyrosynth.recon._monotone import invert_monotone, is_monotone
+from pyrosynth.recon.camera_data import NominalChannel
+from pyrosynth.recon.lab_data import BlackbodySeries
+from pyrosynth.recon.radiometric_calibration import rate_range, signal_and_time
+from pyrosynth.sim.physics.constants import C2
 
 __all__ = [
     "ExtendedWavelengthModel",

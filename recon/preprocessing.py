@@ -27,7 +27,7 @@ Active striping
     frame and its integration time, the noise image can be computed and subtracted."
     :func:`fit_dark_model` fits, per pixel and in one vectorised least-squares solve, a
     polynomial of the dark value against integration time; :meth:`DarkModel.dark_frame`
-    evaluates it for a frame's integration time (give it to :class:`recon.lab_data.Frame`
+    evaluates it for a frame's integration time (give it to :class:`pyrosynth.recon.lab_data.Frame`
     as ``dark``, or use :meth:`DarkModel.subtract`).
 """
 
@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from recon._checks import describe, finite_array, frozen_array, positive_array, positive_scalar
+from pyrosynth.recon._checks import describe, finite_array, frozen_array, positive_array, positive_scalar
 
 __all__ = ["temporal_variance", "dead_pixel_mask", "restore_pixels", "DarkModel", "fit_dark_model",
            "demosaic_bilinear"]

@@ -17,8 +17,8 @@ and, where the model knows radiance:
 ``band_radiance(signal, t)``     band radiance ∫ L_λ S dλ [W m⁻² sr⁻¹] (what band methods need)
 
 This module holds the light-field paper's cubic grey-level fit (eq. 18) and a physically
-based band-response fit; :mod:`recon.nir_calibration` holds the stereo-NIR paper's models.
-Signals are net signals (dark subtracted, :meth:`recon.lab_data.BlackbodySeries.net`).
+based band-response fit; :mod:`pyrosynth.recon.nir_calibration` holds the stereo-NIR paper's models.
+Signals are net signals (dark subtracted, :meth:`pyrosynth.recon.lab_data.BlackbodySeries.net`).
 """
 
 from __future__ import annotations
@@ -29,11 +29,11 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from recon._checks import describe, finite_array, positive_array, positive_scalar, wavelength_scalar
-from recon._monotone import invert_monotone
-from recon.camera_data import NominalChannel
-from recon.lab_data import BlackbodySeries
-from sim.radiometry import brightness_temperature, planck_radiance
+from pyrosynth.recon._checks import describe, finite_array, positive_array, positive_scalar, wavelength_scalar
+from pyrosynth.recon._monotone import invert_monotone
+from pyrosynth.recon.camera_data import NominalChannel
+from pyrosynth.recon.lab_data import BlackbodySeries
+from pyrosynth.sim.physics.radiometry import brightness_temperature, planck_radiance
 
 __all__ = [
     "CubicGreyLevelModel",

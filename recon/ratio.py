@@ -36,10 +36,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import CubicSpline
 
-from recon._checks import finite_array, temperature_array, wavelength_scalar
-from recon.camera_data import NominalChannel
-from sim.constants import C2
-from sim.radiometry import band_radiance
+from pyrosynth.recon._checks import finite_array, temperature_array, wavelength_scalar
+from pyrosynth.recon.camera_data import NominalChannel
+from pyrosynth.sim.physics.constants import C2
+from pyrosynth.sim.physics.radiometry import band_radiance
 
 __all__ = ["ratio_temperature_Wien", "grey_ratio_temperature", "BandRatioInverter", "band_ratio_inverter"]
 
@@ -121,7 +121,7 @@ class BandRatioInverter:
 
     ρ(T) = ∫ λ^−α B_λ(λ, T) S₁ dλ / ∫ λ^−α B_λ(λ, T) S₂ dλ is tabulated on ``n_grid``
     temperatures uniform in 1/T over [t_min, t_max] (the band integrals of
-    :func:`sim.radiometry.band_radiance`, with λ^−α as a spectral emissivity sampled on the
+    :func:`pyrosynth.sim.physics.radiometry.band_radiance`, with λ^−α as a spectral emissivity sampled on the
     response table — the forward model's convention), checked
     strictly monotone, and inverted with a cubic spline of 1/T against ln ρ (interpolation
     error < 1e-9 relative for the default grid; the tests check it against a root finder).

@@ -12,7 +12,7 @@ A later issue adds a method by adding an entry here (or, without editing this fi
 the harness itself never changes.  Nothing is registered at import time: the registries
 are constants.
 
->>> from recon.registry import available_methods, run_method
+>>> from pyrosynth.recon.registry import available_methods, run_method
 >>> available_methods()
 ('ratio_Wien', 'ratio_band', 'radiance_temperature', 'true_Wien', 'true_band')
 """
@@ -23,12 +23,12 @@ from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from recon import methods as _m
-from recon._checks import ReadOnlyMapping
-from recon.camera_data import NominalCamera, NominalChannel
-from recon.lab_data import BlackbodySeries
-from recon.nir_calibration import fit_ew2, fit_ew3, fit_polynomial, fit_power
-from recon.radiometric_calibration import fit_band_response, fit_cubic_greylevel
+from pyrosynth.recon import methods as _m
+from pyrosynth.recon._checks import ReadOnlyMapping
+from pyrosynth.recon.camera_data import NominalCamera, NominalChannel
+from pyrosynth.recon.lab_data import BlackbodySeries
+from pyrosynth.recon.nir_calibration import fit_ew2, fit_ew3, fit_polynomial, fit_power
+from pyrosynth.recon.radiometric_calibration import fit_band_response, fit_cubic_greylevel
 
 __all__ = [
     "MethodInfo",
@@ -187,7 +187,7 @@ METHODS = Registry("method", {
     "true_band": MethodInfo(
         name="true_band", function=_m.true_band,
         summary="true temperature solving ∫ε(λ,θ) B(λ,T) S dλ = L_meas over the nominal band",
-        reference="stereo-NIR paper eq. 1 over the band, inverted with sim.radiometry.BandInverter",
+        reference="stereo-NIR paper eq. 1 over the band, inverted with pyrosynth.sim.physics.radiometry.BandInverter",
         channels=1, calibration="temperature", needs_emissivity=True, needs_angle=True,
         options={"channel": None, **_SIGNAL},
     ),
@@ -237,7 +237,7 @@ def get_method(name: str, registry: Registry = METHODS) -> MethodInfo:
 
 
 def run_method(name: str, inputs: _m.MethodInputs, *, registry: Registry = METHODS, **options: Any):
-    """Run method ``name`` on ``inputs`` with ``options``; returns a :class:`recon.methods.TemperatureResult`.
+    """Run method ``name`` on ``inputs`` with ``options``; returns a :class:`pyrosynth.recon.methods.TemperatureResult`.
 
     Raises ValueError for an unknown name or option, and when the inputs lack what the
     method's metadata says it needs (emissivity table, observation angle).
@@ -245,7 +245,7 @@ def run_method(name: str, inputs: _m.MethodInputs, *, registry: Registry = METHO
     info = registry[name]
     registry.check_options(name, options)
     if not isinstance(inputs, _m.MethodInputs):
-        raise TypeError(f"inputs must be a recon.methods.MethodInputs; got {type(inputs).__name__}")
+        raise TypeError(f"inputs must be a pyrosynth.recon.methods.MethodInputs; got {type(inputs).__name__}")
     if info.needs_emissivity and inputs.emissivity is None:
         raise ValueError(f"method {name!r} needs a known emissivity table (inputs.emissivity is None)")
     if info.needs_angle and inputs.observation_angle is None:
@@ -266,9 +266,9 @@ def fit_calibration(
     info = registry[model]
     registry.check_options(model, options)
     if not isinstance(series, BlackbodySeries):
-        raise TypeError(f"series must be a recon.lab_data.BlackbodySeries; got {type(series).__name__}")
+        raise TypeError(f"series must be a pyrosynth.recon.lab_data.BlackbodySeries; got {type(series).__name__}")
     if not isinstance(channel, NominalChannel):
-        raise TypeError(f"channel must be a recon.camera_data.NominalChannel; got {type(channel).__name__}")
+        raise TypeError(f"channel must be a pyrosynth.recon.camera_data.NominalChannel; got {type(channel).__name__}")
     return info.fit(series, channel, **options)
 
 
@@ -278,7 +278,7 @@ def calibrate_camera(
 ) -> dict[str, Any]:
     """Fit ``model`` for each channel (default: every camera channel present in the series).
 
-    Returns a dict channel name → fitted model, ready for :class:`recon.methods.MethodInputs`.
+    Returns a dict channel name → fitted model, ready for :class:`pyrosynth.recon.methods.MethodInputs`.
     """
     names = tuple(c for c in camera.names if c in series.signals) if channels is None else tuple(channels)
     if not names:

@@ -14,7 +14,7 @@ Band form (exact for the nominal band)
     The channel measures L_meas = ∫ ε(λ, θ) B_λ(λ, T) S(λ) dλ = ε_b(θ, T) · L_b(T), with
     the band emissivity ε_b(θ, T) = ∫ ε B S dλ / ∫ B S dλ.  Starting from ε_b(θ, T_R), the
     fixed point T ← L_b⁻¹(L_meas / ε_b(θ, T)) (inverted with
-    :class:`sim.radiometry.BandInverter`) converges in a few steps because ε_b depends
+    :class:`pyrosynth.sim.physics.radiometry.BandInverter`) converges in a few steps because ε_b depends
     only weakly on T.  ε_b is computed for each distinct angle (≤ 64 of them — a
     rotation-stage angle is one) on 33 temperatures uniform in 1/T and interpolated
     linearly in 1/T; a dense angle map (stereo) uses a 0.05° angle grid instead, linear
@@ -31,11 +31,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from recon._checks import describe, frozen_array, temperature_array, wavelength_scalar
-from recon.camera_data import INVERSION_RANGE_K, NominalChannel
-from sim.constants import C2
-from sim.fresnel import fresnel_emissivity
-from sim.radiometry import planck_radiance, validate_wavelength
+from pyrosynth.recon._checks import describe, frozen_array, temperature_array, wavelength_scalar
+from pyrosynth.recon.camera_data import INVERSION_RANGE_K, NominalChannel
+from pyrosynth.sim.physics.constants import C2
+from pyrosynth.sim.physics.fresnel import fresnel_emissivity
+from pyrosynth.sim.physics.radiometry import planck_radiance, validate_wavelength
 
 __all__ = ["EmissivityTable", "true_temperature_Wien", "true_temperature_band", "observation_angle"]
 

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from scenes.atomic_write import atomic_path
+from pyrosynth.scenes.atomic_write import atomic_path
 
 __all__ = ["GridField", "SootOptics", "load_field", "gaussian_flame", "resample_field", "ABSORPTION_MODELS", "RESAMPLING_METHODS"]
 

@@ -42,7 +42,7 @@ Laminar flame (:class:`LaminarFlameModel`)
   and it closes at the flame tip, so the luminous height is L_f.  f_v is scaled so that its
   maximum is ``peak_soot_volume_fraction``, and it is exactly zero outside the window.
 
-Flicker: :mod:`scenes.flicker` (a seeded perturbation of these flames).
+Flicker: :mod:`pyrosynth.scenes.flicker` (a seeded perturbation of these flames).
 
 Sampling
 --------
@@ -62,7 +62,7 @@ from typing import Any, Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from scenes.fields import GridField, SootOptics
+from pyrosynth.scenes.fields import GridField, SootOptics
 
 __all__ = [
     "LaminarFlameModel",
@@ -409,7 +409,7 @@ def sample_flame(model: LaminarFlameModel, *, base: tuple[float, float, float] =
 
     T, fv, lo, hi = sample_on_grid(evaluate, base=b, half_width=half, top=top, shape=shape, oversample=m)
     desc = {"type": kind, "model": model.to_dict(), "base_m": list(b), "oversample": m,
-            "axisymmetric": True, "generator": "scenes.flames.sample_flame"}
+            "axisymmetric": True, "generator": "pyrosynth.scenes.flames.sample_flame"}
     return GridField(temperature=T, absorption=fv, bounds_min=lo, bounds_max=hi, absorption_model="soot",
                      soot=soot, name=name, description=desc)
 

@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from scenes.fields import GridField, SootOptics
-from scenes.flames import LaminarFlameModel, check_base, check_grid, ethylene_flame_model, sample_on_grid
+from pyrosynth.scenes.fields import GridField, SootOptics
+from pyrosynth.scenes.flames import LaminarFlameModel, check_base, check_grid, ethylene_flame_model, sample_on_grid
 
 __all__ = ["flickering_flame", "cetegen_ahmed_flicker_frequency"]
 
@@ -135,7 +135,7 @@ def flickering_flame(model: LaminarFlameModel | None = None, *, n_frames: int = 
                 "amplitudes_drawn": {"varicose": a_v, "sinuous": a_s, "height": a_h},
                 "phases_rad": {"varicose": phase_v, "sinuous": phase_s, "height": phase_h, "sinuous_azimuth": psi},
                 "turbulence": turbulence, "correlation_length_m": ell, "convective_speed_m_s": convective_speed,
-                "generator": "scenes.flames.flickering_flame"}
+                "generator": "pyrosynth.scenes.flames.flickering_flame"}
         out.append(GridField(temperature=T, absorption=fv, bounds_min=lo, bounds_max=hi, absorption_model="soot",
                              soot=soot, name=name if len(idx) == 1 else f"{name}_{k:03d}", description=desc))
     return tuple(out)

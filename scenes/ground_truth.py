@@ -25,11 +25,11 @@ from typing import Any
 
 import numpy as np
 
-from scenes.atomic_write import atomic_path
-from scenes.fields import GridField, load_field
-from scenes.lights import Projector
-from scenes.material_presets import MATERIAL_PRESETS
-from scenes.objects import World
+from pyrosynth.scenes.atomic_write import atomic_path
+from pyrosynth.scenes.fields import GridField, load_field
+from pyrosynth.scenes.lights import Projector
+from pyrosynth.scenes.material_presets import MATERIAL_PRESETS
+from pyrosynth.scenes.objects import World
 
 __all__ = ["GROUND_TRUTH_DIR", "FORMAT", "world_records", "write_ground_truth", "read_ground_truth"]
 

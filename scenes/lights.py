@@ -16,7 +16,7 @@ Lights (what they deliver at a point p at distance d, direction from the light �
 ``Projector``         pinhole projector: radiant intensity I(ω) = I₀ · P(ω) [W sr⁻¹] with a
                       pattern (mask transmittance) P ∈ [0, 1] over its field of view.
 
-Evaluating s(λ) (Planck's law) is the forward model's job (``sim.light_spectra``); this
+Evaluating s(λ) (Planck's law) is the forward model's job (``pyrosynth.sim.physics.light_spectra``); this
 module holds the records only.
 """
 
@@ -29,7 +29,7 @@ from typing import Any, Union
 import numpy as np
 from numpy.typing import NDArray
 
-from scenes.objects import set_look_at_pose, vec3
+from pyrosynth.scenes.objects import set_look_at_pose, vec3
 
 __all__ = [
     "BlackbodySpectrum",

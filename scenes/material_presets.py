@@ -1,6 +1,6 @@
 """Named materials that scene files can use by name: ``material = "silver_painted_copper"``.
 
-Each preset is a function returning a :class:`~scenes.materials.Material` plus a
+Each preset is a function returning a :class:`~pyrosynth.scenes.materials.Material` plus a
 one-line description and its provenance.  ``kind`` says what the numbers are:
 ``"data"`` (a shipped measured table), or ``"model"`` (chosen values, reasoned in
 the description; not a measurement).  Scene files write either the bare name or
@@ -30,7 +30,7 @@ from typing import Callable
 
 import numpy as np
 
-from scenes.materials import ConductorMaterial, DiffuseMaterial, Material, TabulatedMaterial, load_optical_constants
+from pyrosynth.scenes.materials import ConductorMaterial, DiffuseMaterial, Material, TabulatedMaterial, load_optical_constants
 
 __all__ = ["MaterialPreset", "MATERIAL_PRESETS", "material_preset", "preset_names"]
 
@@ -44,7 +44,7 @@ class MaterialPreset:
     name : str          Preset name used in scene files.
     kind : str          ``"data"`` (measured table) or ``"model"`` (reasoned choice, not measured).
     description : str   What it represents and why these numbers.
-    build : callable    Returns the :class:`~scenes.materials.Material`.
+    build : callable    Returns the :class:`~pyrosynth.scenes.materials.Material`.
     """
 
     name: str

@@ -2,7 +2,7 @@
 
 Every material is opaque, so by Kirchhoff's law its directional emissivity and its
 directional–hemispherical reflectance add to one, ε(λ, θ) + ρ(λ, θ) = 1.  The
-forward model (``sim.emissivity``, ``sim.plugins``) evaluates ε from these records
+forward model (``pyrosynth.sim.physics.emissivity``, ``pyrosynth.sim.mitsuba.plugins``) evaluates ε from these records
 and reflects 1 − ε, so emission and reflection cannot disagree.
 
 Kinds
@@ -29,18 +29,18 @@ from typing import Any, Union
 import numpy as np
 from numpy.typing import NDArray
 
+from pyrosynth.scenes.resources import shipped_names, shipped_path
+
 __all__ = [
     "DiffuseMaterial",
     "ConductorMaterial",
     "DielectricMaterial",
     "TabulatedMaterial",
     "Material",
-    "material_from_dict",
     "load_optical_constants",
     "optical_constant_names",
 ]
 
-_NK_DIR = Path(__file__).parent / "data" / "nk"
 
 
 def _frozen_array(values: Any, name: str, ndim: int) -> NDArray[np.float64]:
@@ -264,7 +264,7 @@ Material = Union[DiffuseMaterial, ConductorMaterial, DielectricMaterial, Tabulat
 
 def optical_constant_names() -> tuple[str, ...]:
     """Names of the shipped optical-constant tables (``scenes/data/nk/*.csv``)."""
-    return tuple(sorted(p.stem for p in _NK_DIR.glob("*.csv")))
+    return shipped_names("pyrosynth.scenes", "data/nk", ".csv")
 
 
 def load_optical_constants(name: str) -> ConductorMaterial:
@@ -274,7 +274,7 @@ def load_optical_constants(name: str) -> ConductorMaterial:
     ------
     ValueError  If no table of that name is shipped.
     """
-    path = _NK_DIR / f"{name}.csv"
+    path = shipped_path("pyrosynth.scenes", "data", "nk", f"{name}.csv")
     if not path.exists():
         raise ValueError(f"unknown optical-constant table {name!r}; shipped tables are {list(optical_constant_names())}")
     source_lines = []
@@ -287,81 +287,3 @@ def load_optical_constants(name: str) -> ConductorMaterial:
     t = np.array(rows)
     source = " ".join(source_lines[1:3]) if len(source_lines) > 2 else " ".join(source_lines)
     return ConductorMaterial(n=t[:, 1], k=t[:, 2], wavelength=t[:, 0] * 1e-9, name=name, source=source)
-
-
-_ALLOWED: dict[str, set[str]] = {
-    "diffuse": {"type", "name", "emissivity", "wavelength_nm"},
-    "grey": {"type", "name", "emissivity"},
-    "conductor": {"type", "name", "n", "k", "wavelength_nm", "nk", "source"},
-    "dielectric": {"type", "name", "n"},
-    "tabulated": {"type", "name", "wavelength_nm", "angle_deg", "emissivity", "source"},
-}
-
-
-def material_from_dict(spec: dict[str, Any], where: str = "material") -> Material:
-    """Build a material from its dictionary form (as written in scene files and JSON).
-
-    Examples: ``{type="grey", emissivity=0.3}``, ``{type="conductor", nk="Ag"}``,
-    ``{type="conductor", n=0.2, k=3.4}``, ``{type="dielectric", n=1.5}``,
-    ``{type="tabulated", wavelength_nm=[...], angle_deg=[...], emissivity=[[...]]}``.
-
-    A preset of :mod:`scenes.material_presets` is written as its name (a string) or as
-    ``{preset = "name"}``.
-
-    Raises
-    ------
-    ValueError  Unknown type, preset or key, or out-of-range values; the message names ``where``.
-    """
-    if isinstance(spec, str) or (isinstance(spec, dict) and "preset" in spec):
-        from scenes.material_presets import material_preset
-
-        if isinstance(spec, dict) and set(spec) != {"preset"}:
-            raise ValueError(f"{where}: a preset table takes only the key 'preset'; got {sorted(spec)}")
-        try:
-            return material_preset(spec if isinstance(spec, str) else spec["preset"])
-        except ValueError as exc:
-            raise ValueError(f"{where}: {exc}") from None
-    if not isinstance(spec, dict):
-        raise TypeError(f"{where} must be a table (dict) or a preset name; got {type(spec).__name__}")
-    kind = spec.get("type")
-    if kind not in _ALLOWED:
-        raise ValueError(f"{where}.type must be one of {sorted(_ALLOWED)}; got {kind!r}")
-    unknown = set(spec) - _ALLOWED[kind]
-    if unknown:
-        raise ValueError(f"{where}: unknown key(s) {sorted(unknown)} for type {kind!r}; allowed: {sorted(_ALLOWED[kind])}")
-    name = spec.get("name", kind)
-    try:
-        if kind in ("grey", "diffuse"):
-            if "emissivity" not in spec:
-                raise ValueError("missing key 'emissivity'")
-            lam = np.asarray(spec["wavelength_nm"], float) * 1e-9 if "wavelength_nm" in spec else None
-            return DiffuseMaterial(emissivity=spec["emissivity"], wavelength=lam, name=name)
-        if kind == "conductor":
-            if "nk" in spec:
-                if set(spec) & {"n", "k", "wavelength_nm"}:
-                    raise ValueError("give either 'nk' (a shipped table) or 'n' and 'k', not both")
-                m = load_optical_constants(spec["nk"])
-                return ConductorMaterial(n=m.n, k=m.k, wavelength=m.wavelength, name=spec.get("name", m.name), source=m.source)
-            if "n" not in spec or "k" not in spec:
-                raise ValueError("needs 'nk' (a shipped table) or both 'n' and 'k'")
-            lam = np.asarray(spec["wavelength_nm"], float) * 1e-9 if "wavelength_nm" in spec else None
-            return ConductorMaterial(n=spec["n"], k=spec["k"], wavelength=lam, name=name, source=spec.get("source", ""))
-        if kind == "dielectric":
-            if "n" not in spec:
-                raise ValueError("missing key 'n'")
-            return DielectricMaterial(n=spec["n"], name=name)
-        missing = {"wavelength_nm", "angle_deg", "emissivity"} - set(spec)
-        if missing:
-            raise ValueError(f"missing key(s) {sorted(missing)}")
-        ang = np.asarray(spec["angle_deg"], float)
-        if ang.size and (ang.min() < 0 or ang.max() > 90):
-            raise ValueError(f"angle_deg must be within [0, 90] degrees; got [{float(ang.min())!r}, {float(ang.max())!r}] deg")
-        return TabulatedMaterial(
-            wavelength=np.asarray(spec["wavelength_nm"], float) * 1e-9,
-            angle=np.radians(np.asarray(spec["angle_deg"], float)),
-            emissivity=np.asarray(spec["emissivity"], float),
-            name=name,
-            source=spec.get("source", ""),
-        )
-    except (ValueError, TypeError) as exc:
-        raise ValueError(f"{where}: {exc}") from None

@@ -24,8 +24,8 @@ from typing import Union
 import numpy as np
 from numpy.typing import NDArray
 
-from scenes.fields import ABSORPTION_MODELS, GridField, SootOptics
-from scenes.materials import Material
+from pyrosynth.scenes.fields import ABSORPTION_MODELS, GridField, SootOptics
+from pyrosynth.scenes.materials import Material
 
 __all__ = ["Plate", "UniformVolume", "Volume", "World", "plate_frame", "facing_normal", "effective_tilt_axis", "resolve_pose",
            "rectangle_corners", "vec3", "set_look_at_pose"]
@@ -172,11 +172,11 @@ class Plate:
     size : (width, height)       Edge lengths [m], > 0.
     normal : (x, y, z)           Face normal (any length, not zero). Default (0, −1, 0).
     up : (x, y, z)               In-plane "up" hint. Default (0, 0, 1).
-    material : Material          Surface material (:mod:`scenes.materials`).
+    material : Material          Surface material (:mod:`pyrosynth.scenes.materials`).
     temperature : float          Uniform temperature [K], > 0.
     temperature_map : ndarray (rows, cols) or None
                                  Temperature over (v, u) [K]; overrides ``temperature`` when given
-                                 (:mod:`scenes.temperature_maps`).
+                                 (:mod:`pyrosynth.scenes.temperature_maps`).
     temperature_map_info : dict or None
                                  How the map was made (for the records).
     facing : (x, y, z) or None   Point the plate is turned towards [m]; replaces ``normal`` (see module doc).
@@ -323,8 +323,8 @@ class World:
     ----------
     plates : tuple of Plate       Opaque heated rectangles.
     volumes : tuple of Volume     Emitting gas volumes, flames included (must not overlap).
-    targets : tuple of Target     Calibration targets (:mod:`scenes.targets`).
-    lights : tuple of Light       Lamps and projectors (:mod:`scenes.lights`).
+    targets : tuple of Target     Calibration targets (:mod:`pyrosynth.scenes.targets`).
+    lights : tuple of Light       Lamps and projectors (:mod:`pyrosynth.scenes.lights`).
     """
 
     plates: tuple[Plate, ...] = ()

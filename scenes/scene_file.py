@@ -1,7 +1,7 @@
 """Reading the world part of a scene file (TOML): plates, volumes, flames, targets, lights; series.
 
 A scene file's top level holds ``name``, ``seed``, ``[render]`` and ``[[camera]]``
-(read by :mod:`sim.scene`) and the world tables read here.  Every key is checked:
+(read by :mod:`pyrosynth.sim.mitsuba.scene`) and the world tables read here.  Every key is checked:
 unknown keys, missing keys, NaN and out-of-range values are errors naming the
 table, the key, the value and its unit.  The README documents every key.
 """
@@ -11,14 +11,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from scenes._keys import check_keys, vector
-from scenes._keys import number as _number
-from scenes.fields import GridField, gaussian_flame, load_field
-from scenes.materials import material_from_dict
-from scenes.objects import Plate, UniformVolume, World
-from scenes.scene_tables import POSE_KEYS, parse_flame, parse_light, parse_target, pose_from_table, soot_from_table
-from scenes.targets import celsius_to_kelvin
-from scenes.temperature_maps import temperature_map_from_dict
+from pyrosynth.scenes.checks import check_keys, vector
+from pyrosynth.scenes.checks import number as _number
+from pyrosynth.scenes.fields import GridField, gaussian_flame, load_field
+from pyrosynth.scenes.material_tables import material_from_dict
+from pyrosynth.scenes.objects import Plate, UniformVolume, World
+from pyrosynth.scenes.scene_tables import POSE_KEYS, parse_flame, parse_light, parse_target, pose_from_table, soot_from_table
+from pyrosynth.scenes.targets import celsius_to_kelvin
+from pyrosynth.scenes.temperature_maps import temperature_map_from_dict
 
 __all__ = ["WORLD_KEYS", "parse_world", "check_keys", "expand_series", "SERIES_KEY", "read_toml"]
 
@@ -134,7 +134,7 @@ _TABLES: dict[str, tuple[Any, str]] = {
 
 
 def parse_world(doc: dict[str, Any], base_dir: str | Path = ".") -> World:
-    """Build the :class:`~scenes.objects.World` from a parsed scene file.
+    """Build the :class:`~pyrosynth.scenes.objects.World` from a parsed scene file.
 
     Parameters
     ----------

@@ -1,7 +1,7 @@
 """Scene-file tables for flames, calibration targets and lights (``[[flame]]``, ``[[target]]``, ``[[light]]``).
 
 Each parser takes the table, a location string for messages (``flame 'candle'``) and the
-scene file's folder, and returns the world object; :mod:`scenes.scene_file` registers them.
+scene file's folder, and returns the world object; :mod:`pyrosynth.scenes.scene_file` registers them.
 The README's scene-file section documents every key, its unit and its default.
 """
 
@@ -10,23 +10,23 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from scenes._keys import check_keys, choice, integer, number, string, vector
-from scenes.fields import RESAMPLING_METHODS, GridField, SootOptics, resample_field
-from scenes.flames import (
+from pyrosynth.scenes.checks import check_keys, choice, integer, number, string, vector
+from pyrosynth.scenes.fields import RESAMPLING_METHODS, GridField, SootOptics, resample_field
+from pyrosynth.scenes.flames import (
     FLAME_TYPES,
     LaminarFlameModel,
     candle_flame_model,
     ethylene_flame_model,
     sample_flame,
 )
-from scenes.flicker import flickering_flame
-from scenes.lights import DirectionalLight, PointLamp, Projector, random_cloud_pattern, spectrum_from_dict
-from scenes.materials import material_from_dict
-from scenes.targets import BlackbodyCavity, Checkerboard, celsius_to_kelvin
+from pyrosynth.scenes.flicker import flickering_flame
+from pyrosynth.scenes.lights import DirectionalLight, PointLamp, Projector, random_cloud_pattern, spectrum_from_dict
+from pyrosynth.scenes.material_tables import material_from_dict
+from pyrosynth.scenes.targets import BlackbodyCavity, Checkerboard, celsius_to_kelvin
 
 __all__ = ["POSE_KEYS", "pose_from_table", "soot_from_table", "parse_flame", "parse_target", "parse_light"]
 
-#: Keys that place a plate or target (see :func:`scenes.objects.resolve_pose`).
+#: Keys that place a plate or target (see :func:`pyrosynth.scenes.objects.resolve_pose`).
 POSE_KEYS = {"center", "normal", "up", "facing", "angle_deg", "tilt_axis"}
 
 

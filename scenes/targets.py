@@ -1,9 +1,9 @@
 """Calibration targets: a blackbody cavity source and a printed checkerboard (SI).
 
-Both are posed like plates (:mod:`scenes.objects`: ``center`` with ``normal``/``up`` or
+Both are posed like plates (:mod:`pyrosynth.scenes.objects`: ``center`` with ``normal``/``up`` or
 ``facing``/``angle_deg``/``tilt_axis``).  The white flat-field target is a plate with the
-``white_diffuser`` material under a :class:`~scenes.lights.DirectionalLight`; the speckle
-projector is a :class:`~scenes.lights.Projector`.
+``white_diffuser`` material under a :class:`~pyrosynth.scenes.lights.DirectionalLight`; the speckle
+projector is a :class:`~pyrosynth.scenes.lights.Projector`.
 """
 
 from __future__ import annotations
@@ -15,9 +15,9 @@ from typing import Any, Union
 import numpy as np
 from numpy.typing import NDArray
 
-from scenes.material_presets import material_preset
-from scenes.materials import Material
-from scenes.objects import plate_frame, rectangle_corners, resolve_pose
+from pyrosynth.scenes.material_presets import material_preset
+from pyrosynth.scenes.materials import Material
+from pyrosynth.scenes.objects import plate_frame, rectangle_corners, resolve_pose
 
 __all__ = ["BlackbodyCavity", "Checkerboard", "Target", "cavity_effective_emissivity_Gouffe1945", "celsius_to_kelvin"]
 
@@ -78,7 +78,7 @@ def cavity_effective_emissivity_Gouffe1945(wall_emissivity: float, aperture_diam
 
 
 def _set_pose(target: Any, where: str) -> None:
-    """Resolve a frozen target's pose fields (:func:`scenes.objects.resolve_pose`) and store them."""
+    """Resolve a frozen target's pose fields (:func:`pyrosynth.scenes.objects.resolve_pose`) and store them."""
     pose = resolve_pose(where, target.center, target.normal, target.up, target.facing, target.angle_deg,
                         target.tilt_axis)
     for key, value in zip(("center", "normal", "up", "facing", "tilt_axis"), pose):
@@ -106,7 +106,7 @@ class BlackbodyCavity:
     name : str                 Unique name.
     center : (x, y, z)         Aperture centre [m].
     normal, up, facing, angle_deg, tilt_axis
-                               Pose, as for :class:`~scenes.objects.Plate`.
+                               Pose, as for :class:`~pyrosynth.scenes.objects.Plate`.
     temperature : float        Cavity temperature T [K], > 0.
     setpoint_degC : float or None  The set-point as typed on the controller [°C] (records only).
     aperture_diameter : float  Aperture diameter [m]. Default 0.025.
@@ -166,7 +166,7 @@ class BlackbodyCavity:
     @property
     def material(self) -> Material:
         """The aperture's material: grey, Lambertian, ε = ε_eff."""
-        from scenes.materials import DiffuseMaterial
+        from pyrosynth.scenes.materials import DiffuseMaterial
 
         return DiffuseMaterial(emissivity=self.emissivity, name=f"{self.name}_aperture")
 
@@ -207,7 +207,7 @@ class Checkerboard:
     name : str                  Unique name.
     center : (x, y, z)          Centre of the pattern [m].
     normal, up, facing, angle_deg, tilt_axis
-                                Pose, as for :class:`~scenes.objects.Plate`.
+                                Pose, as for :class:`~pyrosynth.scenes.objects.Plate`.
     inner_corners : (cols, rows)  Inner-corner count [-], each >= 2. Default (22, 10).
     square_size : float         Square edge s [m], > 0.
     margin : float or None      White border around the squares [m], >= 0. Default: one square.

@@ -1,7 +1,7 @@
 """Temperature maps of heated plates: uniform, linear gradient, Gaussian hot spot (SI).
 
 A map is an array ``(rows, cols)`` of temperatures [K] at texel centres of the plate's
-(u, v) parameterisation (:mod:`scenes.objects`): column j sits at u = (j + ½)/cols
+(u, v) parameterisation (:mod:`pyrosynth.scenes.objects`): column j sits at u = (j + ½)/cols
 along the width, row i at v = (i + ½)/rows along the height (row 0 at the bottom
 edge, v = 0).  The renderer interpolates bilinearly between texel centres and holds
 the value constant within half a texel of an edge; :func:`map_temperature_at`

@@ -12,9 +12,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _argv_env(args: tuple[str, ...]) -> tuple[list[str], dict[str, str]]:
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
-    return [sys.executable, "-m", "validation.cli", *args], env
+    env = dict(os.environ)  # pyrosynth is installed (editable): no PYTHONPATH, as for a user
+    return [sys.executable, "-m", "pyrosynth.validation.cli", *args], env
 
 
 def run_cli(*args: str, cwd: Path = ROOT, timeout: float = 900) -> subprocess.CompletedProcess:

@@ -8,6 +8,6 @@ import pytest
 @pytest.fixture(scope="session")
 def mi():
     """The ``mitsuba`` module with ``llvm_ad_spectral`` set and pyrosynth's plugins registered."""
-    from sim.mitsuba_setup import use_variant
+    from pyrosynth.sim.mitsuba.variant import use_variant
 
     return use_variant("llvm_ad_spectral")

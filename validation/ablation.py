@@ -36,15 +36,17 @@ from typing import Any
 
 import numpy as np
 
-from scenes.atomic_write import atomic_path
-from scenes.scene_file import check_keys, read_toml
-from sim.provenance import provenance
-from sim.render_job import write_json
-from validation.case_params import PARAMS, check_case_params
-from validation.executor import Executor
-from validation.metrics import METRIC_UNITS
-from validation.progress import Progress
-from validation.suite import Case, load_suite, run_case
+from pyrosynth.scenes.atomic_write import atomic_path
+from pyrosynth.scenes.scene_file import check_keys, read_toml
+from pyrosynth.sim.io.provenance import provenance
+from pyrosynth.validation.jobs.render import write_json
+from pyrosynth.validation.case_params import PARAMS, check_case_params
+from pyrosynth.validation.jobs.executor import Executor
+from pyrosynth.validation.metrics import METRIC_UNITS
+from pyrosynth.validation.progress import Progress
+from pyrosynth.validation.case import Case
+from pyrosynth.validation.runners import run_case
+from pyrosynth.validation.suite import load_suite
 
 __all__ = ["AblationSpec", "load_ablation", "run_ablation", "set_param"]
 
@@ -147,7 +149,7 @@ def _job(item: tuple[int, dict[str, Any], int], *, case: Case, workdir: str, thr
     if threads is not None:
         import drjit as dr
 
-        from sim.mitsuba_setup import use_variant
+        from pyrosynth.sim.mitsuba.variant import use_variant
 
         use_variant()
         dr.set_thread_count(max(1, int(threads)))

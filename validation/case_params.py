@@ -1,6 +1,6 @@
 """Checks of a validation case's ``params`` before anything renders.
 
-Every runner of :data:`validation.suite.RUNNERS` declares here the parameters it reads,
+Every runner of :data:`pyrosynth.validation.runners.RUNNERS` declares here the parameters it reads,
 each with its kind, unit and range, so that a suite or ablation file with an unknown key,
 a value out of range, a camera that cannot be built or a method that does not exist fails
 at load time with one line naming the case, the key, the value and the unit (exit status
@@ -13,7 +13,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from scenes._keys import is_number
+from pyrosynth.scenes.checks import is_number
 
 __all__ = ["check_case_params", "PARAMS"]
 
@@ -80,7 +80,7 @@ def choice(*options: str) -> Check:
 
 def scene_ref(v: Any, where: str) -> None:
     """``"preset:<name>"`` of a shipped preset, or the path of a scene file."""
-    from validation.cases._common import load_doc
+    from pyrosynth.validation.cases.harness import load_doc
 
     text(v, where)
     try:
@@ -92,7 +92,7 @@ def scene_ref(v: Any, where: str) -> None:
 def camera(v: Any, where: str, base_dir: str | Path = ".") -> None:
     """A camera table as in a scene file (built here, sensor included, without rendering); relative file
     paths in it (``bands``, ``filter``) start from ``base_dir``, as when the case builds its scene."""
-    from sim.cameras import camera_from_dict
+    from pyrosynth.sim.cameras.factory import camera_from_dict
 
     try:
         camera_from_dict(v, where, base_dir)
@@ -109,12 +109,12 @@ def cameras(v: Any, where: str, base_dir: str | Path = ".") -> None:
 
 def render(v: Any, where: str) -> None:
     """A ``[render]`` table."""
-    from sim.scene import _render_settings
+    from pyrosynth.sim.mitsuba.scene import render_settings
 
     if not isinstance(v, dict):
         raise ValueError(f"{where} must be a table; got {_fmt(v)}")
     try:
-        _render_settings(v)
+        render_settings(v)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{where}: {exc}") from None
 
@@ -125,7 +125,7 @@ def points(v: Any, where: str) -> None:
 
 
 def calibration_model(v: Any, where: str) -> None:
-    from recon.registry import CALIBRATION_MODELS
+    from pyrosynth.recon.registry import CALIBRATION_MODELS
 
     if not isinstance(v, str) or v not in CALIBRATION_MODELS:
         raise ValueError(f"{where} must be one of {list(CALIBRATION_MODELS.names())}; got {_fmt(v)}")
@@ -139,7 +139,7 @@ def calibration_models(v: Any, where: str) -> None:
 
 
 def _table(v: Any, where: str, fields: dict[str, Check], required: set[str]) -> None:
-    from scenes.scene_file import check_keys
+    from pyrosynth.scenes.scene_file import check_keys
 
     if not isinstance(v, dict):
         raise ValueError(f"{where} must be a table; got {_fmt(v)}")
@@ -151,7 +151,7 @@ def _table(v: Any, where: str, fields: dict[str, Check], required: set[str]) -> 
 
 def pipelines(*, camera_key: bool) -> Check:
     """A non-empty list of ``{calibration, method, group, options, ...}`` tables checked against recon's registries."""
-    from recon.registry import METHODS
+    from pyrosynth.recon.registry import METHODS
 
     def method(v: Any, where: str) -> None:
         if not isinstance(v, str) or v not in METHODS:
@@ -190,7 +190,7 @@ def readouts(v: Any, where: str) -> None:
 _COMMON: dict[str, Check] = {"seed": integer(0)}
 _LEVEL = number("of the ADC range", 0.0, 1.0, hi_open=True)
 _FRAMES = integer(1)
-#: What validation.cases.flames._calibrate_on_cavity reads (the cavity set-point series a lab records).
+#: What pyrosynth.validation.cases.flames.calibrate_on_cavity reads (the cavity set-point series a lab records).
 _CAVITY: dict[str, Check] = {"calibration_scene": scene_ref, "setpoints_degC": numbers("degC", -273.15),
                              "calibration_frames": _FRAMES}
 
@@ -238,7 +238,7 @@ PARAMS: dict[str, tuple[dict[str, Check], set[str]]] = {
 
 def check_case_params(runner: str, params: dict[str, Any], where: str) -> None:
     """ValueError (one line naming ``where``, the key, value and unit) unless ``params`` suit ``runner``."""
-    from scenes.scene_file import check_keys
+    from pyrosynth.scenes.scene_file import check_keys
 
     fields, required = PARAMS[runner]
     fields = {**_COMMON, **fields}
@@ -251,7 +251,7 @@ def check_case_params(runner: str, params: dict[str, Any], where: str) -> None:
     scene = params.get("scene", DEFAULT_SCENES.get(runner))
     base: str | Path = "."
     if scene is not None:
-        from validation.cases._common import load_doc
+        from pyrosynth.validation.cases.harness import load_doc
 
         base = load_doc(scene)[1]
     for key, check in fields.items():

@@ -55,11 +55,14 @@ def _positive_float(text: str) -> float:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``pyrosynth``."""
+    from pyrosynth import __version__
+
     p = _Parser(prog="pyrosynth", description="Physically based synthetic data for 3D radiation thermometry.")
+    p.add_argument("--version", action="version", version=f"pyrosynth {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     r = sub.add_parser("render", help="render a scene file to band-radiance EXR images")
-    r.add_argument("scene", type=Path, help="scene file (TOML), e.g. scenes/presets/blackbody_plate.toml; a file "
-                   "with a [series] table renders every member into DIR/<label>/")
+    r.add_argument("scene", type=Path, help="scene file (TOML), or the name of a shipped preset (e.g. blackbody_plate); "
+                   "a file with a [series] table renders every member into DIR/<label>/")
     r.add_argument("--out", type=Path, required=True, help="output folder")
     r.add_argument("--spp", type=_positive_int, help="rays per pixel (overrides [render].spp)")
     r.add_argument("--resolution-scale", type=_positive_float, help="scale every camera's resolution, e.g. 0.25")
@@ -94,8 +97,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _validate(args: argparse.Namespace) -> int:
-    from validation.suite import load_suite
-    from validation.validate import format_scorecard, run_suite
+    from pyrosynth.validation.suite import load_suite
+    from pyrosynth.validation.validate import format_scorecard, run_suite
 
     if args.out.exists() and not args.out.is_dir():
         raise ValueError(f"--out must be a folder; {str(args.out)!r} is a file")
@@ -108,7 +111,7 @@ def _validate(args: argparse.Namespace) -> int:
 
 
 def _ablate(args: argparse.Namespace) -> int:
-    from validation.ablation import load_ablation, run_ablation
+    from pyrosynth.validation.ablation import load_ablation, run_ablation
 
     if args.out.exists() and not args.out.is_dir():
         raise ValueError(f"--out must be a folder; {str(args.out)!r} is a file")
@@ -124,7 +127,7 @@ def _ablate(args: argparse.Namespace) -> int:
 
 def _dataset(args: argparse.Namespace) -> int:
     if args.spec == "verify":
-        from sim.dataset_writer import verify_dataset
+        from pyrosynth.validation.datasets.writer import verify_dataset
 
         if args.folder is None:
             raise ValueError("usage: pyrosynth dataset verify DIR")
@@ -140,8 +143,8 @@ def _dataset(args: argparse.Namespace) -> int:
         raise ValueError("--out DIR is required: pyrosynth dataset SPEC.toml --out DIR")
     if args.folder is not None:
         raise ValueError(f"unexpected argument {str(args.folder)!r}")
-    from sim.dataset_spec import load_dataset_spec
-    from validation.datasets import run_dataset
+    from pyrosynth.validation.datasets.spec import load_dataset_spec
+    from pyrosynth.validation.datasets.runner import run_dataset
 
     spec = load_dataset_spec(args.spec)  # validates every sample before anything is rendered
     summary = run_dataset(spec, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force,
@@ -151,11 +154,23 @@ def _dataset(args: argparse.Namespace) -> int:
     return 0 if summary["failed"] == 0 and not summary["failed_sessions"] else 1
 
 
-def _render(args: argparse.Namespace) -> int:
-    from sim.render_job import render_scene, render_series
-    from sim.scene import SceneSeries, load_scene
+def _scene_file(arg: Path) -> Path:
+    """The scene file named on the command line: a path, or else the name of a shipped preset."""
+    from pyrosynth.scenes.resources import preset_names, preset_path
 
-    scene = load_scene(args.scene).with_overrides(
+    if not arg.exists() and not arg.suffix and len(arg.parts) == 1:
+        if str(arg) not in preset_names():
+            raise FileNotFoundError(f"scene file not found: {str(arg)!r}, nor is it a shipped preset "
+                                    f"({', '.join(preset_names())})")
+        return preset_path(str(arg))
+    return arg
+
+
+def _render(args: argparse.Namespace) -> int:
+    from pyrosynth.validation.jobs.render import render_scene, render_series
+    from pyrosynth.sim.mitsuba.scene import SceneSeries, load_scene
+
+    scene = load_scene(_scene_file(args.scene)).with_overrides(
         spp=args.spp, seed=args.seed, variant=args.variant, resolution_scale=args.resolution_scale
     )
     say = lambda m: print(f"pyrosynth: {m}", file=sys.stderr)  # noqa: E731

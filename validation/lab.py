@@ -15,9 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from recon.camera_data import NominalCamera, NominalChannel
-from recon.lab_data import BlackbodySeries, Frame
-from sim.exr import read_exr
+from pyrosynth.recon.camera_data import NominalCamera, NominalChannel
+from pyrosynth.recon.lab_data import BlackbodySeries, Frame
+from pyrosynth.sim.io.exr import read_exr
 
 __all__ = ["nominal_camera", "read_frame", "session_frames", "blackbody_series", "dark_levels", "roi_mean",
            "centre_roi", "EFFECTIVE_WAVELENGTHS"]
@@ -39,7 +39,7 @@ def nominal_camera(camera: Any, effective_wavelengths: dict[str, float] | None =
 
 
 def read_frame(path: str | Path, *, dark: dict[str, np.ndarray] | None = None) -> Frame:
-    """A raw frame file as a :class:`recon.lab_data.Frame` (integration time and ADC maximum from its header)."""
+    """A raw frame file as a :class:`pyrosynth.recon.lab_data.Frame` (integration time and ADC maximum from its header)."""
     channels, meta = read_exr(path)
     t = meta.get("integration_time_s")
     if t is None:

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from scenes.atomic_write import atomic_path
+from pyrosynth.scenes.atomic_write import atomic_path
 
 __all__ = ["write_report", "figure_png"]
 
@@ -131,8 +131,8 @@ def write_report(path: str | Path, *, title: str, scorecard: dict[str, Any], res
     ----------
     path : path          Output file.
     title : str          Page title.
-    scorecard : dict     The scorecard (see :func:`validation.validate.run_suite`).
-    results : dict       Case name → :class:`~validation.suite.CaseResult`.
+    scorecard : dict     The scorecard (see :func:`pyrosynth.validation.validate.run_suite`).
+    results : dict       Case name → :class:`~pyrosynth.validation.case.CaseResult`.
     """
     parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
              f"<style>{_CSS}</style></head><body><h1>{html.escape(title)}</h1>"]

@@ -10,11 +10,13 @@ import traceback
 from pathlib import Path
 from typing import Any, Callable
 
-from sim.provenance import provenance
-from sim.render_job import write_json
-from validation.progress import Progress
-from validation.report import write_report
-from validation.suite import CaseResult, Suite, load_suite, run_case
+from pyrosynth.sim.io.provenance import provenance
+from pyrosynth.validation.jobs.render import write_json
+from pyrosynth.validation.progress import Progress
+from pyrosynth.validation.report import write_report
+from pyrosynth.validation.case import CaseResult
+from pyrosynth.validation.runners import run_case
+from pyrosynth.validation.suite import Suite, load_suite
 
 __all__ = ["run_suite", "format_scorecard"]
 

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from _lab import NIR_CAMERA, nir_camera
-from recon.calibration_comparison import calibration_residuals, compare_calibration_models
-from recon.lab_data import BlackbodySeries
-from recon.registry import fit_calibration
+from pyrosynth.recon.calibration_comparison import calibration_residuals, compare_calibration_models
+from pyrosynth.recon.lab_data import BlackbodySeries
+from pyrosynth.recon.registry import fit_calibration
 
 NIR = NIR_CAMERA["NIR"]
 T_BB = np.arange(275.0, 976.0, 25.0) + 273.15

@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 from _lab import NIR_CAMERA, SET_POINTS_K, nir_camera
-from recon.lab_data import Frame
-from recon.methods import MethodInputs
-from recon.preprocessing import dead_pixel_mask, fit_dark_model, restore_pixels, temporal_variance
-from recon.registry import calibrate_camera, run_method
+from pyrosynth.recon.lab_data import Frame
+from pyrosynth.recon.methods import MethodInputs
+from pyrosynth.recon.preprocessing import dead_pixel_mask, fit_dark_model, restore_pixels, temporal_variance
+from pyrosynth.recon.registry import calibrate_camera, run_method
 
 ROWS, COLS = 48, 256
 
@@ -203,7 +203,7 @@ def test_dark_model_bad_inputs():
 
 
 def test_demosaic_bilinear_is_exact_on_linear_images():
-    from recon.preprocessing import demosaic_bilinear
+    from pyrosynth.recon.preprocessing import demosaic_bilinear
 
     rows, cols = 12, 16
     R, C = np.mgrid[:rows, :cols].astype(float)

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from _lab import NIR_CAMERA, RGB_CAMERA, SET_POINTS_K, T_EXPOSURE, nir_camera, rgb_camera
-from recon.lab_data import BlackbodySeries
-from recon.nir_calibration import ExtendedWavelengthModel, PolynomialModel, PowerModel
-from recon.registry import CALIBRATION_MODELS, calibrate_camera, fit_calibration
-from sim.constants import C2
-from sim.radiometry import band_radiance, brightness_temperature, planck_radiance
+from pyrosynth.recon.lab_data import BlackbodySeries
+from pyrosynth.recon.nir_calibration import ExtendedWavelengthModel, PolynomialModel, PowerModel
+from pyrosynth.recon.registry import CALIBRATION_MODELS, calibrate_camera, fit_calibration
+from pyrosynth.sim.physics.constants import C2
+from pyrosynth.sim.physics.radiometry import band_radiance, brightness_temperature, planck_radiance
 
 NIR = NIR_CAMERA["NIR"]
 #: Temperatures between the set-points, 800–1000 °C every 10 °C [K].

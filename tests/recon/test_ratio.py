@@ -7,12 +7,12 @@ import pytest
 from scipy.optimize import brentq
 
 from _lab import PAPER_WAVELENGTHS, RGB, RGB_CAMERA, SET_POINTS_K, T_EXPOSURE, local_effective_wavelength, rgb_camera
-from recon.lab_data import Frame
-from recon.methods import MethodInputs
-from recon.ratio import BandRatioInverter, grey_ratio_temperature, ratio_temperature_Wien
-from recon.registry import calibrate_camera, run_method
-from sim.constants import C1L, C2
-from sim.radiometry import planck_radiance
+from pyrosynth.recon.lab_data import Frame
+from pyrosynth.recon.methods import MethodInputs
+from pyrosynth.recon.ratio import BandRatioInverter, grey_ratio_temperature, ratio_temperature_Wien
+from pyrosynth.recon.registry import calibrate_camera, run_method
+from pyrosynth.sim.physics.constants import C1L, C2
+from pyrosynth.sim.physics.radiometry import planck_radiance
 
 L1, L2 = PAPER_WAVELENGTHS["R"], PAPER_WAVELENGTHS["G"]
 BETWEEN_K = np.arange(800.0, 1001.0, 10.0) + 273.15
@@ -68,7 +68,7 @@ def test_wien_form_on_planck_radiances_errs_by_the_wien_approximation():
 def test_grey_assumption_bias_matches_closed_form_for_monochromatic_channels(T):
     eps = soot_emissivity(ALPHA_SOOT)
     T_grey = ratio_temperature_Wien(eps(L1) * wien(L1, T), eps(L2) * wien(L2, T), L1, L2)
-    # closed form derived in recon.ratio: 1/T_grey − 1/T = −α ln(λ1/λ2) λ1λ2/(c2(λ1−λ2)),
+    # closed form derived in pyrosynth.recon.ratio: 1/T_grey − 1/T = −α ln(λ1/λ2) λ1λ2/(c2(λ1−λ2)),
     # written out here independently of the library
     inv = 1 / T - ALPHA_SOOT * np.log(L1 / L2) * L1 * L2 / (C2 * (L1 - L2))
     assert T_grey == pytest.approx(1 / inv, rel=1e-12)

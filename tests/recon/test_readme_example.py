@@ -21,7 +21,7 @@ def test_readme_recon_example_runs():
 
 
 def test_registries_iterate_over_their_names():
-    from recon.registry import CALIBRATION_MODELS, METHODS
+    from pyrosynth.recon.registry import CALIBRATION_MODELS, METHODS
 
     assert list(METHODS) == list(METHODS.names()) and "ratio_band" in sorted(METHODS)
     assert len(CALIBRATION_MODELS) == len(CALIBRATION_MODELS.names()) >= 6

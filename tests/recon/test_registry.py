@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from _lab import NIR_CAMERA, RGB_CAMERA, SET_POINTS_K, T_EXPOSURE, nir_camera, rgb_camera
-from recon import methods
-from recon.lab_data import Frame
-from recon.methods import MethodInputs, TemperatureResult
-from recon.registry import (
+from pyrosynth.recon import methods
+from pyrosynth.recon.lab_data import Frame
+from pyrosynth.recon.methods import MethodInputs, TemperatureResult
+from pyrosynth.recon.registry import (
     CALIBRATION_MODELS,
     METHODS,
     MethodInfo,
@@ -143,7 +143,7 @@ def test_inputs_validation(rgb_inputs):
     with pytest.raises(TypeError, match="Frame"):
         MethodInputs(frame={"R": 1}, camera=RGB_CAMERA, calibration={})
     with pytest.raises(ValueError, match="nanometres"):
-        from recon.camera_data import NominalChannel
+        from pyrosynth.recon.camera_data import NominalChannel
         NominalChannel(name="X", wavelength=[500.0, 600.0], response=[1.0, 1.0], effective_wavelength=550e-9)
 
 

@@ -1,6 +1,6 @@
 """True temperature from T_R and a known ε(λ, θ): eq. 3 (Wien form) and the exact band form.
 
-The source side uses the forward model's own emissivity (``sim.emissivity`` on the shipped
+The source side uses the forward model's own emissivity (``pyrosynth.sim.physics.emissivity`` on the shipped
 Johnson–Christy n, k tables); recon gets a lab-style table: ε from the Fresnel formula on
 a 10 nm × 0.5° grid, built from the same handbook n, k (linearly interpolated).
 """
@@ -11,14 +11,14 @@ import numpy as np
 import pytest
 
 from _lab import INGAAS, NIR_CAMERA, NIR_EFFECTIVE, SET_POINTS_K, nir_camera
-from recon.lab_data import Frame
-from recon.methods import MethodInputs
-from recon.registry import calibrate_camera, run_method
-from recon.true_temperature import EmissivityTable, true_temperature_band, true_temperature_Wien
-from scenes.materials import load_optical_constants
-from sim.constants import C1L, C2
-from sim.emissivity import directional_emissivity
-from sim.fresnel import fresnel_emissivity
+from pyrosynth.recon.lab_data import Frame
+from pyrosynth.recon.methods import MethodInputs
+from pyrosynth.recon.registry import calibrate_camera, run_method
+from pyrosynth.recon.true_temperature import EmissivityTable, true_temperature_band, true_temperature_Wien
+from pyrosynth.scenes.materials import load_optical_constants
+from pyrosynth.sim.physics.constants import C1L, C2
+from pyrosynth.sim.physics.emissivity import directional_emissivity
+from pyrosynth.sim.physics.fresnel import fresnel_emissivity
 
 NIR = NIR_CAMERA["NIR"]
 ANGLES_DEG = np.array([0.0, 15.0, 30.0, 45.0, 60.0])

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from scenes.fields import GridField, SootOptics, gaussian_flame, load_field
+from pyrosynth.scenes.fields import GridField, SootOptics, gaussian_flame, load_field
 
 
 def test_soot_absorption_matches_rayleigh_formula():
@@ -70,7 +70,7 @@ def _random_field(rng, shape=(6, 7, 5)):
 
 @pytest.mark.parametrize("method", ["average", "trilinear"])
 def test_resampling_is_safe_and_an_identity_on_the_same_grid(method):
-    from scenes.fields import resample_field
+    from pyrosynth.scenes.fields import resample_field
 
     f = _random_field(1)
     same = resample_field(f, bounds_min=f.bounds_min, bounds_max=f.bounds_max, shape=f.shape, method=method)
@@ -84,7 +84,7 @@ def test_resampling_is_safe_and_an_identity_on_the_same_grid(method):
 
 
 def test_average_resampling_conserves_the_soot_volume():
-    from scenes.fields import resample_field
+    from pyrosynth.scenes.fields import resample_field
 
     f = _random_field(2)
 
@@ -100,7 +100,7 @@ def test_average_resampling_conserves_the_soot_volume():
 
 
 def test_trilinear_resampling_reproduces_a_linear_field():
-    from scenes.fields import resample_field
+    from pyrosynth.scenes.fields import resample_field
 
     lo, hi, shape = (0.0, 0.0, 0.0), (0.02, 0.03, 0.04), (8, 6, 5)
     base = GridField(temperature=np.ones(shape) * 1000, absorption=np.zeros(shape), bounds_min=lo, bounds_max=hi)
@@ -118,7 +118,7 @@ def test_trilinear_resampling_reproduces_a_linear_field():
 
 
 def test_resampling_rejects_bad_arguments():
-    from scenes.fields import resample_field
+    from pyrosynth.scenes.fields import resample_field
 
     f = _random_field(3)
     with pytest.raises(ValueError, match="method"):

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from scenes.fields import SootOptics
-from scenes.flames import (
+from pyrosynth.scenes.fields import SootOptics
+from pyrosynth.scenes.flames import (
     LaminarFlameModel,
     candle_flame,
     candle_flame_model,
@@ -23,7 +23,7 @@ from scenes.flames import (
     roper_flame_height,
     sample_flame,
 )
-from scenes.flicker import cetegen_ahmed_flicker_frequency, flickering_flame
+from pyrosynth.scenes.flicker import cetegen_ahmed_flicker_frequency, flickering_flame
 
 SMALL = dict(shape=(48, 24, 24), oversample=2)
 

@@ -1,4 +1,4 @@
-"""Ground truth written by scenes.ground_truth reads back identically (float32 arrays, exact JSON)."""
+"""Ground truth written by pyrosynth.scenes.ground_truth reads back identically (float32 arrays, exact JSON)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import tomllib
 import numpy as np
 import pytest
 
-from scenes.ground_truth import read_ground_truth, write_ground_truth
-from scenes.scene_file import parse_world
+from pyrosynth.scenes.ground_truth import read_ground_truth, write_ground_truth
+from pyrosynth.scenes.scene_file import parse_world
 
 
 def test_world_ground_truth_round_trips(tmp_path, world_toml):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from scenes.lights import (
+from pyrosynth.scenes.lights import (
     BlackbodySpectrum,
     DirectionalLight,
     GaussianLineSpectrum,

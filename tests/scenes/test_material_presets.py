@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from scenes.material_presets import MATERIAL_PRESETS, material_preset, preset_names
-from scenes.materials import material_from_dict
-from sim.emissivity import directional_emissivity
-from sim.fresnel import fresnel_emissivity
+from pyrosynth.scenes.material_presets import MATERIAL_PRESETS, material_preset, preset_names
+from pyrosynth.scenes.material_tables import material_from_dict
+from pyrosynth.sim.physics.emissivity import directional_emissivity
+from pyrosynth.sim.physics.fresnel import fresnel_emissivity
 
 
 @pytest.mark.parametrize("name", sorted(MATERIAL_PRESETS))

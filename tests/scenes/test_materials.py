@@ -5,15 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from scenes.materials import (
+from pyrosynth.scenes.materials import (
     ConductorMaterial,
     DiffuseMaterial,
     load_optical_constants,
-    material_from_dict,
     optical_constant_names,
 )
-from sim.emissivity import directional_emissivity
-from sim.fresnel import fresnel_reflectance
+from pyrosynth.scenes.material_tables import material_from_dict
+from pyrosynth.sim.physics.emissivity import directional_emissivity
+from pyrosynth.sim.physics.fresnel import fresnel_reflectance
 
 
 def test_shipped_tables_cover_400_to_1800_nm_with_sources():

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from scenes.material_presets import material_preset
-from scenes.objects import Plate, facing_normal, plate_frame
+from pyrosynth.scenes.material_presets import material_preset
+from pyrosynth.scenes.objects import Plate, facing_normal, plate_frame
 
 
 @pytest.mark.parametrize("angle", [0.0, 10.0, 45.0, 80.0, 85.0, -30.0, 89.9])

@@ -6,7 +6,7 @@ import tomllib
 
 import pytest
 
-from scenes.scene_file import parse_world
+from pyrosynth.scenes.scene_file import parse_world
 
 
 def doc(text: str) -> dict:
@@ -130,7 +130,7 @@ def test_bad_new_tables(text, match):
 
 def test_series_expansion(world_toml):
     WORLD = world_toml
-    from scenes.scene_file import expand_series
+    from pyrosynth.scenes.scene_file import expand_series
 
     d = doc(WORLD + '[series]\nname = "setpoint"\nset = ["target.cavity.setpoint_degC"]\n'
                     'values = [800.0, 850.0, 1000.0]\n')
@@ -157,7 +157,7 @@ def test_series_expansion(world_toml):
     ('set = ["target.cavity.setpoint_degC"]\nvalues = [1.0]\ncolour = 3', "unknown key"),
 ])
 def test_bad_series(series, match, world_toml):
-    from scenes.scene_file import expand_series
+    from pyrosynth.scenes.scene_file import expand_series
 
     WORLD = world_toml
     with pytest.raises(ValueError, match=match):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from scenes.targets import BlackbodyCavity, Checkerboard, cavity_effective_emissivity_Gouffe1945, celsius_to_kelvin
+from pyrosynth.scenes.targets import BlackbodyCavity, Checkerboard, cavity_effective_emissivity_Gouffe1945, celsius_to_kelvin
 
 
 def test_gouffe_limits_and_trends():

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from scenes.temperature_maps import hot_spot_temperature_map, linear_temperature_map, map_temperature_at, temperature_map_from_dict
+from pyrosynth.scenes.temperature_maps import hot_spot_temperature_map, linear_temperature_map, map_temperature_at, temperature_map_from_dict
 
 
 def test_linear_map_is_exact_between_texel_centres():

@@ -45,7 +45,7 @@ def test_render_writes_documented_outputs(tmp_path):
     ch = cam["bands"]["channels"][0]
     assert ch["name"] == "NIR" and len(ch["wavelength_nm"]) == len(ch["response"]) > 100
     assert cam["radiance_unit"] == "W m^-2 sr^-1"
-    from sim.exr import read_exr
+    from pyrosynth.sim.io.exr import read_exr
 
     channels, meta = read_exr(out / "nir" / "radiance.exr")
     assert channels["NIR"].dtype == np.float32 and channels["NIR"].shape == (6, 8)
@@ -127,7 +127,7 @@ def test_series_renders_every_member(tmp_path):
     assert r.returncode == 0, r.stderr
     series = json.loads((out / "series.json").read_text())
     assert [m["label"] for m in series["series"]["members"]] == ["T_800", "T_900"]
-    from sim.exr import read_exr
+    from pyrosynth.sim.io.exr import read_exr
 
     means = [read_exr(out / label / "nir" / "radiance.exr")[0]["NIR"].mean() for label in ("T_800", "T_900")]
     assert means[1] > means[0] > 0

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from validation.metrics import METRIC_UNITS, check_threshold, temperature_metrics
+from pyrosynth.validation.metrics import METRIC_UNITS, check_threshold, temperature_metrics
 
 
 def test_metrics_by_hand():

@@ -17,7 +17,7 @@ def _image(png_b64: str) -> np.ndarray:
 
 
 def test_maps_turn_for_display_and_keep_a_scale_on_uniform_fields():
-    from validation.report import figure_png
+    from pyrosynth.validation.report import figure_png
 
     tall = np.full((60, 20), 1500.0)
     upright = _image(figure_png({"kind": "image", "title": "", "image": np.ones((60, 20))}))

@@ -127,7 +127,7 @@ def test_ablation_settings_are_checked_before_running(tmp_path, factor, message)
 def test_shipped_ablations_load():
     """Every ablation spec in scenes/ablations/ loads (each setting's case parameters checked); a factor may
     set a parameter the suite leaves at its default (plates_emissivity_error's emissivity_error)."""
-    from validation.ablation import load_ablation
+    from pyrosynth.validation.ablation import load_ablation
 
     specs = sorted((ROOT / "scenes" / "ablations").glob("*.toml"))
     assert len(specs) >= 3
@@ -146,7 +146,7 @@ def test_output_folder_that_is_a_file_exits_2(tmp_path):
 
 
 def test_unreachable_scheduler_is_refused_in_one_line():
-    from validation.executor import check_scheduler
+    from pyrosynth.validation.jobs.executor import check_scheduler
 
     check_scheduler(None)
     with pytest.raises(ValueError, match="no Dask scheduler answers there"):
@@ -161,7 +161,7 @@ def test_unknown_suite_and_case_exit_2(tmp_path):
 
 
 def test_default_suite_loads_and_every_case_has_thresholds():
-    from validation.suite import load_suite
+    from pyrosynth.validation.suite import load_suite
 
     suite = load_suite("default")
     names = {c.name for c in suite.cases}
@@ -174,7 +174,7 @@ def test_case_param_checks_accept_what_the_runners_accept():
     case builds its scene in, and a list where a name belongs is one clear line."""
     import tomllib
 
-    from validation.case_params import check_case_params
+    from pyrosynth.validation.case_params import check_case_params
 
     params = tomllib.loads(SUITE.format(limit=0.2))["case"][0]["params"]
     check_case_params("soot_ratio_bias", {**params, "alpha": 0.0}, "case 'soot'")
@@ -182,7 +182,7 @@ def test_case_param_checks_accept_what_the_runners_accept():
     with pytest.raises(ValueError, match=r"pipelines\[0\]\.calibration must be one of"):
         check_case_params("soot_ratio_bias", bad, "case 'soot'")
     # the plates_angle case builds its scene from scenes/presets/: a camera file path starts there
-    cam = {"name": "nir", "bands": "../../sim/data/bands/ingaas.csv", "resolution": [8, 6], "fov_deg": 10.0,
+    cam = {"name": "nir", "bands": "../../sim/physics/data/bands/ingaas.csv", "resolution": [8, 6], "fov_deg": 10.0,
            "position": [0.0, -0.5, 0.0], "look_at": [0.0, 0.0, 0.0]}
     check_case_params("plates_angle", {"calibration_K": [600.0, 700.0], "camera": cam}, "case 'p'")
     with pytest.raises(ValueError, match="case 'p'.params.camera"):

@@ -1,1 +1,1 @@
-"""Validation case runners (see :mod:`validation.suite`): each renders, reconstructs and scores one experiment."""
+"""Validation case runners (see :mod:`pyrosynth.validation.suite`): each renders, reconstructs and scores one experiment."""

@@ -20,12 +20,12 @@ from typing import Any
 
 import numpy as np
 
-from recon.calibration_comparison import compare_calibration_models
-from recon.lab_data import BlackbodySeries
-from recon.methods import MethodInputs
-from recon.registry import calibrate_camera, run_method
-from sim.sessions import integration_time_for_level
-from validation.cases._common import (
+from pyrosynth.recon.calibration_comparison import compare_calibration_models
+from pyrosynth.recon.lab_data import BlackbodySeries
+from pyrosynth.recon.methods import MethodInputs
+from pyrosynth.recon.registry import calibrate_camera, run_method
+from pyrosynth.validation.sessions.recipes import integration_time_for_level
+from pyrosynth.validation.cases.harness import (
     StageTimer,
     build,
     disc_roi,
@@ -37,9 +37,9 @@ from validation.cases._common import (
     set_path,
     with_cameras,
 )
-from validation.lab import nominal_camera
-from validation.metrics import temperature_metrics
-from validation.suite import Case, CaseResult
+from pyrosynth.validation.lab import nominal_camera
+from pyrosynth.validation.metrics import temperature_metrics
+from pyrosynth.validation.case import Case, CaseResult
 
 __all__ = ["run_blackbody_setpoints", "run_calibration_models"]
 
@@ -151,9 +151,9 @@ def run_calibration_models(case: Case, workdir: Path) -> CaseResult:
     ``setpoints_K``, ``level`` (Table 1), ``levels`` (Table 2), ``frames``, ``models``, ``spp``,
     ``distance`` and ``size`` of the flat blackbody [m], ``expect_best`` (model that must rank first
     in Table 1)."""
-    from sim.cameras import camera_from_dict
-    from sim.sessions import blackbody_session, dark_session, flat_blackbody_scene, record_session
-    from validation.lab import blackbody_series, centre_roi, dark_levels
+    from pyrosynth.sim.cameras.factory import camera_from_dict
+    from pyrosynth.validation.sessions.recipes import blackbody_session, dark_session, flat_blackbody_scene, record_session
+    from pyrosynth.validation.lab import blackbody_series, centre_roi, dark_levels
 
     p = case.params
     timer = StageTimer(int(p.get("seed", 0)))
@@ -185,7 +185,7 @@ def run_calibration_models(case: Case, workdir: Path) -> CaseResult:
             comparisons[name] = (series, compare_calibration_models(series, channel, models=models,
                                                                     title=f"{name}: levels {tables[name]}"))
     with timer("scoring"):
-        from recon.registry import fit_calibration
+        from pyrosynth.recon.registry import fit_calibration
 
         for name, (series, comp) in comparisons.items():
             label = "Table 1 (one pixel level)" if name == "table1" else "Table 2 (series of pixel levels)"

@@ -6,7 +6,7 @@
     pipeline (calibration model + ratio method, grey or with a known soot exponent) gives a
     ratio temperature per pixel.  Truth per pixel: the emission-weighted line-of-sight
     temperature of the pixel's principal ray, averaged over the R and G bands
-    (:mod:`sim.volume_truth`); scored where the flame's G-band emission exceeds
+    (:mod:`pyrosynth.sim.truth.volume`); scored where the flame's G-band emission exceeds
     ``min_emission_fraction`` of its maximum.  Probe points (thermocouple positions) are
     reported with the local gas temperature next to the ratio temperature of the pixel
     whose ray passes closest.
@@ -27,12 +27,12 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
-from recon.lab_data import BlackbodySeries
-from recon.methods import MethodInputs
-from recon.registry import calibrate_camera, run_method
-from sim.sessions import integration_time_for_level
-from sim.spectral import SpectralQuadrature
-from validation.cases._common import (
+from pyrosynth.recon.lab_data import BlackbodySeries
+from pyrosynth.recon.methods import MethodInputs
+from pyrosynth.recon.registry import calibrate_camera, run_method
+from pyrosynth.validation.sessions.recipes import integration_time_for_level
+from pyrosynth.sim.physics.spectral import SpectralQuadrature
+from pyrosynth.validation.cases.harness import (
     StageTimer,
     build,
     disc_roi,
@@ -44,9 +44,9 @@ from validation.cases._common import (
     set_path,
     with_cameras,
 )
-from validation.lab import nominal_camera
-from validation.metrics import temperature_metrics
-from validation.suite import Case, CaseResult
+from pyrosynth.validation.lab import nominal_camera
+from pyrosynth.validation.metrics import temperature_metrics
+from pyrosynth.validation.case import Case, CaseResult
 
 __all__ = ["run_candle_ratio", "run_soot_ratio_bias"]
 
@@ -64,7 +64,7 @@ def _cavity_images(cam: Any, p: dict[str, Any], timer: StageTimer) -> dict[float
     return images
 
 
-def _calibrate_on_cavity(cam: Any, p: dict[str, Any], timer: StageTimer, t_int: float,
+def calibrate_on_cavity(cam: Any, p: dict[str, Any], timer: StageTimer, t_int: float,
                          images: dict[float, np.ndarray] | None = None) -> tuple[dict, Any]:
     """Calibrate ``cam`` on the cavity blackbody series at exposure ``t_int``: returns
     {calibration name: per-channel models} and the nominal camera."""
@@ -94,7 +94,7 @@ def _calibrate_on_cavity(cam: Any, p: dict[str, Any], timer: StageTimer, t_int: 
 
 def _closest_pixels(mscene: Any, sensor_index: int, resolution: tuple[int, int], points: np.ndarray) -> list[tuple[int, int]]:
     """(row, col) of the pixel whose centre ray passes closest to each world point."""
-    from sim.ground_truth import pixel_centre_rays
+    from pyrosynth.sim.truth.surface import pixel_centre_rays
 
     sensor = mscene.sensors()[sensor_index]
     _, o, d = pixel_centre_rays(sensor, resolution)
@@ -112,7 +112,7 @@ def _closest_pixels(mscene: Any, sensor_index: int, resolution: tuple[int, int],
 def _upright_turns(mscene: Any, cam: Any, scene: Any) -> int:
     """Quarter turns (counter-clockwise) that show the flame upright: the image direction of world +z through the
     flame's axis, from the pixels whose rays pass closest to two points on it."""
-    from scenes.fields import GridField
+    from pyrosynth.scenes.fields import GridField
 
     field = next((v for v in scene.world.volumes if isinstance(v, GridField)), None)
     if field is None:
@@ -132,7 +132,7 @@ def run_candle_ratio(case: Case, workdir: Path) -> CaseResult:
     ``pipelines`` (``{calibration, method, options?, group}``), ``readouts`` (``{label, bayer,
     informational?}``: the same radiance read out through variants of the sensor), ``frames``, ``level``,
     ``min_emission_fraction``, ``probes`` ([x, y, z] in m), ``render``."""
-    from sim.volume_truth import render_los_temperature
+    from pyrosynth.sim.truth.volume import render_los_temperature
 
     p = case.params
     timer = StageTimer(int(p.get("seed", 0)))
@@ -163,7 +163,7 @@ def run_candle_ratio(case: Case, workdir: Path) -> CaseResult:
     readouts = p.get("readouts", [{"label": "", "bayer": cam.sensor.bayer}])
     for ro in readouts:
         cam_ro = replace(cam, sensor=cam.sensor.with_overrides(bayer=ro.get("bayer", cam.sensor.bayer)))
-        models, nominal = _calibrate_on_cavity(cam_ro, p, timer, t_int, cavity)
+        models, nominal = calibrate_on_cavity(cam_ro, p, timer, t_int, cavity)
         zero = np.zeros_like(image)
         dark = lab_frame(cam_ro, expose(cam_ro, zero, timer, integration_time=t_int, seed=5, frames=max(frames, 4)), t_int)
         frame = lab_frame(cam_ro, expose(cam_ro, image, timer, integration_time=t_int, seed=6, frames=frames), t_int,
@@ -193,7 +193,7 @@ def run_candle_ratio(case: Case, workdir: Path) -> CaseResult:
                                  "image": np.clip(preview, 0, 1) ** (1 / 2.2)}
     probes = np.array(p.get("probes", []), float).reshape(-1, 3)
     if probes.size:
-        from scenes.fields import GridField
+        from pyrosynth.scenes.fields import GridField
 
         field = next(v for v in scene.world.volumes if isinstance(v, GridField))
         local_T, _ = field.sample(probes)
@@ -219,7 +219,7 @@ def _band_ratio(bands: Any, T: float, eps: Any) -> float:
 def run_soot_ratio_bias(case: Case, workdir: Path) -> CaseResult:
     """See the module docstring.  Params: ``temperature`` [K], ``alpha``, ``soot_volume_fraction``,
     ``thickness`` [m], ``camera`` (RGB table with a sensor), ``pipelines``, ``setpoints_degC``, ``render``."""
-    from scenes.fields import SootOptics
+    from pyrosynth.scenes.fields import SootOptics
 
     p = case.params
     timer = StageTimer(int(p.get("seed", 0)))
@@ -238,7 +238,7 @@ def run_soot_ratio_bias(case: Case, workdir: Path) -> CaseResult:
     t_int = min(integration_time_for_level(cam, float(image[..., 0].max()), 0.8),
                 integration_time_for_level(cam, radiance_of_blackbody(cam, 1273.15), 0.95))
     cal_p = {**p, "camera": cam_table}
-    models, nominal = _calibrate_on_cavity(cam, cal_p, timer, t_int)
+    models, nominal = calibrate_on_cavity(cam, cal_p, timer, t_int)
     frame = lab_frame(cam, expose(cam, image, timer, integration_time=t_int, seed=1, frames=1), t_int,
                       dark=dict(lab_frame(cam, expose(cam, np.zeros_like(image), timer, integration_time=t_int, seed=2),
                                           t_int).signals))
@@ -246,7 +246,7 @@ def run_soot_ratio_bias(case: Case, workdir: Path) -> CaseResult:
     eps = lambda lam: -np.expm1(-optics.absorption_coefficient(lam, fv) * ell)  # noqa: E731
     ratio = _band_ratio(cam.bands, T, eps)
     predicted = brentq(lambda Tg: _band_ratio(cam.bands, Tg, lambda lam: 1.0) - ratio, 300.0, 20000.0, xtol=1e-9)
-    from sim.constants import C2
+    from pyrosynth.sim.physics.constants import C2
 
     l1, l2 = 610e-9, 530e-9
     wien = 1.0 / (1.0 / T - alpha * np.log(l1 / l2) * l1 * l2 / (C2 * (l1 - l2)))

@@ -22,16 +22,16 @@ from typing import Any
 
 import numpy as np
 
-from recon.lab_data import BlackbodySeries
-from recon.methods import MethodInputs
-from recon.registry import calibrate_camera, run_method
-from recon.true_temperature import EmissivityTable
-from sim.emissivity import directional_emissivity
-from sim.sessions import flat_blackbody_scene, integration_time_for_level
-from validation.cases._common import StageTimer, build_series, expose, lab_frame, load_doc, render, with_cameras
-from validation.lab import centre_roi, nominal_camera
-from validation.metrics import temperature_metrics
-from validation.suite import Case, CaseResult
+from pyrosynth.recon.lab_data import BlackbodySeries
+from pyrosynth.recon.methods import MethodInputs
+from pyrosynth.recon.registry import calibrate_camera, run_method
+from pyrosynth.recon.true_temperature import EmissivityTable
+from pyrosynth.sim.physics.emissivity import directional_emissivity
+from pyrosynth.validation.sessions.recipes import flat_blackbody_scene, integration_time_for_level
+from pyrosynth.validation.cases.harness import StageTimer, build_series, expose, lab_frame, load_doc, render, with_cameras
+from pyrosynth.validation.lab import centre_roi, nominal_camera
+from pyrosynth.validation.metrics import temperature_metrics
+from pyrosynth.validation.case import Case, CaseResult
 
 __all__ = ["run_plates_angle", "emissivity_table"]
 
@@ -49,7 +49,7 @@ def emissivity_table(material: Any, wavelength: np.ndarray, *, error: float = 0.
 
 def _crop(frame: Any, mask: np.ndarray) -> tuple[tuple[slice, slice], Any]:
     """The bounding box of ``mask`` (plus one pixel) and the frame cut to it."""
-    from recon.lab_data import Frame
+    from pyrosynth.recon.lab_data import Frame
 
     rr, cc = np.nonzero(mask)
     if rr.size == 0:
@@ -80,7 +80,7 @@ def run_plates_angle(case: Case, workdir: Path) -> CaseResult:
     """See the module docstring.  Params: ``scene`` (a series over angles), ``camera`` (NIR table with a
     sensor; or ``camera_name``: one of the scene's own cameras), ``calibration_K`` (blackbody set-points), ``calibration_model``, ``frames``, ``level``,
     ``emissivity_error``, ``corrected_max_angle_deg``, ``render``."""
-    from sim.ground_truth import surface_ground_truth
+    from pyrosynth.sim.truth.surface import surface_ground_truth
 
     p = case.params
     timer = StageTimer(int(p.get("seed", 0)))
@@ -220,8 +220,8 @@ def run_grey_plates_ratio(case: Case, workdir: Path) -> CaseResult:
     """Grey plates of several emissivities at one temperature seen by the RGB camera: the ratio
     temperature must not depend on ε.  Params: ``temperature`` [K], ``emissivities``, ``camera``,
     ``pipelines``, ``setpoints_degC``, ``frames``, ``render``."""
-    from validation.cases._common import build
-    from validation.cases.flames import _calibrate_on_cavity
+    from pyrosynth.validation.cases.harness import build
+    from pyrosynth.validation.cases.flames import calibrate_on_cavity
 
     p = case.params
     timer = StageTimer(int(p.get("seed", 0)))
@@ -231,7 +231,7 @@ def run_grey_plates_ratio(case: Case, workdir: Path) -> CaseResult:
     doc = {"name": "grey_plates", "render": {"spp": 1, "max_depth": 1, **p.get("render", {})}, "camera": [cam_table],
            "plate": [{"name": "plate", "center": [0.0, 0.0, 0.0], "size": [1.0, 1.0], "facing": cam_table["position"],
                       "temperature": T, "material": {"type": "grey", "emissivity": 1.0}}]}
-    from validation.cases._common import radiance_of_blackbody
+    from pyrosynth.validation.cases.harness import radiance_of_blackbody
 
     images = {}
     for e in emissivities:
@@ -242,7 +242,7 @@ def run_grey_plates_ratio(case: Case, workdir: Path) -> CaseResult:
     cam = scene.cameras[0]
     t_int = integration_time_for_level(cam, max(radiance_of_blackbody(cam, T, max(emissivities)),
                                                  radiance_of_blackbody(cam, 1273.15)), 0.9)
-    models, nominal = _calibrate_on_cavity(cam, {**p, "camera": cam_table}, timer, t_int)
+    models, nominal = calibrate_on_cavity(cam, {**p, "camera": cam_table}, timer, t_int)
     frames = int(p.get("frames", 1))
     dark = lab_frame(cam, expose(cam, np.zeros_like(images[emissivities[0]]), timer, integration_time=t_int, seed=3,
                                  frames=max(frames, 4)), t_int)

@@ -1,0 +1,47 @@
+"""What every camera table of a scene file shares: its pose check, its bands (and filter), its sensor."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from pyrosynth.scenes.objects import set_look_at_pose as _look_at_pose
+from pyrosynth.sim.physics.spectral import BandSet, SpectralResponse, load_band_set
+from pyrosynth.sim.sensor.model import SensorModel
+from pyrosynth.sim.sensor.presets import sensor_from_table
+
+__all__ = ["set_look_at_pose", "bands_from_table", "camera_sensor"]
+
+
+def set_look_at_pose(camera: Any) -> None:
+    """Validate a frozen camera's ``position``, ``look_at`` and ``up`` [m] and store them as float tuples."""
+    _look_at_pose(camera, f"camera {camera.name!r}", "viewing direction", "the camera needs a viewing direction")
+
+
+def _load_filter(path: Path) -> SpectralResponse:
+    bs = load_band_set(path)
+    if len(bs) != 1:
+        raise ValueError(f"filter file {str(path)!r} must have exactly one transmittance column; got {list(bs.names)}")
+    ch = bs.channels[0]
+    return SpectralResponse(name=bs.name, wavelength=ch.wavelength, response=ch.response, provenance=bs.provenance)
+
+
+def bands_from_table(t: dict[str, Any], base_dir: str | Path = ".") -> BandSet:
+    """The band set of a camera table: ``bands`` (shipped name or CSV path) times the optional ``filter``."""
+    bands_ref = t["bands"]
+    p = Path(bands_ref)
+    bands = load_band_set(bands_ref if not p.suffix else (p if p.is_absolute() else Path(base_dir) / p))
+    if "filter" in t:
+        fp = Path(t["filter"])
+        bands = bands.with_filter(_load_filter(fp if fp.is_absolute() else Path(base_dir) / fp))
+    return bands
+
+
+def camera_sensor(t: dict[str, Any], where: str) -> SensorModel | None:
+    """The sensor of a camera table (``sensor``, with the table's ``f_number`` applied), or None."""
+    if "sensor" not in t:
+        if "f_number" in t:
+            raise ValueError(f"{where}: f_number needs a sensor (the f-number only matters for the sensor model)")
+        return None
+    s = sensor_from_table(t["sensor"], where)
+    return s.with_overrides(f_number=t["f_number"]) if "f_number" in t else s

@@ -1,0 +1,427 @@
+"""The ``emissive_grid`` medium: gridded T and absorption for emission–absorption transfer.
+
+Mitsuba has no emissive media; this plugin only *holds* a volume and knows how to
+integrate the radiative transfer equation without scattering along a ray segment,
+
+    dL_λ/ds = κ_λ(s) (B_λ(T(s)) − L_λ),
+
+for the ``thermal`` integrator, which finds the segments.  The quadrature is
+deterministic: the segment inside the volume is cut into N = ⌈ℓ/h⌉ equal steps
+(h = ``step_voxels`` × the smallest voxel edge), κ and T are sampled at each step's
+midpoint (trilinear), and each step is integrated exactly for constant κ and T:
+
+    L ← L + τ · B(T_mid) · (1 − e^(−κ_mid Δs)),   τ ← τ · e^(−κ_mid Δs).
+
+This is the midpoint rule of the optical-depth integral, with a local error O(Δs³)
+per step and a global relative error O(h²) set by the curvature of κ and B(T)
+along the ray (halving h divides the error by 4; the tests measure it).  Uniform
+volumes (scalar ``temperature`` and ``absorption``) are integrated in closed form,
+L = B(T)(1 − e^(−κℓ)), with the exact analytic chord ℓ.
+
+``estimator = "tracking"`` replaces the quadrature by an unbiased Monte Carlo estimator
+(for images; ground truth always uses the quadrature): tentative collisions are drawn
+along the segment as a Poisson process of rate σ̄ = q · max κ_λ (``tracking_density`` q
+>= 1 times the majorant over the grid and the wavelengths rendered), and at each
+collision s_k, with κ_λ and T taken there,
+
+    L_λ ← L_λ + T̂_λ · (κ_λ/σ̄) · B_λ(T),   T̂_λ ← T̂_λ · (1 − κ_λ/σ̄),
+
+the collision estimator of ∫ τ_λ κ_λ B_λ ds weighted by ratio tracking, whose T̂_λ is
+also the returned (unbiased) transmittance.  Its cost per ray is ~σ̄ℓ lookups instead
+of ℓ/h; its noise falls as 1/√(spp · q).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+
+from pyrosynth.sim.mitsuba import drjit_physics as drp
+
+__all__ = ["make_emissive_grid", "soot_spectral_factor", "front_transmittances"]
+
+_GEOMETRIES = ("box", "sphere")
+_MODELS = ("grey", "soot")
+_ESTIMATORS = ("quadrature", "tracking")
+
+
+def soot_spectral_factor(wavelength: Any, e_m: float, alpha: float, reference_wavelength: float) -> Any:
+    """κ_λ / f_v for Rayleigh soot with dispersion: 6π E(m)/λ · (λ_ref/λ)^(α−1) [m⁻¹].
+
+    α = 1 is constant E(m) (κ ∝ 1/λ); Hottel–Broughton's visible value is α = 1.39.
+    ``wavelength`` [m] is a float or a Dr.Jit array; ``reference_wavelength`` [m].
+    """
+    if isinstance(wavelength, float):
+        return 6.0 * math.pi * e_m / wavelength * (reference_wavelength / wavelength) ** (alpha - 1.0)
+    return (6.0 * math.pi * e_m) * dr.rcp(wavelength) * dr.power(reference_wavelength * dr.rcp(wavelength), alpha - 1.0)
+
+
+def front_transmittances(parts: list, n: int) -> list[list]:
+    """For each volume's march result ``(L, tau, t0, ...)`` along the same rays, the transmittance of the
+    volumes the ray enters before it (per wavelength): emission of volume a reaches the origin as
+    front[a] · L_a.  Volumes must not overlap; equal entry distances are ordered by index."""
+    import mitsuba as mi
+
+    fronts = []
+    for a, pa in enumerate(parts):
+        front = [mi.Float(1.0) for _ in range(n)]
+        for b, pb in enumerate(parts):
+            if b != a:
+                before = (pb[2] < pa[2]) | ((pb[2] == pa[2]) & (b < a))
+                for i in range(n):
+                    front[i] = dr.select(before, front[i] * pb[1][i], front[i])
+        fronts.append(front)
+    return fronts
+
+
+def _as_grid(value: Any, name: str) -> np.ndarray | float:
+    if isinstance(value, (int, float)):
+        return float(value)
+    a = np.array(value, dtype=np.float64)
+    if a.ndim == 4 and a.shape[-1] == 1:
+        a = a[..., 0]
+    if a.ndim != 3 or min(a.shape) < 1:
+        raise ValueError(f"emissive_grid: {name} must be a scalar or a 3-D grid (nz, ny, nx); got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"emissive_grid: {name} contains NaN or infinity")
+    return a
+
+
+def make_emissive_grid() -> type:
+    """Define the ``emissive_grid`` medium class for the current Mitsuba variant."""
+
+    class EmissiveGrid(mi.Medium):
+        """``emissive_grid`` — an emitting–absorbing, non-scattering volume in local-thermodynamic equilibrium.
+
+        The grid spans the unit cube [0, 1]³ of its local frame; ``to_world`` places it.
+        Arrays are indexed ``[z, y, x]`` (Mitsuba's grid layout) with values at voxel
+        centres, interpolated trilinearly and clamped at the faces.
+
+        Parameters
+        ----------
+        to_world : transform      Local unit cube → world [m].  Default identity.
+        geometry : str            ``box`` (the cube) or ``sphere`` (the inscribed ball/ellipsoid).
+        temperature : float or tensor (nz, ny, nx)
+                                  Gas temperature T [K], >= 0.
+        absorption : float or tensor (nz, ny, nx)
+                                  ``grey``: absorption coefficient κ [m⁻¹] (same at every λ);
+                                  ``soot``: soot volume fraction f_v [-]; >= 0.
+        absorption_model : str    ``grey`` (default) or ``soot``.
+        soot_e_m : float          Soot absorption function E(m) [-]. Default 0.26.
+        soot_alpha : float        Dispersion exponent α in κ_λ ∝ λ^(−α) [-]. Default 1 (constant E(m)).
+        reference_wavelength_nm : float
+                                  λ_ref where the dispersion law equals 6πE(m)f_v/λ [nm]. Default 650.
+        step_voxels : float       Ray-marching step as a fraction of the smallest voxel edge [-]. Default 0.5.
+        crop : bool               Shrink the grid to the voxels with κ > 0 (plus a one-voxel margin),
+                                  which changes nothing in the result and skips empty space. Default true.
+        macrocell_voxels : int    Edge of the occupancy cells used to skip empty space inside the grid
+                                  [voxels]. Default 8.
+        estimator : str           ``quadrature`` (deterministic midpoint rule, default) or ``tracking``
+                                  (unbiased collision estimator with ratio tracking; see the module).
+        tracking_density : float  q >= 1: tentative collisions per unit majorant optical depth [-].
+                                  Default 1.
+        """
+
+        def __init__(self, props: mi.Properties) -> None:
+            super().__init__(props)
+            keys = props.keys()
+            self.geometry = props.get("geometry", "box") if "geometry" in keys else "box"
+            if self.geometry not in _GEOMETRIES:
+                raise ValueError(f"emissive_grid: geometry must be one of {list(_GEOMETRIES)}; got {self.geometry!r}")
+            self.model = props.get("absorption_model", "grey") if "absorption_model" in keys else "grey"
+            if self.model not in _MODELS:
+                raise ValueError(f"emissive_grid: absorption_model must be one of {list(_MODELS)}; got {self.model!r}")
+            if "temperature" not in keys or "absorption" not in keys:
+                raise ValueError("emissive_grid: needs both 'temperature' [K] and 'absorption' (κ [m⁻¹] or f_v [-])")
+            T = _as_grid(props["temperature"], "temperature")
+            g = _as_grid(props["absorption"], "absorption")
+            if np.min(T) < 0:
+                raise ValueError(f"emissive_grid: temperature must be >= 0 K; got min {np.min(T)!r} K")
+            if np.min(g) < 0:
+                what = "soot volume fraction f_v [-]" if self.model == "soot" else "absorption coefficient κ [m⁻¹]"
+                raise ValueError(f"emissive_grid: {what} must be >= 0; got min {np.min(g)!r}")
+            self.e_m = float(props.get("soot_e_m", 0.26)) if "soot_e_m" in keys else 0.26
+            self.alpha = float(props.get("soot_alpha", 1.0)) if "soot_alpha" in keys else 1.0
+            ref_nm = float(props.get("reference_wavelength_nm", 650.0)) if "reference_wavelength_nm" in keys else 650.0
+            if not (100.0 <= ref_nm <= 20000.0):
+                raise ValueError(f"emissive_grid: reference_wavelength_nm must be in nanometres (100–20000); got {ref_nm!r}")
+            self.reference_wavelength = ref_nm * 1e-9
+            if not (0 < self.e_m <= 1):
+                raise ValueError(f"emissive_grid: soot_e_m must be in (0, 1]; got {self.e_m!r}")
+            self.step_voxels = float(props.get("step_voxels", 0.5)) if "step_voxels" in keys else 0.5
+            if not (0 < self.step_voxels <= 4):
+                raise ValueError(f"emissive_grid: step_voxels must be in (0, 4]; got {self.step_voxels!r}")
+            self.estimator = props.get("estimator", "quadrature") if "estimator" in keys else "quadrature"
+            if self.estimator not in _ESTIMATORS:
+                raise ValueError(f"emissive_grid: estimator must be one of {list(_ESTIMATORS)}; got {self.estimator!r}")
+            self.tracking_density = float(props.get("tracking_density", 1.0)) if "tracking_density" in keys else 1.0
+            if not (1.0 <= self.tracking_density <= 1e4):
+                raise ValueError(f"emissive_grid: tracking_density must be in [1, 1e4] collisions per unit "
+                                 f"majorant optical depth; got {self.tracking_density!r}")
+            crop = bool(props.get("crop", True)) if "crop" in keys else True
+            to_world = props.get("to_world", mi.ScalarTransform4f()) if "to_world" in keys else mi.ScalarTransform4f()
+            self.to_world_matrix = np.array(to_world.matrix, dtype=np.float64)
+
+            self.uniform = isinstance(T, float) and isinstance(g, float)
+            shape = None
+            if not self.uniform:
+                shape = next(a.shape for a in (T, g) if not isinstance(a, float))
+                T = np.broadcast_to(T, shape) if isinstance(T, float) else T
+                g = np.broadcast_to(g, shape) if isinstance(g, float) else g
+                if T.shape != g.shape:
+                    raise ValueError(f"emissive_grid: temperature grid {T.shape} and absorption grid {g.shape} differ")
+                lo = np.zeros(3, int)
+                hi = np.array(shape[::-1])  # (nx, ny, nz)
+                if crop and self.geometry == "box" and np.any(g > 0):
+                    nz_idx = np.nonzero(g > 0)
+                    lo = np.maximum(np.array([nz_idx[2].min(), nz_idx[1].min(), nz_idx[0].min()]) - 1, 0)
+                    hi = np.minimum(np.array([nz_idx[2].max(), nz_idx[1].max(), nz_idx[0].max()]) + 2, hi)
+                    sl = (slice(lo[2], hi[2]), slice(lo[1], hi[1]), slice(lo[0], hi[0]))
+                    T, g = T[sl], g[sl]
+                full = np.array(shape[::-1], float)
+                # sub-box [lo/full, hi/full] of the unit cube, re-expressed as its own unit cube
+                scale = (hi - lo) / full
+                offset = lo / full
+                sub = np.eye(4)
+                sub[:3, :3] = np.diag(scale)
+                sub[:3, 3] = offset
+                self.to_world_matrix = self.to_world_matrix @ sub
+                data = np.stack([T, g], axis=-1).astype(np.float32)
+                self.grid_shape = data.shape[:3]
+                self._texture = mi.Texture3f(
+                    mi.TensorXf(np.ascontiguousarray(data)),
+                    filter_mode=dr.FilterMode.Linear,
+                    wrap_mode=dr.WrapMode.Clamp,
+                )
+                self._build_macrocells(g, int(props.get("macrocell_voxels", 8)) if "macrocell_voxels" in keys else 8)
+                edges = np.linalg.norm(self.to_world_matrix[:3, :3], axis=0) / np.array(self.grid_shape[::-1], float)
+                self.step_length = self.step_voxels * float(edges.min())
+                self.temperature_range = (float(T.min()), float(T.max()))
+                self.absorption_max = float(g.max())
+            else:
+                self.T_value, self.g_value = T, g
+                self.step_length = float("inf")
+                self.temperature_range = (T, T)
+                self.absorption_max = g
+            self._to_local = mi.Transform4f(np.linalg.inv(self.to_world_matrix).tolist())
+
+        def _build_macrocells(self, g: np.ndarray, size: int) -> None:
+            """Coarse occupancy: a cell is marked when any voxel whose trilinear support touches it has κ > 0."""
+            if not 1 <= size <= 64:
+                raise ValueError(f"emissive_grid: macrocell_voxels must be in [1, 64]; got {size}")
+            nz, ny, nx = g.shape
+            dims = (-(-nx // size), -(-ny // size), -(-nz // size))
+            occ = np.zeros(dims[::-1], bool)
+            nzv = g > 0
+            for k in range(dims[2]):
+                zs = slice(max(k * size - 1, 0), min((k + 1) * size + 1, nz))
+                for j in range(dims[1]):
+                    ys = slice(max(j * size - 1, 0), min((j + 1) * size + 1, ny))
+                    row = nzv[zs, ys, :]
+                    for i in range(dims[0]):
+                        occ[k, j, i] = row[:, :, max(i * size - 1, 0):min((i + 1) * size + 1, nx)].any()
+            self._cell_dims = dims
+            self._cells_per_unit = (nx / size, ny / size, nz / size)
+            self._occupancy = mi.Bool(occ.ravel())
+            self.occupied_fraction = float(occ.mean())
+
+        # -- spectral absorption -------------------------------------------------------
+        def spectral_factor(self, wavelength: Any) -> Any:
+            """κ_λ per unit grid value [m⁻¹ per unit of ``absorption``] at λ [m]."""
+            if self.model == "grey":
+                return 1.0
+            return soot_spectral_factor(wavelength, self.e_m, self.alpha, self.reference_wavelength)
+
+        # -- geometry ----------------------------------------------------------------------
+        def segment(self, ray: Any, t_max: Any, active: Any) -> tuple[Any, Any, Any, Any, Any]:
+            """(t0, t1, valid, local origin, local direction) of the ray inside the volume [m]."""
+            o = self._to_local @ ray.o
+            d = self._to_local @ ray.d
+            if self.geometry == "box":
+                inv = dr.rcp(d)
+                ta = (0.0 - o) * inv
+                tb = (1.0 - o) * inv
+                tmin = dr.minimum(ta, tb)
+                tmax = dr.maximum(ta, tb)
+                t0 = dr.maximum(dr.maximum(tmin.x, tmin.y), tmin.z)
+                t1 = dr.minimum(dr.minimum(tmax.x, tmax.y), tmax.z)
+                ok = t1 > t0
+            else:
+                oc = o - 0.5
+                a = dr.squared_norm(d)
+                b = 2.0 * dr.dot(oc, d)
+                c = dr.squared_norm(oc) - 0.25
+                disc = b * b - 4.0 * a * c
+                ok = disc > 0
+                sq = dr.sqrt(dr.maximum(disc, 0.0))
+                # numerically stable roots
+                q = -0.5 * (b + dr.copysign(sq, b))
+                r0 = q / a
+                r1 = c / dr.select(q != 0, q, 1.0)
+                t0 = dr.minimum(r0, r1)
+                t1 = dr.maximum(r0, r1)
+            t0 = dr.maximum(t0, 0.0)
+            t1 = dr.minimum(t1, t_max)
+            valid = active & ok & (t1 > t0)
+            return t0, t1, valid, o, d
+
+        # -- transfer --------------------------------------------------------------------
+        def _per_wavelength(self, wavelengths: list) -> tuple:
+            """(n, κ_λ factors, Planck factors, L = 0 and τ = 1 accumulators) for the wavelengths [m]."""
+            n = len(wavelengths)
+            factors = [self.spectral_factor(lam) for lam in wavelengths]
+            planck = [drp.planck_factors(lam) for lam in wavelengths]
+            return n, factors, planck, [mi.Float(0.0) for _ in range(n)], [mi.Float(1.0) for _ in range(n)]
+
+        def march(self, ray: Any, t_max: Any, wavelengths: list, active: Any,
+                  sampler: Any = None) -> tuple[list, list, Any]:
+            """Emission and transmittance of the volume along ``ray`` up to ``t_max``.
+
+            Returns ``(L, tau, t0)``: lists over ``wavelengths`` of the emitted radiance
+            reaching the ray origin [W m⁻² sr⁻¹ m⁻¹] and of the transmittance [-], and
+            the entry distance [m].  With ``estimator = "tracking"`` and a ``sampler``, L and
+            tau are unbiased Monte Carlo estimates; otherwise the deterministic quadrature.
+            """
+            if self.estimator == "tracking" and sampler is not None and not self.uniform:
+                L, tau, t0 = self._track(ray, t_max, wavelengths, active, sampler)
+                return L, tau, t0
+            L, tau, t0, _ = self._march(ray, t_max, wavelengths, active, False)
+            return L, tau, t0
+
+        def march_weighted(self, ray: Any, t_max: Any, wavelengths: list, active: Any) -> tuple[list, list, Any, list]:
+            """As :meth:`march`, plus ∫ j_λ e^(−τ_λ) T ds per wavelength [W m⁻² sr⁻¹ m⁻¹ K]
+            (j_λ = κ_λ B_λ(T)): divided by L it is the emission-weighted line-of-sight temperature.
+            """
+            return self._march(ray, t_max, wavelengths, active, True)
+
+        @dr.syntax
+        def _march(self, ray: Any, t_max: Any, wavelengths: list, active: Any, weighted: bool) -> tuple:
+            t0, t1, valid, o, d = self.segment(ray, t_max, active)
+            n, factors, planck, L, tau = self._per_wavelength(wavelengths)
+            LT = [mi.Float(0.0) for _ in range(n if weighted else 0)]
+            length = dr.select(valid, t1 - t0, 0.0)
+            if self.uniform:
+                for i in range(n):
+                    B = drp.planck_radiance(wavelengths[i], self.T_value)
+                    x = (self.g_value * factors[i]) * length
+                    L[i] = B * drp.one_minus_exp_neg(x)
+                    tau[i] = dr.exp(-x)
+                for i in range(len(LT)):
+                    LT[i] = L[i] * self.T_value
+            else:
+                # DDA over macrocells; march only through cells that hold absorbing gas
+                scale = mi.Vector3f(self._cells_per_unit)
+                q0 = dr.fma(d, t0, o) * scale
+                dq = d * scale
+                big = 1e30
+                pos = dq > 0
+                tiny = dr.abs(dq) < 1e-12
+                inv_dq = dr.select(tiny, big, dr.rcp(dr.select(tiny, 1.0, dq)))
+                dims = self._cell_dims
+                cell = mi.Vector3i(dr.clip(mi.Vector3i(dr.floor(q0)), 0, mi.Vector3i(dims[0] - 1, dims[1] - 1, dims[2] - 1)))
+                step_i = dr.select(pos, mi.Vector3i(1), mi.Vector3i(-1))
+                t_delta = dr.select(tiny, big, dr.abs(inv_dq))
+                t_next = dr.select(tiny, big, t0 + (mi.Vector3f(cell) + dr.select(pos, 1.0, 0.0) - q0) * inv_dq)
+                t = mi.Float(t0)
+                depth = mi.Float(0.0)  # ∫ g ds so far (the returned τ_λ = exp(−s_λ · depth))
+                trans = [mi.Float(1.0) for _ in range(n)]  # running τ_λ up to the current step
+                alive = mi.Bool(valid)
+                while alive:
+                    # the running τ restarts from the exact exp(−s·depth) in every macrocell, so its float32
+                    # rounding builds up over one cell's steps (≤ ~30) rather than the whole ray
+                    for i in range(n):
+                        trans[i] = dr.exp(-factors[i] * depth)
+                    t_exit = dr.minimum(dr.minimum(dr.minimum(t_next.x, t_next.y), t_next.z), t1)
+                    flat = (cell.z * dims[1] + cell.y) * dims[0] + cell.x
+                    occupied = dr.gather(mi.Bool, self._occupancy, mi.UInt32(flat), alive)
+                    seg = dr.maximum(t_exit - t, 0.0)
+                    steps = dr.select(alive & occupied & (seg > 0), dr.ceil(seg / self.step_length), 0.0)
+                    n_steps = mi.UInt32(steps)
+                    ds = seg / dr.maximum(steps, 1.0)
+                    j = mi.UInt32(0)
+                    while j < n_steps:
+                        p = dr.fma(d, t + (mi.Float(j) + 0.5) * ds, o)
+                        v = self._texture.eval(p)
+                        x = v[1] * ds
+                        inv_T = dr.rcp(dr.maximum(v[0], 1e-3))  # T → 0 gives exp → inf, B → 0 exactly
+                        for i in range(n):
+                            a, b = planck[i]
+                            B = a * dr.rcp(dr.exp(b * inv_T) - 1.0)
+                            # one exponential per wavelength and step: the step's transmittance e gives the
+                            # running τ (τ ← τ e) and the absorptance 1 − e (series where κx is small)
+                            xi = factors[i] * x
+                            e_step = dr.exp(-xi)
+                            dL = B * trans[i] * drp.one_minus_exp_neg(xi, e_step)
+                            trans[i] *= e_step
+                            L[i] += dL
+                            if weighted:
+                                LT[i] += dL * v[0]
+                        depth += x
+                        j += 1
+                    # advance to the next macrocell along the axis whose boundary comes first
+                    ax = dr.select(t_next.x <= dr.minimum(t_next.y, t_next.z), 0,
+                                   dr.select(t_next.y <= t_next.z, 1, 2))
+                    for k in range(3):
+                        hit_k = ax == k
+                        cell[k] = dr.select(hit_k, cell[k] + step_i[k], cell[k])
+                        t_next[k] = dr.select(hit_k, t_next[k] + t_delta[k], t_next[k])
+                    t = t_exit
+                    inside = (cell.x >= 0) & (cell.y >= 0) & (cell.z >= 0)
+                    inside &= (cell.x < dims[0]) & (cell.y < dims[1]) & (cell.z < dims[2])
+                    alive &= (t < t1) & inside
+                tau = [dr.exp(-f * depth) for f in factors]
+            return L, tau, dr.select(valid, t0, dr.inf), LT
+
+        @dr.syntax
+        def _track(self, ray: Any, t_max: Any, wavelengths: list, active: Any, sampler: Any) -> tuple:
+            t0, t1, valid, o, d = self.segment(ray, t_max, active)
+            n, factors, planck, L, tau = self._per_wavelength(wavelengths)
+            f_max = factors[0]
+            for f in factors[1:]:
+                f_max = max(f_max, f) if isinstance(f, float) and isinstance(f_max, float) else dr.maximum(f_max, f)
+            # majorant [m⁻¹]: trilinear interpolation never exceeds the largest voxel value
+            sigma = mi.Float(f_max) * (self.tracking_density * self.absorption_max)
+            inv_sigma = dr.rcp(dr.maximum(sigma, 1e-30))
+            t = mi.Float(t0)
+            alive = mi.Bool(valid & (sigma > 0))
+            while alive:
+                u = sampler.next_1d(alive)
+                t = t - dr.log(1.0 - u) * inv_sigma
+                alive &= t < t1
+                v = self._texture.eval(dr.fma(d, t, o), alive)
+                inv_T = dr.rcp(dr.maximum(v[0], 1e-3))
+                g = dr.select(alive, v[1] * inv_sigma, 0.0)
+                for i in range(n):
+                    a, b = planck[i]
+                    r = factors[i] * g  # κ_λ / σ̄ <= 1
+                    L[i] += tau[i] * r * (a * dr.rcp(dr.exp(b * inv_T) - 1.0))
+                    tau[i] *= 1.0 - r
+            return L, tau, dr.select(valid, t0, dr.inf)
+
+        # -- Mitsuba medium interface -------------------------------------------------------
+        # No shape ever holds this medium, but Mitsuba's volumetric integrators dispatch over
+        # every registered medium instance, so the interface must exist: an empty medium.
+        def intersect_aabb(self, ray: Any) -> tuple[Any, Any, Any]:
+            return mi.Bool(False), mi.Float(dr.inf), mi.Float(-dr.inf)
+
+        def get_majorant(self, mei: Any, active: Any = True) -> Any:
+            return mi.UnpolarizedSpectrum(0.0)
+
+        def get_scattering_coefficients(self, mei: Any, active: Any = True) -> tuple[Any, Any, Any]:
+            zero = mi.UnpolarizedSpectrum(0.0)
+            return zero, zero, zero
+
+        def to_string(self) -> str:
+            return f"EmissiveGrid[geometry={self.geometry}, model={self.model}, uniform={self.uniform}]"
+
+        def traverse(self, callback: Any) -> None:
+            pass
+
+        def parameters_changed(self, keys: Any = None) -> None:
+            pass
+
+    return EmissiveGrid

@@ -1,0 +1,103 @@
+"""Render band-radiance images with the ``thermal_transfer`` integrator and deterministic spectral quadrature.
+
+The render loop is ours rather than Mitsuba's film pipeline so that a camera can
+record any number of bands with no wavelength noise, large sensors render in
+blocks of bounded memory, and results are bit-reproducible for a seed on CPU.
+Each pixel receives ``spp`` rays through uniformly jittered positions inside its
+area (a box-filtered pixel, i.e. the pixel integrates irradiance over its area);
+the sum over a pixel's samples is a sequential ``dr.block_sum``, so the order of
+floating-point additions never depends on threads.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from pyrosynth.sim.physics.spectral import SpectralQuadrature
+
+__all__ = ["render_bands", "BLOCK_LANES"]
+
+#: Rays traced per kernel launch; bounds memory for any sensor size [-].
+BLOCK_LANES = 1 << 20
+
+
+def _seed32(seed: int, *words: int) -> int:
+    return int(np.random.SeedSequence(seed, spawn_key=tuple(words)).generate_state(1, np.uint32)[0])
+
+
+def render_bands(
+    scene: Any,
+    quadrature: SpectralQuadrature,
+    *,
+    spp: int,
+    seed: int = 0,
+    sensor_index: int = 0,
+    block_lanes: int = BLOCK_LANES,
+    jitter: bool = True,
+) -> np.ndarray:
+    """Band-radiance image of one sensor of a Mitsuba scene whose integrator is ``thermal_transfer``.
+
+    Parameters
+    ----------
+    scene : mitsuba.Scene          Scene loaded with the ``thermal_transfer`` integrator.
+    quadrature : SpectralQuadrature  The camera's bands and their wavelength nodes.
+    spp : int                      Rays per pixel [-], >= 1.
+    seed : int                     Seed; the same seed gives the same image on CPU variants.
+    sensor_index : int             Which of ``scene.sensors()`` to render.
+    block_lanes : int              Rays per kernel launch [-].
+    jitter : bool                  Jitter sample positions over the pixel area (box filter, default);
+                                   False puts every sample at the pixel centre (point sampling).
+
+    Returns
+    -------
+    ndarray of shape (rows, cols, n_bands), float64
+        Pixel-averaged band radiance [W m⁻² sr⁻¹], multiplied by the sensor's
+        geometric ray weight (1 for pinhole cameras; transmission and vignetting for
+        the plenoptic sensor).
+    """
+    import drjit as dr
+    import mitsuba as mi
+
+    from pyrosynth.sim.mitsuba.plugins import CLASSES
+
+    if not isinstance(spp, int) or spp < 1:
+        raise ValueError(f"spp must be an integer >= 1 samples per pixel; got {spp!r}")
+    integrator = scene.integrator()
+    if not isinstance(integrator, CLASSES["integrator"]):
+        raise ValueError("render_bands needs a scene whose integrator is 'thermal_transfer'")
+    sensors = scene.sensors()
+    if not 0 <= sensor_index < len(sensors):
+        raise ValueError(f"sensor_index {sensor_index} out of range: the scene has {len(sensors)} sensors")
+    sensor = sensors[sensor_index]
+    cols, rows = (int(v) for v in sensor.film().size())
+    n_bands = quadrature.weights.shape[0]
+    geometric = getattr(sensor, "sample_ray_geometric", None)
+
+    rows_per_block = max(1, min(rows, block_lanes // (cols * spp)))
+    image = np.zeros((rows, cols, n_bands), dtype=np.float64)
+    sampler = mi.load_dict({"type": "independent"})
+    for block, r0 in enumerate(range(0, rows, rows_per_block)):
+        nr = min(rows_per_block, rows - r0)
+        lanes = nr * cols * spp
+        sampler.seed(dr.opaque(mi.UInt32, _seed32(seed, sensor_index, block)), lanes)
+        idx = dr.arange(mi.UInt32, lanes)
+        pix = idx // spp
+        x = mi.Float(pix % cols)
+        y = mi.Float(pix // cols) + dr.opaque(mi.Float, r0)
+        offset = sampler.next_2d() if jitter else mi.Point2f(0.5, 0.5)
+        film_pos = mi.Point2f((x + offset.x) / cols, (y + offset.y) / rows)
+        aperture = sampler.next_2d()
+        if geometric is not None:
+            ray, weight = geometric(film_pos, aperture)
+            active = weight > 0.0  # blocked rays (weight 0) are not traced
+        else:
+            ray, _ = sensor.sample_ray(0.0, 0.5, film_pos, aperture)
+            weight, active = 1.0, True  # stock pinhole/thin-lens sensors: their weight is the wavelength sampling weight
+        bands = integrator.band_radiance(scene, sampler, ray, quadrature, active)
+        sums = [dr.block_sum(b * weight, spp) for b in bands]
+        dr.eval(*sums)
+        for k, s in enumerate(sums):
+            image[r0 : r0 + nr, :, k] = np.asarray(s, dtype=np.float64).reshape(nr, cols) / spp
+    return image

@@ -1,0 +1,381 @@
+"""Scene files → validated scene records → Mitsuba scene dictionaries.
+
+Top-level keys of a scene file (TOML): ``name``, ``seed``, ``[render]``,
+``[[camera]]`` (this module), ``[[rig]]`` (stereo rigs, :mod:`pyrosynth.sim.cameras.stereo`), the world tables of
+:mod:`pyrosynth.scenes.scene_file` (``[[plate]]``, ``[[volume]]``, ``[[flame]]``, ``[[target]]``, ``[[light]]``) and an
+optional ``[series]`` (:func:`pyrosynth.scenes.scene_file.expand_series`), which makes the file a series of
+scenes (:class:`SceneSeries`).  Anything else is an error.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pyrosynth.scenes.fields import GridField
+from pyrosynth.scenes.lights import DirectionalLight, PointLamp, Projector
+from pyrosynth.scenes.objects import Plate, UniformVolume, World
+from pyrosynth.scenes.targets import BlackbodyCavity, Checkerboard
+from pyrosynth.scenes.scene_file import SERIES_KEY, WORLD_KEYS, check_keys, expand_series, parse_world, read_toml
+from pyrosynth.sim.cameras.factory import camera_from_dict
+from pyrosynth.sim.cameras.pinhole import PinholeCamera
+from pyrosynth.sim.mitsuba.variant import DEFAULT_VARIANT, SUPPORTED_VARIANTS
+
+__all__ = ["RenderSettings", "Scene", "SceneSeries", "load_scene", "parse_scene", "parse_series", "mitsuba_scene_dict"]
+
+_SCENE_KEYS = {"name", "seed", "render", "camera", "rig", SERIES_KEY, *WORLD_KEYS}
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RenderSettings:
+    """How to render.
+
+    Parameters
+    ----------
+    spp : int                       Rays per pixel [-], >= 1. Default 16.
+    max_depth : int                 Surface interactions per path; 1 = no reflections, -1 = unbounded. Default 1.
+    rr_depth : int                  Interaction from which Russian roulette may end paths. Default 5.
+    background_temperature : float  Blackbody surroundings seen by escaping rays [K]; 0 = black. Default 0.
+    nodes_per_band : int or "auto"  Gauss wavelength nodes per band [-], 1–40; ``"auto"`` (default) takes the
+                                    fewest (≥ 6) that keep blackbody band radiance within 1e-6 of exact over
+                                    the scene's emitting temperatures (relative to the hottest).
+    step_voxels : float             Volume ray-marching step in voxel edges [-]. Default 0.5.
+    volume_estimator : str          ``quadrature`` (deterministic midpoint rule along each ray; default) or
+                                    ``tracking`` (unbiased Monte Carlo collision estimator: ~σ̄ℓ look-ups per
+                                    ray instead of ℓ/h, noise falling as 1/√(spp · q)).  Ground truth always
+                                    uses the quadrature.
+    tracking_density : float        q >= 1 for ``tracking``: collisions per unit majorant optical depth. Default 1.
+    variant : str                   Mitsuba variant. Default ``llvm_ad_spectral``.
+    """
+
+    spp: int = 16
+    max_depth: int = 1
+    rr_depth: int = 5
+    background_temperature: float = 0.0
+    nodes_per_band: int | str = "auto"
+    step_voxels: float = 0.5
+    volume_estimator: str = "quadrature"
+    tracking_density: float = 1.0
+    variant: str = DEFAULT_VARIANT
+
+    def __post_init__(self) -> None:
+        if isinstance(self.spp, bool) or not isinstance(self.spp, int) or self.spp < 1:
+            raise ValueError(f"render.spp must be an integer >= 1 samples per pixel; got {self.spp!r}")
+        if not isinstance(self.max_depth, int) or self.max_depth == 0 or self.max_depth < -1:
+            raise ValueError(f"render.max_depth must be an integer >= 1, or -1 for unbounded; got {self.max_depth!r}")
+        if not isinstance(self.rr_depth, int) or self.rr_depth < 1:
+            raise ValueError(f"render.rr_depth must be an integer >= 1; got {self.rr_depth!r}")
+        if not (math.isfinite(self.background_temperature) and self.background_temperature >= 0):
+            raise ValueError(f"render.background_temperature must be >= 0 K; got {self.background_temperature!r} K")
+        if self.nodes_per_band != "auto" and (isinstance(self.nodes_per_band, bool) or not isinstance(
+                self.nodes_per_band, int) or not 1 <= self.nodes_per_band <= 40):
+            raise ValueError(f"render.nodes_per_band must be an integer in [1, 40] or \"auto\"; got {self.nodes_per_band!r}")
+        if not (0 < self.step_voxels <= 4):
+            raise ValueError(f"render.step_voxels must be within (0, 4] voxel edges; got {self.step_voxels!r}")
+        if self.volume_estimator not in ("quadrature", "tracking"):
+            raise ValueError(f"render.volume_estimator must be \"quadrature\" or \"tracking\"; got {self.volume_estimator!r}")
+        if not (1.0 <= self.tracking_density <= 1e4):
+            raise ValueError(f"render.tracking_density must be in [1, 1e4] collisions per unit majorant optical depth; "
+                             f"got {self.tracking_density!r}")
+        if self.variant not in SUPPORTED_VARIANTS:
+            raise ValueError(f"render.variant must be one of {list(SUPPORTED_VARIANTS)}; got {self.variant!r}")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class Scene:
+    """A validated scene: world, cameras, render settings and seed."""
+
+    name: str
+    world: World
+    cameras: tuple[PinholeCamera, ...]
+    render: RenderSettings
+    seed: int = 0
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.cameras:
+            raise ValueError("a scene needs at least one [[camera]]")
+        names = [c.name for c in self.cameras]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ValueError(f"camera names must be unique; repeated: {dup}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"seed must be an integer >= 0; got {self.seed!r}")
+
+    def with_overrides(self, *, spp: int | None = None, seed: int | None = None, variant: str | None = None,
+                       resolution_scale: float | None = None) -> "Scene":
+        """A copy with command-line overrides applied (validated like the file values)."""
+        render = self.render
+        if spp is not None:
+            render = replace(render, spp=spp)
+        if variant is not None:
+            render = replace(render, variant=variant)
+        cams = self.cameras
+        if resolution_scale is not None:
+            cams = tuple(c.scaled(resolution_scale) for c in cams)
+        return replace(self, render=render, cameras=cams, seed=self.seed if seed is None else seed)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fully resolved scene, JSON-ready (for manifests)."""
+        return {
+            "name": self.name,
+            "seed": self.seed,
+            "source": self.source,
+            "render": asdict(self.render),
+            "cameras": [c.to_dict() for c in self.cameras],
+            "world": self.world.to_dict(),
+        }
+
+
+def render_settings(t: dict[str, Any]) -> RenderSettings:
+    fields = {"spp", "max_depth", "rr_depth", "background_temperature", "nodes_per_band", "step_voxels",
+              "volume_estimator", "tracking_density", "variant"}
+    check_keys(t, fields, "render")
+    kw = dict(t)
+    for key in ("background_temperature", "step_voxels", "tracking_density"):
+        if key in kw:
+            v = kw[key]
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ValueError(f"render.{key} must be a number; got {v!r}")
+            kw[key] = float(v)
+    return RenderSettings(**kw)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class SceneSeries:
+    """A scene file with a ``[series]`` table: one :class:`Scene` per member.
+
+    Parameters
+    ----------
+    name : str                       The file's scene name.
+    parameters : tuple of str        The dotted paths the series sets.
+    members : tuple of (label, values, Scene)
+                                     Members in order; ``label`` names the member's output folder.
+    source : str                     The file.
+    """
+
+    name: str
+    parameters: tuple[str, ...]
+    members: tuple[tuple[str, tuple, Scene], ...]
+    source: str = ""
+
+    def with_overrides(self, **overrides: Any) -> "SceneSeries":
+        """A copy with :meth:`Scene.with_overrides` applied to every member."""
+        return replace(self, members=tuple((lab, vals, sc.with_overrides(**overrides)) for lab, vals, sc in self.members))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (the members' scenes are in their own manifests)."""
+        return {"name": self.name, "source": self.source, "parameters": list(self.parameters),
+                "members": [{"label": lab, "values": list(vals), "folder": lab} for lab, vals, _ in self.members]}
+
+
+def parse_series(doc: dict[str, Any], base_dir: str | Path = ".", source: str = "") -> SceneSeries:
+    """A :class:`SceneSeries` from a parsed scene document with a ``[series]`` table."""
+    unknown = sorted(set(doc) - _SCENE_KEYS)
+    if unknown:
+        raise ValueError(f"scene file: unknown top-level key(s) {unknown}; allowed: {sorted(_SCENE_KEYS)}")
+    members = []
+    for label, values, member in expand_series(doc) or []:
+        try:
+            members.append((label, values, parse_scene(member, base_dir, source)))
+        except ValueError as exc:
+            raise ValueError(f"series member {label!r}: {exc}") from None
+    if not members:
+        raise ValueError("scene file has no [series] table")
+    paths = doc[SERIES_KEY]["set"]
+    return SceneSeries(name=str(doc.get("name", Path(source).stem if source else "series")),
+                       parameters=tuple(paths if isinstance(paths, list) else [paths]), members=tuple(members),
+                       source=source)
+
+
+def parse_scene(doc: dict[str, Any], base_dir: str | Path = ".", source: str = "") -> Scene:
+    """A :class:`Scene` from a parsed scene document (the TOML as a dict) without ``[series]``."""
+    unknown = sorted(set(doc) - _SCENE_KEYS)
+    if unknown:
+        raise ValueError(f"scene file: unknown top-level key(s) {unknown}; allowed: {sorted(_SCENE_KEYS)}")
+    if SERIES_KEY in doc:
+        raise ValueError("this scene file has a [series] table: read it with load_scene or parse_series")
+    cams = doc.get("camera", [])
+    if isinstance(cams, dict):
+        cams = [cams]
+    cameras = tuple(
+        camera_from_dict(c, f"camera {c.get('name', i)!r}" if isinstance(c, dict) else f"camera[{i}]", base_dir)
+        for i, c in enumerate(cams)
+    )
+    rigs = doc.get("rig", [])
+    if rigs:
+        from pyrosynth.sim.cameras.stereo import rig_cameras
+
+        for i, r in enumerate([rigs] if isinstance(rigs, dict) else rigs):
+            where = f"rig {r.get('name', i)!r}" if isinstance(r, dict) else f"rig[{i}]"
+            cameras += rig_cameras(r, where, base_dir)
+    return Scene(
+        name=str(doc.get("name", Path(source).stem if source else "scene")),
+        world=parse_world(doc, base_dir),
+        cameras=cameras,
+        render=render_settings(doc.get("render", {})),
+        seed=doc.get("seed", 0),
+        source=source,
+    )
+
+
+def load_scene(path: str | Path) -> Scene | SceneSeries:
+    """Read and validate a scene file (a :class:`SceneSeries` when it has a ``[series]`` table).
+
+    Raises
+    ------
+    FileNotFoundError  Missing file.
+    ValueError         Malformed TOML or invalid content (message names the key and value).
+    """
+    path = Path(path)
+    doc = read_toml(path, "scene file")
+    if SERIES_KEY in doc:
+        return parse_series(doc, path.parent, str(path))
+    return parse_scene(doc, path.parent, str(path))
+
+
+# ------------------------------------------------------------------------------- to Mitsuba
+
+
+def _plate_dict(mi: Any, plate: Plate) -> dict[str, Any]:
+    material = json.dumps(plate.material.to_dict())
+    # object_name keeps the dictionaries of identical plates distinct (mi.load_dict merges equal ones)
+    emitter: dict[str, Any] = {"type": "thermal", "material": material, "object_name": plate.name}
+    if plate.temperature_map is not None:  # the map replaces the uniform temperature (which would go unread)
+        emitter["temperature_map"] = mi.TensorXf(plate.temperature_map.astype(np.float32))
+    else:
+        emitter["temperature"] = plate.temperature
+    return {
+        "type": "rectangle",
+        "id": plate.name,
+        "to_world": mi.ScalarTransform4f(plate.to_world().tolist()),
+        "emitter": emitter,
+        "bsdf": {"type": "kirchhoff", "material": material},
+    }
+
+
+def _box_transform(mi: Any, lo: tuple, hi: tuple) -> Any:
+    M = np.eye(4)
+    M[:3, :3] = np.diag(np.subtract(hi, lo))
+    M[:3, 3] = lo
+    return mi.ScalarTransform4f(M.tolist())
+
+
+def _volume_dict(mi: Any, vol: GridField | UniformVolume, r: RenderSettings) -> dict[str, Any]:
+    soot = vol.soot
+    d: dict[str, Any] = {
+        "type": "emissive_grid",
+        "to_world": _box_transform(mi, vol.bounds_min, vol.bounds_max),
+        "absorption_model": vol.absorption_model,
+        "soot_e_m": soot.e_m,
+        "soot_alpha": soot.alpha,
+        "reference_wavelength_nm": soot.reference_wavelength * 1e9,
+        "step_voxels": r.step_voxels,
+        "estimator": r.volume_estimator,
+        "tracking_density": r.tracking_density,
+    }
+    if isinstance(vol, UniformVolume):
+        d.update(geometry=vol.geometry, temperature=vol.temperature, absorption=vol.absorption)
+    else:
+        d.update(
+            geometry="box",
+            temperature=mi.TensorXf(vol.temperature.astype(np.float32)[..., None]),
+            absorption=mi.TensorXf(vol.absorption.astype(np.float32)[..., None]),
+        )
+    return d
+
+
+def _frame_transform(mi: Any, center: tuple, frame: np.ndarray, sx: float, sy: float) -> Any:
+    M = np.eye(4)
+    M[:3, 0], M[:3, 1], M[:3, 2] = frame[:, 0] * sx, frame[:, 1] * sy, frame[:, 2]
+    M[:3, 3] = center
+    return mi.ScalarTransform4f(M.tolist())
+
+
+def _thermal_pair(material: Any, temperature: float, name: str) -> tuple[dict, dict]:
+    m = json.dumps(material.to_dict())
+    return ({"type": "thermal", "material": m, "temperature": temperature, "object_name": name},
+            {"type": "kirchhoff", "material": m})
+
+
+def _cavity_dict(mi: Any, cavity: BlackbodyCavity) -> dict[str, Any]:
+    """The aperture as a Lambertian grey disc of the effective emissivity at the cavity temperature."""
+    emitter, bsdf = _thermal_pair(cavity.material, cavity.temperature, cavity.name)
+    r = cavity.aperture_diameter / 2
+    return {"type": "disk", "id": cavity.name, "to_world": _frame_transform(mi, cavity.center, cavity.frame(), r, r),
+            "emitter": emitter, "bsdf": bsdf}
+
+
+def _quad_mesh(mi: Any, name: str, quads: np.ndarray, material: Any, temperature: float) -> Any:
+    """One triangle mesh holding many quads (n, 4, 3) [m], with a thermal emitter and Kirchhoff BSDF."""
+    emitter, bsdf = _thermal_pair(material, temperature, name)
+    props = mi.Properties()
+    props["emitter"] = mi.load_dict(emitter)
+    props["bsdf"] = mi.load_dict(bsdf)
+    n = len(quads)
+    base = 4 * np.arange(n, dtype=np.uint32)[:, None]
+    faces = np.concatenate([base + np.array([0, 1, 2], np.uint32), base + np.array([0, 2, 3], np.uint32)], axis=1)
+    mesh = mi.Mesh(name, 4 * n, 2 * n, props, has_vertex_normals=False, has_vertex_texcoords=False)
+    params = mi.traverse(mesh)
+    params["vertex_positions"] = mi.Float(quads.reshape(-1).astype(np.float32))
+    params["faces"] = mi.UInt32(faces.reshape(-1))
+    params.update()
+    return mesh
+
+
+def _light_dict(mi: Any, light: Any) -> dict[str, Any]:
+    spectrum = json.dumps(light.spectrum.to_dict())
+    if isinstance(light, PointLamp):
+        return {"type": "lamp", "kind": "point", "position": mi.ScalarPoint3f(list(light.position)),
+                "power": light.radiant_flux, "spectrum": spectrum}
+    if isinstance(light, DirectionalLight):
+        return {"type": "lamp", "kind": "directional", "direction": mi.ScalarVector3f(list(light.direction)),
+                "power": light.irradiance, "spectrum": spectrum}
+    if isinstance(light, Projector):
+        return {"type": "pattern_projector", "fov": light.fov_deg, "intensity": light.radiant_intensity,
+                "to_world": mi.ScalarTransform4f().look_at(origin=list(light.position), target=list(light.look_at),
+                                                           up=list(light.up)),
+                "pattern": mi.TensorXf(light.pattern.astype(np.float32)[..., None]), "spectrum": spectrum}
+    raise TypeError(f"unknown light {type(light).__name__}")
+
+
+def mitsuba_scene_dict(scene: Scene) -> dict[str, Any]:
+    """The Mitsuba scene dictionary: every camera as a sensor (``id`` = camera name), the
+    ``thermal_transfer`` integrator holding the volumes and the lights, plates as ``thermal``
+    rectangles, cavity apertures as ``thermal`` discs, checkerboards as two ``thermal`` meshes
+    (black and white quads).  Needs :func:`pyrosynth.sim.mitsuba.variant.use_variant` first.
+    """
+    import mitsuba as mi
+
+    r = scene.render
+    integrator: dict[str, Any] = {
+        "type": "thermal_transfer",
+        "max_depth": r.max_depth,
+        "rr_depth": r.rr_depth,
+        "background_temperature": r.background_temperature,
+    }
+    for i, v in enumerate(scene.world.volumes):
+        integrator[f"volume_{i:03d}_{v.name}"] = _volume_dict(mi, v, r)
+    for i, light in enumerate(scene.world.lights):
+        integrator[f"light_{i:03d}_{light.name}"] = _light_dict(mi, light)
+    d: dict[str, Any] = {"type": "scene", "integrator": integrator}
+    for i, cam in enumerate(scene.cameras):
+        d[f"sensor_{i:03d}"] = cam.mitsuba_dict()
+    for i, plate in enumerate(scene.world.plates):
+        d[f"shape_{i:03d}_{plate.name}"] = _plate_dict(mi, plate)
+    for i, target in enumerate(scene.world.targets):
+        key = f"target_{i:03d}_{target.name}"
+        if isinstance(target, BlackbodyCavity):
+            d[key] = _cavity_dict(mi, target)
+        elif isinstance(target, Checkerboard):
+            for colour, quads in target.quads().items():
+                material = target.black if colour == "black" else target.white
+                d[f"{key}_{colour}"] = _quad_mesh(mi, f"{target.name}_{colour}", quads, material, target.temperature)
+        else:
+            raise TypeError(f"unknown target {type(target).__name__}")
+    return d

@@ -1,0 +1,462 @@
+"""The image sensor: band radiance in, digital numbers out (EMVA 1288 terms), shared by every camera.
+
+Chain, per pixel (i, j) and band b, for integration time t [s]:
+
+1. **Camera equation** (distant object, small field angle, no natural vignetting; the
+   optics' transmittance τ and f-number N are the lens's):
+   E = π τ L / (4 N²), so the spectral photon irradiance is E_p,λ = π τ L_λ λ / (4 N² h c).
+2. **Photons → electrons**.  The band's response S(λ) is a relative *energy*
+   responsivity, S ∝ QE(λ)·λ, and :meth:`pyrosynth.sim.physics.spectral.SpectralResponse.quantum_efficiency`
+   defines QE(λ) = q · (S(λ)/λ) / m with q the peak QE and m = max(S/λ) [m⁻¹].  Hence
+   QE(λ)·λ = (q/m)·S(λ) and the mean photo-electron count is *exactly* linear in the
+   band radiance L_b = ∫ L_λ S dλ that the renderer delivers::
+
+       μ_e = A t ∫ QE(λ) E_p,λ dλ = (A t π τ / (4 N²)) · (q / (m h c)) · L_b,
+
+   A = pixel_pitch² [m²] (fill factor and micro-lens gain are folded into q).
+   :meth:`SensorModel.electrons_per_band_radiance` returns that factor per band.
+3. **PRNU**: μ_e,ij = (1 + prnu·z_ij) μ_e (z ~ N(0, 1) fixed pattern, clipped at 0) — a
+   per-pixel QE spread, applied to the mean before shot noise.
+4. **Dark current** with DSNU: D_ij ~ Gamma(mean ``dark_current``, rms
+   ``dark_current_nonuniformity``) [e⁻/s], fixed pattern; its mean charge D_ij t.
+5. **Shot noise**: n_ij ~ Poisson(μ_e,ij + D_ij t) — photo and dark charge are both
+   Poisson and independent, so one draw of their sum is exact.  Optionally (``poisson_threshold``)
+   N(μ, μ) rounded to whole electrons for large means, for speed.
+6. **Full well**: n ← min(n, ``full_well``).
+7. **Column striping** (read-out, stereo-NIR paper §4.1): each column c gets the fixed offset
+   s_c(t) = z_c (``striping_offset`` + ``striping_rate``·t) [e⁻], z_c ~ N(0, 1) fixed pattern,
+   so the striping amplitude (rms over columns) grows linearly with integration time.
+8. **Read noise**: + N(0, ``read_noise``²) [e⁻].
+9. **Gain and response**: x = K (n + s_c + read) [DN] with K = ``gain`` [DN/e⁻]; an optional
+   non-linearity (``gamma``: y = y_fs (x/y_fs)^γ; ``knee``: slope ``knee_slope`` above
+   ``knee_dn``), y_fs = 2^bits − 1 − offset.
+10. **ADC**: DN = clip(round(offset + y), 0, 2^bits − 1) as uint32 — saturating, never wrapping.
+11. **Defects** (seeded map, stereo-NIR paper §4.1): dead pixels read ``offset`` exactly,
+    stuck pixels a fixed level uniform in [0, 2^bits − 1]; both have zero temporal variance.
+12. **Bayer mosaic** (optional, ``bayer = "RGGB"``): pixel (even row, even col) records band 0
+    (R), (even, odd) and (odd, even) band 1 (G), (odd, odd) band 2 (B).  Without a mosaic every
+    band is recorded by the same pixel array, as through a filter wheel: same fixed pattern,
+    independent temporal noise.
+
+Randomness: temporal noise comes from the ``rng`` of :meth:`SensorModel.expose` (same seed,
+same frame).  Fixed-pattern maps (PRNU, DSNU, striping, defects) come from a separate stream
+``SeedSequence(fixed_pattern_seed, spawn_key=(k,))`` with k = 0 dark current, 1 PRNU,
+2 columns, 3 defects, 4 stuck levels, so a sensor stays the same camera from frame to frame
+and one map does not change when another parameter does.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from pyrosynth.sim.physics.constants import C, H
+from pyrosynth.sim.physics.spectral import BandSet, SpectralResponse
+
+__all__ = ["SensorModel", "FixedPattern", "electrons_per_band_radiance", "DEFECT_GOOD", "DEFECT_DEAD", "DEFECT_STUCK"]
+
+#: Defect-map codes [-].
+DEFECT_GOOD, DEFECT_DEAD, DEFECT_STUCK = 0, 1, 2
+_RESPONSES = ("linear", "gamma", "knee")
+_BAYER = ("none", "RGGB")
+#: Pixels processed at once (whole rows): bounds temporaries and keeps them in cache [-].
+_CHUNK_PIXELS = 1 << 18  # 1 MB of float32: best of 2^16-2^20 on the 28.8 Mpx benchmark frame
+
+
+def electrons_per_band_radiance(response: SpectralResponse, *, pixel_area: float, integration_time: float,
+                                f_number: float, optics_transmittance: float) -> float:
+    """Mean photo-electrons per unit band radiance for one channel (camera equation × QE).
+
+    Parameters
+    ----------
+    response : SpectralResponse   Channel with ``quantum_efficiency_peak`` set.
+    pixel_area : float            Light-collecting pixel area A [m²].
+    integration_time : float      t [s].
+    f_number : float              Working f-number N [-].
+    optics_transmittance : float  τ [-].
+
+    Returns
+    -------
+    float  μ_e / L_b [e⁻ per W m⁻² sr⁻¹] = A t π τ q / (4 N² m h c), m = max(S/λ) [m⁻¹].
+    """
+    if response.quantum_efficiency_peak is None:
+        raise ValueError(f"band {response.name!r} has no quantum_efficiency_peak [e⁻/photon]; the sensor model needs it "
+                         "(band-set CSV header 'quantum_efficiency_peak: NAME=0.8')")
+    m = float(np.max(response.response / response.wavelength))
+    q = float(response.quantum_efficiency_peak)
+    return pixel_area * integration_time * math.pi * optics_transmittance / (4.0 * f_number**2) * q / (m * H * C)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class FixedPattern:
+    """The fixed-pattern maps of one sensor at one image size (same for every frame).
+
+    Attributes
+    ----------
+    dark_current : ndarray (rows, cols) float32   D_ij [e⁻/s], >= 0.
+    prnu : ndarray (rows, cols) float32           Photo-response gain 1 + prnu·z [-], >= 0.
+    column : ndarray (cols,) float32              Striping pattern z_c [-] (× amplitude(t) = e⁻).
+    defects : ndarray (rows, cols) uint8          0 good, 1 dead, 2 stuck.
+    stuck_level : ndarray (rows, cols) uint32     DN of stuck pixels (0 elsewhere) [DN].
+    dead_px, stuck_px : tuple of 2 int arrays    (row indices, column indices) where ``defects`` is 1 and 2
+                                                  (for writing frames fast).
+    """
+
+    dark_current: NDArray[np.float32]
+    prnu: NDArray[np.float32]
+    column: NDArray[np.float32]
+    defects: NDArray[np.uint8]
+    stuck_level: NDArray[np.uint32]
+    dead_px: tuple[NDArray[np.intp], NDArray[np.intp]]
+    stuck_px: tuple[NDArray[np.intp], NDArray[np.intp]]
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(rows, cols) [px]."""
+        return self.defects.shape  # type: ignore[return-value]
+
+
+@functools.lru_cache(maxsize=2)
+def _fixed_pattern(seed: int, rows: int, cols: int, mu: float, sd: float, prnu_rms: float, dead: float, stuck: float,
+                   adc_max: int) -> FixedPattern:
+    streams = [np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(k,))) for k in range(5)]
+    if mu > 0 and sd > 0:  # Gamma: non-negative with the given mean and rms
+        dark = streams[0].standard_gamma((mu / sd) ** 2, size=(rows, cols), dtype=np.float32) * np.float32(sd**2 / mu)
+    else:
+        dark = np.full((rows, cols), mu, np.float32)
+    prnu = streams[1].standard_normal((rows, cols), dtype=np.float32)
+    prnu *= np.float32(prnu_rms)
+    prnu += np.float32(1.0)
+    np.maximum(prnu, 0.0, out=prnu)
+    column = streams[2].standard_normal(cols, dtype=np.float32)
+    n = rows * cols
+    n_dead = round(dead * n)
+    n_stuck = min(round(stuck * n), n - n_dead)
+    defects = np.zeros(n, np.uint8)
+    chosen = streams[3].choice(n, size=n_dead + n_stuck, replace=False)
+    defects[chosen[:n_dead]] = DEFECT_DEAD
+    defects[chosen[n_dead:]] = DEFECT_STUCK
+    stuck_level = np.zeros(n, np.uint32)
+    stuck_level[chosen[n_dead:]] = streams[4].integers(0, adc_max, size=n_stuck, endpoint=True, dtype=np.uint32)
+    maps = (dark, prnu, column, defects, stuck_level)
+    for a in maps:
+        a.flags.writeable = False  # shared by every sensor with the same key
+    dead_px = np.divmod(np.sort(chosen[:n_dead]), cols)
+    stuck_px = np.divmod(np.sort(chosen[n_dead:]), cols)
+    for a in (*dead_px, *stuck_px):
+        a.flags.writeable = False
+    return FixedPattern(dark_current=dark, prnu=prnu, column=column, defects=defects.reshape(rows, cols),
+                        stuck_level=stuck_level.reshape(rows, cols), dead_px=dead_px, stuck_px=stuck_px)
+
+
+def _num(v: Any, name: str, unit: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+        raise TypeError(f"sensor {name} must be a number [{unit}]; got {v!r}")
+    v = float(v)
+    if name == "poisson_threshold" and v == math.inf:
+        return v
+    if not math.isfinite(v):
+        raise ValueError(f"sensor {name} must be finite [{unit}]; got {v!r}")
+    return v
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class SensorModel:
+    """A linear (optionally non-linear) photon-counting image sensor with fixed-pattern defects.
+
+    Parameters
+    ----------
+    name : str                       Preset or user name.
+    pixel_pitch : float              Square pixel pitch [m]; A = pitch² (e.g. 30e-6).
+    integration_time : float         Exposure t [s], in (0, 10].
+    f_number : float                 Working f-number of the lens N [-], >= 0.5.
+    optics_transmittance : float     Lens (and window) transmittance τ [-], in (0, 1].
+    full_well : float                Full-well capacity [e⁻], > 0.
+    read_noise : float               Temporal dark noise σ_d0 [e⁻ rms], >= 0.
+    dark_current : float             Mean dark current μ_D [e⁻/s], >= 0.
+    dark_current_nonuniformity : float
+                                     DSNU: rms of the per-pixel dark current [e⁻/s], >= 0.
+    prnu : float                     PRNU: rms relative photo-response spread [-], in [0, 0.5].
+    gain : float                     System gain K [DN/e⁻], > 0.
+    bit_depth : int                  ADC resolution [bit], 1–24 (float32 holds integers to 2²⁴ exactly).
+    offset : float                   Black level [DN], in [0, 2^bits − 1].
+    dead_pixel_fraction : float      Fraction of dead pixels [-], in [0, 1].
+    stuck_pixel_fraction : float     Fraction of stuck pixels [-], in [0, 1]; dead + stuck <= 1.
+    striping_offset : float          Column-striping rms at t = 0 [e⁻], >= 0.
+    striping_rate : float            Growth of the column-striping rms with t [e⁻/s], >= 0.
+    bayer : str                      ``"none"`` or ``"RGGB"`` (needs 3 bands R, G, B in that order).
+    response : str                   ``"linear"``, ``"gamma"`` or ``"knee"``.
+    gamma : float                    Exponent of the ``gamma`` response [-], > 0.
+    knee_dn : float                  Start of the ``knee`` compression, above offset [DN], > 0.
+    knee_slope : float               Slope above the knee [-], in (0, 1].
+    fixed_pattern_seed : int         Seed of the fixed-pattern maps: the identity of this sensor, >= 0.
+    poisson_threshold : float        Mean charge from which shot noise is drawn as N(μ, μ) rounded to whole
+                                     electrons instead of Poisson(μ) [e⁻], >= 100; default ∞ (exact Poisson
+                                     everywhere).  Mean and variance stay exact; the neglected skewness is
+                                     1/√μ (≤ 3 % of a σ at 1000 e⁻).  Three times faster on large frames.
+    temporal_noise : bool            False: no shot and no read noise — each pixel reads its mean charge,
+                                     rounded by the ADC (noise-free references, ablations). Default true.
+    source : str                     Where the numbers come from.
+    """
+
+    name: str = "custom"
+    pixel_pitch: float
+    integration_time: float
+    f_number: float
+    optics_transmittance: float = 0.9
+    full_well: float
+    read_noise: float
+    dark_current: float = 0.0
+    dark_current_nonuniformity: float = 0.0
+    prnu: float = 0.0
+    gain: float
+    bit_depth: int
+    offset: float = 0.0
+    dead_pixel_fraction: float = 0.0
+    stuck_pixel_fraction: float = 0.0
+    striping_offset: float = 0.0
+    striping_rate: float = 0.0
+    bayer: str = "none"
+    response: str = "linear"
+    gamma: float = 1.0
+    knee_dn: float = 1.0
+    knee_slope: float = 1.0
+    fixed_pattern_seed: int = 0
+    poisson_threshold: float = math.inf
+    temporal_noise: bool = True
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        def check(name: str, unit: str, ok: Any, rule: str, hint: str = "") -> None:
+            v = _num(getattr(self, name), name, unit)
+            object.__setattr__(self, name, v)
+            if not ok(v):
+                raise ValueError(f"sensor {self.name!r}: {name} must be {rule} {unit}; got {v!r} {unit}{hint}")
+
+        check("pixel_pitch", "m", lambda v: 1e-7 <= v <= 1e-3, "within [1e-7, 1e-3]",
+              " — micrometres passed where metres are expected?" if _num(self.pixel_pitch, "pixel_pitch", "m") > 1e-3 else "")
+        check("integration_time", "s", lambda v: 0 < v <= 10, "within (0, 10]",
+              " — milliseconds passed where seconds are expected?" if _num(self.integration_time, "integration_time", "s") > 10 else "")
+        check("f_number", "-", lambda v: v >= 0.5, ">= 0.5")
+        check("optics_transmittance", "-", lambda v: 0 < v <= 1, "within (0, 1]")
+        check("full_well", "e-", lambda v: v > 0, "> 0")
+        check("read_noise", "e- rms", lambda v: v >= 0, ">= 0")
+        check("dark_current", "e-/s", lambda v: v >= 0, ">= 0")
+        check("dark_current_nonuniformity", "e-/s rms", lambda v: v >= 0, ">= 0")
+        check("prnu", "-", lambda v: 0 <= v <= 0.5, "within [0, 0.5]")
+        check("gain", "DN/e-", lambda v: v > 0, "> 0")
+        b = self.bit_depth
+        if isinstance(b, bool) or not isinstance(b, (int, np.integer)) or not 1 <= b <= 24:
+            raise ValueError(f"sensor {self.name!r}: bit_depth must be an integer within [1, 24] bit; got {b!r}")
+        object.__setattr__(self, "bit_depth", int(b))
+        check("offset", "DN", lambda v: 0 <= v <= self.adc_max, f"within [0, {self.adc_max}]")
+        check("dead_pixel_fraction", "-", lambda v: 0 <= v <= 1, "within [0, 1]")
+        check("stuck_pixel_fraction", "-", lambda v: 0 <= v <= 1, "within [0, 1]")
+        if self.dead_pixel_fraction + self.stuck_pixel_fraction > 1:
+            raise ValueError(f"sensor {self.name!r}: dead_pixel_fraction + stuck_pixel_fraction must be <= 1; got "
+                             f"{self.dead_pixel_fraction!r} + {self.stuck_pixel_fraction!r}")
+        check("striping_offset", "e- rms", lambda v: v >= 0, ">= 0")
+        check("striping_rate", "e-/s rms", lambda v: v >= 0, ">= 0")
+        if self.bayer not in _BAYER:
+            raise ValueError(f"sensor {self.name!r}: bayer must be one of {list(_BAYER)}; got {self.bayer!r}")
+        if self.response not in _RESPONSES:
+            raise ValueError(f"sensor {self.name!r}: response must be one of {list(_RESPONSES)}; got {self.response!r}")
+        check("gamma", "-", lambda v: v > 0, "> 0")
+        check("knee_dn", "DN", lambda v: v > 0, "> 0")
+        check("knee_slope", "-", lambda v: 0 < v <= 1, "within (0, 1]")
+        check("poisson_threshold", "e-", lambda v: v >= 100, ">= 100")
+        if not isinstance(self.temporal_noise, (bool, np.bool_)):
+            raise TypeError(f"sensor {self.name!r}: temporal_noise must be true or false; got {self.temporal_noise!r}")
+        s = self.fixed_pattern_seed
+        if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0:
+            raise ValueError(f"sensor {self.name!r}: fixed_pattern_seed must be an integer >= 0; got {s!r}")
+        object.__setattr__(self, "fixed_pattern_seed", int(s))
+
+    # ------------------------------------------------------------------ derived values
+    @property
+    def adc_max(self) -> int:
+        """Largest digital number 2^bits − 1 [DN]."""
+        return (1 << int(self.bit_depth)) - 1
+
+    @property
+    def pixel_area(self) -> float:
+        """A = pixel_pitch² [m²]."""
+        return self.pixel_pitch**2
+
+    def striping_amplitude(self, integration_time: float | None = None) -> float:
+        """Column-striping rms striping_offset + striping_rate·t [e⁻] at ``integration_time`` [s] (default own t)."""
+        t = self.integration_time if integration_time is None else integration_time
+        return self.striping_offset + self.striping_rate * t
+
+    def electrons_per_band_radiance(self, bands: BandSet) -> NDArray[np.float64]:
+        """Mean photo-electrons per unit band radiance, per band [e⁻ per W m⁻² sr⁻¹], shape (n_bands,)."""
+        return np.array([electrons_per_band_radiance(ch, pixel_area=self.pixel_area,
+                                                     integration_time=self.integration_time, f_number=self.f_number,
+                                                     optics_transmittance=self.optics_transmittance)
+                         for ch in bands.channels])
+
+    def with_overrides(self, **changes: Any) -> "SensorModel":
+        """A copy with some parameters changed (validated again)."""
+        d = self.parameters()
+        unknown = sorted(set(changes) - set(d))
+        if unknown:
+            raise ValueError(f"sensor {self.name!r}: unknown parameter(s) {unknown}; allowed: {sorted(d)}")
+        d.update(changes)
+        return SensorModel(**d)
+
+    def parameters(self) -> dict[str, Any]:
+        """Constructor parameters by name."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.init}
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready description with units (for ``camera.json`` and EXR headers)."""
+        d = self.parameters()
+        if d["poisson_threshold"] == math.inf:
+            d["poisson_threshold"] = None  # JSON has no infinity: None = exact Poisson everywhere
+        d["units"] = {"pixel_pitch": "m", "integration_time": "s", "full_well": "e-", "read_noise": "e- rms",
+                      "dark_current": "e-/s", "dark_current_nonuniformity": "e-/s rms", "prnu": "-",
+                      "gain": "DN/e-", "bit_depth": "bit", "offset": "DN", "striping_offset": "e- rms",
+                      "striping_rate": "e-/s rms", "knee_dn": "DN", "poisson_threshold": "e-"}
+        d["adc_max_dn"] = self.adc_max
+        d["camera_equation"] = "mu_e = A t pi tau q L_b / (4 N^2 m h c), m = max(S/lambda)"
+        return d
+
+    # ------------------------------------------------------------------ fixed pattern
+    def fixed_pattern(self, shape: tuple[int, int]) -> FixedPattern:
+        """The fixed-pattern maps for an image of ``shape`` = (rows, cols) [px].
+
+        They depend on the seed, the shape, and the DSNU, PRNU, defect and bit-depth parameters
+        only (not on the integration time), and are cached on that key, so a series of shots
+        with changing integration times reuses them.
+        """
+        rows, cols = (int(v) for v in shape)
+        return _fixed_pattern(self.fixed_pattern_seed, rows, cols, self.dark_current, self.dark_current_nonuniformity,
+                              self.prnu, self.dead_pixel_fraction, self.stuck_pixel_fraction, self.adc_max)
+
+    # ------------------------------------------------------------------ the chain
+    def mean_electrons(self, radiance: ArrayLike, bands: BandSet) -> NDArray[np.float64]:
+        """Noise-free photo-electrons μ_e before PRNU [e⁻], same shape as ``radiance`` (…, n_bands)."""
+        L = np.asarray(radiance, dtype=float)
+        return L * self.electrons_per_band_radiance(bands)
+
+    def expose(self, radiance: ArrayLike, bands: BandSet, *, rng: np.random.Generator | int | None = None) -> NDArray[np.uint32]:
+        """One raw frame from a band-radiance image.
+
+        Parameters
+        ----------
+        radiance : array_like (rows, cols, n_bands)  Band radiance at the lens [W m⁻² sr⁻¹], >= 0
+                                                     (the renderer's ``radiance.exr``).
+        bands : BandSet                              The bands of those channels (for QE).
+        rng : Generator | int | None                 Temporal-noise randomness; same seed ⇒ same frame.
+
+        Returns
+        -------
+        ndarray uint32  Digital numbers [DN]: shape (rows, cols) with a Bayer mosaic,
+                        else (rows, cols, n_bands).
+        """
+        L = np.asarray(radiance)
+        if L.ndim != 3 or L.shape[2] != len(bands):
+            raise ValueError(f"radiance must have shape (rows, cols, {len(bands)}) [W m^-2 sr^-1]; got {L.shape}")
+        if L.size and not (np.all(np.isfinite(L)) and L.min() >= 0):
+            raise ValueError("radiance must be finite and >= 0 W m^-2 sr^-1")
+        rows, cols, nb = L.shape
+        k = self.electrons_per_band_radiance(bands)
+        fp = self.fixed_pattern((rows, cols))
+        shot_rng, read_rng = np.random.default_rng(rng).spawn(2)
+        if self.bayer == "RGGB":
+            if nb != 3:
+                raise ValueError(f"sensor {self.name!r}: a Bayer mosaic needs 3 bands (R, G, B); got {list(bands.names)}")
+            out = np.empty((rows, cols), np.uint32)
+
+            k32 = k.astype(np.float32)
+
+            def mosaic(sl: slice) -> NDArray[np.float32]:
+                mu = np.empty((sl.stop - sl.start, cols), np.float32)
+                even = (sl.start % 2 == 0)
+                for dy in (0, 1):
+                    r = 0 if (dy == 0) == even else 1  # first row of the chunk with parity dy
+                    for dx in (0, 1):
+                        b = 2 * dy + dx - (dy == 1)  # R G / G B
+                        np.multiply(L[sl][r::2, dx::2, b], k32[b], out=mu[r::2, dx::2])
+                return mu
+
+            self._to_dn(mosaic, out, fp, shot_rng, read_rng)
+            return out
+        out = np.empty((rows, cols, nb), np.uint32)
+        for b in range(nb):
+            self._to_dn(lambda sl: L[sl, :, b].astype(np.float32) * np.float32(k[b]), out[..., b], fp, shot_rng, read_rng)
+        return out
+
+    def _to_dn(self, mu_of_rows: Any, out: NDArray[np.uint32], fp: FixedPattern, shot_rng: np.random.Generator,
+               read_rng: np.random.Generator) -> None:
+        """Fill ``out`` (rows, cols) with DN from the mean photo-electrons ``mu_of_rows(row slice)`` [e⁻]
+        (a fresh float32 array this method may overwrite)."""
+        rows, cols = out.shape
+        stripes = fp.column * np.float32(self.striping_amplitude())
+        fw, gain, off, top = np.float32(self.full_well), np.float32(self.gain), np.float32(self.offset), self.adc_max
+        cap = self.full_well + 50.0 * math.sqrt(self.full_well) + 100.0  # P(Poisson(cap) <= full_well) < 1e-300
+        t = np.float32(self.integration_time)
+        step = max(1, _CHUNK_PIXELS // cols)
+        scratch = np.empty((min(step, rows), cols), np.float32)
+        for r0 in range(0, rows, step):
+            sl = slice(r0, min(rows, r0 + step))
+            mu = mu_of_rows(sl)
+            mu *= fp.prnu[sl]
+            dark = np.multiply(fp.dark_current[sl], t, out=scratch[: mu.shape[0]])
+            mu += dark
+            np.minimum(mu, np.float32(cap), out=mu)
+            v = self._shot(mu, shot_rng) if self.temporal_noise else mu.astype(np.float32)
+            np.minimum(v, fw, out=v)
+            v += stripes
+            if self.read_noise > 0 and self.temporal_noise:
+                z = read_rng.standard_normal(v.shape, dtype=np.float32)
+                z *= np.float32(self.read_noise)
+                v += z
+            v *= gain
+            v = self._response(v)
+            v += off
+            np.rint(v, out=v)
+            np.clip(v, 0.0, float(top), out=v)
+            out[sl] = v
+        out[fp.dead_px] = np.uint32(round(self.offset))
+        out[fp.stuck_px] = fp.stuck_level[fp.stuck_px]
+
+    def _shot(self, mu: NDArray[np.float32], rng: np.random.Generator) -> NDArray[np.float32]:
+        """Charge [e⁻] with shot noise: Poisson(μ), or N(μ, μ) rounded where μ >= poisson_threshold
+        (``mu`` float32, overwritten)."""
+        if self.poisson_threshold == math.inf:
+            return rng.poisson(mu).astype(np.float32)
+        high = mu >= self.poisson_threshold
+        n_high = int(np.count_nonzero(high))
+        if n_high == mu.size:  # the common case on bright frames: no masking
+            m = mu
+            z = rng.standard_normal(m.shape, dtype=np.float32)
+            z *= np.sqrt(m)
+            m += z
+            return np.rint(m, out=m)
+        v = np.empty(mu.shape, np.float32)
+        if n_high:
+            m = mu[high]
+            v[high] = np.rint(m + np.sqrt(m) * rng.standard_normal(m.size, dtype=np.float32))
+        low = ~high
+        v[low] = rng.poisson(mu[low])
+        return v
+
+    def _response(self, x: NDArray[np.float32]) -> NDArray[np.float32]:
+        """Non-linear response on the signal above offset [DN] → [DN]."""
+        if self.response == "linear":
+            return x
+        if self.response == "gamma":
+            fs = np.float32(self.adc_max - self.offset)
+            return (np.sign(x) * fs * np.power(np.abs(x) / fs, np.float32(self.gamma))).astype(np.float32)
+        kn = np.float32(self.knee_dn)
+        return np.where(x > kn, kn + np.float32(self.knee_slope) * (x - kn), x).astype(np.float32)
+
+    def response_curve(self, signal_dn: ArrayLike) -> NDArray[np.float64]:
+        """The noise-free response y(x) [DN above offset] of a linear signal x [DN above offset]."""
+        return self._response(np.asarray(signal_dn, np.float32)).astype(np.float64)

@@ -1,0 +1,207 @@
+"""``pyrosynth dataset`` end to end: Dask workers, reruns, determinism, resume after a kill, verify."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pyrosynth.validation.datasets.writer import read_index, verify_dataset
+from pyrosynth.validation.datasets.reader import DatasetReader
+from pyrosynth.validation.datasets.runner import run_dataset
+
+from _cli import start_cli as cli
+
+ROOT = Path(__file__).resolve().parents[3]
+SMOKE = ROOT / "scenes" / "datasets" / "smoke.toml"
+BASE = ROOT / "scenes" / "datasets" / "smoke_scene.toml"
+
+
+def smoke_text(*, sessions: bool = True) -> str:
+    """The smoke spec with its base scene as an absolute path (so it can be written anywhere)."""
+    text = SMOKE.read_text().replace('base_scene = "smoke_scene.toml"', f'base_scene = "{BASE}"')
+    if not sessions:
+        text = "\n".join(line for line in text.splitlines() if not line.startswith("sessions ="))
+    return text
+
+
+def test_local_cluster_two_workers_then_noop_rerun(tmp_path):
+    out = tmp_path / "ds"
+    s = run_dataset(SMOKE, out, workers=2, progress=False, say=lambda m: None)
+    assert s["rendered"] == 6 and s["failed"] == 0
+    assert verify_dataset(out) == []
+    again = run_dataset(SMOKE, out, workers=2, progress=False, say=lambda m: None)
+    assert again["rendered"] == 0 and again["skipped"] == 6
+    # the same spec and seed in this process (no Dask) gives identical checksums
+    serial = tmp_path / "serial"
+    run_dataset(SMOKE, serial, workers=0, progress=False, say=lambda m: None)
+    a, b = read_index(out), read_index(serial)
+    assert {i: r["files"] for i, r in a.items()} == {i: r["files"] for i, r in b.items()}
+    # reading API: lab view holds frames and nominal data only; ground truth apart
+    reader = DatasetReader(out)
+    assert len(reader) == 6 and [s.id for s in reader.samples()] == [f"{i:06d}" for i in range(6)]
+    view = reader.sample(2)
+    lab = view.lab()
+    assert set(lab) == {"nir", "plenoptic"}
+    assert lab["nir"].kind == "raw" and lab["nir"].frames["NIR"].dtype == np.uint32
+    assert lab["nir"].frames["NIR"].shape == (64, 80) and "sample" not in lab["nir"].nominal
+    assert lab["plenoptic"].kind in ("raw", "ideal") and lab["plenoptic"].frames
+    gt = view.ground_truth()
+    assert gt["sample"]["sample"]["params"]["plate.back_plate.temperature"] == 900.0
+    assert "ground_truth.exr" in gt["nir"] and "principal_rays.exr" in gt["plenoptic"]
+    # the plenoptic camera is the same in every sample: its geometry is stored once, not per sample
+    shared = out / "cameras" / "plenoptic"
+    assert sorted(p.name for p in shared.iterdir()) == ["manifest.json", "microlenses.npz", "principal_rays.exr"]
+    assert not list((out / "samples").rglob("principal_rays.exr")) and not list((out / "samples").rglob("microlenses.npz"))
+    assert (out / "samples" / "000002" / "plenoptic" / "depth.exr").exists()
+    assert gt["sample"]["shared_camera_files"]["plenoptic/principal_rays.exr"] == "cameras/plenoptic/principal_rays.exr"
+    assert read_index(out)[0]["files"].keys().isdisjoint({"samples/000000/plenoptic/principal_rays.exr"})
+    assert set(reader.calibration_sessions()) == {"darks", "blackbody"}
+    assert (out / "calibration" / "blackbody" / "nir" / "session.json").exists()
+
+
+def test_different_root_seed_changes_the_noise(tmp_path):
+    spec = tmp_path / "s.toml"
+    spec.write_text(smoke_text(sessions=False).replace("samples_per_point = 2", "samples_per_point = 1")
+                    .replace("values = [800.0, 900.0, 1000.0]", "values = [800.0]"))
+    run_dataset(spec, tmp_path / "a", workers=0, progress=False, say=lambda m: None)
+    spec.write_text(spec.read_text().replace("root_seed = 2026", "root_seed = 2027"))
+    run_dataset(spec, tmp_path / "b", workers=0, progress=False, say=lambda m: None)
+    ra = DatasetReader(tmp_path / "a").sample(0).lab()["nir"].frames["NIR"]
+    rb = DatasetReader(tmp_path / "b").sample(0).lab()["nir"].frames["NIR"]
+    assert not np.array_equal(ra, rb)
+
+
+def test_refuses_other_spec_without_force(tmp_path):
+    out = tmp_path / "ds"
+    spec = tmp_path / "s.toml"
+    spec.write_text(smoke_text(sessions=False).replace("values = [800.0, 900.0, 1000.0]", "values = [800.0]"))
+    run_dataset(spec, out, workers=0, progress=False, say=lambda m: None)
+    spec.write_text(spec.read_text().replace("values = [800.0]", "values = [850.0]"))
+    p = cli("dataset", str(spec), "--out", str(out), "--workers", "0")
+    _, err = p.communicate(timeout=300)
+    assert p.returncode == 2 and "different spec" in err and "--force" in err
+    p = cli("dataset", str(spec), "--out", str(out), "--workers", "0", "--force", "--no-progress")
+    p.communicate(timeout=300)
+    assert p.returncode == 0
+    assert read_index(out)[0]["params"]["plate.back_plate.temperature"] == 850.0
+
+
+def test_killed_run_resumes_to_a_verified_dataset(tmp_path):
+    out = tmp_path / "ds"
+    spec = tmp_path / "s.toml"
+    # at 8 spp a smoke sample takes about a second: enough time to kill the run mid-way
+    spec.write_text(smoke_text(sessions=False).replace("samples_per_point = 2", "samples_per_point = 2\nspp = 8"))
+    p = cli("dataset", str(spec), "--out", str(out), "--workers", "0", "--no-progress", start_new_session=True)
+    deadline = time.time() + 240
+    while time.time() < deadline:
+        if len(read_index(out)) >= 2:
+            break
+        time.sleep(0.05)
+    os.killpg(p.pid, signal.SIGKILL)
+    p.communicate()
+    done = read_index(out)
+    assert 2 <= len(done) < 6, "the run must be interrupted mid-way for this test to mean anything"
+    p = cli("dataset", str(spec), "--out", str(out), "--workers", "0", "--no-progress")
+    _, err = p.communicate(timeout=600)
+    assert p.returncode == 0, err
+    assert f"{len(done)} complete" in err
+    assert verify_dataset(out) == []
+    assert not list((out / "samples").glob(".*staging*"))
+
+
+def test_verify_catches_truncated_and_edited_files(tmp_path):
+    out = tmp_path / "ds"
+    spec = tmp_path / "s.toml"
+    spec.write_text(smoke_text().replace("values = [800.0, 900.0, 1000.0]", "values = [800.0]"))
+    run_dataset(spec, out, workers=0, progress=False, say=lambda m: None)
+    # a line that is no sample record (what a killed run leaves) is reported, and the next run repairs it
+    from pyrosynth.validation.datasets.writer import repair_index
+
+    idx = out / "index.jsonl"
+    lines = idx.read_text().splitlines()
+    idx.write_text("\n".join([lines[0], '{"index": 1, "st', *lines[1:]]) + "\n")
+    assert any("index.jsonl line 2: not a sample record" in p for p in verify_dataset(out))
+    assert repair_index(out) == 1 and verify_dataset(out) == [] and len(read_index(out)) == 2
+    exr = out / "samples" / "000000" / "nir" / "radiance.exr"
+    data = exr.read_bytes()
+    exr.write_bytes(data[: len(data) // 2])
+    cam = out / "samples" / "000001" / "nir" / "camera.json"
+    cam.write_text(cam.read_text().replace('"pinhole"', '"pinhoIe"'))
+    problems = verify_dataset(out)
+    assert any("000000/nir/radiance.exr: corrupt" in p for p in problems)
+    assert any("000001/nir/camera.json: corrupt" in p for p in problems)
+    p = cli("dataset", "verify", str(out))
+    stdout, _ = p.communicate(timeout=120)
+    assert p.returncode == 1 and "2 problem(s)" in stdout
+    (out / "samples" / "000000" / "sample.json").unlink()
+    assert any("sample.json: missing" in p for p in verify_dataset(out))
+    frame = next((out / "calibration" / "darks" / "nir").rglob("frame_0000.exr"))
+    frame.write_bytes(frame.read_bytes()[:-10])
+    assert any("calibration/darks/nir" in p and "corrupt" in p for p in verify_dataset(out))
+    rays = out / "cameras" / "plenoptic" / "principal_rays.exr"
+    rays.write_bytes(rays.read_bytes()[:-10])
+    assert any("cameras/plenoptic/principal_rays.exr: corrupt" in p for p in verify_dataset(out))
+    (out / "cameras" / "plenoptic" / "microlenses.npz").unlink()
+    assert any("cameras/plenoptic/microlenses.npz: missing" in p for p in verify_dataset(out))
+    (out / "cameras" / "plenoptic" / "manifest.json").write_text("{")
+    assert any("cameras/plenoptic/manifest.json: not a valid manifest" in p for p in verify_dataset(out))
+    run_dataset(spec, out, workers=0, progress=False, say=lambda m: None)  # writes the damaged camera folder again
+    assert not any("cameras/" in p for p in verify_dataset(out))
+
+
+def test_camera_geometry_is_shared_only_when_no_sample_changes_the_camera(tmp_path):
+    """The smoke sweep leaves the plenoptic camera alone: its geometry is shared.  A sweep over the
+    camera's pose changes the principal rays, so they stay with each sample (the pinhole NIR camera has
+    no camera-only products either way)."""
+    from pyrosynth.validation.datasets.spec import load_dataset_spec
+    from pyrosynth.validation.datasets.writer import shared_cameras
+
+    spec = tmp_path / "s.toml"
+    spec.write_text(smoke_text(sessions=False))
+    assert shared_cameras(load_dataset_spec(spec)) == {"plenoptic": ["microlenses.npz", "principal_rays.exr"]}
+    spec.write_text(smoke_text(sessions=False) + """
+[[sweep]]
+key = "camera.plenoptic.position"
+values = [[0.0, -0.300, 0.0225], [0.0, -0.310, 0.0225]]
+""")
+    assert shared_cameras(load_dataset_spec(spec)) == {}
+
+
+def test_a_second_run_on_the_same_folder_is_refused(tmp_path):
+    from pyrosynth.validation.datasets.runner import _exclusive
+
+    spec = tmp_path / "s.toml"
+    spec.write_text(smoke_text(sessions=False).replace("samples_per_point = 2", "samples_per_point = 1")
+                    .replace("values = [800.0, 900.0, 1000.0]", "values = [800.0]"))
+    out = tmp_path / "ds"
+    run_dataset(spec, out, workers=0, progress=False, say=lambda m: None)
+    with _exclusive(out):  # as another process's run would hold it
+        with pytest.raises(ValueError, match="being written by another 'pyrosynth dataset' run"):
+            run_dataset(spec, out, workers=0, progress=False, say=lambda m: None)
+    assert run_dataset(spec, out, workers=0, progress=False, say=lambda m: None)["skipped"] == 1
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda t: t.replace("plate.back_plate.temperature", "plate.back_plate.colour"), "does not exist"),
+    (lambda t: t.replace("values = [800.0, 900.0, 1000.0]", "values = []"), "non-empty"),
+    (lambda t: t.replace("samples_per_point = 2", "samples_per_point = 2\nspp = -1"), "spp must be an integer >= 1"),
+    (lambda t: t.replace('{ name = "darks", frames = 4 }', '{ name = "darks", frames = 0 }'), "frames must be an integer"),
+    (lambda t: t.replace('{ name = "darks", frames = 4 }', '{ name = "darks", integration_times_s = [-1e-4] }'),
+     "integration_times_s must be a non-empty list of numbers in (0, 10] s"),
+    (lambda t: t.replace('{ name = "blackbody", frames = 2 }', '{ name = "blackbody", setpoints_degC = [-300.0] }'),
+     "setpoints_degC must be a non-empty list of numbers above -273.15"),
+])
+def test_bad_spec_exits_2_before_rendering(tmp_path, edit, match):
+    spec = tmp_path / "s.toml"
+    spec.write_text(edit(smoke_text()))
+    out = tmp_path / "ds"
+    p = cli("dataset", str(spec), "--out", str(out))
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 2 and match in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()

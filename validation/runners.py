@@ -1,0 +1,28 @@
+"""The case runners a suite can name: each renders, reconstructs and scores one experiment."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from pyrosynth.validation.case import Case, CaseResult
+from pyrosynth.validation.cases.blackbody import run_blackbody_setpoints, run_calibration_models
+from pyrosynth.validation.cases.flames import run_candle_ratio, run_soot_ratio_bias
+from pyrosynth.validation.cases.plates import run_grey_plates_ratio, run_plates_angle
+
+__all__ = ["RUNNERS", "run_case"]
+
+#: Runner name -> ``function(case, workdir) -> CaseResult``.
+RUNNERS: dict[str, Callable[[Case, Path], CaseResult]] = {
+    "blackbody_setpoints": run_blackbody_setpoints,
+    "calibration_models": run_calibration_models,
+    "plates_angle": run_plates_angle,
+    "grey_plates_ratio": run_grey_plates_ratio,
+    "candle_ratio": run_candle_ratio,
+    "soot_ratio_bias": run_soot_ratio_bias,
+}
+
+
+def run_case(case: Case, workdir: Path) -> CaseResult:
+    """Run one case with its runner."""
+    return RUNNERS[case.runner](case, workdir)
