@@ -7,7 +7,7 @@ OUT ?= out/validate
 PYTEST_ARGS ?=
 LLVM = export DRJIT_LIBLLVM_PATH="$${DRJIT_LIBLLVM_PATH:-$$(bash .ci/libllvm.sh)}"
 
-.PHONY: demo test test-all setup bench clean
+.PHONY: demo test test-all test-wheel lint format setup bench clean
 
 setup: $(VENV)/.installed
 
@@ -23,6 +23,19 @@ test: setup
 
 test-all: setup
 	@$(LLVM); $(VENV)/bin/python -m pytest -m "slow or not slow" $(PYTEST_ARGS)
+
+# The wheel, installed with its dependencies into a fresh virtual environment and run outside the checkout.
+test-wheel: setup
+	@$(LLVM); $(VENV)/bin/python -m pytest -m slow tests/test_packaging.py $(PYTEST_ARGS)
+
+lint: setup
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	bash .ci/mypy.sh $(VENV)
+
+format: setup
+	$(VENV)/bin/ruff check --fix .
+	$(VENV)/bin/ruff format .
 
 bench: setup
 	@$(LLVM); for b in benchmarks/bench_*.py; do echo "== $$b"; $(VENV)/bin/python $$b || exit 1; done

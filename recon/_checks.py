@@ -98,9 +98,10 @@ class ReadOnlyMapping(Mapping):
     inputs must travel to Dask workers)."""
 
     __slots__ = ("_data",)
+    _data: dict[Any, Any]
 
-    def __init__(self, data: Mapping[Any, Any] = ()) -> None:
-        object.__setattr__(self, "_data", dict(data))
+    def __init__(self, data: Mapping[Any, Any] | None = None) -> None:
+        object.__setattr__(self, "_data", dict(data or {}))
 
     def __getitem__(self, key: Any) -> Any:
         return self._data[key]

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -171,11 +172,12 @@ class BlackbodySeries:
         dark: Mapping[str, ArrayLike] | None = None,
     ) -> "BlackbodySeries":
         """Series whose set-points are typed in degrees Celsius [°C] (T = t + 273.15 K)."""
+        # the fields are typed as __post_init__ leaves them; it converts and checks what arrives here
         return cls(
             temperature=celsius_to_kelvin(temperature_degC, "temperature_degC"),
-            integration_time=integration_time,
-            signals=signals,
-            dark=dark,
+            integration_time=cast(NDArray[np.float64], integration_time),
+            signals=cast(Mapping[str, NDArray[np.float64]], signals),
+            dark=cast(Mapping[str, NDArray[np.float64]] | None, dark),
         )
 
     @property

@@ -157,7 +157,7 @@ def _channel_pair(inputs: MethodInputs, channels: tuple[str, str]) -> tuple[str,
         raise ValueError(f"channels must name two different channels; got {channels!r}")
     for c in pair:
         inputs.camera[c]  # raises ValueError naming the camera's channels
-    return pair  # type: ignore[return-value]
+    return pair[0], pair[1]
 
 
 def _band_radiance_of(channel: NominalChannel, T: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -107,15 +107,15 @@ class ExtendedWavelengthModel:
         return self._poly(x)
 
     def _poly(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
-        return self.log_D - C2 * sum(ak * x ** (k + 1) for k, ak in enumerate(self.a))
+        return np.asarray(self.log_D - C2 * sum(ak * x ** (k + 1) for k, ak in enumerate(self.a)), np.float64)
 
     def _dpoly(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
-        return -C2 * sum((k + 1) * ak * x**k for k, ak in enumerate(self.a))
+        return np.asarray(-C2 * sum((k + 1) * ak * x**k for k, ak in enumerate(self.a)), np.float64)
 
     def extended_wavelength(self, temperature: ArrayLike) -> NDArray[np.float64]:
         """λ_x(T) = 1/(a₀ + a₁/T + a₂/T²) of eq. 10 [m]."""
         T = temperature_array(temperature)
-        return 1.0 / sum(ak / T**k for k, ak in enumerate(self.a))
+        return np.asarray(1.0 / sum(ak / T**k for k, ak in enumerate(self.a)), np.float64)
 
     def _x_bounds(self) -> tuple[float, float]:
         t_lo, t_hi = self.temperature_range
@@ -213,7 +213,7 @@ class PolynomialModel:
 
     def _time_part(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
         ts = t / self.time_scale
-        return sum(bk * ts ** (k + 1) for k, bk in enumerate(self.b))
+        return np.asarray(sum(bk * ts ** (k + 1) for k, bk in enumerate(self.b)), np.float64)
 
     def temperature(self, signal: ArrayLike, integration_time: ArrayLike) -> NDArray[np.float64]:
         """T_R [K] of eq. 13 (evaluated directly; NaN where the signal is NaN)."""

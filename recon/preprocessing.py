@@ -225,7 +225,7 @@ def fit_dark_model(dark_frames: ArrayLike, integration_time: ArrayLike, *, degre
     ts = float(t.max())
     V = (t[:, None] / ts) ** np.arange(degree + 1)[None, :]
     coef, *_ = np.linalg.lstsq(V, d.reshape(d.shape[0], -1), rcond=None)
-    return DarkModel(coefficients=coef.reshape((degree + 1,) + d.shape[1:]), time_scale=ts,
+    return DarkModel(coefficients=np.asarray(coef, np.float64).reshape((degree + 1,) + d.shape[1:]), time_scale=ts,
                      time_range=(float(t.min()), ts))
 
 

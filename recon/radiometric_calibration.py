@@ -116,7 +116,7 @@ class CubicGreyLevelModel:
     def spectral_radiance(self, signal: ArrayLike, integration_time: ArrayLike) -> NDArray[np.float64]:
         """Radiation intensity I(G) [W m⁻² sr⁻¹ m⁻¹] of net ``signal`` [DN] (eq. 18)."""
         G = self._grey_level(signal, integration_time)
-        return np.polynomial.polynomial.polyval(G, self.coefficients)
+        return np.asarray(np.polynomial.polynomial.polyval(G, self.coefficients), np.float64)
 
     def temperature(self, signal: ArrayLike, integration_time: ArrayLike) -> NDArray[np.float64]:
         """Radiance temperature [K]: inverse Planck of I at λ; NaN where I <= 0 or the signal is NaN."""
@@ -169,9 +169,9 @@ def fit_cubic_greylevel(
     g_s, i_s = np.max(np.abs(G)), np.max(I)  # scale columns and target for conditioning
     A = np.stack([(G / g_s) ** j for j in range(4)], axis=1)
     beta, *_ = np.linalg.lstsq(A, I / i_s, rcond=None)
-    coeffs = tuple(float(b * i_s / g_s**j) for j, b in enumerate(beta))
+    c0, c1, c2, c3 = (float(b * i_s / g_s**j) for j, b in enumerate(beta))
     return CubicGreyLevelModel(
-        channel=channel.name, wavelength=lam, coefficients=coeffs, full_scale_dn=full,
+        channel=channel.name, wavelength=lam, coefficients=(c0, c1, c2, c3), full_scale_dn=full,
         integration_time=float(t[0]), rate_range=rate_range(series, channel.name),
     )
 

@@ -40,7 +40,7 @@ def blackbody_norm(spectrum: BlackbodySpectrum) -> float:
     """∫ ε(λ) B_λ(T) dλ [W m⁻² sr⁻¹] (closed form for grey ε, else trapezoid on a fine log grid)."""
     T = spectrum.temperature
     if spectrum.wavelength is None:
-        return spectrum.emissivity * SIGMA * T**4 / math.pi
+        return float(spectrum.emissivity) * SIGMA * T**4 / math.pi
     lam = np.geomspace(1e-8, 1e-3, 200_001)  # Planck mass outside [10 nm, 1 mm] < 1e-9 for 300–10000 K
     f = np.interp(lam, spectrum.wavelength, spectrum.emissivity) * radiometry.planck_radiance(lam, T)
     return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(lam)))

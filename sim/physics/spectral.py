@@ -418,9 +418,9 @@ class SpectralQuadrature:
         """
         if not (0 < t_min <= t_max):
             raise ValueError(f"need 0 K < t_min <= t_max; got {t_min!r} K, {t_max!r} K")
-        q = None
-        for n in range(n_min, n_max + 1):
-            q = cls(bands=bands, nodes_per_band=n)
+        q = cls(bands=bands, nodes_per_band=n_min)
+        for n in range(n_min + 1, n_max + 1):
             if q.max_scene_error(t_min, t_max) < rtol:
                 break
+            q = cls(bands=bands, nodes_per_band=n)
         return q
