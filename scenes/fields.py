@@ -12,7 +12,6 @@ Files are ``.npz`` with arrays ``temperature``, ``absorption``, ``bounds_min_m``
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -21,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pyrosynth.scenes.atomic_write import atomic_path
+from pyrosynth.scenes.checks import choice, finite_array, number, positive, regular_file, vector, wavelength
 
 __all__ = ["GridField", "SootOptics", "load_field", "gaussian_flame", "resample_field", "ABSORPTION_MODELS", "RESAMPLING_METHODS"]
 
@@ -37,7 +37,8 @@ class SootOptics:
     e_m : float                    Absorption function E(m) [-], in (0, 1]. Default 0.26.
     alpha : float                  Dispersion exponent α, κ_λ ∝ λ^(−α) [-]; 1 = constant E(m),
                                    1.39 = Hottel–Broughton (visible). Default 1.
-    reference_wavelength : float   λ_ref where κ_λ = 6πE(m)f_v/λ holds for any α [m]. Default 650e-9.
+    reference_wavelength : float   λ_ref where κ_λ = 6πE(m)f_v/λ holds for any α [m], within the band range
+                                   [1e-7, 2e-5] (:data:`pyrosynth.scenes.checks.BAND_RANGE_M`). Default 650e-9.
     """
 
     e_m: float = 0.26
@@ -45,15 +46,10 @@ class SootOptics:
     reference_wavelength: float = 650e-9
 
     def __post_init__(self) -> None:
-        if not (0 < self.e_m <= 1):
-            raise ValueError(f"soot E(m) must be within (0, 1] (dimensionless); got {self.e_m!r}")
-        if not (math.isfinite(self.alpha) and 0 <= self.alpha <= 4):
-            raise ValueError(f"soot dispersion exponent alpha must be within [0, 4]; got {self.alpha!r}")
-        if not (1e-7 <= self.reference_wavelength <= 2e-5):
-            hint = " — nanometres passed where metres are expected?" if self.reference_wavelength > 1 else ""
-            raise ValueError(
-                f"soot reference_wavelength must be in metres within [1e-7, 2e-5]; got {self.reference_wavelength!r}{hint}"
-            )
+        object.__setattr__(self, "e_m", number(self.e_m, "soot E(m)", "-", low=0.0, high=1.0, low_open=True))
+        object.__setattr__(self, "alpha", number(self.alpha, "soot dispersion exponent alpha", "-", low=0.0, high=4.0))
+        object.__setattr__(self, "reference_wavelength",
+                           wavelength(self.reference_wavelength, "soot reference_wavelength", band=True))
 
     def absorption_coefficient(self, wavelength: Any, soot_volume_fraction: Any) -> NDArray[np.float64]:
         """κ_λ [m⁻¹] for wavelength [m] and f_v [-] (broadcast)."""
@@ -93,22 +89,15 @@ class GridField:
     description: dict | None = None
 
     def __post_init__(self) -> None:
-        T = np.array(self.temperature, dtype=np.float64)
-        g = np.array(self.absorption, dtype=np.float64)
-        if T.ndim != 3 or g.shape != T.shape:
-            raise ValueError(f"field {self.name!r}: temperature and absorption must be 3-D arrays of equal shape; got {T.shape}, {g.shape}")
-        if not np.all(np.isfinite(T)) or not np.all(np.isfinite(g)):
-            raise ValueError(f"field {self.name!r}: temperature and absorption must be finite (NaN found)")
-        if T.min() < 0:
-            raise ValueError(f"field {self.name!r}: temperature must be >= 0 K; got min {T.min()!r} K")
-        if g.min() < 0:
-            what = "soot volume fraction f_v [-]" if self.absorption_model == "soot" else "absorption coefficient [m⁻¹]"
-            raise ValueError(f"field {self.name!r}: {what} must be >= 0; got min {g.min()!r}")
-        if self.absorption_model not in ABSORPTION_MODELS:
-            raise ValueError(f"field {self.name!r}: absorption_model must be one of {list(ABSORPTION_MODELS)}; got {self.absorption_model!r}")
-        lo = tuple(float(v) for v in self.bounds_min)
-        hi = tuple(float(v) for v in self.bounds_max)
-        if len(lo) != 3 or len(hi) != 3 or not all(b > a for a, b in zip(lo, hi)):
+        w = f"field {self.name!r}:"
+        T = finite_array(self.temperature, f"{w} temperature", "K", ndim=3, low=0.0)
+        soot = self.absorption_model == "soot"
+        g = finite_array(self.absorption, f"{w} {'soot volume fraction f_v' if soot else 'absorption coefficient'}",
+                         "-" if soot else "m^-1", shape=T.shape, low=0.0)
+        choice(self.absorption_model, f"field {self.name!r}: absorption_model", ABSORPTION_MODELS)
+        lo = vector(self.bounds_min, f"field {self.name!r}: bounds_min", "m")
+        hi = vector(self.bounds_max, f"field {self.name!r}: bounds_max", "m")
+        if not all(b > a for a, b in zip(lo, hi)):
             raise ValueError(f"field {self.name!r}: bounds_max must exceed bounds_min on every axis [m]; got {lo}, {hi}")
         if max(abs(v) for v in lo + hi) > 100:
             raise ValueError(f"field {self.name!r}: bounds beyond ±100 m — millimetres passed where metres are expected?")
@@ -224,9 +213,7 @@ def load_field(path: str | Path) -> GridField:
     FileNotFoundError  Missing file.
     ValueError         Missing arrays or invalid values.
     """
-    path = Path(path)
-    if not path.exists():
-        raise FileNotFoundError(f"field file not found: {str(path)!r}")
+    path = regular_file(path, "field file")
     with np.load(path, allow_pickle=False) as z:
         missing = {"temperature", "absorption", "bounds_min_m", "bounds_max_m", "meta"} - set(z.files)
         if missing:
@@ -278,9 +265,9 @@ def gaussian_flame(
     shape : (nz, ny, nx)               Grid size [-].
     soot : SootOptics                  Soot optics.
     """
-    for label, v in (("radius", radius), ("height", height)):
-        if not (0 < v < 10):
-            raise ValueError(f"{label} must be in metres within (0, 10); got {v!r}")
+    radius, height = (positive(v, f"gaussian flame {label}", "m", high=10.0, high_open=True,
+                                hint="millimetres passed where metres are expected?")
+                       for label, v in (("radius", radius), ("height", height)))
     nz, ny, nx = shape
     lo = (base[0] - 1.6 * radius, base[1] - 1.6 * radius, base[2])
     hi = (base[0] + 1.6 * radius, base[1] + 1.6 * radius, base[2] + height)
@@ -349,18 +336,14 @@ def resample_field(field: GridField, *, bounds_min: tuple[float, float, float], 
     method : str               ``"average"`` or ``"trilinear"``.
     fill_temperature : float or None     T outside the source box [K]; default the source's minimum T.
     """
-    if method not in RESAMPLING_METHODS:
-        raise ValueError(f"resampling method must be one of {list(RESAMPLING_METHODS)}; got {method!r}")
-    shp = tuple(int(v) for v in shape)
-    if len(shp) != 3 or not all(1 <= v <= 2048 for v in shp):
-        raise ValueError(f"target shape must be [nz, ny, nx] with 1..2048 voxels each; got {shape!r}")
-    lo = tuple(float(v) for v in bounds_min)
-    hi = tuple(float(v) for v in bounds_max)
-    if len(lo) != 3 or len(hi) != 3 or not all(b > a for a, b in zip(lo, hi)):
+    choice(method, "resampling method", RESAMPLING_METHODS)
+    shp = vector(shape, "target shape", "voxels", integer=True, low=1, high=2048)
+    lo = vector(bounds_min, "target bounds_min", "m")
+    hi = vector(bounds_max, "target bounds_max", "m")
+    if not all(b > a for a, b in zip(lo, hi)):
         raise ValueError(f"target bounds_max must exceed bounds_min on every axis [m]; got {lo}, {hi}")
-    T_fill = float(field.temperature.min()) if fill_temperature is None else float(fill_temperature)
-    if not (math.isfinite(T_fill) and T_fill >= 0):
-        raise ValueError(f"fill_temperature must be finite and >= 0 K; got {fill_temperature!r} K")
+    T_fill = float(field.temperature.min()) if fill_temperature is None else \
+        number(fill_temperature, "fill_temperature", "K", low=0.0)
     nz, ny, nx = field.shape
     src = [(field.bounds_min[a], field.bounds_max[a], n) for a, n in zip(range(3), (nx, ny, nz))]
     dst = [(lo[a], hi[a], n) for a, n in zip(range(3), shp[::-1])]

@@ -62,6 +62,7 @@ from typing import Any, Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from pyrosynth.scenes.checks import number, positive, vector
 from pyrosynth.scenes.fields import GridField, SootOptics
 
 __all__ = [
@@ -72,7 +73,6 @@ __all__ = [
     "sample_flame",
     "sample_on_grid",
     "check_grid",
-    "check_base",
     "candle_flame",
     "ethylene_coflow_flame",
     "FLAME_TYPES",
@@ -98,11 +98,9 @@ def roper_flame_height(fuel_flow: float, stoichiometric_air_fuel_ratio: float, *
     -------
     float  L_f [m].
     """
-    if not (0 < fuel_flow < 1e-2):
-        hint = " — cm³/s passed where m³/s are expected?" if fuel_flow >= 1e-2 else ""
-        raise ValueError(f"fuel_flow must be in m^3/s within (0, 1e-2); got {fuel_flow!r}{hint}")
-    if not stoichiometric_air_fuel_ratio > 0:
-        raise ValueError(f"stoichiometric_air_fuel_ratio must be > 0; got {stoichiometric_air_fuel_ratio!r}")
+    fuel_flow = positive(fuel_flow, "fuel_flow", "m^3/s", high=1e-2, high_open=True,
+                         hint="cm³/s passed where m³/s are expected?")
+    positive(stoichiometric_air_fuel_ratio, "stoichiometric_air_fuel_ratio", "-")
     return 1330.0 * fuel_flow * (ambient_temperature / fuel_temperature) / math.log(1.0 + 1.0 / stoichiometric_air_fuel_ratio)
 
 
@@ -158,12 +156,8 @@ class LaminarFlameModel:
 
     def __post_init__(self) -> None:
         def check(name: str, lo: float, hi: float, unit: str, lo_open: bool = True) -> None:
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ValueError(f"flame {name} must be a finite number [{unit}]; got {v!r}")
-            if v < lo or (lo_open and v == lo) or v > hi:
-                raise ValueError(f"flame {name} must be within {'(' if lo_open else '['}{lo:g}, {hi:g}] {unit}; got {v!r} {unit}")
-            object.__setattr__(self, name, float(v))
+            object.__setattr__(self, name, number(getattr(self, name), f"flame {name}", unit, low=lo, high=hi,
+                                                  low_open=lo_open))
 
         check("flame_height", 0.0, 2.0, "m")
         check("base_radius", 0.0, 0.5, "m")
@@ -314,8 +308,7 @@ def ethylene_flame_model(*, fuel_flow_cm3_s: float = 3.85, **overrides: Any) -> 
     peak f_v = 8 ppm in the annulus (Santoro et al. 1983 measured of order 10 ppm);
     Z_st = 0.0637; fuel and air at room temperature.
     """
-    if not (0 < fuel_flow_cm3_s < 1e4):
-        raise ValueError(f"fuel_flow_cm3_s must be within (0, 1e4) cm^3/s; got {fuel_flow_cm3_s!r}")
+    positive(fuel_flow_cm3_s, "fuel_flow_cm3_s", "cm^3/s", high=1e4, high_open=True)
     params: dict[str, Any] = dict(
         flame_height=roper_flame_height(fuel_flow_cm3_s * 1e-6, 14.28), base_radius=0.00555, max_radius=0.0065,
         stoichiometric_mixture_fraction=0.0637, sheet_temperature=1950.0, fuel_temperature=295.0,
@@ -329,12 +322,9 @@ def ethylene_flame_model(*, fuel_flow_cm3_s: float = 3.85, **overrides: Any) -> 
 
 def check_grid(shape: Any, oversample: Any) -> tuple[tuple[int, int, int], int]:
     """Validated grid ``(nz, ny, nx)`` [voxels] and oversampling factor [-]."""
-    shp = tuple(int(v) for v in shape)
-    if len(shp) != 3 or not all(2 <= v <= 1024 for v in shp) or list(shp) != [v for v in shape]:
-        raise ValueError(f"flame shape must be [nz, ny, nx], integers within 2..1024; got {shape!r}")
-    if isinstance(oversample, bool) or oversample not in (1, 2, 3, 4):
-        raise ValueError(f"flame oversample must be 1, 2, 3 or 4 (evaluations per voxel edge); got {oversample!r}")
-    return shp, int(oversample)  # type: ignore[return-value]
+    shp = vector(shape, "flame shape", "voxels", integer=True, low=2, high=1024)
+    m = number(oversample, "flame oversample (evaluations per voxel edge)", "-", integer=True, low=1, high=4)
+    return shp, m  # type: ignore[return-value]
 
 
 def _block_mean(a: NDArray, m: int) -> NDArray:
@@ -373,14 +363,6 @@ def sample_on_grid(evaluate: Evaluator, *, base: tuple, half_width: float, top: 
     return T, fv, lo, hi
 
 
-def check_base(base: Any) -> tuple[float, float, float]:
-    """Validated port-exit centre (x, y, z) [m]."""
-    b = tuple(float(v) for v in base)
-    if len(b) != 3 or not all(math.isfinite(v) for v in b):
-        raise ValueError(f"flame base must be 3 finite numbers [m]; got {base!r}")
-    return b  # type: ignore[return-value]
-
-
 def sample_flame(model: LaminarFlameModel, *, base: tuple[float, float, float] = (0.0, 0.0, 0.0),
                  shape: tuple[int, int, int] = (128, 48, 48), oversample: int = 2, top_fraction: float = 1.2,
                  soot: SootOptics = SootOptics(), name: str = "flame", kind: str = "laminar") -> GridField:
@@ -398,9 +380,8 @@ def sample_flame(model: LaminarFlameModel, *, base: tuple[float, float, float] =
     kind : str                  Flame type (records).
     """
     shape, m = check_grid(shape, oversample)
-    if not 1.0 <= top_fraction <= 3.0:
-        raise ValueError(f"top_fraction must be within [1, 3] flame heights; got {top_fraction!r}")
-    b = check_base(base)
+    top_fraction = number(top_fraction, "top_fraction", "flame heights", low=1.0, high=3.0)
+    b = vector(base, "flame base", "m")
     top = top_fraction * model.flame_height
     half = 1.02 * model.box_half_width(top)
 

@@ -17,15 +17,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pyrosynth.scenes.fields import GridField, SootOptics
-from pyrosynth.scenes.flames import LaminarFlameModel, check_base, check_grid, ethylene_flame_model, sample_on_grid
+from pyrosynth.scenes.checks import number, vector
+from pyrosynth.scenes.flames import LaminarFlameModel, check_grid, ethylene_flame_model, sample_on_grid
 
 __all__ = ["flickering_flame", "cetegen_ahmed_flicker_frequency"]
 
 
 def cetegen_ahmed_flicker_frequency(diameter: float) -> float:
     """Puffing frequency of a buoyant diffusion flame, f = 1.5 Hz m^½ / √D (Cetegen & Ahmed 1993) [Hz]; D [m]."""
-    if not (0 < diameter < 100):
-        raise ValueError(f"diameter must be in metres within (0, 100); got {diameter!r}")
+    diameter = number(diameter, "diameter", "m", low=0.0, high=100.0, low_open=True, high_open=True)
     return 1.5 / math.sqrt(diameter)
 
 
@@ -73,26 +73,21 @@ def flickering_flame(model: LaminarFlameModel | None = None, *, n_frames: int = 
     """
     model = ethylene_flame_model() if model is None else model
     shape, m = check_grid(shape, oversample)
-    if isinstance(n_frames, bool) or not isinstance(n_frames, int) or not 1 <= n_frames <= 1000:
-        raise ValueError(f"n_frames must be an integer within 1..1000; got {n_frames!r}")
-    for label, v, lo, hi in (("frame_rate_hz", frame_rate_hz, 0.0, 1e6), ("amplitude", amplitude, 0.0, 0.5),
-                             ("turbulence", turbulence, 0.0, 2.0), ("correlation_length", correlation_length, 1e-4, 0.05),
-                             ("convective_speed", convective_speed, 0.0, 20.0)):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
-            raise ValueError(f"flicker {label} must be within [{lo:g}, {hi:g}]; got {v!r}")
-    if frame_rate_hz <= 0 or convective_speed <= 0:
-        raise ValueError("flicker frame_rate_hz and convective_speed must be > 0")
-    f = cetegen_ahmed_flicker_frequency(2 * model.base_radius) if frequency_hz is None else float(frequency_hz)
-    if not (math.isfinite(f) and 0 < f < 1e4):
-        raise ValueError(f"flicker frequency_hz must be within (0, 1e4) Hz; got {frequency_hz!r}")
-    idx = list(range(n_frames)) if frames is None else [int(k) for k in frames]
-    if not idx or any(not 0 <= k < n_frames for k in idx):
-        raise ValueError(f"frames must be indices within 0..{n_frames - 1}; got {frames!r}")
+    n_frames = number(n_frames, "n_frames", "frames", integer=True, low=1, high=1000)
+    frame_rate_hz = number(frame_rate_hz, "flicker frame_rate_hz", "Hz", low=0.0, high=1e6, low_open=True)
+    amplitude = number(amplitude, "flicker amplitude", "-", low=0.0, high=0.5)
+    turbulence = number(turbulence, "flicker turbulence", "-", low=0.0, high=2.0)
+    correlation_length = number(correlation_length, "flicker correlation_length", "m", low=1e-4, high=0.05)
+    convective_speed = number(convective_speed, "flicker convective_speed", "m/s", low=0.0, high=20.0, low_open=True)
+    f = cetegen_ahmed_flicker_frequency(2 * model.base_radius) if frequency_hz is None else frequency_hz
+    f = number(f, "flicker frequency_hz", "Hz", low=0.0, high=1e4, low_open=True, high_open=True)
+    idx = list(range(n_frames)) if frames is None else list(vector(list(frames), "frames", "-", None,
+                                                                      integer=True, low=0, high=n_frames - 1))
     gen = np.random.default_rng(rng)
     # draw every random number first, in a fixed order, so frame k does not depend on `frames`
     phase_v, phase_s, phase_h, psi = gen.uniform(0.0, 2 * np.pi, 4)
     a_v, a_s, a_h = amplitude * gen.uniform(0.7, 1.3, 3) * np.array([1.0, 1.0, 0.5])
-    b = check_base(base)
+    b = vector(base, "flame base", "m")
     L = model.flame_height
     top0 = 1.2 * L
     top = top0 * (1.0 + a_h)

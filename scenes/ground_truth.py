@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from pyrosynth.scenes.atomic_write import atomic_path
+from pyrosynth.scenes.checks import wavelength
 from pyrosynth.scenes.fields import GridField, load_field
 from pyrosynth.scenes.lights import Projector
 from pyrosynth.scenes.material_presets import MATERIAL_PRESETS
@@ -82,8 +83,9 @@ def write_ground_truth(world: World, folder: str | Path, *, wavelengths: dict[st
     ----------
     world : World                 The scene's world.
     folder : path                 Destination.
-    wavelengths : dict or None    Label → wavelength [m] at which to store κ of every gridded
-                                  volume (e.g. each camera band's centroid), as ``kappa_<label>_per_m``.
+    wavelengths : dict or None    Label → wavelength [m] at which to store κ of every gridded volume (e.g.
+                                  each camera band's centroid), as ``kappa_<label>_per_m``; within the band
+                                  range [1e-7, 2e-5] (:data:`pyrosynth.scenes.checks.BAND_RANGE_M`).
     extra : dict or None          More JSON-ready records merged into ``world.json`` (the render job
                                   adds per-camera view angles).
 
@@ -93,11 +95,11 @@ def write_ground_truth(world: World, folder: str | Path, *, wavelengths: dict[st
     """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    lams = dict(wavelengths or {})
-    for label, lam in lams.items():
-        if not re.fullmatch(r"[A-Za-z0-9_]+", label) or not 1e-8 < float(lam) < 1e-3:
-            raise ValueError(f"ground-truth wavelength {label!r}: labels are letters/digits/_, values metres in "
-                             f"(1e-8, 1e-3); got {lam!r}")
+    lams: dict[str, float] = {}
+    for label, lam in (wavelengths or {}).items():
+        if not isinstance(label, str) or not re.fullmatch(r"[A-Za-z0-9_]+", label):
+            raise ValueError(f"ground-truth wavelength label must be letters, digits and _; got {label!r}")
+        lams[label] = wavelength(lam, f"ground-truth wavelength {label!r}", band=True)
     records = world_records(world)
     files: list[str] = []
     for i, (vol, rec) in enumerate(zip(world.volumes, records["volumes"])):

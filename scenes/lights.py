@@ -29,7 +29,19 @@ from typing import Any, Union
 import numpy as np
 from numpy.typing import NDArray
 
-from pyrosynth.scenes.objects import set_look_at_pose, vec3
+from pyrosynth.scenes.checks import (
+    check_keys,
+    choice,
+    finite_array,
+    number,
+    positive,
+    prefixed,
+    temperature,
+    vector,
+    wavelength,
+    wavelength_array,
+)
+from pyrosynth.scenes.objects import set_look_at_pose
 
 __all__ = [
     "BlackbodySpectrum",
@@ -45,15 +57,6 @@ __all__ = [
 
 #: √(8 ln 2): FWHM of a Gaussian in units of its standard deviation [-].
 FWHM_PER_SIGMA = math.sqrt(8.0 * math.log(2.0))
-
-
-def _positive(v: Any, name: str, unit: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
-        raise ValueError(f"{name} must be a number [{unit}]; got {v!r}")
-    v = float(v)
-    if not (math.isfinite(v) and v > 0):
-        raise ValueError(f"{name} must be finite and > 0 {unit}; got {v!r} {unit}")
-    return v
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -77,26 +80,19 @@ class BlackbodySpectrum:
     narrowband = False
 
     def __post_init__(self) -> None:
-        T = _positive(self.temperature, "blackbody spectrum temperature", "K")
-        if T > 10000:
-            raise ValueError(f"blackbody spectrum temperature must be <= 10000 K; got {T!r} K — degrees Celsius + 273?")
-        object.__setattr__(self, "temperature", T)
+        object.__setattr__(self, "temperature", temperature(self.temperature, "blackbody spectrum temperature",
+                                                            high=10000.0))
         if self.wavelength is None:
             if np.ndim(self.emissivity) != 0:
                 raise ValueError("a tabulated lamp emissivity needs 'wavelength_nm'")
-            e = float(self.emissivity)
-            if not (math.isfinite(e) and 0 < e <= 1):
-                raise ValueError(f"lamp emissivity must be within (0, 1]; got {self.emissivity!r}")
+            e = number(self.emissivity, "lamp emissivity", "-", low=0.0, high=1.0, low_open=True)
             object.__setattr__(self, "emissivity", e)
         else:
-            lam = np.array(self.wavelength, dtype=float)
-            e = np.array(self.emissivity, dtype=float)
-            if lam.ndim != 1 or e.shape != lam.shape or lam.size < 2:
-                raise ValueError("lamp emissivity table: wavelength_nm and emissivity must be lists of equal length >= 2")
-            if not (np.all(np.isfinite(lam)) and lam.min() > 1e-8 and lam.max() < 1e-3 and np.all(np.diff(lam) > 0)):
-                raise ValueError(f"lamp emissivity wavelengths must be increasing metres within (1e-8, 1e-3); got {lam!r}")
-            if not (np.all(np.isfinite(e)) and e.min() > 0 and e.max() <= 1):
-                raise ValueError(f"lamp emissivity must be within (0, 1]; got values in [{e.min()!r}, {e.max()!r}]")
+            lam = wavelength_array(self.wavelength, "lamp emissivity wavelength", increasing=True)
+            if lam.size < 2:
+                raise ValueError(f"lamp emissivity table: wavelength_nm and emissivity must be lists of equal length >= 2; "
+                                 f"got {lam.size} wavelength(s)")
+            e = finite_array(self.emissivity, "lamp emissivity", "-", shape=lam.shape, low=0.0, high=1.0, low_open=True)
             lam.flags.writeable = False
             e.flags.writeable = False
             object.__setattr__(self, "wavelength", lam)
@@ -119,7 +115,8 @@ class GaussianLineSpectrum:
 
     Parameters
     ----------
-    peak_wavelength : float  λ₀ [m], within (2e-7, 2e-5).
+    peak_wavelength : float  λ₀ [m], within the band range [1e-7, 2e-5]
+                             (:data:`pyrosynth.scenes.checks.BAND_RANGE_M`).
     fwhm : float             Full width at half maximum Δλ [m], > 0 and < λ₀/2.
     """
 
@@ -130,11 +127,8 @@ class GaussianLineSpectrum:
     narrowband = True
 
     def __post_init__(self) -> None:
-        lam0 = _positive(self.peak_wavelength, "gaussian spectrum peak wavelength", "m")
-        if not 2e-7 < lam0 < 2e-5:
-            hint = " — nanometres passed where metres are expected?" if lam0 > 1e-3 else ""
-            raise ValueError(f"gaussian spectrum peak wavelength must be in metres within (2e-7, 2e-5); got {lam0!r}{hint}")
-        w = _positive(self.fwhm, "gaussian spectrum fwhm", "m")
+        lam0 = wavelength(self.peak_wavelength, "gaussian spectrum peak wavelength", band=True)
+        w = positive(self.fwhm, "gaussian spectrum fwhm", "m")
         if w >= lam0 / 2:
             raise ValueError(f"gaussian spectrum fwhm must be < peak/2 = {lam0 / 2!r} m; got {w!r} m")
         object.__setattr__(self, "peak_wavelength", lam0)
@@ -160,33 +154,28 @@ def spectrum_from_dict(spec: Any, where: str = "spectrum") -> Spectrum:
 
     Raises
     ------
+    TypeError   A table or value of the wrong kind; the message names ``where``.
     ValueError  Unknown type or key, missing key, out-of-range value; the message names ``where``.
     """
-    if not isinstance(spec, dict):
-        raise ValueError(f"{where} must be a table; got {spec!r}")
-    kind = spec.get("type")
     allowed = {"blackbody": {"type", "temperature", "emissivity", "wavelength_nm"},
                "gaussian": {"type", "peak_nm", "fwhm_nm"}}
-    if kind not in allowed:
-        raise ValueError(f"{where}.type must be one of {sorted(allowed)}; got {kind!r}")
-    unknown = sorted(set(spec) - allowed[kind])
-    if unknown:
-        raise ValueError(f"{where}: unknown key(s) {unknown} for type {kind!r}; allowed: {sorted(allowed[kind])}")
-    try:
+    if not isinstance(spec, dict):
+        raise TypeError(f"{where} must be a table; got {spec!r}")
+    kind = choice(spec.get("type"), f"{where}.type", sorted(allowed))
+    check_keys(spec, allowed[kind], f"{where} (type {kind!r})", {"type"})
+    with prefixed(where):
         if kind == "blackbody":
             if "temperature" not in spec:
                 raise ValueError("missing key 'temperature' [K]")
-            lam = np.asarray(spec["wavelength_nm"], float) * 1e-9 if "wavelength_nm" in spec else None
+            key = "wavelength_nm"
+            lam = wavelength_array(spec[key], f"{where}.{key}", "nm", increasing=True) * 1e-9 if key in spec else None
             return BlackbodySpectrum(temperature=spec["temperature"], emissivity=spec.get("emissivity", 1.0), wavelength=lam)
         missing = sorted({"peak_nm", "fwhm_nm"} - set(spec))
         if missing:
             raise ValueError(f"missing key(s) {missing} [nm]")
-        for key in ("peak_nm", "fwhm_nm"):
-            if isinstance(spec[key], bool) or not isinstance(spec[key], (int, float)):
-                raise ValueError(f"{key} must be a number [nm]; got {spec[key]!r}")
-        return GaussianLineSpectrum(peak_wavelength=spec["peak_nm"] * 1e-9, fwhm=spec["fwhm_nm"] * 1e-9)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{where}: {exc}") from None
+        peak = wavelength(spec["peak_nm"], f"{where}.peak_nm", "nm", band=True)
+        return GaussianLineSpectrum(peak_wavelength=peak * 1e-9,
+                                    fwhm=positive(spec["fwhm_nm"], f"{where}.fwhm_nm", "nm") * 1e-9)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -209,8 +198,8 @@ class PointLamp:
     kind = "point"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "position", vec3(self.position, f"light {self.name!r} position"))
-        object.__setattr__(self, "radiant_flux", _positive(self.radiant_flux, f"light {self.name!r} radiant_flux", "W"))
+        object.__setattr__(self, "position", vector(self.position, f"light {self.name!r} position", "m"))
+        object.__setattr__(self, "radiant_flux", positive(self.radiant_flux, f"light {self.name!r} radiant_flux", "W"))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready description."""
@@ -239,11 +228,11 @@ class DirectionalLight:
     kind = "directional"
 
     def __post_init__(self) -> None:
-        d = np.array(vec3(self.direction, f"light {self.name!r} direction", "-"))
+        d = np.array(vector(self.direction, f"light {self.name!r} direction", "-"))
         if np.linalg.norm(d) == 0:
             raise ValueError(f"light {self.name!r} direction must be a non-zero vector")
         object.__setattr__(self, "direction", tuple(float(x) for x in d / np.linalg.norm(d)))
-        object.__setattr__(self, "irradiance", _positive(self.irradiance, f"light {self.name!r} irradiance", "W m^-2"))
+        object.__setattr__(self, "irradiance", positive(self.irradiance, f"light {self.name!r} irradiance", "W m^-2"))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready description."""
@@ -290,15 +279,12 @@ class Projector:
     def __post_init__(self) -> None:
         w = f"light {self.name!r}"
         set_look_at_pose(self, w, "projection direction", "the light needs a direction")
-        fov = float(self.fov_deg)
-        if not 0 < fov < 170:
-            raise ValueError(f"{w} fov_deg must be within (0, 170) degrees; got {self.fov_deg!r}")
+        fov = number(self.fov_deg, f"{w} fov_deg", "deg", low=0.0, high=170.0, low_open=True, high_open=True)
         object.__setattr__(self, "fov_deg", fov)
-        object.__setattr__(self, "radiant_intensity", _positive(self.radiant_intensity, f"{w} radiant_intensity", "W sr^-1"))
-        pat = np.array(self.pattern, dtype=float)
-        if pat.ndim != 2 or min(pat.shape) < 1 or not np.all(np.isfinite(pat)) or pat.min() < 0 or pat.max() > 1:
-            raise ValueError(f"{w} pattern must be a finite 2-D array with values in [0, 1]")
-        pat.flags.writeable = False
+        object.__setattr__(self, "radiant_intensity", positive(self.radiant_intensity, f"{w} radiant_intensity", "W sr^-1"))
+        pat = finite_array(self.pattern, f"{w} pattern", "-", ndim=2, low=0.0, high=1.0, read_only=True)
+        if min(pat.shape) < 1:
+            raise ValueError(f"{w} pattern must have at least one row and column; got shape {pat.shape}")
         object.__setattr__(self, "pattern", pat)
 
     def to_dict(self) -> dict[str, Any]:
@@ -341,14 +327,10 @@ def random_cloud_pattern(
     """
     from scipy.ndimage import gaussian_filter
 
-    cols, rows = (int(v) for v in resolution)
-    if not (2 <= cols <= 8192 and 2 <= rows <= 8192):
-        raise ValueError(f"pattern resolution must be [cols, rows] within 2..8192 px; got {resolution!r}")
-    if not (0.5 <= float(feature_size_px) <= 1000):
-        raise ValueError(f"pattern feature_size_px must be within [0.5, 1000] px; got {feature_size_px!r}")
-    if not (0 < float(fill) < 1):
-        raise ValueError(f"pattern fill must be within (0, 1) (transmitting fraction); got {fill!r}")
+    cols, rows = vector(resolution, "pattern resolution", "px", 2, integer=True, low=2, high=8192)
+    size = number(feature_size_px, "pattern feature_size_px", "px", low=0.5, high=1000.0)
+    fill = number(fill, "pattern fill (transmitting fraction)", "-", low=0.0, high=1.0, low_open=True, high_open=True)
     gen = np.random.default_rng(rng)
-    noise = gaussian_filter(gen.standard_normal((rows, cols)), sigma=float(feature_size_px) / 2, mode="wrap")
-    threshold = np.quantile(noise, 1.0 - float(fill))
+    noise = gaussian_filter(gen.standard_normal((rows, cols)), sigma=size / 2, mode="wrap")
+    threshold = np.quantile(noise, 1.0 - fill)
     return (noise > threshold).astype(np.float64)

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from pyrosynth.scenes.checks import check_keys, choice, finite_array, prefixed, wavelength_array
 from pyrosynth.scenes.material_presets import material_preset
 from pyrosynth.scenes.materials import (
     ConductorMaterial,
@@ -45,29 +46,29 @@ def material_from_dict(spec: dict[str, Any], where: str = "material") -> Materia
 
     Raises
     ------
+    TypeError   A table or value of the wrong kind; the message names ``where``.
     ValueError  Unknown type, preset or key, or out-of-range values; the message names ``where``.
     """
     if isinstance(spec, str) or (isinstance(spec, dict) and "preset" in spec):
         if isinstance(spec, dict) and set(spec) != {"preset"}:
             raise ValueError(f"{where}: a preset table takes only the key 'preset'; got {sorted(spec)}")
-        try:
+        with prefixed(where):
             return material_preset(spec if isinstance(spec, str) else spec["preset"])
-        except ValueError as exc:
-            raise ValueError(f"{where}: {exc}") from None
     if not isinstance(spec, dict):
         raise TypeError(f"{where} must be a table (dict) or a preset name; got {type(spec).__name__}")
-    kind = spec.get("type")
-    if kind not in _ALLOWED:
-        raise ValueError(f"{where}.type must be one of {sorted(_ALLOWED)}; got {kind!r}")
-    unknown = set(spec) - _ALLOWED[kind]
-    if unknown:
-        raise ValueError(f"{where}: unknown key(s) {sorted(unknown)} for type {kind!r}; allowed: {sorted(_ALLOWED[kind])}")
+    kind = choice(spec.get("type"), f"{where}.type", sorted(_ALLOWED))
+    check_keys(spec, _ALLOWED[kind], f"{where} (type {kind!r})")
     name = spec.get("name", kind)
-    try:
+
+    def metres(key: str = "wavelength_nm") -> Any:
+        """The wavelengths of ``spec[key]`` [nm] in metres, or None when absent."""
+        return wavelength_array(spec[key], f"{where}.{key}", "nm") * 1e-9 if key in spec else None
+
+    with prefixed(where):
         if kind in ("grey", "diffuse"):
             if "emissivity" not in spec:
                 raise ValueError("missing key 'emissivity'")
-            lam = np.asarray(spec["wavelength_nm"], float) * 1e-9 if "wavelength_nm" in spec else None
+            lam = metres()
             return DiffuseMaterial(emissivity=spec["emissivity"], wavelength=lam, name=name)
         if kind == "conductor":
             if "nk" in spec:
@@ -77,7 +78,7 @@ def material_from_dict(spec: dict[str, Any], where: str = "material") -> Materia
                 return ConductorMaterial(n=m.n, k=m.k, wavelength=m.wavelength, name=spec.get("name", m.name), source=m.source)
             if "n" not in spec or "k" not in spec:
                 raise ValueError("needs 'nk' (a shipped table) or both 'n' and 'k'")
-            lam = np.asarray(spec["wavelength_nm"], float) * 1e-9 if "wavelength_nm" in spec else None
+            lam = metres()
             return ConductorMaterial(n=spec["n"], k=spec["k"], wavelength=lam, name=name, source=spec.get("source", ""))
         if kind == "dielectric":
             if "n" not in spec:
@@ -86,15 +87,11 @@ def material_from_dict(spec: dict[str, Any], where: str = "material") -> Materia
         missing = {"wavelength_nm", "angle_deg", "emissivity"} - set(spec)
         if missing:
             raise ValueError(f"missing key(s) {sorted(missing)}")
-        ang = np.asarray(spec["angle_deg"], float)
-        if ang.size and (ang.min() < 0 or ang.max() > 90):
-            raise ValueError(f"angle_deg must be within [0, 90] degrees; got [{float(ang.min())!r}, {float(ang.max())!r}] deg")
+        ang = finite_array(spec["angle_deg"], f"{where}.angle_deg", "deg", low=0.0, high=90.0)
         return TabulatedMaterial(
-            wavelength=np.asarray(spec["wavelength_nm"], float) * 1e-9,
-            angle=np.radians(np.asarray(spec["angle_deg"], float)),
-            emissivity=np.asarray(spec["emissivity"], float),
+            wavelength=metres(),
+            angle=np.radians(ang),
+            emissivity=spec["emissivity"],
             name=name,
             source=spec.get("source", ""),
         )
-    except (ValueError, TypeError) as exc:
-        raise ValueError(f"{where}: {exc}") from None

@@ -29,6 +29,7 @@ from typing import Any, Union
 import numpy as np
 from numpy.typing import NDArray
 
+from pyrosynth.scenes.checks import finite_array, number, wavelength_array
 from pyrosynth.scenes.resources import shipped_names, shipped_path
 
 __all__ = [
@@ -43,36 +44,16 @@ __all__ = [
 
 
 
-def _frozen_array(values: Any, name: str, ndim: int) -> NDArray[np.float64]:
-    a = np.array(values, dtype=float)
-    if a.ndim != ndim:
-        raise ValueError(f"{name} must be a {ndim}-D array; got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite; got NaN or infinity")
-    a.flags.writeable = False
-    return a
+def _wavelengths(values: Any) -> NDArray[np.float64]:
+    """A table's wavelength axis [m]: increasing, within :data:`pyrosynth.scenes.checks.WAVELENGTH_RANGE_M`, read-only."""
+    lam = wavelength_array(values, "wavelength", increasing=True)
+    lam.flags.writeable = False
+    return lam
 
 
-def _check_wavelength_grid(lam: NDArray[np.float64], name: str) -> None:
-    if lam.size < 1:
-        raise ValueError(f"{name} is empty")
-    if lam.min() < 1e-8 or lam.max() > 1e-3:  # 10 nm – 1 mm: anything else is a unit slip
-        if lam.max() > 1e-3:
-            hint = " — nanometres passed where metres are expected?"
-        elif lam.min() < 1e-12:
-            hint = " — metres converted from nanometres twice (metres given in a *_nm key)?"
-        else:
-            hint = ""
-        raise ValueError(f"{name} must be in metres within [1e-8, 1e-3]; got [{float(lam.min())!r}, {float(lam.max())!r}] m{hint}")
-    if lam.size > 1 and not np.all(np.diff(lam) > 0):
-        raise ValueError(f"{name} must be strictly increasing")
-
-
-def _check_emissivity(eps: NDArray[np.float64] | float, name: str = "emissivity") -> None:
-    e = np.asarray(eps, dtype=float)
-    if not np.all(np.isfinite(e)) or np.any(e < 0) or np.any(e > 1):
-        got = repr(float(e)) if e.size == 1 else f"values in [{e.min()!r}, {e.max()!r}]"
-        raise ValueError(f"{name} must be within [0, 1] (dimensionless); got {got}")
+def _table(values: Any, name: str, ndim: int, **limits: Any) -> NDArray[np.float64]:
+    """A read-only table of finite dimensionless values (ε, n, k) [-]."""
+    return finite_array(values, name, "-", ndim=ndim, read_only=True, **limits)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -95,15 +76,12 @@ class DiffuseMaterial:
         if self.wavelength is None:
             if np.ndim(self.emissivity) != 0:
                 raise ValueError("a spectral emissivity needs 'wavelength' (or 'wavelength_nm' in files)")
-            _check_emissivity(self.emissivity)
-            object.__setattr__(self, "emissivity", float(self.emissivity))
+            object.__setattr__(self, "emissivity", number(self.emissivity, "emissivity", "-", low=0.0, high=1.0))
         else:
-            lam = _frozen_array(self.wavelength, "wavelength", 1)
-            eps = _frozen_array(self.emissivity, "emissivity", 1)
-            _check_wavelength_grid(lam, "wavelength")
+            lam = _wavelengths(self.wavelength)
+            eps = _table(self.emissivity, "emissivity", 1, low=0.0, high=1.0)
             if eps.shape != lam.shape:
                 raise ValueError(f"emissivity has {eps.size} values but wavelength has {lam.size}")
-            _check_emissivity(eps)
             object.__setattr__(self, "wavelength", lam)
             object.__setattr__(self, "emissivity", eps)
 
@@ -146,22 +124,14 @@ class ConductorMaterial:
         if self.wavelength is None:
             if np.ndim(self.n) or np.ndim(self.k):
                 raise ValueError("tabulated n, k need 'wavelength' (or 'wavelength_nm' in files)")
-            n, k = float(self.n), float(self.k)
-            if not (math.isfinite(n) and n > 0):
-                raise ValueError(f"conductor n must be > 0 (dimensionless); got {n!r}")
-            if not (math.isfinite(k) and k >= 0):
-                raise ValueError(f"conductor k must be >= 0 (dimensionless); got {k!r}")
-            object.__setattr__(self, "n", n)
-            object.__setattr__(self, "k", k)
+            object.__setattr__(self, "n", number(self.n, "conductor n", "-", low=0.0, low_open=True))
+            object.__setattr__(self, "k", number(self.k, "conductor k", "-", low=0.0))
         else:
-            lam = _frozen_array(self.wavelength, "wavelength", 1)
-            _check_wavelength_grid(lam, "wavelength")
-            n = _frozen_array(self.n, "n", 1)
-            k = _frozen_array(self.k, "k", 1)
+            lam = _wavelengths(self.wavelength)
+            n = _table(self.n, "conductor n", 1, low=0.0, low_open=True)
+            k = _table(self.k, "conductor k", 1, low=0.0)
             if n.shape != lam.shape or k.shape != lam.shape:
                 raise ValueError(f"n, k and wavelength must have equal length; got {n.size}, {k.size}, {lam.size}")
-            if np.any(n <= 0) or np.any(k < 0):
-                raise ValueError(f"conductor n must be > 0 and k >= 0; got n min {n.min()!r}, k min {k.min()!r}")
             object.__setattr__(self, "wavelength", lam)
             object.__setattr__(self, "n", n)
             object.__setattr__(self, "k", k)
@@ -196,10 +166,7 @@ class DielectricMaterial:
     kind = "dielectric"
 
     def __post_init__(self) -> None:
-        n = float(self.n)
-        if not (math.isfinite(n) and n > 0):
-            raise ValueError(f"dielectric n must be > 0 (dimensionless); got {self.n!r}")
-        object.__setattr__(self, "n", n)
+        object.__setattr__(self, "n", number(self.n, "dielectric n", "-", low=0.0, low_open=True))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form."""
@@ -231,18 +198,16 @@ class TabulatedMaterial:
     kind = "tabulated"
 
     def __post_init__(self) -> None:
-        lam = _frozen_array(self.wavelength, "wavelength", 1)
-        _check_wavelength_grid(lam, "wavelength")
-        ang = _frozen_array(self.angle, "angle", 1)
+        lam = _wavelengths(self.wavelength)
+        ang = finite_array(self.angle, "angle", "rad", ndim=1, read_only=True)
         if ang.size < 1 or ang.min() < 0 or ang.max() > math.pi / 2 + 1e-12 or np.any(np.diff(ang) <= 0):
             hint = " — degrees passed where radians are expected?" if ang.size and ang.max() > 2 else ""
             raise ValueError(
                 f"angle must be increasing radians within [0, pi/2]; got [{ang.min()!r}, {ang.max()!r}]{hint}"
             )
-        eps = _frozen_array(self.emissivity, "emissivity", 2)
+        eps = _table(self.emissivity, "emissivity", 2, low=0.0, high=1.0)
         if eps.shape != (lam.size, ang.size):
             raise ValueError(f"emissivity must have shape (len(wavelength), len(angle)) = {(lam.size, ang.size)}; got {eps.shape}")
-        _check_emissivity(eps)
         object.__setattr__(self, "wavelength", lam)
         object.__setattr__(self, "angle", ang)
         object.__setattr__(self, "emissivity", eps)

@@ -24,22 +24,12 @@ from typing import Union
 import numpy as np
 from numpy.typing import NDArray
 
+from pyrosynth.scenes.checks import choice, finite_array, number, temperature, vector
 from pyrosynth.scenes.fields import ABSORPTION_MODELS, GridField, SootOptics
 from pyrosynth.scenes.materials import Material
 
 __all__ = ["Plate", "UniformVolume", "Volume", "World", "plate_frame", "facing_normal", "effective_tilt_axis", "resolve_pose",
-           "rectangle_corners", "vec3", "set_look_at_pose"]
-
-
-def vec3(v: object, name: str, unit: str = "m") -> tuple[float, float, float]:
-    """Three finite numbers [``unit``] as a float tuple (ValueError naming ``name`` otherwise)."""
-    try:
-        t = tuple(float(x) for x in v)  # type: ignore[union-attr]
-    except TypeError:
-        raise ValueError(f"{name} must be a list of 3 numbers [{unit}]; got {v!r}") from None
-    if len(t) != 3 or not all(math.isfinite(x) for x in t):
-        raise ValueError(f"{name} must be 3 finite numbers [{unit}]; got {v!r}")
-    return t  # type: ignore[return-value]
+           "rectangle_corners", "set_look_at_pose"]
 
 
 def set_look_at_pose(obj: object, where: str, direction: str, need: str) -> None:
@@ -48,9 +38,9 @@ def set_look_at_pose(obj: object, where: str, direction: str, need: str) -> None
     ``direction`` names the look direction in the error for an ``up`` parallel to it, ``need`` ends the
     error for ``look_at`` = ``position`` (e.g. "viewing direction", "the camera needs a viewing direction").
     """
-    p = vec3(obj.position, f"{where} position")  # type: ignore[attr-defined]
-    t = vec3(obj.look_at, f"{where} look_at")  # type: ignore[attr-defined]
-    u = vec3(obj.up, f"{where} up", "-")  # type: ignore[attr-defined]
+    p = vector(obj.position, f"{where} position", "m")  # type: ignore[attr-defined]
+    t = vector(obj.look_at, f"{where} look_at", "m")  # type: ignore[attr-defined]
+    u = vector(obj.up, f"{where} up", "-")  # type: ignore[attr-defined]
     d = np.subtract(t, p)
     if np.linalg.norm(d) == 0:
         raise ValueError(f"{where}: look_at equals position {list(p)} [m]; {need}")
@@ -97,10 +87,9 @@ def facing_normal(center: tuple[float, float, float], facing: tuple[float, float
     -------
     ndarray (3,)  n = v cos θ + (a × v) sin θ, v the unit line of sight, a the unit axis (Rodrigues, a ⊥ v).
     """
-    a = float(angle_deg)
-    if not math.isfinite(a) or abs(a) >= 90.0:
-        raise ValueError(f"{where} angle_deg must be within (-90, 90) degrees (at 90 the plate is edge-on to the "
-                         f"camera, beyond it faces away); got {angle_deg!r} deg")
+    edge_on = "at 90 degrees the plate is edge-on to the camera, beyond it faces away"
+    a = number(angle_deg, f"{where} angle_deg", "deg", low=-90.0, high=90.0, low_open=True, high_open=True,
+               hint=edge_on, hint_below=edge_on)
     v = np.subtract(facing, center).astype(float)
     if np.linalg.norm(v) == 0:
         raise ValueError(f"{where}: 'facing' {tuple(facing)} equals its centre")
@@ -134,16 +123,16 @@ def resolve_pose(where: str, center: tuple, normal: tuple, up: tuple, facing: tu
     With ``facing`` the normal comes from :func:`facing_normal`; ``up`` is kept unless it is
     parallel to that normal, in which case the tilt axis (in the object's plane) is used.
     """
-    center = vec3(center, f"{where} center")
-    up = vec3(up, f"{where} up")
-    tilt = vec3(tilt_axis, f"{where} tilt_axis")
+    center = vector(center, f"{where} center", "m")
+    up = vector(up, f"{where} up", "-")
+    tilt = vector(tilt_axis, f"{where} tilt_axis", "-")
     if facing is None:
-        if float(angle_deg) != 0.0:
+        if number(angle_deg, f"{where} angle_deg", "deg") != 0.0:
             raise ValueError(f"{where}: angle_deg needs 'facing' (the point the angle is measured to)")
-        normal = vec3(normal, f"{where} normal")
+        normal = vector(normal, f"{where} normal", "-")
         plate_frame(normal, up)
         return center, normal, up, None, tilt
-    facing = vec3(facing, f"{where} facing")
+    facing = vector(facing, f"{where} facing", "m")
     n = facing_normal(center, facing, angle_deg, tilt, where)
     tilt = tuple(float(x) for x in effective_tilt_axis(center, facing, tilt, where))
     if np.linalg.norm(np.cross(_unit(up, f"{where} up"), n)) < 1e-6:
@@ -203,22 +192,15 @@ class Plate:
         for key, value in zip(("center", "normal", "up", "facing", "tilt_axis"), pose):
             object.__setattr__(self, key, value)
         object.__setattr__(self, "angle_deg", float(self.angle_deg))
-        size = tuple(float(x) for x in self.size)
-        if len(size) != 2 or not all(math.isfinite(s) and s > 0 for s in size):
-            raise ValueError(f"plate {self.name!r} size must be [width, height] > 0 m; got {self.size!r}")
-        if max(size) > 100:
-            raise ValueError(f"plate {self.name!r} size {size} exceeds 100 m — millimetres passed where metres are expected?")
-        object.__setattr__(self, "size", size)
-        T = float(self.temperature)
-        if not (math.isfinite(T) and T > 0) and self.temperature_map is None:
-            raise ValueError(f"plate {self.name!r} temperature must be finite and > 0 K; got {self.temperature!r} K")
-        object.__setattr__(self, "temperature", T)
-        if self.temperature_map is not None:
-            m = np.array(self.temperature_map, dtype=float)
-            if m.ndim != 2 or not np.all(np.isfinite(m)) or m.min() < 0:
-                raise ValueError(f"plate {self.name!r} temperature_map must be a finite 2-D array >= 0 K")
-            m.flags.writeable = False
-            object.__setattr__(self, "temperature_map", m)
+        w = f"plate {self.name!r}"
+        object.__setattr__(self, "size", vector(self.size, f"{w} size", "m", 2, low=0.0, low_open=True,
+                                                high=100.0, hint="millimetres passed where metres are expected?"))
+        if self.temperature_map is None:
+            object.__setattr__(self, "temperature", temperature(self.temperature, f"{w} temperature"))
+        else:
+            object.__setattr__(self, "temperature", float(self.temperature))
+            object.__setattr__(self, "temperature_map", finite_array(self.temperature_map, f"{w} temperature_map", "K",
+                                                                     ndim=2, low=0.0, read_only=True))
         plate_frame(self.normal, self.up)
 
     def to_world(self) -> NDArray[np.float64]:
@@ -279,23 +261,18 @@ class UniformVolume:
     soot: SootOptics = SootOptics()
 
     def __post_init__(self) -> None:
-        lo = vec3(self.bounds_min, f"volume {self.name!r} bounds_min")
-        hi = vec3(self.bounds_max, f"volume {self.name!r} bounds_max")
+        w = f"volume {self.name!r}"
+        lo = vector(self.bounds_min, f"{w} bounds_min", "m")
+        hi = vector(self.bounds_max, f"{w} bounds_max", "m")
         if not all(b > a for a, b in zip(lo, hi)):
             raise ValueError(f"volume {self.name!r}: bounds_max must exceed bounds_min on every axis [m]; got bounds_min "
                              f"{list(lo)}, bounds_max {list(hi)}")
         object.__setattr__(self, "bounds_min", lo)
         object.__setattr__(self, "bounds_max", hi)
-        if self.geometry not in ("box", "sphere"):
-            raise ValueError(f"volume {self.name!r} geometry must be 'box' or 'sphere'; got {self.geometry!r}")
-        if self.absorption_model not in ABSORPTION_MODELS:
-            raise ValueError(f"volume {self.name!r} absorption_model must be one of {list(ABSORPTION_MODELS)}; got {self.absorption_model!r}")
-        if not (math.isfinite(float(self.temperature)) and float(self.temperature) > 0):
-            raise ValueError(f"volume {self.name!r} temperature must be finite and > 0 K; got {self.temperature!r} K")
-        if not (math.isfinite(float(self.absorption)) and float(self.absorption) >= 0):
-            raise ValueError(f"volume {self.name!r} absorption must be finite and >= 0 (m^-1 or -); got {self.absorption!r}")
-        object.__setattr__(self, "temperature", float(self.temperature))
-        object.__setattr__(self, "absorption", float(self.absorption))
+        choice(self.geometry, f"{w} geometry", ("box", "sphere"))
+        choice(self.absorption_model, f"{w} absorption_model", ABSORPTION_MODELS)
+        object.__setattr__(self, "temperature", temperature(self.temperature, f"{w} temperature"))
+        object.__setattr__(self, "absorption", number(self.absorption, f"{w} absorption", "m^-1 or -", low=0.0))
 
     def to_dict(self) -> dict:
         """JSON-ready description."""

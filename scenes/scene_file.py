@@ -11,8 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from pyrosynth.scenes.checks import check_keys, vector
-from pyrosynth.scenes.checks import number as _number
+from pyrosynth.scenes.checks import check_keys, get_number, get_text, get_vector, prefixed, regular_file, vector
 from pyrosynth.scenes.fields import GridField, gaussian_flame, load_field
 from pyrosynth.scenes.material_tables import material_from_dict
 from pyrosynth.scenes.objects import Plate, UniformVolume, World
@@ -23,26 +22,22 @@ from pyrosynth.scenes.temperature_maps import temperature_map_from_dict
 __all__ = ["WORLD_KEYS", "parse_world", "check_keys", "expand_series", "SERIES_KEY", "read_toml"]
 
 
-
 def read_toml(path: str | Path, what: str = "file") -> dict[str, Any]:
     """The parsed TOML document at ``path``.
 
     Raises
     ------
     FileNotFoundError  ``{what} not found: 'path'``.
-    ValueError         ``{what} 'path' is not valid TOML: …`` (with the line and column of the slip).
+    ValueError         ``{what} 'path' is not valid TOML: …`` (with the line and column of the slip), or a folder.
     """
     import tomllib
 
-    path = Path(path)
-    if not path.exists():
-        raise FileNotFoundError(f"{what} not found: {str(path)!r}")
-    if not path.is_file():
-        raise ValueError(f"{what} must be a TOML file; {str(path)!r} is a folder")
+    path = regular_file(path, what)
     try:
         return tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{what} {str(path)!r} is not valid TOML: {exc}") from None
+
 
 def _plate(t: dict, where: str) -> Plate:
     allowed = {"name", "size", "temperature", "temperature_degC", "temperature_map", "material"} | POSE_KEYS
@@ -55,7 +50,7 @@ def _plate(t: dict, where: str) -> Plate:
         raise ValueError(f"{where}: give only one of 'temperature' [K], 'temperature_degC' [degC] and "
                          f"'temperature_map'; got {given}")
     material = material_from_dict(t["material"], f"{where}.material")
-    size = vector(t, "size", where, "m", n=2)
+    size = get_vector(t, "size", where, "m", length=2)
     tmap, info = None, None
     if "temperature_map" in t:
         tmap, info = temperature_map_from_dict(t["temperature_map"], size, f"{where}.temperature_map")
@@ -63,8 +58,8 @@ def _plate(t: dict, where: str) -> Plate:
     elif "temperature_degC" in t:
         T = celsius_to_kelvin(t["temperature_degC"], f"{where}.temperature_degC")
     else:
-        T = _number(t, "temperature", where, "K", lo=0.0, lo_open=True)
-    return Plate(name=str(t["name"]), size=size, temperature=T, temperature_map=tmap, temperature_map_info=info,
+        T = get_number(t, "temperature", where, "K", low=0.0, low_open=True)
+    return Plate(name=get_text(t, "name", where), size=size, temperature=T, temperature_map=tmap, temperature_map_info=info,
                  material=material, **pose_from_table(t, where))
 
 
@@ -72,7 +67,7 @@ def _volume(t: dict, where: str, base_dir: Path) -> GridField | UniformVolume:
     allowed = {"name", "geometry", "bounds_min", "bounds_max", "temperature", "absorption", "absorption_model",
                "soot", "field", "procedural"}
     check_keys(t, allowed, where, {"name"})
-    name = str(t["name"])
+    name = get_text(t, "name", where)
     sources = [k for k in ("field", "procedural") if k in t]
     if len(sources) > 1:
         raise ValueError(f"{where}: give one of 'field' (an .npz file) or 'procedural', not both")
@@ -101,14 +96,11 @@ def _volume(t: dict, where: str, base_dir: Path) -> GridField | UniformVolume:
         for key, unit, lo in (("radius", "m", 0.0), ("height", "m", 0.0), ("peak_temperature", "K", 0.0),
                               ("ambient_temperature", "K", 0.0), ("peak_soot_volume_fraction", "-", 0.0)):
             if key in p:
-                kw[key] = _number(p, key, w, unit, lo=lo, lo_open=key != "peak_soot_volume_fraction")
+                kw[key] = get_number(p, key, w, unit, low=lo, low_open=key != "peak_soot_volume_fraction")
         if "base" in p:
-            kw["base"] = tuple(float(v) for v in p["base"])
+            kw["base"] = vector(p["base"], f"{w}.base", "m")
         if "shape" in p:
-            shp = tuple(int(v) for v in p["shape"])
-            if len(shp) != 3 or min(shp) < 2 or max(shp) > 1024:
-                raise ValueError(f"{w}.shape must be [nz, ny, nx] with 2..1024 voxels each; got {p['shape']!r}")
-            kw["shape"] = shp
+            kw["shape"] = vector(p["shape"], f"{w}.shape", "voxels", integer=True, low=2, high=1024)
         return gaussian_flame(soot=soot, name=name, **kw)
     check_keys(t, allowed, where, {"name", "bounds_min", "bounds_max", "temperature", "absorption"})
     return UniformVolume(
@@ -116,8 +108,8 @@ def _volume(t: dict, where: str, base_dir: Path) -> GridField | UniformVolume:
         bounds_min=t["bounds_min"],
         bounds_max=t["bounds_max"],
         geometry=t.get("geometry", "box"),
-        temperature=_number(t, "temperature", where, "K", lo=0.0, lo_open=True),
-        absorption=_number(t, "absorption", where, "m^-1 or -", lo=0.0),
+        temperature=get_number(t, "temperature", where, "K", low=0.0, low_open=True),
+        absorption=get_number(t, "absorption", where, "m^-1 or -", low=0.0),
         absorption_model=t.get("absorption_model", "grey"),
         soot=soot,
     )
@@ -151,11 +143,8 @@ def parse_world(doc: dict[str, Any], base_dir: str | Path = ".") -> World:
             raise ValueError(f"'{key}' must be an array of tables ([[{key}]]); got {type(items).__name__}")
         for i, t in enumerate(items):
             where = f"{key}[{i}]" if not isinstance(t, dict) or "name" not in t else f"{key} {t['name']!r}"
-            try:
+            with prefixed(where):
                 collected[fld].append(parse(t, where, base))
-            except ValueError as exc:
-                msg = str(exc)
-                raise ValueError(msg if msg.startswith(where) else f"{where}: {msg}") from None
     return World(**{fld: tuple(v) for fld, v in collected.items()})
 
 

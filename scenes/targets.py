@@ -15,6 +15,7 @@ from typing import Any, Union
 import numpy as np
 from numpy.typing import NDArray
 
+from pyrosynth.scenes.checks import number, positive, prefixed, temperature, vector
 from pyrosynth.scenes.material_presets import material_preset
 from pyrosynth.scenes.materials import Material
 from pyrosynth.scenes.objects import plate_frame, rectangle_corners, resolve_pose
@@ -26,13 +27,8 @@ ZERO_CELSIUS = 273.15
 
 
 def celsius_to_kelvin(temperature_degC: float, where: str = "temperature_degC") -> float:
-    """T [K] from a set-point in degrees Celsius, checked to lie above absolute zero."""
-    if isinstance(temperature_degC, bool) or not isinstance(temperature_degC, (int, float)):
-        raise ValueError(f"{where} must be a number [degC]; got {temperature_degC!r}")
-    t = float(temperature_degC)
-    if not (math.isfinite(t) and t > -ZERO_CELSIUS):
-        raise ValueError(f"{where} must be finite and above -273.15 degC; got {temperature_degC!r} degC")
-    return t + ZERO_CELSIUS
+    """T [K] from a set-point in degrees Celsius [degC], checked to lie above absolute zero (> -273.15 degC)."""
+    return number(temperature_degC, where, "degC", low=-ZERO_CELSIUS, low_open=True) + ZERO_CELSIUS
 
 
 def cavity_effective_emissivity_Gouffe1945(wall_emissivity: float, aperture_diameter: float, cavity_diameter: float,
@@ -58,13 +54,9 @@ def cavity_effective_emissivity_Gouffe1945(wall_emissivity: float, aperture_diam
     -------
     float  ε_eff [-].
     """
-    ew = float(wall_emissivity)
-    if not 0 < ew <= 1:
-        raise ValueError(f"cavity wall_emissivity must be within (0, 1]; got {wall_emissivity!r}")
-    d_a, d_c, L = (float(v) for v in (aperture_diameter, cavity_diameter, depth))
-    if not all(math.isfinite(v) and 0 < v < 10 for v in (d_a, d_c, L)):
-        raise ValueError(f"cavity dimensions must be in metres within (0, 10); got aperture {aperture_diameter!r}, "
-                         f"diameter {cavity_diameter!r}, depth {depth!r}")
+    ew = number(wall_emissivity, "cavity wall_emissivity", "-", low=0.0, high=1.0, low_open=True)
+    d_a, d_c, L = (_length(v, f"cavity {key}") for v, key in ((aperture_diameter, "aperture_diameter"),
+                                                               (cavity_diameter, "cavity_diameter"), (depth, "depth")))
     if d_c < d_a:
         raise ValueError(f"cavity_diameter {d_c!r} m must be >= aperture_diameter {d_a!r} m")
     a = math.pi * d_a**2 / 4
@@ -86,15 +78,9 @@ def _set_pose(target: Any, where: str) -> None:
     object.__setattr__(target, "angle_deg", float(target.angle_deg))
 
 
-def _positive_length(v: Any, name: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.floating)):
-        raise ValueError(f"{name} must be a number [m]; got {v!r}")
-    v = float(v)
-    if not (math.isfinite(v) and v > 0):
-        raise ValueError(f"{name} must be finite and > 0 m; got {v!r} m")
-    if v > 10:
-        raise ValueError(f"{name} = {v!r} m exceeds 10 m — millimetres passed where metres are expected?")
-    return v
+def _length(v: Any, name: str) -> float:
+    """A target dimension [m]: > 0 and at most 10 m (a larger one is likely millimetres)."""
+    return positive(v, name, "m", high=10.0, hint="millimetres passed where metres are expected?")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -139,21 +125,14 @@ class BlackbodyCavity:
     def __post_init__(self) -> None:
         w = f"target {self.name!r}"
         _set_pose(self, w)
-        T = float(self.temperature)
-        if not (math.isfinite(T) and T > 0):
-            raise ValueError(f"{w} temperature must be finite and > 0 K; got {self.temperature!r} K")
-        object.__setattr__(self, "temperature", T)
+        object.__setattr__(self, "temperature", temperature(self.temperature, f"{w} temperature"))
         for key in ("aperture_diameter", "cavity_diameter", "cavity_depth"):
-            object.__setattr__(self, key, _positive_length(getattr(self, key), f"{w} {key}"))
+            object.__setattr__(self, key, _length(getattr(self, key), f"{w} {key}"))
         if self.effective_emissivity is not None:
-            e = float(self.effective_emissivity)
-            if not (math.isfinite(e) and 0 < e <= 1):
-                raise ValueError(f"{w} effective_emissivity must be within (0, 1]; got {self.effective_emissivity!r}")
+            e = number(self.effective_emissivity, f"{w} effective_emissivity", "-", low=0.0, high=1.0, low_open=True)
             object.__setattr__(self, "effective_emissivity", e)
-        try:
+        with prefixed(w):
             self.emissivity  # noqa: B018 - validates the geometry
-        except ValueError as exc:
-            raise ValueError(f"{w}: {exc}") from None
 
     @property
     def emissivity(self) -> float:
@@ -234,19 +213,12 @@ class Checkerboard:
     def __post_init__(self) -> None:
         w = f"target {self.name!r}"
         _set_pose(self, w)
-        ic = tuple(self.inner_corners)
-        if len(ic) != 2 or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and 2 <= v <= 1000 for v in ic):
-            raise ValueError(f"{w} inner_corners must be [cols, rows], integers within 2..1000; got {self.inner_corners!r}")
-        object.__setattr__(self, "inner_corners", (int(ic[0]), int(ic[1])))
-        object.__setattr__(self, "square_size", _positive_length(self.square_size, f"{w} square_size"))
-        margin = self.square_size if self.margin is None else float(self.margin)
-        if not (math.isfinite(margin) and 0 <= margin <= 10):
-            raise ValueError(f"{w} margin must be within [0, 10] m; got {self.margin!r}")
+        object.__setattr__(self, "inner_corners", vector(self.inner_corners, f"{w} inner_corners", "-", 2,
+                                                         integer=True, low=2, high=1000))
+        object.__setattr__(self, "square_size", _length(self.square_size, f"{w} square_size"))
+        margin = self.square_size if self.margin is None else number(self.margin, f"{w} margin", "m", low=0.0, high=10.0)
         object.__setattr__(self, "margin", margin)
-        T = float(self.temperature)
-        if not (math.isfinite(T) and T > 0):
-            raise ValueError(f"{w} temperature must be finite and > 0 K; got {self.temperature!r} K")
-        object.__setattr__(self, "temperature", T)
+        object.__setattr__(self, "temperature", temperature(self.temperature, f"{w} temperature"))
         if self.white is None:
             object.__setattr__(self, "white", material_preset("white_paper"))
         if self.black is None:

@@ -10,32 +10,19 @@ evaluates exactly that, so ground truth and rendering agree.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pyrosynth.scenes.checks import check_keys, choice, number, prefixed, temperature, vector
+
 __all__ = ["linear_temperature_map", "hot_spot_temperature_map", "map_temperature_at", "temperature_map_from_dict"]
 
 
 def _resolution(resolution: Any, where: str) -> tuple[int, int]:
-    try:
-        cols, rows = (int(v) for v in resolution)
-    except (TypeError, ValueError):
-        raise ValueError(f"{where}.resolution must be [cols, rows] [px]; got {resolution!r}") from None
-    if not (1 <= cols <= 8192 and 1 <= rows <= 8192) or [cols, rows] != list(resolution):
-        raise ValueError(f"{where}.resolution must be integers [cols, rows] within 1..8192 px; got {resolution!r}")
-    return cols, rows
-
-
-def _temperature(v: Any, where: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ValueError(f"{where} must be a number [K]; got {v!r}")
-    v = float(v)
-    if not (math.isfinite(v) and v > 0):
-        raise ValueError(f"{where} must be finite and > 0 K; got {v!r} K")
-    return v
+    """[cols, rows] of a map [px], integers within 1..8192."""
+    return vector(resolution, f"{where} resolution", "px", 2, integer=True, low=1, high=8192)  # type: ignore[return-value]
 
 
 def _texel_centres(n: int) -> NDArray[np.float64]:
@@ -55,11 +42,10 @@ def linear_temperature_map(start: float, end: float, *, axis: str = "u", resolut
     -------
     ndarray of shape (rows, cols)  T [K].
     """
-    start = _temperature(start, "linear map start")
-    end = _temperature(end, "linear map end")
+    start = temperature(start, "linear map start")
+    end = temperature(end, "linear map end")
     cols, rows = _resolution(resolution, "linear map")
-    if axis not in ("u", "v"):
-        raise ValueError(f"linear map axis must be 'u' (width) or 'v' (height); got {axis!r}")
+    choice(axis, "linear map axis ('u': width, 'v': height)", ("u", "v"))
     s = _texel_centres(cols)[None, :] if axis == "u" else _texel_centres(rows)[:, None]
     return np.broadcast_to(start + (end - start) * s, (rows, cols)).copy()
 
@@ -80,15 +66,12 @@ def hot_spot_temperature_map(background: float, peak: float, *, center_uv: tuple
     -------
     ndarray of shape (rows, cols)  T [K].
     """
-    background = _temperature(background, "hot-spot map background")
-    peak = _temperature(peak, "hot-spot map peak")
+    background = temperature(background, "hot-spot map background")
+    peak = temperature(peak, "hot-spot map peak")
     cols, rows = _resolution(resolution, "hot-spot map")
-    cu, cv = (float(x) for x in center_uv)
-    if not (0 <= cu <= 1 and 0 <= cv <= 1):
-        raise ValueError(f"hot-spot map center_uv must be within [0, 1]² (plate coordinates); got {center_uv!r}")
-    if not (math.isfinite(float(sigma)) and 0 < float(sigma) < 100):
-        raise ValueError(f"hot-spot map sigma must be in metres within (0, 100); got {sigma!r}")
-    w, h = (float(x) for x in size)
+    cu, cv = vector(center_uv, "hot-spot map center_uv (plate coordinates)", "-", 2, low=0.0, high=1.0)
+    sigma = number(sigma, "hot-spot map sigma", "m", low=0.0, high=100.0, low_open=True, high_open=True)
+    w, h = vector(size, "hot-spot map plate size", "m", 2)
     du = (_texel_centres(cols)[None, :] - cu) * w
     dv = (_texel_centres(rows)[:, None] - cv) * h
     return background + (peak - background) * np.exp(-(du * du + dv * dv) / (2.0 * float(sigma) ** 2))
@@ -122,29 +105,20 @@ def temperature_map_from_dict(spec: Any, size: tuple[float, float], where: str) 
     ``{type = "hot_spot", background, peak, sigma, center_uv = [0.5, 0.5], resolution = [64, 64]}``
     (temperatures [K], ``sigma`` [m]).
     """
-    if not isinstance(spec, dict):
-        raise ValueError(f"{where} must be a table; got {spec!r}")
-    kind = spec.get("type")
     allowed = {"linear": {"type", "start", "end", "axis", "resolution"},
                "hot_spot": {"type", "background", "peak", "sigma", "center_uv", "resolution"}}
-    if kind not in allowed:
-        raise ValueError(f"{where}.type must be one of {sorted(allowed)}; got {kind!r}")
-    unknown = sorted(set(spec) - allowed[kind])
-    if unknown:
-        raise ValueError(f"{where}: unknown key(s) {unknown} for type {kind!r}; allowed: {sorted(allowed[kind])}")
+    if not isinstance(spec, dict):
+        raise TypeError(f"{where} must be a table; got {spec!r}")
+    kind = choice(spec.get("type"), f"{where}.type", sorted(allowed))
     required = {"linear": {"start", "end"}, "hot_spot": {"background", "peak", "sigma"}}[kind]
-    missing = sorted(required - set(spec))
-    if missing:
-        raise ValueError(f"{where}: missing required key(s) {missing}")
+    check_keys(spec, allowed[kind], f"{where} (type {kind!r})", required)
     res = spec.get("resolution", [64, 64])
-    try:
+    with prefixed(where):
         if kind == "linear":
             m = linear_temperature_map(spec["start"], spec["end"], axis=spec.get("axis", "u"), resolution=res)
         else:
             m = hot_spot_temperature_map(spec["background"], spec["peak"], sigma=spec["sigma"],
-                                         center_uv=tuple(spec.get("center_uv", (0.5, 0.5))), size=size, resolution=res)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{where}: {exc}") from None
+                                         center_uv=spec.get("center_uv", (0.5, 0.5)), size=size, resolution=res)
     info = {k: (list(v) if isinstance(v, (list, tuple)) else v) for k, v in spec.items()}
     info.setdefault("resolution", list(res))
     info["units"] = "temperatures K, sigma m, uv in [0, 1]"

@@ -4,7 +4,8 @@ Every runner of :data:`pyrosynth.validation.runners.RUNNERS` declares here the p
 each with its kind, unit and range, so that a suite or ablation file with an unknown key,
 a value out of range, a camera that cannot be built or a method that does not exist fails
 at load time with one line naming the case, the key, the value and the unit (exit status
-2 on the command line) instead of failing as a case at run time.
+2 on the command line) instead of failing as a case at run time.  The checks are those of
+:mod:`pyrosynth.scenes.checks`: a value of the wrong kind is a TypeError, a bad value a ValueError.
 """
 
 from __future__ import annotations
@@ -13,68 +14,49 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from pyrosynth.scenes.checks import is_number
+from pyrosynth.scenes import checks
+from pyrosynth.scenes.checks import check_keys, prefixed
 
 __all__ = ["check_case_params", "PARAMS"]
 
+#: A parameter check: ``check(value, where)`` raises TypeError or ValueError naming ``where``.
 Check = Callable[[Any, str], None]
-
-
-def _fmt(v: Any) -> str:
-    return repr(v)
 
 
 def number(unit: str, lo: float | None = None, hi: float | None = None, *, lo_open: bool = True,
            hi_open: bool = False) -> Check:
-    """A finite number in the interval (lo, hi] (ends open or closed as given; None = unbounded)."""
+    """A finite number in the interval (lo, hi] [``unit``] (ends open or closed as given; None = unbounded)."""
     def check(v: Any, where: str) -> None:
-        ok = is_number(v)
-        if ok and lo is not None:
-            ok = v > lo if lo_open else v >= lo
-        if ok and hi is not None:
-            ok = v < hi if hi_open else v <= hi
-        if not ok:
-            a = "(" if lo_open else "["
-            b = ")" if hi_open else "]"
-            span = f"{a}{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}{b}"
-            raise ValueError(f"{where} must be a number in {span} {unit}; got {_fmt(v)}")
+        checks.number(v, where, unit, low=lo, high=hi, low_open=lo_open, high_open=hi_open)
     return check
 
 
-def numbers(unit: str, lo: float | None = None, hi: float | None = None, **kw: bool) -> Check:
+def numbers(unit: str, lo: float | None = None, hi: float | None = None, *, lo_open: bool = True,
+            hi_open: bool = False) -> Check:
     """A non-empty list of such numbers."""
-    one = number(unit, lo, hi, **kw)
-
     def check(v: Any, where: str) -> None:
-        if not isinstance(v, list) or not v:
-            raise ValueError(f"{where} must be a non-empty list of numbers [{unit}]; got {_fmt(v)}")
-        for i, x in enumerate(v):
-            one(x, f"{where}[{i}]")
+        checks.vector(v, where, unit, None, low=lo, high=hi, low_open=lo_open, high_open=hi_open)
     return check
 
 
-def integer(lo: int, hi: int | None = None) -> Check:
+def integer(lo: int, hi: int | None = None, unit: str = "-") -> Check:
+    """An integer in [lo, hi] [``unit``] (None = unbounded)."""
     def check(v: Any, where: str) -> None:
-        if isinstance(v, bool) or not isinstance(v, int) or v < lo or (hi is not None and v > hi):
-            span = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
-            raise ValueError(f"{where} must be an integer {span}; got {_fmt(v)}")
+        checks.number(v, where, unit, integer=True, low=lo, high=hi)
     return check
 
 
 def boolean(v: Any, where: str) -> None:
-    if not isinstance(v, bool):
-        raise ValueError(f"{where} must be true or false; got {_fmt(v)}")
+    checks.boolean(v, where)
 
 
 def text(v: Any, where: str) -> None:
-    if not isinstance(v, str) or not v:
-        raise ValueError(f"{where} must be a non-empty string; got {_fmt(v)}")
+    checks.text(v, where)
 
 
 def choice(*options: str) -> Check:
     def check(v: Any, where: str) -> None:
-        if v not in options:
-            raise ValueError(f"{where} must be one of {list(options)}; got {_fmt(v)}")
+        checks.choice(v, where, options)
     return check
 
 
@@ -84,8 +66,9 @@ def scene_ref(v: Any, where: str) -> None:
 
     text(v, where)
     try:
-        load_doc(v)
-    except (FileNotFoundError, ValueError) as exc:
+        with prefixed(where):
+            load_doc(v)
+    except FileNotFoundError as exc:  # a missing scene is a bad value of this key
         raise ValueError(f"{where}: {exc}") from None
 
 
@@ -101,8 +84,7 @@ def camera(v: Any, where: str, base_dir: str | Path = ".") -> None:
 
 
 def cameras(v: Any, where: str, base_dir: str | Path = ".") -> None:
-    if not isinstance(v, list) or not v:
-        raise ValueError(f"{where} must be a non-empty list of camera tables; got {_fmt(v)}")
+    _nonempty_list(v, where, "camera tables")
     for i, c in enumerate(v):
         camera(c, f"{where}[{i}]", base_dir)
 
@@ -112,37 +94,39 @@ def render(v: Any, where: str) -> None:
     from pyrosynth.sim.mitsuba.scene import render_settings
 
     if not isinstance(v, dict):
-        raise ValueError(f"{where} must be a table; got {_fmt(v)}")
-    try:
+        raise TypeError(f"{where} must be a table; got {v!r}")
+    with prefixed(where):
         render_settings(v)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{where}: {exc}") from None
+
+
+def _nonempty_list(v: Any, where: str, what: str) -> None:
+    if not isinstance(v, list):
+        raise TypeError(f"{where} must be a non-empty list of {what}; got {v!r}")
+    if not v:
+        raise ValueError(f"{where} must be a non-empty list of {what}; got []")
 
 
 def points(v: Any, where: str) -> None:
-    if not isinstance(v, list) or not all(isinstance(p, list) and len(p) == 3 and all(is_number(x) for x in p) for p in v):
-        raise ValueError(f"{where} must be a list of [x, y, z] points [m]; got {_fmt(v)}")
+    """A list of [x, y, z] points [m]."""
+    if not isinstance(v, list):
+        raise TypeError(f"{where} must be a list of [x, y, z] points [m]; got {v!r}")
+    for i, p in enumerate(v):
+        checks.vector(p, f"{where}[{i}]", "m")
 
 
 def calibration_model(v: Any, where: str) -> None:
     from pyrosynth.recon.registry import CALIBRATION_MODELS
 
-    if not isinstance(v, str) or v not in CALIBRATION_MODELS:
-        raise ValueError(f"{where} must be one of {list(CALIBRATION_MODELS.names())}; got {_fmt(v)}")
+    checks.choice(v, where, CALIBRATION_MODELS.names())
 
 
 def calibration_models(v: Any, where: str) -> None:
-    if not isinstance(v, list) or not v:
-        raise ValueError(f"{where} must be a non-empty list of calibration model names; got {_fmt(v)}")
+    _nonempty_list(v, where, "calibration model names")
     for i, m in enumerate(v):
         calibration_model(m, f"{where}[{i}]")
 
 
 def _table(v: Any, where: str, fields: dict[str, Check], required: set[str]) -> None:
-    from pyrosynth.scenes.scene_file import check_keys
-
-    if not isinstance(v, dict):
-        raise ValueError(f"{where} must be a table; got {_fmt(v)}")
     check_keys(v, set(fields), where, required)
     for k, c in fields.items():
         if k in v:
@@ -154,8 +138,7 @@ def pipelines(*, camera_key: bool) -> Check:
     from pyrosynth.recon.registry import METHODS
 
     def method(v: Any, where: str) -> None:
-        if not isinstance(v, str) or v not in METHODS:
-            raise ValueError(f"{where} must be one of {list(METHODS.names())}; got {_fmt(v)}")
+        checks.choice(v, where, METHODS.names())
 
     fields: dict[str, Check] = {"calibration": calibration_model, "method": method, "group": text,
                                 "options": lambda v, w: None, "channels": lambda v, w: None,
@@ -164,14 +147,13 @@ def pipelines(*, camera_key: bool) -> Check:
         fields["camera"] = text
 
     def check(v: Any, where: str) -> None:
-        if not isinstance(v, list) or not v:
-            raise ValueError(f"{where} must be a non-empty list of pipeline tables; got {_fmt(v)}")
+        _nonempty_list(v, where, "pipeline tables")
         for i, pipe in enumerate(v):
             w = f"{where}[{i}]"
             _table(pipe, w, fields, {"calibration", "method", "group"} | ({"camera"} if camera_key else set()))
             options = pipe.get("options", {})
             if not isinstance(options, dict):
-                raise ValueError(f"{w}.options must be a table; got {_fmt(options)}")
+                raise TypeError(f"{w}.options must be a table; got {options!r}")
             try:
                 METHODS.check_options(pipe["method"], options)
             except ValueError as exc:
@@ -180,8 +162,7 @@ def pipelines(*, camera_key: bool) -> Check:
 
 
 def readouts(v: Any, where: str) -> None:
-    if not isinstance(v, list) or not v:
-        raise ValueError(f"{where} must be a non-empty list of readout tables; got {_fmt(v)}")
+    _nonempty_list(v, where, "readout tables")
     for i, r in enumerate(v):
         _table(r, f"{where}[{i}]", {"label": lambda x, w: None, "bayer": choice("none", "RGGB"),
                                    "informational": boolean}, set())
@@ -189,7 +170,7 @@ def readouts(v: Any, where: str) -> None:
 
 _COMMON: dict[str, Check] = {"seed": integer(0)}
 _LEVEL = number("of the ADC range", 0.0, 1.0, hi_open=True)
-_FRAMES = integer(1)
+_FRAMES = integer(1, unit="frames")
 #: What pyrosynth.validation.cases.flames.calibrate_on_cavity reads (the cavity set-point series a lab records).
 _CAVITY: dict[str, Check] = {"calibration_scene": scene_ref, "setpoints_degC": numbers("degC", -273.15),
                              "calibration_frames": _FRAMES}
@@ -204,17 +185,17 @@ PARAMS: dict[str, tuple[dict[str, Check], set[str]]] = {
         "scene": scene_ref, "cameras": cameras, "render": render,
         "setpoints_degC": numbers("degC", -273.15), "test_degC": numbers("degC", -273.15),
         "noise": boolean, "frames": _FRAMES, "level": _LEVEL, "target": text,
-        "noise_free_adc_bits": integer(1, 24), "pipelines": pipelines(camera_key=True),
+        "noise_free_adc_bits": integer(1, 24, "bit"), "pipelines": pipelines(camera_key=True),
     }, {"cameras", "setpoints_degC", "pipelines"}),
     "calibration_models": ({
-        "camera": camera, "distance": number("m", 0.0), "size": number("m", 0.0), "spp": integer(1),
+        "camera": camera, "distance": number("m", 0.0), "size": number("m", 0.0), "spp": integer(1, unit="samples per pixel"),
         "setpoints_K": numbers("K", 0.0), "frames": _FRAMES, "level": _LEVEL,
         "levels": numbers("of the ADC range", 0.0, 1.0, hi_open=True), "models": calibration_models,
         "expect_best": calibration_model,
     }, {"camera", "setpoints_K"}),
     "plates_angle": ({
         "scene": scene_ref, "camera": camera, "camera_name": text, "render": render,
-        "calibration_K": numbers("K", 0.0), "calibration_model": calibration_model, "calibration_spp": integer(1),
+        "calibration_K": numbers("K", 0.0), "calibration_model": calibration_model, "calibration_spp": integer(1, unit="samples per pixel"),
         "frames": _FRAMES, "level": _LEVEL, "emissivity_error": number("(relative)", -1.0, 1.0, hi_open=True),
         "corrected_max_angle_deg": number("deg", 0.0, 90.0, lo_open=False, hi_open=True),
     }, {"calibration_K"}),
@@ -237,13 +218,9 @@ PARAMS: dict[str, tuple[dict[str, Check], set[str]]] = {
 
 
 def check_case_params(runner: str, params: dict[str, Any], where: str) -> None:
-    """ValueError (one line naming ``where``, the key, value and unit) unless ``params`` suit ``runner``."""
-    from pyrosynth.scenes.scene_file import check_keys
-
+    """TypeError or ValueError (one line naming ``where``, the key, value and unit) unless ``params`` suit ``runner``."""
     fields, required = PARAMS[runner]
     fields = {**_COMMON, **fields}
-    if not isinstance(params, dict):
-        raise ValueError(f"{where}.params must be a table; got {_fmt(params)}")
     check_keys(params, set(fields), f"{where}.params", required)
     for key, check in fields.items():
         if key in params and check not in (camera, cameras):

@@ -29,7 +29,7 @@ def test_spectra_from_dicts_round_trip():
 @pytest.mark.parametrize("spec, match", [
     ({"type": "laser"}, "type must be one of"),
     ({"type": "blackbody"}, "missing key 'temperature'"),
-    ({"type": "blackbody", "temperature": -3.0}, "> 0 K"),
+    ({"type": "blackbody", "temperature": -3.0}, r"temperature must be within \(0, 10000\] K; got -3.0 — degrees Celsius"),
     ({"type": "blackbody", "temperature": 3000.0, "emissivity": 1.5}, "within"),
     ({"type": "gaussian", "peak_nm": 940.0}, "missing key"),
     ({"type": "gaussian", "peak_nm": 9.4e-7, "fwhm_nm": 50.0}, "metres"),

@@ -80,8 +80,9 @@ def test_dictionary_round_trip():
         ({"type": "conductor", "n": -1.0, "k": 2.0}, "n must be > 0"),
         ({"type": "plasma"}, "type must be one of"),
         ({"type": "tabulated", "wavelength_nm": [900.0], "angle_deg": [0.0, 100.0], "emissivity": [[0.2, 0.3]]},
-         r"angle_deg must be within \[0, 90\] degrees"),
-        ({"type": "diffuse", "wavelength_nm": [9e-7, 1.7e-6], "emissivity": [0.2, 0.3]}, "twice"),
+         r"angle_deg must be within \[0, 90\] deg; got values in \[0.0, 100.0\]"),
+        ({"type": "diffuse", "wavelength_nm": [9e-7, 1.7e-6], "emissivity": [0.2, 0.3]},
+         "wavelength_nm .* nm; got .* metres passed where nanometres"),
     ],
 )
 def test_bad_materials_name_the_problem(spec, match):

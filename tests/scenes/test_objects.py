@@ -27,7 +27,7 @@ def test_facing_angle_is_the_angle_between_normal_and_line_of_sight(angle):
 
 @pytest.mark.parametrize("angle", [90.0, 95.0, -90.0, float("nan")])
 def test_angles_of_90_degrees_or_more_fail(angle):
-    with pytest.raises(ValueError, match=r"angle_deg must be within \(-90, 90\)"):
+    with pytest.raises(ValueError, match=r"angle_deg must be (finite and )?within \(-90, 90\) deg"):
         facing_normal((0, 0, 0), (0, -1, 0), angle)
 
 

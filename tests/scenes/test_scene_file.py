@@ -42,7 +42,7 @@ soot = { alpha = 1.39 }
     "text, match",
     [
         ('[[plate]]\nname="p"\ncenter=[0,0,0]\nsize=[1,1]\nmaterial={type="grey",emissivity=1}', "missing required key"),
-        ('[[plate]]\nname="p"\ncenter=[0,0]\nsize=[1,1]\ntemperature=5.0\nmaterial={type="grey",emissivity=1}', "3 finite numbers"),
+        ('[[plate]]\nname="p"\ncenter=[0,0]\nsize=[1,1]\ntemperature=5.0\nmaterial={type="grey",emissivity=1}', r"center must be a list of 3 numbers \[m\]; got \[0, 0\]"),
         ('[[plate]]\nname="p"\ncenter=[0,0,0]\nsize=[1,1]\ntemperature=5.0\nnormal=[0,0,0]\nmaterial={type="grey",emissivity=1}', "non-zero"),
         ('[[volume]]\nname="v"\nbounds_min=[0,0,0]\nbounds_max=[1,1,1]\ntemperature=900.0\nabsorption=-1.0', "absorption must be >= 0"),
         ('[[volume]]\nname="v"\nprocedural={type="gaussian_flame"}\ntemperature=5.0', "do not apply"),
@@ -120,7 +120,7 @@ def test_flame_render_grid_resamples_conservatively():
          'spectrum={type="gaussian",peak_nm=940.0,fwhm_nm=-5.0}', "fwhm"),
         ('[[light]]\nname="l"\ntype="projector"\nposition=[0,0,0]\nlook_at=[0,1,0]\nfov_deg=30.0\n'
          'radiant_intensity=1.0\nspectrum={type="gaussian",peak_nm=940.0,fwhm_nm=50.0}\n'
-         'pattern={type="random_cloud",fill=1.0}', "fill must be < 1"),
+         'pattern={type="random_cloud",fill=1.0}', r"fill must be within \(0, 1\) \[-\]; got 1.0"),
     ],
 )
 def test_bad_new_tables(text, match):

@@ -32,7 +32,7 @@ def test_cavity_set_point_in_celsius():
     assert c.temperature == pytest.approx(1173.15) and c.to_dict()["setpoint_degC"] == 900.0
     assert c.material.emissivity == pytest.approx(c.emissivity)
     assert BlackbodyCavity(name="b", center=(0, 0, 0), temperature=1000, effective_emissivity=1.0).emissivity == 1.0
-    with pytest.raises(ValueError, match="above -273.15"):
+    with pytest.raises(ValueError, match=r"must be > -273.15 degC; got -300.0"):
         celsius_to_kelvin(-300.0)
 
 

@@ -34,7 +34,7 @@ def test_hot_spot_has_its_peak_and_width_in_metres():
 
 @pytest.mark.parametrize("spec, match", [
     ({"type": "linear", "start": 800.0}, "missing required key"),
-    ({"type": "linear", "start": 800.0, "end": -5.0}, "end must be finite and > 0 K"),
+    ({"type": "linear", "start": 800.0, "end": -5.0}, "end must be > 0 K; got -5.0"),
     ({"type": "spiral"}, "type must be one of"),
     ({"type": "hot_spot", "background": 600.0, "peak": 900.0, "sigma": 10.0, "colour": 1}, "unknown key"),
     ({"type": "linear", "start": 800.0, "end": 900.0, "resolution": [0, 4]}, "resolution"),

@@ -73,14 +73,14 @@ BAD = [
     ("nm where m expected", GOOD.replace('material = { type = "grey", emissivity = 0.5 }',
                                          'material = { type = "tabulated", wavelength_nm = [9e-7, 1.7e-6], '
                                          'angle_deg = [0, 80], emissivity = [[0.5, 0.6], [0.5, 0.6]] }'),
-     "metres converted from nanometres twice"),
+     "wavelength_nm must be within [10, 1e+06] nm; got values in [9e-07, 1.7e-06] — metres passed where nanometres"),
     ("unknown material", GOOD.replace('type = "grey"', 'type = "unobtainium"'), "material.type must be one of"),
     ("unknown material preset", GOOD.replace('material = { type = "grey", emissivity = 0.5 }', 'material = "unobtainium"'),
      "unknown material preset 'unobtainium'"),
     ("plate angle 90", GOOD.replace('size = [0.4, 0.4]', 'size = [0.4, 0.4]\nfacing = [0.0, -0.5, 0.0]\nangle_deg = 90.0'),
-     "angle_deg must be within (-90, 90) degrees"),
+     "angle_deg must be within (-90, 90) deg; got 90.0 — at 90 degrees the plate is edge-on"),
     ("plate angle 120", GOOD.replace('size = [0.4, 0.4]', 'size = [0.4, 0.4]\nfacing = [0.0, -0.5, 0.0]\nangle_deg = 120.0'),
-     "angle_deg must be within (-90, 90) degrees"),
+     "angle_deg must be within (-90, 90) deg; got 120.0 — at 90 degrees the plate is edge-on"),
     ("negative soot", GOOD + '[[flame]]\nname = "f"\ntype = "candle"\npeak_soot_volume_fraction = -1e-6\n',
      "flame 'f'.peak_soot_volume_fraction must be >= 0"),
     ("negative soot in a volume", GOOD + '[[volume]]\nname = "v"\nbounds_min = [0, 0, 0]\nbounds_max = [0.1, 0.1, 0.1]\n'

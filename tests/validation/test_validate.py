@@ -94,8 +94,8 @@ def test_bad_ablation_specs_exit_2(tmp_path, edit, message):
 
 @pytest.mark.parametrize("edit, message", [
     (lambda t: t.replace("thickness = 0.02", "thickness = 0.02\nthicknes = 0.03"), "unknown key(s) ['thicknes']"),
-    (lambda t: t.replace("alpha = 1.39", "alpha = -1.0"), "params.alpha must be a number in [0, 4] -; got -1.0"),
-    (lambda t: t.replace("thickness = 0.02", "thickness = 0.0"), "params.thickness must be a number in (0, 10] m"),
+    (lambda t: t.replace("alpha = 1.39", "alpha = -1.0"), "params.alpha must be within [0, 4] [-]; got -1.0"),
+    (lambda t: t.replace("thickness = 0.02", "thickness = 0.0"), "params.thickness must be within (0, 10] m; got 0.0"),
     (lambda t: t.replace("gain = 3.2", "gain = -1.0"), "gain"),
     (lambda t: t.replace("resolution = [12, 9]", "resolution = [0, 9]"), "resolution"),
     (lambda t: t.replace('method = "ratio_band"', 'method = "ratio_nope"'), "params.pipelines[0].method must be one of"),
@@ -179,7 +179,7 @@ def test_case_param_checks_accept_what_the_runners_accept():
     params = tomllib.loads(SUITE.format(limit=0.2))["case"][0]["params"]
     check_case_params("soot_ratio_bias", {**params, "alpha": 0.0}, "case 'soot'")
     bad = {**params, "pipelines": [{"calibration": ["band_response"], "method": "ratio_band", "group": "g"}]}
-    with pytest.raises(ValueError, match=r"pipelines\[0\]\.calibration must be one of"):
+    with pytest.raises(TypeError, match=r"pipelines\[0\]\.calibration must be one of \[.*\]; got \['band_response'\]"):
         check_case_params("soot_ratio_bias", bad, "case 'soot'")
     # the plates_angle case builds its scene from scenes/presets/: a camera file path starts there
     cam = {"name": "nir", "bands": "../../sim/physics/data/bands/ingaas.csv", "resolution": [8, 6], "fov_deg": 10.0,

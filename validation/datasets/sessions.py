@@ -26,8 +26,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from pyrosynth.scenes.checks import is_number
-from pyrosynth.scenes.scene_file import check_keys
+from pyrosynth.scenes.checks import check_keys, number, vector
 
 __all__ = ["render_session", "session_entries", "SESSION_PARAMS"]
 
@@ -50,7 +49,7 @@ def session_entries(entries: list[Any]) -> list[tuple[str, dict[str, Any]]]:
             params = dict(e)
             name = params.pop("name", None)
         else:
-            raise ValueError(f"dataset.sessions[{i}] must be a session name or a table; got {e!r}")
+            raise TypeError(f"dataset.sessions[{i}] must be a session name or a table; got {e!r}")
         if name not in SESSION_PARAMS:
             raise ValueError(f"dataset.sessions[{i}]: unknown session {name!r}; available: {sorted(SESSION_PARAMS)}")
         where = f"dataset.sessions[{i}] ({name})"
@@ -65,22 +64,20 @@ def session_entries(entries: list[Any]) -> list[tuple[str, dict[str, Any]]]:
 
 def _check_values(params: dict[str, Any], where: str) -> None:
     """Range checks of session parameters, so that a bad value fails before anything is rendered."""
-    for key in ("frames", "spp", "poses"):
-        if key in params and (isinstance(params[key], bool) or not isinstance(params[key], int) or params[key] < 1):
-            raise ValueError(f"{where}: {key} must be an integer >= 1; got {params[key]!r}")
+    counts = {"frames": "frames", "spp": "samples per pixel", "poses": "poses"}
+    for key, unit in counts.items():
+        if key in params:
+            number(params[key], f"{where}: {key}", unit, integer=True, low=1)
     scalar = {"distance": ("m", 0.0, 100.0), "integration_time_s": ("s", 0.0, 10.0)}
     for key, (unit, lo, hi) in scalar.items():
-        if key in params and not (is_number(params[key]) and lo < params[key] <= hi):
-            raise ValueError(f"{where}: {key} must be a number in ({lo:g}, {hi:g}] {unit}; got {params[key]!r}")
-    lists = {"integration_times_s": ("s", lambda v: 0.0 < v <= 10.0, "in (0, 10]"),
-             "setpoints_degC": ("degC", lambda v: v > -273.15, "above -273.15 (0 K)"),
-             "levels": ("of the ADC range", lambda v: 0.0 < v < 1.0, "in (0, 1)")}
-    for key, (unit, ok, text) in lists.items():
-        if key not in params:
-            continue
-        v = params[key]
-        if not isinstance(v, list) or not v or not all(is_number(x) and ok(x) for x in v):
-            raise ValueError(f"{where}: {key} must be a non-empty list of numbers {text} {unit}; got {v!r}")
+        if key in params:
+            number(params[key], f"{where}: {key}", unit, low=lo, high=hi, low_open=True)
+    lists = {"integration_times_s": ("s", {"low": 0.0, "high": 10.0, "low_open": True}),
+             "setpoints_degC": ("degC", {"low": -273.15, "low_open": True}),
+             "levels": ("of the ADC range", {"low": 0.0, "high": 1.0, "low_open": True, "high_open": True})}
+    for key, (unit, limits) in lists.items():
+        if key in params:
+            vector(params[key], f"{where}: {key}", unit, None, **limits)
 
 
 def _is_visible(camera: Any) -> bool:

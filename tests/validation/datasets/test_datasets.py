@@ -193,9 +193,9 @@ def test_a_second_run_on_the_same_folder_is_refused(tmp_path):
     (lambda t: t.replace("samples_per_point = 2", "samples_per_point = 2\nspp = -1"), "spp must be an integer >= 1"),
     (lambda t: t.replace('{ name = "darks", frames = 4 }', '{ name = "darks", frames = 0 }'), "frames must be an integer"),
     (lambda t: t.replace('{ name = "darks", frames = 4 }', '{ name = "darks", integration_times_s = [-1e-4] }'),
-     "integration_times_s must be a non-empty list of numbers in (0, 10] s"),
+     "integration_times_s[0] must be within (0, 10] s; got -0.0001"),
     (lambda t: t.replace('{ name = "blackbody", frames = 2 }', '{ name = "blackbody", setpoints_degC = [-300.0] }'),
-     "setpoints_degC must be a non-empty list of numbers above -273.15"),
+     "setpoints_degC[0] must be > -273.15 degC; got -300.0"),
 ])
 def test_bad_spec_exits_2_before_rendering(tmp_path, edit, match):
     spec = tmp_path / "s.toml"
