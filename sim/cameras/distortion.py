@@ -20,6 +20,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pyrosynth.scenes.checks import finite_array
+
 __all__ = ["distort_normalized", "undistort_normalized", "project_points", "check_invertible", "NEWTON_STEPS"]
 
 #: Newton iterations of the inverse distortion (from x = x_d); 8 reach float64 round-off for the
@@ -28,9 +30,9 @@ NEWTON_STEPS = 8
 
 
 def _coeffs(distortion: ArrayLike) -> tuple[float, float, float, float, float]:
-    d = np.asarray(distortion, dtype=float).ravel()
-    if d.size not in (4, 5) or not np.all(np.isfinite(d)):
-        raise ValueError(f"distortion must be 4 or 5 finite numbers (k1, k2, p1, p2[, k3]) [-]; got {distortion!r}")
+    d = finite_array(distortion, "distortion (k1, k2, p1, p2[, k3])", "-").ravel()
+    if d.size not in (4, 5):
+        raise ValueError(f"distortion must be 4 or 5 numbers (k1, k2, p1, p2[, k3]) [-]; got {d.size}: {d.tolist()}")
     k1, k2, p1, p2 = d[:4]
     k3 = d[4] if d.size == 5 else 0.0
     return float(k1), float(k2), float(p1), float(p2), float(k3)

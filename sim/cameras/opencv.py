@@ -12,7 +12,6 @@ t map world to camera, x_c = R X + t, t in metres), and for a member of a stereo
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -20,11 +19,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pyrosynth.scenes.scene_file import check_keys
+from pyrosynth.scenes.checks import boolean, check_keys, finite_array, positive, prefixed, vector
 from pyrosynth.sim.cameras.distortion import check_invertible
 from pyrosynth.sim.cameras.filestorage import write_filestorage
 from pyrosynth.sim.cameras.stereo_calibration import write_stereo_calibration
-from pyrosynth.sim.cameras.tables import bands_from_table, camera_sensor
+from pyrosynth.sim.cameras.tables import bands_from_table, camera_name, camera_resolution, camera_sensor
 from pyrosynth.sim.sensor.model import SensorModel
 
 __all__ = ["OpenCVCamera", "pose_look_at", "opencv_camera_from_dict", "OPENCV_KEYS"]
@@ -35,10 +34,11 @@ def pose_look_at(position: Any, look_at: Any, up: Any = (0.0, 0.0, 1.0), where: 
 
     OpenCV's camera frame: z forward, x right (= forward × up), y down.
     """
-    C, T, U = (np.asarray(v, dtype=float).reshape(3) for v in (position, look_at, up))
+    C, T, U = (np.array(vector(v, f"{where} {key}", unit)) for v, key, unit in
+               ((position, "position", "m"), (look_at, "look_at", "m"), (up, "up", "-")))
     z = T - C
-    if not np.all(np.isfinite(np.concatenate([C, T, U]))) or np.linalg.norm(z) == 0:
-        raise ValueError(f"{where}: position and look_at must be finite and distinct [m]; got {C.tolist()}, {T.tolist()}")
+    if np.linalg.norm(z) == 0:
+        raise ValueError(f"{where}: position and look_at must be distinct [m]; got {C.tolist()}, {T.tolist()}")
     z /= np.linalg.norm(z)
     x = np.cross(z, U)
     if np.linalg.norm(x) < 1e-9 * max(np.linalg.norm(U), 1e-300):
@@ -47,17 +47,6 @@ def pose_look_at(position: Any, look_at: Any, up: Any = (0.0, 0.0, 1.0), where: 
     y = np.cross(z, x)
     R = np.stack([x, y, z])
     return R, -R @ C
-
-
-def _finite_array(v: Any, shape: tuple[int, ...], name: str, unit: str) -> NDArray[np.float64]:
-    try:
-        a = np.array(v, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be numbers of shape {shape} [{unit}]; got {v!r}") from None
-    if a.shape != shape or not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite numbers of shape {shape} [{unit}]; got {v!r}")
-    a.flags.writeable = False
-    return a
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -92,30 +81,26 @@ class OpenCVCamera:
     model = "opencv"
 
     def __post_init__(self) -> None:
-        w = f"camera {self.name!r}"
-        if not self.name or "/" in self.name or self.name.startswith("."):
-            raise ValueError(f"camera name must be a non-empty folder name without '/'; got {self.name!r}")
-        res = tuple(self.resolution)
-        if len(res) != 2 or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 1 for v in res):
-            raise ValueError(f"{w} resolution must be [cols, rows], integers >= 1 px; got {self.resolution!r}")
-        if res[0] * res[1] > 100_000_000:
-            raise ValueError(f"{w} resolution {res} exceeds 1e8 pixels")
-        object.__setattr__(self, "resolution", (int(res[0]), int(res[1])))
-        K = _finite_array(self.camera_matrix, (3, 3), f"{w} camera_matrix", "px")
+        w = f"camera {camera_name(self.name)!r}"
+        object.__setattr__(self, "resolution", camera_resolution(self.resolution, w))
+        object.__setattr__(self, "ground_truth", boolean(self.ground_truth, f"{w} ground_truth"))
+        K = finite_array(self.camera_matrix, f"{w} camera_matrix", "px", shape=(3, 3), read_only=True)
         if not (K[0, 0] > 0 and K[1, 1] > 0 and K[0, 1] == 0 and K[1, 0] == 0 and K[2, 0] == 0 and K[2, 1] == 0
                 and K[2, 2] == 1):
             raise ValueError(f"{w} camera_matrix must be [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0 px; "
                              f"got {K.tolist()}")
         object.__setattr__(self, "camera_matrix", K)
-        d = np.asarray(self.distortion, dtype=float).ravel()
+        d = finite_array(self.distortion, f"{w} distortion (k1, k2, p1, p2[, k3])", "-").ravel()
         if d.size == 4:
             d = np.append(d, 0.0)
-        object.__setattr__(self, "distortion", _finite_array(d, (5,), f"{w} distortion (k1, k2, p1, p2, k3)", "-"))
-        R = _finite_array(self.rotation, (3, 3), f"{w} rotation", "-")
+        object.__setattr__(self, "distortion", finite_array(d, f"{w} distortion (k1, k2, p1, p2, k3)", "-", shape=(5,),
+                                                            read_only=True))
+        R = finite_array(self.rotation, f"{w} rotation", "-", shape=(3, 3), read_only=True)
         if not (np.allclose(R @ R.T, np.eye(3), atol=1e-9) and np.linalg.det(R) > 0):
             raise ValueError(f"{w} rotation must be a proper rotation matrix (R Rᵀ = I, det R = +1); got {R.tolist()}")
         object.__setattr__(self, "rotation", R)
-        object.__setattr__(self, "translation", _finite_array(self.translation, (3,), f"{w} translation", "m"))
+        object.__setattr__(self, "translation", finite_array(self.translation, f"{w} translation", "m", shape=(3,),
+                                                             read_only=True))
         if self.sensor is not None and not isinstance(self.sensor, SensorModel):
             raise TypeError(f"{w} sensor must be a SensorModel; got {type(self.sensor).__name__}")
         check_invertible(K, self.distortion, self.resolution, w)
@@ -145,8 +130,7 @@ class OpenCVCamera:
 
     def scaled(self, factor: float) -> "OpenCVCamera":
         """The same camera sampled at ``factor`` × the resolution (field of view and distortion kept)."""
-        if not (factor > 0 and math.isfinite(factor)):
-            raise ValueError(f"resolution scale must be > 0; got {factor!r}")
+        factor = positive(factor, "resolution scale", "-")
         cols, rows = self.resolution
         nc, nr = max(1, round(cols * factor)), max(1, round(rows * factor))
         sx, sy = nc / cols, nr / rows
@@ -228,7 +212,7 @@ OPENCV_KEYS = {"name", "model", "bands", "filter", "resolution", "intrinsics_px"
 def opencv_camera_from_dict(t: dict[str, Any], where: str, base_dir: str | Path = ".", rig: dict | None = None) -> OpenCVCamera:
     """An :class:`OpenCVCamera` from a ``model = "opencv"`` camera table."""
     check_keys(t, OPENCV_KEYS, where, {"name", "bands", "resolution", "intrinsics_px"})
-    try:
+    with prefixed(where):
         has_look, has_rt = "position" in t or "look_at" in t, "rotation" in t or "translation" in t
         if has_look == has_rt:
             raise ValueError("give the pose either as position + look_at (+ up) or as rotation + translation")
@@ -240,16 +224,10 @@ def opencv_camera_from_dict(t: dict[str, Any], where: str, base_dir: str | Path 
             check_keys({k: t[k] for k in ("rotation", "translation") if k in t}, {"rotation", "translation"}, where,
                        {"rotation", "translation"})
             R, tr = t["rotation"], t["translation"]
-        intr = _finite_array(t["intrinsics_px"], (4,), f"{where}.intrinsics_px [fx, fy, cx, cy]", "px")
-        fx, fy, cx, cy = intr
-        if not isinstance(t.get("ground_truth", True), bool):
-            raise ValueError(f"ground_truth must be true or false; got {t['ground_truth']!r}")
+        fx, fy, cx, cy = vector(t["intrinsics_px"], f"{where}.intrinsics_px", "px", 4)
         return OpenCVCamera(
-            name=str(t["name"]), bands=bands_from_table(t, base_dir), resolution=tuple(t["resolution"]),
+            name=t["name"], bands=bands_from_table(t, base_dir), resolution=t["resolution"],
             camera_matrix=[[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]],
             distortion=t.get("distortion", (0.0, 0.0, 0.0, 0.0, 0.0)), rotation=R, translation=tr,
             sensor=camera_sensor(t, where), ground_truth=t.get("ground_truth", True), rig=rig,
         )
-    except (TypeError, ValueError) as exc:
-        msg = str(exc)
-        raise ValueError(msg if msg.startswith(where) else f"{where}: {msg}") from None

@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from pyrosynth.scenes.scene_file import check_keys
-from pyrosynth.sim.cameras.tables import bands_from_table, camera_sensor, set_look_at_pose
+from pyrosynth.scenes.checks import boolean, check_keys, number, positive, prefixed
+from pyrosynth.sim.cameras.tables import bands_from_table, camera_name, camera_resolution, camera_sensor, set_look_at_pose
 from pyrosynth.sim.physics.spectral import BandSet
 
 __all__ = ["PinholeCamera", "pinhole_from_dict"]
@@ -53,17 +53,11 @@ class PinholeCamera:
     model = "pinhole"
 
     def __post_init__(self) -> None:
-        if not self.name or "/" in self.name or self.name.startswith("."):
-            raise ValueError(f"camera name must be a non-empty folder name without '/'; got {self.name!r}")
-        res = tuple(self.resolution)
-        if len(res) != 2 or not all(isinstance(v, (int, np.integer)) and v >= 1 for v in res):
-            raise ValueError(f"camera {self.name!r} resolution must be [cols, rows], integers >= 1 px; got {self.resolution!r}")
-        if res[0] * res[1] > 100_000_000:
-            raise ValueError(f"camera {self.name!r} resolution {res} exceeds 1e8 pixels")
-        object.__setattr__(self, "resolution", (int(res[0]), int(res[1])))
-        if not (0 < float(self.fov_deg) < 180):
-            raise ValueError(f"camera {self.name!r} fov_deg must be within (0, 180) degrees; got {self.fov_deg!r}")
-        object.__setattr__(self, "fov_deg", float(self.fov_deg))
+        w = f"camera {camera_name(self.name)!r}"
+        object.__setattr__(self, "resolution", camera_resolution(self.resolution, w))
+        object.__setattr__(self, "fov_deg", number(self.fov_deg, f"{w} fov_deg", "deg", low=0.0, high=180.0,
+                                                   low_open=True, high_open=True))
+        object.__setattr__(self, "ground_truth", boolean(self.ground_truth, f"{w} ground_truth"))
         set_look_at_pose(self)
 
     @property
@@ -79,8 +73,7 @@ class PinholeCamera:
 
     def scaled(self, factor: float) -> "PinholeCamera":
         """The same camera with the resolution scaled by ``factor`` (field of view kept)."""
-        if not (factor > 0 and math.isfinite(factor)):
-            raise ValueError(f"resolution scale must be > 0; got {factor!r}")
+        factor = positive(factor, "resolution scale", "-")
         cols, rows = self.resolution
         return replace(self, resolution=(max(1, round(cols * factor)), max(1, round(rows * factor))))
 
@@ -127,13 +120,11 @@ class PinholeCamera:
 def pinhole_from_dict(t: dict[str, Any], where: str, base_dir: str | Path = ".") -> PinholeCamera:
     check_keys(t, {"name", "model", "bands", "filter", "resolution", "fov_deg", "position", "look_at", "up", "sensor",
                    "f_number", "ground_truth"}, where, {"name", "bands", "resolution", "fov_deg", "position", "look_at"})
-    try:
-        if not isinstance(t.get("ground_truth", True), bool):
-            raise ValueError(f"ground_truth must be true or false; got {t['ground_truth']!r}")
+    with prefixed(where):
         return PinholeCamera(
-            name=str(t["name"]),
+            name=t["name"],
             bands=bands_from_table(t, base_dir),
-            resolution=tuple(t["resolution"]),
+            resolution=t["resolution"],
             fov_deg=t["fov_deg"],
             position=t["position"],
             look_at=t["look_at"],
@@ -141,6 +132,3 @@ def pinhole_from_dict(t: dict[str, Any], where: str, base_dir: str | Path = ".")
             sensor=camera_sensor(t, where),
             ground_truth=t.get("ground_truth", True),
         )
-    except (TypeError, ValueError) as exc:
-        msg = str(exc)
-        raise ValueError(msg if msg.startswith(where) else f"{where}: {msg}") from None

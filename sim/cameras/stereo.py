@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from pyrosynth.scenes.scene_file import check_keys
+from pyrosynth.scenes.checks import check_keys, choice, finite_array, number, positive
 from pyrosynth.sim.cameras.opencv import OpenCVCamera, opencv_camera_from_dict, pose_look_at
 
 __all__ = ["rig_cameras", "RIG_PRESETS", "convergent_extrinsics"]
@@ -58,9 +58,8 @@ def convergent_extrinsics(baseline: float, convergence_deg: float) -> tuple[np.n
     The right camera's centre is (b, 0, 0) in the left frame and its axis is the left axis
     rotated by α about the left y axis (down) towards the left camera: R = R_y(−α), T = −R C.
     """
-    if not (baseline > 0 and math.isfinite(baseline)):
-        raise ValueError(f"baseline must be > 0 m; got {baseline!r}")
-    a = math.radians(convergence_deg)
+    baseline = positive(baseline, "baseline", "m")
+    a = math.radians(number(convergence_deg, "convergence_deg", "deg"))
     R = np.array([[math.cos(a), 0.0, math.sin(a)], [0.0, 1.0, 0.0], [-math.sin(a), 0.0, math.cos(a)]])
     return R, -R @ np.array([baseline, 0.0, 0.0])
 
@@ -87,8 +86,7 @@ def rig_cameras(t: dict[str, Any], where: str, base_dir: str | Path = ".") -> tu
     t = dict(t)
     if "preset" in t:
         name = t.pop("preset")
-        if name not in RIG_PRESETS:
-            raise ValueError(f"{where}.preset must be one of {sorted(RIG_PRESETS)}; got {name!r}")
+        choice(name, f"{where}.preset", sorted(RIG_PRESETS))
         base = RIG_PRESETS[name]()
         # precedence: the preset's per-camera values < the user's rig-level keys < the user's [rig.left/right];
         # a rig-level sensor table without its own preset adjusts each camera's preset sensor (both keep
@@ -111,14 +109,8 @@ def rig_cameras(t: dict[str, Any], where: str, base_dir: str | Path = ".") -> tu
             raise ValueError(f"{where}: missing required key {key!r} (or give preset = one of {sorted(RIG_PRESETS)})")
     rig_name = str(t["name"])
     R_l, t_l = pose_look_at(t["position"], t["look_at"], t.get("up", (0.0, 0.0, 1.0)), where)
-    try:
-        R_lr = np.array(t["rotation_left_to_right"], dtype=float)
-        T_lr = np.array(t["translation_left_to_right"], dtype=float)
-        if R_lr.shape != (3, 3) or T_lr.shape != (3,):
-            raise ValueError
-    except (TypeError, ValueError):
-        raise ValueError(f"{where}: rotation_left_to_right must be 3x3 [-] and translation_left_to_right 3 numbers [m]; "
-                         f"got {t['rotation_left_to_right']!r}, {t['translation_left_to_right']!r}") from None
+    R_lr = finite_array(t["rotation_left_to_right"], f"{where}.rotation_left_to_right", "-", shape=(3, 3))
+    T_lr = finite_array(t["translation_left_to_right"], f"{where}.translation_left_to_right", "m", shape=(3,))
     shared = {k: t[k] for k in _CAMERA_KEYS if k in t}
     poses = {"left": (R_l, t_l), "right": (R_lr @ R_l, R_lr @ t_l + T_lr)}
     cams = []

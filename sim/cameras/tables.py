@@ -1,16 +1,33 @@
-"""What every camera table of a scene file shares: its pose check, its bands (and filter), its sensor."""
+"""What every camera shares: its name and resolution checks, its pose check, its bands (and filter), its sensor."""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Any
 
+from pyrosynth.scenes.checks import folder_name, vector
 from pyrosynth.scenes.objects import set_look_at_pose as _look_at_pose
 from pyrosynth.sim.physics.spectral import BandSet, SpectralResponse, load_band_set
 from pyrosynth.sim.sensor.model import SensorModel
 from pyrosynth.sim.sensor.presets import sensor_from_table
 
-__all__ = ["set_look_at_pose", "bands_from_table", "camera_sensor"]
+__all__ = ["MAX_PIXELS", "camera_name", "camera_resolution", "set_look_at_pose", "bands_from_table", "camera_sensor"]
+
+#: Most pixels a camera may have [px]: 1e8, beyond any camera modelled here (larger is a slip).
+MAX_PIXELS = 100_000_000
+
+
+def camera_name(value: Any) -> str:
+    """``value`` as a camera's name, which names its output folder (see :func:`pyrosynth.scenes.checks.folder_name`)."""
+    return folder_name(value, "camera name")
+
+
+def camera_resolution(value: Any, where: str) -> tuple[int, int]:
+    """``value`` as a camera's (cols, rows) [px]: two integers >= 1, at most :data:`MAX_PIXELS` in all."""
+    cols, rows = vector(value, f"{where} resolution", "px", 2, integer=True, low=1)
+    if cols * rows > MAX_PIXELS:
+        raise ValueError(f"{where} resolution must be at most {MAX_PIXELS:.0e} pixels; got {cols} x {rows}")
+    return cols, rows
 
 
 def set_look_at_pose(camera: Any) -> None:

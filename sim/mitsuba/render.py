@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from pyrosynth.scenes.checks import number
 from pyrosynth.sim.physics.spectral import SpectralQuadrature
 
 __all__ = ["render_bands", "BLOCK_LANES"]
@@ -62,8 +63,7 @@ def render_bands(
 
     from pyrosynth.sim.mitsuba.plugins import CLASSES
 
-    if not isinstance(spp, int) or spp < 1:
-        raise ValueError(f"spp must be an integer >= 1 samples per pixel; got {spp!r}")
+    number(spp, "spp", "samples per pixel", integer=True, low=1)
     integrator = scene.integrator()
     if not isinstance(integrator, CLASSES["integrator"]):
         raise ValueError("render_bands needs a scene whose integrator is 'thermal_transfer'")

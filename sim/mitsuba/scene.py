@@ -10,13 +10,13 @@ scenes (:class:`SceneSeries`).  Anything else is an error.
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from pyrosynth.scenes.checks import choice, number
 from pyrosynth.scenes.fields import GridField
 from pyrosynth.scenes.lights import DirectionalLight, PointLamp, Projector
 from pyrosynth.scenes.objects import Plate, UniformVolume, World
@@ -64,26 +64,20 @@ class RenderSettings:
     variant: str = DEFAULT_VARIANT
 
     def __post_init__(self) -> None:
-        if isinstance(self.spp, bool) or not isinstance(self.spp, int) or self.spp < 1:
-            raise ValueError(f"render.spp must be an integer >= 1 samples per pixel; got {self.spp!r}")
-        if not isinstance(self.max_depth, int) or self.max_depth == 0 or self.max_depth < -1:
-            raise ValueError(f"render.max_depth must be an integer >= 1, or -1 for unbounded; got {self.max_depth!r}")
-        if not isinstance(self.rr_depth, int) or self.rr_depth < 1:
-            raise ValueError(f"render.rr_depth must be an integer >= 1; got {self.rr_depth!r}")
-        if not (math.isfinite(self.background_temperature) and self.background_temperature >= 0):
-            raise ValueError(f"render.background_temperature must be >= 0 K; got {self.background_temperature!r} K")
-        if self.nodes_per_band != "auto" and (isinstance(self.nodes_per_band, bool) or not isinstance(
-                self.nodes_per_band, int) or not 1 <= self.nodes_per_band <= 40):
-            raise ValueError(f"render.nodes_per_band must be an integer in [1, 40] or \"auto\"; got {self.nodes_per_band!r}")
-        if not (0 < self.step_voxels <= 4):
-            raise ValueError(f"render.step_voxels must be within (0, 4] voxel edges; got {self.step_voxels!r}")
-        if self.volume_estimator not in ("quadrature", "tracking"):
-            raise ValueError(f"render.volume_estimator must be \"quadrature\" or \"tracking\"; got {self.volume_estimator!r}")
-        if not (1.0 <= self.tracking_density <= 1e4):
-            raise ValueError(f"render.tracking_density must be in [1, 1e4] collisions per unit majorant optical depth; "
-                             f"got {self.tracking_density!r}")
-        if self.variant not in SUPPORTED_VARIANTS:
-            raise ValueError(f"render.variant must be one of {list(SUPPORTED_VARIANTS)}; got {self.variant!r}")
+        def check(key: str, unit: str, **limits: Any) -> None:
+            object.__setattr__(self, key, number(getattr(self, key), f"render.{key}", unit, **limits))
+
+        check("spp", "samples per pixel", integer=True, low=1)
+        if number(self.max_depth, "render.max_depth", "interactions", integer=True) != -1:
+            check("max_depth", "interactions (or -1 for unbounded)", integer=True, low=1)
+        check("rr_depth", "interactions", integer=True, low=1)
+        check("background_temperature", "K", low=0.0)
+        if self.nodes_per_band != "auto":
+            check("nodes_per_band", "nodes (or \"auto\")", integer=True, low=1, high=40)
+        check("step_voxels", "voxel edges", low=0.0, high=4.0, low_open=True)
+        choice(self.volume_estimator, "render.volume_estimator", ("quadrature", "tracking"))
+        check("tracking_density", "collisions per unit majorant optical depth", low=1.0, high=1e4)
+        choice(self.variant, "render.variant", SUPPORTED_VARIANTS)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -104,8 +98,7 @@ class Scene:
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
             raise ValueError(f"camera names must be unique; repeated: {dup}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ValueError(f"seed must be an integer >= 0; got {self.seed!r}")
+        number(self.seed, "seed", "-", integer=True, low=0)
 
     def with_overrides(self, *, spp: int | None = None, seed: int | None = None, variant: str | None = None,
                        resolution_scale: float | None = None) -> "Scene":
@@ -136,14 +129,7 @@ def render_settings(t: dict[str, Any]) -> RenderSettings:
     fields = {"spp", "max_depth", "rr_depth", "background_temperature", "nodes_per_band", "step_voxels",
               "volume_estimator", "tracking_density", "variant"}
     check_keys(t, fields, "render")
-    kw = dict(t)
-    for key in ("background_temperature", "step_voxels", "tracking_density"):
-        if key in kw:
-            v = kw[key]
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise ValueError(f"render.{key} must be a number; got {v!r}")
-            kw[key] = float(v)
-    return RenderSettings(**kw)
+    return RenderSettings(**t)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)

@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from pyrosynth.scenes.scene_file import check_keys
-from pyrosynth.sim.cameras.tables import bands_from_table, set_look_at_pose
+from pyrosynth.scenes.checks import check_keys, number, positive, prefixed, vector
+from pyrosynth.sim.cameras.tables import bands_from_table, camera_name, set_look_at_pose
 from pyrosynth.sim.plenoptic.optics import PIXEL_VALUE_DEFINITION, PRESETS, PlenopticOptics, preset_parameters
 from pyrosynth.sim.plenoptic.geometry import ImagePoints, MicrolensTable, microlens_table, principal_rays_camera, project_camera
 from pyrosynth.sim.physics.spectral import BandSet
@@ -73,8 +73,7 @@ class PlenopticCamera:
     pixel_quantity = "irradiance-equivalent band radiance"
 
     def __post_init__(self) -> None:
-        if not self.name or "/" in self.name or self.name.startswith("."):
-            raise ValueError(f"camera name must be a non-empty folder name without '/'; got {self.name!r}")
+        camera_name(self.name)
         if not isinstance(self.optics, PlenopticOptics):
             raise TypeError(f"camera {self.name!r}: optics must be a PlenopticOptics; got {type(self.optics).__name__}")
         set_look_at_pose(self)
@@ -247,24 +246,24 @@ def plenoptic_sensor_model(value: Any, optics: PlenopticOptics, where: str) -> A
                                                           f_number=optics.equivalent_f_number, optics_transmittance=1.0)
 
 
+#: Units of the optics keys of a camera table (the others: resolution [px], mla_layout, main_aperture_sides).
+_UNITS = {"principal_point_px": "px", "main_aperture_rotation_deg": "deg", "mla_rotation_deg": "deg",
+          "transmittance": "-", "main_f_number": "-"}
+
+
 def _table_value(key: str, v: Any, where: str) -> Any:
-    if key in ("resolution", "mla_offset", "principal_point_px"):
-        if not isinstance(v, list) or len(v) != 2:
-            raise ValueError(f"{where}.{key} must be a list of 2 numbers; got {v!r}")
-        return tuple(v)
+    unit = _UNITS.get(key, "m")
+    if key == "resolution":
+        return vector(v, f"{where}.{key}", "px", 2, integer=True)
+    if key in ("mla_offset", "principal_point_px"):
+        return vector(v, f"{where}.{key}", unit, 2)
     if key == "f_MLA":
-        if isinstance(v, list):
-            return tuple(v)
-        return (v,)
+        return vector(v if isinstance(v, list) else [v], f"{where}.{key}", "m", None)
     if key == "mla_layout":
         return v
     if key == "main_aperture_sides":
-        if isinstance(v, bool) or not isinstance(v, int):
-            raise ValueError(f"{where}.{key} must be an integer (0 = circle); got {v!r}")
-        return v
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ValueError(f"{where}.{key} must be a number; got {v!r}")
-    return float(v)
+        return number(v, f"{where}.{key} (0: circle)", "-", integer=True)
+    return number(v, f"{where}.{key}", unit)
 
 
 def plenoptic_from_dict(t: dict[str, Any], where: str, base_dir: str | Path = ".") -> PlenopticCamera:
@@ -272,7 +271,7 @@ def plenoptic_from_dict(t: dict[str, Any], where: str, base_dir: str | Path = ".
     allowed = {"name", "model", "bands", "filter", "position", "look_at", "up", "preset", "main_f_number", "sensor",
                *OPTICS_KEYS}
     check_keys(t, allowed, where, {"name", "position", "look_at"})
-    try:
+    with prefixed(where):
         preset = t.get("preset")
         kw = preset_parameters(preset) if preset is not None else {}
         for a, b in _ALTERNATIVES:
@@ -285,9 +284,7 @@ def plenoptic_from_dict(t: dict[str, Any], where: str, base_dir: str | Path = ".
             if key in t:
                 kw[key] = _table_value(key, t[key], where)
         if "main_f_number" in t:
-            n = _table_value("main_f_number", t["main_f_number"], where)
-            if not (n > 0 and math.isfinite(n)):
-                raise ValueError(f"main_f_number must be > 0 (f_main/D); got {n!r}")
+            n = positive(t["main_f_number"], f"{where}.main_f_number (f_main/D)", "-")
             if "f_main" not in kw:
                 raise ValueError("main_f_number needs f_main (D = f_main/main_f_number)")
             kw["D"] = kw["f_main"] / n
@@ -297,9 +294,6 @@ def plenoptic_from_dict(t: dict[str, Any], where: str, base_dir: str | Path = ".
         optics = PlenopticOptics(**kw)
         bands = bands_from_table({"bands": "rgb_raytrix", **t}, base_dir)  # RGB unless told otherwise
         sensor = plenoptic_sensor_model(t["sensor"], optics, where) if "sensor" in t else None
-        return PlenopticCamera(name=str(t["name"]), bands=bands, optics=optics, position=t["position"],
+        return PlenopticCamera(name=t["name"], bands=bands, optics=optics, position=t["position"],
                                look_at=t["look_at"], up=t.get("up", (0.0, 0.0, 1.0)), preset=preset, sensor=sensor)
-    except (TypeError, ValueError) as exc:
-        msg = str(exc)
-        raise ValueError(msg if msg.startswith(where) else f"{where}: {msg}") from None
 

@@ -50,6 +50,9 @@ from typing import Any
 
 import numpy as np
 
+from pyrosynth.scenes.checks import choice, number, positive, vector
+from pyrosynth.sim.cameras.tables import camera_resolution
+
 __all__ = [
     "PlenopticOptics",
     "FNumberMismatchWarning",
@@ -80,22 +83,10 @@ class FNumberMismatchWarning(UserWarning):
 _LAYOUTS = ("hexagonal", "rectangular")
 
 
-def _positive(name: str, v: Any, unit: str = "m", hint_max: float | None = None) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
-        raise ValueError(f"plenoptic camera: {name} must be a number [{unit}]; got {v!r}")
-    v = float(v)
-    if not math.isfinite(v) or v <= 0:
-        raise ValueError(f"plenoptic camera: {name} must be > 0 {unit}; got {v!r} {unit}")
-    if hint_max is not None and v > hint_max:
-        raise ValueError(f"plenoptic camera: {name} must be in metres, <= {hint_max:g} m; got {v!r} — "
-                         "millimetres or micrometres passed where metres are expected?")
-    return v
-
-
-def _finite(name: str, v: Any, unit: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(float(v)):
-        raise ValueError(f"plenoptic camera: {name} must be a finite number [{unit}]; got {v!r}")
-    return float(v)
+def _length(name: str, v: Any, high: float) -> float:
+    """A length of the optics [m]: > 0 and <= ``high`` (larger is likely millimetres or micrometres)."""
+    return positive(v, f"plenoptic camera: {name}", "m", high=high,
+                    hint="millimetres or micrometres passed where metres are expected?")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -147,17 +138,12 @@ class PlenopticOptics:
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
-        res = tuple(self.resolution)
-        if len(res) != 2 or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 1 for v in res):
-            raise ValueError(f"plenoptic camera: resolution must be [cols, rows], integers >= 1 px; got {self.resolution!r}")
-        if res[0] * res[1] > 100_000_000:
-            raise ValueError(f"plenoptic camera: resolution {res} exceeds 1e8 pixels")
-        set_("resolution", (int(res[0]), int(res[1])))
-        set_("pixel_pitch", _positive("pixel_pitch", self.pixel_pitch, hint_max=1e-3))
-        set_("f_main", _positive("f_main", self.f_main, hint_max=10.0))
-        set_("l_m", _positive("l_m", self.l_m, hint_max=0.1))
-        set_("p", _positive("p (microlens pitch)", self.p, hint_max=0.1))
-        d = self.p if self.d is None else _positive("d (microlens diameter)", self.d, hint_max=0.1)
+        set_("resolution", camera_resolution(self.resolution, "plenoptic camera:"))
+        set_("pixel_pitch", _length("pixel_pitch", self.pixel_pitch, 1e-3))
+        set_("f_main", _length("f_main", self.f_main, 10.0))
+        set_("l_m", _length("l_m", self.l_m, 0.1))
+        set_("p", _length("p (microlens pitch)", self.p, 0.1))
+        d = self.p if self.d is None else _length("d (microlens diameter)", self.d, 0.1)
         if d > self.p * (1 + 1e-12):
             raise ValueError(f"plenoptic camera: microlens diameter d must be <= pitch p = {self.p!r} m "
                              f"(neighbouring lenses would overlap); got {d!r} m")
@@ -167,13 +153,13 @@ class PlenopticOptics:
             raise ValueError(f"plenoptic camera: microlens pitch p = {self.p!r} m is larger than the sensor "
                              f"({width:.4g} m x {height:.4g} m)")
         f_mla = self.f_MLA if isinstance(self.f_MLA, (tuple, list, np.ndarray)) else (self.f_MLA,)
-        f_mla = tuple(_positive(f"f_MLA[{i}]", f, hint_max=0.1) for i, f in enumerate(f_mla))
+        f_mla = tuple(_length(f"f_MLA[{i}]", f, 0.1) for i, f in enumerate(f_mla))
         if len(f_mla) not in (1, 3):
             raise ValueError(f"plenoptic camera: f_MLA must hold 1 or 3 focal lengths [m] (lens types); got {len(f_mla)}")
         set_("f_MLA", f_mla)
 
         if self.focus_distance is not None:
-            a = _finite("focus_distance", self.focus_distance, "m")
+            a = number(self.focus_distance, "plenoptic camera: focus_distance", "m")
             if a <= 0:
                 raise ValueError(f"plenoptic camera: focus_distance must be > 0 m in front of the main lens; got {a!r} m "
                                  "(focus behind the lens)")
@@ -197,7 +183,7 @@ class PlenopticOptics:
         elif self.L is None:
             raise ValueError("plenoptic camera: give L (main lens – MLA distance [m]) or focus_distance [m]")
         else:
-            set_("L", _positive("L", self.L, hint_max=10.0))
+            set_("L", _length("L", self.L, 10.0))
             s_v0 = self.S_v_focus
             b = self.L - s_v0
             if math.isfinite(s_v0) and b > self.f_main:
@@ -205,29 +191,23 @@ class PlenopticOptics:
         if self.L <= self.l_m:
             raise ValueError(f"plenoptic camera: L = {self.L!r} m must exceed l_m = {self.l_m!r} m")
 
-        D = self.L * self.d / self.l_m if self.D is None else _positive("D (main aperture diameter)", self.D, hint_max=10.0)
+        D = self.L * self.d / self.l_m if self.D is None else _length("D (main aperture diameter)", self.D, 10.0)
         set_("D", D)
-        n = self.main_aperture_sides
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not (n == 0 or 3 <= n <= 64):
+        n = number(self.main_aperture_sides, "plenoptic camera: main_aperture_sides (0: circle)", "-", integer=True,
+                   low=0, high=64)
+        if n in (1, 2):
             raise ValueError(f"plenoptic camera: main_aperture_sides must be 0 (circle) or an integer in [3, 64]; got {n!r}")
-        set_("main_aperture_sides", int(n))
-        set_("main_aperture_rotation_deg", _finite("main_aperture_rotation_deg", self.main_aperture_rotation_deg, "deg"))
-        if self.mla_layout not in _LAYOUTS:
-            raise ValueError(f"plenoptic camera: mla_layout must be one of {list(_LAYOUTS)}; got {self.mla_layout!r}")
-        set_("mla_rotation_deg", _finite("mla_rotation_deg", self.mla_rotation_deg, "deg"))
-        off = tuple(self.mla_offset)
-        if len(off) != 2:
-            raise ValueError(f"plenoptic camera: mla_offset must be [x, y] in metres; got {self.mla_offset!r}")
-        set_("mla_offset", tuple(_finite(f"mla_offset[{i}]", v, "m") for i, v in enumerate(off)))
+        set_("main_aperture_sides", n)
+        set_("main_aperture_rotation_deg", number(self.main_aperture_rotation_deg,
+                                                  "plenoptic camera: main_aperture_rotation_deg", "deg"))
+        choice(self.mla_layout, "plenoptic camera: mla_layout", _LAYOUTS)
+        set_("mla_rotation_deg", number(self.mla_rotation_deg, "plenoptic camera: mla_rotation_deg", "deg"))
+        set_("mla_offset", vector(self.mla_offset, "plenoptic camera: mla_offset", "m", 2))
         cols, rows = self.resolution
-        pp = ((cols - 1) / 2, (rows - 1) / 2) if self.principal_point_px is None else tuple(self.principal_point_px)
-        if len(pp) != 2:
-            raise ValueError(f"plenoptic camera: principal_point_px must be [u0, v0] in pixels; got {pp!r}")
-        set_("principal_point_px", tuple(_finite(f"principal_point_px[{i}]", v, "px") for i, v in enumerate(pp)))
-        tau = _finite("transmittance", self.transmittance, "-")
-        if not 0 < tau <= 1:
-            raise ValueError(f"plenoptic camera: transmittance must be within (0, 1]; got {tau!r}")
-        set_("transmittance", tau)
+        pp = ((cols - 1) / 2, (rows - 1) / 2) if self.principal_point_px is None else self.principal_point_px
+        set_("principal_point_px", vector(pp, "plenoptic camera: principal_point_px", "px", 2))
+        set_("transmittance", number(self.transmittance, "plenoptic camera: transmittance", "-", low=0.0, high=1.0,
+                                     low_open=True))
         self.check_f_numbers()
 
     # ----------------------------------------------------------------------- derived
@@ -304,8 +284,7 @@ class PlenopticOptics:
 
     def scaled(self, factor: float) -> "PlenopticOptics":
         """The same optics read out at ``factor`` times the resolution (same sensor area, pitch / factor)."""
-        if not (factor > 0 and math.isfinite(factor)):
-            raise ValueError(f"resolution scale must be > 0; got {factor!r}")
+        factor = positive(factor, "resolution scale", "-")
         cols, rows = self.resolution
         c2, r2 = max(1, round(cols * factor)), max(1, round(rows * factor))
         pitch = self.pixel_pitch * cols / c2
@@ -319,13 +298,11 @@ class PlenopticOptics:
         """The central ``resolution`` = (cols, rows) pixels of this sensor: same pixel pitch, lenses and
         micro-images; the principal point moves with the crop (by whole pixels: the crop starts at column
         (cols − cols')//2 and row (rows − rows')//2 of the full sensor)."""
-        res = tuple(resolution)
         cols, rows = self.resolution
-        if (len(res) != 2 or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in res)
-                or not (1 <= res[0] <= cols and 1 <= res[1] <= rows)):
-            raise ValueError(f"plenoptic camera: crop resolution must be [cols, rows], integers within [1, {cols}] x "
-                             f"[1, {rows}] px (the sensor); got {resolution!r}")
-        c2, r2 = int(res[0]), int(res[1])
+        c2, r2 = vector(resolution, "plenoptic camera: crop resolution", "px", 2, integer=True, low=1)
+        if c2 > cols or r2 > rows:
+            raise ValueError(f"plenoptic camera: crop resolution must be within the sensor's [{cols}, {rows}] px; "
+                             f"got {list(resolution)!r}")
         u0, v0 = self.principal_point_px
         pp = (u0 - (cols - c2) // 2, v0 - (rows - r2) // 2)
         with warnings.catch_warnings():

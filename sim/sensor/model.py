@@ -55,6 +55,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pyrosynth.scenes.checks import boolean, choice, number
 from pyrosynth.sim.physics.constants import C, H
 from pyrosynth.sim.physics.spectral import BandSet, SpectralResponse
 
@@ -154,17 +155,6 @@ def _fixed_pattern(seed: int, rows: int, cols: int, mu: float, sd: float, prnu_r
                         stuck_level=stuck_level.reshape(rows, cols), dead_px=dead_px, stuck_px=stuck_px)
 
 
-def _num(v: Any, name: str, unit: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
-        raise TypeError(f"sensor {name} must be a number [{unit}]; got {v!r}")
-    v = float(v)
-    if name == "poisson_threshold" and v == math.inf:
-        return v
-    if not math.isfinite(v):
-        raise ValueError(f"sensor {name} must be finite [{unit}]; got {v!r}")
-    return v
-
-
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class SensorModel:
     """A linear (optionally non-linear) photon-counting image sensor with fixed-pattern defects.
@@ -232,50 +222,39 @@ class SensorModel:
     source: str = ""
 
     def __post_init__(self) -> None:
-        def check(name: str, unit: str, ok: Any, rule: str, hint: str = "") -> None:
-            v = _num(getattr(self, name), name, unit)
-            object.__setattr__(self, name, v)
-            if not ok(v):
-                raise ValueError(f"sensor {self.name!r}: {name} must be {rule} {unit}; got {v!r} {unit}{hint}")
+        w = f"sensor {self.name!r}:"
 
-        check("pixel_pitch", "m", lambda v: 1e-7 <= v <= 1e-3, "within [1e-7, 1e-3]",
-              " — micrometres passed where metres are expected?" if _num(self.pixel_pitch, "pixel_pitch", "m") > 1e-3 else "")
-        check("integration_time", "s", lambda v: 0 < v <= 10, "within (0, 10]",
-              " — milliseconds passed where seconds are expected?" if _num(self.integration_time, "integration_time", "s") > 10 else "")
-        check("f_number", "-", lambda v: v >= 0.5, ">= 0.5")
-        check("optics_transmittance", "-", lambda v: 0 < v <= 1, "within (0, 1]")
-        check("full_well", "e-", lambda v: v > 0, "> 0")
-        check("read_noise", "e- rms", lambda v: v >= 0, ">= 0")
-        check("dark_current", "e-/s", lambda v: v >= 0, ">= 0")
-        check("dark_current_nonuniformity", "e-/s rms", lambda v: v >= 0, ">= 0")
-        check("prnu", "-", lambda v: 0 <= v <= 0.5, "within [0, 0.5]")
-        check("gain", "DN/e-", lambda v: v > 0, "> 0")
-        b = self.bit_depth
-        if isinstance(b, bool) or not isinstance(b, (int, np.integer)) or not 1 <= b <= 24:
-            raise ValueError(f"sensor {self.name!r}: bit_depth must be an integer within [1, 24] bit; got {b!r}")
-        object.__setattr__(self, "bit_depth", int(b))
-        check("offset", "DN", lambda v: 0 <= v <= self.adc_max, f"within [0, {self.adc_max}]")
-        check("dead_pixel_fraction", "-", lambda v: 0 <= v <= 1, "within [0, 1]")
-        check("stuck_pixel_fraction", "-", lambda v: 0 <= v <= 1, "within [0, 1]")
+        def check(key: str, unit: str, **limits: Any) -> None:
+            object.__setattr__(self, key, number(getattr(self, key), f"{w} {key}", unit, **limits))
+
+        check("pixel_pitch", "m", low=1e-7, high=1e-3, hint="micrometres passed where metres are expected?")
+        check("integration_time", "s", low=0.0, high=10.0, low_open=True,
+              hint="milliseconds passed where seconds are expected?")
+        check("f_number", "-", low=0.5)
+        check("optics_transmittance", "-", low=0.0, high=1.0, low_open=True)
+        check("full_well", "e-", low=0.0, low_open=True)
+        check("read_noise", "e- rms", low=0.0)
+        check("dark_current", "e-/s", low=0.0)
+        check("dark_current_nonuniformity", "e-/s rms", low=0.0)
+        check("prnu", "-", low=0.0, high=0.5)
+        check("gain", "DN/e-", low=0.0, low_open=True)
+        check("bit_depth", "bit", integer=True, low=1, high=24)
+        check("offset", "DN", low=0.0, high=self.adc_max)
+        check("dead_pixel_fraction", "-", low=0.0, high=1.0)
+        check("stuck_pixel_fraction", "-", low=0.0, high=1.0)
         if self.dead_pixel_fraction + self.stuck_pixel_fraction > 1:
             raise ValueError(f"sensor {self.name!r}: dead_pixel_fraction + stuck_pixel_fraction must be <= 1; got "
                              f"{self.dead_pixel_fraction!r} + {self.stuck_pixel_fraction!r}")
-        check("striping_offset", "e- rms", lambda v: v >= 0, ">= 0")
-        check("striping_rate", "e-/s rms", lambda v: v >= 0, ">= 0")
-        if self.bayer not in _BAYER:
-            raise ValueError(f"sensor {self.name!r}: bayer must be one of {list(_BAYER)}; got {self.bayer!r}")
-        if self.response not in _RESPONSES:
-            raise ValueError(f"sensor {self.name!r}: response must be one of {list(_RESPONSES)}; got {self.response!r}")
-        check("gamma", "-", lambda v: v > 0, "> 0")
-        check("knee_dn", "DN", lambda v: v > 0, "> 0")
-        check("knee_slope", "-", lambda v: 0 < v <= 1, "within (0, 1]")
-        check("poisson_threshold", "e-", lambda v: v >= 100, ">= 100")
-        if not isinstance(self.temporal_noise, (bool, np.bool_)):
-            raise TypeError(f"sensor {self.name!r}: temporal_noise must be true or false; got {self.temporal_noise!r}")
-        s = self.fixed_pattern_seed
-        if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0:
-            raise ValueError(f"sensor {self.name!r}: fixed_pattern_seed must be an integer >= 0; got {s!r}")
-        object.__setattr__(self, "fixed_pattern_seed", int(s))
+        check("striping_offset", "e- rms", low=0.0)
+        check("striping_rate", "e-/s rms", low=0.0)
+        choice(self.bayer, f"{w} bayer", _BAYER)
+        choice(self.response, f"{w} response", _RESPONSES)
+        check("gamma", "-", low=0.0, low_open=True)
+        check("knee_dn", "DN", low=0.0, low_open=True)
+        check("knee_slope", "-", low=0.0, high=1.0, low_open=True)
+        check("poisson_threshold", "e-", low=100.0, infinite=True)  # inf: exact Poisson everywhere
+        object.__setattr__(self, "temporal_noise", boolean(self.temporal_noise, f"{w} temporal_noise"))
+        check("fixed_pattern_seed", "-", integer=True, low=0)
 
     # ------------------------------------------------------------------ derived values
     @property

@@ -75,7 +75,7 @@ def sensor_from_table(value: Any, where: str) -> SensorModel:
     if isinstance(value, str):
         return sensor_preset(value)
     if not isinstance(value, dict):
-        raise ValueError(f"{where}.sensor must be a preset name {sorted(SENSOR_PRESETS)} or a table; got {value!r}")
+        raise TypeError(f"{where}.sensor must be a preset name {sorted(SENSOR_PRESETS)} or a table; got {value!r}")
     t = dict(value)
     preset = t.pop("preset", None)
     allowed = {f for f in SensorModel.__dataclass_fields__ if not f.startswith("_")}
@@ -92,5 +92,5 @@ def sensor_from_table(value: Any, where: str) -> SensorModel:
             raise ValueError(f"{where}.sensor: missing key(s) {missing} (or give preset = one of {sorted(SENSOR_PRESETS)})")
         return SensorModel(**t)
     if not isinstance(preset, str):
-        raise ValueError(f"{where}.sensor.preset must be a preset name; got {preset!r}")
+        raise TypeError(f"{where}.sensor.preset must be a preset name {sorted(SENSOR_PRESETS)}; got {preset!r}")
     return sensor_preset(preset, **t)

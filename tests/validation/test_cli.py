@@ -66,9 +66,9 @@ BAD = [
     ("nan", GOOD.replace("temperature = 1000.0", "temperature = nan"), "must be finite"),
     ("bad spp", GOOD.replace("spp = 2", "spp = -1"), "render.spp must be an integer >= 1"),
     ("unknown volume estimator", GOOD.replace("spp = 2", 'spp = 2\nvolume_estimator = "delta"'),
-     'render.volume_estimator must be "quadrature" or "tracking"'),
+     "render.volume_estimator must be one of ['quadrature', 'tracking']; got 'delta'"),
     ("tracking density < 1", GOOD.replace("spp = 2", "spp = 2\ntracking_density = 0.5"),
-     "render.tracking_density must be in [1, 1e4]"),
+     "render.tracking_density must be within [1, 10000] collisions per unit majorant optical depth; got 0.5"),
     ("plate size in mm", GOOD.replace("size = [0.4, 0.4]", "size = [400.0, 400.0]"), "millimetres passed"),
     ("nm where m expected", GOOD.replace('material = { type = "grey", emissivity = 0.5 }',
                                          'material = { type = "tabulated", wavelength_nm = [9e-7, 1.7e-6], '

@@ -40,6 +40,7 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
+from pyrosynth.scenes.checks import choice, finite_array, number, wavelength
 from pyrosynth.sim.mitsuba import drjit_physics as drp
 
 __all__ = ["make_emissive_grid", "soot_spectral_factor", "front_transmittances"]
@@ -86,9 +87,7 @@ def _as_grid(value: Any, name: str) -> np.ndarray | float:
         a = a[..., 0]
     if a.ndim != 3 or min(a.shape) < 1:
         raise ValueError(f"emissive_grid: {name} must be a scalar or a 3-D grid (nz, ny, nx); got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"emissive_grid: {name} contains NaN or infinity")
-    return a
+    return finite_array(a, f"emissive_grid: {name}", "K" if name == "temperature" else "m^-1 or -")
 
 
 def make_emissive_grid() -> type:
@@ -130,11 +129,9 @@ def make_emissive_grid() -> type:
             super().__init__(props)
             keys = props.keys()
             self.geometry = props.get("geometry", "box") if "geometry" in keys else "box"
-            if self.geometry not in _GEOMETRIES:
-                raise ValueError(f"emissive_grid: geometry must be one of {list(_GEOMETRIES)}; got {self.geometry!r}")
+            choice(self.geometry, "emissive_grid: geometry", _GEOMETRIES)
             self.model = props.get("absorption_model", "grey") if "absorption_model" in keys else "grey"
-            if self.model not in _MODELS:
-                raise ValueError(f"emissive_grid: absorption_model must be one of {list(_MODELS)}; got {self.model!r}")
+            choice(self.model, "emissive_grid: absorption_model", _MODELS)
             if "temperature" not in keys or "absorption" not in keys:
                 raise ValueError("emissive_grid: needs both 'temperature' [K] and 'absorption' (κ [m⁻¹] or f_v [-])")
             T = _as_grid(props["temperature"], "temperature")
@@ -147,21 +144,15 @@ def make_emissive_grid() -> type:
             self.e_m = float(props.get("soot_e_m", 0.26)) if "soot_e_m" in keys else 0.26
             self.alpha = float(props.get("soot_alpha", 1.0)) if "soot_alpha" in keys else 1.0
             ref_nm = float(props.get("reference_wavelength_nm", 650.0)) if "reference_wavelength_nm" in keys else 650.0
-            if not (100.0 <= ref_nm <= 20000.0):
-                raise ValueError(f"emissive_grid: reference_wavelength_nm must be in nanometres (100–20000); got {ref_nm!r}")
-            self.reference_wavelength = ref_nm * 1e-9
-            if not (0 < self.e_m <= 1):
-                raise ValueError(f"emissive_grid: soot_e_m must be in (0, 1]; got {self.e_m!r}")
+            self.reference_wavelength = wavelength(ref_nm, "emissive_grid: reference_wavelength_nm", "nm", band=True) * 1e-9
+            number(self.e_m, "emissive_grid: soot_e_m", "-", low=0.0, high=1.0, low_open=True)
             self.step_voxels = float(props.get("step_voxels", 0.5)) if "step_voxels" in keys else 0.5
-            if not (0 < self.step_voxels <= 4):
-                raise ValueError(f"emissive_grid: step_voxels must be in (0, 4]; got {self.step_voxels!r}")
+            number(self.step_voxels, "emissive_grid: step_voxels", "voxel edges", low=0.0, high=4.0, low_open=True)
             self.estimator = props.get("estimator", "quadrature") if "estimator" in keys else "quadrature"
-            if self.estimator not in _ESTIMATORS:
-                raise ValueError(f"emissive_grid: estimator must be one of {list(_ESTIMATORS)}; got {self.estimator!r}")
+            choice(self.estimator, "emissive_grid: estimator", _ESTIMATORS)
             self.tracking_density = float(props.get("tracking_density", 1.0)) if "tracking_density" in keys else 1.0
-            if not (1.0 <= self.tracking_density <= 1e4):
-                raise ValueError(f"emissive_grid: tracking_density must be in [1, 1e4] collisions per unit "
-                                 f"majorant optical depth; got {self.tracking_density!r}")
+            number(self.tracking_density, "emissive_grid: tracking_density", "collisions per unit majorant optical depth",
+                   low=1.0, high=1e4)
             crop = bool(props.get("crop", True)) if "crop" in keys else True
             to_world = props.get("to_world", mi.ScalarTransform4f()) if "to_world" in keys else mi.ScalarTransform4f()
             self.to_world_matrix = np.array(to_world.matrix, dtype=np.float64)
@@ -211,8 +202,7 @@ def make_emissive_grid() -> type:
 
         def _build_macrocells(self, g: np.ndarray, size: int) -> None:
             """Coarse occupancy: a cell is marked when any voxel whose trilinear support touches it has κ > 0."""
-            if not 1 <= size <= 64:
-                raise ValueError(f"emissive_grid: macrocell_voxels must be in [1, 64]; got {size}")
+            number(size, "emissive_grid: macrocell_voxels", "voxels", integer=True, low=1, high=64)
             nz, ny, nx = g.shape
             dims = (-(-nx // size), -(-ny // size), -(-nz // size))
             occ = np.zeros(dims[::-1], bool)

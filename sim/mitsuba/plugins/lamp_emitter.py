@@ -10,6 +10,7 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
+from pyrosynth.scenes.checks import choice, positive
 from pyrosynth.scenes.lights import spectrum_from_dict
 from pyrosynth.sim.mitsuba import drjit_physics as drp
 from pyrosynth.sim.physics.light_spectra import spectral_density
@@ -132,12 +133,10 @@ def make_lamp_emitter() -> type:
             super().__init__(props)
             keys = props.keys()
             self.kind = props.get("kind", "point") if "kind" in keys else "point"
-            if self.kind not in ("point", "directional"):
-                raise ValueError(f"lamp: kind must be 'point' or 'directional'; got {self.kind!r}")
+            choice(self.kind, "lamp: kind", ("point", "directional"))
             self.spectrum = parse_spectrum_prop(props, "lamp")
             self.power = float(props.get("power", 0.0)) if "power" in keys else 0.0
-            if not (math.isfinite(self.power) and self.power > 0):
-                raise ValueError(f"lamp: power must be finite and > 0 (W or W m^-2); got {self.power!r}")
+            positive(self.power, "lamp: power", "W (point) or W m^-2 (directional)")
             if self.kind == "point":
                 if "position" not in keys:
                     raise ValueError("lamp: a point lamp needs 'position' [m]")

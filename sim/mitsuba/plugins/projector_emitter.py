@@ -9,6 +9,7 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
+from pyrosynth.scenes.checks import number, positive
 from pyrosynth.sim.mitsuba.plugins.lamp_emitter import LightInterface, parse_spectrum_prop
 
 __all__ = ["make_projector_emitter"]
@@ -45,11 +46,9 @@ def make_projector_emitter() -> type:
             keys = props.keys()
             self.spectrum = parse_spectrum_prop(props, "pattern_projector")
             self.power = float(props.get("intensity", 0.0)) if "intensity" in keys else 0.0
-            if not (math.isfinite(self.power) and self.power > 0):
-                raise ValueError(f"pattern_projector: intensity must be finite and > 0 W/sr; got {self.power!r}")
+            positive(self.power, "pattern_projector: intensity", "W/sr")
             fov = float(props.get("fov", 0.0)) if "fov" in keys else 0.0
-            if not 0 < fov < 170:
-                raise ValueError(f"pattern_projector: fov must be within (0, 170) degrees; got {fov!r}")
+            number(fov, "pattern_projector: fov", "deg", low=0.0, high=170.0, low_open=True, high_open=True)
             if "pattern" not in keys:
                 raise ValueError("pattern_projector: missing property 'pattern' (TensorXf rows x cols x 1)")
             pat = np.array(props["pattern"], dtype=np.float32)

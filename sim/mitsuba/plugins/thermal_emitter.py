@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import json
-import math
 from typing import Any
 
 import drjit as dr
 import mitsuba as mi
 import numpy as np
 
+from pyrosynth.scenes.checks import finite_array, temperature, wavelength
 from pyrosynth.scenes.material_tables import material_from_dict
 from pyrosynth.scenes.materials import Material
 from pyrosynth.sim.mitsuba import drjit_physics as drp
@@ -37,15 +37,12 @@ def parse_temperature_prop(props: Any, plugin: str) -> tuple[float, np.ndarray |
         t = np.array(props["temperature_map"], dtype=np.float64)
         if t.ndim == 3 and t.shape[-1] == 1:
             t = t[..., 0]
-        if t.ndim != 2 or min(t.shape) < 1:
-            raise ValueError(f"{plugin}: temperature_map must be a 2-D array [K]; got shape {t.shape}")
-        if not np.all(np.isfinite(t)) or np.any(t < 0):
-            raise ValueError(f"{plugin}: temperature_map must be finite and >= 0 K; got min {np.nanmin(t)!r} K")
+        t = finite_array(t, f"{plugin}: temperature_map", "K", ndim=2, low=0.0)
+        if min(t.shape) < 1:
+            raise ValueError(f"{plugin}: temperature_map must have at least one row and column; got shape {t.shape}")
         return float(t.mean()), t
     T = float(props.get("temperature", 0.0)) if "temperature" in keys else 0.0
-    if not math.isfinite(T) or T < 0:
-        raise ValueError(f"{plugin}: temperature must be finite and >= 0 K; got {T!r} K")
-    return T, None
+    return temperature(T, f"{plugin}: temperature", allow_zero=True), None
 
 
 def make_thermal_emitter() -> type:
@@ -89,9 +86,9 @@ def make_thermal_emitter() -> type:
                     wrap_mode=dr.WrapMode.Clamp,
                 )
             rng = str(props.get("wavelength_range_nm", "360 1800")) if "wavelength_range_nm" in props.keys() else "360 1800"
-            lo, hi = (float(v) for v in rng.split())
-            if not 0 < lo < hi:
-                raise ValueError(f"thermal emitter: wavelength_range_nm must be 'min max' with 0 < min < max nm; got {rng!r}")
+            lo, hi = (wavelength(float(v), "thermal emitter: wavelength_range_nm", "nm") for v in rng.split())
+            if not lo < hi:
+                raise ValueError(f"thermal emitter: wavelength_range_nm must be 'min max' with min < max nm; got {rng!r}")
             self.wavelength_range_nm = (lo, hi)
             flags = mi.EmitterFlags.Surface
             if tmap is not None:

@@ -9,6 +9,7 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
+from pyrosynth.scenes.checks import number, temperature
 from pyrosynth.scenes.materials import DiffuseMaterial
 from pyrosynth.sim.mitsuba import drjit_physics as drp
 from pyrosynth.sim.physics.light_spectra import line_quadrature
@@ -75,14 +76,11 @@ def make_thermal_integrator(emitter_cls: type, bsdf_cls: type, grid_cls: type, l
             self.background_temperature = (
                 float(props.get("background_temperature", 0.0)) if "background_temperature" in keys else 0.0
             )
-            if self.max_depth == 0 or self.max_depth < -1:
-                raise ValueError(f"thermal integrator: max_depth must be >= 1 or -1 (unbounded); got {self.max_depth}")
-            if self.rr_depth < 1:
-                raise ValueError(f"thermal integrator: rr_depth must be >= 1; got {self.rr_depth}")
-            if not (self.background_temperature >= 0):
-                raise ValueError(
-                    f"thermal integrator: background_temperature must be >= 0 K; got {self.background_temperature!r} K"
-                )
+            if self.max_depth != -1:
+                number(self.max_depth, "thermal integrator: max_depth", "interactions (or -1 for unbounded)",
+                       integer=True, low=1)
+            number(self.rr_depth, "thermal integrator: rr_depth", "interactions", integer=True, low=1)
+            temperature(self.background_temperature, "thermal integrator: background_temperature", allow_zero=True)
             self.volumes = []
             self.lights = []
             for k in keys:

@@ -76,14 +76,14 @@ def test_f_number_tolerance_is_5_percent(ratio, warns):
 @pytest.mark.parametrize(
     "change, message",
     [
-        ({"p": -100e-6}, "p (microlens pitch) must be > 0 m"),
+        ({"p": -100e-6}, "p (microlens pitch) must be within (0, 0.1] m; got -0.0001"),
         ({"p": 0.5e-3, "d": 0.5e-3, "resolution": (64, 48)}, "larger than the sensor"),
         ({"focus_distance": -0.3}, "focus behind the lens"),
         ({"focus_distance": 0.02}, "focus behind the lens"),
         ({"d": 120e-6}, "d must be <= pitch"),
         ({"f_MLA": (1e-3, 2e-3)}, "1 or 3 focal lengths"),
         ({"p": 100.0}, "micrometres passed"),
-        ({"l_m": 0.0}, "l_m must be > 0 m"),
+        ({"l_m": 0.0}, "l_m must be within (0, 0.1] m; got 0.0"),
         ({"f_MLA": (0.28e-3,)}, "microlenses focused at infinity"),
         ({"main_aperture_sides": 2}, "main_aperture_sides must be 0"),
         ({"mla_layout": "square"}, "mla_layout must be one of"),
@@ -131,8 +131,8 @@ def test_cropped_keeps_pixels_and_micro_images():
     k = full.ids(crop.ij[:, 0], crop.ij[:, 1])
     assert len(crop) > 100 and np.all(k >= 0)
     np.testing.assert_allclose(crop.micro_image_centre_px, full.micro_image_centre_px[k] - [du, dv], atol=1e-9)
-    for bad in [(0, 10), (7000, 10), (10.5, 10)]:
-        with pytest.raises(ValueError, match="crop resolution"):
+    for bad, kind in [((0, 10), ValueError), ((7000, 10), ValueError), ((10.5, 10), TypeError)]:  # 10.5: not an integer
+        with pytest.raises(kind, match="crop resolution"):
             o.cropped(bad)
 
 
@@ -180,9 +180,11 @@ def test_scene_table_preset_and_overrides():
     with pytest.warns(FNumberMismatchWarning):
         cam = plenoptic_from_dict(dict(TABLE, main_f_number=1.4), "camera 'lf'")
     assert cam.optics.D == pytest.approx(35e-3 / 1.4)
-    for bad, msg in [({"focal": 1}, "unknown key(s) ['focal']"), ({"L": 0.04, "focus_distance": 0.3}, "not both"),
-                     ({"preset": "r99"}, "preset must be one of"), ({"f_MLA": "x"}, "f_MLA[0] must be a number")]:
-        with pytest.raises(ValueError) as err:
+    for bad, kind, msg in [({"focal": 1}, ValueError, "unknown key(s) ['focal']"),
+                           ({"L": 0.04, "focus_distance": 0.3}, ValueError, "not both"),
+                           ({"preset": "r99"}, ValueError, "preset must be one of"),
+                           ({"f_MLA": "x"}, TypeError, "f_MLA[0] must be a number [m]; got 'x'")]:  # wrong kind
+        with pytest.raises(kind) as err:
             plenoptic_from_dict(dict(TABLE, **bad), "camera 'lf'")
         assert msg in str(err.value) and str(err.value).startswith("camera 'lf'")
     del_preset = {k: v for k, v in TABLE.items() if k != "preset"}
@@ -212,7 +214,7 @@ material = { type = "grey", emissivity = 1.0 }
 
 
 @pytest.mark.parametrize("extra, message", [
-    ("p = -1e-4", "p (microlens pitch) must be > 0 m"),
+    ("p = -1e-4", "p (microlens pitch) must be within (0, 0.1] m; got -0.0001"),
     ("p = 2e-3\nd = 2e-3", "larger than the sensor"),
     ("focus_distance = -0.3", "focus behind the lens"),
     ('sensor = { preset = "cmos_rgb_plenoptic", f_number = 1.4 }', "set by the plenoptic camera"),
