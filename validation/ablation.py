@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from pyrosynth.scenes.atomic_write import atomic_path
+from pyrosynth.scenes.checks import choice, text, vector
 from pyrosynth.scenes.scene_file import check_keys, read_toml
 from pyrosynth.sim.io.provenance import provenance
 from pyrosynth.validation.jobs.render import write_json
@@ -118,22 +119,21 @@ def load_ablation(path: str | Path) -> AblationSpec:
     cases = {c.name: c for c in suite.cases}
     if a["case"] not in cases:
         raise ValueError(f"ablation.case: suite {suite.name!r} has no case {a['case']!r}; cases: {sorted(cases)}")
-    seeds = a.get("seeds", [0])
-    if not isinstance(seeds, list) or not seeds or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0
-                                                          for s in seeds):
-        raise ValueError(f"ablation.seeds must be a non-empty list of integers >= 0; got {seeds!r}")
-    metric = a.get("metric", "mae_K")
-    if metric not in METRIC_UNITS:
-        raise ValueError(f"ablation.metric must be one of {sorted(METRIC_UNITS)}; got {metric!r}")
+    seeds = vector(a.get("seeds", [0]), "ablation.seeds", "-", None, integer=True, low=0)
+    metric = choice(a.get("metric", "mae_K"), "ablation.metric", sorted(METRIC_UNITS))
     groups = a.get("groups", [])
-    if not isinstance(groups, list) or not all(isinstance(g, str) and g for g in groups):
-        raise ValueError(f"ablation.groups must be a list of metric group names; got {groups!r}")
+    if not isinstance(groups, list):
+        raise TypeError(f"ablation.groups must be a list of metric group names; got {groups!r}")
+    for i, g in enumerate(groups):
+        text(g, f"ablation.groups[{i}] (a metric group name)")
     factors = []
     raw = doc["factor"] if isinstance(doc["factor"], list) else [doc["factor"]]
     for i, f in enumerate(raw):
         check_keys(f, {"key", "values"}, f"factor[{i}]", {"key", "values"})
-        if not isinstance(f["values"], list) or not f["values"]:
-            raise ValueError(f"factor[{i}] ({f['key']!r}): values must be a non-empty list; got {f['values']!r}")
+        if not isinstance(f["values"], list):
+            raise TypeError(f"factor[{i}] ({f['key']!r}): values must be a non-empty list; got {f['values']!r}")
+        if not f["values"]:
+            raise ValueError(f"factor[{i}] ({f['key']!r}): values must be a non-empty list; got []")
         factors.append((str(f["key"]), tuple(f["values"])))
     spec = AblationSpec(name=str(a["name"]), case=cases[a["case"]], factors=tuple(factors), seeds=tuple(seeds),
                         metric=metric, groups=tuple(groups), source=str(path))

@@ -21,15 +21,16 @@ the suite; ``pyrosynth validate --check`` exits 1 when any is broken.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from pyrosynth.scenes.checks import number
 from pyrosynth.scenes.resources import shipped_names, shipped_path
 from pyrosynth.scenes.scene_file import check_keys, read_toml
 from pyrosynth.validation.case_params import check_case_params
 from pyrosynth.validation.case import Case, CaseResult, Threshold
+from pyrosynth.validation.metrics import METRIC_UNITS
 from pyrosynth.validation.runners import RUNNERS
 
 __all__ = ["Suite", "load_suite", "suite_names"]
@@ -69,11 +70,9 @@ def load_suite(name_or_path: str | Path) -> Suite:
         ths = []
         for t in c.get("thresholds", []):
             check_keys(t, {"metric", "op", "value", "group"}, f"{where} threshold", {"metric", "op", "value"})
-            v = t["value"]
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ValueError(f"{where} threshold {t['metric']!r}: value must be a finite number; got {v!r}")
+            v = number(t["value"], f"{where} threshold {t['metric']!r}: value", METRIC_UNITS.get(t["metric"], "-"))
             try:
-                ths.append(Threshold(metric=t["metric"], op=t["op"], value=float(v), group=t.get("group")))
+                ths.append(Threshold(metric=t["metric"], op=t["op"], value=v, group=t.get("group")))
             except ValueError as exc:
                 raise ValueError(f"{where}: {exc}") from None
         params = c.get("params", {})

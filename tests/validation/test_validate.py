@@ -99,7 +99,7 @@ def test_bad_ablation_specs_exit_2(tmp_path, edit, message):
     (lambda t: t.replace("gain = 3.2", "gain = -1.0"), "gain"),
     (lambda t: t.replace("resolution = [12, 9]", "resolution = [0, 9]"), "resolution"),
     (lambda t: t.replace('method = "ratio_band"', 'method = "ratio_nope"'), "params.pipelines[0].method must be one of"),
-    (lambda t: t.replace("value = 0.2", "value = nan"), "value must be a finite number; got nan"),
+    (lambda t: t.replace("value = 0.2", "value = nan"), "threshold 'max_rel_pct': value must be a finite number [%]; got nan"),
 ])
 def test_bad_suite_params_exit_2_before_rendering(tmp_path, edit, message):
     """A suite file's case parameters are checked when it loads: one line naming the key, nothing written."""

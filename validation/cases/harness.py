@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from pyrosynth.recon.lab_data import Frame
+from pyrosynth.scenes.checks import number
 from pyrosynth.scenes.resources import preset_path
 from pyrosynth.scenes.scene_file import read_toml
 from pyrosynth.recon.preprocessing import demosaic_bilinear
@@ -33,8 +34,7 @@ class StageTimer:
     """
 
     def __init__(self, seed: int = 0) -> None:
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise ValueError(f"case seed must be an integer >= 0; got {seed!r}")
+        number(seed, "case seed", "-", integer=True, low=0)
         self.seconds: dict[str, float] = {}
         self.seed = seed
 

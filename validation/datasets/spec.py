@@ -34,7 +34,6 @@ import copy
 import hashlib
 import itertools
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -42,7 +41,8 @@ from typing import Any
 import numpy as np
 
 from pyrosynth.scenes.resources import preset_path
-from pyrosynth.scenes.scene_file import check_keys, read_toml
+from pyrosynth.scenes.checks import check_keys, number, text, vector
+from pyrosynth.scenes.scene_file import read_toml
 from pyrosynth.sim.mitsuba.scene import Scene, parse_scene
 
 __all__ = ["DatasetSpec", "Sweep", "SampleSpec", "load_dataset_spec", "sample_seed"]
@@ -180,17 +180,6 @@ def _set(doc: dict[str, Any], key: str, value: Any) -> None:
     container[item] = value
 
 
-def _number_list(v: Any, what: str, n: int | None = None) -> tuple[float, ...]:
-    if not isinstance(v, list) or (n is not None and len(v) != n):
-        raise ValueError(f"{what} must be a list of {n} numbers; got {v!r}")
-    out = []
-    for x in v:
-        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
-            raise ValueError(f"{what} must hold finite numbers; got {v!r}")
-        out.append(float(x))
-    return tuple(out)
-
-
 def _sweep(t: dict[str, Any], i: int, base_doc: dict[str, Any]) -> Sweep:
     where = f"sweep[{i}]"
     check_keys(t, _SWEEP_KEYS, where, {"key"})
@@ -198,21 +187,21 @@ def _sweep(t: dict[str, Any], i: int, base_doc: dict[str, Any]) -> Sweep:
     if len(kinds) != 1:
         raise ValueError(f"{where} ({t.get('key')!r}) needs exactly one of values, uniform, normal, choice; got {kinds}")
     kind = kinds[0]
-    key = t["key"]
-    if not isinstance(key, str) or not key:
-        raise ValueError(f"{where}.key must be a dotted path string; got {key!r}")
+    key = text(t["key"], f"{where}.key (a dotted path)")
     _resolve(copy.deepcopy(base_doc), key)
     v = t[kind]
     if kind in ("values", "choice"):
-        if not isinstance(v, list) or not v:
-            raise ValueError(f"{where} ({key!r}): {kind} must be a non-empty list; got {v!r}")
+        if not isinstance(v, list):
+            raise TypeError(f"{where} ({key!r}): {kind} must be a non-empty list; got {v!r}")
+        if not v:
+            raise ValueError(f"{where} ({key!r}): {kind} must be a non-empty list; got []")
         args = tuple(v)
     elif kind == "uniform":
-        args = _number_list(v, f"{where} ({key!r}) uniform", 2)
+        args = vector(v, f"{where} ({key!r}) uniform", "unit of the key", 2)
         if not args[0] < args[1]:
             raise ValueError(f"{where} ({key!r}): uniform range is empty, need low < high; got {list(args)}")
     else:
-        args = _number_list(v, f"{where} ({key!r}) normal", 2)
+        args = vector(v, f"{where} ({key!r}) normal (mean, standard deviation)", "unit of the key", 2)
         if not args[1] > 0:
             raise ValueError(f"{where} ({key!r}): normal standard deviation must be > 0; got {args[1]!r}")
     return Sweep(key=key, kind=kind, args=args)
@@ -238,32 +227,30 @@ def load_dataset_spec(path: str | Path) -> DatasetSpec:
     check_keys(doc, {"dataset", "sweep"}, "dataset spec", {"dataset"})
     d = doc["dataset"]
     check_keys(d, _DATASET_KEYS, "dataset", {"name", "base_scene"})
-    base_path = _base_scene_path(str(d["base_scene"]), path.parent)
+    base_path = _base_scene_path(text(d["base_scene"], "dataset.base_scene"), path.parent)
     base_doc = read_toml(base_path, "dataset.base_scene")
 
-    root_seed = d.get("root_seed", 0)
-    if isinstance(root_seed, bool) or not isinstance(root_seed, int) or root_seed < 0:
-        raise ValueError(f"dataset.root_seed must be an integer >= 0; got {root_seed!r}")
+    root_seed = number(d.get("root_seed", 0), "dataset.root_seed", "-", integer=True, low=0)
     spp = d.get("spp")
-    if spp is not None and (isinstance(spp, bool) or not isinstance(spp, int) or spp < 1):
-        raise ValueError(f"dataset.spp must be an integer >= 1 samples per pixel; got {spp!r}")
+    if spp is not None:
+        number(spp, "dataset.spp", "samples per pixel", integer=True, low=1)
     scale = d.get("resolution_scale")
-    if scale is not None and (isinstance(scale, bool) or not isinstance(scale, (int, float)) or not scale > 0):
-        raise ValueError(f"dataset.resolution_scale must be a number > 0; got {scale!r}")
-    spp_point = d.get("samples_per_point", 1)
-    if isinstance(spp_point, bool) or not isinstance(spp_point, int) or spp_point < 1:
-        raise ValueError(f"dataset.samples_per_point must be an integer >= 1; got {spp_point!r}")
+    if scale is not None:
+        scale = number(scale, "dataset.resolution_scale", "-", low=0.0, low_open=True)
+    spp_point = number(d.get("samples_per_point", 1), "dataset.samples_per_point", "samples", integer=True, low=1)
     cams = d.get("cameras")
     if cams is not None:
-        if not isinstance(cams, list) or not cams or not all(isinstance(c, str) for c in cams):
-            raise ValueError(f"dataset.cameras must be a non-empty list of camera names; got {cams!r}")
+        if not isinstance(cams, list) or not all(isinstance(c, str) for c in cams):
+            raise TypeError(f"dataset.cameras must be a non-empty list of camera names; got {cams!r}")
+        if not cams:
+            raise ValueError("dataset.cameras must be a non-empty list of camera names; got []")
         known = [c.get("name") for c in base_doc.get("camera", []) if isinstance(c, dict)]
         unknown = sorted(set(cams) - set(known))
         if unknown:
             raise ValueError(f"dataset.cameras: {unknown} not in the base scene's cameras {known}")
     sessions = d.get("sessions", [])
     if not isinstance(sessions, list):
-        raise ValueError(f"dataset.sessions must be a list of session names or tables; got {sessions!r}")
+        raise TypeError(f"dataset.sessions must be a list of session names or tables; got {sessions!r}")
     from pyrosynth.validation.datasets.sessions import session_entries
 
     sessions = [dict(name=n, **params) for n, params in session_entries(sessions)]

@@ -20,6 +20,8 @@ import uuid
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
+from pyrosynth.scenes.checks import number
+
 __all__ = ["Executor", "connect", "check_scheduler"]
 
 
@@ -55,8 +57,8 @@ class Executor:
     """
 
     def __init__(self, workers: int | None = None, scheduler: str | None = None) -> None:
-        if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 0):
-            raise ValueError(f"workers must be an integer >= 0; got {workers!r}")
+        if workers is not None:
+            number(workers, "workers", "processes", integer=True, low=0)
         self.scheduler = scheduler
         self.workers = (os.cpu_count() or 1) if workers is None else workers
         self._client = None

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pyrosynth.scenes.checks import number, vector
 from pyrosynth.scenes.objects import rectangle_corners
 from pyrosynth.scenes.targets import Checkerboard
 
@@ -103,18 +104,13 @@ def random_board_poses(board: Checkerboard, cameras: tuple, n: int, *, rng: np.r
     -------
     tuple of Checkerboard  Copies of ``board`` in the drawn poses (``facing`` set, ``angle_deg`` the tilt).
     """
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise ValueError(f"n must be an integer >= 1 poses; got {n!r}")
-    lo, hi = (float(v) for v in tilt_deg)
-    if not 0 <= lo <= hi < 80:
-        raise ValueError(f"tilt_deg must be (lo, hi) degrees with 0 <= lo <= hi < 80; got {tilt_deg!r}")
-    if not 0 <= max_roll_deg <= 180:
-        raise ValueError(f"max_roll_deg must be within [0, 180] degrees; got {max_roll_deg!r}")
-    if not (len(shift_fraction) == 2 and all(v >= 0 for v in shift_fraction)):
-        raise ValueError(f"shift_fraction must be two fractions >= 0 of the board width and height; "
-                         f"got {shift_fraction!r}")
-    if not 0 <= depth_fraction <= 0.9:
-        raise ValueError(f"depth_fraction must be within [0, 0.9]; got {depth_fraction!r}")
+    number(n, "n", "poses", integer=True, low=1)
+    lo, hi = vector(tilt_deg, "tilt_deg", "deg", 2, low=0.0, high=80.0, high_open=True)
+    if not lo <= hi:
+        raise ValueError(f"tilt_deg must be (lo, hi) degrees with lo <= hi; got {tilt_deg!r}")
+    number(max_roll_deg, "max_roll_deg", "deg", low=0.0, high=180.0)
+    vector(shift_fraction, "shift_fraction", "of the board width and height", 2, low=0.0)
+    number(depth_fraction, "depth_fraction", "-", low=0.0, high=0.9)
     if not cameras:
         raise ValueError("random_board_poses needs at least one camera")
     gen = np.random.default_rng(rng)

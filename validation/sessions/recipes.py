@@ -48,7 +48,6 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
-import math
 import os
 import shutil
 import tempfile
@@ -58,6 +57,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from pyrosynth.scenes.checks import folder_name, number, temperature
 from pyrosynth.scenes.ground_truth import GROUND_TRUTH_DIR
 from pyrosynth.scenes.lights import BlackbodySpectrum, PointLamp, Projector
 from pyrosynth.scenes.materials import DiffuseMaterial
@@ -102,15 +102,12 @@ class Shot:
     dark: bool = False
 
     def __post_init__(self) -> None:
-        if not self.label or "/" in self.label or self.label.startswith("."):
-            raise ValueError(f"shot label must be a folder name without '/'; got {self.label!r}")
-        if not (isinstance(self.frames, int) and self.frames >= 1):
-            raise ValueError(f"shot {self.label!r}: frames must be an integer >= 1; got {self.frames!r}")
-        if not (0 < self.integration_time <= 10):
-            raise ValueError(f"shot {self.label!r}: integration_time must be within (0, 10] s; got {self.integration_time!r}")
+        w = f"shot {folder_name(self.label, 'shot label')!r}:"
+        number(self.frames, f"{w} frames", "frames", integer=True, low=1)
+        number(self.integration_time, f"{w} integration_time", "s", low=0.0, high=10.0, low_open=True,
+               hint="milliseconds passed where seconds are expected?")
         for name, T in self.plate_temperatures:
-            if not (math.isfinite(T) and T > 0):
-                raise ValueError(f"shot {self.label!r}: plate {name!r} temperature must be > 0 K; got {T!r} K")
+            temperature(T, f"{w} plate {name!r} temperature")
         names = [getattr(t, "name", None) for t in self.targets]
         if None in names or len(set(names)) != len(names):
             raise ValueError(f"shot {self.label!r}: targets must be named target objects, each at most once; "
@@ -285,8 +282,7 @@ def integration_time_for_level(camera: Any, band_radiance: float, level: float) 
     """Integration time [s] at which a pixel seeing ``band_radiance`` [W m⁻² sr⁻¹] (first band) reads
     ``level`` × the ADC range above offset on average (dark signal included), clipped to (0, 10] s."""
     s = camera.sensor
-    if not 0 < level < 1:
-        raise ValueError(f"level must be a fraction of the ADC range within (0, 1); got {level!r}")
+    number(level, "level", "of the ADC range", low=0.0, high=1.0, low_open=True, high_open=True)
     per_t = s.electrons_per_band_radiance(camera.bands)[0] / s.integration_time * band_radiance + s.dark_current
     target = level * (s.adc_max - s.offset) / s.gain
     return float(min(10.0, target / per_t))
