@@ -97,11 +97,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _validate(args: argparse.Namespace) -> int:
+    from pyrosynth.scenes.checks import output_folder
     from pyrosynth.validation.suite import load_suite
     from pyrosynth.validation.validate import format_scorecard, run_suite
 
-    if args.out.exists() and not args.out.is_dir():
-        raise ValueError(f"--out must be a folder; {str(args.out)!r} is a file")
+    output_folder(args.out, "--out")
     suite = load_suite(args.suite)
     scorecard, _ = run_suite(suite, args.out, progress=not args.no_progress, only=args.case)
     print(format_scorecard(scorecard))
@@ -111,10 +111,10 @@ def _validate(args: argparse.Namespace) -> int:
 
 
 def _ablate(args: argparse.Namespace) -> int:
+    from pyrosynth.scenes.checks import output_folder
     from pyrosynth.validation.ablation import load_ablation, run_ablation
 
-    if args.out.exists() and not args.out.is_dir():
-        raise ValueError(f"--out must be a folder; {str(args.out)!r} is a file")
+    output_folder(args.out, "--out")
     spec = load_ablation(args.spec)
     result = run_ablation(spec, args.out, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress)
     print(f"metrics: {args.out / 'metrics.csv'} ({result['rows']} rows)")
@@ -143,12 +143,16 @@ def _dataset(args: argparse.Namespace) -> int:
         raise ValueError("--out DIR is required: pyrosynth dataset SPEC.toml --out DIR")
     if args.folder is not None:
         raise ValueError(f"unexpected argument {str(args.folder)!r}")
-    from pyrosynth.validation.datasets.spec import load_dataset_spec
     from pyrosynth.validation.datasets.runner import run_dataset
+    from pyrosynth.validation.datasets.spec import load_dataset_spec
+    from pyrosynth.validation.datasets.writer import DatasetFolderInUse
 
     spec = load_dataset_spec(args.spec)  # validates every sample before anything is rendered
-    summary = run_dataset(spec, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force,
-                          progress=not args.no_progress)
+    try:
+        summary = run_dataset(spec, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force,
+                              progress=not args.no_progress)
+    except DatasetFolderInUse as exc:  # the library names its parameter (force=True); here it is the flag
+        raise ValueError(f"{exc.problem}; use --force to replace it") from None
     print(f"{args.out}: {summary['rendered']} rendered, {summary['skipped']} already complete, "
           f"{summary['failed']} failed in {summary['seconds']:.1f} s")
     return 0 if summary["failed"] == 0 and not summary["failed_sessions"] else 1

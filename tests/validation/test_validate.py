@@ -149,8 +149,9 @@ def test_unreachable_scheduler_is_refused_in_one_line():
     from pyrosynth.validation.jobs.executor import check_scheduler
 
     check_scheduler(None)
-    with pytest.raises(ValueError, match="no Dask scheduler answers there"):
+    with pytest.raises(ValueError, match="scheduler address 'tcp://127.0.0.1:1': no Dask scheduler answers there") as info:
         check_scheduler("tcp://127.0.0.1:1", timeout="2s")
+    assert "--" not in str(info.value)  # the library names no command-line flag
 
 
 def test_unknown_suite_and_case_exit_2(tmp_path):

@@ -29,12 +29,14 @@ from pathlib import Path
 from typing import Any
 
 from pyrosynth.scenes.atomic_write import atomic_path
+from pyrosynth.scenes.checks import output_folder
 from pyrosynth.validation.datasets.spec import DatasetSpec, SampleSpec
 from pyrosynth.sim.io.provenance import provenance
 from pyrosynth.validation.jobs.render import sha256_file, write_json
 
 __all__ = [
     "DATASET_FORMAT_VERSION",
+    "DatasetFolderInUse",
     "prepare_dataset_folder",
     "read_index",
     "repair_index",
@@ -85,22 +87,36 @@ def _channel_dictionary(spec: DatasetSpec) -> dict[str, Any]:
     return cams
 
 
+class DatasetFolderInUse(ValueError):
+    """The dataset folder holds a dataset of another spec, or other files; ``force=True`` replaces them.
+
+    ``problem`` is the message without that remedy, for a caller that offers its own (the command line's flag).
+    """
+
+    def __init__(self, problem: str) -> None:
+        super().__init__(f"{problem}; force=True replaces it")
+        self.problem = problem
+
+
 def prepare_dataset_folder(spec: DatasetSpec, root: str | Path, *, force: bool = False) -> Path:
     """Create or reopen ``root`` for ``spec``; refuse a folder holding another spec unless ``force``.
 
     With ``force`` the old index, samples and calibration are removed first.
+
+    Raises
+    ------
+    DatasetFolderInUse  ``root`` holds another spec's dataset or files that are no dataset (without ``force``).
+    ValueError          ``root`` is a file.
     """
-    root = Path(root)
-    if root.exists() and not root.is_dir():
-        raise ValueError(f"--out must be a folder; {str(root)!r} is a file")
+    root = output_folder(root, "dataset folder")
     card = root / "dataset.json"
     if card.exists():
         old = json.loads(card.read_text(encoding="utf-8"))
         if old.get("spec_hash") != spec.spec_hash:
             if not force:
-                raise ValueError(
-                    f"{str(root)!r} holds dataset {old.get('name')!r} made from a different spec "
-                    f"(hash {str(old.get('spec_hash'))[:12]} vs {spec.spec_hash[:12]}); use --force to replace it"
+                raise DatasetFolderInUse(
+                    f"dataset folder {str(root)!r} holds dataset {old.get('name')!r} made from a different spec "
+                    f"(hash {str(old.get('spec_hash'))[:12]} vs {spec.spec_hash[:12]})"
                 )
             for name in ("index.jsonl", "samples", "calibration", CAMERAS_DIR, "dataset.json"):
                 p = root / name
@@ -109,7 +125,8 @@ def prepare_dataset_folder(spec: DatasetSpec, root: str | Path, *, force: bool =
                 elif p.exists():
                     p.unlink()
     elif root.exists() and any(root.iterdir()) and not force:
-        raise ValueError(f"{str(root)!r} is not empty and holds no dataset.json; choose an empty folder or use --force")
+        raise DatasetFolderInUse(f"dataset folder {str(root)!r} is not empty and holds no dataset.json; choose an empty "
+                                 "folder")
     (root / "samples").mkdir(parents=True, exist_ok=True)
     if not card.exists():
         write_json(card, {

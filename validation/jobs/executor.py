@@ -38,7 +38,8 @@ def connect(address: str, timeout: str = "30s") -> Any:
         return Client(address, timeout=timeout)
     except (OSError, TimeoutError, ValueError) as exc:
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise ValueError(f"--scheduler {address!r}: no Dask scheduler answers there within {timeout} ({reason})") from None
+        raise ValueError(f"scheduler address {address!r}: no Dask scheduler answers there within {timeout} ({reason})"
+                         ) from None
 
 
 def check_scheduler(address: str | None, timeout: str = "30s") -> None:

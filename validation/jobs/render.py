@@ -32,6 +32,7 @@ from typing import Any, Callable
 import numpy as np
 
 from pyrosynth.scenes.atomic_write import atomic_path
+from pyrosynth.scenes.checks import output_folder
 from pyrosynth.scenes.ground_truth import GROUND_TRUTH_DIR, write_ground_truth
 from pyrosynth.sim.io.exr import write_exr
 from pyrosynth.sim.io.provenance import provenance
@@ -181,10 +182,8 @@ def render_scene(
     say = progress or (lambda _msg: None)
     t_start = time.perf_counter()
     rendering = 0.0
-    out_dir = Path(out_dir)
+    out_dir = output_folder(out_dir)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise ValueError(f"--out must be a folder; {str(out_dir)!r} is a file")
     mi = use_variant(scene.render.variant)
     try:
         mscene = mi.load_dict(mitsuba_scene_dict(scene))
@@ -286,10 +285,8 @@ def render_series(series: SceneSeries, out_dir: str | Path, *,
     dict  ``"<label>/<camera>"`` → path of each member camera's ``radiance.exr``, plus ``"series"``.
     """
     say = progress or (lambda _msg: None)
-    out_dir = Path(out_dir)
+    out_dir = output_folder(out_dir)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise ValueError(f"--out must be a folder; {str(out_dir)!r} is a file")
     stage = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.staging-", dir=out_dir.parent))
     umask = os.umask(0)
     os.umask(umask)

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pyrosynth.validation.datasets.writer import read_index, verify_dataset
+from pyrosynth.validation.datasets.writer import DatasetFolderInUse, read_index, verify_dataset
 from pyrosynth.validation.datasets.reader import DatasetReader
 from pyrosynth.validation.datasets.runner import run_dataset
 
@@ -83,13 +83,34 @@ def test_refuses_other_spec_without_force(tmp_path):
     spec.write_text(smoke_text(sessions=False).replace("values = [800.0, 900.0, 1000.0]", "values = [800.0]"))
     run_dataset(spec, out, workers=0, progress=False, say=lambda m: None)
     spec.write_text(spec.read_text().replace("values = [800.0]", "values = [850.0]"))
+    # the library names its parameter, the command line its flag
+    with pytest.raises(DatasetFolderInUse, match=r"^dataset folder '.*' holds dataset .* different spec .*; "
+                                                 r"force=True replaces it$") as info:
+        run_dataset(spec, out, workers=0, progress=False, say=lambda m: None)
+    assert "--" not in str(info.value)
     p = cli("dataset", str(spec), "--out", str(out), "--workers", "0")
     _, err = p.communicate(timeout=300)
-    assert p.returncode == 2 and "different spec" in err and "--force" in err
+    assert p.returncode == 2 and "different spec" in err and "use --force to replace it" in err
+    assert "force=True" not in err
     p = cli("dataset", str(spec), "--out", str(out), "--workers", "0", "--force", "--no-progress")
     p.communicate(timeout=300)
     assert p.returncode == 0
     assert read_index(out)[0]["params"]["plate.back_plate.temperature"] == 850.0
+
+
+def test_dataset_folder_must_be_a_folder_and_empty_or_a_dataset(tmp_path):
+    spec = tmp_path / "s.toml"
+    spec.write_text(smoke_text(sessions=False))
+    f = tmp_path / "file"
+    f.write_text("x")
+    with pytest.raises(ValueError, match=r"^dataset folder '.*file' is a file, not a folder$"):
+        run_dataset(spec, f, workers=0, progress=False, say=lambda m: None)
+    junk = tmp_path / "junk"
+    junk.mkdir()
+    (junk / "notes.txt").write_text("")
+    with pytest.raises(DatasetFolderInUse, match=r"is not empty and holds no dataset.json; choose an empty folder; "
+                                                 r"force=True replaces it$"):
+        run_dataset(spec, junk, workers=0, progress=False, say=lambda m: None)
 
 
 def test_killed_run_resumes_to_a_verified_dataset(tmp_path):
