@@ -122,6 +122,8 @@ def parse_page(page: Path) -> list[Block]:
         mm = _MARKER.match(lines[i - 1]) if i > 0 else None
         if mm:
             marker, reason = mm.group(1), (mm.group(2) or "").strip()
+        if page == README and i == 0:  # the README's opening block: its two commands, which CI itself runs
+            marker, reason = "not-run", README_TOP_REASON
         blocks.append(Block(page=page, line=i + 1, lang=lang.lower(), code=code + "\n", marker=marker, reason=reason))
         i = j + 1
     out: list[Block] = []
@@ -135,6 +137,11 @@ def parse_page(page: Path) -> list[Block]:
             out.append(b)
     return out
 
+
+#: Why the README's opening block (``make demo``, ``make test``) is not run here: it opens the page with no
+#: marker line above it, and the commands run anyway — ``.ci/run`` calls ``make test`` (which would run this
+#: test again) and the slow example below runs the main job.
+README_TOP_REASON = "CI runs `make test` itself (it would recurse here); the slow docs example runs the main job"
 
 BLOCKS = {page: parse_page(page) for page in PAGES}
 
@@ -248,7 +255,7 @@ def test_readme_starts_with_its_two_commands_and_its_tour_runs():
     lines = README.read_text(encoding="utf-8").splitlines()
     assert len(lines) <= README_MAX_LINES, f"README.md has {len(lines)} lines; the docs/ pages hold the reference"
     first = BLOCKS[README][0]
-    assert all(not line.strip() or _MARKER.match(line) for line in lines[: first.line - 1])
+    assert first.line == 1, "README.md must start with its two commands"
     assert first.lang == "sh" and first.marker == "not-run"
     commands = [line.split("#")[0].strip() for line in first.code.splitlines() if line.split("#")[0].strip()]
     assert commands == ["make demo", "make test"]

@@ -63,9 +63,13 @@ class AblationSpec:
     metric: str
     groups: tuple[str, ...] = ()
     source: str = ""
+    design: str = "grid"
 
     def settings(self) -> list[dict[str, Any]]:
-        """Every combination of factor values."""
+        """Every combination of factor values (``grid``), or each factor's values alone with the others left as
+        the case has them (``one_at_a_time``)."""
+        if self.design == "one_at_a_time":
+            return [{k: v} for k, values in self.factors for v in values]
         keys = [k for k, _ in self.factors]
         return [dict(zip(keys, combo)) for combo in itertools.product(*[v for _, v in self.factors])]
 
@@ -78,6 +82,9 @@ def set_param(params: dict[str, Any], key: str, value: Any, declared: frozenset[
     parts = key.split(".")
     if len(parts) == 1 and key in declared:
         out[key] = value
+        return out
+    if len(parts) == 2 and parts[0] == "knowledge" and "knowledge" in declared:  # a lab-knowledge setting
+        out["knowledge"] = {**out.get("knowledge", {}), parts[1]: value}
         return out
     node: Any = out
     for i, part in enumerate(parts[:-1]):
@@ -101,7 +108,7 @@ def set_param(params: dict[str, Any], key: str, value: Any, declared: frozenset[
 
 def _setting_params(case: Case, setting: dict[str, Any]) -> dict[str, Any]:
     """The case's params with one setting's factor values in place."""
-    declared = frozenset(PARAMS[case.runner][0])
+    declared = frozenset(PARAMS[case.runner][0]) | {"knowledge"}
     params = case.params
     for k, v in setting.items():
         params = set_param(params, k, v, declared)
@@ -114,7 +121,11 @@ def load_ablation(path: str | Path) -> AblationSpec:
     doc = read_toml(path, "ablation spec")
     check_keys(doc, {"ablation", "factor"}, "ablation spec", {"ablation", "factor"})
     a = doc["ablation"]
-    check_keys(a, {"name", "suite", "case", "seeds", "metric", "groups", "description"}, "ablation", {"name", "case"})
+    check_keys(a, {"name", "suite", "case", "seeds", "metric", "groups", "description", "design"}, "ablation",
+               {"name", "case"})
+    design = a.get("design", "grid")
+    if design not in ("grid", "one_at_a_time"):
+        raise ValueError(f"ablation.design must be 'grid' or 'one_at_a_time'; got {design!r}")
     suite = load_suite(a.get("suite", "default") if "/" not in str(a.get("suite", "")) else path.parent / a["suite"])
     cases = {c.name: c for c in suite.cases}
     if a["case"] not in cases:
@@ -136,7 +147,7 @@ def load_ablation(path: str | Path) -> AblationSpec:
             raise ValueError(f"factor[{i}] ({f['key']!r}): values must be a non-empty list; got []")
         factors.append((str(f["key"]), tuple(f["values"])))
     spec = AblationSpec(name=str(a["name"]), case=cases[a["case"]], factors=tuple(factors), seeds=tuple(seeds),
-                        metric=metric, groups=tuple(groups), source=str(path))
+                        metric=metric, groups=tuple(groups), source=str(path), design=design)
     for setting in spec.settings():  # fail on a bad path or value before any rendering
         params = _setting_params(spec.case, setting)
         where = f"ablation setting {', '.join(f'{k} = {v!r}' for k, v in setting.items())}: case {spec.case.name!r}"
@@ -177,7 +188,8 @@ def run_ablation(spec: AblationSpec, out: str | Path, *, workers: int | None = 0
             else:
                 for group, metrics in record["metrics"].items():
                     for name, value in metrics.items():
-                        rows.append({**{k: _cell(v) for k, v in setting.items()}, "seed": seed, "group": group,
+                        rows.append({**{k: "" for k, _ in spec.factors},  # "" = as the case has it
+                                     **{k: _cell(v) for k, v in setting.items()}, "seed": seed, "group": group,
                                      "metric": name, "value": value, "unit": METRIC_UNITS.get(name, "")})
             if bar:
                 bar.advance(failed=record is None)

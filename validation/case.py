@@ -40,6 +40,12 @@ class Case:
     description: str = ""
     params: dict[str, Any] = field(default_factory=dict)
     thresholds: tuple[Threshold, ...] = ()
+    #: Also run the case with exact knowledge (the oracle, reported beside the lab-knowledge run).
+    oracle: bool = True
+    #: Pass conditions on the oracle run (the method's own accuracy with exact knowledge); they decide too.
+    oracle_thresholds: tuple[Threshold, ...] = ()
+    #: This run is the oracle run: every input recon is given is the truth itself.
+    exact_knowledge: bool = False
 
 
 @dataclass(slots=True, kw_only=True)
@@ -57,6 +63,8 @@ class CaseResult:
                                             (``{"threshold", "group", "value", "passed"}``; with
                                             ``"informational": True`` a finding that is reported but
                                             does not decide the case).
+    knowledge : dict                        What recon was given, against the truth
+                                            (:meth:`pyrosynth.validation.knowledge.LabKnowledge.record`).
     """
 
     metrics: dict[str, dict[str, float]] = field(default_factory=dict)
@@ -65,9 +73,10 @@ class CaseResult:
     notes: list[str] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
     extra_checks: list[dict[str, Any]] = field(default_factory=list)
+    knowledge: dict[str, Any] = field(default_factory=dict)
 
-    def check(self, thresholds: tuple[Threshold, ...]) -> list[dict[str, Any]]:
-        """Evaluate every threshold on its group (or every group), then the runner's own checks
+    def check(self, thresholds: tuple[Threshold, ...], *, extra: bool = True) -> list[dict[str, Any]]:
+        """Evaluate every threshold on its group (or every group), then (``extra``) the runner's own checks
         (``extra_checks``: conditions that are not a metric bound, e.g. a model ranking)."""
         out = []
         for t in thresholds:
@@ -79,4 +88,4 @@ class CaseResult:
                 v = self.metrics[g].get(t.metric)
                 out.append({"threshold": t.describe(), "group": g, "value": v,
                             "passed": check_threshold(self.metrics[g], t.metric, t.op, t.value)})
-        return out + list(self.extra_checks)
+        return out + (list(self.extra_checks) if extra else [])

@@ -154,6 +154,8 @@ def pipelines(*, camera_key: bool) -> Check:
             options = pipe.get("options", {})
             if not isinstance(options, dict):
                 raise TypeError(f"{w}.options must be a table; got {options!r}")
+            if options.get("alpha") == "assumed":  # the lab's assumed soot α (validation.knowledge), a number
+                options = {**options, "alpha": 1.0}
             try:
                 METHODS.check_options(pipe["method"], options)
             except ValueError as exc:
@@ -168,7 +170,18 @@ def readouts(v: Any, where: str) -> None:
                                    "informational": boolean}, set())
 
 
-_COMMON: dict[str, Check] = {"seed": integer(0)}
+def knowledge(v: Any, where: str) -> None:
+    """A ``knowledge`` table: the deviation sizes of :class:`pyrosynth.validation.knowledge.LabKnowledge`."""
+    from pyrosynth.validation.knowledge import LabKnowledge
+
+    if not isinstance(v, dict):
+        raise TypeError(f"{where} must be a table; got {v!r}")
+    with prefixed(where):
+        LabKnowledge.from_params(v)
+
+
+_COMMON: dict[str, Check] = {"seed": integer(0), "knowledge": knowledge}
+_CALIBRATOR_EPS = number("-", 0.0, 1.0)
 _LEVEL = number("of the ADC range", 0.0, 1.0, hi_open=True)
 _FRAMES = integer(1, unit="frames")
 #: What pyrosynth.validation.cases.flames.calibrate_on_cavity reads (the cavity set-point series a lab records).
@@ -191,13 +204,14 @@ PARAMS: dict[str, tuple[dict[str, Check], set[str]]] = {
         "camera": camera, "distance": number("m", 0.0), "size": number("m", 0.0), "spp": integer(1, unit="samples per pixel"),
         "setpoints_K": numbers("K", 0.0), "frames": _FRAMES, "level": _LEVEL,
         "levels": numbers("of the ADC range", 0.0, 1.0, hi_open=True), "models": calibration_models,
-        "expect_best": calibration_model,
+        "expect_best": calibration_model, "calibrator_emissivity": _CALIBRATOR_EPS,
     }, {"camera", "setpoints_K"}),
     "plates_angle": ({
         "scene": scene_ref, "camera": camera, "camera_name": text, "render": render,
         "calibration_K": numbers("K", 0.0), "calibration_model": calibration_model, "calibration_spp": integer(1, unit="samples per pixel"),
         "frames": _FRAMES, "level": _LEVEL, "emissivity_error": number("(relative)", -1.0, 1.0, hi_open=True),
         "corrected_max_angle_deg": number("deg", 0.0, 90.0, lo_open=False, hi_open=True),
+        "calibrator_emissivity": _CALIBRATOR_EPS,
     }, {"calibration_K"}),
     "grey_plates_ratio": ({
         "camera": camera, "render": render, "temperature": number("K", 0.0),

@@ -76,6 +76,11 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--check", action="store_true", help="exit 1 when any case breaks a threshold (for CI)")
     v.add_argument("--case", action="append", help="run only this case (repeatable)")
     v.add_argument("--no-progress", action="store_true", help="no progress line")
+    o = v.add_mutually_exclusive_group()
+    o.add_argument("--oracle", dest="oracle", action="store_const", const=True, default=None,
+                   help="also run every case with exact knowledge (the oracle upper bound), whatever the suite says")
+    o.add_argument("--no-oracle", dest="oracle", action="store_const", const=False,
+                   help="skip the oracle runs (faster; the report then shows the lab-knowledge run alone)")
     a = sub.add_parser("ablate", help="sweep factors of a validation case across seeds; metrics.csv and plots",
                        description="pyrosynth ablate SPEC.toml --out DIR: every setting x seed of a case")
     a.add_argument("spec", type=Path, help="ablation spec (TOML), e.g. scenes/ablations/nir_read_noise.toml")
@@ -103,7 +108,7 @@ def _validate(args: argparse.Namespace) -> int:
 
     output_folder(args.out, "--out")
     suite = load_suite(args.suite)
-    scorecard, _ = run_suite(suite, args.out, progress=not args.no_progress, only=args.case)
+    scorecard, _ = run_suite(suite, args.out, progress=not args.no_progress, only=args.case, oracle=args.oracle)
     print(format_scorecard(scorecard))
     print(f"scorecard: {args.out / 'scorecard.json'}")
     print(f"report:    {args.out / 'report.html'}")

@@ -19,7 +19,7 @@ from pyrosynth.recon.camera_data import NominalCamera, NominalChannel
 from pyrosynth.recon.lab_data import BlackbodySeries, Frame
 from pyrosynth.sim.io.exr import read_exr
 
-__all__ = ["nominal_camera", "read_frame", "session_frames", "blackbody_series", "dark_levels", "roi_mean",
+__all__ = ["nominal_camera", "calibrator_radiance_temperature", "read_frame", "session_frames", "blackbody_series", "dark_levels", "roi_mean",
            "centre_roi", "EFFECTIVE_WAVELENGTHS"]
 
 #: Effective wavelengths a lab would type for Wien-form formulas [m]: the light-field
@@ -36,6 +36,15 @@ def nominal_camera(camera: Any, effective_wavelengths: dict[str, float] | None =
         for ch in camera.bands.channels
     )
     return NominalCamera(name=camera.name, channels=channels)
+
+
+def calibrator_radiance_temperature(setpoints_K: np.ndarray, emissivity: float, channel: NominalChannel) -> np.ndarray:
+    """What a lab enters for a grey calibrator of stated ``emissivity`` [-] at ``setpoints_K`` [K]: the radiance
+    temperature T_R with L_b(T_R) = ε L_b(T) in ``channel``'s nominal band [K] (the set-points when ε = 1)."""
+    T = np.asarray(setpoints_K, float)
+    if emissivity == 1.0:
+        return T
+    return np.asarray(channel.band_temperature(emissivity * channel.band_radiance(T)), float)
 
 
 def read_frame(path: str | Path, *, dark: dict[str, np.ndarray] | None = None) -> Frame:

@@ -112,6 +112,17 @@ def _table(rows: list[dict[str, Any]]) -> str:
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
+def _knowledge_cell(v: Any) -> str:
+    """A knowledge record's value as short text (numbers to 4 significant digits)."""
+    if isinstance(v, dict):
+        return ", ".join(f"{k} {_knowledge_cell(x)}" for k, x in v.items())
+    if isinstance(v, list):
+        return "[" + ", ".join(_knowledge_cell(x) for x in v) + "]"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
 _CSS = """
 body { font-family: system-ui, sans-serif; margin: 2em; max-width: 1300px; color: #222; }
 table { border-collapse: collapse; margin: 0.6em 0 1.2em; font-size: 0.9em; }
@@ -150,10 +161,24 @@ def write_report(path: str | Path, *, title: str, scorecard: dict[str, Any], res
         res = results.get(case["name"])
         parts.append(f"<h2 id='{html.escape(case['name'])}'>{html.escape(case['name'])}</h2>"
                      f"<p>{html.escape(case['description'])}</p>")
-        parts.append(_table([{"check": c["threshold"], "group": c["group"],
-                              "value": c["value"] if c["value"] is not None else float("nan"),
-                              "result": "info" if c.get("informational") else ("pass" if c["passed"] else "FAIL")}
-                             for c in case["checks"]]))
+        oracle = {(c["threshold"], str(c["group"])): c for c in case.get("oracle", {}).get("checks", [])}
+        check_rows = []
+        for c in case["checks"]:
+            row = {"check": c["threshold"], "group": c["group"],
+                   "lab knowledge": c["value"] if c["value"] is not None else float("nan")}
+            if oracle:
+                o = oracle.get((c["threshold"], str(c["group"])), {}).get("value")
+                row["oracle (exact knowledge)"] = o if o is not None else float("nan")
+            row["result"] = "info" if c.get("informational") else ("pass" if c["passed"] else "FAIL")
+            check_rows.append(row)
+        parts.append(_table(check_rows))
+        inputs = case.get("knowledge", {}).get("inputs", {})
+        if inputs:
+            parts.append("<details><summary>What recon was given, against the truth "
+                         f"({len(inputs)} inputs)</summary>" + _table([
+                             {"input": k, "given": _knowledge_cell(v["given"]), "truth": _knowledge_cell(v["truth"]),
+                              "deviation": _knowledge_cell(v["deviation"]), "source": v["source"]}
+                             for k, v in inputs.items()]) + "</details>")
         if res is None:
             parts.append(f"<p class='fail'>{html.escape(case.get('error', 'no result'))}</p>")
             continue

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pyrosynth.scenes.checks import number
+from pyrosynth.scenes.checks import boolean, number
 from pyrosynth.scenes.resources import shipped_names, shipped_path
 from pyrosynth.scenes.scene_file import check_keys, read_toml
 from pyrosynth.validation.case_params import check_case_params
@@ -52,6 +52,21 @@ def suite_names() -> tuple[str, ...]:
     return shipped_names("pyrosynth.validation", "suites", ".toml")
 
 
+def _thresholds(raw: Any, where: str) -> list[Threshold]:
+    """The pass conditions of a case's ``thresholds`` (or ``oracle_thresholds``) list."""
+    if not isinstance(raw, list):
+        raise ValueError(f"{where} thresholds must be a list of tables; got {raw!r}")
+    out = []
+    for t in raw:
+        check_keys(t, {"metric", "op", "value", "group"}, f"{where} threshold", {"metric", "op", "value"})
+        v = number(t["value"], f"{where} threshold {t['metric']!r}: value", METRIC_UNITS.get(t["metric"], "-"))
+        try:
+            out.append(Threshold(metric=t["metric"], op=t["op"], value=v, group=t.get("group")))
+        except ValueError as exc:
+            raise ValueError(f"{where}: {exc}") from None
+    return out
+
+
 def load_suite(name_or_path: str | Path) -> Suite:
     """A built-in suite by name, or a suite file."""
     p = Path(name_or_path)
@@ -64,21 +79,17 @@ def load_suite(name_or_path: str | Path) -> Suite:
     cases = []
     for i, c in enumerate(doc["case"]):
         where = f"case {c.get('name', i)!r}"
-        check_keys(c, {"name", "runner", "description", "params", "thresholds"}, where, {"name", "runner"})
+        check_keys(c, {"name", "runner", "description", "params", "thresholds", "oracle", "oracle_thresholds"}, where,
+                   {"name", "runner"})
+        boolean(c.get("oracle", True), f"{where} oracle")
         if c["runner"] not in RUNNERS:
             raise ValueError(f"{where}: unknown runner {c['runner']!r}; available: {sorted(RUNNERS)}")
-        ths = []
-        for t in c.get("thresholds", []):
-            check_keys(t, {"metric", "op", "value", "group"}, f"{where} threshold", {"metric", "op", "value"})
-            v = number(t["value"], f"{where} threshold {t['metric']!r}: value", METRIC_UNITS.get(t["metric"], "-"))
-            try:
-                ths.append(Threshold(metric=t["metric"], op=t["op"], value=v, group=t.get("group")))
-            except ValueError as exc:
-                raise ValueError(f"{where}: {exc}") from None
+        ths = _thresholds(c.get("thresholds", []), where)
         params = c.get("params", {})
         check_case_params(c["runner"], params, where)  # a bad key or value fails here, before any rendering
         cases.append(Case(name=c["name"], runner=c["runner"], description=c.get("description", ""),
-                          params=dict(params), thresholds=tuple(ths)))
+                          params=dict(params), thresholds=tuple(ths), oracle=c.get("oracle", True),
+                          oracle_thresholds=tuple(_thresholds(c.get("oracle_thresholds", []), f"{where} oracle"))))
     names = [c.name for c in cases]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
-import sys
 import shutil
+import sys
 import time
 import traceback
 from pathlib import Path
@@ -15,6 +16,7 @@ from pyrosynth.validation.jobs.render import write_json
 from pyrosynth.validation.progress import Progress
 from pyrosynth.validation.report import write_report
 from pyrosynth.validation.case import CaseResult
+from pyrosynth.validation.cases.harness import shared_renders
 from pyrosynth.validation.runners import run_case
 from pyrosynth.validation.suite import Suite, load_suite
 
@@ -31,6 +33,7 @@ def run_suite(
     progress: bool = True,
     say: Callable[[str], None] | None = None,
     only: list[str] | None = None,
+    oracle: bool | None = None,
 ) -> tuple[dict[str, Any], dict[str, CaseResult]]:
     """Run every case of ``suite``; write ``out/scorecard.json`` and ``out/report.html``.
 
@@ -40,6 +43,9 @@ def run_suite(
     out : path                 Output folder (created).
     progress : bool            Progress line on stderr.
     only : list of str         Run only these cases (by name).
+    oracle : bool or None      Also run each case with exact knowledge (True), never (False), or as each case
+                               says (None: its ``oracle`` option, default true). The oracle run is reported
+                               beside the lab-knowledge run; only the lab-knowledge run decides pass/fail.
 
     Returns
     -------
@@ -67,15 +73,24 @@ def run_suite(
         rec: dict[str, Any] = {"name": case.name, "description": case.description, "runner": case.runner,
                                "params": case.params}
         try:
-            res = run_case(case, work / case.name)
-            shutil.rmtree(work / case.name, ignore_errors=True)  # scratch of a case that ran; a crashed one's stays
+            with shared_renders():  # the oracle run sees the lab run's radiance
+                res, exact = _run_both(case, work, tell, case.oracle if oracle is None else oracle)
             results[case.name] = res
             checks = res.check(case.thresholds)
+            if exact is not None and case.oracle_thresholds:  # the method itself, given exact knowledge
+                checks += [{**c, "threshold": f"oracle: {c['threshold']}"}
+                           for c in exact.check(case.oracle_thresholds, extra=False)]
             rec.update(metrics=res.metrics, checks=checks,
                        passed=all(c["passed"] for c in checks if not c.get("informational")),
-                       timings=res.timings, notes=res.notes)
+                       timings=res.timings, notes=res.notes, knowledge=res.knowledge)
             for k, v in res.timings.items():
                 timings[k] = timings.get(k, 0.0) + v
+            if exact is not None:
+                results[f"{case.name} (oracle)"] = exact
+                rec["oracle"] = {"metrics": exact.metrics, "checks": exact.check(case.thresholds),
+                                 "timings": exact.timings, "knowledge": exact.knowledge}
+                for k, v in exact.timings.items():
+                    timings[k] = timings.get(k, 0.0) + v
         except Exception as exc:  # noqa: BLE001 - a crashing case is a failed case, reported with its error
             rec.update(metrics={}, checks=[{"threshold": "case ran", "group": "-", "value": None, "passed": False}],
                        passed=False, error=f"{type(exc).__name__}: {exc}",
@@ -106,6 +121,18 @@ def run_suite(
     return scorecard, results
 
 
+def _run_both(case: Any, work: Path, tell: Callable[[str], None], oracle: bool) -> tuple[CaseResult, CaseResult | None]:
+    """The case with the lab's knowledge, and (``oracle``) again with exact knowledge."""
+    res = run_case(case, work / case.name)
+    shutil.rmtree(work / case.name, ignore_errors=True)  # scratch of a case that ran; a crashed one's stays
+    if not oracle:
+        return res, None
+    tell(f"case {case.name}: oracle run (exact knowledge)")
+    exact = run_case(dataclasses.replace(case, exact_knowledge=True), work / f"{case.name}.oracle")
+    shutil.rmtree(work / f"{case.name}.oracle", ignore_errors=True)
+    return res, exact
+
+
 def _jsonable(obj: Any) -> Any:
     import numpy as np
 
@@ -123,20 +150,36 @@ def _jsonable(obj: Any) -> Any:
     return obj
 
 
+def _value(v: Any) -> str:
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return f"{v:.4g}"
+    return "–" if v is None else str(v)
+
+
 def format_scorecard(scorecard: dict[str, Any]) -> str:
-    """The scorecard as a terminal table: one row per check."""
-    lines = [f"{'case':<28} {'check':<44} {'group':<14} {'value':>12}  result"]
-    lines.append("-" * len(lines[0]))
+    """The scorecard as a terminal table: one row per check, the oracle run's value beside the lab run's."""
+    rows = []
     for case in scorecard["cases"]:
+        oracle = {(c["threshold"], str(c["group"])): c for c in case.get("oracle", {}).get("checks", [])}
         for c in case["checks"]:
-            v = c["value"]
-            vs = f"{v:.4g}" if isinstance(v, (int, float)) and not isinstance(v, bool) else ("–" if v is None else str(v))
             verdict = "info" if c.get("informational") else ("pass" if c["passed"] else "FAIL")
-            lines.append(f"{case['name']:<28} {c['threshold']:<44} {str(c['group']):<14} {vs:>12}  {verdict}")
+            o = oracle.get((c["threshold"], str(c["group"])))
+            rows.append((case["name"], c["threshold"], str(c["group"]), _value(c["value"]),
+                         "" if o is None else _value(o["value"]), verdict))
         if "error" in case:
-            lines.append(f"{'':<28} error: {case['error']}")
+            rows.append(("", f"error: {case['error']}", "", "", "", ""))
+    head = ("case", "check", "group", "value", "oracle", "result")
+    widths = [max(len(r[i]) for r in (head, *rows)) for i in range(len(head))]
+
+    def line(r: tuple[str, ...]) -> str:
+        cells = [r[0].ljust(widths[0]), r[1].ljust(widths[1]), r[2].ljust(widths[2]), r[3].rjust(widths[3]),
+                 r[4].rjust(widths[4]), r[5]]
+        return "  ".join(cells).rstrip()
+
+    lines = [line(head), "-" * (sum(widths) + 2 * (len(widths) - 1))]
+    lines += [line(r) for r in rows]
     t = scorecard["timings_seconds"]
-    lines.append("-" * len(lines[0]))
+    lines.append(lines[1])
     stages = ", ".join(f"{k} {t.get(k, 0.0):.1f} s" for k in (*STAGES, "report"))
     lines.append(f"{scorecard['summary']}; {stages}; total {t['cases_total'] + t.get('report', 0.0):.1f} s")
     return "\n".join(lines)

@@ -40,6 +40,9 @@ __all__ = [
 #: Root of 5(1 − e⁻ˣ) = x, giving Wien's displacement constant b = c₂/x [-].
 _WIEN_X = 4.965114231744276
 #: Wavelengths accepted as metres (1 nm to 1 m): anything outside is almost surely a unit slip [m].
+#: Where the physics laws accept a wavelength in metres (1 nm – 1 m): wide on purpose, since Planck's law holds
+#: there (Stefan–Boltzmann at 300 K integrates to beyond 1 mm); it still catches nanometres passed as metres.
+#: Scene tables take the narrower ``pyrosynth.scenes.checks.WAVELENGTH_RANGE_M`` (10 nm – 1 mm).
 _LAMBDA_RANGE_M = (1e-9, 1.0)
 
 

@@ -19,7 +19,9 @@ name = "soot"
 runner = "soot_ratio_bias"
 description = "thin soot slab, alpha 1.39"
 thresholds = [ {{ group = "grey assumption", metric = "max_rel_pct", op = "<=", value = {limit} }} ]
+oracle = false  # one run, and it has exact knowledge: these tests are about the harness, not the lab
 [case.params]
+knowledge = {{ oracle = true }}
 temperature = 1800.0
 alpha = 1.39
 soot_volume_fraction = 2e-7
@@ -70,7 +72,8 @@ def test_ablation_writes_tidy_metrics_and_plots(tmp_path):
     with (out / "metrics.csv").open(encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
     assert {row["alpha"] for row in rows} == {"1.0", "1.39"} and {row["seed"] for row in rows} == {"0", "1"}
-    bias = {row["alpha"]: float(row["value"]) for row in rows if row["metric"] == "bias_pct" and row["seed"] == "0"}
+    bias = {row["alpha"]: float(row["value"]) for row in rows if row["metric"] == "bias_pct" and row["seed"] == "0"
+            and row["group"] == "grey assumption"}
     # the grey reading is compared with its own prediction, so its bias stays small for every alpha
     assert all(abs(v) < 0.2 for v in bias.values())
     assert (out / "alpha_bias_pct.png").stat().st_size > 1000
@@ -189,3 +192,29 @@ def test_case_param_checks_accept_what_the_runners_accept():
     with pytest.raises(ValueError, match="case 'p'.params.camera"):
         check_case_params("plates_angle", {"calibration_K": [600.0, 700.0],
                                            "camera": {**cam, "bands": "nope.csv"}}, "case 'p'")
+
+
+def test_lab_knowledge_and_oracle_runs_side_by_side(tmp_path):
+    """A case runs with the lab's knowledge and again with exact knowledge: the scorecard records what recon was
+    given against the truth for each run, the terminal table and the report show both values."""
+    suite = tmp_path / "mini.toml"
+    text = SUITE.format(limit=50.0).replace("oracle = false  #", "oracle = true  #").replace(
+        "knowledge = { oracle = true }\n", "")
+    suite.write_text(text)
+    out = tmp_path / "out"
+    r = cli("validate", "--suite", str(suite), "--out", str(out), "--no-progress")
+    assert r.returncode == 0, r.stderr
+    case = json.loads((out / "scorecard.json").read_text())["cases"][0]
+    lab, exact = case["knowledge"], case["oracle"]["knowledge"]
+    assert lab["oracle"] is False and exact["oracle"] is True
+    assert {"band rgb.R", "band rgb.G", "setpoints cavity", "emissivity cavity"} <= set(lab["inputs"])
+    for name, rec in lab["inputs"].items():
+        assert set(rec) == {"given", "truth", "deviation", "source"} and rec["given"] != rec["truth"], name
+    assert all(rec["given"] == rec["truth"] and rec["source"].startswith("oracle") for rec in exact["inputs"].values())
+    lab_value = case["checks"][0]["value"]
+    oracle_value = case["oracle"]["checks"][0]["value"]
+    assert lab_value != oracle_value
+    assert "oracle" in r.stdout.splitlines()[0]  # the terminal table has the oracle column
+    html = (out / "report.html").read_text()
+    assert "oracle (exact knowledge)" in html and "What recon was given" in html
+

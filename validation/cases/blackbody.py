@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -37,7 +38,7 @@ from pyrosynth.validation.cases.harness import (
     set_path,
     with_cameras,
 )
-from pyrosynth.validation.lab import nominal_camera
+from pyrosynth.validation.knowledge import case_knowledge
 from pyrosynth.validation.metrics import temperature_metrics
 from pyrosynth.validation.case import Case, CaseResult
 
@@ -76,6 +77,7 @@ def run_blackbody_setpoints(case: Case, workdir: Path) -> CaseResult:
     ``pipelines`` (each ``{camera, calibration, method, options?, group}``)."""
     p = case.params
     timer = StageTimer(int(p.get("seed", 0)))
+    knowledge = case_knowledge(case)
     doc, base = load_doc(p.get("scene", "preset:blackbody_calibration"))
     doc = with_cameras(doc, p["cameras"], p.get("render"))
     cal_T = [float(t) for t in p["setpoints_degC"]]
@@ -96,6 +98,10 @@ def run_blackbody_setpoints(case: Case, workdir: Path) -> CaseResult:
     adc_bits = p.get("noise_free_adc_bits")
     cams = _cameras(scene, noise, int(adc_bits) if adc_bits is not None else None)
     hottest = max(all_T) + 273.15
+    # the cavity sits at the rendered temperatures; the lab has the controller's set-points and the maker's ε_eff
+    cavity = next(t for t in scene.world.targets if t.name == target)
+    lab_K = dict(zip(all_T, knowledge.calibrator_setpoints_K(np.array(all_T) + 273.15, calibrator=target)))
+    knowledge.calibrator_emissivity_stated(cavity.emissivity, calibrator=target)
 
     # the lab sets one exposure per camera (the hottest set-point at `level` of the ADC range) and records
     # a dark frame at it, then the blackbody at each set-point
@@ -120,11 +126,11 @@ def run_blackbody_setpoints(case: Case, workdir: Path) -> CaseResult:
                          f"range), ROI {int(roi.sum())} px of the cavity image, {'with' if noise else 'no'} noise{adc}")
         r = results[key]
         with timer("recon"):
-            series = BlackbodySeries.from_celsius(
-                temperature_degC=np.array(cal_T), integration_time=r["t"],
+            series = BlackbodySeries(
+                temperature=np.array([lab_K[T] for T in cal_T]), integration_time=r["t"],
                 signals={n: np.array([np.mean(r["lab"][T].signals[n][r["roi"]]) for T in cal_T]) for n in cam.bands.names},
                 dark={n: np.array([np.mean(r["dark"].signals[n][r["roi"]]) for _ in cal_T]) for n in cam.bands.names})
-            nominal = nominal_camera(cam)
+            nominal = knowledge.nominal_camera(cam)
             channels = tuple(pipe.get("channels", cam.bands.names if len(cam.bands) == 1 else ("R", "G")))
             models = calibrate_camera(pipe["calibration"], series, nominal, channels=channels)
             est, tru, per_T = [], [], []
@@ -143,7 +149,7 @@ def run_blackbody_setpoints(case: Case, workdir: Path) -> CaseResult:
                           "series": [{"label": g, "y": y} for g, y in curves.items()]}}
     table = [{"set-point [°C]": T, **{g: curves[g][i] for g in curves}} for i, T in enumerate(test_T)]
     return CaseResult(metrics=metrics, figures=figures, tables={"error per set-point [%] (ROI mean)": table},
-                      notes=notes, timings=timer.seconds)
+                      notes=notes, timings=timer.seconds, knowledge=knowledge.record())
 
 
 def run_calibration_models(case: Case, workdir: Path) -> CaseResult:
@@ -153,13 +159,15 @@ def run_calibration_models(case: Case, workdir: Path) -> CaseResult:
     in Table 1)."""
     from pyrosynth.sim.cameras.factory import camera_from_dict
     from pyrosynth.validation.sessions.recipes import blackbody_session, dark_session, flat_blackbody_scene, record_session
-    from pyrosynth.validation.lab import blackbody_series, centre_roi, dark_levels
+    from pyrosynth.validation.lab import blackbody_series, calibrator_radiance_temperature, centre_roi, dark_levels
 
     p = case.params
     timer = StageTimer(int(p.get("seed", 0)))
+    knowledge = case_knowledge(case)
     cam = camera_from_dict(p["camera"], "case camera")
+    eps_cal = float(p.get("calibrator_emissivity", 0.97))
     scene = flat_blackbody_scene((cam,), distance=float(p.get("distance", 0.37)), size=float(p.get("size", 1.0)),
-                                 spp=int(p.get("spp", 1)), seed=int(p.get("seed", 0)))
+                                 spp=int(p.get("spp", 1)), seed=int(p.get("seed", 0)), emissivity=eps_cal)
     setpoints = tuple(float(t) for t in p["setpoints_K"])
     frames = int(p.get("frames", 4))
     models = tuple(p.get("models", ("polynomial", "power", "ew2", "ew3")))
@@ -173,15 +181,20 @@ def run_calibration_models(case: Case, workdir: Path) -> CaseResult:
         for name, sess in (*sessions.items(), ("darks", darks_session)):
             record_session(sess, workdir / name)
             folders[name] = workdir / name
-    nominal = nominal_camera(cam)
+    nominal = knowledge.nominal_camera(cam)
     channel = nominal[cam.bands.names[0]]
     roi = centre_roi((cam.resolution[1], cam.resolution[0]), 0.5)
     result = CaseResult(timings=timer.seconds)
+    # the session records the rendered temperatures; the lab has its controller's set-points and the maker's ε
+    lab_K = dict(zip(setpoints, knowledge.calibrator_setpoints_K(np.array(setpoints), calibrator="flat blackbody")))
+    eps_stated = knowledge.calibrator_emissivity_stated(eps_cal, calibrator="flat blackbody", kind="plate")
     with timer("recon"):
         darks = dark_levels(folders["darks"], cam.name, roi)
         comparisons = {}
         for name in tables:
             series = blackbody_series(folders[name], cam.name, roi=roi, darks=darks)
+            typed = np.array([lab_K[float(t)] for t in series.temperature])
+            series = replace(series, temperature=calibrator_radiance_temperature(typed, eps_stated, channel))
             comparisons[name] = (series, compare_calibration_models(series, channel, models=models,
                                                                     title=f"{name}: levels {tables[name]}"))
     with timer("scoring"):
@@ -203,6 +216,7 @@ def run_calibration_models(case: Case, workdir: Path) -> CaseResult:
         rank1 = comparisons["table1"][1].ranking()[0]
         result.extra_checks.append({"threshold": f"{best} ranks first in Table 1", "group": "table1",
                                     "value": rank1, "passed": rank1 == best})
+    result.knowledge = knowledge.record()
     result.notes.append(f"set-points {setpoints[0]:.0f}–{setpoints[-1]:.0f} K ({len(setpoints)}), {frames} frames "
                         f"averaged per shot, ROI {roi[0].stop - roi[0].start}×{roi[1].stop - roi[1].start} px, "
                         f"exposures {times[0] * 1e3:.3g}–{times[-1] * 1e3:.3g} ms")

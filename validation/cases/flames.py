@@ -44,7 +44,7 @@ from pyrosynth.validation.cases.harness import (
     set_path,
     with_cameras,
 )
-from pyrosynth.validation.lab import nominal_camera
+from pyrosynth.validation.knowledge import LabKnowledge, case_knowledge
 from pyrosynth.validation.metrics import temperature_metrics
 from pyrosynth.validation.case import Case, CaseResult
 
@@ -65,9 +65,10 @@ def _cavity_images(cam: Any, p: dict[str, Any], timer: StageTimer) -> dict[float
 
 
 def calibrate_on_cavity(cam: Any, p: dict[str, Any], timer: StageTimer, t_int: float,
-                         images: dict[float, np.ndarray] | None = None) -> tuple[dict, Any]:
+                        images: dict[float, np.ndarray] | None = None, *, knowledge: LabKnowledge) -> tuple[dict, Any]:
     """Calibrate ``cam`` on the cavity blackbody series at exposure ``t_int``: returns
-    {calibration name: per-channel models} and the nominal camera."""
+    {calibration name: per-channel models} and the nominal camera (the lab's data sheet, from ``knowledge``,
+    which also gives the controller's set-points and the maker's ε_eff)."""
     images = images if images is not None else _cavity_images(cam, p, timer)
     setpoints = sorted(images)
     frames = int(p.get("calibration_frames", 4))
@@ -81,15 +82,34 @@ def calibrate_on_cavity(cam: Any, p: dict[str, Any], timer: StageTimer, t_int: f
             roi = disc_roi(fr.signals[cam.bands.names[0]] - dark.signals[cam.bands.names[0]])
         for n in cam.bands.names:
             sig.setdefault(n, []).append(float(fr.signals[n][roi].mean()))
-    series = BlackbodySeries.from_celsius(temperature_degC=np.array(setpoints), integration_time=t_int,
-                                          signals={n: np.array(v) for n, v in sig.items()},
-                                          dark={n: np.full(len(setpoints), float(dark.signals[n][roi].mean()))
-                                                for n in sig})
-    nominal = nominal_camera(cam)
+    doc, base = load_doc(p.get("calibration_scene", "preset:blackbody_calibration"))
+    cavity = build(with_cameras(doc, [dict(p["camera"])], p.get("render")), base).world.targets[0]
+    knowledge.calibrator_emissivity_stated(cavity.emissivity, calibrator="cavity")
+    typed = knowledge.calibrator_setpoints_K(np.array(setpoints) + 273.15, calibrator="cavity")
+    series = BlackbodySeries(temperature=typed, integration_time=t_int,
+                             signals={n: np.array(v) for n, v in sig.items()},
+                             dark={n: np.full(len(setpoints), float(dark.signals[n][roi].mean())) for n in sig})
+    nominal = knowledge.nominal_camera(cam)
     with timer("recon"):
         models = {name: calibrate_camera(name, series, nominal, channels=("R", "G"))
                   for name in {pipe["calibration"] for pipe in p["pipelines"]}}
     return models, nominal
+
+
+def _flame_alpha(scene: Any) -> float:
+    """The soot dispersion exponent α of the scene's (first) soot volume [-]; 0 without one (grey)."""
+    for v in scene.world.volumes:
+        if getattr(v, "absorption_model", None) == "soot":
+            return float(v.soot.alpha)
+    return 0.0
+
+
+def _options(pipe: dict[str, Any], knowledge: LabKnowledge, true_alpha: float, flame: str) -> dict[str, Any]:
+    """A pipeline's method options; ``soot_alpha = "assumed"`` puts in the α the lab assumes for soot."""
+    options = dict(pipe.get("options", {}))
+    if options.get("alpha") == "assumed":
+        options["alpha"] = knowledge.soot_alpha_assumed(true_alpha, flame=flame)
+    return options
 
 
 def _closest_pixels(mscene: Any, sensor_index: int, resolution: tuple[int, int], points: np.ndarray) -> list[tuple[int, int]]:
@@ -136,6 +156,7 @@ def run_candle_ratio(case: Case, workdir: Path) -> CaseResult:
 
     p = case.params
     timer = StageTimer(int(p.get("seed", 0)))
+    knowledge = case_knowledge(case)
     doc, base = load_doc(p.get("scene", "preset:candle_lightfield"))
     doc = with_cameras(doc, [p["camera"]], p.get("render"))
     scene = build(doc, base)
@@ -143,6 +164,7 @@ def run_candle_ratio(case: Case, workdir: Path) -> CaseResult:
     frames = int(p.get("frames", 1))
     mscene, rad = render(scene, timer)
     image = rad[cam.name]
+    flame_alpha = _flame_alpha(scene)
     # the lab sets one exposure for the flame and the calibration (the paper: 0.3 ms for both): the flame's
     # brightest pixel at `level` of the ADC range, unless the hottest set-point would then saturate
     level = float(p.get("level", 0.8))
@@ -163,7 +185,7 @@ def run_candle_ratio(case: Case, workdir: Path) -> CaseResult:
     readouts = p.get("readouts", [{"label": "", "bayer": cam.sensor.bayer}])
     for ro in readouts:
         cam_ro = replace(cam, sensor=cam.sensor.with_overrides(bayer=ro.get("bayer", cam.sensor.bayer)))
-        models, nominal = calibrate_on_cavity(cam_ro, p, timer, t_int, cavity)
+        models, nominal = calibrate_on_cavity(cam_ro, p, timer, t_int, cavity, knowledge=knowledge)
         zero = np.zeros_like(image)
         dark = lab_frame(cam_ro, expose(cam_ro, zero, timer, integration_time=t_int, seed=5, frames=max(frames, 4)), t_int)
         frame = lab_frame(cam_ro, expose(cam_ro, image, timer, integration_time=t_int, seed=6, frames=frames), t_int,
@@ -173,7 +195,7 @@ def run_candle_ratio(case: Case, workdir: Path) -> CaseResult:
             with timer("recon"):
                 res = run_method(pipe["method"], MethodInputs(frame=frame, camera=nominal,
                                                               calibration=models[pipe["calibration"]]),
-                                 **pipe.get("options", {}))
+                                 **_options(pipe, knowledge, flame_alpha, "candle"))
             with timer("scoring"):
                 est = np.where(scored, res.temperature, np.nan)
                 result.metrics[group] = temperature_metrics(est[scored], truth[scored])
@@ -204,6 +226,7 @@ def run_candle_ratio(case: Case, workdir: Path) -> CaseResult:
             row.update({f"{g} [K]": float(v[r, c]) for g, v in estimates.items()})
             rows.append(row)
         result.tables["probe points (thermocouple positions)"] = rows
+    result.knowledge = knowledge.record()
     result.notes.append(f"camera {cam.name}: {cam.resolution[0]}×{cam.resolution[1]} px, exposure {t_int * 1e3:.4g} ms "
                         f"for flame and calibration, {frames} frame(s); {int(scored.sum())} pixels scored (G-band "
                         f"emission above {100 * float(p.get('min_emission_fraction', 0.05)):.0f} % of its maximum); "
@@ -223,6 +246,7 @@ def run_soot_ratio_bias(case: Case, workdir: Path) -> CaseResult:
 
     p = case.params
     timer = StageTimer(int(p.get("seed", 0)))
+    knowledge = case_knowledge(case)
     T, alpha, fv, ell = float(p["temperature"]), float(p["alpha"]), float(p["soot_volume_fraction"]), float(p["thickness"])
     cam_table = dict(p["camera"])
     half = 0.05
@@ -238,14 +262,21 @@ def run_soot_ratio_bias(case: Case, workdir: Path) -> CaseResult:
     t_int = min(integration_time_for_level(cam, float(image[..., 0].max()), 0.8),
                 integration_time_for_level(cam, radiance_of_blackbody(cam, 1273.15), 0.95))
     cal_p = {**p, "camera": cam_table}
-    models, nominal = calibrate_on_cavity(cam, cal_p, timer, t_int)
+    models, nominal = calibrate_on_cavity(cam, cal_p, timer, t_int, knowledge=knowledge)
     frame = lab_frame(cam, expose(cam, image, timer, integration_time=t_int, seed=1, frames=1), t_int,
                       dark=dict(lab_frame(cam, expose(cam, np.zeros_like(image), timer, integration_time=t_int, seed=2),
                                           t_int).signals))
     optics = SootOptics(alpha=alpha)
     eps = lambda lam: -np.expm1(-optics.absorption_coefficient(lam, fv) * ell)  # noqa: E731
     ratio = _band_ratio(cam.bands, T, eps)
-    predicted = brentq(lambda Tg: _band_ratio(cam.bands, Tg, lambda lam: 1.0) - ratio, 300.0, 20000.0, xtol=1e-9)
+
+    def reading(assumed_alpha: float) -> float:
+        """The ratio temperature of a method that takes ε ∝ λ^-α with α = ``assumed_alpha`` (0: grey) [K]."""
+        lam_min = min(float(ch.wavelength[0]) for ch in cam.bands.channels)  # (λ/λ_min)^-α <= 1: an emissivity
+        return brentq(lambda Tg: _band_ratio(cam.bands, Tg, lambda lam: (lam / lam_min) ** -assumed_alpha) - ratio,
+                      300.0, 20000.0, xtol=1e-9)
+
+    predicted = reading(0.0)
     from pyrosynth.sim.physics.constants import C2
 
     l1, l2 = 610e-9, 530e-9
@@ -255,14 +286,19 @@ def run_soot_ratio_bias(case: Case, workdir: Path) -> CaseResult:
     roi[frame.shape[0] // 4: 3 * frame.shape[0] // 4, frame.shape[1] // 4: 3 * frame.shape[1] // 4] = True
     rows = []
     for pipe in p["pipelines"]:
+        options = _options(pipe, knowledge, alpha, "soot slab")
         with timer("recon"):
             res = run_method(pipe["method"], MethodInputs(frame=frame, camera=nominal, calibration=models[pipe["calibration"]]),
-                             **pipe.get("options", {}))
+                             **options)
         vals = res.temperature[roi]
-        expected = T if pipe.get("options", {}).get("alpha", 0.0) == alpha else predicted
+        # what the method must read: the exact band ratio of the slab inverted with the α it assumes (the true gas
+        # temperature when that α is the slab's own)
+        assumed = float(options.get("alpha", 0.0))
+        expected = T if assumed == alpha else reading(assumed)
         result.metrics[pipe["group"]] = temperature_metrics(vals, np.full(vals.shape, expected))
-        rows.append({"pipeline": pipe["group"], "reading [K]": float(np.nanmean(vals)), "expected [K]": expected,
-                     "true gas T [K]": T})
+        result.metrics[f"{pipe['group']} vs gas temperature"] = temperature_metrics(vals, np.full(vals.shape, T))
+        rows.append({"pipeline": pipe["group"], "assumed α": assumed, "reading [K]": float(np.nanmean(vals)),
+                     "expected [K]": expected, "true gas T [K]": T})
     result.tables["ratio readings of a thin soot slab"] = rows
     result.notes.append(f"soot slab {T:.0f} K, f_v {fv:.3g}, ℓ {ell * 1e3:.1f} mm, α = {alpha}: optical depth at 650 nm "
                         f"{optics.absorption_coefficient(650e-9, fv) * ell:.3g}; grey-body reading predicted "
@@ -270,4 +306,5 @@ def run_soot_ratio_bias(case: Case, workdir: Path) -> CaseResult:
                         "closed form at 610/530 nm")
     result.extra_checks.append({"threshold": "grey assumption reads high (bias > 0)", "group": "grey",
                                 "value": float(predicted - T), "passed": bool(predicted > T)})
+    result.knowledge = knowledge.record()
     return result

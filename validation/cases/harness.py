@@ -23,7 +23,7 @@ from pyrosynth.scenes.scene_file import read_toml
 from pyrosynth.recon.preprocessing import demosaic_bilinear
 from pyrosynth.sim.mitsuba.scene import Scene, SceneSeries, mitsuba_scene_dict, parse_scene, parse_series
 
-__all__ = ["StageTimer", "load_doc", "set_path", "with_cameras", "build", "render", "expose", "lab_frame",
+__all__ = ["StageTimer", "shared_renders", "load_doc", "set_path", "with_cameras", "build", "render", "expose", "lab_frame",
            "disc_roi", "radiance_of_blackbody"]
 
 class StageTimer:
@@ -88,8 +88,48 @@ def build_series(doc: dict[str, Any], base_dir: Path) -> SceneSeries:
     return parse_series(doc, base_dir)
 
 
+_SHARED: dict[str, tuple[Any, dict[str, np.ndarray]]] | None = None
+
+
+@contextlib.contextmanager
+def shared_renders() -> Iterator[None]:
+    """Inside this block :func:`render` renders each distinct scene once: a case's lab-knowledge run and its
+    oracle run see the very same radiance (what the lab knows changes nothing in the world)."""
+    global _SHARED
+    before, _SHARED = _SHARED, {}
+    try:
+        yield
+    finally:
+        _SHARED = before
+
+
+def _scene_key(scene: Scene, timer: StageTimer) -> str:
+    """A digest of everything a render depends on: the resolved scene, every volume's arrays, the case seed."""
+    import hashlib
+    import json
+
+    h = hashlib.sha256(json.dumps(scene.to_dict(), sort_keys=True, default=str).encode())
+    for v in scene.world.volumes:
+        for name in ("temperature", "absorption"):
+            a = getattr(v, name, None)
+            if isinstance(a, np.ndarray):
+                h.update(np.ascontiguousarray(a).tobytes())
+    h.update(str(timer.seed).encode())
+    return h.hexdigest()
+
+
 def render(scene: Scene, timer: StageTimer) -> tuple[Any, dict[str, np.ndarray]]:
     """Render every camera of ``scene``; returns the Mitsuba scene and camera name → band radiance (rows, cols, bands)."""
+    if _SHARED is not None:
+        key = _scene_key(scene, timer)
+        if key not in _SHARED:
+            _SHARED[key] = _render(scene, timer)
+        mscene, images = _SHARED[key]
+        return mscene, {k: v.copy() for k, v in images.items()}
+    return _render(scene, timer)
+
+
+def _render(scene: Scene, timer: StageTimer) -> tuple[Any, dict[str, np.ndarray]]:
     from pyrosynth.sim.mitsuba.variant import use_variant
     from pyrosynth.sim.mitsuba.render import render_bands
     from pyrosynth.validation.jobs.render import band_quadrature

@@ -29,22 +29,30 @@ from pyrosynth.recon.true_temperature import EmissivityTable
 from pyrosynth.sim.physics.emissivity import directional_emissivity
 from pyrosynth.validation.sessions.recipes import flat_blackbody_scene, integration_time_for_level
 from pyrosynth.validation.cases.harness import StageTimer, build_series, expose, lab_frame, load_doc, render, with_cameras
-from pyrosynth.validation.lab import centre_roi, nominal_camera
+from pyrosynth.validation.knowledge import LabKnowledge, case_knowledge
+from pyrosynth.validation.lab import calibrator_radiance_temperature, centre_roi
 from pyrosynth.validation.metrics import temperature_metrics
 from pyrosynth.validation.case import Case, CaseResult
 
 __all__ = ["run_plates_angle", "emissivity_table"]
 
 
-def emissivity_table(material: Any, wavelength: np.ndarray, *, error: float = 0.0, name: str = "") -> EmissivityTable:
-    """The ε(λ, θ) table a lab would have measured for ``material`` (spectrometer and
-    goniometer), optionally with a relative error ``error`` [-] (ablations: ε·(1 + error))."""
-    theta = np.deg2rad(np.arange(0.0, 89.51, 0.5))
-    eps = directional_emissivity(material, wavelength[:, None], np.cos(theta)[None, :])
+def emissivity_table(material: Any, wavelength: np.ndarray, *, error: float = 0.0, name: str = "",
+                     knowledge: LabKnowledge | None = None) -> EmissivityTable:
+    """The ε(λ, θ) table a lab has for ``material`` over ``wavelength`` [m]: the lab's own
+    (:meth:`LabKnowledge.emissivity_table`) when ``knowledge`` is given, else the material's exact ε(λ, θ)
+    (an oracle table); optionally with a further relative error ``error`` [-] (ablations: ε·(1 + error),
+    clipped at 1)."""
+    if knowledge is not None:
+        base = knowledge.emissivity_table(material, wavelength, name=name)
+        theta, eps = base.angle, np.asarray(base.emissivity, float)
+        src = base.provenance
+    else:
+        theta = np.deg2rad(np.arange(0.0, 89.51, 0.5))
+        eps = directional_emissivity(material, wavelength[:, None], np.cos(theta)[None, :])
+        src = f"exact ε(λ, θ) of {name or material.name} ({type(material).__name__}; oracle)"
     eps = np.clip(eps * (1.0 + error), 0.0, 1.0)
-    kind = type(material).__name__
-    return EmissivityTable(wavelength=wavelength, angle=theta, emissivity=eps,
-                           provenance=f"measured-equivalent table of {name or material.name} ({kind}), error {error:+.3g}")
+    return EmissivityTable(wavelength=wavelength, angle=theta, emissivity=eps, provenance=f"{src}, error {error:+.3g}")
 
 
 def _crop(frame: Any, mask: np.ndarray) -> tuple[tuple[slice, slice], Any]:
@@ -84,6 +92,7 @@ def run_plates_angle(case: Case, workdir: Path) -> CaseResult:
 
     p = case.params
     timer = StageTimer(int(p.get("seed", 0)))
+    knowledge = case_knowledge(case)
     doc, base = load_doc(p.get("scene", "preset:plates_stereo_nir"))
     if "camera" in p:  # a camera table of the case replaces the scene's cameras
         series_doc = with_cameras(doc, [p["camera"]], p.get("render"))
@@ -109,7 +118,9 @@ def run_plates_angle(case: Case, workdir: Path) -> CaseResult:
     plates_T = max(pl.temperature for pl in members[0][2].world.plates)
     t_int = integration_time_for_level(cam, float(cam.bands.channels[0].band_radiance(max(cal_T))), float(p.get("level", 0.8)))
     cam = replace(cam, sensor=cam.sensor.with_overrides(integration_time=t_int))
-    bb = flat_blackbody_scene((cam,), distance=0.3, size=1.0, spp=int(p.get("calibration_spp", 1)), seed=7)
+    eps_cal = float(p.get("calibrator_emissivity", 0.97))
+    bb = flat_blackbody_scene((cam,), distance=0.3, size=1.0, spp=int(p.get("calibration_spp", 1)), seed=7,
+                              emissivity=eps_cal)
     zero = np.zeros((cam.resolution[1], cam.resolution[0], len(cam.bands)))
     dark = lab_frame(cam, expose(cam, zero, timer, seed=99, frames=frames), t_int)
     dark_signals = dict(dark.signals)
@@ -122,9 +133,13 @@ def run_plates_angle(case: Case, workdir: Path) -> CaseResult:
         roi = centre_roi(fr.shape, 0.5) if roi is None else roi
         sig.append(fr.signals[cam.bands.names[0]][roi].mean())
     with timer("recon"):
-        nominal = nominal_camera(cam)
+        nominal = knowledge.nominal_camera(cam)
         ch = cam.bands.names[0]
-        series = BlackbodySeries(temperature=np.array(cal_T), integration_time=t_int, signals={ch: np.array(sig)},
+        # the lab's set-points and the maker's ε of the flat blackbody, entered as its radiance temperatures
+        typed = knowledge.calibrator_setpoints_K(np.array(cal_T), calibrator="flat blackbody")
+        eps_stated = knowledge.calibrator_emissivity_stated(eps_cal, calibrator="flat blackbody", kind="plate")
+        series = BlackbodySeries(temperature=calibrator_radiance_temperature(typed, eps_stated, nominal[ch]),
+                                 integration_time=t_int, signals={ch: np.array(sig)},
                                  dark={ch: np.full(len(cal_T), dark.signals[ch][roi].mean())})
         models = calibrate_camera(p.get("calibration_model", "ew3"), series, nominal, channels=(ch,))
 
@@ -154,13 +169,14 @@ def run_plates_angle(case: Case, workdir: Path) -> CaseResult:
             scored = np.zeros(gt["temperature"].shape, bool)
         for k, plate in enumerate(scene.world.plates):
             mask = _erode(gt["object_id"] == k + 1)
-            table = emissivity_table(plate.material, lam, error=eps_error, name=plate.name)
+            table = emissivity_table(plate.material, lam, error=eps_error, name=plate.name, knowledge=knowledge)
+            stage = knowledge.stage_angle_deg(angle, plate=plate.name, label=label)  # what the lab reads
             roi, sub_frame = _crop(fr, mask)  # the lab draws a box around the plate
             with timer("recon"):
                 normal_eps = run_method("true_band", MethodInputs(frame=sub_frame, camera=nominal, calibration=models,
                                                                   emissivity=table, observation_angle=0.0))
                 corrected = run_method("true_band", MethodInputs(frame=sub_frame, camera=nominal, calibration=models,
-                                                                 emissivity=table, observation_angle=np.deg2rad(angle)))
+                                                                 emissivity=table, observation_angle=np.deg2rad(stage)))
             with timer("scoring"):
                 truth = np.full(int(mask.sum()), plate.temperature)
                 for kind, T_map in (("radiance temperature", radiance_t.temperature),
@@ -181,7 +197,7 @@ def run_plates_angle(case: Case, workdir: Path) -> CaseResult:
         for group, vals in est_all.items():
             v = np.concatenate(vals)
             metrics[group] = temperature_metrics(v, np.full(v.shape, plates_T))
-    result = CaseResult(metrics=metrics, timings=timer.seconds)
+    result = CaseResult(metrics=metrics, timings=timer.seconds, knowledge=knowledge.record())
     truth_line = [plates_T] * len(angles)
     for plate in members[0][2].world.plates:
         result.figures[f"{plate.name}_vs_angle"] = {
@@ -225,6 +241,7 @@ def run_grey_plates_ratio(case: Case, workdir: Path) -> CaseResult:
 
     p = case.params
     timer = StageTimer(int(p.get("seed", 0)))
+    knowledge = case_knowledge(case)
     T = float(p["temperature"])
     emissivities = [float(e) for e in p["emissivities"]]
     cam_table = dict(p["camera"])
@@ -242,13 +259,14 @@ def run_grey_plates_ratio(case: Case, workdir: Path) -> CaseResult:
     cam = scene.cameras[0]
     t_int = integration_time_for_level(cam, max(radiance_of_blackbody(cam, T, max(emissivities)),
                                                  radiance_of_blackbody(cam, 1273.15)), 0.9)
-    models, nominal = calibrate_on_cavity(cam, {**p, "camera": cam_table}, timer, t_int)
+    models, nominal = calibrate_on_cavity(cam, {**p, "camera": cam_table}, timer, t_int, knowledge=knowledge)
     frames = int(p.get("frames", 1))
     dark = lab_frame(cam, expose(cam, np.zeros_like(images[emissivities[0]]), timer, integration_time=t_int, seed=3,
                                  frames=max(frames, 4)), t_int)
     roi = centre_roi((cam.resolution[1], cam.resolution[0]), 0.5)
     result = CaseResult(timings=timer.seconds)
     readings: dict[str, list[float]] = {}
+    result.knowledge = knowledge.record()  # filled by the calibration above (the plates' ε is not an input here)
     for i, e in enumerate(emissivities):
         fr = lab_frame(cam, expose(cam, images[e], timer, integration_time=t_int, seed=10 + i, frames=frames), t_int,
                        dark=dict(dark.signals))

@@ -1,0 +1,363 @@
+"""What the lab knows, as distinct from the scene's truth.
+
+Every quantity a case hands ``recon`` besides the frames themselves — the data-sheet band responses, an
+emissivity table, a stage angle, the soot dispersion exponent α, the calibrator's set-points and effective
+emissivity — is derived here from the truth with a documented, physically sized deviation, drawn from a
+seeded generator and recorded next to its source. A case asks :class:`LabKnowledge` for each input, and
+:meth:`LabKnowledge.record` returns the ``knowledge`` object of ``scorecard.json``:
+``{input: {"given", "truth", "deviation", "source"}}`` (large arrays summarised).
+
+With ``oracle=True`` every ``given`` is the truth itself: the exact-knowledge run that bounds what any
+method can do with these frames (labelled as the oracle wherever it is reported).
+
+The sizes (``docs/knowledge.md`` derives what each costs a method):
+
+==========================  ===============================================================================
+band response               the unit's centre wavelength differs from the data sheet's typical curve by
+                            σ = 2 nm (visible colour-filter sensors) / 5 nm (InGaAs with a band filter), its
+                            width by σ = 3 %; the data sheet is a typical curve sampled every 10 / 20 nm and
+                            smoothed over 10 / 20 nm (FWHM)
+emissivity (grey)           the maker's stated value of a high-emissivity coating or flat blackbody plate:
+                            σ = 0.01 absolute (makers quote ±0.02, taken as 2σ)
+emissivity (measured)       a reflectometer table (the stereo-NIR paper's spectrometer with a variable-angle
+                            accessory): ε = 1 − ρ measured with a systematic σ_ρ = 0.01 absolute at 10°–80° in
+                            10° steps (0° extrapolated as flat) and at 4 wavelengths across the band
+observation angle           a manual rotation stage with 1° graduations (it sits within half a graduation of
+                            the one it is set to) and the plate mounted on it with a σ = 0.5° error (one draw
+                            per plate)
+soot α                      the literature value α = 1.39 (Hottel & Broughton 1932, visible), whatever the
+                            flame's own α
+calibrator                  the cavity's effective emissivity as its maker states it (1.0, as the light-field
+                            paper quotes for its Lumasense M360; recon's calibrations take the calibrator as a
+                            blackbody), and the controller's set-point accuracy: a systematic ±0.25 % of
+                            reading (uniform, one draw per calibrator) plus a repeatability of σ = 0.1 K per
+                            set-point
+integration time, darks     as the camera reports them (frame header) and as the lab measures them (dark
+                            frames): no deviation is modelled
+==========================  ===============================================================================
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from pyrosynth.recon.camera_data import NominalCamera, NominalChannel
+from pyrosynth.scenes import checks
+from pyrosynth.recon.true_temperature import EmissivityTable
+from pyrosynth.scenes.materials import DiffuseMaterial
+from pyrosynth.sim.physics.emissivity import directional_emissivity
+
+__all__ = ["LabKnowledge", "case_knowledge", "KNOWLEDGE_KEYS", "FIXED_KEYS", "EFFECTIVE_WAVELENGTHS", "HOTTEL_BROUGHTON_ALPHA",
+           "STATED_CALIBRATOR_EMISSIVITY"]
+
+#: Effective wavelengths a lab types for Wien-form formulas [m]: the light-field paper's 610/530/460 nm for
+#: R/G/B; NIR: a nominal 1.55 µm InGaAs value.
+EFFECTIVE_WAVELENGTHS = {"R": 610e-9, "G": 530e-9, "B": 460e-9, "NIR": 1.55e-6}
+#: Soot dispersion exponent of Hottel & Broughton (1932) for the visible, the value two-colour pyrometry
+#: of soot most often assumes.
+HOTTEL_BROUGHTON_ALPHA = 1.39
+_VISIBLE_LIMIT = 1.0e-6  # a band whose centroid lies below this is a visible colour-filter band [m]
+
+#: The knowledge parameters a case may set (``[case.params] knowledge = {...}``), with their units.
+KNOWLEDGE_KEYS = {
+    "seed": "-", "oracle": "-",
+    "band_centre_sigma_visible_nm": "nm", "band_centre_sigma_nir_nm": "nm", "band_width_sigma": "-",
+    "datasheet_step_visible_nm": "nm", "datasheet_step_nir_nm": "nm",
+    "emissivity_grey_sigma": "-", "reflectance_sigma": "-",
+    "angle_resolution_deg": "deg", "mounting_sigma_deg": "deg",
+    "soot_alpha": "-", "setpoint_accuracy_pct": "%", "setpoint_repeatability_K": "K",
+}
+#: Fixed deviations that replace a random draw (for ablations that sweep one error on its own), any sign.
+FIXED_KEYS = {"band_shift_nm": "nm", "band_width_change": "-", "emissivity_grey_error": "-",
+              "reflectance_error": "-", "mounting_error_deg": "deg", "setpoint_error_pct": "%"}
+#: The calibrator's effective emissivity as makers state it and recon's calibrations assume [-].
+STATED_CALIBRATOR_EMISSIVITY = 1.0
+
+
+def _summary(a: Any) -> Any:
+    """A JSON-able value: numbers and short lists as they are, arrays as shape and range."""
+    if isinstance(a, (bool, int, str)) or a is None:
+        return a
+    if isinstance(a, float):
+        return round(a, 12)
+    if isinstance(a, dict):
+        return {k: _summary(v) for k, v in a.items()}
+    arr = np.asarray(a, float)
+    if arr.size <= 12:
+        return arr.round(12).tolist()
+    return {"shape": list(arr.shape), "min": float(np.nanmin(arr)), "max": float(np.nanmax(arr)),
+            "mean": float(np.nanmean(arr))}
+
+
+def _centroid(lam: np.ndarray, S: np.ndarray) -> float:
+    return float(np.sum(lam * S) / np.sum(S))
+
+
+def _rms_width(lam: np.ndarray, S: np.ndarray) -> float:
+    c = _centroid(lam, S)
+    return float(np.sqrt(np.sum((lam - c) ** 2 * S) / np.sum(S)))
+
+
+@dataclass(slots=True, kw_only=True)
+class LabKnowledge:
+    """The lab's knowledge of one case: deviation sizes (1σ unless said), a seed, and the record of what was given.
+
+    Parameters
+    ----------
+    seed : int                          Seed of every deviation drawn [-] (a stream per named input).
+    oracle : bool                       Give recon the truth itself (the exact-knowledge upper bound).
+    band_centre_sigma_visible_nm : float   Unit-to-data-sheet centre shift of colour-filter bands [nm].
+    band_centre_sigma_nir_nm : float    Same for NIR bands [nm].
+    band_width_sigma : float            Relative width change of the unit's band [-].
+    datasheet_step_visible_nm, datasheet_step_nir_nm : float
+                                        Sampling (and smoothing FWHM) of the data-sheet curve [nm].
+    emissivity_grey_sigma : float       Maker's stated grey ε vs the unit's [-], absolute.
+    reflectance_sigma : float           Systematic error of a reflectometer's ρ [-], absolute.
+    angle_resolution_deg : float        Graduation of the rotation stage [deg].
+    mounting_sigma_deg : float          Mounting error of a plate on the stage [deg].
+    soot_alpha : float                  The α the lab assumes [-].
+    setpoint_accuracy_pct : float       Half-width of the controller's systematic set-point error [% of reading in K].
+    setpoint_repeatability_K : float    Per-set-point repeatability of the controller [K].
+    band_shift_nm, band_width_change, emissivity_grey_error, reflectance_error, mounting_error_deg,
+    setpoint_error_pct : float or None
+                                        A fixed deviation instead of the random draw (unit as named; the
+                                        set-point error is systematic, repeatability still drawn).
+    """
+
+    seed: int = 0
+    oracle: bool = False
+    band_centre_sigma_visible_nm: float = 2.0
+    band_centre_sigma_nir_nm: float = 5.0
+    band_width_sigma: float = 0.03
+    datasheet_step_visible_nm: float = 10.0
+    datasheet_step_nir_nm: float = 20.0
+    emissivity_grey_sigma: float = 0.01
+    reflectance_sigma: float = 0.01
+    angle_resolution_deg: float = 1.0
+    mounting_sigma_deg: float = 0.5
+    soot_alpha: float = HOTTEL_BROUGHTON_ALPHA
+    setpoint_accuracy_pct: float = 0.25
+    setpoint_repeatability_K: float = 0.1
+    band_shift_nm: float | None = None
+    band_width_change: float | None = None
+    emissivity_grey_error: float | None = None
+    reflectance_error: float | None = None
+    mounting_error_deg: float | None = None
+    setpoint_error_pct: float | None = None
+    records: dict[str, dict[str, Any]] = field(default_factory=dict)
+    _mounting: dict[str, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        checks.number(self.seed, "knowledge.seed", "-", low=0, integer=True)
+        checks.boolean(self.oracle, "knowledge.oracle")
+        positive = ("datasheet_step_visible_nm", "datasheet_step_nir_nm", "angle_resolution_deg")
+        for key, unit in KNOWLEDGE_KEYS.items():
+            if key not in ("seed", "oracle"):
+                checks.number(getattr(self, key), f"knowledge.{key}", unit, low=0.0, low_open=key in positive)
+        for key, unit in FIXED_KEYS.items():
+            if getattr(self, key) is not None:
+                checks.number(getattr(self, key), f"knowledge.{key}", unit)
+
+    @classmethod
+    def from_params(cls, params: dict[str, Any] | None, *, seed: int = 0, oracle: bool = False) -> LabKnowledge:
+        """From a case's ``knowledge`` table (unknown keys refused); ``seed`` and ``oracle`` are defaults."""
+        params = dict(params or {})
+        unknown = sorted(set(params) - set(KNOWLEDGE_KEYS) - set(FIXED_KEYS))
+        if unknown:
+            raise ValueError(f"knowledge: unknown key(s) {unknown}; allowed: {sorted({*KNOWLEDGE_KEYS, *FIXED_KEYS})}")
+        params.setdefault("seed", seed)
+        params.setdefault("oracle", oracle)
+        return cls(**params)
+
+    def settings(self) -> dict[str, Any]:
+        """The deviation sizes, as recorded in the scorecard."""
+        out = {k: getattr(self, k) for k in KNOWLEDGE_KEYS}
+        out.update({k: getattr(self, k) for k in FIXED_KEYS if getattr(self, k) is not None})
+        return out
+
+    # -- the generator: one independent stream per input name, so adding an input never shifts another's draw
+    def _rng(self, name: str) -> np.random.Generator:
+        key = int.from_bytes(hashlib.sha256(name.encode()).digest()[:8], "little")
+        return np.random.default_rng([self.seed, key])
+
+    def _note(self, name: str, given: Any, truth: Any, deviation: Any, source: str) -> None:
+        self.records[name] = {"given": _summary(given), "truth": _summary(truth), "deviation": _summary(deviation),
+                              "source": source if not self.oracle else f"oracle: the truth itself ({source})"}
+
+    def record(self) -> dict[str, Any]:
+        """The ``knowledge`` object of the scorecard."""
+        return {"oracle": self.oracle, "settings": self.settings(), "inputs": dict(self.records)}
+
+    # -- band responses ------------------------------------------------------------------------------
+    def datasheet_channel(self, response: Any, *, camera: str = "", effective_wavelength: float | None = None
+                          ) -> NominalChannel:
+        """The data-sheet response of one channel (``response``: the unit's true :class:`SpectralResponse`)."""
+        lam, S = np.asarray(response.wavelength, float), np.asarray(response.response, float)
+        name = f"band {camera}.{response.name}" if camera else f"band {response.name}"
+        eff = effective_wavelength if effective_wavelength is not None else EFFECTIVE_WAVELENGTHS.get(
+            response.name, float(lam[np.argmax(S)]))
+        if self.oracle:
+            self._note(name, {"centroid_nm": _centroid(lam, S) * 1e9}, {"centroid_nm": _centroid(lam, S) * 1e9}, 0.0,
+                       "the rendering band")
+            return NominalChannel(name=response.name, wavelength=lam, response=S, effective_wavelength=eff)
+        c0 = _centroid(lam, S)
+        visible = c0 < _VISIBLE_LIMIT
+        sigma_c = (self.band_centre_sigma_visible_nm if visible else self.band_centre_sigma_nir_nm) * 1e-9
+        step = (self.datasheet_step_visible_nm if visible else self.datasheet_step_nir_nm) * 1e-9
+        rng = self._rng(name)
+        shift, width = float(rng.normal(0.0, sigma_c)), float(rng.normal(0.0, self.band_width_sigma))
+        if self.band_shift_nm is not None:  # a fixed deviation: the sheet's centre is this far from the unit's
+            shift = -1e-9 * float(self.band_shift_nm)
+        if self.band_width_change is not None:
+            width = -float(self.band_width_change)
+        # the data sheet is the typical curve: the unit's curve moved back by the unit's shift and width change
+        # (S_sheet(λ) = S_unit(c0 + shift + (λ − c0)(1 + width))), smoothed over one step and sampled every step
+        fine = np.arange(lam[0] - 3 * step, lam[-1] + 3 * step, step / 20)
+        src = c0 + shift + (fine - c0) * (1.0 + width)
+        curve = np.interp(src, lam, S, left=0.0, right=0.0)
+        sig = step / 2.3548  # FWHM = step
+        kx = np.arange(-4 * sig, 4 * sig + step / 40, step / 20)
+        kernel = np.exp(-0.5 * (kx / sig) ** 2)
+        smooth = np.convolve(curve, kernel / kernel.sum(), mode="same")
+        grid = np.arange(math.floor(fine[0] / step) * step, fine[-1] + step / 2, step)
+        sheet = np.clip(np.interp(grid, fine, smooth), 0.0, None)
+        keep = np.nonzero(sheet > 1e-4 * sheet.max())[0]
+        lo, hi = max(keep[0] - 1, 0), min(keep[-1] + 2, grid.size)
+        grid, sheet = grid[lo:hi], sheet[lo:hi] / sheet[lo:hi].max()
+        self._note(name, {"centroid_nm": _centroid(grid, sheet) * 1e9, "rms_width_nm": _rms_width(grid, sheet) * 1e9,
+                          "samples": int(grid.size), "step_nm": step * 1e9},
+                   {"centroid_nm": c0 * 1e9, "rms_width_nm": _rms_width(lam, S) * 1e9, "samples": int(lam.size)},
+                   {"centre_shift_nm": -shift * 1e9, "width_change": -width},
+                   f"data-sheet typical curve: unit centre σ {sigma_c * 1e9:g} nm, width σ "
+                   f"{100 * self.band_width_sigma:g} %, sampled and smoothed over {step * 1e9:g} nm")
+        return NominalChannel(name=response.name, wavelength=grid, response=sheet, effective_wavelength=eff)
+
+    def nominal_camera(self, camera: Any, effective_wavelengths: dict[str, float] | None = None) -> NominalCamera:
+        """The camera's data sheet as the lab has it: every channel through :meth:`datasheet_channel`."""
+        eff = {**EFFECTIVE_WAVELENGTHS, **(effective_wavelengths or {})}
+        return NominalCamera(name=camera.name, channels=tuple(
+            self.datasheet_channel(ch, camera=camera.name, effective_wavelength=eff.get(ch.name))
+            for ch in camera.bands.channels))
+
+    # -- emissivity -----------------------------------------------------------------------------------
+    def emissivity_table(self, material: Any, wavelength: np.ndarray, *, name: str = "") -> EmissivityTable:
+        """The ε(λ, θ) table the lab has for ``material`` over ``wavelength`` [m].
+
+        A grey (Lambertian) material: the maker's stated ε. Anything else: a reflectometer measurement
+        ε = 1 − ρ with a systematic reflectance error, at 10°–80° and 4 wavelengths, interpolated.
+        """
+        label = f"emissivity {name or material.name}"
+        theta = np.deg2rad(np.arange(0.0, 89.51, 0.5))
+        lam = np.asarray(wavelength, float)
+        true = directional_emissivity(material, lam[:, None], np.cos(theta)[None, :])
+        if self.oracle:
+            self._note(label, _summary(true), _summary(true), 0.0, "the rendered material")
+            return EmissivityTable(wavelength=lam, angle=theta, emissivity=true,
+                                   provenance=f"oracle: the rendered material {name or material.name}")
+        rng = self._rng(label)
+        if isinstance(material, DiffuseMaterial) and material.wavelength is None:
+            eps0 = float(material.emissivity)
+            d = rng.normal(0.0, self.emissivity_grey_sigma) if self.emissivity_grey_error is None \
+                else self.emissivity_grey_error
+            given = float(np.clip(eps0 + d, 0.0, 1.0))
+            table = np.full_like(true, given)
+            self._note(label, given, eps0, given - eps0,
+                       f"maker's stated grey emissivity, σ {self.emissivity_grey_sigma:g} absolute")
+            src = "maker's stated value"
+        else:
+            d_rho = float(rng.normal(0.0, self.reflectance_sigma)) if self.reflectance_error is None \
+                else float(self.reflectance_error)
+            m_theta = np.deg2rad(np.arange(10.0, 80.01, 10.0))
+            m_lam = np.linspace(lam[0], lam[-1], 4)
+            meas = directional_emissivity(material, m_lam[:, None], np.cos(m_theta)[None, :]) - d_rho
+            meas = np.clip(meas, 0.0, 1.0)
+            # interpolate the measurement onto the table's grid: linear in λ and θ, flat below 10° and above 80°
+            along_lam = np.stack([np.interp(lam, m_lam, meas[:, j]) for j in range(m_theta.size)], axis=1)
+            table = np.stack([np.interp(theta, m_theta, along_lam[i]) for i in range(lam.size)], axis=0)
+            dev = table - true
+            self._note(label, _summary(table), _summary(true),
+                       {"reflectance_error": d_rho, "max_abs": float(np.max(np.abs(dev))),
+                        "max_abs_0_60deg": float(np.max(np.abs(dev[:, theta <= np.deg2rad(60.0) + 1e-9])))},
+                       f"reflectometer table (10°–80° in 10° steps, 4 wavelengths), ρ error σ {self.reflectance_sigma:g}")
+            src = "reflectometer measurement"
+        return EmissivityTable(wavelength=lam, angle=theta, emissivity=np.clip(table, 0.0, 1.0),
+                               provenance=f"lab table of {name or material.name}: {src}")
+
+    # -- angles ---------------------------------------------------------------------------------------
+    def stage_angle_deg(self, true_angle_deg: float, *, plate: str = "plate", label: str = "") -> float:
+        """The stage angle [deg] the lab has for a plate whose true observation angle is ``true_angle_deg`` [deg].
+
+        The lab turns a manual stage to a graduation and reads it there: the stage really sits within half a
+        graduation of it (uniform), and the plate is mounted on the stage with an error (one draw per plate).
+        """
+        name = f"angle {plate} {label}".strip()
+        if self.oracle:
+            self._note(name, true_angle_deg, true_angle_deg, 0.0, "the rendered pose")
+            return float(true_angle_deg)
+        if plate not in self._mounting:
+            self._mounting[plate] = float(self._rng(f"mounting {plate}").normal(0.0, self.mounting_sigma_deg)) \
+                if self.mounting_error_deg is None else float(self.mounting_error_deg)
+        setting = float(self._rng(name).uniform(-0.5, 0.5)) * self.angle_resolution_deg
+        # an observation angle has no sign: a stage turned past its zero reads the same angle the other way
+        reading = float(min(abs(true_angle_deg - self._mounting[plate] - setting), 89.5))
+        self._note(name, reading, true_angle_deg, reading - true_angle_deg,
+                   f"stage set to a {self.angle_resolution_deg:g}° graduation (within half of it), plate mounted "
+                   f"with σ {self.mounting_sigma_deg:g}°")
+        return reading
+
+    # -- soot -----------------------------------------------------------------------------------------
+    def soot_alpha_assumed(self, true_alpha: float, *, flame: str = "flame") -> float:
+        """The soot dispersion exponent α the lab assumes for ``flame`` [-]."""
+        given = float(true_alpha) if self.oracle else float(self.soot_alpha)
+        self._note(f"soot alpha {flame}", given, float(true_alpha), given - float(true_alpha),
+                   "literature value (Hottel & Broughton 1932, visible)" if given == self.soot_alpha else "set")
+        return given
+
+    # -- calibrator -----------------------------------------------------------------------------------
+    def calibrator_setpoints_K(self, true_K: Any, *, calibrator: str = "calibrator") -> np.ndarray:
+        """The set-points [K] the lab typed for a calibrator whose true temperatures are ``true_K`` [K]."""
+        T = np.atleast_1d(np.asarray(true_K, float))
+        name = f"setpoints {calibrator}"
+        if self.oracle:
+            self._note(name, T, T, np.zeros_like(T), "the rendered temperatures")
+            return T.copy()
+        half = self.setpoint_accuracy_pct / 100.0
+        rng = self._rng(name)
+        rel = float(rng.uniform(-half, half))  # the controller's calibration: the cavity sits at set-point × (1 + rel)
+        if self.setpoint_error_pct is not None:  # fixed: the set-point reads this far from the truth
+            rel = -0.01 * float(self.setpoint_error_pct) / (1.0 + 0.01 * float(self.setpoint_error_pct))
+        given = T / (1.0 + rel) + rng.normal(0.0, self.setpoint_repeatability_K, size=T.shape)
+        self._note(name, given, T, {"systematic_rel": -rel / (1.0 + rel), "max_abs_K": float(np.max(np.abs(given - T)))},
+                   f"controller accuracy ±{self.setpoint_accuracy_pct:g} % of reading (uniform, systematic), "
+                   f"repeatability σ {self.setpoint_repeatability_K:g} K")
+        return given
+
+    def calibrator_emissivity_stated(self, true_emissivity: float, *, calibrator: str = "calibrator",
+                                     kind: str = "cavity") -> float:
+        """The calibrator's effective emissivity as the lab takes it [-]: a cavity's maker states
+        :data:`STATED_CALIBRATOR_EMISSIVITY`; a flat plate's maker states its grey ε to σ ``emissivity_grey_sigma``."""
+        name = f"emissivity {calibrator}"
+        if kind not in ("cavity", "plate"):
+            raise ValueError(f"calibrator kind must be 'cavity' or 'plate'; got {kind!r}")
+        if self.oracle:
+            given, source = float(true_emissivity), "the rendered calibrator"
+        elif kind == "cavity":
+            given, source = STATED_CALIBRATOR_EMISSIVITY, "maker's statement (the light-field paper quotes ε_eff = 1.0)"
+        else:
+            d = float(self._rng(name).normal(0.0, self.emissivity_grey_sigma))
+            given = float(np.clip(true_emissivity + d, 0.0, 1.0))
+            source = f"maker's stated grey emissivity, σ {self.emissivity_grey_sigma:g} absolute"
+        self._note(name, given, float(true_emissivity), given - float(true_emissivity), source)
+        return given
+
+
+def case_knowledge(case: Any) -> LabKnowledge:
+    """The knowledge of one run of ``case``: its ``knowledge`` parameters, seeded by the case's ``seed``, exact on
+    the case's oracle run."""
+    return LabKnowledge.from_params(case.params.get("knowledge"), seed=int(case.params.get("seed", 0)),
+                                    oracle=bool(case.exact_knowledge))
