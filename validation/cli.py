@@ -83,7 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="skip the oracle runs (faster; the report then shows the lab-knowledge run alone)")
     a = sub.add_parser("ablate", help="sweep factors of a validation case across seeds; metrics.csv and plots",
                        description="pyrosynth ablate SPEC.toml --out DIR: every setting x seed of a case")
-    a.add_argument("spec", type=Path, help="ablation spec (TOML), e.g. scenes/ablations/nir_read_noise.toml")
+    a.add_argument("spec", type=Path, help="ablation spec (TOML), or the name of a shipped one (e.g. nir_read_noise)")
     a.add_argument("--out", type=Path, required=True, help="output folder")
     a.add_argument("--workers", type=_nonneg_int, default=0,
                    help="local Dask worker processes (default 0: in this process)")
@@ -91,7 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--no-progress", action="store_true", help="no progress line")
     d = sub.add_parser("dataset", help="render a dataset spec (resumable, on Dask); 'dataset verify DIR' checks one",
                        description="pyrosynth dataset SPEC.toml --out DIR  |  pyrosynth dataset verify DIR")
-    d.add_argument("spec", help="dataset spec (TOML), or the word 'verify'")
+    d.add_argument("spec", help="dataset spec (TOML), the name of a shipped one (e.g. smoke), or the word 'verify'")
     d.add_argument("folder", nargs="?", type=Path, help="(verify) dataset folder")
     d.add_argument("--out", type=Path, help="dataset folder")
     d.add_argument("--workers", type=_nonneg_int, help="local Dask worker processes (0 = no Dask; default: one per core)")
@@ -120,7 +120,7 @@ def _ablate(args: argparse.Namespace) -> int:
     from pyrosynth.validation.ablation import load_ablation, run_ablation
 
     output_folder(args.out, "--out")
-    spec = load_ablation(args.spec)
+    spec = load_ablation(_shipped_or_path(args.spec, "ablations", "ablation spec"))
     result = run_ablation(spec, args.out, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress)
     print(f"metrics: {args.out / 'metrics.csv'} ({result['rows']} rows)")
     for plot in result["plots"]:
@@ -152,7 +152,7 @@ def _dataset(args: argparse.Namespace) -> int:
     from pyrosynth.validation.datasets.spec import load_dataset_spec
     from pyrosynth.validation.datasets.writer import DatasetFolderInUse
 
-    spec = load_dataset_spec(args.spec)  # validates every sample before anything is rendered
+    spec = load_dataset_spec(_shipped_or_path(Path(args.spec), "datasets", "dataset spec"))  # checks every sample
     try:
         summary = run_dataset(spec, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force,
                               progress=not args.no_progress)
@@ -163,16 +163,21 @@ def _dataset(args: argparse.Namespace) -> int:
     return 0 if summary["failed"] == 0 and not summary["failed_sessions"] else 1
 
 
-def _scene_file(arg: Path) -> Path:
-    """The scene file named on the command line: a path, or else the name of a shipped preset."""
-    from pyrosynth.scenes.resources import preset_names, preset_path
+def _shipped_or_path(arg: Path, folder: str, what: str) -> Path:
+    """A file named on the command line: a path, or else the name of a file shipped in ``scenes/<folder>/``."""
+    from pyrosynth.scenes.resources import shipped_names, shipped_path
 
     if not arg.exists() and not arg.suffix and len(arg.parts) == 1:
-        if str(arg) not in preset_names():
-            raise FileNotFoundError(f"scene file not found: {str(arg)!r}, nor is it a shipped preset "
-                                    f"({', '.join(preset_names())})")
-        return preset_path(str(arg))
+        names = shipped_names("pyrosynth.scenes", folder, ".toml")
+        if str(arg) not in names:
+            raise FileNotFoundError(f"{what} not found: {str(arg)!r}, nor is it a shipped one ({', '.join(names)})")
+        return shipped_path("pyrosynth.scenes", folder, f"{arg}.toml")
     return arg
+
+
+def _scene_file(arg: Path) -> Path:
+    """The scene file named on the command line: a path, or else the name of a shipped preset."""
+    return _shipped_or_path(arg, "presets", "scene file")
 
 
 def _render(args: argparse.Namespace) -> int:

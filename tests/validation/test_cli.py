@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -96,6 +97,11 @@ BAD = [
     ("bad series member", GOOD + '[series]\nset = ["plate.p.temperature"]\nvalues = [900.0, -3.0]\n',
      "series member 'member_-3'"),
     ("bad toml", "name = ", "not valid TOML"),
+    # issue #17: a camera's name is one folder of DIR, never a reserved name of the layout, never a bool
+    ("camera named ground_truth", GOOD.replace('name = "nir"', 'name = "ground_truth"'), "is reserved by the output layout"),
+    ("camera named manifest.json", GOOD.replace('name = "nir"', 'name = "manifest.json"'), "is reserved by the output"),
+    ("camera name of 300 characters", GOOD.replace('name = "nir"', f'name = "{"c" * 300}"'), "(300 characters)"),
+    ("camera named true", GOOD.replace('name = "nir"', "name = true"), "must be a name of 1 to 64"),
 ]
 
 
@@ -133,3 +139,48 @@ def test_series_renders_every_member(tmp_path):
     assert means[1] > means[0] > 0
     for label in ("T_800", "T_900"):
         assert (out / label / "ground_truth" / "world.json").exists() and (out / label / "manifest.json").exists()
+
+
+def test_series_label_never_escapes_out(tmp_path):
+    """Issue #17, finding 1: labels ['..', 'b'] once wrote into and deleted folders of --out's parent."""
+    parent = tmp_path / "parent"
+    (parent / "c").mkdir(parents=True)
+    (parent / "c" / "keep.txt").write_text("mine")
+    scene = parent / "s.toml"
+    scene.write_text(GOOD + '[series]\nset = ["plate.p.temperature"]\nvalues = [800.0, 900.0]\nlabels = ["..", "b"]\n')
+    before = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*"))
+    r = run_cli("render", str(scene), "--out", str(parent / "out"), "--spp", "1")
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "series.labels[0] must be a name" in r.stderr
+    assert sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*")) == before
+    assert (parent / "c" / "keep.txt").read_text() == "mine"
+
+
+def test_publish_staged_replaces_only_children_of_its_folder(tmp_path):
+    from pyrosynth.validation.jobs.render import publish_staged
+
+    out = tmp_path / "out"
+    (out / "a").mkdir(parents=True)
+    (out / "a" / "old.txt").write_text("old")
+    (tmp_path / "sibling").mkdir()
+    stage = tmp_path / ".stage"
+    (stage / "a").mkdir(parents=True)
+    (stage / "a" / "new.txt").write_text("new")
+    publish_staged(stage, out / "x" / "..")  # a path through '..' is its folder, not a sibling's
+    assert sorted(p.name for p in (out / "a").iterdir()) == ["new.txt"] and (tmp_path / "sibling").is_dir()
+    assert not stage.exists()
+
+
+def test_shipped_files_are_found_by_name(tmp_path, monkeypatch):
+    """A preset, ablation or dataset spec shipped with the package is named without a path (an installed wheel
+    has no checkout to point into); a name that is neither a file nor shipped is refused listing the shipped ones."""
+    from pyrosynth.validation.cli import _shipped_or_path
+
+    monkeypatch.chdir(tmp_path)
+    for folder, name in (("presets", "blackbody_plate"), ("ablations", "nir_read_noise"), ("datasets", "smoke")):
+        p = _shipped_or_path(Path(name), folder, "file")
+        assert p.is_file() and p.name == f"{name}.toml" and p.parent.name == folder
+    (tmp_path / "blackbody_plate").write_text("")  # a file of that name in the working folder wins
+    assert _shipped_or_path(Path("blackbody_plate"), "presets", "file") == Path("blackbody_plate")
+    with pytest.raises(FileNotFoundError, match="nor is it a shipped one .*nir_read_noise"):
+        _shipped_or_path(Path("nosuch"), "ablations", "ablation spec")
