@@ -36,6 +36,7 @@ name ``"<where>.<key>"``.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Iterator
 from contextlib import contextmanager
 from os import PathLike
@@ -59,6 +60,8 @@ __all__ = [
     "boolean",
     "text",
     "folder_name",
+    "NAME_MAX_CHARS",
+    "RESERVED_NAMES",
     "regular_file",
     "output_folder",
     "prefixed",
@@ -334,13 +337,42 @@ def text(value: Any, name: str) -> str:
     return value
 
 
+#: Longest name that becomes a path component (camera, series label, volume, session, shot, case) [characters].
+NAME_MAX_CHARS = 64
+#: Names the output layouts reserve (render, series, dataset, session folders): no camera, label or session may
+#: take them, or its files would merge with the layout's own.  Compared without regard to case.
+RESERVED_NAMES = frozenset({
+    "ground_truth", "manifest.json", "series.json", "cameras", "samples", "calibration", "dataset.json",
+    "index.jsonl", "sample.json", "camera.json", "radiance.exr", "run_log.jsonl", "session.json",
+    "sensor_truth.exr", "shots.json",
+})
+_NAME_RE = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*")
+
+
 def folder_name(value: Any, name: str) -> str:
-    """``value`` if it can name one folder: a non-empty string without ``/`` or ``\\``, not starting with ``.``."""
-    rule = f"{name} must be a non-empty folder name without '/' (and not starting with '.')"
+    """``value`` if it can name one file or folder of an output layout.
+
+    The one rule for every name that becomes a path (cameras, series labels, volumes, sessions, shots,
+    cases): letters, digits, ``_``, ``.`` and ``-``, starting with a letter, digit or ``_`` (so never
+    ``.``, ``..`` or a hidden name), at most :data:`NAME_MAX_CHARS` characters, and none of the
+    :data:`RESERVED_NAMES` of the output layouts.
+
+    Raises
+    ------
+    TypeError   Not a string (a bool, a number, a list).
+    ValueError  Empty, a character outside the set, too long, or reserved.
+    """
+    rule = (f"{name} must be a name of 1 to {NAME_MAX_CHARS} letters, digits, '_', '.' or '-', not starting "
+            f"with '.' or '-'")
     if not isinstance(value, str):
         raise TypeError(f"{rule}; got {_show(value)}")
-    if not value or "/" in value or "\\" in value or value.startswith("."):
-        raise ValueError(f"{rule}; got {value!r}")
+    if len(value) > NAME_MAX_CHARS:
+        raise ValueError(f"{rule}; got {_show(value)} ({len(value)} characters)")
+    if not _NAME_RE.fullmatch(value):
+        raise ValueError(f"{rule}; got {_show(value)}")
+    if value.lower() in RESERVED_NAMES:
+        raise ValueError(f"{name} {value!r} is reserved by the output layout (reserved: "
+                         f"{', '.join(sorted(RESERVED_NAMES))})")
     return value
 
 

@@ -11,7 +11,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from pyrosynth.scenes.checks import check_keys, get_number, get_text, get_vector, prefixed, regular_file, vector
+from pyrosynth.scenes.checks import (check_keys, folder_name, get_number, get_text, get_vector, prefixed, regular_file,
+                                     vector)
 from pyrosynth.scenes.fields import GridField, gaussian_flame, load_field
 from pyrosynth.scenes.material_tables import material_from_dict
 from pyrosynth.scenes.objects import Plate, UniformVolume, World
@@ -67,7 +68,7 @@ def _volume(t: dict, where: str, base_dir: Path) -> GridField | UniformVolume:
     allowed = {"name", "geometry", "bounds_min", "bounds_max", "temperature", "absorption", "absorption_model",
                "soot", "field", "procedural"}
     check_keys(t, allowed, where, {"name"})
-    name = get_text(t, "name", where)
+    name = folder_name(t["name"], f"{where}.name")  # names its ground-truth file
     sources = [k for k in ("field", "procedural") if k in t]
     if len(sources) > 1:
         raise ValueError(f"{where}: give one of 'field' (an .npz file) or 'procedural', not both")
@@ -188,7 +189,7 @@ def _set_path(doc: dict[str, Any], path: str, value: Any, where: str) -> None:
 def _label(value: Any) -> str:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return ""
-    return f"{value:g}"
+    return f"{value:g}".replace("+", "")  # 1e+30 -> 1e30: a label names a folder
 
 
 def expand_series(doc: dict[str, Any]) -> list[tuple[str, tuple, dict[str, Any]]] | None:
@@ -207,15 +208,12 @@ def expand_series(doc: dict[str, Any]) -> list[tuple[str, tuple, dict[str, Any]]
     with the values set and ``name`` suffixed by the label.
     """
     import copy
-    import re
 
     if SERIES_KEY not in doc:
         return None
     s = doc[SERIES_KEY]
     check_keys(s, {"name", "set", "values", "labels"}, SERIES_KEY, {"set", "values"})
-    prefix = s.get("name", "member")
-    if not isinstance(prefix, str) or not re.fullmatch(r"[A-Za-z0-9_.-]+", prefix):
-        raise ValueError(f"series.name must be a folder-safe string (letters, digits, _ . -); got {prefix!r}")
+    prefix = folder_name(s.get("name", "member"), "series.name")
     paths = s["set"] if isinstance(s["set"], list) else [s["set"]]
     if not paths or not all(isinstance(p, str) for p in paths):
         raise ValueError(f"series.set must be a list of dotted paths (strings); got {s['set']!r}")
@@ -232,15 +230,18 @@ def expand_series(doc: dict[str, Any]) -> list[tuple[str, tuple, dict[str, Any]]
             raise ValueError(f"series.values[{i}] must be a list of {len(paths)} values (one per 'set' path); got {v!r}")
     if "labels" in s:
         labels = s["labels"]
-        if not isinstance(labels, list) or len(labels) != len(values) or not all(
-                isinstance(x, str) and re.fullmatch(r"[A-Za-z0-9_.-]+", x) for x in labels):
-            raise ValueError(f"series.labels must be {len(values)} folder-safe strings (letters, digits, _ . -); got {labels!r}")
+        if not isinstance(labels, list):
+            raise TypeError(f"series.labels must be a list of {len(values)} names; got {labels!r}")
+        if len(labels) != len(values):
+            raise ValueError(f"series.labels must be a list of {len(values)} names (one per member); got {len(labels)}")
+        labels = [folder_name(x, f"series.labels[{i}]") for i, x in enumerate(labels)]
     elif len(paths) == 1 and all(_label(v[0]) for v in members_values):
         labels = [f"{prefix}_{_label(v[0])}" for v in members_values]
     else:
         labels = [f"{prefix}_{i:03d}" for i in range(len(values))]
-    if len(set(labels)) != len(labels):
-        raise ValueError(f"series member labels must be unique; got {labels}")
+    labels = [folder_name(x, "series member label") for x in labels]  # a generated label obeys the rule too
+    if len({x.lower() for x in labels}) != len(labels):
+        raise ValueError(f"series member labels must be unique (regardless of case); got {labels}")
     base = {k: v for k, v in doc.items() if k != SERIES_KEY}
     out = []
     for label, vals in zip(labels, members_values):

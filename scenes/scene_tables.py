@@ -10,7 +10,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from pyrosynth.scenes.checks import check_keys, get_choice, get_number, get_text, get_vector, prefixed, wavelength
+from pyrosynth.scenes.checks import (check_keys, folder_name, get_choice, get_number, get_text, get_vector, prefixed,
+                                     wavelength)
 from pyrosynth.scenes.fields import RESAMPLING_METHODS, GridField, SootOptics, resample_field
 from pyrosynth.scenes.flames import (
     FLAME_TYPES,
@@ -96,7 +97,7 @@ def parse_flame(t: dict, where: str, base_dir: Path) -> GridField:
     if kind == "flickering":
         allowed |= _FLICKER_KEYS
     check_keys(t, allowed, where, {"name", "type"})
-    name = get_text(t, "name", where)
+    name = folder_name(t["name"], f"{where}.name")  # names its ground-truth file
     base = get_vector(t, "base", where, "m", (0.0, 0.0, 0.0))
     shape = get_vector(t, "shape", where, "voxels", (128, 48, 48) if kind == "candle" else (160, 48, 48), integer=True)
     oversample = get_number(t, "oversample", where, "-", integer=True, default=2, low=1, high=4)

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pyrosynth.scenes.checks import boolean, number
+from pyrosynth.scenes.checks import boolean, folder_name, number
 from pyrosynth.scenes.resources import shipped_names, shipped_path
 from pyrosynth.scenes.scene_file import check_keys, read_toml
 from pyrosynth.validation.case_params import check_case_params
@@ -77,10 +77,13 @@ def load_suite(name_or_path: str | Path) -> Suite:
     doc = read_toml(p, "suite file")
     check_keys(doc, {"name", "description", "case"}, "suite", {"name", "case"})
     cases = []
+    if not isinstance(doc["case"], list):
+        raise TypeError(f"suite.case must be a list of tables ([[case]]); got {type(doc['case']).__name__}")
     for i, c in enumerate(doc["case"]):
-        where = f"case {c.get('name', i)!r}"
+        where = f"case {c.get('name', i)!r}" if isinstance(c, dict) else f"case {i}"
         check_keys(c, {"name", "runner", "description", "params", "thresholds", "oracle", "oracle_thresholds"}, where,
                    {"name", "runner"})
+        folder_name(c["name"], f"case {i} name")  # names its folder in the validation output
         boolean(c.get("oracle", True), f"{where} oracle")
         if c["runner"] not in RUNNERS:
             raise ValueError(f"{where}: unknown runner {c['runner']!r}; available: {sorted(RUNNERS)}")

@@ -11,6 +11,8 @@ import pytest
 from pyrosynth.scenes import checks
 from pyrosynth.scenes.checks import (
     BAND_RANGE_M,
+    NAME_MAX_CHARS,
+    RESERVED_NAMES,
     WAVELENGTH_RANGE_M,
     boolean,
     check_keys,
@@ -249,11 +251,18 @@ def test_text_and_folder_name():
         with pytest.raises(TypeError, match="must be a non-empty string"):
             text(bad, "name")
     assert folder_name("nir_left", "camera name") == "nir_left"
-    for bad in ("", "a/b", ".hidden", "a\\b"):
-        with pytest.raises(ValueError, match=r"^camera name must be a non-empty folder name without '/'"):
+    assert folder_name("angle_30.5", "series label") == "angle_30.5"
+    assert folder_name("x" * NAME_MAX_CHARS, "camera name") and "ground_truth" in RESERVED_NAMES
+    # the one rule for every name that becomes a path: safe set, no . or .., length, reserved names (issue #17)
+    for bad in ("", "a/b", ".", "..", ".hidden", "a\\b", "-rf", "a b", "a\x00b", "x" * 65, "é"):
+        with pytest.raises(ValueError, match=r"^camera name must be a name of 1 to 64 letters, digits"):
             folder_name(bad, "camera name")
-    with pytest.raises(TypeError, match="folder name"):
-        folder_name(7, "camera name")
+    for reserved in ("ground_truth", "manifest.json", "cameras", "samples", "calibration", "Ground_Truth"):
+        with pytest.raises(ValueError, match=r"^camera name '.*' is reserved by the output layout"):
+            folder_name(reserved, "camera name")
+    for bad in (7, True, None, ["a"]):
+        with pytest.raises(TypeError, match="must be a name of 1 to 64"):
+            folder_name(bad, "camera name")
 
 
 # ------------------------------------------------------------------------------ files and folders

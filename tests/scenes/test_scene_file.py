@@ -155,6 +155,15 @@ def test_series_expansion(world_toml):
     ('set = ["target.cavity.setpoint_degC"]\nvalues = []', "non-empty"),
     ('set = ["target.cavity.setpoint_degC"]\nvalues = [1.0, 2.0]\nlabels = ["a", "a"]', "unique"),
     ('set = ["target.cavity.setpoint_degC"]\nvalues = [1.0]\ncolour = 3', "unknown key"),
+    # issue #17: a label is one folder inside DIR: never '.', '..', a path, a reserved name or too long
+    ('set = ["target.cavity.setpoint_degC"]\nvalues = [1.0, 2.0]\nlabels = ["..", "b"]', r"series.labels\[0\] must be a name"),
+    ('set = ["target.cavity.setpoint_degC"]\nvalues = [1.0]\nlabels = ["."]', r"series.labels\[0\] must be a name"),
+    ('set = ["target.cavity.setpoint_degC"]\nvalues = [1.0]\nlabels = ["a/../b"]', r"series.labels\[0\] must be a name"),
+    ('set = ["target.cavity.setpoint_degC"]\nvalues = [1.0]\nlabels = ["ground_truth"]', "reserved by the output layout"),
+    ('set = ["target.cavity.setpoint_degC"]\nvalues = [1.0]\nlabels = ["manifest.json"]', "reserved by the output layout"),
+    ('set = ["target.cavity.setpoint_degC"]\nvalues = [1.0, 2.0]\nlabels = ["a", "A"]', "unique"),
+    ('name = ".."\nset = ["target.cavity.setpoint_degC"]\nvalues = [1.0]', r"series.name must be a name"),
+    (f'name = "{"x" * 70}"\nset = ["target.cavity.setpoint_degC"]\nvalues = [1.0]', r"series.name must be a name"),
 ])
 def test_bad_series(series, match, world_toml):
     from pyrosynth.scenes.scene_file import expand_series

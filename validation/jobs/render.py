@@ -32,7 +32,7 @@ from typing import Any, Callable
 import numpy as np
 
 from pyrosynth.scenes.atomic_write import atomic_path
-from pyrosynth.scenes.checks import output_folder
+from pyrosynth.scenes.checks import folder_name, output_folder
 from pyrosynth.scenes.ground_truth import GROUND_TRUTH_DIR, write_ground_truth
 from pyrosynth.sim.io.exr import write_exr
 from pyrosynth.sim.io.provenance import provenance
@@ -89,12 +89,19 @@ def write_json(path: str | Path, obj: Any) -> Path:
 
 
 def publish_staged(stage: Path, out_dir: Path) -> None:
-    """Move every entry of ``stage`` into ``out_dir`` (replacing same-named entries), then remove ``stage``."""
+    """Move every entry of ``stage`` into ``out_dir`` (replacing same-named entries), then remove ``stage``.
+
+    Only direct children of ``out_dir`` named by an entry of ``stage`` are ever replaced: nothing outside the
+    folder it owns is deleted.
+    """
+    out_dir = Path(os.path.abspath(out_dir))
     if not out_dir.exists():
         os.replace(stage, out_dir)
         return
     for entry in sorted(stage.iterdir()):
         dest = out_dir / entry.name
+        if entry.name in ("", ".", "..") or dest.parent != out_dir:  # iterdir never yields these: a bug if so
+            raise RuntimeError(f"refusing to publish {entry!r} outside {str(out_dir)!r}")
         if dest.is_dir() and not dest.is_symlink():
             shutil.rmtree(dest)
         os.replace(entry, dest)
@@ -182,7 +189,7 @@ def render_scene(
     say = progress or (lambda _msg: None)
     t_start = time.perf_counter()
     rendering = 0.0
-    out_dir = output_folder(out_dir)
+    out_dir = Path(os.path.abspath(output_folder(out_dir)))  # 'x/..' is its parent, staged next to it
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     mi = use_variant(scene.render.variant)
     try:
@@ -208,7 +215,7 @@ def render_scene(
             t_render = time.perf_counter()
             image = render_bands(mscene, quad, spp=scene.render.spp, seed=scene.seed, sensor_index=index)
             rendering += time.perf_counter() - t_render
-            cdir = stage / cam.name
+            cdir = stage / folder_name(cam.name, "camera name")
             cdir.mkdir()
             meta = {
                 "camera": cam.name,
@@ -285,7 +292,9 @@ def render_series(series: SceneSeries, out_dir: str | Path, *,
     dict  ``"<label>/<camera>"`` → path of each member camera's ``radiance.exr``, plus ``"series"``.
     """
     say = progress or (lambda _msg: None)
-    out_dir = output_folder(out_dir)
+    out_dir = Path(os.path.abspath(output_folder(out_dir)))
+    for label, _, _ in series.members:  # each member is one folder inside DIR, never '..' or a reserved name
+        folder_name(label, "series label")
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.staging-", dir=out_dir.parent))
     umask = os.umask(0)

@@ -150,6 +150,7 @@ class Session:
     surface_truth: bool = True
 
     def __post_init__(self) -> None:
+        folder_name(self.name, "session name")  # names its folder (calibration/<session>/)
         if not self.shots:
             raise ValueError(f"session {self.name!r} has no shots")
         labels = [s.label for s in self.shots]
