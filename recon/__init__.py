@@ -17,6 +17,12 @@ Modules
 ``ratio``                  two-colour temperature: Wien form, exact band ratio, grey-body bias
 ``true_temperature``       ε(λ, θ) tables, eq. 3 (Wien) and the exact band form
 ``preprocessing``          dead pixels, proximity restoration, striping (dark) model
+``frame_cleanup``          one camera's defective pixels and dark model, applied to every frame
+``stereo_calibration``     checkerboard corners, stereo calibration (Zhang 2000), ``stereo.yml``
+``stereo_matching``        speckle masks, dense (SGBM + refinement) and sparse (SIFT + epipolar) matching
+``surface``                triangulation, PCA normals, observation angles
+``surface_map``            the per-pixel surface and its files ``surface.npz``, ``surface.ply``
+``stereo_pipeline``        the stereo-NIR 3D thermometry pipeline, its steps in registries
 ``methods``                per-pixel methods with one calling convention
 ``registry``               methods and calibration models by name
 """
