@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-import contextlib
 import json
 import shutil
 import sys
 import time
 from pathlib import Path
-from collections.abc import Iterator
 from typing import Any, Callable
 
 from pyrosynth.validation.datasets.spec import DatasetSpec, load_dataset_spec
-from pyrosynth.validation.datasets.writer import (CAMERAS_DIR, append_index, prepare_dataset_folder, read_index,
+from pyrosynth.validation.datasets.writer import (CAMERAS_DIR, append_index, dataset_lock, prepare_dataset_folder,
+                                read_index,
                                 render_dataset_session, render_sample, repair_index, session_folder,
                                 write_shared_cameras)
 from pyrosynth.validation.jobs.executor import Executor, check_scheduler
@@ -59,27 +58,11 @@ def run_dataset(
     if not isinstance(spec, DatasetSpec):
         spec = load_dataset_spec(spec)
     check_scheduler(scheduler)  # an unreachable cluster is refused before the folder is made
-    root = prepare_dataset_folder(spec, out, force=force)
-    with _exclusive(root):
+    # the lock comes first: a refused run (--force included) touches nothing of the dataset another run writes
+    with dataset_lock(out) as root:
+        root = prepare_dataset_folder(spec, root, force=force)
         return _run(spec, root, workers=workers, scheduler=scheduler, threads_per_worker=threads_per_worker,
                     progress=progress, tell=tell)
-
-
-@contextlib.contextmanager
-def _exclusive(root: Path) -> Iterator[None]:
-    """Hold ``root/.lock`` for the run: a second ``pyrosynth dataset`` on the same folder is refused."""
-    import fcntl
-
-    with open(root / ".lock", "a+", encoding="utf-8") as f:
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            raise ValueError(f"{str(root)!r} is being written by another 'pyrosynth dataset' run; wait for it to "
-                             f"finish (one run per dataset folder at a time)") from None
-        try:
-            yield
-        finally:
-            fcntl.flock(f, fcntl.LOCK_UN)
 
 
 def _run(spec: DatasetSpec, root: Path, *, workers: int | None, scheduler: str | None,

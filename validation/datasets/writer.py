@@ -21,10 +21,12 @@ complete samples and redoes the others.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +39,8 @@ from pyrosynth.validation.jobs.render import sha256_file, write_json
 __all__ = [
     "DATASET_FORMAT_VERSION",
     "DatasetFolderInUse",
+    "LOCK_FILE",
+    "dataset_lock",
     "prepare_dataset_folder",
     "read_index",
     "repair_index",
@@ -98,10 +102,42 @@ class DatasetFolderInUse(ValueError):
         self.problem = problem
 
 
+#: The lock file of a dataset folder (held by the run that writes it; not part of the dataset).
+LOCK_FILE = ".lock"
+
+
+@contextlib.contextmanager
+def dataset_lock(root: str | Path) -> Iterator[Path]:
+    """Hold ``root/.lock`` (creating ``root`` if missing, nothing else) for as long as the block runs.
+
+    Every path that writes a dataset folder takes it before it touches anything else there (reads the card,
+    clears it for ``force``), so a second run on the same folder, refused, changes nothing of the first's.
+
+    Raises
+    ------
+    ValueError  Another process holds the lock; ``root`` is a file.
+    """
+    import fcntl
+
+    root = output_folder(root, "dataset folder")
+    root.mkdir(parents=True, exist_ok=True)
+    with open(root / LOCK_FILE, "a+", encoding="utf-8") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            raise ValueError(f"dataset folder {str(root)!r} is being written by another 'pyrosynth dataset' run; wait "
+                             f"for it to finish (one run per dataset folder at a time)") from None
+        try:
+            yield root
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
 def prepare_dataset_folder(spec: DatasetSpec, root: str | Path, *, force: bool = False) -> Path:
     """Create or reopen ``root`` for ``spec``; refuse a folder holding another spec unless ``force``.
 
-    With ``force`` the old index, samples and calibration are removed first.
+    With ``force`` the old index, samples and calibration are removed first.  The caller holds
+    :func:`dataset_lock` on ``root``.
 
     Raises
     ------
@@ -124,7 +160,7 @@ def prepare_dataset_folder(spec: DatasetSpec, root: str | Path, *, force: bool =
                     shutil.rmtree(p)
                 elif p.exists():
                     p.unlink()
-    elif root.exists() and any(root.iterdir()) and not force:
+    elif root.exists() and any(p.name != LOCK_FILE for p in root.iterdir()) and not force:
         raise DatasetFolderInUse(f"dataset folder {str(root)!r} is not empty and holds no dataset.json; choose an empty "
                                  "folder")
     (root / "samples").mkdir(parents=True, exist_ok=True)

@@ -194,18 +194,36 @@ values = [[0.0, -0.300, 0.0225], [0.0, -0.310, 0.0225]]
     assert shared_cameras(load_dataset_spec(spec)) == {}
 
 
+def _tree(root: Path) -> dict[str, bytes]:
+    """Every file under ``root`` (relative path -> bytes)."""
+    return {p.relative_to(root).as_posix(): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+
+
 def test_a_second_run_on_the_same_folder_is_refused(tmp_path):
-    from pyrosynth.validation.datasets.runner import _exclusive
+    """Issue #17, finding 2: the lock is taken before anything in the folder is touched, --force included, so a
+    refused run (another spec, force=True) leaves the running dataset's card and files as they were."""
+    from pyrosynth.validation.datasets.writer import dataset_lock
 
     spec = tmp_path / "s.toml"
     spec.write_text(smoke_text(sessions=False).replace("samples_per_point = 2", "samples_per_point = 1")
                     .replace("values = [800.0, 900.0, 1000.0]", "values = [800.0]"))
+    other = tmp_path / "other.toml"
+    other.write_text(spec.read_text().replace("root_seed = 2026", "root_seed = 7"))
     out = tmp_path / "ds"
     run_dataset(spec, out, workers=0, progress=False, say=lambda m: None)
-    with _exclusive(out):  # as another process's run would hold it
-        with pytest.raises(ValueError, match="being written by another 'pyrosynth dataset' run"):
-            run_dataset(spec, out, workers=0, progress=False, say=lambda m: None)
+    before = _tree(out)
+    with dataset_lock(out):  # as another process's run would hold it
+        for s, force in ((spec, False), (other, True), (other, False)):
+            with pytest.raises(ValueError, match="being written by another 'pyrosynth dataset' run"):
+                run_dataset(s, out, workers=0, progress=False, force=force, say=lambda m: None)
+        assert _tree(out) == before
     assert run_dataset(spec, out, workers=0, progress=False, say=lambda m: None)["skipped"] == 1
+    # two first runs racing on an empty folder: the second gets the lock message, not "not empty"
+    fresh = tmp_path / "fresh"
+    with dataset_lock(fresh):
+        with pytest.raises(ValueError, match="being written by another"):
+            run_dataset(spec, fresh, workers=0, progress=False, say=lambda m: None)
+        assert [p.name for p in fresh.iterdir()] == [".lock"]
 
 
 @pytest.mark.parametrize("edit, match", [
