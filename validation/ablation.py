@@ -214,49 +214,71 @@ def _cell(v: Any) -> Any:
     return v if isinstance(v, (int, float, str)) else str(v)
 
 
+#: Metrics that take either sign: always plotted on a linear axis (a log axis would drop the negative points).
+SIGNED_METRICS = ("bias_pct", "bias_K", "bias_mm", "bias_deg")
+
+
 def _plots(spec: AblationSpec, rows: list[dict[str, Any]], out: Path) -> list[str]:
+    """One plot per factor: the metric against the factor's values, one line per metric group and per level of
+    every other factor (a grid design never pools over the others), mean over seeds with the min–max spread."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from pyrosynth.validation.case_params import param_unit
+
     files = []
+    metric_rows = [r for r in rows if r["metric"] == spec.metric]
+    groups = sorted({r["group"] for r in metric_rows})
+    if spec.groups:
+        missing = [g for g in spec.groups if g not in groups]
+        if missing:
+            warnings.warn(f"ablation.groups: no results for {missing}; groups of {spec.case.name!r}: {groups}",
+                          stacklevel=2)
+        groups = [g for g in spec.groups if g in groups]
     for key, values in spec.factors:
         xs = [_cell(v) for v in values]
         numeric = all(isinstance(x, (int, float)) for x in xs)
-        fig, ax = plt.subplots(figsize=(6.4, 4.0))
-        groups = sorted({r["group"] for r in rows if r["metric"] == spec.metric})
-        if spec.groups:
-            missing = [g for g in spec.groups if g not in groups]
-            if missing:
-                warnings.warn(f"ablation.groups: no results for {missing}; groups of {spec.case.name!r}: {groups}")
-            groups = [g for g in spec.groups if g in groups]
+        others = [k for k, _ in spec.factors if k != key] if spec.design == "grid" else []
+        levels = sorted({tuple(r[k] for k in others) for r in metric_rows if r[key] != ""}, key=str)
+        fig, ax = plt.subplots(figsize=(7.0, 4.4))
+        n_lines = 0
         for g in groups:
-            mean, lo, hi = [], [], []
-            for x in xs:
-                vals = [r["value"] for r in rows if r["metric"] == spec.metric and r["group"] == g and r[key] == x
-                        and r["value"] is not None and np.isfinite(r["value"])]
-                mean.append(np.mean(vals) if vals else np.nan)
-                lo.append(np.min(vals) if vals else np.nan)
-                hi.append(np.max(vals) if vals else np.nan)
-            pos = np.asarray(xs, float) if numeric else np.arange(len(xs))
-            m = np.asarray(mean)
-            ax.errorbar(pos, m, yerr=[m - np.asarray(lo), np.asarray(hi) - m], fmt="o-", capsize=3, label=g)
+            for level in levels:
+                mean, lo, hi = [], [], []
+                for x in xs:
+                    vals = [r["value"] for r in metric_rows if r["group"] == g and r[key] == x
+                            and tuple(r[k] for k in others) == level
+                            and r["value"] is not None and np.isfinite(r["value"])]
+                    mean.append(np.mean(vals) if vals else np.nan)
+                    lo.append(np.min(vals) if vals else np.nan)
+                    hi.append(np.max(vals) if vals else np.nan)
+                pos = np.asarray(xs, float) if numeric else np.arange(len(xs))
+                m = np.asarray(mean)
+                label = g + "".join(f", {k} = {v} {param_unit(spec.case.runner, k)}".rstrip()
+                                    for k, v in zip(others, level))
+                ax.errorbar(pos, m, yerr=[m - np.asarray(lo), np.asarray(hi) - m], fmt="o-", capsize=3, label=label)
+                n_lines += 1
         if not numeric:
             ax.set_xticks(np.arange(len(xs)), [str(x) for x in xs], rotation=20)
-        finite = [r["value"] for r in rows if r["metric"] == spec.metric and r["value"] is not None
-                  and np.isfinite(r["value"]) and r["value"] > 0]
-        if finite and max(finite) / min(finite) > 100:
+        finite = [r["value"] for r in metric_rows if r["value"] is not None and np.isfinite(r["value"])]
+        if (spec.metric not in SIGNED_METRICS and finite and min(finite) > 0
+                and max(finite) / min(finite) > 100):
             ax.set_yscale("log")
-        ax.set_xlabel(key)
+        unit = param_unit(spec.case.runner, key)
+        ax.set_xlabel(f"{key} [{unit}]" if unit else key)
         ax.set_ylabel(f"{spec.metric} [{METRIC_UNITS[spec.metric]}]")
-        ax.set_title(f"{spec.case.name}: {spec.metric} vs {key} (mean, min–max over {len(spec.seeds)} seeds)")
+        ax.set_title(f"{spec.case.name}: {spec.metric} vs {key}\n(mean, min–max over {len(spec.seeds)} seeds)",
+                     fontsize=10)
         ax.grid(alpha=0.3)
-        if len(groups) <= 12:
+        if spec.metric in SIGNED_METRICS:
+            ax.axhline(0.0, color="k", lw=0.6)
+        if n_lines <= 12:
             ax.legend(fontsize=7)
         name = f"{key.replace('.', '_')}_{spec.metric}.png"
         with atomic_path(out / name) as tmp:
-            fig.savefig(tmp, dpi=96, bbox_inches="tight", format="png")
+            fig.savefig(tmp, dpi=150, bbox_inches="tight", format="png")
         plt.close(fig)
         files.append(name)
     return files

@@ -17,7 +17,7 @@ from typing import Any
 from pyrosynth.scenes import checks
 from pyrosynth.scenes.checks import check_keys, prefixed
 
-__all__ = ["check_case_params", "PARAMS"]
+__all__ = ["check_case_params", "param_unit", "PARAMS"]
 
 #: A parameter check: ``check(value, where)`` raises TypeError or ValueError naming ``where``.
 Check = Callable[[Any, str], None]
@@ -28,6 +28,7 @@ def number(unit: str, lo: float | None = None, hi: float | None = None, *, lo_op
     """A finite number in the interval (lo, hi] [``unit``] (ends open or closed as given; None = unbounded)."""
     def check(v: Any, where: str) -> None:
         checks.number(v, where, unit, low=lo, high=hi, low_open=lo_open, high_open=hi_open)
+    check.unit = unit  # type: ignore[attr-defined]  # read by ablation plots (axis labels)
     return check
 
 
@@ -36,6 +37,7 @@ def numbers(unit: str, lo: float | None = None, hi: float | None = None, *, lo_o
     """A non-empty list of such numbers."""
     def check(v: Any, where: str) -> None:
         checks.vector(v, where, unit, None, low=lo, high=hi, low_open=lo_open, high_open=hi_open)
+    check.unit = unit  # type: ignore[attr-defined]
     return check
 
 
@@ -43,6 +45,7 @@ def integer(lo: int, hi: int | None = None, unit: str = "-") -> Check:
     """An integer in [lo, hi] [``unit``] (None = unbounded)."""
     def check(v: Any, where: str) -> None:
         checks.number(v, where, unit, integer=True, low=lo, high=hi)
+    check.unit = unit  # type: ignore[attr-defined]
     return check
 
 
@@ -190,7 +193,7 @@ _CAVITY: dict[str, Check] = {"calibration_scene": scene_ref, "setpoints_degC": n
 
 #: Runner name → the scene its cases build when ``params`` names none (camera files resolve from its folder).
 DEFAULT_SCENES = {"blackbody_setpoints": "preset:blackbody_calibration", "plates_angle": "preset:plates_stereo_nir",
-                  "candle_ratio": "preset:candle_lightfield"}
+                  "candle_ratio": "preset:candle_lightfield", "lightfield_table1": "preset:blackbody_calibration"}
 
 #: Runner name → (parameters it reads → check, required parameters).
 PARAMS: dict[str, tuple[dict[str, Check], set[str]]] = {
@@ -228,7 +231,28 @@ PARAMS: dict[str, tuple[dict[str, Check], set[str]]] = {
         "level": _LEVEL, "min_emission_fraction": number("-", 0.0, 1.0, lo_open=False, hi_open=True),
         "probes": points, "readouts": readouts, "pipelines": pipelines(camera_key=False),
     }, {"camera", "pipelines"}),
+    "lightfield_table1": ({
+        "scene": scene_ref, "camera": camera, "render": render, "test_degC": numbers("degC", -273.15),
+        "frames": _FRAMES,
+    }, {"camera"}),
 }
+
+
+def param_unit(runner: str, key: str) -> str:
+    """The unit of a case parameter by its dotted path ("" when it has none recorded): a top-level parameter's
+    declared unit, a lab-knowledge setting's, or a camera sensor field's."""
+    from pyrosynth.validation.knowledge import FIXED_KEYS, KNOWLEDGE_KEYS
+
+    parts = key.split(".")
+    if len(parts) == 1:
+        return getattr({**_COMMON, **PARAMS[runner][0]}.get(key), "unit", "")
+    if parts[0] == "knowledge":
+        return {**KNOWLEDGE_KEYS, **FIXED_KEYS}.get(parts[-1], "")
+    if len(parts) >= 2 and parts[-2] == "sensor":  # the units a sensor records about itself
+        from pyrosynth.sim.sensor.presets import SENSOR_PRESETS, sensor_preset
+
+        return sensor_preset(next(iter(SENSOR_PRESETS))).to_dict()["units"].get(parts[-1], "")
+    return ""
 
 
 def check_case_params(runner: str, params: dict[str, Any], where: str) -> None:

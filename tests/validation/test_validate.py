@@ -218,3 +218,30 @@ def test_lab_knowledge_and_oracle_runs_side_by_side(tmp_path):
     html = (out / "report.html").read_text()
     assert "oracle (exact knowledge)" in html and "What recon was given" in html
 
+
+
+def test_two_factor_ablation_plots_each_level_and_labels_units(tmp_path):
+    """With two factors each plot has one line per level of the other factor (no silent pooling); axis labels
+    carry the units the runner declares; a signed metric is plotted on a linear axis."""
+    import matplotlib.image as mpimg
+
+    from pyrosynth.validation.ablation import SIGNED_METRICS
+    from pyrosynth.validation.case_params import param_unit
+
+    assert param_unit("soot_ratio_bias", "thickness") == "m" and param_unit("soot_ratio_bias", "alpha") == "-"
+    assert param_unit("plates_angle", "knowledge.mounting_error_deg") == "deg"
+    assert param_unit("calibration_models", "camera.sensor.read_noise") == "e- rms"
+    assert "bias_pct" in SIGNED_METRICS
+    spec = ablation_spec(tmp_path, '[[factor]]\nkey = "alpha"\nvalues = [1.0, 1.39]\n\n'
+                                   '[[factor]]\nkey = "thickness"\nvalues = [0.01, 0.02]',
+                         header='metric = "bias_pct"\nseeds = [0]')
+    out = tmp_path / "out"
+    r = cli("ablate", str(spec), "--out", str(out), "--no-progress")
+    assert r.returncode == 0, r.stderr
+    with (out / "metrics.csv").open(encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    assert {(row["alpha"], row["thickness"]) for row in rows} == {("1.0", "0.01"), ("1.0", "0.02"), ("1.39", "0.01"),
+                                                                  ("1.39", "0.02")}
+    for name in ("alpha_bias_pct.png", "thickness_bias_pct.png"):
+        img = mpimg.imread(out / name)
+        assert img.shape[1] >= 900  # >= 150 dpi at 7 in wide (bbox-tight)
