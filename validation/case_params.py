@@ -183,6 +183,13 @@ def knowledge(v: Any, where: str) -> None:
         LabKnowledge.from_params(v)
 
 
+def stereo_matcher(v: Any, where: str) -> None:
+    from pyrosynth.recon.stereo_pipeline import STEREO_MATCHERS
+
+    if not isinstance(v, str) or v not in STEREO_MATCHERS:
+        raise ValueError(f"{where} must be one of {list(STEREO_MATCHERS.names())}; got {_fmt(v)}")
+
+
 _COMMON: dict[str, Check] = {"seed": integer(0), "knowledge": knowledge}
 _CALIBRATOR_EPS = number("-", 0.0, 1.0)
 _LEVEL = number("of the ADC range", 0.0, 1.0, hi_open=True)
@@ -192,7 +199,8 @@ _CAVITY: dict[str, Check] = {"calibration_scene": scene_ref, "setpoints_degC": n
                              "calibration_frames": _FRAMES}
 
 #: Runner name → the scene its cases build when ``params`` names none (camera files resolve from its folder).
-DEFAULT_SCENES = {"blackbody_setpoints": "preset:blackbody_calibration", "plates_angle": "preset:plates_stereo_nir",
+DEFAULT_SCENES = {"plates_stereo_3d": "preset:plates_stereo_3d",
+                  "blackbody_setpoints": "preset:blackbody_calibration", "plates_angle": "preset:plates_stereo_nir",
                   "candle_ratio": "preset:candle_lightfield", "lightfield_table1": "preset:blackbody_calibration"}
 
 #: Runner name → (parameters it reads → check, required parameters).
@@ -231,6 +239,18 @@ PARAMS: dict[str, tuple[dict[str, Check], set[str]]] = {
         "level": _LEVEL, "min_emission_fraction": number("-", 0.0, 1.0, lo_open=False, hi_open=True),
         "probes": points, "readouts": readouts, "pipelines": pipelines(camera_key=False),
     }, {"camera", "pipelines"}),
+    "plates_stereo_3d": ({
+        "scene": scene_ref, "render": render, "angles_deg": numbers("deg", 0.0, 90.0, lo_open=False, hi_open=True),
+        "calibration_poses": integer(3, unit="poses"), "checkerboard_spp": integer(1, unit="spp"),
+        "checkerboard_frames": _FRAMES, "calibration_K": numbers("K", 0.0), "calibration_model": calibration_model,
+        "calibrator_emissivity": number("-", 0.0, 1.0), "level": _LEVEL,
+        "speckle_frames": integer(2, unit="frames"), "thermal_frames": _FRAMES,
+        "speckle_integration_time_s": number("s", 0.0, 10.0), "board_integration_time_s": number("s", 0.0, 10.0),
+        "read_noise_e": number("e-", 0.0, lo_open=False), "match_on": choice("speckle", "thermal"),
+        "matcher": stereo_matcher, "normal_radius_mm": number("mm", 0.0, 100.0),
+        "corrected_max_angle_deg": number("deg", 0.0, 90.0, lo_open=False, hi_open=True),
+        "sparse_check": boolean, "erode_px": integer(0, 10, unit="px"),
+    }, set()),
     "lightfield_table1": ({
         "scene": scene_ref, "camera": camera, "render": render, "test_degC": numbers("degC", -273.15),
         "frames": _FRAMES,

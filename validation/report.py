@@ -38,6 +38,39 @@ def _png(fig: Any) -> str:
     return base64.b64encode(buf.getvalue()).decode()
 
 
+def _crop_to_finite(truth: np.ndarray, est: np.ndarray, margin: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """Both maps cut to the bounding box of the truth's finite pixels (plus ``margin``): the region scored."""
+    rows, cols = np.nonzero(np.isfinite(truth))
+    if rows.size == 0:
+        return truth, est
+    r0, r1 = max(rows.min() - margin, 0), min(rows.max() + margin + 1, truth.shape[0])
+    c0, c1 = max(cols.min() - margin, 0), min(cols.max() + margin + 1, truth.shape[1])
+    return truth[r0:r1, c0:c1], est[r0:r1, c0:c1]
+
+
+#: Tables longer than this many rows are folded (``<details>``) and placed after the figures.
+LONG_TABLE_ROWS = 15
+
+
+def _alt(name: str, fig: dict[str, Any]) -> str:
+    """Alt text of a figure: its title and what it shows."""
+    what = {"maps": "ground truth, recovered and error maps", "curves": "curves",
+            "image": "preview image"}.get(fig.get("kind", ""), "figure")
+    detail = ""
+    if fig.get("kind") == "curves":
+        detail = f": {fig.get('ylabel', '')} against {fig.get('xlabel', '')}; " + ", ".join(
+            s["label"] for s in fig.get("series", []))
+    return html.escape(f"{fig.get('title', name)} ({what}){detail}", quote=True)
+
+
+def _section_table(title: str, rows: list[dict[str, Any]]) -> str:
+    """A titled table, folded when long."""
+    if len(rows) > LONG_TABLE_ROWS:
+        return (f"<details><summary>{html.escape(title)} ({len(rows)} rows)</summary>" + _table(rows)
+                + "</details>")
+    return f"<h3>{html.escape(title)}</h3>" + _table(rows)
+
+
 def figure_png(spec: dict[str, Any]) -> str:
     """Base64 PNG of one figure description."""
     import matplotlib
@@ -50,6 +83,7 @@ def figure_png(spec: dict[str, Any]) -> str:
     if kind == "maps":
         truth = np.rot90(np.asarray(spec["truth"], float), turn)
         est = np.rot90(np.asarray(spec["estimate"], float), turn)
+        truth, est = _crop_to_finite(truth, est)
         err = est - truth
         fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
         finite = np.isfinite(truth) & np.isfinite(est)
@@ -67,8 +101,7 @@ def figure_png(spec: dict[str, Any]) -> str:
         axes[2].set_title(f"error (recovered − truth) [{spec.get('unit', 'K')}]")
         axes[2].axis("off")
         fig.colorbar(im, ax=axes[2], fraction=0.046)
-        fig.suptitle(spec.get("title", ""), y=1.04)
-        return _png(fig)
+        return _png(fig)  # the figure's title is the report's heading above it
     if kind == "curves":
         fig, ax = plt.subplots(figsize=(6.4, 4.0))
         x = np.asarray(spec["x"], float)
@@ -81,7 +114,6 @@ def figure_png(spec: dict[str, Any]) -> str:
                 ax.plot(x, y, style, label=s["label"])
         ax.set_xlabel(spec.get("xlabel", ""))
         ax.set_ylabel(spec.get("ylabel", ""))
-        ax.set_title(spec.get("title", ""))
         ax.grid(alpha=0.3)
         ax.legend()
         return _png(fig)
@@ -90,7 +122,6 @@ def figure_png(spec: dict[str, Any]) -> str:
         img = np.rot90(np.clip(np.asarray(spec["image"], float), 0, 1), turn)
         ax.imshow(img, cmap="gray" if img.ndim == 2 else None)
         ax.axis("off")
-        ax.set_title(spec.get("title", ""))
         return _png(fig)
     raise ValueError(f"unknown figure kind {kind!r}")
 
@@ -109,7 +140,7 @@ def _table(rows: list[dict[str, Any]]) -> str:
     cols = list(rows[0])
     head = "".join(f"<th>{html.escape(str(c))}</th>" for c in cols)
     body = "".join("<tr>" + "".join(f"<td>{_fmt(r.get(c))}</td>" for c in cols) + "</tr>" for r in rows)
-    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+    return f"<div class='tbl'><table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table></div>"
 
 
 def _knowledge_cell(v: Any) -> str:
@@ -130,7 +161,9 @@ th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: right; }
 th { background: #f3f3f3; }
 td:first-child, th:first-child { text-align: left; }
 .pass { color: #126b12; font-weight: 600; } .fail { color: #b00020; font-weight: 600; }
-img { max-width: 100%; }
+img { max-width: 100%; height: auto; }
+.tbl { overflow-x: auto; max-width: 100%; }
+details { margin: 0.6em 0 1.2em; } summary { cursor: pointer; font-weight: 600; }
 h2 { border-bottom: 1px solid #ddd; padding-bottom: 0.2em; margin-top: 1.8em; }
 """
 
@@ -182,13 +215,14 @@ def write_report(path: str | Path, *, title: str, scorecard: dict[str, Any], res
         if res is None:
             parts.append(f"<p class='fail'>{html.escape(case.get('error', 'no result'))}</p>")
             continue
+        for name, fig in res.figures.items():
+            parts.append(f"<h3>{html.escape(fig.get('title', name))}</h3>"
+                         f"<img alt='{_alt(name, fig)}' src='data:image/png;base64,{figure_png(fig)}'>")
+        for name, rows_ in res.tables.items():
+            parts.append(_section_table(name, rows_))
         metric_rows = [{"group": g, **{k: v for k, v in m.items()}} for g, m in res.metrics.items()]
         if metric_rows:
-            parts.append("<h3>Metrics</h3>" + _table(metric_rows))
-        for name, fig in res.figures.items():
-            parts.append(f"<h3>{html.escape(fig.get('title', name))}</h3><img src='data:image/png;base64,{figure_png(fig)}'>")
-        for name, rows_ in res.tables.items():
-            parts.append(f"<h3>{html.escape(name)}</h3>" + _table(rows_))
+            parts.append(_section_table("Metrics", metric_rows))
         for note in res.notes:
             parts.append(f"<p>{html.escape(note)}</p>")
     parts.append("</body></html>")
