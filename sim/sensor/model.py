@@ -27,10 +27,16 @@ Chain, per pixel (i, j) and band b, for integration time t [s]:
    s_c(t) = z_c (``striping_offset`` + ``striping_rate``·t) [e⁻], z_c ~ N(0, 1) fixed pattern,
    so the striping amplitude (rms over columns) grows linearly with integration time.
 8. **Read noise**: + N(0, ``read_noise``²) [e⁻].
-9. **Gain and response**: x = K (n + s_c + read) [DN] with K = ``gain`` [DN/e⁻]; an optional
-   non-linearity (``gamma``: y = y_fs (x/y_fs)^γ; ``knee``: slope ``knee_slope`` above
-   ``knee_dn``), y_fs = 2^bits − 1 − offset.
+9. **Gain and response**: x = K g_b (n + s_c + read) [DN] with K = ``gain`` [DN/e⁻] and g_b the
+   band's white-balance gain (``channel_gains``, default 1 for every band); an optional
+   non-linearity shared by the bands (:mod:`pyrosynth.sim.sensor.response`; ``gamma``:
+   y = y_fs (x/y_fs)^γ; ``knee``: slope ``knee_slope`` above ``knee_dn``; ``power_clip``: the
+   power law followed by a soft clip from ``clip_knee`` · y_fs; ``table``: ``response_table``
+   interpolated), y_fs = 2^bits − 1 − offset.
 10. **ADC**: DN = clip(round(offset + y), 0, 2^bits − 1) as uint32 — saturating, never wrapping.
+    With ``output_bit_depth`` (an 8-bit output mode) the frame is delivered on that scale instead:
+    DN = clip(round((offset + y) · (2^bits_out − 1)/(2^bits − 1)), 0, 2^bits_out − 1); the ADC's own
+    rounding before the camera's look-up table (< 1/16 of an 8-bit step for a 12-bit ADC) is left out.
 11. **Defects** (seeded map, stereo-NIR paper §4.1): dead pixels read ``offset`` exactly,
     stuck pixels a fixed level uniform in [0, 2^bits − 1]; both have zero temporal variance.
 12. **Bayer mosaic** (optional, ``bayer = "RGGB"``): pixel (even row, even col) records band 0
@@ -58,12 +64,13 @@ from numpy.typing import ArrayLike, NDArray
 from pyrosynth.scenes.checks import boolean, choice, number
 from pyrosynth.sim.physics.constants import C, H
 from pyrosynth.sim.physics.spectral import BandSet, SpectralResponse
+from pyrosynth.sim.sensor.response import power_law, power_soft_clip, table_response
 
 __all__ = ["SensorModel", "FixedPattern", "electrons_per_band_radiance", "DEFECT_GOOD", "DEFECT_DEAD", "DEFECT_STUCK"]
 
 #: Defect-map codes [-].
 DEFECT_GOOD, DEFECT_DEAD, DEFECT_STUCK = 0, 1, 2
-_RESPONSES = ("linear", "gamma", "knee")
+_RESPONSES = ("linear", "gamma", "knee", "power_clip", "table")
 _BAYER = ("none", "RGGB")
 #: Pixels processed at once (whole rows): bounds temporaries and keeps them in cache [-].
 _CHUNK_PIXELS = 1 << 18  # 1 MB of float32: best of 2^16-2^20 on the 28.8 Mpx benchmark frame
@@ -180,10 +187,19 @@ class SensorModel:
     striping_offset : float          Column-striping rms at t = 0 [e⁻], >= 0.
     striping_rate : float            Growth of the column-striping rms with t [e⁻/s], >= 0.
     bayer : str                      ``"none"`` or ``"RGGB"`` (needs 3 bands R, G, B in that order).
-    response : str                   ``"linear"``, ``"gamma"`` or ``"knee"``.
-    gamma : float                    Exponent of the ``gamma`` response [-], > 0.
+    response : str                   ``"linear"``, ``"gamma"``, ``"knee"``, ``"power_clip"`` or ``"table"``.
+    gamma : float                    Exponent of the ``gamma`` and ``power_clip`` responses [-], > 0.
     knee_dn : float                  Start of the ``knee`` compression, above offset [DN], > 0.
     knee_slope : float               Slope above the knee [-], in (0, 1].
+    clip_knee : float                Start of the ``power_clip`` soft clip, as a fraction of y_fs [-], in (0, 1];
+                                     1: no soft clip (the ADC clips hard).
+    response_table : tuple of (float, float)
+                                     The ``table`` response: (linear DN in, DN out) pairs above black level [DN],
+                                     >= 2, DN in strictly increasing, DN out non-decreasing.
+    channel_gains : tuple of float   White balance: analog gain of each band relative to ``gain`` [-], > 0, one per
+                                     band (checked at exposure); empty: 1 for every band.
+    output_bit_depth : int           Bits of the delivered frame [bit], 1–24 (e.g. 8 for an 8-bit output mode); 0:
+                                     the ADC's ``bit_depth``.
     fixed_pattern_seed : int         Seed of the fixed-pattern maps: the identity of this sensor, >= 0.
     poisson_threshold : float        Mean charge from which shot noise is drawn as N(μ, μ) rounded to whole
                                      electrons instead of Poisson(μ) [e⁻], >= 100; default ∞ (exact Poisson
@@ -216,6 +232,10 @@ class SensorModel:
     gamma: float = 1.0
     knee_dn: float = 1.0
     knee_slope: float = 1.0
+    clip_knee: float = 1.0
+    response_table: tuple[tuple[float, float], ...] = ()
+    channel_gains: tuple[float, ...] = ()
+    output_bit_depth: int = 0
     fixed_pattern_seed: int = 0
     poisson_threshold: float = math.inf
     temporal_noise: bool = True
@@ -252,15 +272,48 @@ class SensorModel:
         check("gamma", "-", low=0.0, low_open=True)
         check("knee_dn", "DN", low=0.0, low_open=True)
         check("knee_slope", "-", low=0.0, high=1.0, low_open=True)
+        check("clip_knee", "-", low=0.0, high=1.0, low_open=True)
+        self._check_response_table(w)
+        if isinstance(self.channel_gains, (str, bytes)) or not hasattr(self.channel_gains, "__iter__"):
+            raise TypeError(f"{w} channel_gains must be a list of numbers [-], one per band; got {self.channel_gains!r}")
+        object.__setattr__(self, "channel_gains", tuple(
+            number(g, f"{w} channel_gains[{i}]", "-", low=0.0, low_open=True) for i, g in enumerate(self.channel_gains)))
+        check("output_bit_depth", "bit", integer=True, low=0, high=24)
         check("poisson_threshold", "e-", low=100.0, infinite=True)  # inf: exact Poisson everywhere
         object.__setattr__(self, "temporal_noise", boolean(self.temporal_noise, f"{w} temporal_noise"))
         check("fixed_pattern_seed", "-", integer=True, low=0)
+
+    def _check_response_table(self, w: str) -> None:
+        t = self.response_table
+        if isinstance(t, (str, bytes)) or not hasattr(t, "__iter__"):
+            raise TypeError(f"{w} response_table must be a list of [DN in, DN out] pairs [DN]; got {t!r}")
+        pairs = []
+        for i, row in enumerate(t):
+            if isinstance(row, (str, bytes)) or not hasattr(row, "__len__") or len(row) != 2:
+                raise TypeError(f"{w} response_table[{i}] must be a [DN in, DN out] pair [DN]; got {row!r}")
+            pairs.append((number(row[0], f"{w} response_table[{i}][0]", "DN"),
+                          number(row[1], f"{w} response_table[{i}][1]", "DN")))
+        object.__setattr__(self, "response_table", tuple(pairs))
+        if self.response == "table" and len(pairs) < 2:
+            raise ValueError(f"{w} response 'table' needs response_table with >= 2 [DN in, DN out] pairs [DN]; "
+                             f"got {len(pairs)}")
+        if pairs:
+            x, y = np.array(pairs).T
+            if not np.all(np.diff(x) > 0):
+                raise ValueError(f"{w} response_table DN in must be strictly increasing [DN]; got {x.tolist()}")
+            if not np.all(np.diff(y) >= 0):
+                raise ValueError(f"{w} response_table DN out must be non-decreasing [DN]; got {y.tolist()}")
 
     # ------------------------------------------------------------------ derived values
     @property
     def adc_max(self) -> int:
         """Largest digital number 2^bits − 1 [DN]."""
         return (1 << int(self.bit_depth)) - 1
+
+    @property
+    def output_max(self) -> int:
+        """Largest digital number of the delivered frame [DN]: 2^output_bit_depth − 1, else :attr:`adc_max`."""
+        return (1 << int(self.output_bit_depth)) - 1 if self.output_bit_depth else self.adc_max
 
     @property
     def pixel_area(self) -> float:
@@ -300,7 +353,10 @@ class SensorModel:
         d["units"] = {"pixel_pitch": "m", "integration_time": "s", "full_well": "e-", "read_noise": "e- rms",
                       "dark_current": "e-/s", "dark_current_nonuniformity": "e-/s rms", "prnu": "-",
                       "gain": "DN/e-", "bit_depth": "bit", "offset": "DN", "striping_offset": "e- rms",
-                      "striping_rate": "e-/s rms", "knee_dn": "DN", "poisson_threshold": "e-"}
+                      "striping_rate": "e-/s rms", "knee_dn": "DN", "poisson_threshold": "e-", "clip_knee": "-",
+                      "response_table": "DN", "channel_gains": "-", "output_bit_depth": "bit"}
+        d["response_table"] = [list(p) for p in self.response_table]
+        d["channel_gains"] = list(self.channel_gains)
         d["adc_max_dn"] = self.adc_max
         d["camera_equation"] = "mu_e = A t pi tau q L_b / (4 N^2 m h c), m = max(S/lambda)"
         return d
@@ -344,6 +400,9 @@ class SensorModel:
         if L.size and not (np.all(np.isfinite(L)) and L.min() >= 0):
             raise ValueError("radiance must be finite and >= 0 W m^-2 sr^-1")
         rows, cols, nb = L.shape
+        if self.channel_gains and len(self.channel_gains) != nb:
+            raise ValueError(f"sensor {self.name!r}: channel_gains has {len(self.channel_gains)} value(s), the bands "
+                             f"{list(bands.names)} need {nb} [-]")
         k = self.electrons_per_band_radiance(bands)
         fp = self.fixed_pattern((rows, cols))
         shot_rng, read_rng = np.random.default_rng(rng).spawn(2)
@@ -368,16 +427,31 @@ class SensorModel:
             return out
         out = np.empty((rows, cols, nb), np.uint32)
         for b in range(nb):
-            self._to_dn(lambda sl: L[sl, :, b].astype(np.float32) * np.float32(k[b]), out[..., b], fp, shot_rng, read_rng)
+            self._to_dn(lambda sl: L[sl, :, b].astype(np.float32) * np.float32(k[b]), out[..., b], fp, shot_rng, read_rng,
+                        band=b)
         return out
 
+    def _white_balance(self, v: NDArray[np.float32], row0: int, band: int | None) -> None:
+        """Multiply ``v`` (rows from ``row0``) in place by the bands' ``channel_gains`` (the RGGB mosaic's
+        band at each pixel when ``band`` is None)."""
+        g = np.asarray(self.channel_gains, np.float32)
+        if band is not None:
+            v *= g[band]
+            return
+        even = (row0 % 2 == 0)
+        for dy in (0, 1):
+            r = 0 if (dy == 0) == even else 1
+            for dx in (0, 1):
+                v[r::2, dx::2] *= g[2 * dy + dx - (dy == 1)]  # R G / G B
+
     def _to_dn(self, mu_of_rows: Any, out: NDArray[np.uint32], fp: FixedPattern, shot_rng: np.random.Generator,
-               read_rng: np.random.Generator) -> None:
+               read_rng: np.random.Generator, band: int | None = None) -> None:
         """Fill ``out`` (rows, cols) with DN from the mean photo-electrons ``mu_of_rows(row slice)`` [e⁻]
-        (a fresh float32 array this method may overwrite)."""
+        (a fresh float32 array this method may overwrite); ``band`` is the band index, None for the RGGB mosaic."""
         rows, cols = out.shape
         stripes = fp.column * np.float32(self.striping_amplitude())
-        fw, gain, off, top = np.float32(self.full_well), np.float32(self.gain), np.float32(self.offset), self.adc_max
+        fw, gain, off, top = np.float32(self.full_well), np.float32(self.gain), np.float32(self.offset), self.output_max
+        rescale = np.float32(self.output_max / self.adc_max) if self.output_bit_depth else None
         cap = self.full_well + 50.0 * math.sqrt(self.full_well) + 100.0  # P(Poisson(cap) <= full_well) < 1e-300
         t = np.float32(self.integration_time)
         step = max(1, _CHUNK_PIXELS // cols)
@@ -397,13 +471,21 @@ class SensorModel:
                 z *= np.float32(self.read_noise)
                 v += z
             v *= gain
+            if self.channel_gains:
+                self._white_balance(v, sl.start, band)
             v = self._response(v)
             v += off
+            if rescale is not None:
+                v *= rescale
             np.rint(v, out=v)
             np.clip(v, 0.0, float(top), out=v)
             out[sl] = v
-        out[fp.dead_px] = np.uint32(round(self.offset))
-        out[fp.stuck_px] = fp.stuck_level[fp.stuck_px]
+        if rescale is None:
+            out[fp.dead_px] = np.uint32(round(self.offset))
+            out[fp.stuck_px] = fp.stuck_level[fp.stuck_px]
+        else:
+            out[fp.dead_px] = np.uint32(round(self.offset * float(rescale)))
+            out[fp.stuck_px] = np.rint(fp.stuck_level[fp.stuck_px] * float(rescale)).astype(np.uint32)
 
     def _shot(self, mu: NDArray[np.float32], rng: np.random.Generator) -> NDArray[np.float32]:
         """Charge [e⁻] with shot noise: Poisson(μ), or N(μ, μ) rounded where μ >= poisson_threshold
@@ -431,8 +513,12 @@ class SensorModel:
         if self.response == "linear":
             return x
         if self.response == "gamma":
-            fs = np.float32(self.adc_max - self.offset)
-            return (np.sign(x) * fs * np.power(np.abs(x) / fs, np.float32(self.gamma))).astype(np.float32)
+            return power_law(x, self.adc_max - self.offset, self.gamma)
+        if self.response == "power_clip":
+            return power_soft_clip(x, self.adc_max - self.offset, self.gamma, self.clip_knee)
+        if self.response == "table":
+            x_in, y_out = np.array(self.response_table, np.float64).T
+            return table_response(x, x_in, y_out)
         kn = np.float32(self.knee_dn)
         return np.where(x > kn, kn + np.float32(self.knee_slope) * (x - kn), x).astype(np.float32)
 
