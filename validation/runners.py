@@ -9,6 +9,7 @@ from pyrosynth.validation.case import Case, CaseResult
 from pyrosynth.validation.cases.blackbody import run_blackbody_setpoints, run_calibration_models
 from pyrosynth.validation.cases.flames import run_candle_ratio, run_soot_ratio_bias
 from pyrosynth.validation.cases.plates import run_grey_plates_ratio, run_plates_angle
+from pyrosynth.validation.cases.response import run_lightfield_table1
 from pyrosynth.validation.cases.stereo import run_plates_stereo_3d
 
 __all__ = ["RUNNERS", "run_case"]
@@ -22,6 +23,7 @@ RUNNERS: dict[str, Callable[[Case, Path], CaseResult]] = {
     "candle_ratio": run_candle_ratio,
     "soot_ratio_bias": run_soot_ratio_bias,
     "plates_stereo_3d": run_plates_stereo_3d,
+    "lightfield_table1": run_lightfield_table1,
 }
 
 

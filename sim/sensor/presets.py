@@ -26,6 +26,17 @@ Presets
     f-number is the light-field paper's f/1.4 main lens (its MLA is F/2.8).  Shot noise above
     1000 e⁻ is drawn from the normal approximation (``poisson_threshold``) so that a 29 Mpx
     frame takes about a second; set ``poisson_threshold = inf`` for exact Poisson.
+``raytrix_r8_lightfield``
+    The light-field paper's camera as its Table 1 shows it (issue 12): the paper's 2.24 µm
+    pixels behind its F/2.8 micro-lens array (the main lens's stop is matched to it), 0.3 ms,
+    with the band set ``rgb_raytrix_nir`` (no IR-cut filter; see its header) and the processing
+    of an 8-bit camera output: white-balance gains per channel, a power law with a soft
+    shoulder (``power_clip``) and a black-level pedestal, delivered as 8-bit grey values.
+    Full well (12 ke⁻), 3 e⁻ read noise and the 12-bit ADC are typical of 2–2.5 µm CMOS pixels;
+    dark current, DSNU and PRNU as ``cmos_rgb_plenoptic``.  ``channel_gains``, ``gamma``,
+    ``clip_knee`` and ``offset`` are fitted to Table 1 by ``docs/fits/lightfield_table1.py``
+    (rerun it after changing any of these or the band set); the validation case
+    ``lightfield_table1`` checks the rendered, noisy grey values against Table 1.
 """
 
 from __future__ import annotations
@@ -56,10 +67,21 @@ _CMOS_RGB = dict(
             "sensors; dark current, DSNU, PRNU typical EMVA 1288 values; f/1.4 and 0.3 ms from the light-field paper"),
 )
 
+_LIGHTFIELD = dict(
+    pixel_pitch=2.24e-6, integration_time=3e-4, f_number=2.8, optics_transmittance=0.85,
+    full_well=12_000.0, read_noise=3.0, dark_current=30.0, dark_current_nonuniformity=10.0, prnu=0.01,
+    gain=4095.0 / 12_000.0, bit_depth=12, output_bit_depth=8, offset=296.7, bayer="RGGB", fixed_pattern_seed=3,
+    poisson_threshold=1000.0, response="power_clip", gamma=1.379, clip_knee=0.495, channel_gains=(1.607, 1.380, 2.366),
+    source=("light-field paper (Raytrix R8 class): 2.24 um pixels, F/2.8 MLA, 0.3 ms, 8-bit grey values (Table 1); "
+            "12 ke- full well, 3 e- read noise, 12-bit ADC typical of 2-2.5 um CMOS pixels; white balance, power law, "
+            "soft clip and black level fitted to Table 1 by docs/fits/lightfield_table1.py"),
+)
+
 #: Preset name → SensorModel parameters (SI).
 SENSOR_PRESETS: dict[str, dict[str, Any]] = {
     "ingaas_xeva_like": _INGAAS,
     "cmos_rgb_plenoptic": _CMOS_RGB,
+    "raytrix_r8_lightfield": _LIGHTFIELD,
 }
 
 

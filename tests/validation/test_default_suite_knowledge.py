@@ -17,6 +17,7 @@ EXPECTED = {
     "grey_plates_ratio": ("band rgb.", "setpoints cavity"),
     "soot_ratio_bias": ("band rgb.", "setpoints cavity", "soot alpha"),
     "candle_ratio": ("band rgb.", "setpoints cavity", "soot alpha"),
+    "lightfield_table1": ("band rgb.", "setpoints cavity", "emissivity cavity"),
 }
 
 

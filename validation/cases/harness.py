@@ -170,7 +170,7 @@ def lab_frame(camera: Any, dn: np.ndarray | list[np.ndarray], integration_time: 
         signals = {n: planes[..., k] for k, n in enumerate(names)}
     else:
         signals = {n: stack[..., k] for k, n in enumerate(names)}
-    sat = float(2 ** camera.sensor.bit_depth - 1)
+    sat = float(camera.sensor.output_max)  # 2^bits − 1 of the delivered frame (8 bit for an 8-bit output mode)
     return Frame(signals=signals, integration_time=integration_time, dark=dark, saturation_dn=sat)
 
 
