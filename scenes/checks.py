@@ -49,6 +49,7 @@ from numpy.typing import NDArray
 __all__ = [
     "WAVELENGTH_RANGE_M",
     "BAND_RANGE_M",
+    "TEMPERATURE_MAX_K",
     "number",
     "positive",
     "temperature",
@@ -76,6 +77,9 @@ __all__ = [
 WAVELENGTH_RANGE_M = (1e-8, 1e-3)
 #: Where the simulator evaluates optics, 100 nm – 20 µm (ultraviolet to thermal infrared) [m].
 BAND_RANGE_M = (1e-7, 2e-5)
+#: Highest temperature any scene may hold [K]: 100 000 K is far above every lab source, flame or arc, and
+#: keeps band radiance (about sigma T^4 / pi = 1.8e12 W m^-2 sr^-1) finite in float32 pixel files.
+TEMPERATURE_MAX_K = 1e5
 #: Offset between the Celsius and Kelvin scales [K] (exact).
 _ZERO_CELSIUS_K = 273.15
 _SHOWN_CHARS = 120
@@ -197,12 +201,17 @@ def positive(value: Any, name: str, unit: str, *, high: float | None = None, hig
 
 def temperature(value: Any, name: str, *, allow_zero: bool = False, high: float | None = None,
                 hint: str | None = None) -> float:
-    """``value`` as an absolute temperature [K]: finite, > 0 (>= 0 with ``allow_zero``), <= ``high``.
+    """``value`` as an absolute temperature [K]: finite, > 0 (>= 0 with ``allow_zero``), <= ``high``
+    (default :data:`TEMPERATURE_MAX_K`, so that what is rendered stays finite).
 
     A value between −273.15 and 0 is reported as likely degrees Celsius.
     """
     v = number(value, name, "K")
     celsius = "degrees Celsius passed where kelvin are expected?" if -_ZERO_CELSIUS_K < v < 0 else None
+    if high is None:  # the ceiling of every scene, reported on its own
+        number(v, name, "K", low=0.0, low_open=not allow_zero, hint_below=celsius)
+        return number(v, name, "K", high=TEMPERATURE_MAX_K, hint=hint or "beyond any lab source; the ceiling keeps "
+                      "the rendered radiance finite")
     return number(v, name, "K", low=0.0, low_open=not allow_zero, high=high, hint=hint, hint_below=celsius)
 
 

@@ -20,7 +20,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pyrosynth.scenes.atomic_write import atomic_path
-from pyrosynth.scenes.checks import choice, finite_array, number, positive, regular_file, vector, wavelength
+from pyrosynth.scenes.checks import (TEMPERATURE_MAX_K, choice, finite_array, number, positive, regular_file, vector,
+                                     wavelength)
 
 __all__ = ["GridField", "SootOptics", "load_field", "gaussian_flame", "resample_field", "ABSORPTION_MODELS", "RESAMPLING_METHODS"]
 
@@ -91,6 +92,7 @@ class GridField:
     def __post_init__(self) -> None:
         w = f"field {self.name!r}:"
         T = finite_array(self.temperature, f"{w} temperature", "K", ndim=3, low=0.0)
+        finite_array(T, f"{w} temperature", "K", high=TEMPERATURE_MAX_K)  # the ceiling, reported on its own
         soot = self.absorption_model == "soot"
         g = finite_array(self.absorption, f"{w} {'soot volume fraction f_v' if soot else 'absorption coefficient'}",
                          "-" if soot else "m^-1", shape=T.shape, low=0.0)

@@ -24,7 +24,7 @@ from typing import Union
 import numpy as np
 from numpy.typing import NDArray
 
-from pyrosynth.scenes.checks import choice, finite_array, number, temperature, vector
+from pyrosynth.scenes.checks import TEMPERATURE_MAX_K, choice, finite_array, number, temperature, vector
 from pyrosynth.scenes.fields import ABSORPTION_MODELS, GridField, SootOptics
 from pyrosynth.scenes.materials import Material
 
@@ -199,8 +199,9 @@ class Plate:
             object.__setattr__(self, "temperature", temperature(self.temperature, f"{w} temperature"))
         else:
             object.__setattr__(self, "temperature", float(self.temperature))
-            object.__setattr__(self, "temperature_map", finite_array(self.temperature_map, f"{w} temperature_map", "K",
-                                                                     ndim=2, low=0.0, read_only=True))
+            object.__setattr__(self, "temperature_map", finite_array(
+                finite_array(self.temperature_map, f"{w} temperature_map", "K", ndim=2, low=0.0),
+                f"{w} temperature_map", "K", high=TEMPERATURE_MAX_K, read_only=True))
         plate_frame(self.normal, self.up)
 
     def to_world(self) -> NDArray[np.float64]:

@@ -76,6 +76,9 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--check", action="store_true", help="exit 1 when any case breaks a threshold (for CI)")
     v.add_argument("--case", action="append", help="run only this case (repeatable)")
     v.add_argument("--no-progress", action="store_true", help="no progress line")
+    v.add_argument("--keep", action="store_true",
+                   help="keep each case's inputs and recon outputs under DIR/cases/<case>/ (e.g. the stereo case's "
+                        "lab sessions and surface.npz, surface.ply, stereo.yml per angle)")
     o = v.add_mutually_exclusive_group()
     o.add_argument("--oracle", dest="oracle", action="store_const", const=True, default=None,
                    help="also run every case with exact knowledge (the oracle upper bound), whatever the suite says")
@@ -89,6 +92,27 @@ def build_parser() -> argparse.ArgumentParser:
                    help="local Dask worker processes (default 0: in this process)")
     a.add_argument("--scheduler", help="address of an existing Dask scheduler, e.g. tcp://HOST:8786")
     a.add_argument("--no-progress", action="store_true", help="no progress line")
+    rc = sub.add_parser("recon", help="run a reconstruction pipeline on a lab's recordings (session folders)")
+    rsub = rc.add_subparsers(dest="pipeline", required=True, parser_class=_Parser)
+    st = rsub.add_parser("stereo", help="stereo NIR 3D thermometry: calibrate, match, triangulate, true temperature",
+                         description="pyrosynth recon stereo --lab LAB MEASUREMENT... --out DIR: the rig calibrated "
+                                     "on LAB/checkerboard, each measurement's speckle matched and triangulated, "
+                                     "OUT/<measurement>/surface.npz, surface.ply, stereo.yml (docs/stereo.md)")
+    st.add_argument("measurements", nargs="+", type=Path,
+                    help="measurement session folders (shots projector_on, projector_off, optionally thermal)")
+    st.add_argument("--lab", type=Path, required=True,
+                    help="folder holding checkerboard/, darks/, intensity_series/ and (for temperatures) blackbody/")
+    st.add_argument("--out", type=Path, required=True, help="output folder")
+    st.add_argument("--emissivity", help="ε(λ, θ) of the surface for true temperatures: a number (grey) or a .npz "
+                    "with wavelength_m, angle_deg, emissivity (n_wavelength x n_angle); without it only T_R")
+    st.add_argument("--blackbody-emissivity", type=float, default=1.0,
+                    help="stated emissivity of the calibration blackbody (default 1.0)")
+    st.add_argument("--calibration-model", default="ew3", help="radiometric calibration model (default ew3)")
+    st.add_argument("--matcher", default="sgbm_refined", help="stereo matcher (sgbm_refined or sift_epipolar)")
+    st.add_argument("--normal-radius-mm", type=_positive_float, default=10.0,
+                    help="radius of the PCA neighbourhood of the normals [mm] (default 10)")
+    st.add_argument("--match-on", choices=("speckle", "thermal"), default="speckle",
+                    help="match the speckle (projector on minus off, default) or the thermal images")
     d = sub.add_parser("dataset", help="render a dataset spec (resumable, on Dask); 'dataset verify DIR' checks one",
                        description="pyrosynth dataset SPEC.toml --out DIR  |  pyrosynth dataset verify DIR")
     d.add_argument("spec", help="dataset spec (TOML), the name of a shipped one (e.g. smoke), or the word 'verify'")
@@ -108,7 +132,8 @@ def _validate(args: argparse.Namespace) -> int:
 
     output_folder(args.out, "--out")
     suite = load_suite(args.suite)
-    scorecard, _ = run_suite(suite, args.out, progress=not args.no_progress, only=args.case, oracle=args.oracle)
+    scorecard, _ = run_suite(suite, args.out, progress=not args.no_progress, only=args.case, oracle=args.oracle,
+                             keep=args.keep)
     print(format_scorecard(scorecard))
     print(f"scorecard: {args.out / 'scorecard.json'}")
     print(f"report:    {args.out / 'report.html'}")
@@ -197,6 +222,26 @@ def _render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _recon(args: argparse.Namespace) -> int:
+    from pyrosynth.recon.stereo_pipeline import StereoPipeline
+    from pyrosynth.scenes.checks import output_folder
+    from pyrosynth.validation.stereo_lab import read_emissivity_table, reconstruct_lab
+
+    output_folder(args.out, "--out")
+    pipeline = StereoPipeline(matcher=args.matcher, normal_radius_m=args.normal_radius_mm * 1e-3)
+    table = None if args.emissivity is None else read_emissivity_table(args.emissivity)
+    say = lambda m: print(f"pyrosynth: {m}", file=sys.stderr)  # noqa: E731
+    rec = reconstruct_lab(args.lab, args.measurements, args.out, pipeline=pipeline, emissivity=table,
+                          calibration_model=args.calibration_model, match_on=args.match_on,
+                          radiometry_options={"calibrator_emissivity": args.blackbody_emissivity}, say=say)
+    print(f"calibration: {args.out / 'stereo.yml'} (RMS {rec.calibration.rms_px:.3f} px, baseline "
+          f"{rec.calibration.baseline_m * 1e3:.2f} mm)")
+    for name, files in rec.files.items():
+        for kind, path in files.items():
+            print(f"{name} {kind}: {path}")
+    return 0
+
+
 def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:  # noqa: ANN001
     print(f"pyrosynth: warning: {str(message).strip().splitlines()[0]}", file=sys.stderr)
 
@@ -215,6 +260,8 @@ def main(argv: list[str] | None = None) -> int:
                 return _validate(args)
             if args.command == "ablate":
                 return _ablate(args)
+            if args.command == "recon":
+                return _recon(args)
     except _USER_ERRORS as exc:
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         print(f"pyrosynth: error: {msg}", file=sys.stderr)

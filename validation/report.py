@@ -6,6 +6,8 @@ Runners describe figures as data (:class:`CaseResult.figures`), never as pixels:
   error maps side by side (NaN shown blank);
 * ``{"kind": "curves", "title", "x", "xlabel", "ylabel", "series": [{"label", "y", "yerr"?, "style"?}]}``;
 * ``{"kind": "image", "title", "image"}`` — a preview (grey or RGB array in [0, 1]).
+* ``{"kind": "histogram", "title", "xlabel", "bins", "series": [{"label", "values"}]}`` — distributions
+  (e.g. per-pixel normal errors), one outline per series.
 
 Maps and images take an optional ``"rot90"``: quarter turns counter-clockwise for display
 (e.g. so that world up is up on a rolled camera); the data are not changed.
@@ -114,6 +116,19 @@ def figure_png(spec: dict[str, Any]) -> str:
                 ax.plot(x, y, style, label=s["label"])
         ax.set_xlabel(spec.get("xlabel", ""))
         ax.set_ylabel(spec.get("ylabel", ""))
+        ax.grid(alpha=0.3)
+        ax.legend()
+        return _png(fig)
+    if kind == "histogram":
+        fig, ax = plt.subplots(figsize=(6.4, 4.0))
+        bins = np.asarray(spec.get("bins", 40), float) if np.ndim(spec.get("bins", 40)) else int(spec.get("bins", 40))
+        for s in spec["series"]:
+            v = np.asarray(s["values"], float)
+            v = v[np.isfinite(v)]
+            ax.hist(v, bins=bins, histtype="step", linewidth=1.5,
+                    label=f"{s['label']} (n = {v.size}, median {np.median(v) if v.size else float('nan'):.3g})")
+        ax.set_xlabel(spec.get("xlabel", ""))
+        ax.set_ylabel(spec.get("ylabel", "count"))
         ax.grid(alpha=0.3)
         ax.legend()
         return _png(fig)

@@ -34,6 +34,7 @@ def run_suite(
     say: Callable[[str], None] | None = None,
     only: list[str] | None = None,
     oracle: bool | None = None,
+    keep: bool = False,
 ) -> tuple[dict[str, Any], dict[str, CaseResult]]:
     """Run every case of ``suite``; write ``out/scorecard.json`` and ``out/report.html``.
 
@@ -46,6 +47,8 @@ def run_suite(
     oracle : bool or None      Also run each case with exact knowledge (True), never (False), or as each case
                                says (None: its ``oracle`` option, default true). The oracle run is reported
                                beside the lab-knowledge run; only the lab-knowledge run decides pass/fail.
+    keep : bool                Keep each case's inputs and recon outputs (its scratch folder) as ``out/cases/<case>/``
+                               (and ``<case>.oracle/``) instead of deleting them.
 
     Returns
     -------
@@ -74,7 +77,8 @@ def run_suite(
                                "params": case.params}
         try:
             with shared_renders():  # the oracle run sees the lab run's radiance
-                res, exact = _run_both(case, work, tell, case.oracle if oracle is None else oracle)
+                res, exact = _run_both(case, work, tell, case.oracle if oracle is None else oracle,
+                                       out / "cases" if keep else None)
             results[case.name] = res
             checks = res.check(case.thresholds)
             if exact is not None and case.oracle_thresholds:  # the method itself, given exact knowledge
@@ -121,16 +125,28 @@ def run_suite(
     return scorecard, results
 
 
-def _run_both(case: Any, work: Path, tell: Callable[[str], None], oracle: bool) -> tuple[CaseResult, CaseResult | None]:
-    """The case with the lab's knowledge, and (``oracle``) again with exact knowledge."""
+def _run_both(case: Any, work: Path, tell: Callable[[str], None], oracle: bool,
+              keep_in: Path | None = None) -> tuple[CaseResult, CaseResult | None]:
+    """The case with the lab's knowledge, and (``oracle``) again with exact knowledge; each run's scratch is
+    removed, or moved into ``keep_in`` (``--keep``)."""
     res = run_case(case, work / case.name)
-    shutil.rmtree(work / case.name, ignore_errors=True)  # scratch of a case that ran; a crashed one's stays
+    _finish(work / case.name, keep_in)  # scratch of a case that ran; a crashed one's stays
     if not oracle:
         return res, None
     tell(f"case {case.name}: oracle run (exact knowledge)")
     exact = run_case(dataclasses.replace(case, exact_knowledge=True), work / f"{case.name}.oracle")
-    shutil.rmtree(work / f"{case.name}.oracle", ignore_errors=True)
+    _finish(work / f"{case.name}.oracle", keep_in)
     return res, exact
+
+
+def _finish(scratch: Path, keep_in: Path | None) -> None:
+    """Delete a finished run's scratch folder, or move it into ``keep_in`` (replacing an earlier one)."""
+    if keep_in is None:
+        shutil.rmtree(scratch, ignore_errors=True)
+    elif scratch.exists():
+        keep_in.mkdir(parents=True, exist_ok=True)
+        shutil.rmtree(keep_in / scratch.name, ignore_errors=True)
+        shutil.move(str(scratch), str(keep_in / scratch.name))
 
 
 def _jsonable(obj: Any) -> Any:

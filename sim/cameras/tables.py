@@ -46,9 +46,13 @@ def _load_filter(path: Path) -> SpectralResponse:
 def bands_from_table(t: dict[str, Any], base_dir: str | Path = ".") -> BandSet:
     """The band set of a camera table: ``bands`` (shipped name or CSV path) times the optional ``filter``."""
     bands_ref = t["bands"]
+    if not isinstance(bands_ref, str):  # a bool or number is never a band set's name or file
+        raise TypeError(f"bands must be a shipped band-set name or a CSV file path (a string); got {bands_ref!r}")
     p = Path(bands_ref)
     bands = load_band_set(bands_ref if not p.suffix else (p if p.is_absolute() else Path(base_dir) / p))
     if "filter" in t:
+        if not isinstance(t["filter"], str):
+            raise TypeError(f"filter must be a CSV file path (a string); got {t['filter']!r}")
         fp = Path(t["filter"])
         bands = bands.with_filter(_load_filter(fp if fp.is_absolute() else Path(base_dir) / fp))
     return bands

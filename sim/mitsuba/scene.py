@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from pyrosynth.scenes.checks import choice, number
+from pyrosynth.scenes.checks import choice, number, text
 from pyrosynth.scenes.fields import GridField
 from pyrosynth.scenes.lights import DirectionalLight, PointLamp, Projector
 from pyrosynth.scenes.objects import Plate, UniformVolume, World
@@ -174,7 +174,7 @@ def parse_series(doc: dict[str, Any], base_dir: str | Path = ".", source: str = 
     if not members:
         raise ValueError("scene file has no [series] table")
     paths = doc[SERIES_KEY]["set"]
-    return SceneSeries(name=str(doc.get("name", Path(source).stem if source else "series")),
+    return SceneSeries(name=text(doc.get("name", Path(source).stem if source else "series"), "scene file: name"),
                        parameters=tuple(paths if isinstance(paths, list) else [paths]), members=tuple(members),
                        source=source)
 
@@ -201,7 +201,7 @@ def parse_scene(doc: dict[str, Any], base_dir: str | Path = ".", source: str = "
             where = f"rig {r.get('name', i)!r}" if isinstance(r, dict) else f"rig[{i}]"
             cameras += rig_cameras(r, where, base_dir)
     return Scene(
-        name=str(doc.get("name", Path(source).stem if source else "scene")),
+        name=text(doc.get("name", Path(source).stem if source else "scene"), "scene file: name"),
         world=parse_world(doc, base_dir),
         cameras=cameras,
         render=render_settings(doc.get("render", {})),

@@ -13,6 +13,7 @@ from pyrosynth.scenes.checks import (
     BAND_RANGE_M,
     NAME_MAX_CHARS,
     RESERVED_NAMES,
+    TEMPERATURE_MAX_K,
     WAVELENGTH_RANGE_M,
     boolean,
     check_keys,
@@ -124,6 +125,10 @@ def test_temperature_hints_at_celsius():
         temperature(-300.0, "T")
     with pytest.raises(ValueError, match=r"within \(0, 10000\] K; got 20000.0"):
         temperature(20000.0, "T", high=10000.0)
+    # issue #17: every temperature has a ceiling that keeps rendered radiance finite (a plate at 1e30 K)
+    assert temperature(TEMPERATURE_MAX_K, "T") == TEMPERATURE_MAX_K
+    with pytest.raises(ValueError, match=r"^T must be <= 100000 K; got 1e\+30 — beyond any lab source"):
+        temperature(1e30, "T")
     for v in (None, True, "300 K"):
         with pytest.raises(TypeError, match=r"T must be a number \[K\]"):
             temperature(v, "T")

@@ -102,6 +102,13 @@ BAD = [
     ("camera named manifest.json", GOOD.replace('name = "nir"', 'name = "manifest.json"'), "is reserved by the output"),
     ("camera name of 300 characters", GOOD.replace('name = "nir"', f'name = "{"c" * 300}"'), "(300 characters)"),
     ("camera named true", GOOD.replace('name = "nir"', "name = true"), "must be a name of 1 to 64"),
+    # issue #17, finding 4: a string is never a number, a bool never a name; temperatures bounded for finite output
+    ("strings as a vector", GOOD.replace("position = [0.0, -0.5, 0.0]", 'position = ["0.0", -0.5, true]'),
+     "position[0] must be a number [m]; got '0.0'"),
+    ("scene named true", GOOD.replace('name = "t"', "name = true"), "scene file: name must be a non-empty string"),
+    ("plate at 1e30 K", GOOD.replace("temperature = 1000.0", "temperature = 1e30"),
+     "temperature must be <= 100000 K; got 1e+30"),
+    ("bands true", GOOD.replace('bands = "ingaas"', "bands = true"), "bands must be a shipped band-set name"),
 ]
 
 

@@ -264,8 +264,9 @@ def load_dataset_spec(path: str | Path) -> DatasetSpec:
         raise ValueError(f"sweep keys must be unique; repeated: {dup}")
 
     spec = DatasetSpec(
-        name=str(d["name"]),
-        description=str(d.get("description", "")),
+        name=text(d["name"], "dataset.name"),
+        description=d.get("description", "") if isinstance(d.get("description", ""), str) else
+        text(d["description"], "dataset.description"),
         source=str(path),
         base_scene_path=str(d["base_scene"]),
         base_doc=base_doc,

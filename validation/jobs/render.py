@@ -215,6 +215,12 @@ def render_scene(
             t_render = time.perf_counter()
             image = render_bands(mscene, quad, spp=scene.render.spp, seed=scene.seed, sensor_index=index)
             rendering += time.perf_counter() - t_render
+            for k, band in enumerate(cam.bands.names):  # no pixel file ever holds NaN or inf
+                n_bad = int(np.count_nonzero(~np.isfinite(image[..., k])))
+                if n_bad:
+                    raise ValueError(f"camera {cam.name!r} band {band!r}: {n_bad} pixel(s) of the rendered radiance "
+                                     f"are NaN or infinite; nothing was written (a temperature or size beyond what "
+                                     f"float32 holds?)")
             cdir = stage / folder_name(cam.name, "camera name")
             cdir.mkdir()
             meta = {
