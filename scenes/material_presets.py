@@ -20,6 +20,7 @@ name                       kind   what
 ``polished_iron``          data   smooth Fe (``nk/Fe.csv``)
 ``oxidised_steel``         model  heavily oxidised steel: Fresnel angular shape of n = 2.2, diffuse
 ``silver_painted_copper``  model  the stereo-NIR paper's silver-painted copper plate, N = 4.0 + 6.0i
+``silver_paint_diffuse``   model  the same emissivity, diffuse reflection (a projected speckle shows on it)
 =========================  =====  ===========================================================
 """
 
@@ -53,18 +54,20 @@ class MaterialPreset:
     build: Callable[[], Material]
 
 
-def _fresnel_dielectric_emissivity(n: float, cos_theta: np.ndarray) -> np.ndarray:
-    """ε(θ) = 1 − R(θ) of a smooth dielectric of real index n (Born & Wolf §1.5.3) [-]."""
+def _fresnel_emissivity(cos_theta: np.ndarray, n: float, k: float = 0.0) -> np.ndarray:
+    """ε(θ) = 1 − R(θ) of a smooth surface of complex index N = n + ik seen from vacuum (Born & Wolf §14.4.1;
+    k = 0: a dielectric, §1.5.3) [-]."""
     c = np.clip(cos_theta, 0.0, 1.0)
-    q = np.sqrt(n * n - (1.0 - c * c))
+    N2 = (n + 1j * k) ** 2
+    q = np.sqrt(N2 - (1.0 - c * c))
     rs = (c - q) / (c + q)
-    rp = (n * n * c - q) / (n * n * c + q)
-    return 1.0 - 0.5 * (rs * rs + rp * rp)
+    rp = (N2 * c - q) / (N2 * c + q)
+    return 1.0 - 0.5 * (np.abs(rs) ** 2 + np.abs(rp) ** 2)
 
 
 def _oxidised_steel() -> TabulatedMaterial:
     angle = np.radians(np.arange(0.0, 90.01, 2.5))
-    eps = _fresnel_dielectric_emissivity(2.2, np.cos(angle))
+    eps = _fresnel_emissivity(np.cos(angle), 2.2)
     eps[-1] = 0.0  # exactly 1 - R(90°) = 0; the formula's float result is ~1e-17
     return TabulatedMaterial(
         wavelength=np.array([400e-9, 1800e-9]),
@@ -73,6 +76,20 @@ def _oxidised_steel() -> TabulatedMaterial:
         name="oxidised_steel",
         source="model: Fresnel angular shape of a smooth dielectric with n = 2.2 (normal emissivity 0.86), "
         "grey over 400-1800 nm, diffuse reflection; not measured data",
+    )
+
+
+def _silver_paint_diffuse() -> TabulatedMaterial:
+    angle = np.radians(np.arange(0.0, 90.01, 1.0))
+    eps = _fresnel_emissivity(np.cos(angle), 4.0, 6.0)
+    eps[-1] = 0.0  # exactly 1 - R(90°) = 0
+    return TabulatedMaterial(
+        wavelength=np.array([400e-9, 1800e-9]),
+        angle=angle,
+        emissivity=np.vstack([eps, eps]),
+        name="silver_paint_diffuse",
+        source="model: the emissivity of silver_painted_copper (Fresnel, N = 4.0 + 6.0i, grey) on a 1° grid, with "
+        "diffuse reflection for the slightly roughened paint; not measured data",
     )
 
 
@@ -147,6 +164,14 @@ _PRESETS = (
             n=4.0, k=6.0, name="silver_painted_copper",
             source="model: effective index N = 4.0 + 6.0i chosen for normal emissivity 0.26 and a metallic "
             "rise with angle (no public NIR data for silver paint)"),
+    ),
+    MaterialPreset(
+        name="silver_paint_diffuse", kind="model",
+        description="silver_painted_copper's emissivity (Fresnel of N = 4.0 + 6.0i, tabulated every 1 degree) with "
+        "diffuse (Lambertian, albedo 1 - epsilon(view)) instead of specular reflection: the 'slightly roughened' "
+        "paint as a scatterer, so that a projected speckle pattern is seen on it (a mirror sends the projector's "
+        "light away from the cameras) - what stereo matching on the plate needs.  A model, not measured data.",
+        build=_silver_paint_diffuse,
     ),
 )
 

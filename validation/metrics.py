@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["temperature_metrics", "METRIC_UNITS", "check_threshold"]
+__all__ = ["temperature_metrics", "geometry_metrics", "METRIC_UNITS", "check_threshold"]
 
 #: Unit of every metric returned by :func:`temperature_metrics`.
 METRIC_UNITS = {
@@ -20,6 +20,11 @@ METRIC_UNITS = {
     "bias_pct": "%", "mae_pct": "%", "max_rel_pct": "%",
     "within_1pct": "fraction", "within_3pct": "fraction", "p50_rel_pct": "%",
     "p50_abs_K": "K", "p90_abs_K": "K", "p95_abs_K": "K", "p99_abs_K": "K",
+    # geometry (geometry_metrics): distances of 3D points [mm], angles of normals and observation angles [deg],
+    # the fraction of pixels a reconstruction covers, and errors of single calibrated values
+    "p50_mm": "mm", "p95_mm": "mm", "rms_mm": "mm", "bias_mm": "mm",
+    "p50_deg": "deg", "p95_deg": "deg", "rms_deg": "deg", "bias_deg": "deg",
+    "fraction": "fraction", "abs_err_pct": "%", "abs_err_deg": "deg", "abs_err_px": "px",
 }
 
 
@@ -65,6 +70,33 @@ def temperature_metrics(estimate: ArrayLike, truth: ArrayLike) -> dict[str, floa
     for q in (50, 90, 95, 99):
         out[f"p{q}_abs_K"] = float(np.percentile(a, q))
     out["p50_rel_pct"] = float(100 * np.median(np.abs(rel)))
+    return out
+
+
+def geometry_metrics(errors: ArrayLike, unit: str) -> dict[str, float]:
+    """Median, 95th percentile, RMS and mean of geometric errors (point distances, or angles when signed).
+
+    Parameters
+    ----------
+    errors : array_like   Errors [``unit``], any shape; NaN entries are counted in ``n_invalid`` and left out.
+    unit : str            ``"mm"`` or ``"deg"`` (names the metrics: ``p50_mm``, ``p95_deg``, …).
+
+    Returns
+    -------
+    dict  ``n``, ``n_invalid``, ``p50_<unit>`` and ``p95_<unit>`` of |error|, ``rms_<unit>``, ``bias_<unit>``
+          (the signed mean); NaN when no error is finite.
+    """
+    if unit not in ("mm", "deg"):
+        raise ValueError(f"unit must be 'mm' or 'deg'; got {unit!r}")
+    e = np.asarray(errors, dtype=float).ravel()
+    ok = np.isfinite(e)
+    out: dict[str, float] = {"n": int(ok.sum()), "n_invalid": int((~ok).sum())}
+    if not ok.any():
+        out.update({f"{k}_{unit}": float("nan") for k in ("p50", "p95", "rms", "bias")})
+        return out
+    a = np.abs(e[ok])
+    out.update({f"p50_{unit}": float(np.median(a)), f"p95_{unit}": float(np.percentile(a, 95)),
+                f"rms_{unit}": float(np.sqrt(np.mean(a**2))), f"bias_{unit}": float(np.mean(e[ok]))})
     return out
 
 

@@ -30,7 +30,7 @@ from pyrosynth.sim.mitsuba.scene import SceneSeries, load_scene
 
 PRESETS = shipped_path("pyrosynth.scenes", "presets")
 NEW = ["candle_lightfield", "ethylene_lightfield", "blackbody_calibration", "white_plate", "checkerboard_poses",
-       "plates_stereo_nir", "speckle_plates"]
+       "plates_stereo_nir", "speckle_plates", "plates_stereo_3d"]
 
 
 PLENOPTIC = ["candle_lightfield", "ethylene_lightfield", "blackbody_calibration", "white_plate", "checkerboard_poses"]
@@ -124,7 +124,7 @@ def flat_field_radiance(folder: Path, band: str) -> float:
 
 
 #: (preset, what must be well exposed): the NIR presets image through the stereo NIR rig with InGaAs sensors.
-NIR_RIG_PRESETS = ["plates_stereo_nir", "speckle_plates", "checkerboard_poses"]
+NIR_RIG_PRESETS = ["plates_stereo_nir", "speckle_plates", "checkerboard_poses", "plates_stereo_3d"]
 
 
 @pytest.mark.parametrize("name", NIR_RIG_PRESETS)
