@@ -52,3 +52,30 @@ def test_table1_check_fails_for_a_wrong_camera(tmp_path, sensor):
     params["camera"]["sensor"] = sensor
     result = run_case(dataclasses.replace(case, params=params), tmp_path)
     assert not all(r["passed"] for r in _table1_checks(result, case))
+
+
+def test_fit_script_reproduces_the_preset(tmp_path):
+    """docs/fits/lightfield_table1.py refits the preset's response to Table 1 (noise-free): the preset holds its
+    values (rounded to 4 digits) and the fit's worst entry is within the 10 % the case checks."""
+    import importlib.util
+    from pathlib import Path
+
+    import numpy as np
+
+    from pyrosynth.sim.physics.spectral import load_band_set
+    from pyrosynth.sim.sensor.presets import sensor_preset
+
+    path = Path(__file__).resolve().parents[2] / "docs" / "fits" / "lightfield_table1.py"
+    spec = importlib.util.spec_from_file_location("lightfield_table1_fit", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    s = sensor_preset("raytrix_r8_lightfield")
+    bands = load_band_set("rgb_raytrix_nir")
+    lam, S = mod.band_table()  # the shipped band table is the script's model
+    for n in "RGB":
+        np.testing.assert_allclose(bands[n].response, S[n], atol=1e-8)  # 8 decimals in the CSV
+    r = mod.fit(s, bands)
+    assert np.abs(r["errors_pct"]).max() < 10.0
+    np.testing.assert_allclose(s.channel_gains, r["channel_gains"], rtol=1e-3)  # preset rounded to 4 digits
+    assert s.gamma == pytest.approx(r["gamma"], rel=1e-3) and s.clip_knee == pytest.approx(r["clip_knee"], rel=1e-3)
+    assert s.offset == pytest.approx(r["offset"], rel=1e-3)
