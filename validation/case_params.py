@@ -186,8 +186,7 @@ def knowledge(v: Any, where: str) -> None:
 def stereo_matcher(v: Any, where: str) -> None:
     from pyrosynth.recon.stereo_pipeline import STEREO_MATCHERS
 
-    if not isinstance(v, str) or v not in STEREO_MATCHERS:
-        raise ValueError(f"{where} must be one of {list(STEREO_MATCHERS.names())}; got {_fmt(v)}")
+    checks.choice(v, where, STEREO_MATCHERS.names())
 
 
 _COMMON: dict[str, Check] = {"seed": integer(0), "knowledge": knowledge}

@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+from _ply import read_ply_plain
 
 from pyrosynth.recon.surface_map import (
     SURFACE_NPZ_KEYS,
@@ -29,20 +30,6 @@ def _surface() -> SurfaceMap:
     T[2, 2] = np.nan   # a point without temperature stays in the cloud
     return SurfaceMap(points_camera_m=P, normals_camera=N, theta_deg=th, temperature_K=T,
                       radiance_temperature_K=T - 30, metadata={"pipeline": {"matcher": "sgbm_refined"}})
-
-
-def read_ply_plain(path):
-    """A plain PLY reader (header lines, then little-endian records): what any PLY tool does."""
-    data = path.read_bytes()
-    end = data.index(b"end_header\n") + len(b"end_header\n")
-    header = data[:end].decode("ascii").splitlines()
-    assert header[0] == "ply" and header[1] == "format binary_little_endian 1.0"
-    n = int(next(h for h in header if h.startswith("element vertex")).split()[2])
-    props = [h.split()[2] for h in header if h.startswith("property")]
-    types = [h.split()[1] for h in header if h.startswith("property")]
-    assert set(types) == {"float"}
-    rec = np.frombuffer(data[end:], dtype="<f4").reshape(n, len(props))
-    return {p: rec[:, k] for k, p in enumerate(props)}
 
 
 def test_npz_round_trip(tmp_path):
