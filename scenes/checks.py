@@ -47,6 +47,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "InputError",
+    "InputTypeError",
     "WAVELENGTH_RANGE_M",
     "BAND_RANGE_M",
     "TEMPERATURE_MAX_K",
@@ -64,6 +66,13 @@ __all__ = [
     "NAME_MAX_CHARS",
     "RESERVED_NAMES",
     "regular_file",
+    "read_text_file",
+    "toml_depth",
+    "available_memory_bytes",
+    "grid_memory",
+    "TEXT_FILE_MAX_BYTES",
+    "FIELD_FILE_MAX_BYTES",
+    "TOML_MAX_DEPTH",
     "output_folder",
     "prefixed",
     "check_keys",
@@ -72,6 +81,19 @@ __all__ = [
     "get_choice",
     "get_text",
 ]
+
+class InputError(Exception):
+    """Marks an error in what a user gave (a scene file, a spec, an argument), raised by a check at a boundary.
+
+    The command line prints such an error as one line and exits with status 2; a TypeError or KeyError that
+    does not carry this mark is a bug and keeps its traceback.  Bad values are :class:`ValueError` (as the house
+    style has it); a value of the wrong kind is :class:`InputTypeError`.
+    """
+
+
+class InputTypeError(InputError, TypeError):
+    """A value of the wrong kind in what a user gave (a string where a number is expected, a bool as a name)."""
+
 
 #: Where a value in metres can be a wavelength at all, 10 nm – 1 mm (catches unit slips) [m].
 WAVELENGTH_RANGE_M = (1e-8, 1e-3)
@@ -173,12 +195,12 @@ def number(value: Any, name: str, unit: str, *, low: float | None = None, high: 
         value = value[()]
     if integer:
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-            raise TypeError(f"{name} must be an integer {_bracketed(unit)}; got {_show(value)}")
+            raise InputTypeError(f"{name} must be an integer {_bracketed(unit)}; got {_show(value)}")
         v: Any = int(value)
         what = "an integer "
     else:
         if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-            raise TypeError(f"{name} must be a number {_bracketed(unit)}; got {_show(value)}")
+            raise InputTypeError(f"{name} must be a number {_bracketed(unit)}; got {_show(value)}")
         v = float(value)
         if math.isnan(v) or (math.isinf(v) and not infinite):
             rule = f"a finite number {_bracketed(unit)}" if low is None and high is None else \
@@ -276,10 +298,10 @@ def finite_array(value: Any, name: str, unit: str, *, shape: tuple[int, ...] | N
     try:
         raw = np.asarray(value)
     except ValueError:  # ragged nesting
-        raise TypeError(f"{name} must be an array of numbers {_bracketed(unit)} with rows of equal length; "
+        raise InputTypeError(f"{name} must be an array of numbers {_bracketed(unit)} with rows of equal length; "
                         f"got {_show(value)}") from None
     if raw.dtype.kind not in "iuf":
-        raise TypeError(f"{name} must be an array of numbers {_bracketed(unit)}; got {_show(value)}")
+        raise InputTypeError(f"{name} must be an array of numbers {_bracketed(unit)}; got {_show(value)}")
     a = np.array(raw, dtype=np.float64)
     if shape is not None and a.shape != tuple(shape):
         raise ValueError(f"{name} must have shape {tuple(shape)} {_bracketed(unit)}; got shape {a.shape}")
@@ -309,7 +331,7 @@ def vector(value: Any, name: str, unit: str, length: int | None = 3, **limits: A
     if isinstance(value, np.ndarray) and value.ndim == 1:
         value = value.tolist()
     if not isinstance(value, (list, tuple)):
-        raise TypeError(f"{name} must be {'a list of ' if length is not None else ''}{count} {_bracketed(unit)}; "
+        raise InputTypeError(f"{name} must be {'a list of ' if length is not None else ''}{count} {_bracketed(unit)}; "
                         f"got {_show(value)}")
     if (length is not None and len(value) != length) or not value:
         raise ValueError(f"{name} must be {'a list of ' if length is not None else ''}{count} {_bracketed(unit)}; "
@@ -324,7 +346,7 @@ def choice(value: Any, name: str, options: Any) -> Any:
     """``value`` if it is one of ``options`` (a value of another kind than all-string options is a TypeError)."""
     opts = tuple(options)
     if opts and all(isinstance(o, str) for o in opts) and not isinstance(value, str):
-        raise TypeError(f"{name} must be one of {list(opts)}; got {_show(value)}")
+        raise InputTypeError(f"{name} must be one of {list(opts)}; got {_show(value)}")
     if value not in opts:
         raise ValueError(f"{name} must be one of {list(opts)}; got {_show(value)}")
     return value
@@ -333,14 +355,14 @@ def choice(value: Any, name: str, options: Any) -> Any:
 def boolean(value: Any, name: str) -> bool:
     """``value`` if it is true or false (a bool; 0 and 1 are numbers, not flags)."""
     if not isinstance(value, (bool, np.bool_)):
-        raise TypeError(f"{name} must be true or false; got {_show(value)}")
+        raise InputTypeError(f"{name} must be true or false; got {_show(value)}")
     return bool(value)
 
 
 def text(value: Any, name: str) -> str:
     """``value`` if it is a non-empty string."""
     if not isinstance(value, str):
-        raise TypeError(f"{name} must be a non-empty string; got {_show(value)}")
+        raise InputTypeError(f"{name} must be a non-empty string; got {_show(value)}")
     if not value:
         raise ValueError(f"{name} must be a non-empty string; got ''")
     return value
@@ -374,7 +396,7 @@ def folder_name(value: Any, name: str) -> str:
     rule = (f"{name} must be a name of 1 to {NAME_MAX_CHARS} letters, digits, '_', '.' or '-', not starting "
             f"with '.' or '-'")
     if not isinstance(value, str):
-        raise TypeError(f"{rule}; got {_show(value)}")
+        raise InputTypeError(f"{rule}; got {_show(value)}")
     if len(value) > NAME_MAX_CHARS:
         raise ValueError(f"{rule}; got {_show(value)} ({len(value)} characters)")
     if not _NAME_RE.fullmatch(value):
@@ -388,27 +410,123 @@ def folder_name(value: Any, name: str) -> str:
 # ------------------------------------------------------------------------------ files and folders
 
 
+#: Largest text input file (scene file, spec, suite, band or filter table) read [bytes]: 16 MiB.
+TEXT_FILE_MAX_BYTES = 16 << 20
+#: Largest gridded-field file (.npz) read [bytes]: 4 GiB (its grids are estimated against memory too).
+FIELD_FILE_MAX_BYTES = 4 << 30
+#: Deepest nesting of tables and arrays in a TOML input file [levels].
+TOML_MAX_DEPTH = 32
+_GRID_BYTES_PER_VOXEL = 96  # peak while a procedural grid is built (tracemalloc: 89 B per voxel for a flame)
+
+
 def _path(path: Any, name: str) -> Path:
     if not isinstance(path, (str, PathLike)):
-        raise TypeError(f"{name} must be a path (str or Path); got {_show(path)}")
+        raise InputTypeError(f"{name} must be a path (str or Path); got {_show(path)}")
+    if "\x00" in str(path):
+        raise ValueError(f"{name} must be a path without NUL characters; got {_show(str(path))}")
     return Path(path)
 
 
-def regular_file(path: Any, name: str) -> Path:
-    """``path`` as a :class:`~pathlib.Path` of an existing file.
+def _kind_of(mode: int) -> str:
+    import stat
+
+    for test, what in ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
+                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return what
+    return "not a regular file"
+
+
+def regular_file(path: Any, name: str, *, max_bytes: int | None = None) -> Path:
+    """``path`` as a :class:`~pathlib.Path` of an existing regular file (at most ``max_bytes`` long).
 
     Raises
     ------
     TypeError          Not a str or path.
     FileNotFoundError  ``"{name} not found: 'path'"``.
-    ValueError         ``path`` is a folder.
+    ValueError         ``path`` is a folder, a FIFO, a device (``/dev/zero``) or a socket; longer than
+                       ``max_bytes``; holds a NUL character.
     """
+    import stat
+
     p = _path(path, name)
-    if not p.exists():
-        raise FileNotFoundError(f"{name} not found: {str(p)!r}")
-    if not p.is_file():
-        raise ValueError(f"{name} must be a file; {str(p)!r} is a folder")
+    try:
+        st = p.stat()
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{name} not found: {str(p)!r}") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise ValueError(f"{name} must be a regular file; {str(p)!r} is {_kind_of(st.st_mode)}")
+    if max_bytes is not None and st.st_size > max_bytes:
+        raise ValueError(f"{name} {str(p)!r} is {st.st_size} bytes; at most {max_bytes} are read")
     return p
+
+
+def read_text_file(path: Any, name: str, *, max_bytes: int = TEXT_FILE_MAX_BYTES) -> str:
+    """The UTF-8 text of the regular file ``path`` (see :func:`regular_file`), read to at most ``max_bytes``.
+
+    Raises
+    ------
+    FileNotFoundError, TypeError  As :func:`regular_file`.
+    ValueError   Not a regular file, too long (also when it grows while read, as ``/proc`` files may), not UTF-8.
+    """
+    p = regular_file(path, name, max_bytes=max_bytes)
+    try:
+        with open(p, "rb") as f:
+            data = f.read(max_bytes + 1)
+    except OSError as exc:  # permission, or a file the system will not read (/proc/self/mem): name the path
+        raise type(exc)(exc.errno, exc.strerror, str(p)) from None
+    if len(data) > max_bytes:
+        raise ValueError(f"{name} {str(p)!r} is longer than the {max_bytes} bytes that are read")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{name} {str(p)!r} is not UTF-8 text (byte {exc.start})") from None
+
+
+def toml_depth(doc: Any, name: str, max_depth: int = TOML_MAX_DEPTH) -> Any:
+    """``doc`` (a parsed TOML document) if its tables and arrays nest at most ``max_depth`` deep (walked without
+    recursion)."""
+    stack = [(doc, 0)]
+    while stack:
+        node, depth = stack.pop()
+        if depth > max_depth:
+            raise ValueError(f"{name} nests tables and arrays more than {max_depth} levels deep")
+        if isinstance(node, dict):
+            stack.extend((v, depth + 1) for v in node.values())
+        elif isinstance(node, list):
+            stack.extend((v, depth + 1) for v in node)
+    return doc
+
+
+def available_memory_bytes() -> int:
+    """Memory this machine can give a new allocation [bytes]: ``MemAvailable`` of ``/proc/meminfo``, else the
+    physical memory."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    import os
+
+    try:
+        return int(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return 1 << 62
+
+
+def grid_memory(voxels: int, name: str, *, bytes_per_voxel: int = _GRID_BYTES_PER_VOXEL,
+                available: int | None = None) -> int:
+    """The estimated memory of building a grid of ``voxels`` cells [bytes], refused when it exceeds half of
+    what the machine has (:func:`available_memory_bytes`), with the estimate in the message."""
+    need = int(voxels) * int(bytes_per_voxel)
+    have = available_memory_bytes() if available is None else int(available)
+    if need > have // 2:
+        raise ValueError(f"{name}: a grid of {voxels} voxels needs about {need / 1e9:.1f} GB of memory; this machine "
+                         f"has {have / 1e9:.1f} GB available (at most half is used): choose a coarser shape")
+    return need
 
 
 def output_folder(path: Any, name: str = "output folder") -> Path:
@@ -431,9 +549,9 @@ def prefixed(where: str) -> Iterator[None]:
     (unless it starts with ``where`` already), keeping its kind: a check deep inside a table names the table."""
     try:
         yield
-    except (TypeError, ValueError) as exc:
+    except (InputTypeError, ValueError) as exc:  # a plain TypeError is a bug: it passes untouched
         msg = str(exc)
-        kind = TypeError if isinstance(exc, TypeError) else ValueError
+        kind = InputTypeError if isinstance(exc, TypeError) else ValueError
         raise kind(msg if msg.startswith(where) else f"{where}: {msg}") from None
 
 
@@ -444,7 +562,7 @@ def check_keys(table: Any, allowed: set[str], where: str, required: set[str] = f
     """TypeError unless ``table`` is a table (dict); ValueError for a key not in ``allowed``, or one of ``required``
     missing."""
     if not isinstance(table, dict):
-        raise TypeError(f"{where} must be a table; got {type(table).__name__}")
+        raise InputTypeError(f"{where} must be a table; got {type(table).__name__}")
     unknown = sorted(set(table) - set(allowed))
     if unknown:
         raise ValueError(f"{where}: unknown key(s) {unknown}; allowed keys are {sorted(allowed)}")

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pyrosynth.scenes.atomic_write import atomic_path
-from pyrosynth.scenes.checks import (TEMPERATURE_MAX_K, choice, finite_array, number, positive, regular_file, vector,
+from pyrosynth.scenes.checks import (FIELD_FILE_MAX_BYTES, TEMPERATURE_MAX_K, choice, finite_array, number, positive, regular_file, vector,
                                      wavelength)
 
 __all__ = ["GridField", "SootOptics", "load_field", "gaussian_flame", "resample_field", "ABSORPTION_MODELS", "RESAMPLING_METHODS"]
@@ -215,12 +215,30 @@ def load_field(path: str | Path) -> GridField:
     FileNotFoundError  Missing file.
     ValueError         Missing arrays or invalid values.
     """
-    path = regular_file(path, "field file")
-    with np.load(path, allow_pickle=False) as z:
+    import zipfile
+
+    path = regular_file(path, "field file", max_bytes=FIELD_FILE_MAX_BYTES)
+    try:
+        with open(path, "rb") as f:
+            magic = f.read(4)
+    except OSError as exc:  # permission, or a file the system will not read (/proc/self/mem): name the path
+        raise type(exc)(exc.errno, exc.strerror, str(path)) from None
+    if magic != b"PK\x03\x04":  # an .npz is a zip archive; np.load would offer pickle advice
+        raise ValueError(f"field file {str(path)!r} is not an .npz archive (as GridField.save writes)")
+    try:
+        z = np.load(path, allow_pickle=False)
+    except (ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise ValueError(f"field file {str(path)!r} is not a readable .npz archive ({type(exc).__name__})") from None
+    with z:
         missing = {"temperature", "absorption", "bounds_min_m", "bounds_max_m", "meta"} - set(z.files)
         if missing:
             raise ValueError(f"field file {str(path)!r} lacks arrays {sorted(missing)}")
-        meta = json.loads(str(z["meta"]))
+        try:
+            meta = json.loads(str(z["meta"]))
+        except (ValueError, zipfile.BadZipFile) as exc:
+            raise ValueError(f"field file {str(path)!r}: 'meta' is not JSON ({type(exc).__name__})") from None
+        if not isinstance(meta, dict):
+            raise ValueError(f"field file {str(path)!r}: 'meta' must be a JSON object")
         soot = meta.get("soot", {})
         return GridField(
             temperature=z["temperature"].astype(np.float64),

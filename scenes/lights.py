@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pyrosynth.scenes.checks import (
+    InputTypeError,
     check_keys,
     choice,
     finite_array,
@@ -160,7 +161,7 @@ def spectrum_from_dict(spec: Any, where: str = "spectrum") -> Spectrum:
     allowed = {"blackbody": {"type", "temperature", "emissivity", "wavelength_nm"},
                "gaussian": {"type", "peak_nm", "fwhm_nm"}}
     if not isinstance(spec, dict):
-        raise TypeError(f"{where} must be a table; got {spec!r}")
+        raise InputTypeError(f"{where} must be a table; got {spec!r}")
     kind = choice(spec.get("type"), f"{where}.type", sorted(allowed))
     check_keys(spec, allowed[kind], f"{where} (type {kind!r})", {"type"})
     with prefixed(where):

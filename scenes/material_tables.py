@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from pyrosynth.scenes.checks import check_keys, choice, finite_array, prefixed, wavelength_array
+from pyrosynth.scenes.checks import InputTypeError, check_keys, choice, finite_array, prefixed, wavelength_array
 from pyrosynth.scenes.material_presets import material_preset
 from pyrosynth.scenes.materials import (
     ConductorMaterial,
@@ -55,7 +55,7 @@ def material_from_dict(spec: dict[str, Any], where: str = "material") -> Materia
         with prefixed(where):
             return material_preset(spec if isinstance(spec, str) else spec["preset"])
     if not isinstance(spec, dict):
-        raise TypeError(f"{where} must be a table (dict) or a preset name; got {type(spec).__name__}")
+        raise InputTypeError(f"{where} must be a table (dict) or a preset name; got {type(spec).__name__}")
     kind = choice(spec.get("type"), f"{where}.type", sorted(_ALLOWED))
     check_keys(spec, _ALLOWED[kind], f"{where} (type {kind!r})")
     name = spec.get("name", kind)

@@ -11,8 +11,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from pyrosynth.scenes.checks import (check_keys, folder_name, get_number, get_text, get_vector, prefixed, regular_file,
-                                     vector)
+import numpy as np
+
+from pyrosynth.scenes.checks import (TEMPERATURE_MAX_K, TOML_MAX_DEPTH, InputTypeError, check_keys, folder_name,
+                                     get_number, get_text, get_vector, grid_memory, prefixed, read_text_file,
+                                     toml_depth, vector)
 from pyrosynth.scenes.fields import GridField, gaussian_flame, load_field
 from pyrosynth.scenes.material_tables import material_from_dict
 from pyrosynth.scenes.objects import Plate, UniformVolume, World
@@ -33,11 +36,14 @@ def read_toml(path: str | Path, what: str = "file") -> dict[str, Any]:
     """
     import tomllib
 
-    path = regular_file(path, what)
+    text = read_text_file(path, what)  # a regular file of bounded size: never a FIFO, a device or a folder
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
+        doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{what} {str(path)!r} is not valid TOML: {exc}") from None
+    except RecursionError:  # arrays nested thousands deep
+        raise ValueError(f"{what} {str(path)!r} nests tables and arrays more than {TOML_MAX_DEPTH} levels deep") from None
+    return toml_depth(doc, f"{what} {str(path)!r}")
 
 
 def _plate(t: dict, where: str) -> Plate:
@@ -86,9 +92,11 @@ def _volume(t: dict, where: str, base_dir: Path) -> GridField | UniformVolume:
                          bounds_max=f.bounds_max, absorption_model=model,
                          soot=soot if "soot" in t else f.soot, name=name)
     if "procedural" in t:
+        w = f"{where}.procedural"
+        check_keys(t["procedural"], {"type", "base", "radius", "height", "peak_temperature", "ambient_temperature",
+                                     "peak_soot_volume_fraction", "shape"}, w)
         p = dict(t["procedural"])
         kind = p.pop("type", None)
-        w = f"{where}.procedural"
         if kind != "gaussian_flame":
             raise ValueError(f"{w}.type must be 'gaussian_flame'; got {kind!r}")
         check_keys(p, {"base", "radius", "height", "peak_temperature", "ambient_temperature",
@@ -97,11 +105,13 @@ def _volume(t: dict, where: str, base_dir: Path) -> GridField | UniformVolume:
         for key, unit, lo in (("radius", "m", 0.0), ("height", "m", 0.0), ("peak_temperature", "K", 0.0),
                               ("ambient_temperature", "K", 0.0), ("peak_soot_volume_fraction", "-", 0.0)):
             if key in p:
-                kw[key] = get_number(p, key, w, unit, low=lo, low_open=key != "peak_soot_volume_fraction")
+                kw[key] = get_number(p, key, w, unit, low=lo, low_open=key != "peak_soot_volume_fraction",
+                                     high=TEMPERATURE_MAX_K if unit == "K" else None)
         if "base" in p:
             kw["base"] = vector(p["base"], f"{w}.base", "m")
         if "shape" in p:
             kw["shape"] = vector(p["shape"], f"{w}.shape", "voxels", integer=True, low=2, high=1024)
+            grid_memory(int(np.prod(kw["shape"])), f"{w}.shape {list(kw['shape'])}")  # before allocating
         return gaussian_flame(soot=soot, name=name, **kw)
     check_keys(t, allowed, where, {"name", "bounds_min", "bounds_max", "temperature", "absorption"})
     return UniformVolume(
@@ -109,7 +119,7 @@ def _volume(t: dict, where: str, base_dir: Path) -> GridField | UniformVolume:
         bounds_min=t["bounds_min"],
         bounds_max=t["bounds_max"],
         geometry=t.get("geometry", "box"),
-        temperature=get_number(t, "temperature", where, "K", low=0.0, low_open=True),
+        temperature=get_number(t, "temperature", where, "K", low=0.0, low_open=True, high=TEMPERATURE_MAX_K),
         absorption=get_number(t, "absorption", where, "m^-1 or -", low=0.0),
         absorption_model=t.get("absorption_model", "grey"),
         soot=soot,
@@ -231,7 +241,7 @@ def expand_series(doc: dict[str, Any]) -> list[tuple[str, tuple, dict[str, Any]]
     if "labels" in s:
         labels = s["labels"]
         if not isinstance(labels, list):
-            raise TypeError(f"series.labels must be a list of {len(values)} names; got {labels!r}")
+            raise InputTypeError(f"series.labels must be a list of {len(values)} names; got {labels!r}")
         if len(labels) != len(values):
             raise ValueError(f"series.labels must be a list of {len(values)} names (one per member); got {len(labels)}")
         labels = [folder_name(x, f"series.labels[{i}]") for i, x in enumerate(labels)]

@@ -7,11 +7,12 @@ The README's scene-file section documents every key, its unit and its default.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
-from pyrosynth.scenes.checks import (check_keys, folder_name, get_choice, get_number, get_text, get_vector, prefixed,
-                                     wavelength)
+from pyrosynth.scenes.checks import (check_keys, folder_name, get_choice, get_number, get_text, get_vector,
+                                     grid_memory, prefixed, wavelength)
 from pyrosynth.scenes.fields import RESAMPLING_METHODS, GridField, SootOptics, resample_field
 from pyrosynth.scenes.flames import (
     FLAME_TYPES,
@@ -99,8 +100,10 @@ def parse_flame(t: dict, where: str, base_dir: Path) -> GridField:
     check_keys(t, allowed, where, {"name", "type"})
     name = folder_name(t["name"], f"{where}.name")  # names its ground-truth file
     base = get_vector(t, "base", where, "m", (0.0, 0.0, 0.0))
-    shape = get_vector(t, "shape", where, "voxels", (128, 48, 48) if kind == "candle" else (160, 48, 48), integer=True)
+    shape = get_vector(t, "shape", where, "voxels", (128, 48, 48) if kind == "candle" else (160, 48, 48), integer=True,
+                       low=2, high=1024)
     oversample = get_number(t, "oversample", where, "-", integer=True, default=2, low=1, high=4)
+    grid_memory(math.prod(shape) * oversample**3, f"{where}: shape {list(shape)} x oversample {oversample}^3")
     soot = soot_from_table(t.get("soot"), f"{where}.soot")
     with prefixed(where):
         if kind == "flickering":

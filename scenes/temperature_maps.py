@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pyrosynth.scenes.checks import check_keys, choice, number, prefixed, temperature, vector
+from pyrosynth.scenes.checks import InputTypeError, check_keys, choice, number, prefixed, temperature, vector
 
 __all__ = ["linear_temperature_map", "hot_spot_temperature_map", "map_temperature_at", "temperature_map_from_dict"]
 
@@ -108,7 +108,7 @@ def temperature_map_from_dict(spec: Any, size: tuple[float, float], where: str) 
     allowed = {"linear": {"type", "start", "end", "axis", "resolution"},
                "hot_spot": {"type", "background", "peak", "sigma", "center_uv", "resolution"}}
     if not isinstance(spec, dict):
-        raise TypeError(f"{where} must be a table; got {spec!r}")
+        raise InputTypeError(f"{where} must be a table; got {spec!r}")
     kind = choice(spec.get("type"), f"{where}.type", sorted(allowed))
     required = {"linear": {"start", "end"}, "hot_spot": {"background", "peak", "sigma"}}[kind]
     check_keys(spec, allowed[kind], f"{where} (type {kind!r})", required)

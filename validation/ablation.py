@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from pyrosynth.scenes.atomic_write import atomic_path
-from pyrosynth.scenes.checks import choice, text, vector
+from pyrosynth.scenes.checks import InputTypeError, choice, text, vector
 from pyrosynth.scenes.scene_file import check_keys, read_toml
 from pyrosynth.sim.io.provenance import provenance
 from pyrosynth.validation.jobs.render import write_json
@@ -134,7 +134,7 @@ def load_ablation(path: str | Path) -> AblationSpec:
     metric = choice(a.get("metric", "mae_K"), "ablation.metric", sorted(METRIC_UNITS))
     groups = a.get("groups", [])
     if not isinstance(groups, list):
-        raise TypeError(f"ablation.groups must be a list of metric group names; got {groups!r}")
+        raise InputTypeError(f"ablation.groups must be a list of metric group names; got {groups!r}")
     for i, g in enumerate(groups):
         text(g, f"ablation.groups[{i}] (a metric group name)")
     factors = []
@@ -142,7 +142,7 @@ def load_ablation(path: str | Path) -> AblationSpec:
     for i, f in enumerate(raw):
         check_keys(f, {"key", "values"}, f"factor[{i}]", {"key", "values"})
         if not isinstance(f["values"], list):
-            raise TypeError(f"factor[{i}] ({f['key']!r}): values must be a non-empty list; got {f['values']!r}")
+            raise InputTypeError(f"factor[{i}] ({f['key']!r}): values must be a non-empty list; got {f['values']!r}")
         if not f["values"]:
             raise ValueError(f"factor[{i}] ({f['key']!r}): values must be a non-empty list; got []")
         factors.append((str(f["key"]), tuple(f["values"])))

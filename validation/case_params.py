@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from pyrosynth.scenes import checks
-from pyrosynth.scenes.checks import check_keys, prefixed
+from pyrosynth.scenes.checks import InputTypeError, check_keys, prefixed
 
 __all__ = ["check_case_params", "param_unit", "PARAMS"]
 
@@ -97,14 +97,14 @@ def render(v: Any, where: str) -> None:
     from pyrosynth.sim.mitsuba.scene import render_settings
 
     if not isinstance(v, dict):
-        raise TypeError(f"{where} must be a table; got {v!r}")
+        raise InputTypeError(f"{where} must be a table; got {v!r}")
     with prefixed(where):
         render_settings(v)
 
 
 def _nonempty_list(v: Any, where: str, what: str) -> None:
     if not isinstance(v, list):
-        raise TypeError(f"{where} must be a non-empty list of {what}; got {v!r}")
+        raise InputTypeError(f"{where} must be a non-empty list of {what}; got {v!r}")
     if not v:
         raise ValueError(f"{where} must be a non-empty list of {what}; got []")
 
@@ -112,7 +112,7 @@ def _nonempty_list(v: Any, where: str, what: str) -> None:
 def points(v: Any, where: str) -> None:
     """A list of [x, y, z] points [m]."""
     if not isinstance(v, list):
-        raise TypeError(f"{where} must be a list of [x, y, z] points [m]; got {v!r}")
+        raise InputTypeError(f"{where} must be a list of [x, y, z] points [m]; got {v!r}")
     for i, p in enumerate(v):
         checks.vector(p, f"{where}[{i}]", "m")
 
@@ -156,7 +156,7 @@ def pipelines(*, camera_key: bool) -> Check:
             _table(pipe, w, fields, {"calibration", "method", "group"} | ({"camera"} if camera_key else set()))
             options = pipe.get("options", {})
             if not isinstance(options, dict):
-                raise TypeError(f"{w}.options must be a table; got {options!r}")
+                raise InputTypeError(f"{w}.options must be a table; got {options!r}")
             if options.get("alpha") == "assumed":  # the lab's assumed soot α (validation.knowledge), a number
                 options = {**options, "alpha": 1.0}
             try:
@@ -178,7 +178,7 @@ def knowledge(v: Any, where: str) -> None:
     from pyrosynth.validation.knowledge import LabKnowledge
 
     if not isinstance(v, dict):
-        raise TypeError(f"{where} must be a table; got {v!r}")
+        raise InputTypeError(f"{where} must be a table; got {v!r}")
     with prefixed(where):
         LabKnowledge.from_params(v)
 

@@ -1,7 +1,10 @@
 """The ``pyrosynth`` command line.
 
 Bad input (missing file, unknown key, out-of-range value, wrong unit) prints one line
-``pyrosynth: error: …`` on stderr and exits with status 2, leaving nothing written.
+``pyrosynth: error: …`` on stderr and exits with status 2, leaving nothing written; an
+operating-system failure (permission, no space, file too large, name too long) prints one
+line naming the path and the error and exits with status 1, after the run removed what it
+staged.  Any other exception is a bug and keeps its traceback.
 Warnings (e.g. mismatched plenoptic f-numbers) print one line ``pyrosynth: warning: …``.
 """
 
@@ -15,7 +18,19 @@ from pathlib import Path
 
 __all__ = ["main", "build_parser"]
 
-_USER_ERRORS = (ValueError, TypeError, FileNotFoundError, KeyError, tomllib.TOMLDecodeError)
+def _user_errors() -> tuple[type[BaseException], ...]:
+    """What a user's input causes: bad values (ValueError), the checks' wrong kinds (InputError), missing files,
+    bad TOML.  A plain TypeError or KeyError is a bug and keeps its traceback."""
+    from pyrosynth.scenes.checks import InputError
+
+    return (ValueError, InputError, FileNotFoundError, tomllib.TOMLDecodeError)
+
+
+def _os_error_line(exc: OSError) -> str:
+    """One line for an operating-system failure: the path(s) and the system's words (no space, permission, ...)."""
+    paths = " -> ".join(repr(str(p)) for p in (exc.filename, exc.filename2) if p is not None)
+    why = exc.strerror or str(exc) or type(exc).__name__
+    return f"{paths}: {why}" if paths else why
 
 
 class _Parser(argparse.ArgumentParser):
@@ -262,10 +277,13 @@ def main(argv: list[str] | None = None) -> int:
                 return _ablate(args)
             if args.command == "recon":
                 return _recon(args)
-    except _USER_ERRORS as exc:
+    except _user_errors() as exc:
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         print(f"pyrosynth: error: {msg}", file=sys.stderr)
         return 2
+    except OSError as exc:  # permission, no space, file too large, name too long: what was staged is removed
+        print(f"pyrosynth: error: {_os_error_line(exc)}", file=sys.stderr)
+        return 1
     return 1
 
 

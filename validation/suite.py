@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pyrosynth.scenes.checks import boolean, folder_name, number
+from pyrosynth.scenes.checks import InputTypeError, boolean, folder_name, number
 from pyrosynth.scenes.resources import shipped_names, shipped_path
 from pyrosynth.scenes.scene_file import check_keys, read_toml
 from pyrosynth.validation.case_params import check_case_params
@@ -78,7 +78,7 @@ def load_suite(name_or_path: str | Path) -> Suite:
     check_keys(doc, {"name", "description", "case"}, "suite", {"name", "case"})
     cases = []
     if not isinstance(doc["case"], list):
-        raise TypeError(f"suite.case must be a list of tables ([[case]]); got {type(doc['case']).__name__}")
+        raise InputTypeError(f"suite.case must be a list of tables ([[case]]); got {type(doc['case']).__name__}")
     for i, c in enumerate(doc["case"]):
         where = f"case {c.get('name', i)!r}" if isinstance(c, dict) else f"case {i}"
         check_keys(c, {"name", "runner", "description", "params", "thresholds", "oracle", "oracle_thresholds"}, where,

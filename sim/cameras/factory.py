@@ -6,7 +6,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from pyrosynth.scenes.checks import choice
+from pyrosynth.scenes.checks import InputTypeError, choice
 from pyrosynth.sim.cameras.opencv import opencv_camera_from_dict
 from pyrosynth.sim.cameras.pinhole import pinhole_from_dict
 from pyrosynth.sim.plenoptic.camera import plenoptic_from_dict
@@ -28,6 +28,6 @@ def camera_from_dict(t: dict[str, Any], where: str, base_dir: str | Path = ".") 
     ``mitsuba_dict()``, ``scaled(factor)`` and ``extra_products(context)``.
     """
     if not isinstance(t, dict):
-        raise TypeError(f"{where} must be a table; got {type(t).__name__}")
+        raise InputTypeError(f"{where} must be a table; got {type(t).__name__}")
     model = choice(t.get("model", "pinhole"), f"{where}.model", sorted(CAMERA_MODELS))
     return CAMERA_MODELS[model](t, where, base_dir)

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pyrosynth.scenes.checks import boolean, check_keys, finite_array, positive, prefixed, vector
+from pyrosynth.scenes.checks import InputTypeError, boolean, check_keys, finite_array, positive, prefixed, vector
 from pyrosynth.sim.cameras.distortion import check_invertible
 from pyrosynth.sim.cameras.filestorage import write_filestorage
 from pyrosynth.sim.cameras.stereo_calibration import write_stereo_calibration
@@ -102,7 +102,7 @@ class OpenCVCamera:
         object.__setattr__(self, "translation", finite_array(self.translation, f"{w} translation", "m", shape=(3,),
                                                              read_only=True))
         if self.sensor is not None and not isinstance(self.sensor, SensorModel):
-            raise TypeError(f"{w} sensor must be a SensorModel; got {type(self.sensor).__name__}")
+            raise InputTypeError(f"{w} sensor must be a SensorModel; got {type(self.sensor).__name__}")
         check_invertible(K, self.distortion, self.resolution, w)
 
     # ------------------------------------------------------------------ geometry

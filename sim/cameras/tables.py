@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from pyrosynth.scenes.checks import folder_name, vector
+from pyrosynth.scenes.checks import InputTypeError, folder_name, vector
 from pyrosynth.scenes.objects import set_look_at_pose as _look_at_pose
 from pyrosynth.sim.physics.spectral import BandSet, SpectralResponse, load_band_set
 from pyrosynth.sim.sensor.model import SensorModel
@@ -47,12 +47,12 @@ def bands_from_table(t: dict[str, Any], base_dir: str | Path = ".") -> BandSet:
     """The band set of a camera table: ``bands`` (shipped name or CSV path) times the optional ``filter``."""
     bands_ref = t["bands"]
     if not isinstance(bands_ref, str):  # a bool or number is never a band set's name or file
-        raise TypeError(f"bands must be a shipped band-set name or a CSV file path (a string); got {bands_ref!r}")
+        raise InputTypeError(f"bands must be a shipped band-set name or a CSV file path (a string); got {bands_ref!r}")
     p = Path(bands_ref)
     bands = load_band_set(bands_ref if not p.suffix else (p if p.is_absolute() else Path(base_dir) / p))
     if "filter" in t:
         if not isinstance(t["filter"], str):
-            raise TypeError(f"filter must be a CSV file path (a string); got {t['filter']!r}")
+            raise InputTypeError(f"filter must be a CSV file path (a string); got {t['filter']!r}")
         fp = Path(t["filter"])
         bands = bands.with_filter(_load_filter(fp if fp.is_absolute() else Path(base_dir) / fp))
     return bands

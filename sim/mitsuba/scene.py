@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from pyrosynth.scenes.checks import choice, number, text
+from pyrosynth.scenes.checks import InputTypeError, choice, number, text
 from pyrosynth.scenes.fields import GridField
 from pyrosynth.scenes.lights import DirectionalLight, PointLamp, Projector
 from pyrosynth.scenes.objects import Plate, UniformVolume, World
@@ -327,7 +327,7 @@ def _light_dict(mi: Any, light: Any) -> dict[str, Any]:
                 "to_world": mi.ScalarTransform4f().look_at(origin=list(light.position), target=list(light.look_at),
                                                            up=list(light.up)),
                 "pattern": mi.TensorXf(light.pattern.astype(np.float32)[..., None]), "spectrum": spectrum}
-    raise TypeError(f"unknown light {type(light).__name__}")
+    raise InputTypeError(f"unknown light {type(light).__name__}")
 
 
 def mitsuba_scene_dict(scene: Scene) -> dict[str, Any]:
@@ -363,5 +363,5 @@ def mitsuba_scene_dict(scene: Scene) -> dict[str, Any]:
                 material = target.black if colour == "black" else target.white
                 d[f"{key}_{colour}"] = _quad_mesh(mi, f"{target.name}_{colour}", quads, material, target.temperature)
         else:
-            raise TypeError(f"unknown target {type(target).__name__}")
+            raise InputTypeError(f"unknown target {type(target).__name__}")
     return d

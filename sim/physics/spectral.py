@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pyrosynth.scenes.checks import read_text_file
 from pyrosynth.scenes.resources import shipped_names, shipped_path
 from pyrosynth.sim.physics import radiometry
 
@@ -238,7 +239,7 @@ def load_band_set(name_or_path: str | Path) -> BandSet:
     rows: list[list[float]] = []
     columns: list[str] | None = None
     last_key = None
-    for raw in p.read_text(encoding="utf-8").splitlines():
+    for raw in read_text_file(p, "band set file").splitlines():  # a regular file of bounded size
         line = raw.strip()
         if not line:
             continue
@@ -255,12 +256,14 @@ def load_band_set(name_or_path: str | Path) -> BandSet:
         if columns is None:
             columns = [c.strip() for c in line.split(",")]
             if columns[0] != "wavelength_nm" or len(columns) < 2:
-                raise ValueError(f"{p}: first CSV column must be 'wavelength_nm' followed by channels; got {columns}")
+                raise ValueError(f"band set file {str(p)!r}: the first line after the '#' comments must be the CSV "
+                                 f"header 'wavelength_nm,<channel>,...'; got {len(columns)} column(s) not starting "
+                                 f"with 'wavelength_nm'")
             continue
         try:
             rows.append([float(v) for v in line.split(",")])
-        except ValueError as exc:
-            raise ValueError(f"{p}: malformed row {line!r}") from exc
+        except ValueError:
+            raise ValueError(f"band set file {str(p)!r}: table row {len(rows) + 1} is not comma-separated numbers") from None
     if columns is None or not rows:
         raise ValueError(f"{p}: no table found")
     table = np.array(rows)

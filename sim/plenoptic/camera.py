@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from pyrosynth.scenes.checks import check_keys, number, positive, prefixed, vector
+from pyrosynth.scenes.checks import InputTypeError, check_keys, number, positive, prefixed, vector
 from pyrosynth.sim.cameras.tables import bands_from_table, camera_name, set_look_at_pose
 from pyrosynth.sim.plenoptic.optics import PIXEL_VALUE_DEFINITION, PRESETS, PlenopticOptics, preset_parameters
 from pyrosynth.sim.plenoptic.geometry import ImagePoints, MicrolensTable, microlens_table, principal_rays_camera, project_camera
@@ -75,13 +75,13 @@ class PlenopticCamera:
     def __post_init__(self) -> None:
         camera_name(self.name)
         if not isinstance(self.optics, PlenopticOptics):
-            raise TypeError(f"camera {self.name!r}: optics must be a PlenopticOptics; got {type(self.optics).__name__}")
+            raise InputTypeError(f"camera {self.name!r}: optics must be a PlenopticOptics; got {type(self.optics).__name__}")
         set_look_at_pose(self)
         if self.sensor is not None:
             from pyrosynth.sim.sensor.model import SensorModel
 
             if not isinstance(self.sensor, SensorModel):
-                raise TypeError(f"camera {self.name!r}: sensor must be a SensorModel; got {type(self.sensor).__name__}")
+                raise InputTypeError(f"camera {self.name!r}: sensor must be a SensorModel; got {type(self.sensor).__name__}")
             n = self.optics.equivalent_f_number
             if not math.isclose(self.sensor.f_number, n, rel_tol=1e-9) or self.sensor.optics_transmittance != 1.0:
                 raise ValueError(f"camera {self.name!r}: the sensor of a plenoptic camera needs f_number = 1/(2 sin "

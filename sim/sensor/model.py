@@ -61,7 +61,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pyrosynth.scenes.checks import boolean, choice, number
+from pyrosynth.scenes.checks import InputTypeError, boolean, choice, number
 from pyrosynth.sim.physics.constants import C, H
 from pyrosynth.sim.physics.spectral import BandSet, SpectralResponse
 from pyrosynth.sim.sensor.response import power_law, power_soft_clip, table_response
@@ -275,7 +275,7 @@ class SensorModel:
         check("clip_knee", "-", low=0.0, high=1.0, low_open=True)
         self._check_response_table(w)
         if isinstance(self.channel_gains, (str, bytes)) or not hasattr(self.channel_gains, "__iter__"):
-            raise TypeError(f"{w} channel_gains must be a list of numbers [-], one per band; got {self.channel_gains!r}")
+            raise InputTypeError(f"{w} channel_gains must be a list of numbers [-], one per band; got {self.channel_gains!r}")
         object.__setattr__(self, "channel_gains", tuple(
             number(g, f"{w} channel_gains[{i}]", "-", low=0.0, low_open=True) for i, g in enumerate(self.channel_gains)))
         check("output_bit_depth", "bit", integer=True, low=0, high=24)
@@ -286,11 +286,11 @@ class SensorModel:
     def _check_response_table(self, w: str) -> None:
         t = self.response_table
         if isinstance(t, (str, bytes)) or not hasattr(t, "__iter__"):
-            raise TypeError(f"{w} response_table must be a list of [DN in, DN out] pairs [DN]; got {t!r}")
+            raise InputTypeError(f"{w} response_table must be a list of [DN in, DN out] pairs [DN]; got {t!r}")
         pairs = []
         for i, row in enumerate(t):
             if isinstance(row, (str, bytes)) or not hasattr(row, "__len__") or len(row) != 2:
-                raise TypeError(f"{w} response_table[{i}] must be a [DN in, DN out] pair [DN]; got {row!r}")
+                raise InputTypeError(f"{w} response_table[{i}] must be a [DN in, DN out] pair [DN]; got {row!r}")
             pairs.append((number(row[0], f"{w} response_table[{i}][0]", "DN"),
                           number(row[1], f"{w} response_table[{i}][1]", "DN")))
         object.__setattr__(self, "response_table", tuple(pairs))

@@ -43,6 +43,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from pyrosynth.scenes.checks import InputTypeError
 from pyrosynth.sim.sensor.model import SensorModel
 
 __all__ = ["SENSOR_PRESETS", "sensor_preset", "sensor_from_table"]
@@ -97,7 +98,7 @@ def sensor_from_table(value: Any, where: str) -> SensorModel:
     if isinstance(value, str):
         return sensor_preset(value)
     if not isinstance(value, dict):
-        raise TypeError(f"{where}.sensor must be a preset name {sorted(SENSOR_PRESETS)} or a table; got {value!r}")
+        raise InputTypeError(f"{where}.sensor must be a preset name {sorted(SENSOR_PRESETS)} or a table; got {value!r}")
     t = dict(value)
     preset = t.pop("preset", None)
     allowed = {f for f in SensorModel.__dataclass_fields__ if not f.startswith("_")}
@@ -114,5 +115,5 @@ def sensor_from_table(value: Any, where: str) -> SensorModel:
             raise ValueError(f"{where}.sensor: missing key(s) {missing} (or give preset = one of {sorted(SENSOR_PRESETS)})")
         return SensorModel(**t)
     if not isinstance(preset, str):
-        raise TypeError(f"{where}.sensor.preset must be a preset name {sorted(SENSOR_PRESETS)}; got {preset!r}")
+        raise InputTypeError(f"{where}.sensor.preset must be a preset name {sorted(SENSOR_PRESETS)}; got {preset!r}")
     return sensor_preset(preset, **t)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -11,10 +12,16 @@ import pytest
 from pyrosynth.scenes import checks
 from pyrosynth.scenes.checks import (
     BAND_RANGE_M,
+    FIELD_FILE_MAX_BYTES,
     NAME_MAX_CHARS,
     RESERVED_NAMES,
     TEMPERATURE_MAX_K,
+    TEXT_FILE_MAX_BYTES,
+    TOML_MAX_DEPTH,
     WAVELENGTH_RANGE_M,
+    InputError,
+    InputTypeError,
+    available_memory_bytes,
     boolean,
     check_keys,
     choice,
@@ -24,13 +31,16 @@ from pyrosynth.scenes.checks import (
     get_number,
     get_text,
     get_vector,
+    grid_memory,
     number,
     output_folder,
     positive,
     prefixed,
+    read_text_file,
     regular_file,
     temperature,
     text,
+    toml_depth,
     vector,
     wavelength,
     wavelength_array,
@@ -279,10 +289,61 @@ def test_regular_file(tmp_path: Path):
     assert regular_file(str(f), "scene file") == f
     with pytest.raises(FileNotFoundError, match=r"^scene file not found: '.*nope.toml'$"):
         regular_file(tmp_path / "nope.toml", "scene file")
-    with pytest.raises(ValueError, match=r"^scene file must be a file; '.*' is a folder$"):
+    with pytest.raises(ValueError, match=r"^scene file must be a regular file; '.*' is a folder$"):
         regular_file(tmp_path, "scene file")
     with pytest.raises(TypeError, match=r"scene file must be a path \(str or Path\); got 3"):
         regular_file(3, "scene file")
+    # issue #17: a FIFO (would hang), a device (/dev/zero: endless), a too-long file, a NUL in the path
+    os.mkfifo(tmp_path / "fifo")
+    with pytest.raises(ValueError, match=r"^scene file must be a regular file; '.*fifo' is a FIFO"):
+        regular_file(tmp_path / "fifo", "scene file")
+    with pytest.raises(ValueError, match=r"^scene file must be a regular file; '/dev/zero' is a character device"):
+        regular_file("/dev/zero", "scene file")
+    with pytest.raises(ValueError, match=r"is 6 bytes; at most 5 are read"):
+        regular_file(f, "scene file", max_bytes=5)
+    with pytest.raises(ValueError, match=r"^field file must be a path without NUL characters"):
+        regular_file("a\x00b", "field file")
+
+
+def test_read_text_file_and_toml_depth(tmp_path: Path):
+    f = tmp_path / "s.toml"
+    f.write_text("x = 1\n")
+    assert read_text_file(f, "scene file") == "x = 1\n" and TEXT_FILE_MAX_BYTES == 16 << 20
+    with pytest.raises(ValueError, match="at most 3 are read"):
+        read_text_file(f, "scene file", max_bytes=3)
+    f.write_bytes(b"x = '\xff'")
+    with pytest.raises(ValueError, match=r"is not UTF-8 text \(byte 5\)"):
+        read_text_file(f, "scene file")
+    deep: list = []
+    node = deep
+    for _ in range(TOML_MAX_DEPTH + 1):
+        node.append([])
+        node = node[0]
+    assert toml_depth({"a": [[1]]}, "scene file") == {"a": [[1]]}
+    with pytest.raises(ValueError, match=r"^scene file nests tables and arrays more than 32 levels deep$"):
+        toml_depth({"a": deep}, "scene file")
+
+
+def test_grid_memory_is_estimated_before_allocating():
+    assert available_memory_bytes() > 0 and FIELD_FILE_MAX_BYTES == 4 << 30
+    assert grid_memory(1000, "shape", bytes_per_voxel=8, available=10**6) == 8000
+    with pytest.raises(ValueError, match=r"^procedural.shape: a grid of 1073741824 voxels needs about 103.1 GB of "
+                                         r"memory; this machine has 16.0 GB available"):
+        grid_memory(1024**3, "procedural.shape", available=16 * 10**9)
+
+
+def test_input_errors_are_marked():
+    """Issue #17: the checks' wrong kinds carry InputError, so the command line tells them from a bug's TypeError."""
+    with pytest.raises(InputTypeError) as info:
+        number("1", "x", "m")
+    assert isinstance(info.value, TypeError) and isinstance(info.value, InputError)
+    with pytest.raises(InputTypeError):
+        with prefixed("camera 'c'"):
+            number(True, "x", "m")
+    with pytest.raises(TypeError) as bug:  # a plain TypeError inside a prefixed block passes untouched
+        with prefixed("camera 'c'"):
+            len(3)  # type: ignore[arg-type]
+    assert not isinstance(bug.value, InputError) and "camera" not in str(bug.value)
 
 
 def test_output_folder(tmp_path: Path):

@@ -109,6 +109,15 @@ BAD = [
     ("plate at 1e30 K", GOOD.replace("temperature = 1000.0", "temperature = 1e30"),
      "temperature must be <= 100000 K; got 1e+30"),
     ("bands true", GOOD.replace('bands = "ingaas"', "bands = true"), "bands must be a shipped band-set name"),
+    # issue #17, finding 3: one line instead of a traceback
+    ("100 000-deep array", 'name = "t"\nx = ' + "[" * 100000 + "]" * 100000 + "\n", "more than 32 levels deep"),
+    ("field file /etc/passwd", GOOD + '[[volume]]\nname = "v"\nfield = "/etc/passwd"\n', "is not an .npz archive"),
+    ("field file a folder", GOOD + '[[volume]]\nname = "v"\nfield = "/tmp"\n', "must be a regular file; '/tmp' is a folder"),
+    ("field path with NUL", GOOD + '[[volume]]\nname = "v"\nfield = "a\\u0000b"\n', "field file must be a path without NUL"),
+    ("band file /dev/zero", GOOD.replace('bands = "ingaas"', 'bands = "/dev/zero.csv"'), "not found"),
+    ("procedural 1024^3", GOOD + '[[volume]]\nname = "v"\nprocedural = { type = "gaussian_flame", shape = [1024, 1024, 1024] }\n',
+     "a grid of 1073741824 voxels needs about 103.1 GB of memory"),
+    ("procedural not a table", GOOD + '[[volume]]\nname = "v"\nprocedural = 5\n', "procedural must be a table"),
 ]
 
 
@@ -191,3 +200,63 @@ def test_shipped_files_are_found_by_name(tmp_path, monkeypatch):
     assert _shipped_or_path(Path("blackbody_plate"), "presets", "file") == Path("blackbody_plate")
     with pytest.raises(FileNotFoundError, match="nor is it a shipped one .*nir_read_noise"):
         _shipped_or_path(Path("nosuch"), "ablations", "ablation spec")
+
+
+# ------------------------------------------------------------------------------ issue #17: errors, kinds, faults
+
+
+@pytest.mark.parametrize("special", ["fifo", "/dev/zero", "folder"])
+def test_special_scene_files_one_line(tmp_path, special):
+    import os
+
+    path = {"fifo": tmp_path / "s.toml", "/dev/zero": Path("/dev/zero"), "folder": tmp_path}[special]
+    if special == "fifo":
+        os.mkfifo(path)
+    r = run_cli("render", str(path), "--out", str(tmp_path / "out"), timeout=60)
+    kind = {"fifo": "a FIFO", "/dev/zero": "a character device", "folder": "a folder"}[special]
+    assert r.returncode == 2 and r.stderr.strip().splitlines() == [
+        f"pyrosynth: error: scene file must be a regular file; {str(path)!r} is {kind} (named pipe)"
+        if special == "fifo" else f"pyrosynth: error: scene file must be a regular file; {str(path)!r} is {kind}"]
+    assert not (tmp_path / "out").exists()
+
+
+def _in_process(tmp_path, monkeypatch, capsys, fail):
+    """Run ``pyrosynth render`` in this process with ``jobs.render.write_exr`` replaced by ``fail``."""
+    import pyrosynth.validation.jobs.render as job
+    from pyrosynth.validation.cli import main
+
+    monkeypatch.setattr(job, "write_exr", fail)
+    scene = tmp_path / "s.toml"
+    scene.write_text(GOOD)
+    rc = main(["render", str(scene), "--out", str(tmp_path / "out"), "--spp", "1"])
+    return rc, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("errno_name", ["ENOSPC", "EACCES", "EFBIG", "ENAMETOOLONG"])
+def test_os_failures_exit_1_one_line_nothing_staged(tmp_path, monkeypatch, capsys, errno_name):
+    """Disk full, read-only output, file too large, name too long: exit 1, one line naming path and error, and
+    what the run staged is removed."""
+    import errno
+    import os
+
+    code = getattr(errno, errno_name)
+
+    def fail(path, *a, **kw):
+        raise OSError(code, os.strerror(code), str(path))
+
+    rc, err = _in_process(tmp_path, monkeypatch, capsys, fail)
+    errors = [line for line in err.splitlines() if not line.startswith("pyrosynth: rendering")]
+    assert rc == 1 and errors == [f"pyrosynth: error: {str(tmp_path / 'out' / 'nir' / 'radiance.exr')!r}: "
+                                  f"{os.strerror(code)}"], err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]  # no output, no staging folder
+
+
+def test_a_bug_keeps_its_traceback(tmp_path, monkeypatch, capsys):
+    """A plain TypeError or KeyError is a bug: the command line does not turn it into 'error: ...' and exit 2."""
+    for bug in (TypeError("unsupported operand"), KeyError("camera")):
+        def fail(*a, _bug=bug, **kw):
+            raise _bug
+
+        with pytest.raises(type(bug)):
+            _in_process(tmp_path, monkeypatch, capsys, fail)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]

@@ -26,7 +26,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from pyrosynth.scenes.checks import check_keys, number, vector
+from pyrosynth.scenes.checks import InputTypeError, check_keys, number, vector
 
 __all__ = ["render_session", "session_entries", "SESSION_PARAMS"]
 
@@ -49,7 +49,7 @@ def session_entries(entries: list[Any]) -> list[tuple[str, dict[str, Any]]]:
             params = dict(e)
             name = params.pop("name", None)
         else:
-            raise TypeError(f"dataset.sessions[{i}] must be a session name or a table; got {e!r}")
+            raise InputTypeError(f"dataset.sessions[{i}] must be a session name or a table; got {e!r}")
         if name not in SESSION_PARAMS:
             raise ValueError(f"dataset.sessions[{i}]: unknown session {name!r}; available: {sorted(SESSION_PARAMS)}")
         where = f"dataset.sessions[{i}] ({name})"

@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from pyrosynth.scenes.resources import preset_path
-from pyrosynth.scenes.checks import check_keys, number, text, vector
+from pyrosynth.scenes.checks import InputTypeError, check_keys, number, text, vector
 from pyrosynth.scenes.scene_file import read_toml
 from pyrosynth.sim.mitsuba.scene import Scene, parse_scene
 
@@ -192,7 +192,7 @@ def _sweep(t: dict[str, Any], i: int, base_doc: dict[str, Any]) -> Sweep:
     v = t[kind]
     if kind in ("values", "choice"):
         if not isinstance(v, list):
-            raise TypeError(f"{where} ({key!r}): {kind} must be a non-empty list; got {v!r}")
+            raise InputTypeError(f"{where} ({key!r}): {kind} must be a non-empty list; got {v!r}")
         if not v:
             raise ValueError(f"{where} ({key!r}): {kind} must be a non-empty list; got []")
         args = tuple(v)
@@ -241,7 +241,7 @@ def load_dataset_spec(path: str | Path) -> DatasetSpec:
     cams = d.get("cameras")
     if cams is not None:
         if not isinstance(cams, list) or not all(isinstance(c, str) for c in cams):
-            raise TypeError(f"dataset.cameras must be a non-empty list of camera names; got {cams!r}")
+            raise InputTypeError(f"dataset.cameras must be a non-empty list of camera names; got {cams!r}")
         if not cams:
             raise ValueError("dataset.cameras must be a non-empty list of camera names; got []")
         known = [c.get("name") for c in base_doc.get("camera", []) if isinstance(c, dict)]
@@ -250,7 +250,7 @@ def load_dataset_spec(path: str | Path) -> DatasetSpec:
             raise ValueError(f"dataset.cameras: {unknown} not in the base scene's cameras {known}")
     sessions = d.get("sessions", [])
     if not isinstance(sessions, list):
-        raise TypeError(f"dataset.sessions must be a list of session names or tables; got {sessions!r}")
+        raise InputTypeError(f"dataset.sessions must be a list of session names or tables; got {sessions!r}")
     from pyrosynth.validation.datasets.sessions import session_entries
 
     sessions = [dict(name=n, **params) for n, params in session_entries(sessions)]
@@ -292,7 +292,7 @@ def _check_random_ranges(spec: DatasetSpec, base_dir: Path) -> None:
             _set(doc, sweep.key, v)
             try:
                 parse_scene(doc, base_dir, source=f"{spec.source}#{sweep.key}")
-            except (ValueError, TypeError, FileNotFoundError) as exc:
+            except (ValueError, InputTypeError, FileNotFoundError) as exc:
                 raise ValueError(f"sweep {sweep.key!r}: {sweep.kind} allows {v!r}, which is not a valid value: {exc}") from None
 
 
@@ -319,7 +319,7 @@ def _expand(spec: DatasetSpec, base_dir: Path) -> DatasetSpec:
             try:
                 scene = parse_scene(doc, base_dir, source=f"{spec.source}#sample{sid}")
                 scene = scene.with_overrides(spp=spec.spp, resolution_scale=spec.resolution_scale)
-            except (ValueError, TypeError, FileNotFoundError) as exc:
+            except (ValueError, InputTypeError, FileNotFoundError) as exc:
                 shown = ", ".join(f"{k}={v!r}" for k, v in params.items())
                 raise ValueError(f"sample {sid} ({shown}): {exc}") from None
             samples.append(SampleSpec(index=index, sample_id=sid, params=params, seed=seed, scene_doc=doc, scene=scene))

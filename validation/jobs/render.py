@@ -108,6 +108,14 @@ def publish_staged(stage: Path, out_dir: Path) -> None:
     stage.rmdir()
 
 
+def _published_name(exc: OSError, stage: Path, out_dir: Path) -> OSError:
+    """``exc`` with a path inside ``stage`` shown as the path it would have had in ``out_dir``."""
+    name = str(exc.filename) if exc.filename is not None else None
+    if name is None or not name.startswith(str(stage)) or exc.errno is None:
+        return exc
+    return type(exc)(exc.errno, exc.strerror, str(out_dir) + name[len(str(stage)):])
+
+
 def band_quadrature(bands: Any, nodes: int | str, t_range: tuple[float, float]) -> SpectralQuadrature:
     if nodes == "auto":
         if t_range[0] > 0:
@@ -276,6 +284,8 @@ def render_scene(
         manifest.update(extra_manifest or {})
         write_json(stage / manifest_name, manifest)
         publish_staged(stage, out_dir)
+    except OSError as exc:  # name the file as it would have been published (the staging folder is removed)
+        raise _published_name(exc, stage, out_dir) from None
     finally:
         if stage.exists():
             shutil.rmtree(stage, ignore_errors=True)
@@ -319,6 +329,8 @@ def render_series(series: SceneSeries, out_dir: str | Path, *,
                   "manifests": {label: sha256_file(stage / label / "manifest.json") for label, _, _ in series.members}}
         write_json(stage / "series.json", record)
         publish_staged(stage, out_dir)
+    except OSError as exc:
+        raise _published_name(exc, stage, out_dir) from None
     finally:
         if stage.exists():
             shutil.rmtree(stage, ignore_errors=True)
