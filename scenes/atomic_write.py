@@ -12,7 +12,21 @@ import uuid
 from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["atomic_path"]
+__all__ = ["atomic_path", "set_published_modes", "FOLDER_MODE", "FILE_MODE"]
+
+#: Permissions of every published folder and file, whatever the umask or the temporary-file functions chose, so
+#: that the same inputs give the same tree (``tempfile.mkdtemp`` makes folders 0700).
+FOLDER_MODE = 0o755
+FILE_MODE = 0o644
+
+
+def set_published_modes(root: str | Path) -> None:
+    """Give ``root`` and everything under it (symbolic links excepted) :data:`FOLDER_MODE` / :data:`FILE_MODE`."""
+    root = Path(root)
+    for p in [root, *root.rglob("*")]:
+        if p.is_symlink():
+            continue
+        p.chmod(FOLDER_MODE if p.is_dir() else FILE_MODE)
 
 
 @contextlib.contextmanager
@@ -27,6 +41,8 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     tmp = path.with_name(f".{path.stem}.{uuid.uuid4().hex[:12]}.tmp{path.suffix}")
     try:
         yield tmp
+        if tmp.exists():
+            tmp.chmod(FILE_MODE)
         os.replace(tmp, path)
     finally:
         if tmp.exists():

@@ -10,8 +10,8 @@ from pathlib import Path
 from typing import Any, Callable
 
 from pyrosynth.validation.datasets.spec import DatasetSpec, load_dataset_spec
-from pyrosynth.validation.datasets.writer import (CAMERAS_DIR, append_index, dataset_lock, prepare_dataset_folder,
-                                read_index,
+from pyrosynth.validation.datasets.writer import (CAMERAS_DIR, TIMING_KEYS, append_index, append_run_log,
+                                compact_index, dataset_lock, prepare_dataset_folder, read_index,
                                 render_dataset_session, render_sample, repair_index, session_folder,
                                 write_shared_cameras)
 from pyrosynth.validation.jobs.executor import Executor, check_scheduler
@@ -109,10 +109,15 @@ def _run(spec: DatasetSpec, root: Path, *, workers: int | None, scheduler: str |
                     summary["failed"] += 1
                 else:
                     summary["rendered"] += 1
-                    for k in ("setup_seconds", "render_seconds", "write_seconds", "hash_seconds"):
-                        summary[k] += record[k]
+                timings = {k: record.pop(k) for k in TIMING_KEYS if k in record}  # the index stays run-independent
+                for k, v in timings.items():
+                    summary[k] += v
                 append_index(root, record)
+                append_run_log(root, {"sample": record["id"], "status": record["status"], **timings})
                 if bar:
                     bar.advance(failed=record["status"] != "complete")
+    compact_index(root)  # one line per sample, in index order: the same bytes whatever the order of completion
     summary["seconds"] = time.perf_counter() - t0
+    append_run_log(root, {"run": "finished", "workers": workers, "scheduler": scheduler,
+                          **{k: summary[k] for k in ("rendered", "skipped", "failed", "seconds")}})
     return summary

@@ -102,7 +102,7 @@ def render_session(name: str, params: dict[str, Any], cameras: tuple, folder: st
             t = params.get("integration_time_s")
             session = checkerboard_session(scene, int(params.get("poses", 8)), frames=int(params.get("frames", 1)),
                                            integration_time=float(t) if t is not None else None, rng=seed)
-            record_session(session, folder)
+            record_session(session, folder, timestamp=False)  # a dataset: same spec, same bytes
         return sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file())
     for cam in cameras:
         if getattr(cam, "sensor", None) is None:
@@ -135,5 +135,5 @@ def render_session(name: str, params: dict[str, Any], cameras: tuple, folder: st
             scene = replace(base, world=replace(base.world, plates=(plate,), lights=(lamp,)))
             session = Session(name=f"white_{cam.name}", scene=scene, surface_truth=False,
                               shots=(Shot(label="white", integration_time=t, frames=frames),))
-        record_session(session, folder / cam.name)
+        record_session(session, folder / cam.name, timestamp=False)
     return sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file())

@@ -30,7 +30,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from pyrosynth.scenes.atomic_write import atomic_path
+from pyrosynth.scenes.atomic_write import atomic_path, set_published_modes
 from pyrosynth.scenes.checks import output_folder
 from pyrosynth.validation.datasets.spec import DatasetSpec, SampleSpec
 from pyrosynth.sim.io.provenance import provenance
@@ -40,6 +40,10 @@ __all__ = [
     "DATASET_FORMAT_VERSION",
     "DatasetFolderInUse",
     "LOCK_FILE",
+    "RUN_LOG",
+    "TIMING_KEYS",
+    "compact_index",
+    "append_run_log",
     "dataset_lock",
     "prepare_dataset_folder",
     "read_index",
@@ -104,6 +108,10 @@ class DatasetFolderInUse(ValueError):
 
 #: The lock file of a dataset folder (held by the run that writes it; not part of the dataset).
 LOCK_FILE = ".lock"
+#: The run log of a dataset folder: timings and timestamps of every run (not part of the dataset's identity).
+RUN_LOG = "run_log.jsonl"
+#: Keys of a sample's record that vary between runs: written to the run log, never to the index.
+TIMING_KEYS = ("setup_seconds", "render_seconds", "write_seconds", "hash_seconds")
 
 
 @contextlib.contextmanager
@@ -226,10 +234,36 @@ def repair_index(root: str | Path) -> int:
     return len(bad)
 
 
+def compact_index(root: str | Path) -> None:
+    """Rewrite ``index.jsonl`` as one line per sample in index order (the last record of each wins), so that a
+    finished dataset's index has the same bytes whatever the worker count, the completion order or the resumes."""
+    path = Path(root) / "index.jsonl"
+    index = read_index(root)
+    with atomic_path(path) as tmp:
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write("".join(_index_line(index[i]) for i in sorted(index)))
+            f.flush()
+            os.fsync(f.fileno())
+
+
+def _index_line(record: dict[str, Any]) -> str:
+    return json.dumps(record, sort_keys=True, separators=(",", ":"), allow_nan=False) + "\n"
+
+
+def append_run_log(root: str | Path, record: dict[str, Any]) -> None:
+    """Append one line to ``run_log.jsonl``: what varies between runs (timings, timestamps, worker counts).
+    It is not part of the dataset's identity: no index or manifest lists it and ``verify`` does not hash it."""
+    import datetime as _dt
+
+    line = {"utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"), **record}
+    with open(Path(root) / RUN_LOG, "a", encoding="utf-8") as f:
+        f.write(json.dumps(line, sort_keys=True, separators=(",", ":"), default=str) + "\n")
+
+
 def append_index(root: str | Path, record: dict[str, Any]) -> None:
     """Append one record to ``index.jsonl`` durably (one write, flush, fsync)."""
     path = Path(root) / "index.jsonl"
-    line = json.dumps(record, sort_keys=True, separators=(",", ":"), allow_nan=False) + "\n"
+    line = _index_line(record)
     with open(path, "a", encoding="utf-8") as f:
         # a previous run killed mid-line leaves no newline: start on a fresh line
         if f.tell() > 0:
@@ -305,6 +339,7 @@ def write_shared_cameras(spec: DatasetSpec, root: str | Path, shared: dict[str, 
                 "files": {f: sha256_file(stage / f) for f in sorted(written)},
                 "note": "the same for every sample of the dataset (samples/<id>/<camera>/ omits these files)",
             })
+            set_published_modes(stage)
             os.replace(stage, final)
         finally:
             if stage.exists():
@@ -352,7 +387,7 @@ def render_sample(sample: SampleSpec, root: str | Path, *, threads: int | None =
     listed = json.loads((folder / "sample.json").read_text(encoding="utf-8"))["files"]
     listed = {**listed, "sample.json": sha256_file(folder / "sample.json")}
     files = {f"samples/{sample.sample_id}/{k}": v for k, v in sorted(listed.items())}
-    return {
+    return {  # the *_seconds go to the run log, not the index (see TIMING_KEYS)
         "index": sample.index,
         "id": sample.sample_id,
         "status": "complete",
@@ -394,6 +429,7 @@ def render_dataset_session(session: dict[str, Any], root: str | Path, cameras: t
         files = render_session(session["name"], params, cameras, stage, seed=seed)
         if final.exists():
             shutil.rmtree(final)
+        set_published_modes(stage)
         os.replace(stage, final)
     finally:
         if stage.exists():

@@ -31,7 +31,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from pyrosynth.scenes.atomic_write import atomic_path
+from pyrosynth.scenes.atomic_write import atomic_path, set_published_modes
 from pyrosynth.scenes.checks import folder_name, output_folder
 from pyrosynth.scenes.ground_truth import GROUND_TRUTH_DIR, write_ground_truth
 from pyrosynth.sim.io.exr import write_exr
@@ -95,6 +95,7 @@ def publish_staged(stage: Path, out_dir: Path) -> None:
     folder it owns is deleted.
     """
     out_dir = Path(os.path.abspath(out_dir))
+    set_published_modes(stage)  # folders 0755, files 0644: the same tree whatever the umask or mkdtemp chose
     if not out_dir.exists():
         os.replace(stage, out_dir)
         return

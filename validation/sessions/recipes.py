@@ -48,7 +48,6 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
-import os
 import shutil
 import tempfile
 from dataclasses import dataclass, replace
@@ -177,8 +176,14 @@ class Session:
                 raise ValueError(f"{where}: no light(s) {unknown} to switch off; lights are {sorted(lights)}")
 
 
-def record_session(session: Session, out_dir: str | Path, *, progress: Callable[[str], None] | None = None) -> Path:
-    """Render and expose every shot of ``session`` into ``out_dir``; returns the path of ``session.json``."""
+def record_session(session: Session, out_dir: str | Path, *, progress: Callable[[str], None] | None = None,
+                   extra_truth: Callable[[Session, Path], None] | None = None, timestamp: bool = True) -> Path:
+    """Render and expose every shot of ``session`` into ``out_dir``; returns the path of ``session.json``.
+
+    ``timestamp``: record the creation time in the manifest (a dataset omits it: same spec and seed, same bytes).
+
+    ``extra_truth(session, truth_dir)`` writes further ground truth into ``DIR/ground_truth/`` before the
+    manifest is made (e.g. :func:`pyrosynth.validation.sessions.plenoptic.write_plenoptic_session_truth`)."""
     from pyrosynth.sim.mitsuba.variant import use_variant
 
     say = progress or (lambda _msg: None)
@@ -230,6 +235,8 @@ def record_session(session: Session, out_dir: str | Path, *, progress: Callable[
                                    "lights_off": list(shot.lights_off),
                                    "noise_seed_spawn_key": [int(k) for k in seed.spawn_key]})
         write_true_cameras(scene, truth / "cameras")
+        if extra_truth is not None:
+            extra_truth(session, truth)
         write_json(truth / "shots.json", {"session": session.name, "shots": shots_truth,
                                           "note": "ground truth: not for reconstruction"})
         index = {"session": session.name, "shots": [s.to_dict() for s in session.shots], "frames": frames,
@@ -237,16 +244,12 @@ def record_session(session: Session, out_dir: str | Path, *, progress: Callable[
                  "ground_truth": f"{GROUND_TRUTH_DIR}/ (scoring only, never for reconstruction)"}
         write_json(stage / "session.json", index)
         files = sorted(str(p.relative_to(stage)) for p in stage.rglob("*") if p.is_file())
-        write_json(stage / "manifest.json", {
-            "tool": "pyrosynth session", "session": session.name, "scene": scene.to_dict(),
-            "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-            "provenance": provenance(), "files": {f: sha256_file(stage / f) for f in files}})
-        umask = os.umask(0)
-        os.umask(umask)
-        for p in [stage, *stage.rglob("*")]:
-            if p.is_dir():
-                p.chmod(0o777 & ~umask)
-        publish_staged(stage, out_dir)
+        manifest = {"tool": "pyrosynth session", "session": session.name, "scene": scene.to_dict(),
+                    "provenance": provenance(), "files": {f: sha256_file(stage / f) for f in files}}
+        if timestamp:
+            manifest["created_utc"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+        write_json(stage / "manifest.json", manifest)
+        publish_staged(stage, out_dir)  # sets folders 0755, files 0644
     finally:
         if stage.exists():
             shutil.rmtree(stage, ignore_errors=True)

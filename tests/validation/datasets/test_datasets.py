@@ -30,6 +30,21 @@ def smoke_text(*, sessions: bool = True) -> str:
     return text
 
 
+_NOT_IDENTITY = ("run_log.jsonl", ".lock")  # what varies between runs by design (timings, timestamps) or holds nothing
+
+
+def _tree(root: Path) -> dict[str, bytes]:
+    """Every file under ``root`` but the run log and the lock (relative path -> bytes)."""
+    return {p.relative_to(root).as_posix(): p.read_bytes() for p in sorted(root.rglob("*"))
+            if p.is_file() and p.name not in _NOT_IDENTITY}
+
+
+def _modes(root: Path) -> dict[str, int]:
+    """Permission bits of every folder and file under ``root`` (the run log and the lock apart)."""
+    return {p.relative_to(root).as_posix(): p.stat().st_mode & 0o777 for p in sorted(root.rglob("*"))
+            if p.name not in _NOT_IDENTITY}
+
+
 def test_local_cluster_two_workers_then_noop_rerun(tmp_path):
     out = tmp_path / "ds"
     s = run_dataset(SMOKE, out, workers=2, progress=False, say=lambda m: None)
@@ -42,6 +57,11 @@ def test_local_cluster_two_workers_then_noop_rerun(tmp_path):
     run_dataset(SMOKE, serial, workers=0, progress=False, say=lambda m: None)
     a, b = read_index(out), read_index(serial)
     assert {i: r["files"] for i, r in a.items()} == {i: r["files"] for i, r in b.items()}
+    # issue #17, finding 5: every file byte-identical across runs and worker counts (the run log apart), and the
+    # same modes: folders 0755, files 0644
+    assert _tree(out) == _tree(serial)
+    assert _modes(out) == _modes(serial) and set(_modes(out).values()) == {0o755, 0o644}
+    assert (out / "run_log.jsonl").exists() and "render_seconds" not in (out / "index.jsonl").read_text()
     # reading API: lab view holds frames and nominal data only; ground truth apart
     reader = DatasetReader(out)
     assert len(reader) == 6 and [s.id for s in reader.samples()] == [f"{i:06d}" for i in range(6)]
@@ -134,6 +154,10 @@ def test_killed_run_resumes_to_a_verified_dataset(tmp_path):
     assert f"{len(done)} complete" in err
     assert verify_dataset(out) == []
     assert not list((out / "samples").glob(".*staging*"))
+    # issue #17, finding 5: killed and resumed is byte-identical, file by file, to an uninterrupted run
+    whole = tmp_path / "whole"
+    run_dataset(spec, whole, workers=0, progress=False, say=lambda m: None)
+    assert _tree(out) == _tree(whole) and _modes(out) == _modes(whole)
 
 
 def test_verify_catches_truncated_and_edited_files(tmp_path):
@@ -194,9 +218,6 @@ values = [[0.0, -0.300, 0.0225], [0.0, -0.310, 0.0225]]
     assert shared_cameras(load_dataset_spec(spec)) == {}
 
 
-def _tree(root: Path) -> dict[str, bytes]:
-    """Every file under ``root`` (relative path -> bytes)."""
-    return {p.relative_to(root).as_posix(): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
 
 
 def test_a_second_run_on_the_same_folder_is_refused(tmp_path):
