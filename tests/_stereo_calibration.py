@@ -6,18 +6,17 @@ the raw frames — and does what a lab does with a low-resolution InGaAs rig:
 1. per camera, average each pose's frames; find dead/stuck pixels as those with zero temporal
    variance over the whole session (working pixels always carry read noise) and restore them
    (:func:`pyrosynth.recon.preprocessing.restore_pixels`, the stereo-NIR paper's §4.1);
-2. detect the inner corners with ``cv2.findChessboardCorners`` on an 8-bit copy, lightly smoothed
-   (σ = 0.7 px) and enlarged 3× (bilinear): the ~9 px squares of a 320 × 256 view are too small
-   for the detector at native size (it misses about half of them), and
-3. refine them with ``cv2.cornerSubPix`` on the restored float image at native size;
-4. ``cv2.calibrateCameraExtended`` per camera (k1 k2 p1 p2, k3 fixed at 0: a mild 16 mm lens needs
+2. detect and refine the inner corners as the reconstruction does
+   (:func:`pyrosynth.recon.stereo_calibration.detect_board_corners`: findChessboardCorners on an enlarged
+   copy, cornerSubPix, then the saddle point);
+3. ``cv2.calibrateCameraExtended`` per camera (k1 k2 p1 p2, k3 fixed at 0: a mild 16 mm lens needs
    no sixth-order term and freeing it lets k2, k3 trade off without bound), then
    ``cv2.stereoCalibrate`` with those intrinsics fixed.
 
-Corner order: OpenCV returns the corners row by row but may start at either end of the board;
-the board is never turned by more than 90° in the image, so the order is flipped when the first
-corner lies right of the last — then it runs from the top-left corner as seen from the front,
-as the board's object points (and the ground truth) do.
+The corners come in the board's order (row by row from the top-left corner as seen from the front, as
+the board's object points and the ground truth run). Kept apart from recon's
+:func:`pyrosynth.recon.stereo_calibration.calibrate_stereo_Zhang2000` because the session tests compare
+more of OpenCV's output (per-view poses, standard deviations, the corners themselves) than recon returns.
 """
 
 from __future__ import annotations
@@ -30,21 +29,13 @@ import cv2
 import numpy as np
 
 from pyrosynth.recon.preprocessing import restore_pixels, temporal_variance
+from pyrosynth.recon.stereo_calibration import board_object_points, detect_board_corners
 from pyrosynth.sim.io.exr import read_exr
-
-#: Enlargement of the image handed to the corner detector [-].
-UPSCALE = 3
-#: Sub-pixel refinement: half-window [px] (a 7 × 7 window inside a ~9 px square) and stop criterion.
-SUBPIX_HALF_WINDOW = 3
-_CRITERIA = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 100, 1e-6)
 
 
 def object_points(board: dict[str, Any]) -> np.ndarray:
     """Board-frame corner positions (x right, y down) [m] of a ``session.json`` board record, shape (n, 3) float32."""
-    cols, rows = board["inner_corners_cols_rows"]
-    obj = np.zeros((rows * cols, 3), np.float32)
-    obj[:, :2] = np.mgrid[0:cols, 0:rows].T.reshape(-1, 2) * board["square_size_m"]
-    return obj
+    return board_object_points(tuple(board["inner_corners_cols_rows"]), board["square_size_m"])
 
 
 def pose_images(session_dir: Path, index: dict[str, Any], camera: str) -> dict[str, np.ndarray]:
@@ -60,21 +51,9 @@ def pose_images(session_dir: Path, index: dict[str, Any], camera: str) -> dict[s
 
 
 def detect_corners(image: np.ndarray, pattern: tuple[int, int]) -> np.ndarray | None:
-    """Sub-pixel inner corners (n, 1, 2) float32 [px], OpenCV pixel convention, or None if not found."""
-    lo, hi = np.percentile(image, [1.0, 99.5])
-    smooth = cv2.GaussianBlur(image, (0, 0), 0.7)
-    img8 = np.clip((smooth - lo) / (hi - lo) * 255.0, 0, 255).astype(np.uint8)
-    big = cv2.resize(img8, None, fx=UPSCALE, fy=UPSCALE, interpolation=cv2.INTER_LINEAR)
-    flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
-    found, corners = cv2.findChessboardCorners(big, pattern, flags=flags)
-    if not found:
-        return None
-    corners = ((corners + 0.5) / UPSCALE - 0.5).astype(np.float32)  # cv2.resize maps pixel centres this way
-    w = SUBPIX_HALF_WINDOW
-    corners = cv2.cornerSubPix(image, corners, (w, w), (-1, -1), _CRITERIA).reshape(-1, 1, 2)
-    if corners[0, 0, 0] > corners[-1, 0, 0]:
-        corners = corners[::-1].copy()
-    return corners
+    """Sub-pixel inner corners (n, 1, 2) float32 [px], OpenCV pixel convention, or None if not found
+    (:func:`pyrosynth.recon.stereo_calibration.detect_board_corners`)."""
+    return detect_board_corners(image, pattern)
 
 
 def calibrate_rig(session_dir: str | Path, left: str, right: str) -> dict[str, Any]:

@@ -144,10 +144,12 @@ def check_stereo_calibration(out, n_poses):
 
     Tolerances (the measured values are in the tests that call this):
 
-    * corners vs their true image positions: RMS < 0.25 px.  cornerSubPix on ~9 px squares has a
-      residual bias of ~0.08 px even on noise-free, 256-spp renders; Monte Carlo noise of the
-      box-filtered edge pixels adds ~0.1 px at 16 spp (an edge pixel's coverage is estimated from
-      16 samples: σ ≈ 0.12 of the contrast); sensor noise little (SNR ≈ 100 on the white squares).
+    * corners vs their true image positions: RMS < 0.25 px.  The corners are recon's
+      (:func:`pyrosynth.recon.stereo_calibration.detect_board_corners`): cornerSubPix on ~9 px squares
+      leaves a bias of ~0.09 px on exact renders, the saddle-point fit after it ~0.04 px
+      (tests/recon/test_stereo_calibration.py); Monte Carlo noise of the box-filtered edge pixels
+      adds some at 16 spp (an edge pixel's coverage is estimated from 16 samples); sensor noise little
+      (SNR ≈ 100 on the white squares).  Measured 0.075 px (10 poses, 16 spp), 0.062 px (20, 64 spp).
     * reprojection RMS of calibrateCamera and stereoCalibrate < 0.3 px: the corner noise above.
     * fx, fy within 1 % (the issue's figure), and fx, fy, cx, cy, k1, k2 within 4 σ of OpenCV's own
       standard deviations (calibrateCameraExtended): unbiased corners leave the truth within a few σ.
@@ -240,9 +242,10 @@ def test_checkerboard_session_records_poses_for_the_lab_only_as_labels(tmp_path)
 def test_checkerboard_session_calibrates_the_stereo_rig(tmp_path):
     """10 poses at 16 spp, one frame each: OpenCV recovers the rig's written calibration.
 
-    Measured (scene seed 3, poses rng 0): corners 0.15 px RMS from the truth; calibrateCamera RMS 0.15 px;
-    fx, fy within 0.5 %, fx fy cx cy k1 k2 within 2.4 σ; model vs truth 0.02 px; stereo RMS 0.15 px,
-    baseline +0.26 %, rotation 0.28° (tolerance 3σ_R = 0.81°).
+    Measured (scene seed 3, poses rng 0; saddle-point corners): corners 0.075 px RMS from the truth;
+    calibrateCamera RMS 0.071 px; fx, fy within 0.05 %, fx fy cx cy k1 k2 within 1.4 σ; model vs truth
+    0.024 px; stereo RMS 0.072 px, baseline −0.04 %, rotation 0.10° (tolerance 3σ_R = 0.39°).  (With
+    cornerSubPix alone: corners 0.15 px, baseline +0.26 %, rotation 0.28°.)
     """
     _, out = record_stereo_checkerboard(tmp_path / "cb", 10, spp=16)
     check_stereo_calibration(out, 10)
@@ -253,10 +256,10 @@ def test_checkerboard_session_calibrates_the_stereo_rig_and_triangulates_the_boa
     """20 poses at 64 spp, two frames each, and the end use: the board's shape and tilt from the triangulated
     corners.
 
-    Measured: corners 0.10 px RMS; calibrateCamera RMS 0.10 px; fx, fy within 0.13 %, fx fy cx cy k1 k2
-    within 2.2 σ; model vs truth 0.015 px; baseline −0.03 %, rotation 0.04° (tolerance 0.35°);
-    triangulated corners 1.0 mm RMS from the truth, board normals within 0.14° (other pose draws: 2–4 mm,
-    0.4–0.6°).  Tolerances as in :func:`check_stereo_calibration`, and for the 3D check: corners within
+    Measured (saddle-point corners): corners 0.062 px RMS; calibrateCamera RMS 0.057 px; fx, fy within
+    0.05 %, fx fy cx cy k1 k2 within 1.4 σ; model vs truth 0.025 px; baseline −0.05 %, rotation 0.025°
+    (tolerance 0.20°); triangulated corners 0.44 mm RMS from the truth, board normals within 0.08°
+    (cornerSubPix alone: 1.0 mm and 0.14°; other pose draws then 2–4 mm, 0.4–0.6°).  Tolerances as in :func:`check_stereo_calibration`, and for the 3D check: corners within
     1 % of the 0.55 m distance RMS and normals within 1°.  Depth is the weak direction: δZ = Z² δd / (f b)
     ≈ 3.8 mm per pixel of disparity error at 0.55 m, and a convergence error of 0.05° is ≈ 0.5 px of disparity.
     """
