@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
+from pyrosynth.validation.datasets.audit import CARD_HASH_KEY, card_sha256
 from pyrosynth.validation.datasets.spec import DatasetSpec, load_dataset_spec
 from pyrosynth.validation.datasets.writer import (CAMERAS_DIR, TIMING_KEYS, append_index, append_run_log,
                                 compact_index, dataset_lock, prepare_dataset_folder, read_index,
@@ -83,6 +84,7 @@ def _run(spec: DatasetSpec, root: Path, *, workers: int | None, scheduler: str |
     # camera-only products (plenoptic microlens table, principal rays) of cameras shared by all samples:
     # written once here, omitted from the samples (the card, written with the folder, decides which)
     card = json.loads((root / "dataset.json").read_text(encoding="utf-8"))
+    card_hash = card_sha256(root)
     omit = {name: list(entry["files"]) for name, entry in card.get("camera_geometry", {}).items()}
     if omit and (todo or any(not (root / CAMERAS_DIR / n).exists() for n in omit)):
         written = write_shared_cameras(spec, root, omit)
@@ -112,6 +114,7 @@ def _run(spec: DatasetSpec, root: Path, *, workers: int | None, scheduler: str |
                 timings = {k: record.pop(k) for k in TIMING_KEYS if k in record}  # the index stays run-independent
                 for k, v in timings.items():
                     summary[k] += v
+                record[CARD_HASH_KEY] = card_hash  # verify checks the card against the samples made with it
                 append_index(root, record)
                 append_run_log(root, {"sample": record["id"], "status": record["status"], **timings})
                 if bar:

@@ -468,8 +468,9 @@ def verify_dataset(root: str | Path) -> list[str]:
 
     Returns
     -------
-    list of str  One line per problem (missing sample, missing file, hash mismatch,
-                 unreadable EXR); empty when the dataset is complete and intact.
+    list of str  One line per problem (missing sample, missing file, hash mismatch, unreadable EXR, a card
+                 that disagrees with its spec or its samples, a session without its manifests or camera
+                 folders, a file nothing lists); empty when the dataset is complete and intact.
     """
     root = Path(root)
     card_path = root / "dataset.json"
@@ -479,10 +480,22 @@ def verify_dataset(root: str | Path) -> list[str]:
         card = json.loads(card_path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:
         raise ValueError(f"{str(card_path)!r} is not valid JSON ({exc}): the dataset card is damaged") from None
+    from pyrosynth.validation.datasets.audit import card_problems, session_problems, unlisted_files
+
+    if not isinstance(card, dict):
+        raise ValueError(f"{str(card_path)!r} is not a JSON object: the dataset card is damaged")
     bad_lines: list[int] = []
     index = read_index(root, bad_lines)
     problems: list[str | None] = [f"index.jsonl line {n}: not a sample record (cut short by a killed run? "
                                   f"rerun 'pyrosynth dataset' to finish and repair)" for n in bad_lines]
+    problems += card_problems(root, card, index)
+    problems += session_problems(root, card)
+    listed_all: set[str] = {f for rec in index.values() for f in rec.get("files", {})}
+    for manifest in [*root.glob("calibration/*/manifest.json"), *root.glob("calibration/*/*/manifest.json"),
+                     *root.glob(f"{CAMERAS_DIR}/*/manifest.json")]:
+        files = _manifest_files(manifest) or {}
+        listed_all |= {manifest.relative_to(root).as_posix(), *((manifest.parent / f).relative_to(root).as_posix()
+                                                            for f in files)}
     for sess in card.get("spec", {}).get("sessions", []):
         folder = session_folder(root, sess["name"])
         if not folder.exists():
@@ -528,4 +541,5 @@ def verify_dataset(root: str | Path) -> list[str]:
         for missing in sorted(reference - own):
             problems.append(f"sample {rec['id']}: lacks {missing}, which the other samples have")
         problems += [_check_file(root, root / rel, digest, "index") for rel, digest in sorted(listed.items())]
+    problems += unlisted_files(root, listed_all)
     return [p for p in problems if p is not None]

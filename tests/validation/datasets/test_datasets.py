@@ -200,6 +200,63 @@ def test_verify_catches_truncated_and_edited_files(tmp_path):
     assert not any("cameras/" in p for p in verify_dataset(out))
 
 
+def _edit_card(root: Path, edit) -> None:
+    card = json.loads((root / "dataset.json").read_text())
+    edit(card)
+    (root / "dataset.json").write_text(json.dumps(card, indent=2, sort_keys=True) + "\n")
+
+
+def _other_specs_card(tmp_path: Path, text: str) -> bytes:
+    """The dataset.json another spec (another root seed) writes: what a refused --force run once left behind."""
+    from pyrosynth.validation.datasets.spec import load_dataset_spec
+    from pyrosynth.validation.datasets.writer import prepare_dataset_folder
+
+    other = tmp_path / "other.toml"
+    other.write_text(text.replace("root_seed = 2026", "root_seed = 99"))
+    return (prepare_dataset_folder(load_dataset_spec(other), tmp_path / "other_ds") / "dataset.json").read_bytes()
+
+
+def test_verify_catches_every_tampering_of_card_sessions_and_listing(tmp_path):
+    """Issue #17, finding 6: verify's blind spots. Each tampering, applied to a copy of a good dataset, is reported."""
+    import shutil
+
+    spec = tmp_path / "s.toml"
+    text = smoke_text().replace("values = [800.0, 900.0, 1000.0]", "values = [800.0]")
+    spec.write_text(text)
+    good = tmp_path / "good"
+    run_dataset(spec, good, workers=0, progress=False, say=lambda m: None)
+    assert verify_dataset(good) == []
+    card_bytes = _other_specs_card(tmp_path, text)
+    tamperings = {
+        "n_samples 2 -> 1": (lambda d: _edit_card(d, lambda c: c.update(n_samples=1)), "n_samples 1 differs"),
+        "camera dropped from channels": (lambda d: _edit_card(d, lambda c: c["channels"].pop("nir")),
+                                         "differ from dataset.json channels"),
+        "root_seed edited": (lambda d: _edit_card(d, lambda c: c.update(root_seed=7)), "root_seed 7 differs"),
+        "spec's root_seed edited": (lambda d: _edit_card(d, lambda c: c["spec"].update(root_seed=7)),
+                                    "spec_hash does not match"),
+        "sessions removed": (lambda d: _edit_card(d, lambda c: c["spec"].update(sessions=[])),
+                             "spec_hash does not match"),
+        "another spec's dataset.json": (lambda d: (d / "dataset.json").write_bytes(card_bytes),
+                                        "made with another dataset.json"),
+        "session manifest deleted": (lambda d: (d / "calibration" / "darks" / "nir" / "manifest.json").unlink(),
+                                     "calibration/darks/nir/manifest.json: missing"),
+        "session camera folder deleted": (lambda d: shutil.rmtree(d / "calibration" / "blackbody" / "nir"),
+                                          "calibration/blackbody/nir: missing"),
+        "extra file in a sample": (lambda d: (d / "samples" / "000001" / "nir" / "notes.txt").write_text("x"),
+                                   "samples/000001/nir/notes.txt: not listed"),
+        "extra session": (lambda d: (d / "calibration" / "white").mkdir(), "calibration/white: not a session"),
+    }
+    caught = {}
+    for label, (tamper, expected) in tamperings.items():
+        copy = tmp_path / label.replace(" ", "_").replace("'", "").replace(">", "")
+        shutil.copytree(good, copy)
+        tamper(copy)
+        problems = verify_dataset(copy)
+        caught[label] = any(expected in p for p in problems)
+        assert caught[label], (label, problems)
+    assert sum(caught.values()) == len(tamperings) == 10
+
+
 def test_camera_geometry_is_shared_only_when_no_sample_changes_the_camera(tmp_path):
     """The smoke sweep leaves the plenoptic camera alone: its geometry is shared.  A sweep over the
     camera's pose changes the principal rays, so they stay with each sample (the pinhole NIR camera has
