@@ -4,7 +4,7 @@
 # itself: it reads the checkout through a symbolic link named pyrosynth in a temporary folder.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
-VENV="${1:-$root/.venv}"
+VENV="$(cd "${1:-$root/.venv}" && pwd)"  # absolute: mypy runs from a temporary folder
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 ln -s "$root" "$tmp/pyrosynth"

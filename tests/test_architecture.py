@@ -201,6 +201,22 @@ def private_imports(tree: ast.AST, mod: str) -> list[str]:
             bad.append(f"line {line}: private module {target}")
         bad += [f"line {line}: {target}.{n}" for n in names
                 if n.startswith("_") and not n.startswith("__") and f"{target}.{n}" not in MODULES]
+    # a private name reached through an imported module: ``from pyrosynth.x import m`` / ``import ... as m``
+    # then ``m._name``
+    aliases: dict[str, str] = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            for a in node.names:
+                if f"{node.module}.{a.name}" in MODULES:
+                    aliases[a.asname or a.name] = f"{node.module}.{a.name}"
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                if a.asname and a.name in MODULES:
+                    aliases[a.asname] = a.name
+    for node in ast.walk(tree):
+        if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id in aliases
+                and node.attr.startswith("_") and not node.attr.startswith("__") and aliases[node.value.id] != mod):
+            bad.append(f"line {node.lineno}: {aliases[node.value.id]}.{node.attr}")
     return bad
 
 
@@ -247,3 +263,5 @@ def test_the_checks_can_fail():
     assert private_imports(tree, "pyrosynth.validation.suite") == [
         "line 1: pyrosynth.sim.mitsuba.scene._hidden", "line 2: private module pyrosynth.recon._checks"]
     assert private_imports(ast.parse("from pyrosynth.recon._checks import describe\n"), "pyrosynth.recon.ratio") == []
+    tree = ast.parse("from pyrosynth.sim.physics import radiometry as rad\nrad._hidden(1)\n")
+    assert private_imports(tree, "pyrosynth.sim.truth.surface") == ["line 2: pyrosynth.sim.physics.radiometry._hidden"]

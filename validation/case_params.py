@@ -136,7 +136,7 @@ def _table(v: Any, where: str, fields: dict[str, Check], required: set[str]) -> 
             c(v[k], f"{where}.{k}")
 
 
-def pipelines(*, camera_key: bool) -> Check:
+def pipelines(*, camera_key: bool, soot: bool = False) -> Check:
     """A non-empty list of ``{calibration, method, group, options, ...}`` tables checked against recon's registries."""
     from pyrosynth.recon.registry import METHODS
 
@@ -158,6 +158,9 @@ def pipelines(*, camera_key: bool) -> Check:
             if not isinstance(options, dict):
                 raise InputTypeError(f"{w}.options must be a table; got {options!r}")
             if options.get("alpha") == "assumed":  # the lab's assumed soot α (validation.knowledge), a number
+                if not soot:
+                    raise ValueError(f"{w}.options.alpha: 'assumed' (the lab's soot α) needs a case with soot; "
+                                     "give a number")
                 options = {**options, "alpha": 1.0}
             try:
                 METHODS.check_options(pipe["method"], options)
@@ -231,12 +234,12 @@ PARAMS: dict[str, tuple[dict[str, Check], set[str]]] = {
     "soot_ratio_bias": ({
         "camera": camera, "render": render, "temperature": number("K", 0.0), "alpha": number("-", 0.0, 4.0, lo_open=False),
         "soot_volume_fraction": number("-", 0.0, 1e-3), "thickness": number("m", 0.0, 10.0),
-        "pipelines": pipelines(camera_key=False), **_CAVITY,
+        "pipelines": pipelines(camera_key=False, soot=True), **_CAVITY,
     }, {"camera", "temperature", "alpha", "soot_volume_fraction", "thickness", "pipelines"}),
     "candle_ratio": ({
         "scene": scene_ref, "camera": camera, "render": render, **_CAVITY, "frames": _FRAMES,
         "level": _LEVEL, "min_emission_fraction": number("-", 0.0, 1.0, lo_open=False, hi_open=True),
-        "probes": points, "readouts": readouts, "pipelines": pipelines(camera_key=False),
+        "probes": points, "readouts": readouts, "pipelines": pipelines(camera_key=False, soot=True),
     }, {"camera", "pipelines"}),
     "plates_stereo_3d": ({
         "scene": scene_ref, "render": render, "angles_deg": numbers("deg", 0.0, 90.0, lo_open=False, hi_open=True),

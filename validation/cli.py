@@ -207,11 +207,12 @@ def _shipped_or_path(arg: Path, folder: str, what: str) -> Path:
     """A file named on the command line: a path, or else the name of a file shipped in ``scenes/<folder>/``."""
     from pyrosynth.scenes.resources import shipped_names, shipped_path
 
-    if not arg.exists() and not arg.suffix and len(arg.parts) == 1:
+    if not arg.is_file() and not arg.suffix and len(arg.parts) == 1:  # a bare name (a folder of it: e.g. --out)
         names = shipped_names("pyrosynth.scenes", folder, ".toml")
-        if str(arg) not in names:
+        if str(arg) in names:
+            return shipped_path("pyrosynth.scenes", folder, f"{arg}.toml")
+        if not arg.exists():
             raise FileNotFoundError(f"{what} not found: {str(arg)!r}, nor is it a shipped one ({', '.join(names)})")
-        return shipped_path("pyrosynth.scenes", folder, f"{arg}.toml")
     return arg
 
 

@@ -29,9 +29,9 @@ soot α                      the literature value α = 1.39 (Hottel & Broughton 
                             flame's own α
 calibrator                  the cavity's effective emissivity as its maker states it (1.0, as the light-field
                             paper quotes for its Lumasense M360; recon's calibrations take the calibrator as a
-                            blackbody), and the controller's set-point accuracy: a systematic ±0.25 % of
-                            reading (uniform, one draw per calibrator) plus a repeatability of σ = 0.1 K per
-                            set-point
+                            blackbody), and the controller's set-point accuracy: a systematic ±0.25 % of the
+                            reading in °C (uniform, one draw per calibrator) plus a repeatability of σ = 0.1 K
+                            per set-point (one draw per set-point temperature)
 integration time, darks     as the camera reports them (frame header) and as the lab measures them (dark
                             frames): no deviation is modelled
 ==========================  ===============================================================================
@@ -199,26 +199,30 @@ class LabKnowledge:
         """The data-sheet response of one channel (``response``: the unit's true :class:`SpectralResponse`)."""
         lam, S = np.asarray(response.wavelength, float), np.asarray(response.response, float)
         name = f"band {camera}.{response.name}" if camera else f"band {response.name}"
-        eff = effective_wavelength if effective_wavelength is not None else EFFECTIVE_WAVELENGTHS.get(
-            response.name, float(lam[np.argmax(S)]))
+        eff = effective_wavelength if effective_wavelength is not None else EFFECTIVE_WAVELENGTHS.get(response.name)
         if self.oracle:
             self._note(name, {"centroid_nm": _centroid(lam, S) * 1e9}, {"centroid_nm": _centroid(lam, S) * 1e9}, 0.0,
                        "the rendering band")
-            return NominalChannel(name=response.name, wavelength=lam, response=S, effective_wavelength=eff)
+            return NominalChannel(name=response.name, wavelength=lam, response=S,
+                                  effective_wavelength=eff if eff is not None else float(lam[np.argmax(S)]))
         c0 = _centroid(lam, S)
         visible = c0 < _VISIBLE_LIMIT
         sigma_c = (self.band_centre_sigma_visible_nm if visible else self.band_centre_sigma_nir_nm) * 1e-9
         step = (self.datasheet_step_visible_nm if visible else self.datasheet_step_nir_nm) * 1e-9
         rng = self._rng(name)
-        shift, width = float(rng.normal(0.0, sigma_c)), float(rng.normal(0.0, self.band_width_sigma))
-        if self.band_shift_nm is not None:  # a fixed deviation: the sheet's centre is this far from the unit's
-            shift = -1e-9 * float(self.band_shift_nm)
+        # d: the sheet's centre minus the unit's [m]; wc: the sheet's relative width change [-]
+        d, wc = float(rng.normal(0.0, sigma_c)), float(rng.normal(0.0, self.band_width_sigma))
+        if self.band_shift_nm is not None:  # a fixed deviation instead of the draw
+            d = 1e-9 * float(self.band_shift_nm)
         if self.band_width_change is not None:
-            width = -float(self.band_width_change)
-        # the data sheet is the typical curve: the unit's curve moved back by the unit's shift and width change
-        # (S_sheet(λ) = S_unit(c0 + shift + (λ − c0)(1 + width))), smoothed over one step and sampled every step
-        fine = np.arange(lam[0] - 3 * step, lam[-1] + 3 * step, step / 20)
-        src = c0 + shift + (fine - c0) * (1.0 + width)
+            wc = float(self.band_width_change)
+        if not wc > -0.9:
+            raise ValueError(f"knowledge: a band width change of {wc!r} leaves no band (need > -0.9)")
+        # the data sheet is the typical curve: S_sheet(λ) = S_unit(c0 + (λ − c0 − d)/(1 + wc)) has its centroid at
+        # c0 + d and its width × (1 + wc); it is smoothed over one step and sampled every step
+        span = (lam[-1] - lam[0]) * (1.0 + abs(wc))
+        fine = np.arange(c0 + d - span - 3 * step, c0 + d + span + 3 * step, step / 20)
+        src = c0 + (fine - c0 - d) / (1.0 + wc)
         curve = np.interp(src, lam, S, left=0.0, right=0.0)
         sig = step / 2.3548  # FWHM = step
         kx = np.arange(-4 * sig, 4 * sig + step / 40, step / 20)
@@ -232,9 +236,11 @@ class LabKnowledge:
         self._note(name, {"centroid_nm": _centroid(grid, sheet) * 1e9, "rms_width_nm": _rms_width(grid, sheet) * 1e9,
                           "samples": int(grid.size), "step_nm": step * 1e9},
                    {"centroid_nm": c0 * 1e9, "rms_width_nm": _rms_width(lam, S) * 1e9, "samples": int(lam.size)},
-                   {"centre_shift_nm": -shift * 1e9, "width_change": -width},
+                   {"centre_shift_nm": d * 1e9, "width_change": wc},
                    f"data-sheet typical curve: unit centre σ {sigma_c * 1e9:g} nm, width σ "
                    f"{100 * self.band_width_sigma:g} %, sampled and smoothed over {step * 1e9:g} nm")
+        if eff is None:  # a channel the lab has no quoted wavelength for: the data sheet's peak
+            eff = float(grid[np.argmax(sheet)])
         return NominalChannel(name=response.name, wavelength=grid, response=sheet, effective_wavelength=eff)
 
     def nominal_camera(self, camera: Any, effective_wavelengths: dict[str, float] | None = None) -> NominalCamera:
@@ -292,8 +298,9 @@ class LabKnowledge:
     def stage_angle_deg(self, true_angle_deg: float, *, plate: str = "plate", label: str = "") -> float:
         """The stage angle [deg] the lab has for a plate whose true observation angle is ``true_angle_deg`` [deg].
 
-        The lab turns a manual stage to a graduation and reads it there: the stage really sits within half a
-        graduation of it (uniform), and the plate is mounted on the stage with an error (one draw per plate).
+        The lab turns a manual stage to its setting: the stage really sits within half a graduation of it
+        (uniform, per angle), and the plate is mounted on the stage with an error (one draw per plate); the lab's
+        angle is the true one minus both.
         """
         name = f"angle {plate} {label}".strip()
         if self.oracle:
@@ -306,8 +313,9 @@ class LabKnowledge:
         # an observation angle has no sign: a stage turned past its zero reads the same angle the other way
         reading = float(min(abs(true_angle_deg - self._mounting[plate] - setting), 89.5))
         self._note(name, reading, true_angle_deg, reading - true_angle_deg,
-                   f"stage set to a {self.angle_resolution_deg:g}° graduation (within half of it), plate mounted "
-                   f"with σ {self.mounting_sigma_deg:g}°")
+                   f"the lab's angle: the stage sits within ±{self.angle_resolution_deg / 2:g}° of its setting "
+                   f"(uniform) and the plate is mounted with σ {self.mounting_sigma_deg:g}°; the true angle is the "
+                   "lab's plus both")
         return reading
 
     # -- soot -----------------------------------------------------------------------------------------
@@ -315,7 +323,8 @@ class LabKnowledge:
         """The soot dispersion exponent α the lab assumes for ``flame`` [-]."""
         given = float(true_alpha) if self.oracle else float(self.soot_alpha)
         self._note(f"soot alpha {flame}", given, float(true_alpha), given - float(true_alpha),
-                   "literature value (Hottel & Broughton 1932, visible)" if given == self.soot_alpha else "set")
+                   "literature value (Hottel & Broughton 1932, visible)" if given == HOTTEL_BROUGHTON_ALPHA
+                   else "the case's assumed value (knowledge.soot_alpha)")
         return given
 
     # -- calibrator -----------------------------------------------------------------------------------
@@ -327,14 +336,16 @@ class LabKnowledge:
             self._note(name, T, T, np.zeros_like(T), "the rendered temperatures")
             return T.copy()
         half = self.setpoint_accuracy_pct / 100.0
-        rng = self._rng(name)
-        rel = float(rng.uniform(-half, half))  # the controller's calibration: the cavity sits at set-point × (1 + rel)
+        # the controller's calibration: it reads (1 + e) times the cavity's true Celsius temperature
+        e = float(self._rng(name).uniform(-half, half))
         if self.setpoint_error_pct is not None:  # fixed: the set-point reads this far from the truth
-            rel = -0.01 * float(self.setpoint_error_pct) / (1.0 + 0.01 * float(self.setpoint_error_pct))
-        given = T / (1.0 + rel) + rng.normal(0.0, self.setpoint_repeatability_K, size=T.shape)
-        self._note(name, given, T, {"systematic_rel": -rel / (1.0 + rel), "max_abs_K": float(np.max(np.abs(given - T)))},
-                   f"controller accuracy ±{self.setpoint_accuracy_pct:g} % of reading (uniform, systematic), "
-                   f"repeatability σ {self.setpoint_repeatability_K:g} K")
+            e = 0.01 * float(self.setpoint_error_pct)
+        # repeatability: one draw per set-point, keyed by its temperature (order and company do not matter)
+        noise = np.array([self._rng(f"{name} at {t:.3f} K").normal(0.0, self.setpoint_repeatability_K) for t in T])
+        given = 273.15 + (T - 273.15) * (1.0 + e) + noise
+        self._note(name, given, T, {"systematic_rel_degC": e, "max_abs_K": float(np.max(np.abs(given - T)))},
+                   f"controller accuracy ±{self.setpoint_accuracy_pct:g} % of the reading in °C (uniform, "
+                   f"systematic), repeatability σ {self.setpoint_repeatability_K:g} K")
         return given
 
     def calibrator_emissivity_stated(self, true_emissivity: float, *, calibrator: str = "calibrator",
@@ -344,12 +355,18 @@ class LabKnowledge:
         name = f"emissivity {calibrator}"
         if kind not in ("cavity", "plate"):
             raise ValueError(f"calibrator kind must be 'cavity' or 'plate'; got {kind!r}")
+        if kind == "cavity":  # recon's calibrations take a cavity as a blackbody, in the oracle run too
+            given = STATED_CALIBRATOR_EMISSIVITY
+            source = ("maker's statement, ε_eff = 1.0 (the light-field paper's); recon's calibrations take a cavity "
+                      "as a blackbody, so the oracle run has it too (it costs < 0.02 %)")
+            self.records[name] = {"given": given, "truth": _summary(float(true_emissivity)),
+                                  "deviation": _summary(given - float(true_emissivity)), "source": source}
+            return given
         if self.oracle:
             given, source = float(true_emissivity), "the rendered calibrator"
-        elif kind == "cavity":
-            given, source = STATED_CALIBRATOR_EMISSIVITY, "maker's statement (the light-field paper quotes ε_eff = 1.0)"
         else:
-            d = float(self._rng(name).normal(0.0, self.emissivity_grey_sigma))
+            d = float(self._rng(name).normal(0.0, self.emissivity_grey_sigma)) if self.emissivity_grey_error is None \
+                else float(self.emissivity_grey_error)
             given = float(np.clip(true_emissivity + d, 0.0, 1.0))
             source = f"maker's stated grey emissivity, σ {self.emissivity_grey_sigma:g} absolute"
         self._note(name, given, float(true_emissivity), given - float(true_emissivity), source)
@@ -359,5 +376,8 @@ class LabKnowledge:
 def case_knowledge(case: Any) -> LabKnowledge:
     """The knowledge of one run of ``case``: its ``knowledge`` parameters, seeded by the case's ``seed``, exact on
     the case's oracle run."""
-    return LabKnowledge.from_params(case.params.get("knowledge"), seed=int(case.params.get("seed", 0)),
-                                    oracle=bool(case.exact_knowledge))
+    knowledge = LabKnowledge.from_params(case.params.get("knowledge"), seed=int(case.params.get("seed", 0)),
+                                         oracle=bool(case.exact_knowledge))
+    if case.exact_knowledge:  # the oracle run is exact whatever the case's knowledge table says
+        knowledge.oracle = True
+    return knowledge

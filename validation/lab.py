@@ -28,7 +28,12 @@ EFFECTIVE_WAVELENGTHS = {"R": 610e-9, "G": 530e-9, "B": 460e-9, "NIR": 1.55e-6}
 
 
 def nominal_camera(camera: Any, effective_wavelengths: dict[str, float] | None = None) -> NominalCamera:
-    """The nominal data of a camera (its datasheet band responses), as ``recon`` takes them."""
+    """``camera``'s band set as ``recon`` takes it, with the effective wavelengths a lab types.
+
+    The bands are passed as they are: right for a real lab's data-sheet band file, but for a rendered camera
+    they are the rendering bands themselves (exact knowledge). Validation cases use
+    :meth:`pyrosynth.validation.knowledge.LabKnowledge.nominal_camera`, which derives a data sheet instead.
+    """
     eff = {**EFFECTIVE_WAVELENGTHS, **(effective_wavelengths or {})}
     channels = tuple(
         NominalChannel(name=ch.name, wavelength=ch.wavelength, response=ch.response,

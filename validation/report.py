@@ -212,10 +212,11 @@ def write_report(path: str | Path, *, title: str, scorecard: dict[str, Any], res
         oracle = {(c["threshold"], str(c["group"])): c for c in case.get("oracle", {}).get("checks", [])}
         check_rows = []
         for c in case["checks"]:
-            row = {"check": c["threshold"], "group": c["group"],
-                   "lab knowledge": c["value"] if c["value"] is not None else float("nan")}
+            value = c["value"] if c["value"] is not None else float("nan")
+            own = c.get("run") == "oracle"  # an oracle threshold: its value is the oracle run's
+            row = {"check": c["threshold"], "group": c["group"], "lab knowledge": float("nan") if own else value}
             if oracle:
-                o = oracle.get((c["threshold"], str(c["group"])), {}).get("value")
+                o = value if own else oracle.get((c["threshold"], str(c["group"])), {}).get("value")
                 row["oracle (exact knowledge)"] = o if o is not None else float("nan")
             row["result"] = "info" if c.get("informational") else ("pass" if c["passed"] else "FAIL")
             check_rows.append(row)

@@ -46,7 +46,9 @@ def run_suite(
     only : list of str         Run only these cases (by name).
     oracle : bool or None      Also run each case with exact knowledge (True), never (False), or as each case
                                says (None: its ``oracle`` option, default true). The oracle run is reported
-                               beside the lab-knowledge run; only the lab-knowledge run decides pass/fail.
+                               beside the lab-knowledge run; the case's ``thresholds`` judge the lab-knowledge
+                               run and its ``oracle_thresholds`` the oracle run (without an oracle run they are
+                               not checked). A crashing oracle run fails the case but keeps the lab run's result.
     keep : bool                Keep each case's inputs and recon outputs (its scratch folder) as ``out/cases/<case>/``
                                (and ``<case>.oracle/``) instead of deleting them.
 
@@ -82,8 +84,10 @@ def run_suite(
             results[case.name] = res
             checks = res.check(case.thresholds)
             if exact is not None and case.oracle_thresholds:  # the method itself, given exact knowledge
-                checks += [{**c, "threshold": f"oracle: {c['threshold']}"}
+                checks += [{**c, "threshold": f"oracle: {c['threshold']}", "run": "oracle"}
                            for c in exact.check(case.oracle_thresholds, extra=False)]
+            if exact is not None:  # a crashed oracle run fails the case in a check of its own
+                checks += [{**c, "run": "oracle"} for c in exact.extra_checks if c["threshold"] == "oracle run ran"]
             rec.update(metrics=res.metrics, checks=checks,
                        passed=all(c["passed"] for c in checks if not c.get("informational")),
                        timings=res.timings, notes=res.notes, knowledge=res.knowledge)
@@ -134,7 +138,13 @@ def _run_both(case: Any, work: Path, tell: Callable[[str], None], oracle: bool,
     if not oracle:
         return res, None
     tell(f"case {case.name}: oracle run (exact knowledge)")
-    exact = run_case(dataclasses.replace(case, exact_knowledge=True), work / f"{case.name}.oracle")
+    try:
+        exact = run_case(dataclasses.replace(case, exact_knowledge=True), work / f"{case.name}.oracle")
+    except Exception as exc:  # noqa: BLE001 - reported as a failed check; the lab run's result stays
+        tell(f"case {case.name}: oracle run failed: {type(exc).__name__}: {exc}")
+        failed = CaseResult(extra_checks=[{"threshold": "oracle run ran", "group": "-", "value": None,
+                                           "passed": False, "error": f"{type(exc).__name__}: {exc}"}])
+        return res, failed
     _finish(work / f"{case.name}.oracle", keep_in)
     return res, exact
 
@@ -179,6 +189,9 @@ def format_scorecard(scorecard: dict[str, Any]) -> str:
         oracle = {(c["threshold"], str(c["group"])): c for c in case.get("oracle", {}).get("checks", [])}
         for c in case["checks"]:
             verdict = "info" if c.get("informational") else ("pass" if c["passed"] else "FAIL")
+            if c.get("run") == "oracle":  # an oracle threshold: its value is the oracle run's
+                rows.append((case["name"], c["threshold"], str(c["group"]), "", _value(c["value"]), verdict))
+                continue
             o = oracle.get((c["threshold"], str(c["group"])))
             rows.append((case["name"], c["threshold"], str(c["group"]), _value(c["value"]),
                          "" if o is None else _value(o["value"]), verdict))

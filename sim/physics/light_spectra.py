@@ -65,7 +65,7 @@ def _refined_band_measure(wavelength: NDArray, response: NDArray, lo: float, hi:
     S = np.interp(edges, wavelength, response, left=0.0, right=0.0)  # S stays exactly piecewise linear
     if not np.any(S > 0):
         return np.zeros(0), np.zeros(0)
-    return radiometry._band_nodes(edges, S)
+    return radiometry.band_nodes(edges, S)
 
 
 def line_quadrature(bands: BandSet, spectrum: Spectrum, nodes_per_band: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -32,6 +32,7 @@ __all__ = [
     "wien_brightness_temperature",
     "band_radiance",
     "band_brightness_temperature",
+    "band_nodes",
     "BandInverter",
     "validate_wavelength",
     "validate_temperature",
@@ -231,7 +232,7 @@ def _positive(value: ArrayLike, name: str, unit: str) -> NDArray[np.float64]:
 _GL4_X, _GL4_W = np.polynomial.legendre.leggauss(4)
 
 
-def _band_nodes(wavelength: ArrayLike, response: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def band_nodes(wavelength: ArrayLike, response: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Quadrature nodes [m] and weights [m] that integrate f(λ)·S(λ) for piecewise-linear S."""
     lam = validate_wavelength(wavelength, "response wavelength")
     S = np.asarray(response, dtype=float)
@@ -274,7 +275,7 @@ def band_radiance(
     ndarray  Band radiance L_b [W m⁻² sr⁻¹], shape of ``temperature``.
     """
     T = validate_temperature(temperature)
-    x, w = _band_nodes(wavelength, response)
+    x, w = band_nodes(wavelength, response)
     if emissivity is not None:
         eps = np.asarray(emissivity, dtype=float)
         if np.any(eps < 0) or np.any(eps > 1) or not np.all(np.isfinite(eps)):
@@ -305,7 +306,7 @@ def _inverter_tables(lam_bytes: bytes, S_bytes: bytes, t_min: float, t_max: floa
     n_grid band integrals, and cameras build inverters for the same few responses again and again)."""
     lam = np.frombuffer(lam_bytes, dtype=float)
     S = np.frombuffer(S_bytes, dtype=float)
-    x, w = _band_nodes(lam, S)
+    x, w = band_nodes(lam, S)
     inv_t = np.linspace(1.0 / t_max, 1.0 / t_min, n_grid)
     lnL = np.log(band_radiance(1.0 / inv_t, lam, S))
     order = np.argsort(lnL)

@@ -309,7 +309,7 @@ def gauss_christoffel(response: SpectralResponse, n: int) -> tuple[NDArray[np.fl
     """
     if not (isinstance(n, int) and 1 <= n <= 40):
         raise ValueError(f"number of quadrature nodes must be an integer in [1, 40]; got {n!r}")
-    x, w = radiometry._band_nodes(response.wavelength, response.response)
+    x, w = radiometry.band_nodes(response.wavelength, response.response)
     return gauss_from_discrete_measure(x, w, n)
 
 

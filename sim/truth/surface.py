@@ -92,7 +92,7 @@ def _band_emissivity(material: Any, channel: Any, cos: NDArray, T: NDArray) -> t
     """
     from scipy.interpolate import CubicSpline, RectBivariateSpline
 
-    x, w = radiometry._band_nodes(channel.wavelength, channel.response)
+    x, w = radiometry.band_nodes(channel.wavelength, channel.response)
     cos_grid = np.linspace(0.0, 1.0, _COS_NODES)
     E = directional_emissivity(material, x[None, :], cos_grid[:, None])  # (n_cos, n_λ)
     t_lo, t_hi = float(T.min()), float(T.max())

@@ -118,6 +118,9 @@ BAD = [
     ("procedural 1024^3", GOOD + '[[volume]]\nname = "v"\nprocedural = { type = "gaussian_flame", shape = [1024, 1024, 1024] }\n',
      "a grid of 1073741824 voxels needs about 103.1 GB of memory"),
     ("procedural not a table", GOOD + '[[volume]]\nname = "v"\nprocedural = 5\n', "procedural must be a table"),
+    # finding 7: a band file that is no band table is described, its first line not echoed (here: the scene itself)
+    ("band file echoes nothing", GOOD.replace('bands = "ingaas"', 'bands = "s.toml"'),
+     "got 1 column(s) not starting with 'wavelength_nm'"),
 ]
 
 
@@ -132,6 +135,7 @@ def test_bad_input_one_line_exit_2_nothing_written(tmp_path, label, text, messag
     lines = [line for line in r.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith("pyrosynth: error: "), r.stderr
     assert message in lines[0], lines[0]
+    assert 'name = "t"' not in lines[0]  # no input file's content is echoed
     assert not out.exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out")]  # no staging folder left
 
@@ -196,6 +200,8 @@ def test_shipped_files_are_found_by_name(tmp_path, monkeypatch):
     for folder, name in (("presets", "blackbody_plate"), ("ablations", "nir_read_noise"), ("datasets", "smoke")):
         p = _shipped_or_path(Path(name), folder, "file")
         assert p.is_file() and p.name == f"{name}.toml" and p.parent.name == folder
+    (tmp_path / "smoke").mkdir()  # a folder of that name (e.g. the dataset's --out) does not hide the spec
+    assert _shipped_or_path(Path("smoke"), "datasets", "file").is_file()
     (tmp_path / "blackbody_plate").write_text("")  # a file of that name in the working folder wins
     assert _shipped_or_path(Path("blackbody_plate"), "presets", "file") == Path("blackbody_plate")
     with pytest.raises(FileNotFoundError, match="nor is it a shipped one .*nir_read_noise"):

@@ -18,6 +18,8 @@ EXPECTED = {
     "soot_ratio_bias": ("band rgb.", "setpoints cavity", "soot alpha"),
     "candle_ratio": ("band rgb.", "setpoints cavity", "soot alpha"),
     "lightfield_table1": ("band rgb.", "setpoints cavity", "emissivity cavity"),
+    "plates_stereo_3d": ("band nir_left.", "setpoints flat blackbody", "emissivity flat blackbody", "emissivity ",
+                         "angle "),
 }
 
 

@@ -74,14 +74,32 @@ def test_lab_inputs_differ_from_the_truth_and_are_reproducible():
     json.dumps(a.record())  # the record is JSON
 
 
-def test_setpoints_stay_within_the_controller_accuracy():
+def test_setpoints_stay_within_the_controller_accuracy_and_do_not_depend_on_their_company():
+    """±0.25 % of the Celsius reading (one systematic factor) plus a 0.1 K repeatability drawn per temperature:
+    the set-point typed for 1123.15 K is the same whichever other set-points are recorded, in whatever order."""
     k = LabKnowledge(seed=5, setpoint_accuracy_pct=0.25, setpoint_repeatability_K=0.1)
     T = np.linspace(800.0, 1300.0, 11)
     given = k.calibrator_setpoints_K(T)
-    rel = np.abs(given / T - 1.0)
-    assert np.all(rel <= 0.0025 / (1 - 0.0025) + 5 * 0.1 / T)  # systematic bound + 5σ of the repeatability
-    sysrel = k.records["setpoints calibrator"]["deviation"]["systematic_rel"]
-    assert np.allclose(given / T - 1.0, sysrel, atol=5 * 0.1 / T.min())  # one systematic part for all
+    e = k.records["setpoints calibrator"]["deviation"]["systematic_rel_degC"]
+    assert abs(e) <= 0.0025
+    np.testing.assert_allclose(given, 273.15 + (T - 273.15) * (1 + e), atol=5 * 0.1)  # 5σ of the repeatability
+    one = LabKnowledge(seed=5).calibrator_setpoints_K([1123.15])
+    many = LabKnowledge(seed=5).calibrator_setpoints_K([1273.15, 1123.15, 1073.15])
+    assert one[0] == many[1]
+    fixed = LabKnowledge(seed=5, setpoint_error_pct=0.5, setpoint_repeatability_K=0.0).calibrator_setpoints_K([1273.15])
+    assert fixed[0] == pytest.approx(273.15 + 1000.0 * 1.005)
+
+
+def test_fixed_band_deviation_is_the_recorded_one():
+    """A fixed shift and width change move the sheet's centroid and width by exactly what is recorded."""
+    k = LabKnowledge(seed=0, band_shift_nm=5.0, band_width_change=0.2)
+    band = gaussian_band(600e-9, 25e-9)
+    sheet = k.datasheet_channel(band)
+    rec = k.records["band X"]
+    assert rec["deviation"] == {"centre_shift_nm": 5.0, "width_change": 0.2}
+    assert centroid(sheet.wavelength, sheet.response) == pytest.approx(605e-9, abs=0.05e-9)
+    expect = np.sqrt((25e-9 * 1.2) ** 2 + (10e-9) ** 2 / (8 * np.log(2)) + (10e-9) ** 2 / 12)
+    assert rec["given"]["rms_width_nm"] * 1e-9 == pytest.approx(expect, rel=0.02)
 
 
 def test_stage_angle_carries_one_mounting_error_per_plate_and_a_setting_error_per_angle():

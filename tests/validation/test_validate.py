@@ -210,7 +210,10 @@ def test_lab_knowledge_and_oracle_runs_side_by_side(tmp_path):
     assert {"band rgb.R", "band rgb.G", "setpoints cavity", "emissivity cavity"} <= set(lab["inputs"])
     for name, rec in lab["inputs"].items():
         assert set(rec) == {"given", "truth", "deviation", "source"} and rec["given"] != rec["truth"], name
-    assert all(rec["given"] == rec["truth"] and rec["source"].startswith("oracle") for rec in exact["inputs"].values())
+    # exact knowledge: every input is the truth, but the cavity's ε_eff, which recon's calibrations take as 1.0
+    assert exact["inputs"]["emissivity cavity"]["given"] == 1.0
+    assert all(rec["given"] == rec["truth"] and rec["source"].startswith("oracle")
+               for name, rec in exact["inputs"].items() if name != "emissivity cavity")
     lab_value = case["checks"][0]["value"]
     oracle_value = case["oracle"]["checks"][0]["value"]
     assert lab_value != oracle_value

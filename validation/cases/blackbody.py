@@ -100,7 +100,7 @@ def run_blackbody_setpoints(case: Case, workdir: Path) -> CaseResult:
     hottest = max(all_T) + 273.15
     # the cavity sits at the rendered temperatures; the lab has the controller's set-points and the maker's ε_eff
     cavity = next(t for t in scene.world.targets if t.name == target)
-    lab_K = dict(zip(all_T, knowledge.calibrator_setpoints_K(np.array(all_T) + 273.15, calibrator=target)))
+    lab_K = dict(zip(cal_T, knowledge.calibrator_setpoints_K(np.array(cal_T) + 273.15, calibrator=target)))
     knowledge.calibrator_emissivity_stated(cavity.emissivity, calibrator=target)
 
     # the lab sets one exposure per camera (the hottest set-point at `level` of the ADC range) and records

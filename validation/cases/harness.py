@@ -103,17 +103,36 @@ def shared_renders() -> Iterator[None]:
         _SHARED = before
 
 
+def _arrays(obj: Any, seen: set[int]) -> Iterator[np.ndarray]:
+    """Every numpy array reachable from ``obj`` through dataclass fields, slots, tuples, lists and dicts."""
+    import dataclasses
+
+    if id(obj) in seen or obj is None or isinstance(obj, (str, bytes, int, float, bool)):
+        return
+    seen.add(id(obj))
+    if isinstance(obj, np.ndarray):
+        yield obj
+    elif isinstance(obj, dict):
+        for v in obj.values():
+            yield from _arrays(v, seen)
+    elif isinstance(obj, (list, tuple)):
+        for v in obj:
+            yield from _arrays(v, seen)
+    elif dataclasses.is_dataclass(obj):
+        for f in dataclasses.fields(obj):
+            yield from _arrays(getattr(obj, f.name, None), seen)
+
+
 def _scene_key(scene: Scene, timer: StageTimer) -> str:
-    """A digest of everything a render depends on: the resolved scene, every volume's arrays, the case seed."""
+    """A digest of everything a render depends on: the resolved scene, every array it holds in full (volumes,
+    temperature maps, projector patterns, band tables), the case seed."""
     import hashlib
     import json
 
     h = hashlib.sha256(json.dumps(scene.to_dict(), sort_keys=True, default=str).encode())
-    for v in scene.world.volumes:
-        for name in ("temperature", "absorption"):
-            a = getattr(v, name, None)
-            if isinstance(a, np.ndarray):
-                h.update(np.ascontiguousarray(a).tobytes())
+    for a in _arrays((scene.world, scene.cameras), set()):
+        h.update(str((a.dtype, a.shape)).encode())
+        h.update(np.ascontiguousarray(a).tobytes())
     h.update(str(timer.seed).encode())
     return h.hexdigest()
 

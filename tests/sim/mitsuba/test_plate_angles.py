@@ -51,7 +51,7 @@ def test_silver_painted_plate_brightness_temperature_rises_with_angle(mi):
     inverter = rad.BandInverter(wavelength=ch.wavelength, response=ch.response)
     TR = inverter(L)
     bb, silver = TR[:9], TR[9:]
-    x, w = rad._band_nodes(ch.wavelength, ch.response)  # 4-point Gauss–Legendre per table interval
+    x, w = rad.band_nodes(ch.wavelength, ch.response)  # 4-point Gauss–Legendre per table interval
     for i, (p, Lp) in enumerate(zip(plates, L)):
         mu = np.cos(np.radians(p.angle_deg))
         exact = w @ (directional_emissivity(p.material, x, mu) * rad.planck_radiance(x, T))

@@ -63,7 +63,7 @@ def test_gauss_christoffel_is_exact_for_polynomials():
     x, w = gauss_christoffel(ch, 6)
     for deg in range(0, 12):  # exact up to degree 2n − 1 = 11
         poly = lambda lam: ((lam - 530e-9) / 100e-9) ** deg
-        xs, ws = rad._band_nodes(ch.wavelength, ch.response)
+        xs, ws = rad.band_nodes(ch.wavelength, ch.response)
         exact = float(np.sum(ws * poly(xs)))
         assert float(np.sum(w * poly(x))) == pytest.approx(exact, rel=1e-9, abs=1e-9 * np.sum(ws))
     assert np.all(w > 0)
