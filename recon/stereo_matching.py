@@ -31,8 +31,9 @@ Masks (``left_mask``, ``right_mask``) say where there is speckle to match (see
 :func:`speckle_mask`); every left pixel inside its mask is matched, but the windows take their
 samples only ``edge_erode_px`` inside the masks: the pixels an object's edge crosses carry a
 fraction of the speckle that differs between the views (the edge falls at another sub-pixel phase
-in each), and left in the window they pull the disparity of every pixel near the edge (measured on
-the plates: −0.3 mm of depth within 3 px of an edge, 1–2° of normal tilt; ``tests/recon/test_stereo_matching.py``).
+in each), and left in the window they pull the disparity of every pixel near the edge (measured on the
+``plates_stereo_3d`` case's plates without it: −0.2 to −0.35 mm of depth within 3 px of an edge, and the
+normals' 95th percentile 2.9° instead of 2.65°).
 """
 
 from __future__ import annotations

@@ -3,8 +3,8 @@
 From what a lab records (arrays here; :mod:`pyrosynth.validation.stereo_lab` reads them from session
 folders):
 
-1. frame clean-up of each camera (:class:`pyrosynth.recon.frame_cleanup.FrameCleanup`: defective pixels and
-   dark model), applied to every frame first;
+1. frame clean-up of each camera (:data:`FRAME_CLEANUPS`, a :class:`pyrosynth.recon.frame_cleanup.FrameCleanup`:
+   defective pixels and dark model), applied to every frame first;
 2. stereo calibration on the checkerboard views (:data:`STEREO_CALIBRATIONS`);
 3. matching of the speckle images, projector on minus off (:data:`STEREO_MATCHERS`);
 4. triangulation into the calibrated left-camera frame, normals (:data:`NORMAL_ESTIMATORS`) and the
@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from pyrosynth.recon._checks import ReadOnlyMapping, finite_array, positive_scalar
 from pyrosynth.recon.camera_data import NominalCamera
-from pyrosynth.recon.frame_cleanup import FrameCleanup
+from pyrosynth.recon.frame_cleanup import FrameCleanup, fit_frame_cleanup
 from pyrosynth.recon.lab_data import Frame
 from pyrosynth.recon.methods import MethodInputs
 from pyrosynth.recon.registry import METHODS, Registry, run_method
@@ -50,7 +50,7 @@ from pyrosynth.recon.surface import (
 from pyrosynth.recon.surface_map import SurfaceMap
 from pyrosynth.recon.true_temperature import EmissivityTable
 
-__all__ = ["StepInfo", "STEREO_CALIBRATIONS", "STEREO_MATCHERS", "NORMAL_ESTIMATORS", "StereoPipeline",
+__all__ = ["StepInfo", "FRAME_CLEANUPS", "STEREO_CALIBRATIONS", "STEREO_MATCHERS", "NORMAL_ESTIMATORS", "StereoPipeline",
            "speckle_image", "calibrate_rig", "match_speckle", "reconstruct_surface", "surface_temperature"]
 
 
@@ -65,6 +65,7 @@ class StepInfo:
     summary : str         One line on what it does.
     reference : str       Paper and section.
     options : mapping     Option names and defaults (keyword arguments of ``function``).
+    takes_weights : bool  A normal estimator that takes per-point ``weights`` (the matches' window support).
     """
 
     name: str
@@ -72,10 +73,19 @@ class StepInfo:
     summary: str
     reference: str
     options: Mapping[str, Any] = field(default_factory=dict)
+    takes_weights: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "options", ReadOnlyMapping(dict(self.options)))
 
+
+#: ``function(intensity_frames, dark_frames, dark_times, **options) -> FrameCleanup``.
+FRAME_CLEANUPS = Registry("frame clean-up", {
+    "variance_dark_polynomial": StepInfo(
+        name="variance_dark_polynomial", function=fit_frame_cleanup,
+        summary="defective pixels: low cluster of temporal variance; dark: per-pixel polynomial in t",
+        reference="stereo-NIR paper §4.1", options={"dark_degree": 2, "min_separation": 100.0}),
+})
 
 #: ``function(corners_left, corners_right, object_points, image_size, **options) -> StereoCalibration``.
 STEREO_CALIBRATIONS = Registry("stereo calibration", {
@@ -106,7 +116,8 @@ NORMAL_ESTIMATORS = Registry("normal estimator", {
     "pca_radius": StepInfo(
         name="pca_radius", function=estimate_normals_pca,
         summary="PCA of the neighbours within a radius (scipy cKDTree), weighted by the matching support",
-        reference="stereo-NIR paper §4 (smallest-eigenvalue eigenvector)", options={"min_neighbours": 10}),
+        reference="stereo-NIR paper §4 (smallest-eigenvalue eigenvector)", options={"min_neighbours": 10},
+        takes_weights=True),
     "pca_open3d": StepInfo(
         name="pca_open3d", function=estimate_normals_open3d,
         summary="Open3D estimate_normals (hybrid radius / max-nn search), where Open3D is installed",
@@ -129,6 +140,7 @@ class StereoPipeline:
 
     Parameters
     ----------
+    cleanup : str                  Entry of :data:`FRAME_CLEANUPS`.
     calibration : str              Entry of :data:`STEREO_CALIBRATIONS`.
     matcher : str                  Entry of :data:`STEREO_MATCHERS`.
     normals : str                  Entry of :data:`NORMAL_ESTIMATORS`.
@@ -137,22 +149,25 @@ class StereoPipeline:
                                    window-correlated depth noise).
     temperature_method : str       Entry of :data:`pyrosynth.recon.registry.METHODS` needing ε(λ, θ).
     speckle_snr : float            Local signal-to-noise ratio above which a pixel has speckle [-].
-    calibration_options, matcher_options, normals_options : mapping   Options of the chosen entries.
+    cleanup_options, calibration_options, matcher_options, normals_options : mapping   Options of the chosen
+                                   entries.
     """
 
+    cleanup: str = "variance_dark_polynomial"
     calibration: str = "opencv_Zhang2000"
     matcher: str = "sgbm_refined"
     normals: str = "pca_radius"
     normal_radius_m: float = 0.010
     temperature_method: str = "true_band"
     speckle_snr: float = 4.0
+    cleanup_options: Mapping[str, Any] = field(default_factory=dict)
     calibration_options: Mapping[str, Any] = field(default_factory=dict)
     matcher_options: Mapping[str, Any] = field(default_factory=dict)
     normals_options: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        for name, reg in (("calibration", STEREO_CALIBRATIONS), ("matcher", STEREO_MATCHERS),
-                          ("normals", NORMAL_ESTIMATORS)):
+        for name, reg in (("cleanup", FRAME_CLEANUPS), ("calibration", STEREO_CALIBRATIONS),
+                          ("matcher", STEREO_MATCHERS), ("normals", NORMAL_ESTIMATORS)):
             opts = _options(reg, getattr(self, name), getattr(self, f"{name}_options"), f"pipeline {name}")
             object.__setattr__(self, f"{name}_options", ReadOnlyMapping(opts))
         info = METHODS[self.temperature_method]
@@ -169,7 +184,8 @@ class StereoPipeline:
         def plain(m: Mapping[str, Any]) -> dict[str, Any]:
             return {k: list(v) if isinstance(v, tuple) else v for k, v in m.items()}
 
-        return {"calibration": self.calibration, "calibration_options": plain(self.calibration_options),
+        return {"cleanup": self.cleanup, "cleanup_options": plain(self.cleanup_options),
+                "calibration": self.calibration, "calibration_options": plain(self.calibration_options),
                 "matcher": self.matcher, "matcher_options": plain(self.matcher_options),
                 "normals": self.normals, "normal_radius_m": self.normal_radius_m,
                 "normals_options": plain(self.normals_options), "temperature_method": self.temperature_method,
@@ -283,7 +299,7 @@ def reconstruct_surface(left_speckle: ArrayLike, right_speckle: ArrayLike, calib
     X = triangulate_points(calibration, corr.left_px, corr.right_px)
     info = normal_estimators[pipeline.normals]
     kw = dict(pipeline.normals_options)
-    if pipeline.normals == "pca_radius":
+    if info.takes_weights:
         kw["weights"] = np.asarray(corr.support) ** 2  # a window half off the speckle counts a quarter
     N = info.function(X, pipeline.normal_radius_m, viewpoint=(0.0, 0.0, 0.0), **kw)
     theta = np.degrees(observation_angles(X, N))

@@ -11,21 +11,26 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["temperature_metrics", "geometry_metrics", "METRIC_UNITS", "check_threshold"]
+__all__ = ["temperature_metrics", "geometry_metrics", "METRIC_UNITS", "TEMPERATURE_METRIC_UNITS",
+           "GEOMETRY_METRIC_UNITS", "check_threshold"]
 
 #: Unit of every metric returned by :func:`temperature_metrics`.
-METRIC_UNITS = {
+TEMPERATURE_METRIC_UNITS = {
     "n": "-", "n_invalid": "-",
     "bias_K": "K", "mae_K": "K", "rmse_K": "K", "max_abs_K": "K",
     "bias_pct": "%", "mae_pct": "%", "max_rel_pct": "%",
     "within_1pct": "fraction", "within_3pct": "fraction", "p50_rel_pct": "%",
     "p50_abs_K": "K", "p90_abs_K": "K", "p95_abs_K": "K", "p99_abs_K": "K",
-    # geometry (geometry_metrics): distances of 3D points [mm], angles of normals and observation angles [deg],
-    # the fraction of pixels a reconstruction covers, and errors of single calibrated values
+}
+#: Unit of the geometric metrics: :func:`geometry_metrics` (3D point distances [mm]; angles of normals and
+#: observation angles [deg]), the fraction of pixels a reconstruction covers, errors of single calibrated values.
+GEOMETRY_METRIC_UNITS = {
     "p50_mm": "mm", "p95_mm": "mm", "rms_mm": "mm", "bias_mm": "mm",
     "p50_deg": "deg", "p95_deg": "deg", "rms_deg": "deg", "bias_deg": "deg",
     "fraction": "fraction", "abs_err_pct": "%", "abs_err_deg": "deg", "abs_err_px": "px",
 }
+#: Unit of every metric a threshold may name.
+METRIC_UNITS = {**TEMPERATURE_METRIC_UNITS, **GEOMETRY_METRIC_UNITS}
 
 
 def temperature_metrics(estimate: ArrayLike, truth: ArrayLike) -> dict[str, float]:
@@ -38,7 +43,7 @@ def temperature_metrics(estimate: ArrayLike, truth: ArrayLike) -> dict[str, floa
 
     Returns
     -------
-    dict  Metric name → value, units in :data:`METRIC_UNITS`; NaN values when no pixel is valid.
+    dict  Metric name → value, units in :data:`TEMPERATURE_METRIC_UNITS`; NaN values when no pixel is valid.
     """
     est = np.asarray(estimate, dtype=float)
     tru = np.asarray(truth, dtype=float)
@@ -51,7 +56,7 @@ def temperature_metrics(estimate: ArrayLike, truth: ArrayLike) -> dict[str, floa
     n = int(ok.sum())
     out: dict[str, float] = {"n": n, "n_invalid": int((has_truth & ~np.isfinite(est)).sum())}
     if n == 0:
-        out.update({k: float("nan") for k in METRIC_UNITS if k not in out})
+        out.update({k: float("nan") for k in TEMPERATURE_METRIC_UNITS if k not in out})
         return out
     err = est[ok] - tru[ok]
     rel = err / tru[ok]

@@ -30,11 +30,12 @@ from typing import Any
 import numpy as np
 
 from pyrosynth.recon.camera_data import NominalCamera
-from pyrosynth.recon.frame_cleanup import FrameCleanup, fit_frame_cleanup
+from pyrosynth.recon.frame_cleanup import FrameCleanup
 from pyrosynth.recon.lab_data import BlackbodySeries, Frame
 from pyrosynth.recon.registry import calibrate_camera
 from pyrosynth.recon.stereo_calibration import StereoCalibration, write_stereo_calibration
 from pyrosynth.recon.stereo_pipeline import (
+    FRAME_CLEANUPS,
     StereoPipeline,
     calibrate_rig,
     reconstruct_surface,
@@ -159,8 +160,11 @@ def camera_stack(folder: str | Path, index: dict[str, Any], camera: str, shot: s
     return np.stack(images), np.array([f["integration_time_s"] for f in recs], float), header
 
 
-def lab_cleanups(lab: str | Path, cameras: tuple[str, ...]) -> dict[str, FrameCleanup]:
-    """Each camera's defective pixels (intensity series) and dark model (darks)."""
+def lab_cleanups(lab: str | Path, cameras: tuple[str, ...],
+                 pipeline: StereoPipeline | None = None) -> dict[str, FrameCleanup]:
+    """Each camera's defective pixels (intensity series) and dark model (darks), with the pipeline's clean-up."""
+    pipeline = pipeline or StereoPipeline()
+    fit = FRAME_CLEANUPS[pipeline.cleanup].function
     lab = Path(lab)
     darks_dir, series_dir = lab / LAB_FOLDERS["darks"], lab / LAB_FOLDERS["intensity_series"]
     darks, series = read_session(darks_dir, "darks"), read_session(series_dir, "intensity_series")
@@ -170,7 +174,7 @@ def lab_cleanups(lab: str | Path, cameras: tuple[str, ...]) -> dict[str, FrameCl
         s_all, _, _ = camera_stack(series_dir, series, cam)
         lit = [f for f in series["frames"] if f["camera"] == cam]
         s = s_all[[k for k, f in enumerate(lit) if not f["dark"]]]
-        out[cam] = fit_frame_cleanup(s, d, t)
+        out[cam] = fit(s, d, t, **pipeline.cleanup_options)
     return out
 
 
@@ -329,7 +333,7 @@ def reconstruct_lab(lab: str | Path, measurements: list[str | Path], out: str | 
     seconds: dict[str, float] = {}
     t0 = time.perf_counter()
     tell("frame clean-up (intensity series, darks)")
-    cleanups = lab_cleanups(lab, (left, right))
+    cleanups = lab_cleanups(lab, (left, right), pipeline)
     tell("stereo calibration (checkerboard)")
     calibration = lab_calibration(lab, cleanups, pipeline)
     radiometry = (lab_radiometry(lab, left, cleanups[left], model=calibration_model, **dict(radiometry_options or {}))

@@ -13,6 +13,7 @@ from pyrosynth.recon.methods import MethodInputs
 from pyrosynth.recon.registry import calibrate_camera, run_method
 from pyrosynth.recon.stereo_calibration import board_object_points
 from pyrosynth.recon.stereo_pipeline import (
+    FRAME_CLEANUPS,
     NORMAL_ESTIMATORS,
     STEREO_CALIBRATIONS,
     STEREO_MATCHERS,
@@ -31,6 +32,7 @@ def test_every_step_is_registered_and_the_pipeline_checks_its_choices():
     assert set(STEREO_MATCHERS) == {"sgbm_refined", "sift_epipolar"}
     assert set(NORMAL_ESTIMATORS) == {"pca_radius", "pca_open3d"}
     assert set(STEREO_CALIBRATIONS) == {"opencv_Zhang2000"}
+    assert set(FRAME_CLEANUPS) == {"variance_dark_polynomial"}
     p = StereoPipeline(matcher="sift_epipolar", matcher_options={"ratio": 0.7})
     assert p.matcher_options["ratio"] == 0.7 and p.matcher_options["max_epipolar_px"] == 1.0  # defaults filled
     assert p.record()["matcher"] == "sift_epipolar"

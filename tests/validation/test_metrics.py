@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pyrosynth.validation.metrics import METRIC_UNITS, check_threshold, temperature_metrics
+from pyrosynth.validation.metrics import (
+    GEOMETRY_METRIC_UNITS,
+    METRIC_UNITS,
+    TEMPERATURE_METRIC_UNITS,
+    check_threshold,
+    geometry_metrics,
+    temperature_metrics,
+)
 
 
 def test_metrics_by_hand():
@@ -21,7 +28,19 @@ def test_metrics_by_hand():
     assert m["within_1pct"] == pytest.approx(2 / 3) and m["within_3pct"] == pytest.approx(2 / 3)
     assert m["p50_abs_K"] == pytest.approx(10.0)
     assert m["p50_rel_pct"] == pytest.approx(1.0)  # |rel| = 1 %, 1 %, 5 %
-    assert set(m) == set(METRIC_UNITS)
+    assert set(m) == set(TEMPERATURE_METRIC_UNITS)
+
+
+def test_geometry_metrics_by_hand():
+    m = geometry_metrics([1.0, -2.0, 3.0, np.nan, -4.0], "mm")
+    assert m["n"] == 4 and m["n_invalid"] == 1
+    assert m["p50_mm"] == pytest.approx(2.5) and m["bias_mm"] == pytest.approx(-0.5)
+    assert m["rms_mm"] == pytest.approx(np.sqrt(30 / 4))
+    assert m["p95_mm"] == pytest.approx(np.percentile([1.0, 2.0, 3.0, 4.0], 95))
+    assert set(m) - {"n", "n_invalid"} <= set(GEOMETRY_METRIC_UNITS) <= set(METRIC_UNITS)
+    assert np.isnan(geometry_metrics([np.nan], "deg")["p95_deg"])
+    with pytest.raises(ValueError, match="unit must be 'mm' or 'deg'"):
+        geometry_metrics([1.0], "px")
 
 
 def test_no_valid_pixels_gives_nan_and_fails_thresholds():
