@@ -165,6 +165,11 @@ class MicrolensArray:
         d, k = self._tree.query(np.asarray(uv, float))
         return np.asarray(d, float), np.asarray(k, np.int64)
 
+    def neighbours(self, n: int) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+        """Distances [px] and indices (lenses, n) of each lens's n nearest other lenses."""
+        d, k = self._tree.query(self.micro_image_centres_px, n + 1)
+        return np.asarray(d[:, 1:], float), np.asarray(k[:, 1:], np.int64)
+
     def within(self, uv: ArrayLike, radius: ArrayLike) -> list[list[int]]:
         """Indices of the lenses whose micro-image centre lies within ``radius`` [px] of each (u, v) [px]."""
         uv = np.atleast_2d(np.asarray(uv, float))

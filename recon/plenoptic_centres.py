@@ -43,7 +43,7 @@ from scipy.spatial import cKDTree
 from pyrosynth.recon._checks import finite_array, positive_scalar
 
 __all__ = ["MicroImageLattice", "MicroImageCentres", "coarse_micro_image_peaks", "fit_micro_image_lattice",
-           "micro_image_centroids_Sun2016", "detect_micro_image_centres_Sun2016", "DEFAULT_THRESHOLD"]
+           "micro_image_centroids_Sun2016", "detect_micro_image_centres_Sun2016", "equalise_bayer_sites", "DEFAULT_THRESHOLD"]
 
 #: Binarisation level of eqs. 1-2, as a fraction of each micro-image's tilted plateau [-] (module docstring).
 DEFAULT_THRESHOLD = 0.85
@@ -490,3 +490,24 @@ def _equal_area_radius(W: NDArray, lattice: MicroImageLattice, ij: NDArray, plan
     mine = np.all(home == ij[ok][:, None, None, :], axis=-1)
     area = ((I > 0.5 * local) & inside & mine).sum(axis=(1, 2))
     return float(math.sqrt(np.median(area) / math.pi))
+
+
+def equalise_bayer_sites(image: ArrayLike, bayer: str | None) -> NDArray[np.float64]:
+    """A white image read through a colour-filter mosaic, each of its four 2 × 2 sites divided by that site's
+    median over its lit pixels (above half the site's 99th percentile) [-]: a grey white image whose
+    micro-images eqs. 1–2 can binarise.  ``bayer`` None or ``"none"``: the image as it is."""
+    W = finite_array(image, "image", "DN")
+    if bayer in (None, "none"):
+        return W
+    if W.ndim != 2:
+        raise ValueError(f"a mosaic image must be 2-D (rows, cols); got shape {W.shape}")
+    out = np.empty_like(W)
+    for r in (0, 1):
+        for c in (0, 1):
+            site = W[r::2, c::2]
+            top = np.percentile(site, 99)
+            g = float(np.median(site[site > 0.5 * top])) if top > 0 else 0.0
+            if not g > 0:
+                raise ValueError("the white image has an unlit colour-filter site")
+            out[r::2, c::2] = site / g
+    return out

@@ -41,7 +41,7 @@ from pyrosynth.sim.io.exr import write_exr
 from pyrosynth.sim.plenoptic.geometry import NO_LENS
 from pyrosynth.sim.io.png import tone_map, write_png
 
-__all__ = ["write_products", "write_camera_geometry", "PRODUCT_FILES", "CAMERA_GEOMETRY_FILES"]
+__all__ = ["write_products", "write_camera_geometry", "write_microlenses", "PRODUCT_FILES", "CAMERA_GEOMETRY_FILES"]
 
 PRODUCT_FILES = ("microlenses.npz", "principal_rays.exr", "depth.exr", "white.exr", "preview.png")
 
@@ -118,6 +118,13 @@ def _trace(camera: Any, table: Any, mitsuba_scene: Any | None) -> tuple[dict[str
             sv = np.where(np.isfinite(z), (o.L - b) / o.l_m, np.inf)
         depth["depth"][sl], depth["distance"][sl], depth["virtual_depth"][sl] = np.where(np.isfinite(t), z, np.inf), t, sv
     return rays, depth
+
+
+def write_microlenses(camera: Any, folder: str | Path) -> str:
+    """Write ``microlenses.npz`` of ``camera`` into ``folder`` (the lens table without the per-pixel rays, which
+    for a full 29 Mpx sensor take ~1 GB); returns its name."""
+    _write_microlenses(camera, camera.microlens_table(), Path(folder))
+    return "microlenses.npz"
 
 
 def write_camera_geometry(camera: Any, folder: str | Path) -> list[str]:

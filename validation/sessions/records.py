@@ -69,9 +69,10 @@ def shot_truth(scene: Scene, shot: Any, state: str | None) -> dict[str, Any]:
     world = world_with(scene.world, shot)
     points: dict[str, dict[str, Any]] = {}
     for cam in scene.cameras:
+        pinhole = hasattr(cam, "camera_matrix") or hasattr(cam, "intrinsics")
         for board in (t for t in world.targets if isinstance(t, Checkerboard)):
-            try:
-                uv = project_to_image(cam, board.corner_positions()).tolist()
+            try:  # a plenoptic camera has no single image point per corner: its truth has its own writer
+                uv = project_to_image(cam, board.corner_positions()).tolist() if pinhole else None
             except ValueError:  # corners behind the camera
                 uv = None
             points.setdefault(cam.name, {})[board.name] = uv

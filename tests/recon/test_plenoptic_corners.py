@@ -1,0 +1,106 @@
+"""Checkerboard corners in raw plenoptic frames: the saddle fit on a closed-form corner, and the whole detector on a
+board rendered through the r29-like camera against the simulator's exact image points (``project``)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.special import erf
+from scipy.spatial import cKDTree
+
+from pyrosynth.recon.plenoptic_camera import MicrolensArray
+from pyrosynth.recon.plenoptic_centres import detect_micro_image_centres_Sun2016
+from pyrosynth.recon.plenoptic_corners import detect_board_corners_plenoptic, fit_saddles
+
+
+def test_saddle_fit_finds_a_closed_form_corner():
+    """I = m + A erf(n1·(x − c)/√2σ) erf(n2·(x − c)/√2σ) sampled at pixel centres in 9 px discs (the r29-like
+    micro-images), the corner up to 3 px off the disc centre: recovered to 1e-4 px without noise, to the
+    Cramér-Rao-sized ~0.05 px with 2 % noise."""
+    rng = np.random.default_rng(0)
+    n = 200
+    C = np.column_stack([rng.uniform(10, 190, n), rng.uniform(10, 190, n)]).round() + 0.3
+    true = C + rng.uniform(-2.5, 2.5, (n, 2))
+    ang = np.column_stack([rng.uniform(0, np.pi, n)])
+    ang = np.column_stack([ang[:, 0], ang[:, 0] + rng.uniform(1.2, 1.9, n)])
+    v, u = np.mgrid[0:200, 0:200].astype(float)
+    R = np.full((200, 200), np.nan)
+    start = true + rng.normal(0, 0.5, (n, 2))
+    jitter = ang + rng.normal(0, 0.1, ang.shape)
+    errs, errs_noisy = [], []
+    for k in range(n):
+        Rk = np.full_like(R, np.nan)
+        sel = np.hypot(u - C[k, 0], v - C[k, 1]) <= 4.2
+        du, dv = u[sel] - true[k, 0], v[sel] - true[k, 1]
+        d1 = np.cos(ang[k, 0]) * du + np.sin(ang[k, 0]) * dv
+        d2 = np.cos(ang[k, 1]) * du + np.sin(ang[k, 1]) * dv
+        Rk[sel] = 0.45 + 0.4 * erf(d1 / (math.sqrt(2) * 0.7)) * erf(d2 / (math.sqrt(2) * 0.7))
+        out = fit_saddles(Rk, C[k:k + 1], start[k:k + 1], jitter[k:k + 1], 4.0, iterations=30)
+        if out["ok"][0]:
+            errs.append(np.hypot(*(out["uv"][0] - true[k])))
+        Rk[sel] += rng.normal(0, 0.02, sel.sum())
+        out = fit_saddles(Rk, C[k:k + 1], start[k:k + 1], jitter[k:k + 1], 4.0, iterations=30)
+        if out["ok"][0]:
+            errs_noisy.append(np.hypot(*(out["uv"][0] - true[k])))
+    assert len(errs) > 0.9 * n and np.median(errs) < 1e-4
+    assert len(errs_noisy) > 0.9 * n and np.sqrt(np.mean(np.square(errs_noisy))) < 0.1
+
+
+@pytest.fixture(scope="module")
+def rendered_board(mi):
+    """A 10 x 6 board of 2.5 mm squares square to the r29-like camera (a 1024 x 768 window) at 520.7 mm, 16 spp,
+    with the white image (uniform unit radiance, 32 spp) and the true image points."""
+    from dataclasses import replace
+
+    from _plenoptic import R29_F_MAIN
+    from pyrosynth.sim.cameras.factory import camera_from_dict
+    from pyrosynth.sim.mitsuba.plugins.plenoptic_sensor import optics_properties
+    from pyrosynth.sim.truth.plenoptic_board import board_truth
+    from pyrosynth.validation.cases.harness import StageTimer, render
+    from pyrosynth.validation.sessions.plenoptic import board_scene
+
+    cam = camera_from_dict({"name": "rgb", "model": "plenoptic", "preset": "r29_like", "f_main": R29_F_MAIN,
+                            "position": [0.0, -0.5207, 0.0], "look_at": [0.0, 0.0, 0.0]}, "camera").cropped((1024, 768))
+    scene = board_scene(cam, inner_corners=(10, 6), square_size=0.0025, distance=0.5207, spp=16)
+    _, images = render(scene, StageTimer(0))
+    o = cam.optics
+    sensor = mi.load_dict({"type": "plenoptic", **optics_properties(o), "to_world": mi.ScalarTransform4f(),
+                           "film": {"type": "hdrfilm", "width": o.resolution[0], "height": o.resolution[1],
+                                    "rfilter": {"type": "box"}}})
+    white = sensor.render_white(32, 5)
+    truth = board_truth(cam, scene.world.targets[0])
+    return images["rgb"].sum(axis=-1), white, cam, truth
+
+
+def test_board_corners_in_a_rendered_frame(rendered_board):
+    frame, white, cam, truth = rendered_board
+    o = cam.optics
+    found = detect_micro_image_centres_Sun2016(white, pitch_px=o.p / o.pixel_pitch)
+    mla = MicrolensArray(micro_image_centres_px=found.centres_px, micro_image_radius_px=found.radius_px,
+                         pitch_px=found.lattice.pitch_px)
+    res = detect_board_corners_plenoptic(frame, white, mla, (10, 6), image="pose")
+    assert res is not None
+    assert len(res.per_corner) == 60  # every inner corner, each in >= 3 micro-images
+    # λ = (1 + β_m)/(1 + l_m/L) at the board (square to the camera: one depth)
+    lam_true = (1 + float(np.mean(truth["beta_m"]))) / (1 + o.l_m / o.L)
+    assert res.lam == pytest.approx(lam_true, abs=0.01)  # the search's global value, before per-corner fits
+    # image points against the exact ones: match lens by centre, corner by the board's 180° symmetry
+    from pyrosynth.sim.plenoptic.geometry import microlens_table
+
+    table = microlens_table(o)
+    _, lens = cKDTree(table.micro_image_centre_px).query(mla.micro_image_centres_px)
+    key = {(int(p), int(k)): xy for p, k, xy in zip(truth["point"], truth["lens"], truth["uv_px"])}
+    best = None
+    for order in (np.arange(60), np.arange(60)[::-1]):
+        e = [uv - key[(int(order[c]), int(lens[k]))] for c, k, uv in
+             zip(res.points.corner, res.points.lens, res.points.uv) if (int(order[c]), int(lens[k])) in key]
+        if e and (best is None or len(e) > len(best)):
+            best = np.array(e)
+    assert len(best) == len(res.points.uv) > 400
+    # no bias: the mean of ~500 errors of ~0.15 px each is within 3σ ≈ 0.02 px of zero
+    assert np.all(np.abs(best.mean(axis=0)) < 0.03)
+    # the scatter at 16 spp in 9 px micro-images: ~0.14 px per coordinate as measured here (Monte Carlo noise and
+    # the erf-product model of a non-orthogonal blurred corner)
+    assert np.all(best.std(axis=0) < 0.18)
