@@ -76,6 +76,7 @@ __all__ = [
     "output_folder",
     "prefixed",
     "check_keys",
+    "table_list",
     "get_number",
     "get_vector",
     "get_choice",
@@ -556,6 +557,15 @@ def prefixed(where: str) -> Iterator[None]:
 
 
 # ------------------------------------------------------------------------------ tables (scene files, specs)
+
+
+def table_list(value: Any, where: str) -> list[Any]:
+    """``value`` as a list of entries of an array of tables (``[[camera]]``): a list, or one table alone."""
+    if isinstance(value, dict):
+        return [value]
+    if not isinstance(value, list):
+        raise InputTypeError(f"'{where}' must be an array of tables ([[{where}]]); got {type(value).__name__}")
+    return value
 
 
 def check_keys(table: Any, allowed: set[str], where: str, required: set[str] = frozenset()) -> None:

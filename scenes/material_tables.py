@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from pyrosynth.scenes.checks import InputTypeError, check_keys, choice, finite_array, prefixed, wavelength_array
+from pyrosynth.scenes.checks import InputTypeError, check_keys, choice, finite_array, prefixed, text, wavelength_array
 from pyrosynth.scenes.material_presets import material_preset
 from pyrosynth.scenes.materials import (
     ConductorMaterial,
@@ -53,12 +53,14 @@ def material_from_dict(spec: dict[str, Any], where: str = "material") -> Materia
         if isinstance(spec, dict) and set(spec) != {"preset"}:
             raise ValueError(f"{where}: a preset table takes only the key 'preset'; got {sorted(spec)}")
         with prefixed(where):
-            return material_preset(spec if isinstance(spec, str) else spec["preset"])
+            return material_preset(spec if isinstance(spec, str) else text(spec["preset"], "preset"))
     if not isinstance(spec, dict):
         raise InputTypeError(f"{where} must be a table (dict) or a preset name; got {type(spec).__name__}")
     kind = choice(spec.get("type"), f"{where}.type", sorted(_ALLOWED))
     check_keys(spec, _ALLOWED[kind], f"{where} (type {kind!r})")
-    name = spec.get("name", kind)
+    name = text(spec.get("name", kind), f"{where}.name")
+    if "source" in spec and not isinstance(spec["source"], str):  # free text (may be empty), but text
+        raise InputTypeError(f"{where}.source must be a string; got {spec['source']!r}")
 
     def metres(key: str = "wavelength_nm") -> Any:
         """The wavelengths of ``spec[key]`` [nm] in metres, or None when absent."""

@@ -15,7 +15,7 @@ import numpy as np
 
 from pyrosynth.scenes.checks import (TEMPERATURE_MAX_K, TOML_MAX_DEPTH, InputTypeError, check_keys, folder_name,
                                      get_number, get_text, get_vector, grid_memory, prefixed, read_text_file,
-                                     toml_depth, vector)
+                                     table_list, toml_depth, vector)
 from pyrosynth.scenes.fields import GridField, gaussian_flame, load_field
 from pyrosynth.scenes.material_tables import material_from_dict
 from pyrosynth.scenes.objects import Plate, UniformVolume, World
@@ -147,12 +147,7 @@ def parse_world(doc: dict[str, Any], base_dir: str | Path = ".") -> World:
     base = Path(base_dir)
     collected: dict[str, list] = {fld: [] for _, fld in _TABLES.values()}
     for key, (parse, fld) in _TABLES.items():
-        items = doc.get(key, [])
-        if isinstance(items, dict):
-            items = [items]
-        if not isinstance(items, list):
-            raise ValueError(f"'{key}' must be an array of tables ([[{key}]]); got {type(items).__name__}")
-        for i, t in enumerate(items):
+        for i, t in enumerate(table_list(doc.get(key, []), key)):
             where = f"{key}[{i}]" if not isinstance(t, dict) or "name" not in t else f"{key} {t['name']!r}"
             with prefixed(where):
                 collected[fld].append(parse(t, where, base))

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from pyrosynth.scenes.checks import InputTypeError, choice, number, text
+from pyrosynth.scenes.checks import InputTypeError, choice, number, table_list, text
 from pyrosynth.scenes.fields import GridField
 from pyrosynth.scenes.lights import DirectionalLight, PointLamp, Projector
 from pyrosynth.scenes.objects import Plate, UniformVolume, World
@@ -186,9 +186,7 @@ def parse_scene(doc: dict[str, Any], base_dir: str | Path = ".", source: str = "
         raise ValueError(f"scene file: unknown top-level key(s) {unknown}; allowed: {sorted(_SCENE_KEYS)}")
     if SERIES_KEY in doc:
         raise ValueError("this scene file has a [series] table: read it with load_scene or parse_series")
-    cams = doc.get("camera", [])
-    if isinstance(cams, dict):
-        cams = [cams]
+    cams = table_list(doc.get("camera", []), "camera")
     cameras = tuple(
         camera_from_dict(c, f"camera {c.get('name', i)!r}" if isinstance(c, dict) else f"camera[{i}]", base_dir)
         for i, c in enumerate(cams)
@@ -197,7 +195,7 @@ def parse_scene(doc: dict[str, Any], base_dir: str | Path = ".", source: str = "
     if rigs:
         from pyrosynth.sim.cameras.stereo import rig_cameras
 
-        for i, r in enumerate([rigs] if isinstance(rigs, dict) else rigs):
+        for i, r in enumerate(table_list(rigs, "rig")):
             where = f"rig {r.get('name', i)!r}" if isinstance(r, dict) else f"rig[{i}]"
             cameras += rig_cameras(r, where, base_dir)
     return Scene(

@@ -39,6 +39,7 @@ from pyrosynth.scenes.checks import (
     read_text_file,
     regular_file,
     temperature,
+    table_list,
     text,
     toml_depth,
     vector,
@@ -278,6 +279,13 @@ def test_text_and_folder_name():
     for bad in (7, True, None, ["a"]):
         with pytest.raises(TypeError, match="must be a name of 1 to 64"):
             folder_name(bad, "camera name")
+
+
+def test_table_list():
+    assert table_list({"name": "a"}, "camera") == [{"name": "a"}] and table_list([], "camera") == []
+    for bad in (False, 3, "nir"):
+        with pytest.raises(InputTypeError, match=r"^'camera' must be an array of tables \(\[\[camera\]\]\)"):
+            table_list(bad, "camera")
 
 
 # ------------------------------------------------------------------------------ files and folders

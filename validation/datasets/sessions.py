@@ -50,6 +50,8 @@ def session_entries(entries: list[Any]) -> list[tuple[str, dict[str, Any]]]:
             name = params.pop("name", None)
         else:
             raise InputTypeError(f"dataset.sessions[{i}] must be a session name or a table; got {e!r}")
+        if not isinstance(name, str):
+            raise InputTypeError(f"dataset.sessions[{i}] name must be one of {sorted(SESSION_PARAMS)}; got {name!r}")
         if name not in SESSION_PARAMS:
             raise ValueError(f"dataset.sessions[{i}]: unknown session {name!r}; available: {sorted(SESSION_PARAMS)}")
         where = f"dataset.sessions[{i}] ({name})"

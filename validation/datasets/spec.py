@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from pyrosynth.scenes.resources import preset_path
-from pyrosynth.scenes.checks import InputTypeError, check_keys, number, text, vector
+from pyrosynth.scenes.checks import InputTypeError, check_keys, number, table_list, text, vector
 from pyrosynth.scenes.scene_file import read_toml
 from pyrosynth.sim.mitsuba.scene import Scene, parse_scene
 
@@ -254,9 +254,7 @@ def load_dataset_spec(path: str | Path) -> DatasetSpec:
     from pyrosynth.validation.datasets.sessions import session_entries
 
     sessions = [dict(name=n, **params) for n, params in session_entries(sessions)]
-    sweeps_raw = doc.get("sweep", [])
-    if isinstance(sweeps_raw, dict):
-        sweeps_raw = [sweeps_raw]
+    sweeps_raw = table_list(doc.get("sweep", []), "sweep")
     sweeps = tuple(_sweep(t, i, base_doc) for i, t in enumerate(sweeps_raw))
     keys = [s.key for s in sweeps]
     dup = sorted({k for k in keys if keys.count(k) > 1})
