@@ -44,6 +44,10 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
         if tmp.exists():
             tmp.chmod(FILE_MODE)
         os.replace(tmp, path)
+    except OSError as exc:  # no space, permission, ...: name the file being written, not its temporary name
+        if exc.errno is not None and str(exc.filename) == str(tmp):
+            raise type(exc)(exc.errno, exc.strerror, str(path)) from None
+        raise
     finally:
         if tmp.exists():
             tmp.unlink()

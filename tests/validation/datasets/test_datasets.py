@@ -322,3 +322,38 @@ def test_bad_spec_exits_2_before_rendering(tmp_path, edit, match):
     _, err = p.communicate(timeout=120)
     assert p.returncode == 2 and match in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def _raise(code: int):
+    """A stand-in for a write that fails with ``code`` (ENOSPC: disk full, EACCES: read-only)."""
+
+    def fail(path, *a, **kw):
+        raise OSError(code, os.strerror(code), str(path))
+    return fail
+
+
+def test_disk_full_and_read_only_dataset_folder(tmp_path, monkeypatch, capsys):
+    """Issue #17, fault injection: the card cannot be written (read-only folder) -> exit 1, one line naming the
+    file; a sample's files cannot be written (disk full) -> the sample is recorded as failed, its staging folder
+    removed, and the run exits 1."""
+    import errno
+
+    import pyrosynth.validation.datasets.writer as writer
+    import pyrosynth.validation.jobs.render as job
+    from pyrosynth.validation.cli import main
+
+    spec = tmp_path / "s.toml"
+    spec.write_text(smoke_text(sessions=False).replace("samples_per_point = 2", "samples_per_point = 1")
+                    .replace("values = [800.0, 900.0, 1000.0]", "values = [800.0]"))
+    with monkeypatch.context() as m:
+        m.setattr(writer, "write_json", _raise(errno.EACCES))
+        rc = main(["dataset", str(spec), "--out", str(tmp_path / "ro"), "--workers", "0", "--no-progress"])
+    err = [line for line in capsys.readouterr().err.splitlines() if "error" in line]
+    assert rc == 1 and err == [f"pyrosynth: error: {str(tmp_path / 'ro' / 'dataset.json')!r}: Permission denied"]
+    with monkeypatch.context() as m:
+        m.setattr(job, "write_exr", _raise(errno.ENOSPC))
+        rc = main(["dataset", str(spec), "--out", str(tmp_path / "full"), "--workers", "0", "--no-progress"])
+    assert rc == 1 and "1 failed" in capsys.readouterr().out
+    assert read_index(tmp_path / "full")[0]["status"] == "failed"
+    assert not [p for p in (tmp_path / "full").rglob("*staging*")]
+    assert any("status 'failed'" in p for p in verify_dataset(tmp_path / "full"))
