@@ -34,6 +34,12 @@ calibrator                  the cavity's effective emissivity as its maker state
                             per set-point (one draw per set-point temperature)
 integration time, darks     as the camera reports them (frame header) and as the lab measures them (dark
                             frames): no deviation is modelled
+plenoptic data sheet        (:meth:`LabKnowledge.plenoptic_datasheet`) pixel pitch, sensor size, MLA layout and
+                            number of lens types exact; the microlens pitch the maker's design value to 0.01 µm,
+                            the unit's differing by σ = 0.02 % (mask scale, thermal expansion), stated tolerance
+                            0.02 %; each microlens focal length σ = 2.5 % (makers quote ±5 %), to 1 µm; the
+                            main lens's focal length σ = 2 % of the engraved value (ISO 517 allows ±5 %), to
+                            0.1 mm; its f-number as set on the iris, the stop's diameter σ = 3 %, to 2 digits
 ==========================  ===============================================================================
 """
 
@@ -53,7 +59,7 @@ from pyrosynth.scenes.materials import DiffuseMaterial
 from pyrosynth.sim.physics.emissivity import directional_emissivity
 
 __all__ = ["LabKnowledge", "case_knowledge", "KNOWLEDGE_KEYS", "FIXED_KEYS", "EFFECTIVE_WAVELENGTHS", "HOTTEL_BROUGHTON_ALPHA",
-           "STATED_CALIBRATOR_EMISSIVITY"]
+           "STATED_CALIBRATOR_EMISSIVITY", "PLENOPTIC_DATASHEET_SIGMA"]
 
 #: Effective wavelengths a lab types for Wien-form formulas [m]: the light-field paper's 610/530/460 nm for
 #: R/G/B; NIR: a nominal 1.55 µm InGaAs value.
@@ -77,6 +83,8 @@ FIXED_KEYS = {"band_shift_nm": "nm", "band_width_change": "-", "emissivity_grey_
               "reflectance_error": "-", "mounting_error_deg": "deg", "setpoint_error_pct": "%"}
 #: The calibrator's effective emissivity as makers state it and recon's calibrations assume [-].
 STATED_CALIBRATOR_EMISSIVITY = 1.0
+#: A plenoptic camera's data sheet against the unit (module docstring): 1σ relative deviations [-].
+PLENOPTIC_DATASHEET_SIGMA = {"mla_pitch": 2e-4, "f_MLA": 0.025, "f_main": 0.02, "aperture": 0.03}
 
 
 def _summary(a: Any) -> Any:
@@ -371,6 +379,32 @@ class LabKnowledge:
             source = f"maker's stated grey emissivity, σ {self.emissivity_grey_sigma:g} absolute"
         self._note(name, given, float(true_emissivity), given - float(true_emissivity), source)
         return given
+
+    # -- plenoptic camera -----------------------------------------------------------------------------
+    def plenoptic_datasheet(self, optics: Any, *, camera: str = "camera") -> dict[str, Any]:
+        """The data sheet of a plenoptic camera whose true optics are ``optics`` (a
+        :class:`~pyrosynth.sim.plenoptic.optics.PlenopticOptics`), as a record of
+        :class:`pyrosynth.recon.plenoptic_calibration.PlenopticDatasheet` (SI; sizes in the module docstring)."""
+        sig = PLENOPTIC_DATASHEET_SIGMA
+        name = f"plenoptic data sheet {camera}"
+        truth = {"mla_pitch": optics.p, "f_MLA": list(optics.f_MLA), "f_main": optics.f_main,
+                 "f_number": optics.f_main / optics.D}
+        if self.oracle:
+            given = dict(truth)
+        else:
+            rng = self._rng(name)
+            design = optics.p / (1.0 + rng.normal(0.0, sig["mla_pitch"]))  # the unit = design × (1 + δ)
+            given = {"mla_pitch": round(design, 8),  # 0.01 µm
+                     "f_MLA": [round(f / (1.0 + rng.normal(0.0, sig["f_MLA"])), 6) for f in optics.f_MLA],
+                     "f_main": round(optics.f_main / (1.0 + rng.normal(0.0, sig["f_main"])), 4),
+                     "f_number": float(f"{optics.f_main / (optics.D * (1.0 + rng.normal(0.0, sig['aperture']))):.2g}")}
+        record = {"pixel_pitch": optics.pixel_pitch, "resolution": list(optics.resolution), **given,
+                  "mla_layout": optics.mla_layout, "mla_pitch_sigma_rel": sig["mla_pitch"]}
+        deviation = {k: (np.asarray(given[k], float) / np.asarray(truth[k], float) - 1.0).tolist() for k in truth}
+        self._note(name, given, truth, {"relative": deviation},
+                   "maker's data sheet: pitch design value to 0.01 um (unit within 0.02 %), microlens focal lengths "
+                   "2.5 %, main lens focal length 2 %, f-number as set (stop diameter 3 %)")
+        return record
 
 
 def case_knowledge(case: Any) -> LabKnowledge:
