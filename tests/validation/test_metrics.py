@@ -39,8 +39,8 @@ def test_geometry_metrics_by_hand():
     assert m["p95_mm"] == pytest.approx(np.percentile([1.0, 2.0, 3.0, 4.0], 95))
     assert set(m) - {"n", "n_invalid"} <= set(GEOMETRY_METRIC_UNITS) <= set(METRIC_UNITS)
     assert np.isnan(geometry_metrics([np.nan], "deg")["p95_deg"])
-    with pytest.raises(ValueError, match="unit must be 'mm' or 'deg'"):
-        geometry_metrics([1.0], "px")
+    with pytest.raises(ValueError, match="unit must be 'mm'"):
+        geometry_metrics([1.0], "furlong")
 
 
 def test_no_valid_pixels_gives_nan_and_fails_thresholds():
