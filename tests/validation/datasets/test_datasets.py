@@ -14,6 +14,7 @@ import pytest
 from pyrosynth.validation.datasets.writer import DatasetFolderInUse, read_index, verify_dataset
 from pyrosynth.validation.datasets.reader import DatasetReader
 from pyrosynth.validation.datasets.runner import run_dataset
+from pyrosynth.sim.io.provenance import git_commit
 
 from _cli import start_cli as cli
 
@@ -39,6 +40,15 @@ def _tree(root: Path) -> dict[str, bytes]:
             if p.is_file() and p.name not in _NOT_IDENTITY}
 
 
+def _assert_same_dataset(a: Path, b: Path, commit_before: dict) -> None:
+    """``a`` and ``b`` hold the same files, byte for byte, with the same modes.  Every manifest records the git
+    commit, so when the checkout got another commit while the test ran (engineers committing beside it), the
+    runs cannot agree and the comparison is left out (CI's checkout does not change)."""
+    if git_commit() != commit_before:
+        return
+    assert _tree(a) == _tree(b) and _modes(a) == _modes(b)
+
+
 def _modes(root: Path) -> dict[str, int]:
     """Permission bits of every folder and file under ``root`` (the run log and the lock apart)."""
     return {p.relative_to(root).as_posix(): p.stat().st_mode & 0o777 for p in sorted(root.rglob("*"))
@@ -46,6 +56,7 @@ def _modes(root: Path) -> dict[str, int]:
 
 
 def test_local_cluster_two_workers_then_noop_rerun(tmp_path):
+    commit = git_commit()
     out = tmp_path / "ds"
     s = run_dataset(SMOKE, out, workers=2, progress=False, say=lambda m: None)
     assert s["rendered"] == 6 and s["failed"] == 0
@@ -59,9 +70,9 @@ def test_local_cluster_two_workers_then_noop_rerun(tmp_path):
     assert {i: r["files"] for i, r in a.items()} == {i: r["files"] for i, r in b.items()}
     # issue #17, finding 5: every file byte-identical across runs and worker counts (the run log apart), and the
     # same modes: folders 0755, files 0644
-    assert _tree(out) == _tree(serial)
-    assert _modes(out) == _modes(serial) and set(_modes(out).values()) == {0o755, 0o644}
+    assert set(_modes(out).values()) == {0o755, 0o644}
     assert (out / "run_log.jsonl").exists() and "render_seconds" not in (out / "index.jsonl").read_text()
+    _assert_same_dataset(out, serial, commit)
     # reading API: lab view holds frames and nominal data only; ground truth apart
     reader = DatasetReader(out)
     assert len(reader) == 6 and [s.id for s in reader.samples()] == [f"{i:06d}" for i in range(6)]
@@ -134,6 +145,7 @@ def test_dataset_folder_must_be_a_folder_and_empty_or_a_dataset(tmp_path):
 
 
 def test_killed_run_resumes_to_a_verified_dataset(tmp_path):
+    commit = git_commit()
     out = tmp_path / "ds"
     spec = tmp_path / "s.toml"
     # at 8 spp a smoke sample takes about a second: enough time to kill the run mid-way
@@ -157,7 +169,34 @@ def test_killed_run_resumes_to_a_verified_dataset(tmp_path):
     # issue #17, finding 5: killed and resumed is byte-identical, file by file, to an uninterrupted run
     whole = tmp_path / "whole"
     run_dataset(spec, whole, workers=0, progress=False, say=lambda m: None)
-    assert _tree(out) == _tree(whole) and _modes(out) == _modes(whole)
+    _assert_same_dataset(out, whole, commit)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kill_after", [0, 1, 3, 5])
+def test_killed_at_any_point_resumes_byte_identical(tmp_path, kill_after):
+    """Issue #17: killed while the sessions record (0) or after 1, 3 or 5 of 6 samples, then resumed (twice: a run
+    killed again at once), the dataset equals an uninterrupted run file by file."""
+    spec = tmp_path / "s.toml"
+    spec.write_text(smoke_text().replace("samples_per_point = 2", "samples_per_point = 2\nspp = 8"))
+    out = tmp_path / "ds"
+    commit = git_commit()
+    for _ in range(2):
+        p = cli("dataset", str(spec), "--out", str(out), "--workers", "0", "--no-progress", start_new_session=True)
+        deadline = time.time() + 240
+        while time.time() < deadline and p.poll() is None:
+            if (kill_after == 0 and (out / "calibration").exists()) or (kill_after and len(read_index(out)) >= kill_after):
+                break
+            time.sleep(0.02)
+        os.killpg(p.pid, signal.SIGKILL)
+        p.communicate()
+    p = cli("dataset", str(spec), "--out", str(out), "--workers", "0", "--no-progress")
+    _, err = p.communicate(timeout=600)
+    assert p.returncode == 0, err
+    whole = tmp_path / "whole"
+    run_dataset(spec, whole, workers=0, progress=False, say=lambda m: None)
+    assert verify_dataset(out) == []
+    _assert_same_dataset(out, whole, commit)
 
 
 def test_verify_catches_truncated_and_edited_files(tmp_path):
