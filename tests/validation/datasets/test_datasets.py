@@ -67,7 +67,8 @@ def test_local_cluster_two_workers_then_noop_rerun(tmp_path):
     serial = tmp_path / "serial"
     run_dataset(SMOKE, serial, workers=0, progress=False, say=lambda m: None)
     a, b = read_index(out), read_index(serial)
-    assert {i: r["files"] for i, r in a.items()} == {i: r["files"] for i, r in b.items()}
+    if git_commit() == commit:  # sample.json records the commit: comparable while the checkout stays put
+        assert {i: r["files"] for i, r in a.items()} == {i: r["files"] for i, r in b.items()}
     # issue #17, finding 5: every file byte-identical across runs and worker counts (the run log apart), and the
     # same modes: folders 0755, files 0644
     assert set(_modes(out).values()) == {0o755, 0o644}
