@@ -52,6 +52,7 @@ __all__ = [
     "WAVELENGTH_RANGE_M",
     "BAND_RANGE_M",
     "TEMPERATURE_MAX_K",
+    "WORLD_EXTENT_M",
     "number",
     "positive",
     "temperature",
@@ -103,6 +104,9 @@ BAND_RANGE_M = (1e-7, 2e-5)
 #: Highest temperature any scene may hold [K]: 100 000 K is far above every lab source, flame or arc, and
 #: keeps band radiance (about sigma T^4 / pi = 1.8e12 W m^-2 sr^-1) finite in float32 pixel files.
 TEMPERATURE_MAX_K = 1e5
+#: Half-width of the world any position may lie in [m]: 10 km, far beyond a laboratory or a field site, so that
+#: differences of positions keep their precision in float32 ray tracing.
+WORLD_EXTENT_M = 1e4
 #: Offset between the Celsius and Kelvin scales [K] (exact).
 _ZERO_CELSIUS_K = 273.15
 _SHOWN_CHARS = 120

@@ -24,7 +24,7 @@ from typing import Union
 import numpy as np
 from numpy.typing import NDArray
 
-from pyrosynth.scenes.checks import TEMPERATURE_MAX_K, choice, finite_array, number, temperature, vector
+from pyrosynth.scenes.checks import TEMPERATURE_MAX_K, WORLD_EXTENT_M, choice, finite_array, number, temperature, vector
 from pyrosynth.scenes.fields import ABSORPTION_MODELS, GridField, SootOptics
 from pyrosynth.scenes.materials import Material
 
@@ -38,9 +38,10 @@ def set_look_at_pose(obj: object, where: str, direction: str, need: str) -> None
     ``direction`` names the look direction in the error for an ``up`` parallel to it, ``need`` ends the
     error for ``look_at`` = ``position`` (e.g. "viewing direction", "the camera needs a viewing direction").
     """
-    p = vector(obj.position, f"{where} position", "m")  # type: ignore[attr-defined]
-    t = vector(obj.look_at, f"{where} look_at", "m")  # type: ignore[attr-defined]
-    u = vector(obj.up, f"{where} up", "-")  # type: ignore[attr-defined]
+    world = {"low": -WORLD_EXTENT_M, "high": WORLD_EXTENT_M, "hint": "millimetres passed where metres are expected?"}
+    p = vector(obj.position, f"{where} position", "m", **world)  # type: ignore[attr-defined]
+    t = vector(obj.look_at, f"{where} look_at", "m", **world)  # type: ignore[attr-defined]
+    u = vector(obj.up, f"{where} up", "-", low=-1e6, high=1e6)  # type: ignore[attr-defined]
     d = np.subtract(t, p)
     if np.linalg.norm(d) == 0:
         raise ValueError(f"{where}: look_at equals position {list(p)} [m]; {need}")

@@ -11,7 +11,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from pyrosynth.scenes.checks import (check_keys, folder_name, get_choice, get_number, get_text, get_vector,
+from pyrosynth.scenes.checks import (WORLD_EXTENT_M, check_keys, folder_name, get_choice, get_number, get_text, get_vector,
                                      grid_memory, prefixed, wavelength)
 from pyrosynth.scenes.fields import RESAMPLING_METHODS, GridField, SootOptics, resample_field
 from pyrosynth.scenes.flames import (
@@ -39,7 +39,7 @@ def pose_from_table(t: dict, where: str) -> dict[str, Any]:
     if ("angle_deg" in t or "tilt_axis" in t) and "facing" not in t:
         raise ValueError(f"{where}: 'angle_deg' and 'tilt_axis' need 'facing' (the point the angle is measured to, "
                          "normally the camera position)")
-    kw: dict[str, Any] = {"center": get_vector(t, "center", where, "m"),
+    kw: dict[str, Any] = {"center": get_vector(t, "center", where, "m", low=-WORLD_EXTENT_M, high=WORLD_EXTENT_M),
                           "normal": get_vector(t, "normal", where, "-", (0.0, -1.0, 0.0)),
                           "up": get_vector(t, "up", where, "-", (0.0, 0.0, 1.0)),
                           "tilt_axis": get_vector(t, "tilt_axis", where, "-", (0.0, 0.0, 1.0)),

@@ -19,6 +19,7 @@ from pyrosynth.scenes.checks import (
     TEXT_FILE_MAX_BYTES,
     TOML_MAX_DEPTH,
     WAVELENGTH_RANGE_M,
+    WORLD_EXTENT_M,
     InputError,
     InputTypeError,
     available_memory_bytes,
@@ -137,7 +138,7 @@ def test_temperature_hints_at_celsius():
     with pytest.raises(ValueError, match=r"within \(0, 10000\] K; got 20000.0"):
         temperature(20000.0, "T", high=10000.0)
     # issue #17: every temperature has a ceiling that keeps rendered radiance finite (a plate at 1e30 K)
-    assert temperature(TEMPERATURE_MAX_K, "T") == TEMPERATURE_MAX_K
+    assert temperature(TEMPERATURE_MAX_K, "T") == TEMPERATURE_MAX_K and WORLD_EXTENT_M == 1e4
     with pytest.raises(ValueError, match=r"^T must be <= 100000 K; got 1e\+30 — beyond any lab source"):
         temperature(1e30, "T")
     for v in (None, True, "300 K"):

@@ -119,6 +119,8 @@ BAD = [
      "a grid of 1073741824 voxels needs about 103.1 GB of memory"),
     ("procedural not a table", GOOD + '[[volume]]\nname = "v"\nprocedural = 5\n', "procedural must be a table"),
     # finding 7: a band file that is no band table is described, its first line not echoed (here: the scene itself)
+    ("look_at at 1.8e19 m (found by the fuzz test)", GOOD.replace("look_at = [0.0, 0.0, 0.0]", "look_at = [1.8e19, 0.0, 0.0]"),
+     "look_at[0] must be within [-10000, 10000] m; got 1.8e+19"),
     ("band file echoes nothing", GOOD.replace('bands = "ingaas"', 'bands = "s.toml"'),
      "got 1 column(s) not starting with 'wavelength_nm'"),
 ]
