@@ -60,7 +60,7 @@ __all__ = [
     "CONVENTIONS",
 ]
 
-DATASET_FORMAT_VERSION = 2  # 2: camera geometry stored once (DIR/cameras/)
+DATASET_FORMAT_VERSION = 3  # 2: camera geometry stored once (DIR/cameras/); 3: index records hold dataset_sha256, timings in run_log.jsonl
 
 #: Folder of the camera products stored once per dataset.
 CAMERAS_DIR = "cameras"
