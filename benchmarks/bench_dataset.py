@@ -34,7 +34,7 @@ def main() -> None:
     spec.write_text(f"""
 [dataset]
 name = "bench"
-base_scene = "{ROOT / 'scenes/datasets/smoke_scene.toml'}"
+base_scene = "{ROOT / "scenes/datasets/smoke_scene.toml"}"
 root_seed = 1
 spp = {args.spp}
 samples_per_point = {args.samples}
@@ -48,26 +48,33 @@ uniform = [1600.0, 2000.0]
         run_dataset(spec, tmp / "warm", workers=0, progress=False, say=lambda m: None)
         for workers in (1, 2):
             # one Dr.Jit thread per worker, so that workers are the unit of parallelism being measured
-            s = run_dataset(spec, tmp / f"w{workers}", workers=workers, threads_per_worker=1, progress=False,
-                            say=lambda m: None)
+            s = run_dataset(
+                spec, tmp / f"w{workers}", workers=workers, threads_per_worker=1, progress=False, say=lambda m: None
+            )
             assert s["failed"] == 0
             results[workers] = s
             per_hour = 3600 * s["rendered"] / s["seconds"]
             overhead = (s["write_seconds"] + s["hash_seconds"]) / s["render_seconds"]
-            print(f"workers={workers}: {s['rendered']} samples in {s['seconds']:.1f} s = {per_hour:.0f} samples/h; "
-                  f"scene setup {s['setup_seconds']:.1f} s, render {s['render_seconds']:.1f} s, "
-                  f"products and files {s['write_seconds']:.2f} s, hash {s['hash_seconds']:.2f} s "
-                  f"({100 * overhead:.1f} % of render time, camera products included; overhead proper below)")
+            print(
+                f"workers={workers}: {s['rendered']} samples in {s['seconds']:.1f} s = {per_hour:.0f} samples/h; "
+                f"scene setup {s['setup_seconds']:.1f} s, render {s['render_seconds']:.1f} s, "
+                f"products and files {s['write_seconds']:.2f} s, hash {s['hash_seconds']:.2f} s "
+                f"({100 * overhead:.1f} % of render time, camera products included; overhead proper below)"
+            )
         io = _serialisation_seconds(tmp / "w1")
         s1 = results[1]
-        print(f"serialisation of all {s1['rendered']} samples' files {io:.2f} s + hashing {s1['hash_seconds']:.2f} s "
-              f"= {100 * (io + s1['hash_seconds']) / s1['render_seconds']:.2f} % of render time (target < 5 %); "
-              f"camera products (truth, sensor, white image) {s1['write_seconds'] - io:.1f} s")
+        print(
+            f"serialisation of all {s1['rendered']} samples' files {io:.2f} s + hashing {s1['hash_seconds']:.2f} s "
+            f"= {100 * (io + s1['hash_seconds']) / s1['render_seconds']:.2f} % of render time (target < 5 %); "
+            f"camera products (truth, sensor, white image) {s1['write_seconds'] - io:.1f} s"
+        )
         scaling = results[1]["seconds"] / results[2]["seconds"]
         per_sample = {w: r["render_seconds"] / r["rendered"] for w, r in results.items()}
         print(f"scaling 1 -> 2 workers (wall time, cluster start-up included): {scaling:.2f}x (target >= 1.7x)")
-        print(f"renderer time per sample: {per_sample[1]:.2f} s alone, {per_sample[2]:.2f} s with two workers side by "
-              f"side -> ideal-scheduling bound {2 * per_sample[1] / per_sample[2]:.2f}x; overhead target < 5 %")
+        print(
+            f"renderer time per sample: {per_sample[1]:.2f} s alone, {per_sample[2]:.2f} s with two workers side by "
+            f"side -> ideal-scheduling bound {2 * per_sample[1] / per_sample[2]:.2f}x; overhead target < 5 %"
+        )
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 

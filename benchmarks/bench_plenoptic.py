@@ -47,20 +47,27 @@ def scene_doc(camera: str, spp: int, variant: str) -> dict:
     if camera == "perspective":
         o = plenoptic_from_dict(table, "camera", PRESET.parent).optics
         b = o.L - o.S_v_focus  # the virtual image plane: the field a pinhole at the main lens would see
-        doc["camera"] = [{"name": "perspective", "model": "pinhole", "bands": "rgb_raytrix",
-                          "resolution": list(o.resolution), "fov_deg": 2 * math.degrees(math.atan(o.sensor_size[0] / 2 / b)),
-                          **{k: table[k] for k in ("position", "look_at", "up")}}]
+        doc["camera"] = [
+            {
+                "name": "perspective",
+                "model": "pinhole",
+                "bands": "rgb_raytrix",
+                "resolution": list(o.resolution),
+                "fov_deg": 2 * math.degrees(math.atan(o.sensor_size[0] / 2 / b)),
+                **{k: table[k] for k in ("position", "look_at", "up")},
+            }
+        ]
     return doc
 
 
 def child(camera: str, scale: float, spp: int, variant: str) -> dict:
     import drjit as dr
 
-    from pyrosynth.sim.mitsuba.variant import use_variant
     from pyrosynth.sim.mitsuba.render import render_bands
-    from pyrosynth.validation.jobs.render import ProductContext
     from pyrosynth.sim.mitsuba.scene import mitsuba_scene_dict, parse_scene
+    from pyrosynth.sim.mitsuba.variant import use_variant
     from pyrosynth.sim.physics.spectral import SpectralQuadrature
+    from pyrosynth.validation.jobs.render import ProductContext
 
     mi = use_variant(variant)
     scene = parse_scene(scene_doc(camera, spp, variant), PRESET.parent)
@@ -76,14 +83,28 @@ def child(camera: str, scale: float, spp: int, variant: str) -> dict:
     seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
     numpy_peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
-    out = {"camera": camera, "resolution": list(cam.resolution), "spp": spp, "seconds": seconds, "cpu_seconds": cpu,
-           "rays": cam.resolution[0] * cam.resolution[1] * spp, "numpy_peak_bytes": numpy_peak,
-           "lit_pixels": float((image[..., 0] > 0).mean()),
-           "render_peak_rss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024}
+    out = {
+        "camera": camera,
+        "resolution": list(cam.resolution),
+        "spp": spp,
+        "seconds": seconds,
+        "cpu_seconds": cpu,
+        "rays": cam.resolution[0] * cam.resolution[1] * spp,
+        "numpy_peak_bytes": numpy_peak,
+        "lit_pixels": float((image[..., 0] > 0).mean()),
+        "render_peak_rss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
+    }
     if camera == "plenoptic":
         with tempfile.TemporaryDirectory() as tmp:
-            ctx = ProductContext(scene=scene, camera=cam, mitsuba_scene=mscene, sensor_index=0, radiance=image,
-                                 quadrature=quad, folder=Path(tmp))
+            ctx = ProductContext(
+                scene=scene,
+                camera=cam,
+                mitsuba_scene=mscene,
+                sensor_index=0,
+                radiance=image,
+                quadrature=quad,
+                folder=Path(tmp),
+            )
             t0 = time.perf_counter()
             names = cam.extra_products(ctx)
             out["products_seconds"] = time.perf_counter() - t0
@@ -110,31 +131,58 @@ def main() -> None:
     runs: dict[str, list[dict]] = {"plenoptic": [], "perspective": []}
     for _ in range(args.repeat):
         for cam in runs:
-            r = subprocess.run([sys.executable, __file__, "--child", cam, "--scale", str(args.scale), "--spp",
-                                str(args.spp), "--variant", args.variant], capture_output=True, text=True, env=env)
+            r = subprocess.run(
+                [
+                    sys.executable,
+                    __file__,
+                    "--child",
+                    cam,
+                    "--scale",
+                    str(args.scale),
+                    "--spp",
+                    str(args.spp),
+                    "--variant",
+                    args.variant,
+                ],
+                capture_output=True,
+                text=True,
+                env=env,
+            )
             if r.returncode != 0:
                 sys.exit(f"{cam} run failed:\n{r.stderr}")
             runs[cam].append(json.loads(r.stdout.strip().splitlines()[-1]))
     best = {cam: min(rs, key=lambda r: r["cpu_seconds"]) for cam, rs in runs.items()}
     p, q = best["plenoptic"], best["perspective"]
-    print(f"candle_lightfield preset, {p['resolution'][0]}x{p['resolution'][1]} px, {args.spp} spp, "
-          f"{p['rays'] / 1e6:.0f} M camera rays, RGB x 8 nodes, {args.variant}, {os.cpu_count()} CPU threads")
+    print(
+        f"candle_lightfield preset, {p['resolution'][0]}x{p['resolution'][1]} px, {args.spp} spp, "
+        f"{p['rays'] / 1e6:.0f} M camera rays, RGB x 8 nodes, {args.variant}, {os.cpu_count()} CPU threads"
+    )
     for name, r in best.items():
         times = ", ".join(f"{x['seconds']:.1f}/{x['cpu_seconds']:.1f}" for x in runs[name])
-        print(f"  {name:12s} wall {r['seconds']:7.1f} s  CPU {r['cpu_seconds']:7.1f} s  "
-              f"({r['rays'] / r['seconds'] / 1e6:5.2f} M rays/s wall, {r['rays'] / r['cpu_seconds'] / 1e6:5.2f} per CPU s)  "
-              f"peak RSS render {r['render_peak_rss_bytes'] / 2**30:5.2f} GiB, with products "
-              f"{r['peak_rss_bytes'] / 2**30:5.2f} GiB  NumPy peak {r['numpy_peak_bytes'] / 2**30:5.2f} GiB  "
-              f"lit pixels {100 * r['lit_pixels']:.0f} %  runs wall/CPU [{times}] s")
-    print(f"  load average (1, 5, 15 min) before {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}, after "
-          + " ".join(f"{x:.2f}" for x in os.getloadavg()))
-    print(f"  ratio plenoptic / perspective: CPU time {p['cpu_seconds'] / q['cpu_seconds']:.2f}, "
-          f"wall time {p['seconds'] / q['seconds']:.2f}   (target <= 1.5)")
-    print(f"  peak memory plenoptic: raw render {p['render_peak_rss_bytes'] / 2**30:.2f} GiB, with products "
-          f"{p['peak_rss_bytes'] / 2**30:.2f} GiB   (target < 8)")
-    print(f"  plenoptic products (microlenses, principal rays, depth, white, preview, raw, sensor truth): "
-          f"{p['products_seconds']:.1f} s, "
-          f"{p['products_bytes'] / 2**20:.0f} MiB")
+        print(
+            f"  {name:12s} wall {r['seconds']:7.1f} s  CPU {r['cpu_seconds']:7.1f} s  "
+            f"({r['rays'] / r['seconds'] / 1e6:5.2f} M rays/s wall, {r['rays'] / r['cpu_seconds'] / 1e6:5.2f} per CPU s)  "
+            f"peak RSS render {r['render_peak_rss_bytes'] / 2**30:5.2f} GiB, with products "
+            f"{r['peak_rss_bytes'] / 2**30:5.2f} GiB  NumPy peak {r['numpy_peak_bytes'] / 2**30:5.2f} GiB  "
+            f"lit pixels {100 * r['lit_pixels']:.0f} %  runs wall/CPU [{times}] s"
+        )
+    print(
+        f"  load average (1, 5, 15 min) before {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}, after "
+        + " ".join(f"{x:.2f}" for x in os.getloadavg())
+    )
+    print(
+        f"  ratio plenoptic / perspective: CPU time {p['cpu_seconds'] / q['cpu_seconds']:.2f}, "
+        f"wall time {p['seconds'] / q['seconds']:.2f}   (target <= 1.5)"
+    )
+    print(
+        f"  peak memory plenoptic: raw render {p['render_peak_rss_bytes'] / 2**30:.2f} GiB, with products "
+        f"{p['peak_rss_bytes'] / 2**30:.2f} GiB   (target < 8)"
+    )
+    print(
+        f"  plenoptic products (microlenses, principal rays, depth, white, preview, raw, sensor truth): "
+        f"{p['products_seconds']:.1f} s, "
+        f"{p['products_bytes'] / 2**20:.0f} MiB"
+    )
 
 
 if __name__ == "__main__":

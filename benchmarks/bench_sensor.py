@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -30,17 +29,19 @@ import numpy as np  # noqa: E402
 
 
 def bench_sensor(shape: tuple[int, int], repeats: int) -> None:
-    from pyrosynth.sim.sensor.presets import sensor_preset
     from pyrosynth.sim.physics.spectral import load_band_set
+    from pyrosynth.sim.sensor.presets import sensor_preset
 
     rgb = load_band_set("rgb_raytrix")
     rows, cols = shape
     # a 1150–1400 K gradient: 300 e⁻ (B) to beyond the 20 ke⁻ full well (R) at 0.3 ms, f/1.4
     L = np.empty((rows, cols, 3), np.float32)
     L[:] = rgb.band_radiance(np.linspace(1150.0, 1400.0, cols))[None, :, :].astype(np.float32)
-    for label, sensor in (("Bayer, preset", sensor_preset("cmos_rgb_plenoptic")),
-                          ("Bayer, exact", sensor_preset("cmos_rgb_plenoptic", poisson_threshold=np.inf)),
-                          ("3 planes", sensor_preset("cmos_rgb_plenoptic", bayer="none"))):
+    for label, sensor in (
+        ("Bayer, preset", sensor_preset("cmos_rgb_plenoptic")),
+        ("Bayer, exact", sensor_preset("cmos_rgb_plenoptic", poisson_threshold=np.inf)),
+        ("3 planes", sensor_preset("cmos_rgb_plenoptic", bayer="none")),
+    ):
         t0 = time.perf_counter()
         sensor.fixed_pattern((rows, cols))
         t_fp = time.perf_counter() - t0
@@ -50,14 +51,16 @@ def bench_sensor(shape: tuple[int, int], repeats: int) -> None:
             dn = sensor.expose(L, rgb, rng=k)
             times.append(time.perf_counter() - t0)
         mpx = rows * cols / 1e6
-        print(f"sensor {label:13s} {cols}x{rows}: {min(times):.2f} s/frame best, {np.median(times):.2f} s median "
-              f"of {repeats} ({mpx / min(times):.1f} Mpx/s), fixed pattern once {t_fp:.2f} s; "
-              f"DN range {int(dn.min())}..{int(dn.max())}")
+        print(
+            f"sensor {label:13s} {cols}x{rows}: {min(times):.2f} s/frame best, {np.median(times):.2f} s median "
+            f"of {repeats} ({mpx / min(times):.1f} Mpx/s), fixed pattern once {t_fp:.2f} s; "
+            f"DN range {int(dn.min())}..{int(dn.max())}"
+        )
 
 
 def bench_stereo(spp: int, member: str = "angle_60") -> None:
-    from pyrosynth.validation.jobs.render import render_scene
     from pyrosynth.sim.mitsuba.scene import load_scene
+    from pyrosynth.validation.jobs.render import render_scene
 
     series = load_scene(Path(__file__).resolve().parents[1] / "scenes" / "presets" / "plates_stereo_nir.toml")
     scene = next(sc for label, _, sc in series.members if label == member).with_overrides(spp=spp)
@@ -67,10 +70,12 @@ def bench_stereo(spp: int, member: str = "angle_60") -> None:
         render_scene(scene, Path(tmp) / "out", timings=timings)
     rays = sum(c.resolution[0] * c.resolution[1] for c in scene.cameras) * spp
     products = timings["total"] - timings["setup"] - timings["render"]
-    print(f"plates_stereo_nir {member}: stereo pair {len(scene.cameras)}x{left.resolution[0]}x{left.resolution[1]} at "
-          f"{spp} spp (max_depth {scene.render.max_depth}): render {timings['render']:.1f} s "
-          f"({rays / timings['render'] / 1e6:.2f} M camera rays/s), Mitsuba load {timings['setup']:.1f} s, "
-          f"raw/sensor-truth/ground-truth/calibration products {products:.1f} s, total {timings['total']:.1f} s")
+    print(
+        f"plates_stereo_nir {member}: stereo pair {len(scene.cameras)}x{left.resolution[0]}x{left.resolution[1]} at "
+        f"{spp} spp (max_depth {scene.render.max_depth}): render {timings['render']:.1f} s "
+        f"({rays / timings['render'] / 1e6:.2f} M camera rays/s), Mitsuba load {timings['setup']:.1f} s, "
+        f"raw/sensor-truth/ground-truth/calibration products {products:.1f} s, total {timings['total']:.1f} s"
+    )
 
 
 def main() -> None:

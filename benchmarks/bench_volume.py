@@ -28,8 +28,11 @@ def main() -> None:
     ap.add_argument("--grid", type=int, default=128)
     ap.add_argument("--spp", type=int, default=16)
     ap.add_argument("--nodes", type=int, default=8)
-    ap.add_argument("--step-study", action="store_true",
-                    help="also time the quadrature at step_voxels 0.25, 1 and 2 against a 0.125-voxel reference")
+    ap.add_argument(
+        "--step-study",
+        action="store_true",
+        help="also time the quadrature at step_voxels 0.25, 1 and 2 against a 0.125-voxel reference",
+    )
     args = ap.parse_args()
 
     from pyrosynth.sim.mitsuba.variant import use_variant
@@ -51,7 +54,9 @@ def main() -> None:
     sensor = {
         "type": "perspective",
         "fov": 16.0,
-        "to_world": mi.ScalarTransform4f().look_at(origin=[centre[0], -0.2, centre[2]], target=list(centre), up=[0, 0, 1]),
+        "to_world": mi.ScalarTransform4f().look_at(
+            origin=[centre[0], -0.2, centre[2]], target=list(centre), up=[0, 0, 1]
+        ),
         "film": {"type": "hdrfilm", "width": args.res, "height": args.res},
     }
     bands = load_band_set("rgb_raytrix")
@@ -70,8 +75,13 @@ def main() -> None:
             "estimator": estimator,
             "to_world": mi.ScalarTransform4f(M.tolist()),
         }
-        scene = mi.load_dict({"type": "scene", "integrator": {"type": "thermal_transfer", "max_depth": 1, "flame": grid},
-                              "sensor": sensor})
+        scene = mi.load_dict(
+            {
+                "type": "scene",
+                "integrator": {"type": "thermal_transfer", "max_depth": 1, "flame": grid},
+                "sensor": sensor,
+            }
+        )
         render_bands(scene, quad, spp=1, seed=0)  # compile
         t0 = time.perf_counter()
         image = render_bands(scene, quad, spp=args.spp, seed=1)
@@ -84,23 +94,39 @@ def main() -> None:
     kappa650 = f.soot.absorption_coefficient(650e-9, f.absorption).astype(np.float32)
     film = {"type": "specfilm", "width": args.res, "height": args.res}
     for ch in bands.channels:
-        film[ch.name] = {"type": "irregular", "wavelengths": ", ".join(f"{x * 1e9:.3f}" for x in ch.wavelength),
-                         "values": ", ".join(f"{v:.6f}" for v in ch.response)}
+        film[ch.name] = {
+            "type": "irregular",
+            "wavelengths": ", ".join(f"{x * 1e9:.3f}" for x in ch.wavelength),
+            "values": ", ".join(f"{v:.6f}" for v in ch.response),
+        }
     vsensor = dict(sensor, film=film)
     # Mitsuba's cube spans [-1, 1]^3: map it onto the flame box
     C = np.eye(4)
     C[:3, :3] = np.diag((hi - lo) / 2)
     C[:3, 3] = centre
-    vol = mi.load_dict({
-        "type": "scene",
-        "integrator": {"type": "volpath", "max_depth": 8},
-        "sensor": vsensor,
-        "env": {"type": "constant", "radiance": 1.0},
-        "box": {"type": "cube", "to_world": mi.ScalarTransform4f(C.tolist()), "bsdf": {"type": "null"},
-                "interior": {"type": "heterogeneous", "albedo": 0.0, "scale": 1.0,
-                             "sigma_t": {"type": "gridvolume", "grid": mi.VolumeGrid(kappa650[..., None]),
-                                         "to_world": mi.ScalarTransform4f(C.tolist()).translate([-1, -1, -1]).scale(2)}}},
-    })
+    vol = mi.load_dict(
+        {
+            "type": "scene",
+            "integrator": {"type": "volpath", "max_depth": 8},
+            "sensor": vsensor,
+            "env": {"type": "constant", "radiance": 1.0},
+            "box": {
+                "type": "cube",
+                "to_world": mi.ScalarTransform4f(C.tolist()),
+                "bsdf": {"type": "null"},
+                "interior": {
+                    "type": "heterogeneous",
+                    "albedo": 0.0,
+                    "scale": 1.0,
+                    "sigma_t": {
+                        "type": "gridvolume",
+                        "grid": mi.VolumeGrid(kappa650[..., None]),
+                        "to_world": mi.ScalarTransform4f(C.tolist()).translate([-1, -1, -1]).scale(2),
+                    },
+                },
+            },
+        }
+    )
     np.asarray(mi.render(vol, spp=1, seed=0))
     dr.sync_thread()
     t0 = time.perf_counter()
@@ -110,23 +136,31 @@ def main() -> None:
     rays = args.res * args.res * args.spp
     print(f"image {args.res}x{args.res}, grid {n}^3, {args.spp} spp, {rays / 1e6:.1f} M camera rays")
     for estimator, t in timings.items():
-        print(f"thermal_transfer, {estimator:10s} ({quad.n_nodes} wavelengths, emission+absorption): {t:7.2f} s  "
-              f"({rays / t / 1e6:.2f} Mrays/s)   ratio to volpath {t / t_vol:.2f}")
-    print(f"volpath (4 sampled wavelengths, absorption only):                   {t_vol:7.2f} s  "
-          f"({rays / t_vol / 1e6:.2f} Mrays/s)   (target: ratio <= 1)")
+        print(
+            f"thermal_transfer, {estimator:10s} ({quad.n_nodes} wavelengths, emission+absorption): {t:7.2f} s  "
+            f"({rays / t / 1e6:.2f} Mrays/s)   ratio to volpath {t / t_vol:.2f}"
+        )
+    print(
+        f"volpath (4 sampled wavelengths, absorption only):                   {t_vol:7.2f} s  "
+        f"({rays / t_vol / 1e6:.2f} Mrays/s)   (target: ratio <= 1)"
+    )
     exact, mc = images["quadrature"][..., 0], images["tracking"][..., 0]
     bright = exact > 0.1 * exact.max()
-    print(f"flame peak band radiance R: {exact.max():.4g} W m^-2 sr^-1; tracking vs quadrature: "
-          f"total R {mc.sum() / exact.sum() - 1:+.2e}, pixel noise (rms rel., pixels > 10 % of peak) "
-          f"{np.sqrt(np.mean((mc[bright] / exact[bright] - 1) ** 2)):.1%}")
+    print(
+        f"flame peak band radiance R: {exact.max():.4g} W m^-2 sr^-1; tracking vs quadrature: "
+        f"total R {mc.sum() / exact.sum() - 1:+.2e}, pixel noise (rms rel., pixels > 10 % of peak) "
+        f"{np.sqrt(np.mean((mc[bright] / exact[bright] - 1) ** 2)):.1%}"
+    )
     if args.step_study:  # the quadrature's step error (O(h²)) against its time
         _, ref = ours("quadrature", 0.125)
         R = ref[..., 0]
         for h in (0.25, 0.5, 1.0, 2.0):
             t, img = (timings["quadrature"], images["quadrature"]) if h == 0.5 else ours("quadrature", h)
             err = np.max(np.abs(img[..., 0][bright] / R[bright] - 1))
-            print(f"quadrature step {h:5.3g} voxel: {t:6.2f} s (ratio to volpath {t / t_vol:.2f}); max relative "
-                  f"difference to the 0.125-voxel image {err:.2e} (pixels > 10 % of peak), total R {img[..., 0].sum() / R.sum() - 1:+.2e}")
+            print(
+                f"quadrature step {h:5.3g} voxel: {t:6.2f} s (ratio to volpath {t / t_vol:.2f}); max relative "
+                f"difference to the 0.125-voxel image {err:.2e} (pixels > 10 % of peak), total R {img[..., 0].sum() / R.sum() - 1:+.2e}"
+            )
 
 
 if __name__ == "__main__":

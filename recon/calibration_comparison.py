@@ -92,9 +92,22 @@ class CalibrationComparison:
 
     def to_dict(self) -> dict:
         """JSON-ready record (temperatures in K)."""
-        return {"title": self.title, "unit": "K",
-                "rows": [{"model": r.model, "n": r.n, "n_failed": r.n_failed, "min_K": r.min, "max_K": r.max,
-                          "mean_K": r.mean, "std_K": r.std} for r in self.rows]}
+        return {
+            "title": self.title,
+            "unit": "K",
+            "rows": [
+                {
+                    "model": r.model,
+                    "n": r.n,
+                    "n_failed": r.n_failed,
+                    "min_K": r.min,
+                    "max_K": r.max,
+                    "mean_K": r.mean,
+                    "std_K": r.std,
+                }
+                for r in self.rows
+            ],
+        }
 
 
 def compare_calibration_models(
@@ -124,6 +137,15 @@ def compare_calibration_models(
         ok = np.isfinite(err)
         e = err[ok]
         stats = (float(e.min()), float(e.max()), float(e.mean()), float(e.std())) if e.size else (np.nan,) * 4
-        rows.append(ResidualStatistics(model=name, n=int(ok.sum()), n_failed=int((~ok).sum()),
-                                       min=stats[0], max=stats[1], mean=stats[2], std=stats[3]))
+        rows.append(
+            ResidualStatistics(
+                model=name,
+                n=int(ok.sum()),
+                n_failed=int((~ok).sum()),
+                min=stats[0],
+                max=stats[1],
+                mean=stats[2],
+                std=stats[3],
+            )
+        )
     return CalibrationComparison(rows=tuple(rows), title=title)

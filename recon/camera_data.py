@@ -95,7 +95,8 @@ class NominalChannel:
             raise ValueError(f"channel {self.name!r}: response must be >= 0 and not all zero")
         object.__setattr__(self, "response", S)
         object.__setattr__(
-            self, "effective_wavelength",
+            self,
+            "effective_wavelength",
             wavelength_scalar(self.effective_wavelength, f"effective_wavelength of channel {self.name!r}"),
         )
 

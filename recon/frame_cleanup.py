@@ -45,7 +45,9 @@ class FrameCleanup:
         if not isinstance(self.dark, DarkModel):
             raise TypeError(f"dark must be a pyrosynth.recon.preprocessing.DarkModel; got {type(self.dark).__name__}")
         if self.dark.coefficients.shape[1:] != m.shape:
-            raise ValueError(f"dark model of shape {self.dark.coefficients.shape[1:]} does not match the mask {m.shape}")
+            raise ValueError(
+                f"dark model of shape {self.dark.coefficients.shape[1:]} does not match the mask {m.shape}"
+            )
         m.flags.writeable = False
         object.__setattr__(self, "defective", m)
 
@@ -75,16 +77,27 @@ class FrameCleanup:
             raise ValueError(f"raw frame of shape {r.shape} does not match the camera's {self.shape} (rows, cols)")
         return self.restore(r - self.dark.dark_frame(t))
 
-    def frame(self, raw: ArrayLike, integration_time: float, *, channel: str = "NIR",
-              saturation_dn: float | None = None) -> Frame:
+    def frame(
+        self, raw: ArrayLike, integration_time: float, *, channel: str = "NIR", saturation_dn: float | None = None
+    ) -> Frame:
         """A :class:`pyrosynth.recon.lab_data.Frame` of the restored raw signal and the restored dark at t."""
         t = positive_scalar(integration_time, "integration_time", "s")
-        return Frame(signals={channel: self.restore(raw)}, integration_time=t,
-                     dark={channel: self.restore(self.dark.dark_frame(t))}, saturation_dn=saturation_dn)
+        return Frame(
+            signals={channel: self.restore(raw)},
+            integration_time=t,
+            dark={channel: self.restore(self.dark.dark_frame(t))},
+            saturation_dn=saturation_dn,
+        )
 
 
-def fit_frame_cleanup(intensity_frames: ArrayLike, dark_frames: ArrayLike, dark_times: ArrayLike, *,
-                      dark_degree: int = 2, min_separation: float = 100.0) -> FrameCleanup:
+def fit_frame_cleanup(
+    intensity_frames: ArrayLike,
+    dark_frames: ArrayLike,
+    dark_times: ArrayLike,
+    *,
+    dark_degree: int = 2,
+    min_separation: float = 100.0,
+) -> FrameCleanup:
     """Defective pixels from an intensity series and the dark model from a dark series.
 
     Parameters

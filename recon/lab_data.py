@@ -65,7 +65,9 @@ class Frame:
         sig = {k: frozen_array(v, f"signals[{k!r}]", "DN") for k, v in frozen_mapping(self.signals, "signals").items()}
         shapes = {v.shape for v in sig.values()}
         if len(shapes) > 1:
-            raise ValueError(f"frame: all channels must have the same shape; got {dict((k, v.shape) for k, v in sig.items())}")
+            raise ValueError(
+                f"frame: all channels must have the same shape; got {dict((k, v.shape) for k, v in sig.items())}"
+            )
         object.__setattr__(self, "signals", frozen_mapping(sig, "signals"))
         object.__setattr__(self, "integration_time", positive_scalar(self.integration_time, "integration_time", "s"))
         if self.dark is not None:
@@ -170,7 +172,7 @@ class BlackbodySeries:
         integration_time: ArrayLike,
         signals: Mapping[str, ArrayLike],
         dark: Mapping[str, ArrayLike] | None = None,
-    ) -> "BlackbodySeries":
+    ) -> BlackbodySeries:
         """Series whose set-points are typed in degrees Celsius [°C] (T = t + 273.15 K)."""
         # the fields are typed as __post_init__ leaves them; it converts and checks what arrives here
         return cls(
@@ -207,7 +209,7 @@ class BlackbodySeries:
             )
         return I
 
-    def subset(self, keep: ArrayLike) -> "BlackbodySeries":
+    def subset(self, keep: ArrayLike) -> BlackbodySeries:
         """The entries selected by a boolean mask or an index array."""
         idx = np.arange(self.size)[np.asarray(keep)]
         if idx.size == 0:

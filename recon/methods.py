@@ -26,7 +26,12 @@ from pyrosynth.recon._checks import ReadOnlyMapping, finite_array, frozen_mappin
 from pyrosynth.recon.camera_data import NominalCamera, NominalChannel
 from pyrosynth.recon.lab_data import Frame
 from pyrosynth.recon.ratio import band_ratio_inverter, ratio_temperature_Wien
-from pyrosynth.recon.true_temperature import EmissivityTable, observation_angle, true_temperature_band, true_temperature_Wien
+from pyrosynth.recon.true_temperature import (
+    EmissivityTable,
+    observation_angle,
+    true_temperature_band,
+    true_temperature_Wien,
+)
 
 __all__ = [
     "MethodInputs",
@@ -70,14 +75,18 @@ class MethodInputs:
         if not isinstance(self.frame, Frame):
             raise TypeError(f"frame must be a pyrosynth.recon.lab_data.Frame; got {type(self.frame).__name__}")
         if not isinstance(self.camera, NominalCamera):
-            raise TypeError(f"camera must be a pyrosynth.recon.camera_data.NominalCamera; got {type(self.camera).__name__}")
+            raise TypeError(
+                f"camera must be a pyrosynth.recon.camera_data.NominalCamera; got {type(self.camera).__name__}"
+            )
         cal = frozen_mapping(self.calibration, "calibration")
         for name, model in cal.items():
             if getattr(model, "channel", None) != name:
                 raise ValueError(f"calibration[{name!r}] is a model of channel {getattr(model, 'channel', None)!r}")
         object.__setattr__(self, "calibration", cal)
         if self.emissivity is not None and not isinstance(self.emissivity, EmissivityTable):
-            raise TypeError(f"emissivity must be a pyrosynth.recon.true_temperature.EmissivityTable; got {type(self.emissivity).__name__}")
+            raise TypeError(
+                f"emissivity must be a pyrosynth.recon.true_temperature.EmissivityTable; got {type(self.emissivity).__name__}"
+            )
         if self.observation_angle is not None:
             th = observation_angle(self.observation_angle)
             try:
@@ -208,8 +217,14 @@ def ratio_Wien(
         l1, l2 = (wavelength_scalar(w, "wavelengths") for w in wavelengths)
     T = ratio_temperature_Wien(I1, I2, l1, l2, alpha)
     return TemperatureResult(
-        temperature=T, method="ratio_Wien",
-        options={"channels": (c1, c2), "alpha": alpha, "wavelengths": (l1, l2), "min_signal_fraction": min_signal_fraction},
+        temperature=T,
+        method="ratio_Wien",
+        options={
+            "channels": (c1, c2),
+            "alpha": alpha,
+            "wavelengths": (l1, l2),
+            "min_signal_fraction": min_signal_fraction,
+        },
         details={f"spectral_radiance_{c1}": I1, f"spectral_radiance_{c2}": I2},
     )
 
@@ -235,7 +250,8 @@ def ratio_band(
     with np.errstate(invalid="ignore", divide="ignore"):
         T = inverter(L1 / L2)
     return TemperatureResult(
-        temperature=T, method="ratio_band",
+        temperature=T,
+        method="ratio_band",
         options={"channels": (c1, c2), "alpha": alpha, "min_signal_fraction": min_signal_fraction},
         details={f"band_radiance_{c1}": L1, f"band_radiance_{c2}": L2},
     )
@@ -251,8 +267,9 @@ def radiance_temperature(
     c = _single_channel(inputs, channel)
     m = _model(inputs, c, "temperature")
     T = m.temperature(_net(inputs, c, m, min_signal_fraction), inputs.frame.integration_time)
-    return TemperatureResult(temperature=T, method="radiance_temperature",
-                             options={"channel": c, "min_signal_fraction": min_signal_fraction})
+    return TemperatureResult(
+        temperature=T, method="radiance_temperature", options={"channel": c, "min_signal_fraction": min_signal_fraction}
+    )
 
 
 def _need_surface(inputs: MethodInputs, method: str) -> tuple[EmissivityTable, NDArray[np.float64]]:
@@ -282,7 +299,8 @@ def true_Wien(
     eps = table(lam, theta)
     T = true_temperature_Wien(TR.temperature, lam, eps)
     return TemperatureResult(
-        temperature=T, method="true_Wien",
+        temperature=T,
+        method="true_Wien",
         options={"channel": c, "wavelength": lam, "min_signal_fraction": min_signal_fraction},
         details={"radiance_temperature": TR.temperature, "emissivity": eps},
     )
@@ -307,7 +325,8 @@ def true_band(
     L = np.where(np.isfinite(TR), L, np.nan)
     T = true_temperature_band(L, inputs.camera[c], table, theta)
     return TemperatureResult(
-        temperature=T, method="true_band", options={"channel": c, "min_signal_fraction": min_signal_fraction},
+        temperature=T,
+        method="true_band",
+        options={"channel": c, "min_signal_fraction": min_signal_fraction},
         details={"radiance_temperature": TR, "band_radiance": L},
     )
-

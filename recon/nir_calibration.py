@@ -137,11 +137,18 @@ class ExtendedWavelengthModel:
 
     def to_dict(self) -> dict:
         """JSON-ready record."""
-        return {"kind": self.kind, "channel": self.channel, "log_D_DN_s-1": self.log_D,
-                "a_m-1_K^k": list(self.a), "temperature_range_K": list(self.temperature_range)}
+        return {
+            "kind": self.kind,
+            "channel": self.channel,
+            "log_D_DN_s-1": self.log_D,
+            "a_m-1_K^k": list(self.a),
+            "temperature_range_K": list(self.temperature_range),
+        }
 
 
-def fit_extended_wavelength(series: BlackbodySeries, channel: NominalChannel, *, degree: int = 3) -> ExtendedWavelengthModel:
+def fit_extended_wavelength(
+    series: BlackbodySeries, channel: NominalChannel, *, degree: int = 3
+) -> ExtendedWavelengthModel:
     """Fit eq. 11 by linear least squares (SVD), degree 2 or 3.
 
     Parameters
@@ -153,7 +160,9 @@ def fit_extended_wavelength(series: BlackbodySeries, channel: NominalChannel, *,
     if degree not in (2, 3):
         raise ValueError(f"extended-wavelength degree must be 2 or 3; got {degree!r}")
     if series.size < degree + 1:
-        raise ValueError(f"the degree-{degree} extended-wavelength fit needs >= {degree + 1} set-points; got {series.size}")
+        raise ValueError(
+            f"the degree-{degree} extended-wavelength fit needs >= {degree + 1} set-points; got {series.size}"
+        )
     I = series.positive_net(channel.name, f"ew{degree} fit")
     y = np.log(I / series.integration_time)
     T_s = float(series.temperature.max())
@@ -162,8 +171,11 @@ def fit_extended_wavelength(series: BlackbodySeries, channel: NominalChannel, *,
     beta, *_ = np.linalg.lstsq(A, y, rcond=None)
     a = tuple(float(beta[k + 1] * T_s ** (k + 1) / C2) for k in range(degree))
     model = ExtendedWavelengthModel(
-        channel=channel.name, log_D=float(beta[0]), a=a,
-        temperature_range=(float(series.temperature.min()), T_s), rate_range=rate_range(series, channel.name),
+        channel=channel.name,
+        log_D=float(beta[0]),
+        a=a,
+        temperature_range=(float(series.temperature.min()), T_s),
+        rate_range=rate_range(series, channel.name),
     )
     if not is_monotone(model._poly, *model._x_bounds()):
         raise ValueError(
@@ -228,13 +240,22 @@ class PolynomialModel:
         T = temperature_array(temperature)
         T, t = signal_and_time(T, integration_time)
         P = np.polynomial.Polynomial(self.a)
-        lo, hi = self.signal_range[0] / EXTRAPOLATION / self.signal_scale, self.signal_range[1] * EXTRAPOLATION / self.signal_scale
+        lo, hi = (
+            self.signal_range[0] / EXTRAPOLATION / self.signal_scale,
+            self.signal_range[1] * EXTRAPOLATION / self.signal_scale,
+        )
         return invert_monotone(P, P.deriv(), T - self._time_part(t), lo, hi) * self.signal_scale
 
     def to_dict(self) -> dict:
         """JSON-ready record."""
-        return {"kind": self.kind, "channel": self.channel, "a_K": list(self.a), "b_K": list(self.b),
-                "signal_scale_dn": self.signal_scale, "time_scale_s": self.time_scale}
+        return {
+            "kind": self.kind,
+            "channel": self.channel,
+            "a_K": list(self.a),
+            "b_K": list(self.b),
+            "signal_scale_dn": self.signal_scale,
+            "time_scale_s": self.time_scale,
+        }
 
 
 def fit_polynomial(series: BlackbodySeries, channel: NominalChannel, *, n: int = 4, m: int = 4) -> PolynomialModel:
@@ -254,8 +275,13 @@ def fit_polynomial(series: BlackbodySeries, channel: NominalChannel, *, n: int =
     cols = [(I / I_s) ** j for j in range(n + 1)] + [(t / t_s) ** k for k in range(1, m + 1)]
     coef, *_ = np.linalg.lstsq(np.stack(cols, axis=1), series.temperature, rcond=None)
     return PolynomialModel(
-        channel=channel.name, a=tuple(float(v) for v in coef[: n + 1]), b=tuple(float(v) for v in coef[n + 1 :]),
-        signal_scale=I_s, time_scale=t_s, signal_range=(float(I.min()), I_s), rate_range=rate_range(series, channel.name),
+        channel=channel.name,
+        a=tuple(float(v) for v in coef[: n + 1]),
+        b=tuple(float(v) for v in coef[n + 1 :]),
+        signal_scale=I_s,
+        time_scale=t_s,
+        signal_range=(float(I.min()), I_s),
+        rate_range=rate_range(series, channel.name),
     )
 
 
@@ -323,5 +349,10 @@ def fit_power(series: BlackbodySeries, channel: NominalChannel) -> PowerModel:
         return np.exp(A @ p)[:, None] * A
 
     p = least_squares(residual, p0, jac=jacobian, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15).x
-    return PowerModel(channel=channel.name, log_a=float(p[0]), b=float(p[1]), c=float(p[2]),
-                      rate_range=rate_range(series, channel.name))
+    return PowerModel(
+        channel=channel.name,
+        log_a=float(p[0]),
+        b=float(p[1]),
+        c=float(p[2]),
+        rate_range=rate_range(series, channel.name),
+    )

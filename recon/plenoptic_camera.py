@@ -43,8 +43,13 @@ from scipy.spatial import cKDTree
 
 from pyrosynth.recon._checks import finite_array, frozen_array, positive_scalar
 
-__all__ = ["PlenopticIntrinsics", "MicrolensArray", "CorrespondingPoints", "CalibratedPlenopticCamera",
-           "triangulate_corresponding_points"]
+__all__ = [
+    "PlenopticIntrinsics",
+    "MicrolensArray",
+    "CorrespondingPoints",
+    "CalibratedPlenopticCamera",
+    "triangulate_corresponding_points",
+]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -70,8 +75,10 @@ class PlenopticIntrinsics:
         for name, high in (("pixel_pitch", 1e-3), ("f", 10.0), ("L", 10.0), ("l_m", 0.1)):
             v = positive_scalar(getattr(self, name), f"plenoptic intrinsics: {name}", "m")
             if v > high:
-                raise ValueError(f"plenoptic intrinsics: {name} must be in metres, <= {high:g} m; got {v!r} — "
-                                 "millimetres passed where metres are expected?")
+                raise ValueError(
+                    f"plenoptic intrinsics: {name} must be in metres, <= {high:g} m; got {v!r} — "
+                    "millimetres passed where metres are expected?"
+                )
             object.__setattr__(self, name, v)
         if self.l_m >= self.L:
             raise ValueError(f"plenoptic intrinsics: l_m = {self.l_m!r} m must be < L = {self.L!r} m")
@@ -114,8 +121,13 @@ class PlenopticIntrinsics:
         return self.pp + (C - self.pp) / (1.0 + self.epsilon)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"pixel_pitch": self.pixel_pitch, "f": self.f, "L": self.L, "l_m": self.l_m,
-                "principal_point_px": list(self.principal_point_px)}
+        return {
+            "pixel_pitch": self.pixel_pitch,
+            "f": self.f,
+            "L": self.L,
+            "l_m": self.l_m,
+            "principal_point_px": list(self.principal_point_px),
+        }
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -143,8 +155,9 @@ class MicrolensArray:
         if C.shape[1] != 2 or len(C) < 2:
             raise ValueError(f"micro_image_centres_px must have shape (n >= 2, 2) [px]; got {C.shape}")
         object.__setattr__(self, "micro_image_centres_px", C)
-        object.__setattr__(self, "micro_image_radius_px", positive_scalar(self.micro_image_radius_px,
-                                                                          "micro_image_radius_px", "px"))
+        object.__setattr__(
+            self, "micro_image_radius_px", positive_scalar(self.micro_image_radius_px, "micro_image_radius_px", "px")
+        )
         object.__setattr__(self, "pitch_px", positive_scalar(self.pitch_px, "pitch_px", "px"))
         if self.layout not in ("hexagonal", "rectangular"):
             raise ValueError(f"layout must be 'hexagonal' or 'rectangular'; got {self.layout!r}")
@@ -198,16 +211,19 @@ class CorrespondingPoints:
         return len(self.point_index)
 
 
-def image_points(intrinsics: PlenopticIntrinsics, mla: MicrolensArray, points: ArrayLike, *,
-                 max_offset_fraction: float = 1.0) -> CorrespondingPoints:
+def image_points(
+    intrinsics: PlenopticIntrinsics, mla: MicrolensArray, points: ArrayLike, *, max_offset_fraction: float = 1.0
+) -> CorrespondingPoints:
     """Every image point x_k = M_k + β_m (M_k − V) of camera-frame points (n, 3) [m] that falls within
     ``max_offset_fraction`` of a micro-image radius of its lens's micro-image centre (eqs. 5, 7)."""
     P = np.atleast_2d(finite_array(points, "points", "m"))
     if P.ndim != 2 or P.shape[1] != 3:
         raise ValueError(f"points must have shape (n, 3) [m]; got {P.shape}")
     if np.any(P[:, 2] <= intrinsics.f):
-        raise ValueError(f"points must lie beyond the main lens's focal length z > f = {intrinsics.f!r} m (a real "
-                         f"virtual image); got z min {P[:, 2].min()!r} m")
+        raise ValueError(
+            f"points must lie beyond the main lens's focal length z > f = {intrinsics.f!r} m (a real "
+            f"virtual image); got z min {P[:, 2].min()!r} m"
+        )
     pp, eps = intrinsics.pp, intrinsics.epsilon
     V = intrinsics.virtual_image_px(P)
     beta = intrinsics.beta_m(P[:, 2])
@@ -227,12 +243,17 @@ def image_points(intrinsics: PlenopticIntrinsics, mla: MicrolensArray, points: A
     frac = np.hypot(*(x - C[ki]).T) / mla.micro_image_radius_px
     keep = frac <= max_offset_fraction
     order = np.lexsort((ki[keep], pi[keep]))
-    return CorrespondingPoints(point_index=pi[keep][order], lens_index=ki[keep][order], position_px=x[keep][order],
-                               offset_fraction=frac[keep][order])
+    return CorrespondingPoints(
+        point_index=pi[keep][order],
+        lens_index=ki[keep][order],
+        position_px=x[keep][order],
+        offset_fraction=frac[keep][order],
+    )
 
 
-def triangulate_corresponding_points(intrinsics: PlenopticIntrinsics, lens_centres_px: ArrayLike,
-                                     positions_px: ArrayLike) -> dict[str, Any]:
+def triangulate_corresponding_points(
+    intrinsics: PlenopticIntrinsics, lens_centres_px: ArrayLike, positions_px: ArrayLike
+) -> dict[str, Any]:
     """The 3D point of one set of corresponding image points (light-field paper eqs. 5–8, any lattice).
 
     Parameters
@@ -268,8 +289,13 @@ def triangulate_corresponding_points(intrinsics: PlenopticIntrinsics, lens_centr
     b = intrinsics.L - S_v
     z = intrinsics.f * b / (b - intrinsics.f)  # eq. 8 (thin lens: 1/z + 1/b = 1/f)
     xy = (V - pp) * intrinsics.pixel_pitch * (z - intrinsics.f) / intrinsics.f
-    return {"point": np.array([xy[0], xy[1], z]), "beta_m": float(beta), "virtual_image_px": V, "S_v": float(S_v),
-            "residual_rms_px": float(math.sqrt(res @ res / dof)) if dof > 0 else math.nan}
+    return {
+        "point": np.array([xy[0], xy[1], z]),
+        "beta_m": float(beta),
+        "virtual_image_px": V,
+        "S_v": float(S_v),
+        "residual_rms_px": float(math.sqrt(res @ res / dof)) if dof > 0 else math.nan,
+    }
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -293,7 +319,9 @@ class CalibratedPlenopticCamera:
 
     def __post_init__(self) -> None:
         res = tuple(self.resolution)
-        if len(res) != 2 or not all(isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n >= 1 for n in res):
+        if len(res) != 2 or not all(
+            isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n >= 1 for n in res
+        ):
             raise ValueError(f"resolution must be (cols, rows), integers >= 1 [px]; got {self.resolution!r}")
         object.__setattr__(self, "resolution", (int(res[0]), int(res[1])))
         R = frozen_array(np.eye(3) if self.rotation is None else self.rotation, "rotation", "-", ndim=2)
@@ -315,8 +343,9 @@ class CalibratedPlenopticCamera:
 
     def project(self, points_world: ArrayLike, *, max_offset_fraction: float = 1.0) -> CorrespondingPoints:
         """All corresponding image points of world points (see :func:`image_points`)."""
-        return image_points(self.intrinsics, self.mla, self.to_camera(points_world),
-                            max_offset_fraction=max_offset_fraction)
+        return image_points(
+            self.intrinsics, self.mla, self.to_camera(points_world), max_offset_fraction=max_offset_fraction
+        )
 
     def triangulate(self, lens_index: ArrayLike, positions_px: ArrayLike) -> dict[str, Any]:
         """The world point of one set of corresponding image points (:func:`triangulate_corresponding_points`)."""
@@ -354,5 +383,9 @@ class CalibratedPlenopticCamera:
         origin = np.concatenate([h, np.zeros((len(uv), 1))], axis=1)
         R, t = self.rotation, self.translation
         shape = u.shape
-        return {"origin": ((origin - t) @ R).reshape(*shape, 3), "direction": (d @ R).reshape(*shape, 3),
-                "valid": (dist <= self.mla.micro_image_radius_px).reshape(shape), "lens_index": k.reshape(shape)}
+        return {
+            "origin": ((origin - t) @ R).reshape(*shape, 3),
+            "direction": (d @ R).reshape(*shape, 3),
+            "valid": (dist <= self.mla.micro_image_radius_px).reshape(shape),
+            "lens_index": k.reshape(shape),
+        }

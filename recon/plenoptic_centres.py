@@ -42,8 +42,16 @@ from scipy.spatial import cKDTree
 
 from pyrosynth.recon._checks import finite_array, positive_scalar
 
-__all__ = ["MicroImageLattice", "MicroImageCentres", "coarse_micro_image_peaks", "fit_micro_image_lattice",
-           "micro_image_centroids_Sun2016", "detect_micro_image_centres_Sun2016", "equalise_bayer_sites", "DEFAULT_THRESHOLD"]
+__all__ = [
+    "MicroImageLattice",
+    "MicroImageCentres",
+    "coarse_micro_image_peaks",
+    "fit_micro_image_lattice",
+    "micro_image_centroids_Sun2016",
+    "detect_micro_image_centres_Sun2016",
+    "equalise_bayer_sites",
+    "DEFAULT_THRESHOLD",
+]
 
 #: Binarisation level of eqs. 1-2, as a fraction of each micro-image's tilted plateau [-] (module docstring).
 DEFAULT_THRESHOLD = 0.85
@@ -102,9 +110,14 @@ class MicroImageLattice:
         return np.rint(np.linalg.solve(B, (np.asarray(uv, float).reshape(-1, 2) - self.origin_px).T).T).astype(np.int64)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"origin_px": list(self.origin_px), "pitch_px": self.pitch_px,
-                "rotation_deg": math.degrees(self.rotation_rad), "layout": self.layout,
-                "type_of_class": list(self.type_of_class), "type_offset_px": [list(o) for o in self.type_offset_px]}
+        return {
+            "origin_px": list(self.origin_px),
+            "pitch_px": self.pitch_px,
+            "rotation_deg": math.degrees(self.rotation_rad),
+            "layout": self.layout,
+            "type_of_class": list(self.type_of_class),
+            "type_offset_px": [list(o) for o in self.type_offset_px],
+        }
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -142,9 +155,9 @@ def coarse_micro_image_peaks(white: ArrayLike, pitch_px: float) -> NDArray[np.fl
     return np.stack([u, v], axis=1).astype(float)
 
 
-def fit_micro_image_lattice(points: ArrayLike, layout: str, shape: tuple[int, int], *,
-                            max_residual_px: float | None = None) -> tuple[MicroImageLattice, NDArray[np.int64],
-                                                                           NDArray[np.bool_]]:
+def fit_micro_image_lattice(
+    points: ArrayLike, layout: str, shape: tuple[int, int], *, max_residual_px: float | None = None
+) -> tuple[MicroImageLattice, NDArray[np.int64], NDArray[np.bool_]]:
     """A lattice fitted to micro-image positions (n, 2) [px] on a sensor of ``shape`` = (rows, cols).
 
     Pitch and rotation start from the neighbour vectors (median length; the angle from their 6- or 4-fold
@@ -189,8 +202,12 @@ def fit_micro_image_lattice(points: ArrayLike, layout: str, shape: tuple[int, in
             break
         radius *= 2
     ij = np.rint(np.linalg.solve(np.array([a1, a2]).T, (pts - origin).T).T).astype(np.int64)
-    lat = MicroImageLattice(origin_px=(float(origin[0]), float(origin[1])), pitch_px=float(math.hypot(*a1)),
-                            rotation_rad=float(math.atan2(a1[1], a1[0])), layout=layout)
+    lat = MicroImageLattice(
+        origin_px=(float(origin[0]), float(origin[1])),
+        pitch_px=float(math.hypot(*a1)),
+        rotation_rad=float(math.atan2(a1[1], a1[0])),
+        layout=layout,
+    )
     res = np.hypot(*(pts - lat.centres(ij)).T)
     return lat, ij, res <= tol
 
@@ -262,10 +279,15 @@ def _home_lens(lattice: MicroImageLattice, u: NDArray, v: NDArray) -> tuple[NDAr
     return np.stack([bi, bj], axis=-1).astype(np.int64), (second - best) / (2 * lattice.pitch_px)
 
 
-def micro_image_centroids_Sun2016(white: ArrayLike, lattice: MicroImageLattice, ij: ArrayLike, *,
-                                  tilt: NDArray[np.float64] | None = None, threshold: float = DEFAULT_THRESHOLD,
-                                  chunk: int = 20000) -> tuple[NDArray[np.float64], NDArray[np.float64],
-                                                               NDArray[np.float64]]:
+def micro_image_centroids_Sun2016(
+    white: ArrayLike,
+    lattice: MicroImageLattice,
+    ij: ArrayLike,
+    *,
+    tilt: NDArray[np.float64] | None = None,
+    threshold: float = DEFAULT_THRESHOLD,
+    chunk: int = 20000,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Calibration paper eqs. 1–2: centroid of each binarised micro-image (module docstring, step 3).
 
     Every pixel is binarised against ``threshold`` × the plateau plane of its home lens (the lattice point
@@ -299,12 +321,12 @@ def micro_image_centroids_Sun2016(white: ArrayLike, lattice: MicroImageLattice, 
     half = int(math.ceil(0.3 * pitch)) + 1
     planes = np.full((len(C), 3), np.nan)
     for s in range(0, len(C), chunk):
-        c = C[s:s + chunk]
+        c = C[s : s + chunk]
         I, uu, vv, ok = _patches(W, c, half)
         yu, yv = uu - c[:, 0, None, None], vv - c[:, 1, None, None]
         inner = ok & (np.hypot(yu, yv) <= 0.3 * pitch)
         level = np.where(inner, I, -np.inf).max(axis=(1, 2))
-        planes[s:s + chunk] = _planes(I, yu, yv, inner & (I >= 0.7 * level[:, None, None]))
+        planes[s : s + chunk] = _planes(I, yu, yv, inner & (I >= 0.7 * level[:, None, None]))
     g = np.zeros((len(C), 2)) if tilt is None else np.column_stack([np.ones(len(C)), C]) @ tilt
     lo = ij.min(axis=0)
     lookup = np.full(tuple(ij.max(axis=0) - lo + 3), -1, np.int64)
@@ -314,18 +336,19 @@ def micro_image_centroids_Sun2016(white: ArrayLike, lattice: MicroImageLattice, 
     ring = np.zeros(len(C))
     step = max(1, (1 << 21) // cols)
     for r0 in range(0, rows, step):
-        v, u = np.mgrid[r0:min(rows, r0 + step), 0:cols].astype(float)
+        v, u = np.mgrid[r0 : min(rows, r0 + step), 0:cols].astype(float)
         h, bisector = _home_lens(lattice, u, v)
         h = h - lo + 1
         inside = np.all((h >= 0) & (h < np.array(lookup.shape)), axis=-1)
-        k = np.where(inside, lookup[np.clip(h[..., 0], 0, lookup.shape[0] - 1),
-                                    np.clip(h[..., 1], 0, lookup.shape[1] - 1)], -1)
+        k = np.where(
+            inside, lookup[np.clip(h[..., 0], 0, lookup.shape[0] - 1), np.clip(h[..., 1], 0, lookup.shape[1] - 1)], -1
+        )
         kk = np.maximum(k, 0)
         local = planes[kk, 0] * (1.0 + g[kk, 0] * (u - C[kk, 0]) + g[kk, 1] * (v - C[kk, 1]))
         valid = (k >= 0) & np.isfinite(local) & (local > 0)
-        I = W[r0:r0 + step]
-        binary[r0:r0 + step] = valid & (I > threshold * np.where(valid, local, np.inf))
-        seam[r0:r0 + step] = bisector < 0.5
+        I = W[r0 : r0 + step]
+        binary[r0 : r0 + step] = valid & (I > threshold * np.where(valid, local, np.inf))
+        seam[r0 : r0 + step] = bisector < 0.5
         band = valid & (I > 0.2 * local) & (I < 0.8 * local)
         ring += np.bincount(kk[band], minlength=len(C))
     # cut along the cell boundaries (pixels within 0.5 px of a bisector, on either side: a symmetric seam about
@@ -353,8 +376,9 @@ def _class_of(ij: NDArray, n_classes: int) -> NDArray[np.int64]:
     return np.mod(ij[:, 0] - ij[:, 1], 3) if n_classes == 3 else np.zeros(len(ij), np.int64)
 
 
-def _refit(cen: NDArray, ij: NDArray, layout: str, pitch: float, n_classes: int
-           ) -> tuple[MicroImageLattice, NDArray, NDArray]:
+def _refit(
+    cen: NDArray, ij: NDArray, layout: str, pitch: float, n_classes: int
+) -> tuple[MicroImageLattice, NDArray, NDArray]:
     """Lattice (with an offset per class when three) fitted to centroids, dropping those > 4σ (and > pitch/8) off."""
     good = np.isfinite(cen[:, 0])
     cls = _class_of(ij, n_classes)
@@ -367,9 +391,14 @@ def _refit(cen: NDArray, ij: NDArray, layout: str, pitch: float, n_classes: int
         sigma = float(np.sqrt(np.mean(res[use] ** 2)))
         use = good & (res <= max(4 * sigma, 0.05)) & (res <= pitch / 8)
     offs = [(0.0, 0.0)] + [(float(sol[4 + 2 * t]), float(sol[5 + 2 * t])) for t in range(n_classes - 1)]
-    out = MicroImageLattice(origin_px=(float(sol[0]), float(sol[1])), pitch_px=float(math.hypot(sol[2], sol[3])),
-                            rotation_rad=float(math.atan2(sol[3], sol[2])), layout=layout,
-                            type_of_class=(0, 1, 2) if n_classes == 3 else (0,), type_offset_px=tuple(offs))
+    out = MicroImageLattice(
+        origin_px=(float(sol[0]), float(sol[1])),
+        pitch_px=float(math.hypot(sol[2], sol[3])),
+        rotation_rad=float(math.atan2(sol[3], sol[2])),
+        layout=layout,
+        type_of_class=(0, 1, 2) if n_classes == 3 else (0,),
+        type_offset_px=tuple(offs),
+    )
     return out, res, use
 
 
@@ -386,10 +415,15 @@ def _tilt_field(centres: NDArray, planes: NDArray) -> NDArray[np.float64]:
     return T
 
 
-def detect_micro_image_centres_Sun2016(white: ArrayLike, *, pitch_px: float, layout: str = "hexagonal",
-                                       focal_lengths: ArrayLike | None = None,
-                                       threshold: float = DEFAULT_THRESHOLD, tilt_model: bool = True
-                                       ) -> MicroImageCentres:
+def detect_micro_image_centres_Sun2016(
+    white: ArrayLike,
+    *,
+    pitch_px: float,
+    layout: str = "hexagonal",
+    focal_lengths: ArrayLike | None = None,
+    threshold: float = DEFAULT_THRESHOLD,
+    tilt_model: bool = True,
+) -> MicroImageCentres:
     """Micro-image centres of every lens on the sensor from a white image (module docstring).
 
     Parameters
@@ -409,8 +443,10 @@ def detect_micro_image_centres_Sun2016(white: ArrayLike, *, pitch_px: float, lay
         raise ValueError(f"white must be a 2-D image (rows, cols); got shape {W.shape}")
     pitch0 = positive_scalar(pitch_px, "pitch_px", "px")
     if not 4 <= pitch0 <= min(W.shape) / 4:
-        raise ValueError(f"pitch_px must be between 4 px and a quarter of the image; got {pitch0!r} px "
-                         "(metres passed, or the pixel pitch wrong?)")
+        raise ValueError(
+            f"pitch_px must be between 4 px and a quarter of the image; got {pitch0!r} px "
+            "(metres passed, or the pixel pitch wrong?)"
+        )
     if not 0.05 <= threshold <= 0.98:
         raise ValueError(f"threshold must be a fraction of the plateau in [0.05, 0.98]; got {threshold!r}")
     f = None if focal_lengths is None else np.atleast_1d(_focal_lengths(focal_lengths))
@@ -422,8 +458,10 @@ def detect_micro_image_centres_Sun2016(white: ArrayLike, *, pitch_px: float, lay
     if layout not in ("hexagonal", "rectangular"):
         raise ValueError(f"layout must be 'hexagonal' or 'rectangular'; got {layout!r}")
     if abs(lat.pitch_px / pitch0 - 1) > 0.2:
-        raise ValueError(f"the white image's micro-images are {lat.pitch_px:.4g} px apart, not near the nominal "
-                         f"{pitch0:.4g} px: wrong pitch, pixel pitch or layout?")
+        raise ValueError(
+            f"the white image's micro-images are {lat.pitch_px:.4g} px apart, not near the nominal "
+            f"{pitch0:.4g} px: wrong pitch, pixel pitch or layout?"
+        )
     lo, hi = ij_p[inl].min(axis=0) - 3, ij_p[inl].max(axis=0) + 3
     I, J = np.meshgrid(np.arange(lo[0], hi[0] + 1), np.arange(lo[1], hi[1] + 1), indexing="ij")
     ij = np.stack([I.ravel(), J.ravel()], axis=1)
@@ -448,22 +486,36 @@ def detect_micro_image_centres_Sun2016(white: ArrayLike, *, pitch_px: float, lay
         type_of_class = tuple(int(np.nonzero(rank_of_type == r)[0][0]) for r in rank_of_class)
     else:
         blur, type_of_class = np.array([np.nanmean(edge)]), (0,)
-    final = MicroImageLattice(origin_px=lat.origin_px, pitch_px=lat.pitch_px, rotation_rad=lat.rotation_rad,
-                              layout=layout, type_of_class=type_of_class,
-                              type_offset_px=tuple((0.0, 0.0) for _ in range(len(f) if f is not None else 1)))
+    final = MicroImageLattice(
+        origin_px=lat.origin_px,
+        pitch_px=lat.pitch_px,
+        rotation_rad=lat.rotation_rad,
+        layout=layout,
+        type_of_class=type_of_class,
+        type_offset_px=tuple((0.0, 0.0) for _ in range(len(f) if f is not None else 1)),
+    )
     diag: dict[str, Any] = {
         "threshold": threshold,
         "tilt_field_per_px": tilt.tolist(),
         "cos4_pitch_change_px": lat.pitch_px - untilted.pitch_px,
         "cos4_shift_at_corner_px": float((lat.pitch_px / untilted.pitch_px - 1) * math.hypot(rows, cols) / 2),
         "centroid_residual_rms_px": float(np.sqrt(np.mean(resid[used] ** 2))),
-        "centroids_used": int(used.sum()), "micro_images": len(ij),
+        "centroids_used": int(used.sum()),
+        "micro_images": len(ij),
         "type_offset_px": {int(type_of_class[k]): offs[k].tolist() for k in range(n_classes)},
         "edge_ring_px": {int(type_of_class[k]): float(blur[k]) for k in range(n_classes)},
-        "pitch_px": final.pitch_px, "rotation_deg": math.degrees(final.rotation_rad)}
-    return MicroImageCentres(lattice=final, ij=ij, centres_px=final.centres(ij), lens_type=final.lens_type(ij),
-                             centroids_px=cen, radius_px=_equal_area_radius(W, final, ij, planes, tilt),
-                             diagnostics=diag)
+        "pitch_px": final.pitch_px,
+        "rotation_deg": math.degrees(final.rotation_rad),
+    }
+    return MicroImageCentres(
+        lattice=final,
+        ij=ij,
+        centres_px=final.centres(ij),
+        lens_type=final.lens_type(ij),
+        centroids_px=cen,
+        radius_px=_equal_area_radius(W, final, ij, planes, tilt),
+        diagnostics=diag,
+    )
 
 
 def _focal_lengths(value: ArrayLike) -> NDArray[np.float64]:
@@ -474,8 +526,7 @@ def _focal_lengths(value: ArrayLike) -> NDArray[np.float64]:
     return a
 
 
-def _equal_area_radius(W: NDArray, lattice: MicroImageLattice, ij: NDArray, planes: NDArray,
-                       tilt: NDArray) -> float:
+def _equal_area_radius(W: NDArray, lattice: MicroImageLattice, ij: NDArray, planes: NDArray, tilt: NDArray) -> float:
     """Radius [px] of the circle with the median area of the micro-images binarised at half their plateau, each
     within its lattice cell (touching micro-images fill their cells: then about the cell's equal-area radius)."""
     ok = np.nonzero(np.isfinite(planes[:, 0]) & (planes[:, 0] > 0))[0]

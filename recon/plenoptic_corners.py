@@ -38,12 +38,19 @@ from pyrosynth.recon.plenoptic_calibration import BoardImagePoints, corner_dispa
 from pyrosynth.recon.plenoptic_camera import MicrolensArray
 from pyrosynth.recon.plenoptic_centres import equalise_bayer_sites
 
-__all__ = ["flat_field", "estimate_disparity", "render_virtual_image", "fit_saddles", "BoardCorners",
-           "detect_board_corners_plenoptic"]
+__all__ = [
+    "flat_field",
+    "estimate_disparity",
+    "render_virtual_image",
+    "fit_saddles",
+    "BoardCorners",
+    "detect_board_corners_plenoptic",
+]
 
 
-def flat_field(frame: ArrayLike, white: ArrayLike, *, bayer: str | None = None,
-               min_fraction: float = 0.3) -> NDArray[np.float64]:
+def flat_field(
+    frame: ArrayLike, white: ArrayLike, *, bayer: str | None = None, min_fraction: float = 0.3
+) -> NDArray[np.float64]:
     """frame / white where the white image exceeds ``min_fraction`` of its 99th percentile (of each colour-filter
     site's, for a ``bayer`` mosaic: the ratio of two grey surfaces under one lamp is free of the mosaic), else NaN [-]."""
     F = finite_array(frame, "frame", "DN")
@@ -66,8 +73,9 @@ def _sample(R: NDArray, u: NDArray, v: NDArray) -> NDArray:
     fv, fu = vc - i0, uc - j0
     flat = R.ravel()
     base = i0 * cols + j0
-    out = ((flat[base] * (1 - fu) + flat[base + 1] * fu) * (1 - fv)
-           + (flat[base + cols] * (1 - fu) + flat[base + cols + 1] * fu) * fv)
+    out = (flat[base] * (1 - fu) + flat[base + 1] * fu) * (1 - fv) + (
+        flat[base + cols] * (1 - fu) + flat[base + cols + 1] * fu
+    ) * fv
     return np.where(ok, out, np.nan)
 
 
@@ -80,8 +88,14 @@ def _neighbour_pairs(mla: MicrolensArray) -> tuple[NDArray[np.int64], NDArray[np
     return k[near], j[near]
 
 
-def estimate_disparity(R: NDArray[np.float64], mla: MicrolensArray, *, search: tuple[float, float] = (0.05, 0.6),
-                       max_pairs: int = 10000, rng: np.random.Generator | int | None = 0) -> dict[str, Any]:
+def estimate_disparity(
+    R: NDArray[np.float64],
+    mla: MicrolensArray,
+    *,
+    search: tuple[float, float] = (0.05, 0.6),
+    max_pairs: int = 10000,
+    rng: np.random.Generator | int | None = 0,
+) -> dict[str, Any]:
     """The λ that best matches neighbouring micro-images of the flat field ``R`` (module docstring, step 2): a
     search in steps of 0.02 over |λ − 1| in ``search``, then of 0.0025 round the best, refined by a parabola.
 
@@ -123,16 +137,17 @@ def estimate_disparity(R: NDArray[np.float64], mla: MicrolensArray, *, search: t
     fine_cost = np.array([cost_of(x) for x in fine])
     n = int(np.argmin(fine_cost))
     lam = float(fine[n])
-    if 0 < n < len(fine) - 1 and np.all(np.isfinite(fine_cost[n - 1:n + 2])):
-        c0, c1, c2 = fine_cost[n - 1:n + 2]
+    if 0 < n < len(fine) - 1 and np.all(np.isfinite(fine_cost[n - 1 : n + 2])):
+        c0, c1, c2 = fine_cost[n - 1 : n + 2]
         den = c0 - 2 * c1 + c2
         if den > 0:
             lam += 0.0025 * 0.5 * (c0 - c2) / den
     return {"lambda": lam, "cost": cost, "grid": grid}
 
 
-def render_virtual_image(R: NDArray[np.float64], mla: MicrolensArray, lam: float, *, step: float = 1.0
-                         ) -> NDArray[np.float64]:
+def render_virtual_image(
+    R: NDArray[np.float64], mla: MicrolensArray, lam: float, *, step: float = 1.0
+) -> NDArray[np.float64]:
     """The virtual image at disparity λ on a grid of ``step`` [px] (module docstring, step 3); pixel (i, j) is
     V = (j·step, i·step) [px]."""
     rows, cols = R.shape
@@ -140,11 +155,11 @@ def render_virtual_image(R: NDArray[np.float64], mla: MicrolensArray, lam: float
     out = np.full((nv, nu), np.nan)
     C = mla.micro_image_centres_px
     for r0 in range(0, nv, max(1, 200000 // nu)):
-        vv, uu = np.mgrid[r0:min(nv, r0 + max(1, 200000 // nu)), 0:nu].astype(float) * step
+        vv, uu = np.mgrid[r0 : min(nv, r0 + max(1, 200000 // nu)), 0:nu].astype(float) * step
         V = np.stack([uu.ravel(), vv.ravel()], 1)
         _, k = mla.nearest(V)
         x = C[k] + (lam - 1.0) * (C[k] - V)
-        out[r0:r0 + vv.shape[0]] = _sample(R, x[:, 0], x[:, 1]).reshape(vv.shape)
+        out[r0 : r0 + vv.shape[0]] = _sample(R, x[:, 0], x[:, 1]).reshape(vv.shape)
     return out
 
 
@@ -158,7 +173,7 @@ def _saddle(theta: NDArray, yu: NDArray, yv: NDArray) -> tuple[NDArray, NDArray]
     k = 1.0 / (math.sqrt(2.0) * s)
     e1, e2 = erf(d1 * k), erf(d2 * k)
     g = 2.0 / math.sqrt(math.pi)
-    de1, de2 = g * np.exp(-(d1 * k) ** 2) * k, g * np.exp(-(d2 * k) ** 2) * k  # d erf / d d
+    de1, de2 = g * np.exp(-((d1 * k) ** 2)) * k, g * np.exp(-((d2 * k) ** 2)) * k  # d erf / d d
     f = m + A * e1 * e2
     J = np.empty(yu.shape + (7,))
     J[..., 0] = -A * (de1 * c1 * e2 + e1 * de2 * c2)
@@ -171,8 +186,16 @@ def _saddle(theta: NDArray, yu: NDArray, yv: NDArray) -> tuple[NDArray, NDArray]
     return f, J
 
 
-def fit_saddles(R: NDArray[np.float64], centres_px: ArrayLike, start_px: ArrayLike, angles_rad: ArrayLike,
-                radius_px: float, *, iterations: int = 15, blur_px: float = 0.8) -> dict[str, NDArray]:
+def fit_saddles(
+    R: NDArray[np.float64],
+    centres_px: ArrayLike,
+    start_px: ArrayLike,
+    angles_rad: ArrayLike,
+    radius_px: float,
+    *,
+    iterations: int = 15,
+    blur_px: float = 0.8,
+) -> dict[str, NDArray]:
     """Fit the blurred saddle of the module docstring (step 4) in many micro-images at once.
 
     Parameters
@@ -241,8 +264,13 @@ def fit_saddles(R: NDArray[np.float64], centres_px: ArrayLike, start_px: ArrayLi
     uv = x0 + theta[:, :2]
     # the two edges must cross at an angle, the corner stay near its prediction and inside the pixels used
     cross = np.abs(np.sin(theta[:, 2] - theta[:, 3]))
-    ok = ((np.hypot(*theta[:, :2].T) <= 1.5) & (contrast > 4 * rms) & (cross > 0.3) & (npx >= 12)
-          & (np.hypot(*(uv - C).T) <= radius_px))
+    ok = (
+        (np.hypot(*theta[:, :2].T) <= 1.5)
+        & (contrast > 4 * rms)
+        & (cross > 0.3)
+        & (npx >= 12)
+        & (np.hypot(*(uv - C).T) <= radius_px)
+    )
     return {"uv": uv, "ok": ok, "sigma_px": np.exp(theta[:, 4]), "contrast": contrast, "rms": rms}
 
 
@@ -274,12 +302,14 @@ def _find_chessboard(img8: NDArray[np.uint8], pattern: tuple[int, int]) -> NDArr
         found, corners = cv2.findChessboardCornersSB(img8[::scale, ::scale], pattern, flags=flags)
         if found:
             return corners.reshape(-1, 2).astype(float) * scale  # pixel i of the subsampled image is 2i
-    found, corners = cv2.findChessboardCorners(img8, pattern,
-                                               flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
+    found, corners = cv2.findChessboardCorners(
+        img8, pattern, flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
+    )
     if not found:
         return None
-    corners = cv2.cornerSubPix(img8, corners, (5, 5), (-1, -1),
-                               (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 50, 0.01))
+    corners = cv2.cornerSubPix(
+        img8, corners, (5, 5), (-1, -1), (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 50, 0.01)
+    )
     return corners.reshape(-1, 2).astype(float)
 
 
@@ -293,11 +323,18 @@ def _grid_angles(V: NDArray, cols: int, rows: int) -> NDArray[np.float64]:
     return np.stack([a_u + math.pi / 2, a_v + math.pi / 2], axis=-1).reshape(-1, 2)
 
 
-def detect_board_corners_plenoptic(frame: ArrayLike, white: ArrayLike, mla: MicrolensArray,
-                                   inner_corners: tuple[int, int], *, image: str = "", bayer: str | None = None,
-                                   max_offset: float = 0.75,
-                                   fit_fraction: float = 0.85, render_step: float = 2.0
-                                   ) -> BoardCorners | None:
+def detect_board_corners_plenoptic(
+    frame: ArrayLike,
+    white: ArrayLike,
+    mla: MicrolensArray,
+    inner_corners: tuple[int, int],
+    *,
+    image: str = "",
+    bayer: str | None = None,
+    max_offset: float = 0.75,
+    fit_fraction: float = 0.85,
+    render_step: float = 2.0,
+) -> BoardCorners | None:
     """The board's image points in one raw plenoptic frame (module docstring); None when the board is not found.
 
     Parameters
@@ -313,7 +350,6 @@ def detect_board_corners_plenoptic(frame: ArrayLike, white: ArrayLike, mla: Micr
     render_step : float          Virtual-image pixel [px] (only for finding and ordering the corners: their
                                  image points are then measured in the micro-images).
     """
-    import cv2
 
     R = flat_field(frame, white, bayer=bayer)
     cols_b, rows_b = (int(x) for x in inner_corners)

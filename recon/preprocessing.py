@@ -40,8 +40,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from pyrosynth.recon._checks import describe, finite_array, frozen_array, positive_array, positive_scalar
 
-__all__ = ["temporal_variance", "dead_pixel_mask", "restore_pixels", "DarkModel", "fit_dark_model",
-           "demosaic_bilinear"]
+__all__ = ["temporal_variance", "dead_pixel_mask", "restore_pixels", "DarkModel", "fit_dark_model", "demosaic_bilinear"]
 
 
 def _stack(frames: ArrayLike, name: str, min_frames: int) -> NDArray[np.float64]:
@@ -225,8 +224,11 @@ def fit_dark_model(dark_frames: ArrayLike, integration_time: ArrayLike, *, degre
     ts = float(t.max())
     V = (t[:, None] / ts) ** np.arange(degree + 1)[None, :]
     coef, *_ = np.linalg.lstsq(V, d.reshape(d.shape[0], -1), rcond=None)
-    return DarkModel(coefficients=np.asarray(coef, np.float64).reshape((degree + 1,) + d.shape[1:]), time_scale=ts,
-                     time_range=(float(t.min()), ts))
+    return DarkModel(
+        coefficients=np.asarray(coef, np.float64).reshape((degree + 1,) + d.shape[1:]),
+        time_scale=ts,
+        time_range=(float(t.min()), ts),
+    )
 
 
 #: Colour of each site of a 2×2 Bayer tile, (row parity, column parity) → channel index (R=0, G=1, B=2).

@@ -51,7 +51,9 @@ def signal_and_time(signal: ArrayLike, integration_time: ArrayLike) -> tuple[NDA
     try:
         s, t = np.broadcast_arrays(s, t)
     except ValueError:
-        raise ValueError(f"signal of shape {s.shape} and integration_time of shape {t.shape} do not broadcast") from None
+        raise ValueError(
+            f"signal of shape {s.shape} and integration_time of shape {t.shape} do not broadcast"
+        ) from None
     return s, t
 
 
@@ -139,8 +141,11 @@ class CubicGreyLevelModel:
     def to_dict(self) -> dict:
         """JSON-ready record."""
         return {
-            "kind": self.kind, "channel": self.channel, "wavelength_m": self.wavelength,
-            "coefficients_W_m-3_sr-1": list(self.coefficients), "full_scale_dn": self.full_scale_dn,
+            "kind": self.kind,
+            "channel": self.channel,
+            "wavelength_m": self.wavelength,
+            "coefficients_W_m-3_sr-1": list(self.coefficients),
+            "full_scale_dn": self.full_scale_dn,
             "integration_time_s": self.integration_time,
         }
 
@@ -171,8 +176,12 @@ def fit_cubic_greylevel(
     beta, *_ = np.linalg.lstsq(A, I / i_s, rcond=None)
     c0, c1, c2, c3 = (float(b * i_s / g_s**j) for j, b in enumerate(beta))
     return CubicGreyLevelModel(
-        channel=channel.name, wavelength=lam, coefficients=(c0, c1, c2, c3), full_scale_dn=full,
-        integration_time=float(t[0]), rate_range=rate_range(series, channel.name),
+        channel=channel.name,
+        wavelength=lam,
+        coefficients=(c0, c1, c2, c3),
+        full_scale_dn=full,
+        integration_time=float(t[0]),
+        rate_range=rate_range(series, channel.name),
     )
 
 
@@ -201,7 +210,9 @@ class BandResponseModel:
 
     def __post_init__(self) -> None:
         if self.band.name != self.channel:
-            raise ValueError(f"band-response model of channel {self.channel!r} got nominal data of channel {self.band.name!r}")
+            raise ValueError(
+                f"band-response model of channel {self.channel!r} got nominal data of channel {self.band.name!r}"
+            )
         object.__setattr__(self, "gain", positive_scalar(self.gain, "gain", "DN W⁻¹ m² sr s⁻¹"))
         object.__setattr__(self, "offset", float(finite_array(self.offset, "offset", "DN")))
 
@@ -231,11 +242,17 @@ class BandResponseModel:
 
     def to_dict(self) -> dict:
         """JSON-ready record."""
-        return {"kind": self.kind, "channel": self.channel, "gain_DN_W-1_m2_sr_s-1": self.gain,
-                "offset_dn": self.offset}
+        return {
+            "kind": self.kind,
+            "channel": self.channel,
+            "gain_DN_W-1_m2_sr_s-1": self.gain,
+            "offset_dn": self.offset,
+        }
 
 
-def fit_band_response(series: BlackbodySeries, channel: NominalChannel, *, fit_offset: bool = True) -> BandResponseModel:
+def fit_band_response(
+    series: BlackbodySeries, channel: NominalChannel, *, fit_offset: bool = True
+) -> BandResponseModel:
     """Fit gain k (and offset) of :class:`BandResponseModel` by linear least squares.
 
     Parameters
@@ -256,5 +273,13 @@ def fit_band_response(series: BlackbodySeries, channel: NominalChannel, *, fit_o
     else:
         k, off = float(x @ y / (x @ x)), 0.0
     if not k > 0:
-        raise ValueError(f"band-response fit of channel {channel.name!r} gave gain {k!r} <= 0; signals do not rise with T")
-    return BandResponseModel(channel=channel.name, band=channel, gain=float(k), offset=float(off), rate_range=rate_range(series, channel.name))
+        raise ValueError(
+            f"band-response fit of channel {channel.name!r} gave gain {k!r} <= 0; signals do not rise with T"
+        )
+    return BandResponseModel(
+        channel=channel.name,
+        band=channel,
+        gain=float(k),
+        offset=float(off),
+        rate_range=rate_range(series, channel.name),
+    )

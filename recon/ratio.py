@@ -195,8 +195,13 @@ _INVERTERS: dict[tuple, BandRatioInverter] = {}
 def band_ratio_inverter(channel_1: NominalChannel, channel_2: NominalChannel, alpha: float = 0.0) -> BandRatioInverter:
     """A :class:`BandRatioInverter`, shared between calls with the same response tables and α
     (building one costs ``n_grid`` pairs of band integrals; a camera's frames all use the same)."""
-    key = (channel_1.wavelength.tobytes(), channel_1.response.tobytes(), channel_2.wavelength.tobytes(),
-           channel_2.response.tobytes(), float(alpha))
+    key = (
+        channel_1.wavelength.tobytes(),
+        channel_1.response.tobytes(),
+        channel_2.wavelength.tobytes(),
+        channel_2.response.tobytes(),
+        float(alpha),
+    )
     if key not in _INVERTERS:
         if len(_INVERTERS) >= 64:
             _INVERTERS.pop(next(iter(_INVERTERS)))

@@ -139,7 +139,7 @@ class Registry:
         except KeyError:
             raise ValueError(f"unknown {self.what} {name!r}; available: {', '.join(self.entries)}") from None
 
-    def with_entry(self, info: Any) -> "Registry":
+    def with_entry(self, info: Any) -> Registry:
         """A new registry with ``info`` added (ValueError if the name is taken)."""
         if info.name in self.entries:
             raise ValueError(f"{self.what} {info.name!r} is already registered")
@@ -156,74 +156,113 @@ class Registry:
 _SIGNAL = {"min_signal_fraction": _m.DEFAULT_MIN_SIGNAL_FRACTION}
 
 #: The temperature methods.
-METHODS = Registry("method", {
-    "ratio_Wien": MethodInfo(
-        name="ratio_Wien", function=_m.ratio_Wien,
-        summary="two-colour temperature, Wien form with effective wavelengths; grey or known exponent α",
-        reference="light-field paper eqs. 16, 17, 19",
-        channels=2, calibration="spectral_radiance",
-        options={"channels": ("R", "G"), "alpha": 0.0, "wavelengths": None, **_SIGNAL},
-    ),
-    "ratio_band": MethodInfo(
-        name="ratio_band", function=_m.ratio_band,
-        summary="two-colour temperature from the exact band-radiance ratio of the nominal responses",
-        reference="light-field paper eq. 14-15 (band integrals), inverted exactly",
-        channels=2, calibration="band_radiance",
-        options={"channels": ("R", "G"), "alpha": 0.0, **_SIGNAL},
-    ),
-    "radiance_temperature": MethodInfo(
-        name="radiance_temperature", function=_m.radiance_temperature,
-        summary="radiance (brightness) temperature from a calibrated channel, dark subtracted",
-        reference="stereo-NIR paper section 3 (eqs. 9-14)",
-        channels=1, calibration="temperature", options={"channel": None, **_SIGNAL},
-    ),
-    "true_Wien": MethodInfo(
-        name="true_Wien", function=_m.true_Wien,
-        summary="true temperature from T_R and a known ε(λ, θ) at the effective wavelength",
-        reference="stereo-NIR paper eq. 3 (= eq. 8 with its '+ ln' read as '× ln')",
-        channels=1, calibration="temperature", needs_emissivity=True, needs_angle=True,
-        options={"channel": None, "wavelength": None, **_SIGNAL},
-    ),
-    "true_band": MethodInfo(
-        name="true_band", function=_m.true_band,
-        summary="true temperature solving ∫ε(λ,θ) B(λ,T) S dλ = L_meas over the nominal band",
-        reference="stereo-NIR paper eq. 1 over the band, inverted with pyrosynth.sim.physics.radiometry.BandInverter",
-        channels=1, calibration="temperature", needs_emissivity=True, needs_angle=True,
-        options={"channel": None, **_SIGNAL},
-    ),
-})
+METHODS = Registry(
+    "method",
+    {
+        "ratio_Wien": MethodInfo(
+            name="ratio_Wien",
+            function=_m.ratio_Wien,
+            summary="two-colour temperature, Wien form with effective wavelengths; grey or known exponent α",
+            reference="light-field paper eqs. 16, 17, 19",
+            channels=2,
+            calibration="spectral_radiance",
+            options={"channels": ("R", "G"), "alpha": 0.0, "wavelengths": None, **_SIGNAL},
+        ),
+        "ratio_band": MethodInfo(
+            name="ratio_band",
+            function=_m.ratio_band,
+            summary="two-colour temperature from the exact band-radiance ratio of the nominal responses",
+            reference="light-field paper eq. 14-15 (band integrals), inverted exactly",
+            channels=2,
+            calibration="band_radiance",
+            options={"channels": ("R", "G"), "alpha": 0.0, **_SIGNAL},
+        ),
+        "radiance_temperature": MethodInfo(
+            name="radiance_temperature",
+            function=_m.radiance_temperature,
+            summary="radiance (brightness) temperature from a calibrated channel, dark subtracted",
+            reference="stereo-NIR paper section 3 (eqs. 9-14)",
+            channels=1,
+            calibration="temperature",
+            options={"channel": None, **_SIGNAL},
+        ),
+        "true_Wien": MethodInfo(
+            name="true_Wien",
+            function=_m.true_Wien,
+            summary="true temperature from T_R and a known ε(λ, θ) at the effective wavelength",
+            reference="stereo-NIR paper eq. 3 (= eq. 8 with its '+ ln' read as '× ln')",
+            channels=1,
+            calibration="temperature",
+            needs_emissivity=True,
+            needs_angle=True,
+            options={"channel": None, "wavelength": None, **_SIGNAL},
+        ),
+        "true_band": MethodInfo(
+            name="true_band",
+            function=_m.true_band,
+            summary="true temperature solving ∫ε(λ,θ) B(λ,T) S dλ = L_meas over the nominal band",
+            reference="stereo-NIR paper eq. 1 over the band, inverted with pyrosynth.sim.physics.radiometry.BandInverter",
+            channels=1,
+            calibration="temperature",
+            needs_emissivity=True,
+            needs_angle=True,
+            options={"channel": None, **_SIGNAL},
+        ),
+    },
+)
 
 #: The blackbody calibration models.
-CALIBRATION_MODELS = Registry("calibration model", {
-    "cubic_greylevel": CalibrationModelInfo(
-        name="cubic_greylevel", fit=fit_cubic_greylevel,
-        summary="I = c0 + c1 G + c2 G² + c3 G³, I = Planck at the channel wavelength",
-        reference="light-field paper eq. 18", provides=("temperature", "spectral_radiance"),
-        single_integration_time=True, options={"full_scale_dn": 1.0, "wavelength": None},
-    ),
-    "band_response": CalibrationModelInfo(
-        name="band_response", fit=fit_band_response,
-        summary="DN = k t ∫ S B dλ + offset on the nominal band response",
-        reference="light-field paper eqs. 12-14 (H = A ∫ L Y dλ)",
-        provides=("temperature", "spectral_radiance", "band_radiance"), options={"fit_offset": True},
-    ),
-    "polynomial": CalibrationModelInfo(
-        name="polynomial", fit=fit_polynomial, summary="T = Σ a_j I^j + Σ b_k t^k",
-        reference="stereo-NIR paper eq. 13", provides=("temperature",), options={"n": 4, "m": 4},
-    ),
-    "power": CalibrationModelInfo(
-        name="power", fit=fit_power, summary="T = a I^b t^c",
-        reference="stereo-NIR paper eq. 14", provides=("temperature",),
-    ),
-    "ew2": CalibrationModelInfo(
-        name="ew2", fit=fit_ew2, summary="ln(I/t) = ln D − c2 a0/T − c2 a1/T²",
-        reference="stereo-NIR paper eqs. 9-11, degree 2", provides=("temperature",),
-    ),
-    "ew3": CalibrationModelInfo(
-        name="ew3", fit=fit_ew3, summary="ln(I/t) = ln D − c2 a0/T − c2 a1/T² − c2 a2/T³",
-        reference="stereo-NIR paper eqs. 9-11, degree 3", provides=("temperature",),
-    ),
-})
+CALIBRATION_MODELS = Registry(
+    "calibration model",
+    {
+        "cubic_greylevel": CalibrationModelInfo(
+            name="cubic_greylevel",
+            fit=fit_cubic_greylevel,
+            summary="I = c0 + c1 G + c2 G² + c3 G³, I = Planck at the channel wavelength",
+            reference="light-field paper eq. 18",
+            provides=("temperature", "spectral_radiance"),
+            single_integration_time=True,
+            options={"full_scale_dn": 1.0, "wavelength": None},
+        ),
+        "band_response": CalibrationModelInfo(
+            name="band_response",
+            fit=fit_band_response,
+            summary="DN = k t ∫ S B dλ + offset on the nominal band response",
+            reference="light-field paper eqs. 12-14 (H = A ∫ L Y dλ)",
+            provides=("temperature", "spectral_radiance", "band_radiance"),
+            options={"fit_offset": True},
+        ),
+        "polynomial": CalibrationModelInfo(
+            name="polynomial",
+            fit=fit_polynomial,
+            summary="T = Σ a_j I^j + Σ b_k t^k",
+            reference="stereo-NIR paper eq. 13",
+            provides=("temperature",),
+            options={"n": 4, "m": 4},
+        ),
+        "power": CalibrationModelInfo(
+            name="power",
+            fit=fit_power,
+            summary="T = a I^b t^c",
+            reference="stereo-NIR paper eq. 14",
+            provides=("temperature",),
+        ),
+        "ew2": CalibrationModelInfo(
+            name="ew2",
+            fit=fit_ew2,
+            summary="ln(I/t) = ln D − c2 a0/T − c2 a1/T²",
+            reference="stereo-NIR paper eqs. 9-11, degree 2",
+            provides=("temperature",),
+        ),
+        "ew3": CalibrationModelInfo(
+            name="ew3",
+            fit=fit_ew3,
+            summary="ln(I/t) = ln D − c2 a0/T − c2 a1/T² − c2 a2/T³",
+            reference="stereo-NIR paper eqs. 9-11, degree 3",
+            provides=("temperature",),
+        ),
+    },
+)
 
 
 def available_methods(registry: Registry = METHODS) -> tuple[str, ...]:
@@ -259,7 +298,11 @@ def available_calibration_models(registry: Registry = CALIBRATION_MODELS) -> tup
 
 
 def fit_calibration(
-    model: str, series: BlackbodySeries, channel: NominalChannel, *, registry: Registry = CALIBRATION_MODELS,
+    model: str,
+    series: BlackbodySeries,
+    channel: NominalChannel,
+    *,
+    registry: Registry = CALIBRATION_MODELS,
     **options: Any,
 ):
     """Fit calibration model ``model`` to ``series`` for ``channel`` (ValueError for unknown names/options)."""
@@ -273,8 +316,13 @@ def fit_calibration(
 
 
 def calibrate_camera(
-    model: str, series: BlackbodySeries, camera: NominalCamera, *, channels: tuple[str, ...] | None = None,
-    registry: Registry = CALIBRATION_MODELS, **options: Any,
+    model: str,
+    series: BlackbodySeries,
+    camera: NominalCamera,
+    *,
+    channels: tuple[str, ...] | None = None,
+    registry: Registry = CALIBRATION_MODELS,
+    **options: Any,
 ) -> dict[str, Any]:
     """Fit ``model`` for each channel (default: every camera channel present in the series).
 
@@ -282,5 +330,7 @@ def calibrate_camera(
     """
     names = tuple(c for c in camera.names if c in series.signals) if channels is None else tuple(channels)
     if not names:
-        raise ValueError(f"series has channels {list(series.channels)}, none of camera {camera.name!r}'s {list(camera.names)}")
+        raise ValueError(
+            f"series has channels {list(series.channels)}, none of camera {camera.name!r}'s {list(camera.names)}"
+        )
     return {c: fit_calibration(model, series, camera[c], registry=registry, **options) for c in names}

@@ -45,9 +45,16 @@ from numpy.typing import ArrayLike, NDArray
 
 from pyrosynth.recon._checks import finite_array, positive_scalar
 
-__all__ = ["StereoCalibration", "board_object_points", "detect_board_corners", "refine_corners_saddle",
-           "calibrate_stereo_Zhang2000",
-           "write_stereo_calibration", "read_stereo_calibration", "STEREO_YAML_KEYS"]
+__all__ = [
+    "StereoCalibration",
+    "board_object_points",
+    "detect_board_corners",
+    "refine_corners_saddle",
+    "calibrate_stereo_Zhang2000",
+    "write_stereo_calibration",
+    "read_stereo_calibration",
+    "STEREO_YAML_KEYS",
+]
 
 #: Enlargement of the image handed to the corner detector [-].
 DETECTION_UPSCALE = 3
@@ -99,7 +106,9 @@ class StereoCalibration:
         for name in ("K1", "K2"):
             K = _matrix(getattr(self, name), name, (3, 3), "px")
             if not (K[0, 0] > 0 and K[1, 1] > 0 and K[2, 2] == 1 and not K[2, :2].any()):
-                raise ValueError(f"{name} must be a camera matrix [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] [px]; got {K.tolist()}")
+                raise ValueError(
+                    f"{name} must be a camera matrix [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] [px]; got {K.tolist()}"
+                )
             object.__setattr__(self, name, K)
         for name in ("D1", "D2"):
             d = np.asarray(finite_array(getattr(self, name), name, "-"), float).ravel()
@@ -140,11 +149,21 @@ class StereoCalibration:
 
     def entries(self) -> dict[str, Any]:
         """The ``stereo.yml`` entries (keys as the simulator writes them)."""
-        return {"image_width": self.image_size[0], "image_height": self.image_size[1],
-                "K1": self.K1, "D1": self.D1[None, :], "K2": self.K2, "D2": self.D2[None, :],
-                "R": self.R, "T": self.T[:, None], "E": self.E, "F": self.F, "baseline_m": self.baseline_m,
-                "rms_px": self.rms_px,
-                "units": "K px; T m; x_right = R x_left + T (cv2.stereoCalibrate convention)"}
+        return {
+            "image_width": self.image_size[0],
+            "image_height": self.image_size[1],
+            "K1": self.K1,
+            "D1": self.D1[None, :],
+            "K2": self.K2,
+            "D2": self.D2[None, :],
+            "R": self.R,
+            "T": self.T[:, None],
+            "E": self.E,
+            "F": self.F,
+            "baseline_m": self.baseline_m,
+            "rms_px": self.rms_px,
+            "units": "K px; T m; x_right = R x_left + T (cv2.stereoCalibrate convention)",
+        }
 
 
 def board_object_points(inner_corners: tuple[int, int], square_size: float) -> NDArray[np.float32]:
@@ -170,8 +189,9 @@ def board_object_points(inner_corners: tuple[int, int], square_size: float) -> N
     return obj
 
 
-def refine_corners_saddle(image: ArrayLike, corners: ArrayLike, *, sigma_px: float = 2.0, half_px: int = 2,
-                          iterations: int = 3) -> NDArray[np.float64]:
+def refine_corners_saddle(
+    image: ArrayLike, corners: ArrayLike, *, sigma_px: float = 2.0, half_px: int = 2, iterations: int = 3
+) -> NDArray[np.float64]:
     """Corners moved to the saddle point of the smoothed image (Lucchese & Mitra 2002).
 
     The image is smoothed with a Gaussian of ``sigma_px``; around each corner's nearest pixel a quadratic
@@ -190,15 +210,24 @@ def refine_corners_saddle(image: ArrayLike, corners: ArrayLike, *, sigma_px: flo
     sm = cv2.GaussianBlur(np.asarray(image, np.float64), (0, 0), positive_scalar(sigma_px, "sigma_px", "px"))
     sm32 = sm.astype(np.float32)
     c = np.asarray(corners, np.float64).reshape(-1, 2).copy()
-    oy, ox = np.mgrid[-half_px:half_px + 1, -half_px:half_px + 1]
+    oy, ox = np.mgrid[-half_px : half_px + 1, -half_px : half_px + 1]
     ox, oy = ox.ravel().astype(np.float64), oy.ravel().astype(np.float64)
     A = np.column_stack([ox * ox, ox * oy, oy * oy, ox, oy, np.ones_like(ox)])
     pinv = np.linalg.pinv(A)
     for _ in range(int(iterations)):
         x0, y0 = np.round(c[:, 0]), np.round(c[:, 1])
-        vals = np.stack([cv2.remap(sm32, (x0 + dx).astype(np.float32).reshape(-1, 1),
-                                   (y0 + dy).astype(np.float32).reshape(-1, 1), cv2.INTER_LINEAR).ravel()
-                         for dx, dy in zip(ox, oy)], axis=1)
+        vals = np.stack(
+            [
+                cv2.remap(
+                    sm32,
+                    (x0 + dx).astype(np.float32).reshape(-1, 1),
+                    (y0 + dy).astype(np.float32).reshape(-1, 1),
+                    cv2.INTER_LINEAR,
+                ).ravel()
+                for dx, dy in zip(ox, oy)
+            ],
+            axis=1,
+        )
         a, b, cc, d, e = (vals @ pinv.T)[:, :5].T
         det = 4.0 * a * cc - b * b  # < 0 at a saddle
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -209,8 +238,9 @@ def refine_corners_saddle(image: ArrayLike, corners: ArrayLike, *, sigma_px: flo
     return c
 
 
-def detect_board_corners(image: ArrayLike, inner_corners: tuple[int, int], *,
-                         refine: str = "saddle") -> NDArray[np.float32] | None:
+def detect_board_corners(
+    image: ArrayLike, inner_corners: tuple[int, int], *, refine: str = "saddle"
+) -> NDArray[np.float32] | None:
     """Sub-pixel inner corners of a checkerboard image, or None where the board is not found.
 
     Parameters
@@ -253,7 +283,9 @@ def detect_board_corners(image: ArrayLike, inner_corners: tuple[int, int], *,
 
 def _check_corner_sets(corners: Mapping[str, ArrayLike], n: int, name: str) -> dict[str, NDArray[np.float32]]:
     if not isinstance(corners, Mapping):
-        raise TypeError(f"{name} must be a mapping of view label to corners (n, 1, 2) [px]; got {type(corners).__name__}")
+        raise TypeError(
+            f"{name} must be a mapping of view label to corners (n, 1, 2) [px]; got {type(corners).__name__}"
+        )
     out = {}
     for label, c in corners.items():
         a = np.asarray(finite_array(c, f"{name}[{label!r}]", "px"), np.float32).reshape(-1, 1, 2)
@@ -263,9 +295,15 @@ def _check_corner_sets(corners: Mapping[str, ArrayLike], n: int, name: str) -> d
     return out
 
 
-def calibrate_stereo_Zhang2000(corners_left: Mapping[str, ArrayLike], corners_right: Mapping[str, ArrayLike],
-                               object_points: ArrayLike, image_size: tuple[int, int], *,
-                               refine_intrinsics: bool = False, min_views: int = 3) -> StereoCalibration:
+def calibrate_stereo_Zhang2000(
+    corners_left: Mapping[str, ArrayLike],
+    corners_right: Mapping[str, ArrayLike],
+    object_points: ArrayLike,
+    image_size: tuple[int, int],
+    *,
+    refine_intrinsics: bool = False,
+    min_views: int = 3,
+) -> StereoCalibration:
     """Calibrate each camera, then the pair (module docstring).
 
     Parameters
@@ -290,29 +328,61 @@ def calibrate_stereo_Zhang2000(corners_left: Mapping[str, ArrayLike], corners_ri
     for side, corners in (("left", left), ("right", right)):
         views = sorted(corners)
         if len(views) < min_views:
-            raise ValueError(f"the board was found in {len(views)} view(s) of the {side} camera; calibration needs "
-                             f">= {min_views}")
+            raise ValueError(
+                f"the board was found in {len(views)} view(s) of the {side} camera; calibration needs >= {min_views}"
+            )
         rms, K, D, _, _, std, _, _ = cv2.calibrateCameraExtended(
-            [obj] * len(views), [corners[v] for v in views], size, np.eye(3), np.zeros(5), flags=cv2.CALIB_FIX_K3,
-            criteria=_LM_CRITERIA)  # the starting K, D are ignored without CALIB_USE_INTRINSIC_GUESS
-        cams[side] = {"rms_px": float(rms), "K": np.asarray(K, np.float64), "D": np.asarray(D, np.float64).ravel(),
-                      "std": np.asarray(std, np.float64).ravel(), "views": tuple(views)}
+            [obj] * len(views),
+            [corners[v] for v in views],
+            size,
+            np.eye(3),
+            np.zeros(5),
+            flags=cv2.CALIB_FIX_K3,
+            criteria=_LM_CRITERIA,
+        )  # the starting K, D are ignored without CALIB_USE_INTRINSIC_GUESS
+        cams[side] = {
+            "rms_px": float(rms),
+            "K": np.asarray(K, np.float64),
+            "D": np.asarray(D, np.float64).ravel(),
+            "std": np.asarray(std, np.float64).ravel(),
+            "views": tuple(views),
+        }
     common = sorted(set(left) & set(right))
     if len(common) < min_views:
-        raise ValueError(f"both cameras found the board in only {len(common)} view(s); stereo calibration needs "
-                         f">= {min_views}")
+        raise ValueError(
+            f"both cameras found the board in only {len(common)} view(s); stereo calibration needs >= {min_views}"
+        )
     flags = (cv2.CALIB_USE_INTRINSIC_GUESS | cv2.CALIB_FIX_K3) if refine_intrinsics else cv2.CALIB_FIX_INTRINSIC
     rms, K1, D1, K2, D2, R, T, _, _ = cv2.stereoCalibrate(
-        [obj] * len(common), [left[v] for v in common], [right[v] for v in common],
-        np.array(cams["left"]["K"]), np.array(cams["left"]["D"]), np.array(cams["right"]["K"]),
+        [obj] * len(common),
+        [left[v] for v in common],
+        [right[v] for v in common],
+        np.array(cams["left"]["K"]),
+        np.array(cams["left"]["D"]),
+        np.array(cams["right"]["K"]),
         np.array(cams["right"]["D"]),
-        size, flags=flags, criteria=_LM_CRITERIA)
-    details = {"left": {k: v for k, v in cams["left"].items() if k in ("rms_px", "std", "views")},
-               "right": {k: v for k, v in cams["right"].items() if k in ("rms_px", "std", "views")},
-               "stereo_views": tuple(common), "refine_intrinsics": bool(refine_intrinsics)}
+        size,
+        flags=flags,
+        criteria=_LM_CRITERIA,
+    )
+    details = {
+        "left": {k: v for k, v in cams["left"].items() if k in ("rms_px", "std", "views")},
+        "right": {k: v for k, v in cams["right"].items() if k in ("rms_px", "std", "views")},
+        "stereo_views": tuple(common),
+        "refine_intrinsics": bool(refine_intrinsics),
+    }
     f64 = lambda a: np.asarray(a, np.float64)  # noqa: E731
-    return StereoCalibration(K1=f64(K1), D1=f64(D1).ravel(), K2=f64(K2), D2=f64(D2).ravel(), R=f64(R),
-                             T=f64(T).ravel(), image_size=size, rms_px=float(rms), details=details)
+    return StereoCalibration(
+        K1=f64(K1),
+        D1=f64(D1).ravel(),
+        K2=f64(K2),
+        D2=f64(D2).ravel(),
+        R=f64(R),
+        T=f64(T).ravel(),
+        image_size=size,
+        rms_px=float(rms),
+        details=details,
+    )
 
 
 def write_stereo_calibration(path: str | Path, calibration: StereoCalibration) -> Path:
@@ -352,8 +422,9 @@ def read_stereo_calibration(path: str | Path) -> StereoCalibration:
         raise FileNotFoundError(f"stereo calibration file not found: {str(path)!r}")
     fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
     try:
-        missing = [k for k in ("K1", "D1", "K2", "D2", "R", "T", "image_width", "image_height")
-                   if fs.getNode(k).empty()]
+        missing = [
+            k for k in ("K1", "D1", "K2", "D2", "R", "T", "image_width", "image_height") if fs.getNode(k).empty()
+        ]
         if missing:
             raise ValueError(f"{str(path)!r} is not a stereo calibration: no {', '.join(missing)}")
         mats = {k: np.asarray(fs.getNode(k).mat(), np.float64) for k in ("K1", "D1", "K2", "D2", "R", "T")}
@@ -361,5 +432,13 @@ def read_stereo_calibration(path: str | Path) -> StereoCalibration:
         rms = fs.getNode("rms_px").real() if not fs.getNode("rms_px").empty() else float("nan")
     finally:
         fs.release()
-    return StereoCalibration(K1=mats["K1"], D1=mats["D1"], K2=mats["K2"], D2=mats["D2"], R=mats["R"], T=mats["T"],
-                             image_size=size, rms_px=rms)
+    return StereoCalibration(
+        K1=mats["K1"],
+        D1=mats["D1"],
+        K2=mats["K2"],
+        D2=mats["D2"],
+        R=mats["R"],
+        T=mats["T"],
+        image_size=size,
+        rms_px=rms,
+    )

@@ -49,8 +49,16 @@ from scipy import ndimage
 from pyrosynth.recon._checks import finite_array, positive_scalar
 from pyrosynth.recon.stereo_calibration import StereoCalibration
 
-__all__ = ["Correspondences", "Rectification", "rectify_pair", "normalize_speckle", "speckle_mask",
-           "match_sgbm_refined", "match_sift_epipolar", "undistort_px"]
+__all__ = [
+    "Correspondences",
+    "Rectification",
+    "rectify_pair",
+    "normalize_speckle",
+    "speckle_mask",
+    "match_sgbm_refined",
+    "match_sift_epipolar",
+    "undistort_px",
+]
 
 _UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 50, 1e-12)
 
@@ -82,8 +90,10 @@ class Correspondences:
             object.__setattr__(self, name, a)
         s = np.asarray(self.score, float).ravel()
         if not (len(self.left_px) == len(self.right_px) == len(s)):
-            raise ValueError(f"left_px, right_px and score must have one row per match; got {len(self.left_px)}, "
-                             f"{len(self.right_px)}, {len(s)}")
+            raise ValueError(
+                f"left_px, right_px and score must have one row per match; got {len(self.left_px)}, "
+                f"{len(self.right_px)}, {len(s)}"
+            )
         s.flags.writeable = False
         object.__setattr__(self, "score", s)
         sup = np.ones(len(s)) if self.support is None else np.asarray(self.support, float).ravel()
@@ -129,18 +139,29 @@ def rectify_pair(calibration: StereoCalibration, scale: float = 2.0) -> Rectific
     s = positive_scalar(scale, "rect_scale", "-")
     W, H = calibration.image_size
     size = (int(round(W * s)), int(round(H * s)))
-    R1, R2, P1, P2, Q, _, _ = cv2.stereoRectify(calibration.K1, calibration.D1, calibration.K2, calibration.D2,
-                                                (W, H), calibration.R, calibration.T.reshape(3, 1),
-                                                flags=cv2.CALIB_ZERO_DISPARITY, alpha=1.0, newImageSize=size)
+    R1, R2, P1, P2, Q, _, _ = cv2.stereoRectify(
+        calibration.K1,
+        calibration.D1,
+        calibration.K2,
+        calibration.D2,
+        (W, H),
+        calibration.R,
+        calibration.T.reshape(3, 1),
+        flags=cv2.CALIB_ZERO_DISPARITY,
+        alpha=1.0,
+        newImageSize=size,
+    )
     if abs(P2[1, 3]) > 1e-9 * abs(P2[0, 3]):
-        raise ValueError("the rig is rectified vertically (cameras above each other); this matcher needs a "
-                         "horizontal baseline")
+        raise ValueError(
+            "the rig is rectified vertically (cameras above each other); this matcher needs a horizontal baseline"
+        )
     f64 = lambda a: np.asarray(a, np.float64)  # noqa: E731
     return Rectification(R1=f64(R1), R2=f64(R2), P1=f64(P1), P2=f64(P2), Q=f64(Q), size=size, scale=s)
 
 
-def undistort_px(points: ArrayLike, K: NDArray, D: NDArray, R: NDArray | None = None,
-                 P: NDArray | None = None) -> NDArray[np.float64]:
+def undistort_px(
+    points: ArrayLike, K: NDArray, D: NDArray, R: NDArray | None = None, P: NDArray | None = None
+) -> NDArray[np.float64]:
     """Undistorted normalised coordinates (or, with ``R``, ``P``, rectified pixels) of image points [px] → (n, 2).
 
     ``cv2.undistortPointsIter`` with 50 iterations to 1e-12: OpenCV's default 5 leave ~0.01 px at the
@@ -180,8 +201,15 @@ def normalize_speckle(image: ArrayLike, mask: ArrayLike | None = None, sigma_px:
     return np.asarray(np.where(m, (img - mu) / np.sqrt(var + floor), 0.0), dtype=np.float32)
 
 
-def speckle_mask(speckle: ArrayLike, noise_dn: ArrayLike, *, snr: float = 4.0, sigma_px: float = 1.5,
-                 edge_fraction: float | None = 0.5, hole_px: int = 4) -> NDArray[np.bool_]:
+def speckle_mask(
+    speckle: ArrayLike,
+    noise_dn: ArrayLike,
+    *,
+    snr: float = 4.0,
+    sigma_px: float = 1.5,
+    edge_fraction: float | None = 0.5,
+    hole_px: int = 4,
+) -> NDArray[np.bool_]:
     """Where there is projected speckle: a local mean above the noise, cut at the object's half-maximum edge.
 
     The local mean m (Gaussian of ``sigma_px``) must exceed ``snr`` × its own noise.  Alone, that test lets the
@@ -228,8 +256,14 @@ def speckle_mask(speckle: ArrayLike, noise_dn: ArrayLike, *, snr: float = 4.0, s
 
 def _sample(img: NDArray[Any], x: NDArray[Any], y: NDArray[Any], interp: int = cv2.INTER_CUBIC) -> NDArray[np.float32]:
     """``img`` (float32) at points (x, y) [px] (NaN outside)."""
-    out = cv2.remap(img, x.astype(np.float32).reshape(-1, 1), y.astype(np.float32).reshape(-1, 1), interp,
-                    borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
+    out = cv2.remap(
+        img,
+        x.astype(np.float32).reshape(-1, 1),
+        y.astype(np.float32).reshape(-1, 1),
+        interp,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=np.nan,
+    )
     return np.asarray(out, np.float32).ravel()
 
 
@@ -262,13 +296,23 @@ def _plane_fit(disp: NDArray, sigma: float) -> tuple[NDArray, NDArray, NDArray]:
     return np.where(ok, a, np.nan), np.where(ok, gx, np.nan), np.where(ok, gy, np.nan)
 
 
-def match_sgbm_refined(left: ArrayLike, right: ArrayLike, calibration: StereoCalibration, *,
-                       left_mask: ArrayLike | None = None, right_mask: ArrayLike | None = None,
-                       left_pixels: ArrayLike | None = None,
-                       depth_range_m: tuple[float, float] = (0.25, 2.0), rect_scale: float = 2.0,
-                       block_size: int = 5, window_half_px: int = 4, iterations: int = 8,
-                       min_zncc: float = 0.5, normalize_sigma_px: float = 3.0,
-                       edge_erode_px: int = 1) -> Correspondences:
+def match_sgbm_refined(
+    left: ArrayLike,
+    right: ArrayLike,
+    calibration: StereoCalibration,
+    *,
+    left_mask: ArrayLike | None = None,
+    right_mask: ArrayLike | None = None,
+    left_pixels: ArrayLike | None = None,
+    depth_range_m: tuple[float, float] = (0.25, 2.0),
+    rect_scale: float = 2.0,
+    block_size: int = 5,
+    window_half_px: int = 4,
+    iterations: int = 8,
+    min_zncc: float = 0.5,
+    normalize_sigma_px: float = 3.0,
+    edge_erode_px: int = 1,
+) -> Correspondences:
     """Dense matching: semi-global matching on the rectified pair, refined per left pixel (module docstring).
 
     Parameters
@@ -296,7 +340,9 @@ def match_sgbm_refined(left: ArrayLike, right: ArrayLike, calibration: StereoCal
     W, H = calibration.image_size
     for name, img in (("left", L), ("right", Rimg)):
         if img.shape != (H, W):
-            raise ValueError(f"{name} image of shape {img.shape} differs from the calibration's (rows, cols) = {(H, W)}")
+            raise ValueError(
+                f"{name} image of shape {img.shape} differs from the calibration's (rows, cols) = {(H, W)}"
+            )
     mL = np.ones(L.shape, bool) if left_mask is None else np.asarray(left_mask, bool)
     mR = np.ones(L.shape, bool) if right_mask is None else np.asarray(right_mask, bool)
     todo = mL if left_pixels is None else np.asarray(left_pixels, bool)
@@ -311,17 +357,23 @@ def match_sgbm_refined(left: ArrayLike, right: ArrayLike, calibration: StereoCal
     rect = rectify_pair(calibration, rect_scale)
     s = rect.scale
     K1, D1, K2, D2 = calibration.K1, calibration.D1, calibration.K2, calibration.D2
-    maps = [cv2.initUndistortRectifyMap(K, D, Rr, P, rect.size, cv2.CV_32FC1)
-            for K, D, Rr, P in ((K1, D1, rect.R1, rect.P1), (K2, D2, rect.R2, rect.P2))]
+    maps = [
+        cv2.initUndistortRectifyMap(K, D, Rr, P, rect.size, cv2.CV_32FC1)
+        for K, D, Rr, P in ((K1, D1, rect.R1, rect.P1), (K2, D2, rect.R2, rect.P2))
+    ]
     if not (isinstance(edge_erode_px, int) and edge_erode_px >= 0):
         raise ValueError(f"edge_erode_px must be an integer >= 0 [px]; got {edge_erode_px!r}")
     kernel = np.ones((3, 3), np.uint8)
-    inner = [cv2.erode(m.astype(np.uint8), kernel, iterations=edge_erode_px).astype(bool) if edge_erode_px else m
-             for m in (mL, mR)]
-    nL = np.asarray(cv2.remap(normalize_speckle(L, inner[0], normalize_sigma_px), *maps[0], cv2.INTER_CUBIC),
-                    np.float32)
-    nR = np.asarray(cv2.remap(normalize_speckle(Rimg, inner[1], normalize_sigma_px), *maps[1], cv2.INTER_CUBIC),
-                    np.float32)
+    inner = [
+        cv2.erode(m.astype(np.uint8), kernel, iterations=edge_erode_px).astype(bool) if edge_erode_px else m
+        for m in (mL, mR)
+    ]
+    nL = np.asarray(
+        cv2.remap(normalize_speckle(L, inner[0], normalize_sigma_px), *maps[0], cv2.INTER_CUBIC), np.float32
+    )
+    nR = np.asarray(
+        cv2.remap(normalize_speckle(Rimg, inner[1], normalize_sigma_px), *maps[1], cv2.INTER_CUBIC), np.float32
+    )
     rmL = cv2.remap(inner[0].astype(np.float32), *maps[0], cv2.INTER_LINEAR) > 0.99
     rmR = cv2.remap(inner[1].astype(np.float32), *maps[1], cv2.INTER_LINEAR) > 0.99
 
@@ -331,9 +383,18 @@ def match_sgbm_refined(left: ArrayLike, right: ArrayLike, calibration: StereoCal
     d_hi = int(np.ceil(fb / near / 16.0) * 16)
     to8 = lambda a, m: np.where(m, np.clip(a * 40.0 + 128.0, 0, 255), 0).astype(np.uint8)  # noqa: E731
     bs = block_size
-    sgbm = cv2.StereoSGBM.create(minDisparity=d_lo, numDisparities=max(16, d_hi - d_lo), blockSize=bs,
-                                 P1=8 * bs * bs, P2=32 * bs * bs, disp12MaxDiff=2, uniquenessRatio=5,
-                                 speckleWindowSize=50, speckleRange=2, mode=cv2.STEREO_SGBM_MODE_HH)
+    sgbm = cv2.StereoSGBM.create(
+        minDisparity=d_lo,
+        numDisparities=max(16, d_hi - d_lo),
+        blockSize=bs,
+        P1=8 * bs * bs,
+        P2=32 * bs * bs,
+        disp12MaxDiff=2,
+        uniquenessRatio=5,
+        speckleWindowSize=50,
+        speckleRange=2,
+        mode=cv2.STEREO_SGBM_MODE_HH,
+    )
     disp = sgbm.compute(to8(nL, rmL), to8(nR, rmR)).astype(np.float64) / 16.0
     disp[(disp < d_lo) | ~rmL] = np.nan
     plane, gx, gy = _plane_fit(disp, 3.0 * s)
@@ -397,20 +458,31 @@ def match_sgbm_refined(left: ArrayLike, right: ArrayLike, calibration: StereoCal
     with np.errstate(invalid="ignore", divide="ignore"):
         cov = slr / n - sl * sr / n**2
         zncc = cov / np.sqrt(np.maximum(sll / n - (sl / n) ** 2, 0) * np.maximum(srr / n - (sr / n) ** 2, 0))
-    keep = (np.isfinite(zncc) & (zncc >= min_zncc) & (np.abs(d - d_start) <= 2.0 * s)
-            & (n >= 0.25 * weights.sum()))
+    keep = np.isfinite(zncc) & (zncc >= min_zncc) & (np.abs(d - d_start) <= 2.0 * s) & (n >= 0.25 * weights.sum())
     xy_r = np.column_stack([xy[keep, 0] - d[keep], xy[keep, 1]])
     right_px = _rect_to_original(xy_r, K2, D2, rect.R2, rect.P2)
     left_px = np.column_stack([cols[keep], rows[keep]]).astype(np.float64)
-    return Correspondences(left_px=left_px, right_px=right_px, score=zncc[keep], method="sgbm_refined",
-                           support=np.clip(n[keep] / weights.sum(), 0.0, 1.0))
+    return Correspondences(
+        left_px=left_px,
+        right_px=right_px,
+        score=zncc[keep],
+        method="sgbm_refined",
+        support=np.clip(n[keep] / weights.sum(), 0.0, 1.0),
+    )
 
 
-def match_sift_epipolar(left: ArrayLike, right: ArrayLike, calibration: StereoCalibration, *,
-                        left_mask: ArrayLike | None = None, right_mask: ArrayLike | None = None,
-                        left_pixels: ArrayLike | None = None,
-                        ratio: float = 0.8, max_epipolar_px: float = 1.0,
-                        normalize_sigma_px: float = 3.0) -> Correspondences:
+def match_sift_epipolar(
+    left: ArrayLike,
+    right: ArrayLike,
+    calibration: StereoCalibration,
+    *,
+    left_mask: ArrayLike | None = None,
+    right_mask: ArrayLike | None = None,
+    left_pixels: ArrayLike | None = None,
+    ratio: float = 0.8,
+    max_epipolar_px: float = 1.0,
+    normalize_sigma_px: float = 3.0,
+) -> Correspondences:
     """Sparse matching: SIFT + brute force + cross-referenced epipolar distance (module docstring).
 
     Parameters
@@ -438,8 +510,9 @@ def match_sift_epipolar(left: ArrayLike, right: ArrayLike, calibration: StereoCa
     tol = positive_scalar(max_epipolar_px, "max_epipolar_px", "px")
     sift = cv2.SIFT.create()
     (kl, dl), (kr, dr) = (sift.detectAndCompute(img, mask) for img, mask in images)
-    empty = Correspondences(left_px=np.zeros((0, 2)), right_px=np.zeros((0, 2)), score=np.zeros(0),
-                            method="sift_epipolar")
+    empty = Correspondences(
+        left_px=np.zeros((0, 2)), right_px=np.zeros((0, 2)), score=np.zeros(0), method="sift_epipolar"
+    )
     if dl is None or dr is None or len(kl) < 2 or len(kr) < 2:
         return empty
     bf = cv2.BFMatcher(cv2.NORM_L2)
@@ -466,7 +539,7 @@ def match_sift_epipolar(left: ArrayLike, right: ArrayLike, calibration: StereoCa
     hl = np.column_stack([ul, np.ones(len(ul))])
     hr = np.column_stack([ur, np.ones(len(ur))])
     line_r = hl @ F.T  # l' = F x
-    line_l = hr @ F    # l = Fᵀ x'
+    line_l = hr @ F  # l = Fᵀ x'
     dist_r = np.abs(np.sum(line_r * hr, axis=1)) / np.hypot(line_r[:, 0], line_r[:, 1])
     dist_l = np.abs(np.sum(line_l * hl, axis=1)) / np.hypot(line_l[:, 0], line_l[:, 1])
     keep = (dist_r <= tol) & (dist_l <= tol)

@@ -50,8 +50,19 @@ from pyrosynth.recon.surface import (
 from pyrosynth.recon.surface_map import SurfaceMap
 from pyrosynth.recon.true_temperature import EmissivityTable
 
-__all__ = ["StepInfo", "FRAME_CLEANUPS", "STEREO_CALIBRATIONS", "STEREO_MATCHERS", "NORMAL_ESTIMATORS", "StereoPipeline",
-           "speckle_image", "calibrate_rig", "match_speckle", "reconstruct_surface", "surface_temperature"]
+__all__ = [
+    "StepInfo",
+    "FRAME_CLEANUPS",
+    "STEREO_CALIBRATIONS",
+    "STEREO_MATCHERS",
+    "NORMAL_ESTIMATORS",
+    "StereoPipeline",
+    "speckle_image",
+    "calibrate_rig",
+    "match_speckle",
+    "reconstruct_surface",
+    "surface_temperature",
+]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -80,49 +91,84 @@ class StepInfo:
 
 
 #: ``function(intensity_frames, dark_frames, dark_times, **options) -> FrameCleanup``.
-FRAME_CLEANUPS = Registry("frame clean-up", {
-    "variance_dark_polynomial": StepInfo(
-        name="variance_dark_polynomial", function=fit_frame_cleanup,
-        summary="defective pixels: low cluster of temporal variance; dark: per-pixel polynomial in t",
-        reference="stereo-NIR paper §4.1", options={"dark_degree": 2, "min_separation": 100.0}),
-})
+FRAME_CLEANUPS = Registry(
+    "frame clean-up",
+    {
+        "variance_dark_polynomial": StepInfo(
+            name="variance_dark_polynomial",
+            function=fit_frame_cleanup,
+            summary="defective pixels: low cluster of temporal variance; dark: per-pixel polynomial in t",
+            reference="stereo-NIR paper §4.1",
+            options={"dark_degree": 2, "min_separation": 100.0},
+        ),
+    },
+)
 
 #: ``function(corners_left, corners_right, object_points, image_size, **options) -> StereoCalibration``.
-STEREO_CALIBRATIONS = Registry("stereo calibration", {
-    "opencv_Zhang2000": StepInfo(
-        name="opencv_Zhang2000", function=calibrate_stereo_Zhang2000,
-        summary="calibrateCameraExtended per camera (k3 fixed), then stereoCalibrate (intrinsics fixed)",
-        reference="stereo-NIR paper §4; Zhang 2000; OpenCV calib3d",
-        options={"refine_intrinsics": False, "min_views": 3}),
-})
+STEREO_CALIBRATIONS = Registry(
+    "stereo calibration",
+    {
+        "opencv_Zhang2000": StepInfo(
+            name="opencv_Zhang2000",
+            function=calibrate_stereo_Zhang2000,
+            summary="calibrateCameraExtended per camera (k3 fixed), then stereoCalibrate (intrinsics fixed)",
+            reference="stereo-NIR paper §4; Zhang 2000; OpenCV calib3d",
+            options={"refine_intrinsics": False, "min_views": 3},
+        ),
+    },
+)
 
 #: ``function(left, right, calibration, *, left_mask, right_mask, left_pixels, **options) -> Correspondences``.
-STEREO_MATCHERS = Registry("stereo matcher", {
-    "sgbm_refined": StepInfo(
-        name="sgbm_refined", function=match_sgbm_refined,
-        summary="dense: StereoSGBM on the rectified pair, then per-pixel affine-window Gauss-Newton refinement",
-        reference="Hirschmüller 2008 (SGM); stereoRectify (Bouguet); sub-pixel refinement as Lucas-Kanade 1981",
-        options={"depth_range_m": (0.25, 2.0), "rect_scale": 2.0, "block_size": 5, "window_half_px": 4,
-                 "iterations": 8, "min_zncc": 0.5, "normalize_sigma_px": 3.0, "edge_erode_px": 1}),
-    "sift_epipolar": StepInfo(
-        name="sift_epipolar", function=match_sift_epipolar,
-        summary="sparse: SIFT, brute-force matching with ratio test and cross-check, epipolar distance both ways",
-        reference="stereo-NIR paper §4 (its refs. 10, 11: Lowe 2004)",
-        options={"ratio": 0.8, "max_epipolar_px": 1.0, "normalize_sigma_px": 3.0}),
-})
+STEREO_MATCHERS = Registry(
+    "stereo matcher",
+    {
+        "sgbm_refined": StepInfo(
+            name="sgbm_refined",
+            function=match_sgbm_refined,
+            summary="dense: StereoSGBM on the rectified pair, then per-pixel affine-window Gauss-Newton refinement",
+            reference="Hirschmüller 2008 (SGM); stereoRectify (Bouguet); sub-pixel refinement as Lucas-Kanade 1981",
+            options={
+                "depth_range_m": (0.25, 2.0),
+                "rect_scale": 2.0,
+                "block_size": 5,
+                "window_half_px": 4,
+                "iterations": 8,
+                "min_zncc": 0.5,
+                "normalize_sigma_px": 3.0,
+                "edge_erode_px": 1,
+            },
+        ),
+        "sift_epipolar": StepInfo(
+            name="sift_epipolar",
+            function=match_sift_epipolar,
+            summary="sparse: SIFT, brute-force matching with ratio test and cross-check, epipolar distance both ways",
+            reference="stereo-NIR paper §4 (its refs. 10, 11: Lowe 2004)",
+            options={"ratio": 0.8, "max_epipolar_px": 1.0, "normalize_sigma_px": 3.0},
+        ),
+    },
+)
 
 #: ``function(points, radius_m, *, viewpoint, weights?, **options) -> normals``.
-NORMAL_ESTIMATORS = Registry("normal estimator", {
-    "pca_radius": StepInfo(
-        name="pca_radius", function=estimate_normals_pca,
-        summary="PCA of the neighbours within a radius (scipy cKDTree), weighted by the matching support",
-        reference="stereo-NIR paper §4 (smallest-eigenvalue eigenvector)", options={"min_neighbours": 10},
-        takes_weights=True),
-    "pca_open3d": StepInfo(
-        name="pca_open3d", function=estimate_normals_open3d,
-        summary="Open3D estimate_normals (hybrid radius / max-nn search), where Open3D is installed",
-        reference="stereo-NIR paper §4; Open3D", options={"max_nn": 200}),
-})
+NORMAL_ESTIMATORS = Registry(
+    "normal estimator",
+    {
+        "pca_radius": StepInfo(
+            name="pca_radius",
+            function=estimate_normals_pca,
+            summary="PCA of the neighbours within a radius (scipy cKDTree), weighted by the matching support",
+            reference="stereo-NIR paper §4 (smallest-eigenvalue eigenvector)",
+            options={"min_neighbours": 10},
+            takes_weights=True,
+        ),
+        "pca_open3d": StepInfo(
+            name="pca_open3d",
+            function=estimate_normals_open3d,
+            summary="Open3D estimate_normals (hybrid radius / max-nn search), where Open3D is installed",
+            reference="stereo-NIR paper §4; Open3D",
+            options={"max_nn": 200},
+        ),
+    },
+)
 
 
 def _options(registry: Registry, name: str, options: Mapping[str, Any], what: str) -> dict[str, Any]:
@@ -166,14 +212,20 @@ class StereoPipeline:
     normals_options: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        for name, reg in (("cleanup", FRAME_CLEANUPS), ("calibration", STEREO_CALIBRATIONS),
-                          ("matcher", STEREO_MATCHERS), ("normals", NORMAL_ESTIMATORS)):
+        for name, reg in (
+            ("cleanup", FRAME_CLEANUPS),
+            ("calibration", STEREO_CALIBRATIONS),
+            ("matcher", STEREO_MATCHERS),
+            ("normals", NORMAL_ESTIMATORS),
+        ):
             opts = _options(reg, getattr(self, name), getattr(self, f"{name}_options"), f"pipeline {name}")
             object.__setattr__(self, f"{name}_options", ReadOnlyMapping(opts))
         info = METHODS[self.temperature_method]
         if not (info.needs_emissivity and info.needs_angle):
-            raise ValueError(f"temperature_method must be a method that takes ε(λ, θ) and θ "
-                             f"({[m for m in METHODS if METHODS[m].needs_angle]}); got {self.temperature_method!r}")
+            raise ValueError(
+                f"temperature_method must be a method that takes ε(λ, θ) and θ "
+                f"({[m for m in METHODS if METHODS[m].needs_angle]}); got {self.temperature_method!r}"
+            )
         r = positive_scalar(self.normal_radius_m, "normal_radius_m", "m")
         if r > 1.0:
             raise ValueError(f"normal_radius_m must be in metres; got {r!r} — millimetres passed?")
@@ -181,19 +233,28 @@ class StereoPipeline:
 
     def record(self) -> dict[str, Any]:
         """JSON-ready description."""
+
         def plain(m: Mapping[str, Any]) -> dict[str, Any]:
             return {k: list(v) if isinstance(v, tuple) else v for k, v in m.items()}
 
-        return {"cleanup": self.cleanup, "cleanup_options": plain(self.cleanup_options),
-                "calibration": self.calibration, "calibration_options": plain(self.calibration_options),
-                "matcher": self.matcher, "matcher_options": plain(self.matcher_options),
-                "normals": self.normals, "normal_radius_m": self.normal_radius_m,
-                "normals_options": plain(self.normals_options), "temperature_method": self.temperature_method,
-                "speckle_snr": self.speckle_snr}
+        return {
+            "cleanup": self.cleanup,
+            "cleanup_options": plain(self.cleanup_options),
+            "calibration": self.calibration,
+            "calibration_options": plain(self.calibration_options),
+            "matcher": self.matcher,
+            "matcher_options": plain(self.matcher_options),
+            "normals": self.normals,
+            "normal_radius_m": self.normal_radius_m,
+            "normals_options": plain(self.normals_options),
+            "temperature_method": self.temperature_method,
+            "speckle_snr": self.speckle_snr,
+        }
 
 
-def speckle_image(on_frames: ArrayLike, off_frames: ArrayLike, integration_time: float,
-                  cleanup: FrameCleanup) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def speckle_image(
+    on_frames: ArrayLike, off_frames: ArrayLike, integration_time: float, cleanup: FrameCleanup
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The cleaned speckle image (projector on minus off) and the noise of each of its pixels.
 
     Parameters
@@ -219,10 +280,16 @@ def speckle_image(on_frames: ArrayLike, off_frames: ArrayLike, integration_time:
     return speckle, noise
 
 
-def calibrate_rig(images_left: Mapping[str, ArrayLike], images_right: Mapping[str, ArrayLike],
-                  inner_corners: tuple[int, int], square_size: float, image_size: tuple[int, int],
-                  pipeline: StereoPipeline | None = None, *,
-                  registry: Registry = STEREO_CALIBRATIONS) -> StereoCalibration:
+def calibrate_rig(
+    images_left: Mapping[str, ArrayLike],
+    images_right: Mapping[str, ArrayLike],
+    inner_corners: tuple[int, int],
+    square_size: float,
+    image_size: tuple[int, int],
+    pipeline: StereoPipeline | None = None,
+    *,
+    registry: Registry = STEREO_CALIBRATIONS,
+) -> StereoCalibration:
     """Detect the board in every cleaned view of both cameras and calibrate the rig.
 
     Parameters
@@ -244,18 +311,36 @@ def calibrate_rig(images_left: Mapping[str, ArrayLike], images_right: Mapping[st
         corners = {label: detect_board_corners(img, inner_corners) for label, img in images.items()}
         found[side] = {k: v for k, v in corners.items() if v is not None}
         if len(found[side]) < 0.5 * len(images):
-            raise ValueError(f"the board ({inner_corners[0]} x {inner_corners[1]} inner corners) was found in only "
-                             f"{len(found[side])} of {len(images)} {side}-camera views; most views must show it whole")
+            raise ValueError(
+                f"the board ({inner_corners[0]} x {inner_corners[1]} inner corners) was found in only "
+                f"{len(found[side])} of {len(images)} {side}-camera views; most views must show it whole"
+            )
     info = registry[pipeline.calibration]
     cal = info.function(found["left"], found["right"], obj, image_size, **pipeline.calibration_options)
     details = {**cal.details, "detected": {s: sorted(found[s]) for s in found}, "views_recorded": len(images_left)}
-    return StereoCalibration(K1=cal.K1, D1=cal.D1, K2=cal.K2, D2=cal.D2, R=cal.R, T=cal.T, image_size=cal.image_size,
-                             rms_px=cal.rms_px, details=details)
+    return StereoCalibration(
+        K1=cal.K1,
+        D1=cal.D1,
+        K2=cal.K2,
+        D2=cal.D2,
+        R=cal.R,
+        T=cal.T,
+        image_size=cal.image_size,
+        rms_px=cal.rms_px,
+        details=details,
+    )
 
 
-def match_speckle(left_speckle: ArrayLike, right_speckle: ArrayLike, calibration: StereoCalibration,
-                  pipeline: StereoPipeline | None = None, *, left_noise: ArrayLike = 0.0,
-                  right_noise: ArrayLike = 0.0, registry: Registry = STEREO_MATCHERS) -> Correspondences:
+def match_speckle(
+    left_speckle: ArrayLike,
+    right_speckle: ArrayLike,
+    calibration: StereoCalibration,
+    pipeline: StereoPipeline | None = None,
+    *,
+    left_noise: ArrayLike = 0.0,
+    right_noise: ArrayLike = 0.0,
+    registry: Registry = STEREO_MATCHERS,
+) -> Correspondences:
     """Correspondences of the two speckle images with the pipeline's matcher.
 
     Masks (:func:`pyrosynth.recon.stereo_matching.speckle_mask` at ``pipeline.speckle_snr``; noise [DN]): the
@@ -276,14 +361,28 @@ def match_speckle(left_speckle: ArrayLike, right_speckle: ArrayLike, calibration
         if k == 0:
             pixels = speckle_mask(img, n, snr=pipeline.speckle_snr)
     info = registry[pipeline.matcher]
-    return info.function(left_speckle, right_speckle, calibration, left_mask=masks[0], right_mask=masks[1],
-                         left_pixels=pixels, **pipeline.matcher_options)
+    return info.function(
+        left_speckle,
+        right_speckle,
+        calibration,
+        left_mask=masks[0],
+        right_mask=masks[1],
+        left_pixels=pixels,
+        **pipeline.matcher_options,
+    )
 
 
-def reconstruct_surface(left_speckle: ArrayLike, right_speckle: ArrayLike, calibration: StereoCalibration,
-                        pipeline: StereoPipeline | None = None, *, left_noise: ArrayLike = 0.0,
-                        right_noise: ArrayLike = 0.0, matchers: Registry = STEREO_MATCHERS,
-                        normal_estimators: Registry = NORMAL_ESTIMATORS) -> tuple[SurfaceMap, Correspondences]:
+def reconstruct_surface(
+    left_speckle: ArrayLike,
+    right_speckle: ArrayLike,
+    calibration: StereoCalibration,
+    pipeline: StereoPipeline | None = None,
+    *,
+    left_noise: ArrayLike = 0.0,
+    right_noise: ArrayLike = 0.0,
+    matchers: Registry = STEREO_MATCHERS,
+    normal_estimators: Registry = NORMAL_ESTIMATORS,
+) -> tuple[SurfaceMap, Correspondences]:
     """Match, triangulate, estimate normals and θ; the surface on the left pixel grid and the correspondences.
 
     A sparse matcher's points land on their nearest left pixel (up to 0.5 px off that pixel's ray);
@@ -294,8 +393,15 @@ def reconstruct_surface(left_speckle: ArrayLike, right_speckle: ArrayLike, calib
     (SurfaceMap, Correspondences)  The map (temperatures NaN: see :func:`surface_temperature`).
     """
     pipeline = pipeline or StereoPipeline()
-    corr = match_speckle(left_speckle, right_speckle, calibration, pipeline, left_noise=left_noise,
-                         right_noise=right_noise, registry=matchers)
+    corr = match_speckle(
+        left_speckle,
+        right_speckle,
+        calibration,
+        pipeline,
+        left_noise=left_noise,
+        right_noise=right_noise,
+        registry=matchers,
+    )
     X = triangulate_points(calibration, corr.left_px, corr.right_px)
     info = normal_estimators[pipeline.normals]
     kw = dict(pipeline.normals_options)
@@ -310,15 +416,27 @@ def reconstruct_surface(left_speckle: ArrayLike, right_speckle: ArrayLike, calib
     u = np.clip(np.round(corr.left_px[:, 0]).astype(int), 0, cols - 1)
     v = np.clip(np.round(corr.left_px[:, 1]).astype(int), 0, rows - 1)
     points[v, u], normals[v, u], th[v, u] = X, N, theta
-    meta = {"pipeline": pipeline.record(), "matches": len(corr), "matcher": corr.method,
-            "frame": "OpenCV left camera (calibrated): x right, y down, z forward; metres"}
+    meta = {
+        "pipeline": pipeline.record(),
+        "matches": len(corr),
+        "matcher": corr.method,
+        "frame": "OpenCV left camera (calibrated): x right, y down, z forward; metres",
+    }
     return SurfaceMap(points_camera_m=points, normals_camera=normals, theta_deg=th, metadata=meta), corr
 
 
-def surface_temperature(surface: SurfaceMap, frame: Frame, camera: NominalCamera, calibration: Mapping[str, Any],
-                        emissivity: EmissivityTable | Mapping[int, EmissivityTable], *,
-                        regions: ArrayLike | None = None, method: str = "true_band",
-                        channel: str | None = None, unmeasured: ArrayLike | None = None) -> SurfaceMap:
+def surface_temperature(
+    surface: SurfaceMap,
+    frame: Frame,
+    camera: NominalCamera,
+    calibration: Mapping[str, Any],
+    emissivity: EmissivityTable | Mapping[int, EmissivityTable],
+    *,
+    regions: ArrayLike | None = None,
+    method: str = "true_band",
+    channel: str | None = None,
+    unmeasured: ArrayLike | None = None,
+) -> SurfaceMap:
     """The surface with its radiance temperature and its true temperature at the measured θ.
 
     Parameters
@@ -354,16 +472,26 @@ def surface_temperature(surface: SurfaceMap, frame: Frame, camera: NominalCamera
         if labels.shape != surface.shape:
             raise ValueError(f"regions of shape {labels.shape} differ from the surface's {surface.shape}")
     opts: dict[str, Any] = {} if channel is None else {"channel": channel}
-    T_R = run_method("radiance_temperature", MethodInputs(frame=frame, camera=camera, calibration=calibration),
-                     **opts).temperature
+    T_R = run_method(
+        "radiance_temperature", MethodInputs(frame=frame, camera=camera, calibration=calibration), **opts
+    ).temperature
     T = np.full(surface.shape, np.nan)
     theta = np.deg2rad(surface.theta_deg)
     for label, table in tables.items():
         here = labels == label
         if not here.any():
             continue
-        res = run_method(method, MethodInputs(frame=frame, camera=camera, calibration=calibration, emissivity=table,
-                                              observation_angle=np.where(here, theta, np.nan)), **opts)
+        res = run_method(
+            method,
+            MethodInputs(
+                frame=frame,
+                camera=camera,
+                calibration=calibration,
+                emissivity=table,
+                observation_angle=np.where(here, theta, np.nan),
+            ),
+            **opts,
+        )
         T[here] = res.temperature[here]
     if unmeasured is not None:
         bad = np.asarray(unmeasured, bool)
@@ -371,5 +499,6 @@ def surface_temperature(surface: SurfaceMap, frame: Frame, camera: NominalCamera
             raise ValueError(f"unmeasured of shape {bad.shape} differs from the surface's {surface.shape}")
         T[bad] = np.nan
         T_R = np.where(bad, np.nan, T_R)
-    return surface.with_temperature(T, T_R, temperature_method=method,
-                                    emissivity_tables={str(k): t.provenance for k, t in tables.items()})
+    return surface.with_temperature(
+        T, T_R, temperature_method=method, emissivity_tables={str(k): t.provenance for k, t in tables.items()}
+    )

@@ -30,8 +30,13 @@ from pyrosynth.recon._checks import finite_array, positive_scalar
 from pyrosynth.recon.stereo_calibration import StereoCalibration
 from pyrosynth.recon.stereo_matching import undistort_px
 
-__all__ = ["triangulate_points", "estimate_normals_pca", "estimate_normals_open3d", "observation_angles",
-           "orient_toward"]
+__all__ = [
+    "triangulate_points",
+    "estimate_normals_pca",
+    "estimate_normals_open3d",
+    "observation_angles",
+    "orient_toward",
+]
 
 
 def triangulate_points(calibration: StereoCalibration, left_px: ArrayLike, right_px: ArrayLike) -> NDArray[np.float64]:
@@ -79,8 +84,14 @@ def _check_points(points: ArrayLike) -> NDArray[np.float64]:
     return p
 
 
-def estimate_normals_pca(points: ArrayLike, radius_m: float, *, min_neighbours: int = 10,
-                         viewpoint: ArrayLike = (0.0, 0.0, 0.0), weights: ArrayLike | None = None) -> NDArray[np.float64]:
+def estimate_normals_pca(
+    points: ArrayLike,
+    radius_m: float,
+    *,
+    min_neighbours: int = 10,
+    viewpoint: ArrayLike = (0.0, 0.0, 0.0),
+    weights: ArrayLike | None = None,
+) -> NDArray[np.float64]:
     """Unit normals by PCA of the neighbours within ``radius_m`` (module docstring).
 
     Parameters
@@ -132,8 +143,9 @@ def estimate_normals_pca(points: ArrayLike, radius_m: float, *, min_neighbours: 
     return out
 
 
-def estimate_normals_open3d(points: ArrayLike, radius_m: float, *, max_nn: int = 200,
-                            viewpoint: ArrayLike = (0.0, 0.0, 0.0)) -> NDArray[np.float64]:
+def estimate_normals_open3d(
+    points: ArrayLike, radius_m: float, *, max_nn: int = 200, viewpoint: ArrayLike = (0.0, 0.0, 0.0)
+) -> NDArray[np.float64]:
     """Unit normals with Open3D's ``estimate_normals`` (``KDTreeSearchParamHybrid(radius, max_nn)``), oriented
     toward ``viewpoint`` [m]; ValueError where Open3D is not installed (it is optional)."""
     p = _check_points(points)
@@ -147,8 +159,9 @@ def estimate_normals_open3d(points: ArrayLike, radius_m: float, *, max_nn: int =
     return orient_toward(np.asarray(cloud.normals), p, viewpoint)
 
 
-def observation_angles(points: ArrayLike, normals: ArrayLike,
-                       viewpoint: ArrayLike = (0.0, 0.0, 0.0)) -> NDArray[np.float64]:
+def observation_angles(
+    points: ArrayLike, normals: ArrayLike, viewpoint: ArrayLike = (0.0, 0.0, 0.0)
+) -> NDArray[np.float64]:
     """θ = arccos(n · v̂) between each normal and the direction to ``viewpoint`` [rad], in [0, π/2] for oriented
     normals (NaN where the normal is NaN).
 

@@ -34,8 +34,14 @@ from numpy.typing import ArrayLike, NDArray
 __all__ = ["SurfaceMap", "write_surface_npz", "read_surface_npz", "write_surface_ply", "SURFACE_NPZ_KEYS"]
 
 #: The arrays of ``surface.npz`` (besides ``metadata``).
-SURFACE_NPZ_KEYS = ("points_camera_m", "normals_camera", "theta_deg", "temperature_K", "radiance_temperature_K",
-                    "valid")
+SURFACE_NPZ_KEYS = (
+    "points_camera_m",
+    "normals_camera",
+    "theta_deg",
+    "temperature_K",
+    "radiance_temperature_K",
+    "valid",
+)
 
 
 def _map(value: ArrayLike | None, shape: tuple[int, ...], name: str) -> NDArray[np.float64]:
@@ -85,16 +91,26 @@ class SurfaceMap:
     @property
     def valid(self) -> NDArray[np.bool_]:
         """True where a 3D point, a normal and θ exist."""
-        return (np.all(np.isfinite(self.points_camera_m), axis=2) & np.all(np.isfinite(self.normals_camera), axis=2)
-                & np.isfinite(self.theta_deg))
+        return (
+            np.all(np.isfinite(self.points_camera_m), axis=2)
+            & np.all(np.isfinite(self.normals_camera), axis=2)
+            & np.isfinite(self.theta_deg)
+        )
 
-    def with_temperature(self, temperature_K: ArrayLike, radiance_temperature_K: ArrayLike | None = None,
-                         **metadata: Any) -> SurfaceMap:
+    def with_temperature(
+        self, temperature_K: ArrayLike, radiance_temperature_K: ArrayLike | None = None, **metadata: Any
+    ) -> SurfaceMap:
         """A copy with the temperature maps [K] set and ``metadata`` added."""
-        return replace(self, temperature_K=np.asarray(temperature_K, float),
-                       radiance_temperature_K=(self.radiance_temperature_K if radiance_temperature_K is None
-                                               else np.asarray(radiance_temperature_K, float)),
-                       metadata={**self.metadata, **metadata})
+        return replace(
+            self,
+            temperature_K=np.asarray(temperature_K, float),
+            radiance_temperature_K=(
+                self.radiance_temperature_K
+                if radiance_temperature_K is None
+                else np.asarray(radiance_temperature_K, float)
+            ),
+            metadata={**self.metadata, **metadata},
+        )
 
 
 def _atomic(path: Path, write: Any) -> Path:
@@ -135,9 +151,14 @@ def read_surface_npz(path: str | Path) -> SurfaceMap:
         if missing:
             raise ValueError(f"{str(path)!r} is not a surface.npz: no {', '.join(missing)}")
         meta = json.loads(str(z["metadata"])) if "metadata" in z else {}
-        return SurfaceMap(points_camera_m=z["points_camera_m"], normals_camera=z["normals_camera"],
-                          theta_deg=z["theta_deg"], temperature_K=z["temperature_K"],
-                          radiance_temperature_K=z["radiance_temperature_K"], metadata=meta)
+        return SurfaceMap(
+            points_camera_m=z["points_camera_m"],
+            normals_camera=z["normals_camera"],
+            theta_deg=z["theta_deg"],
+            temperature_K=z["temperature_K"],
+            radiance_temperature_K=z["radiance_temperature_K"],
+            metadata=meta,
+        )
 
 
 def write_surface_ply(path: str | Path, surface: SurfaceMap) -> Path:
@@ -146,13 +167,22 @@ def write_surface_ply(path: str | Path, surface: SurfaceMap) -> Path:
         raise TypeError(f"surface must be a SurfaceMap; got {type(surface).__name__}")
     v = surface.valid
     names = ("x", "y", "z", "nx", "ny", "nz", "temperature", "theta")
-    cols = [surface.points_camera_m[v], surface.normals_camera[v], np.asarray(surface.temperature_K)[v][:, None],
-            surface.theta_deg[v][:, None]]
+    cols = [
+        surface.points_camera_m[v],
+        surface.normals_camera[v],
+        np.asarray(surface.temperature_K)[v][:, None],
+        surface.theta_deg[v][:, None],
+    ]
     data = np.hstack(cols).astype("<f4") if v.any() else np.zeros((0, len(names)), "<f4")
-    header = ["ply", "format binary_little_endian 1.0",
-              "comment pyrosynth stereo surface: OpenCV left-camera frame, x y z [m], normals toward the camera, "
-              "temperature [K] (NaN: none), theta [deg]",
-              f"element vertex {len(data)}", *(f"property float {n}" for n in names), "end_header"]
+    header = [
+        "ply",
+        "format binary_little_endian 1.0",
+        "comment pyrosynth stereo surface: OpenCV left-camera frame, x y z [m], normals toward the camera, "
+        "temperature [K] (NaN: none), theta [deg]",
+        f"element vertex {len(data)}",
+        *(f"property float {n}" for n in names),
+        "end_header",
+    ]
 
     def write(tmp: str) -> None:
         with open(tmp, "wb") as f:

@@ -85,7 +85,9 @@ class EmissivityTable:
         th = frozen_array(observation_angle(self.angle), "angle", "rad", 1)
         eps = frozen_array(self.emissivity, "emissivity", "-", 2)
         if eps.shape != (lam.size, th.size):
-            raise ValueError(f"emissivity must have shape (n_wavelength, n_angle) = {(lam.size, th.size)}; got {eps.shape}")
+            raise ValueError(
+                f"emissivity must have shape (n_wavelength, n_angle) = {(lam.size, th.size)}; got {eps.shape}"
+            )
         for v, what in ((lam, "wavelength"), (th, "angle")):
             if v.size > 1 and not np.all(np.diff(v) > 0):
                 raise ValueError(f"emissivity table {what} must be strictly increasing")
@@ -98,7 +100,7 @@ class EmissivityTable:
     @classmethod
     def from_fresnel(
         cls, *, wavelength: ArrayLike, n: ArrayLike, k: ArrayLike, angle: ArrayLike | None = None, provenance: str = ""
-    ) -> "EmissivityTable":
+    ) -> EmissivityTable:
         """ε = 1 − R_Fresnel(θ) of a smooth surface with index N = n + ik at each wavelength (Kirchhoff).
 
         Parameters
@@ -126,8 +128,7 @@ class EmissivityTable:
             E = np.concatenate([E, E], axis=0)
         if E.shape[1] == 1:
             E = np.concatenate([E, E], axis=1)
-        return ((1 - f) * ((1 - g) * E[i, j] + g * E[i, j + 1])
-                + f * ((1 - g) * E[i + 1, j] + g * E[i + 1, j + 1]))
+        return (1 - f) * ((1 - g) * E[i, j] + g * E[i, j + 1]) + f * ((1 - g) * E[i + 1, j] + g * E[i + 1, j + 1])
 
     def band_emissivity(self, channel: NominalChannel, angle: ArrayLike, temperature: ArrayLike) -> NDArray[np.float64]:
         """ε_b(θ, T) = ∫ ε(λ, θ) B_λ S dλ / ∫ B_λ S dλ over the channel's nominal response [-].

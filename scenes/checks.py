@@ -84,6 +84,7 @@ __all__ = [
     "get_text",
 ]
 
+
 class InputError(Exception):
     """Marks an error in what a user gave (a scene file, a spec, an argument), raised by a check at a boundary.
 
@@ -173,9 +174,20 @@ def _outside(v: float, low: float | None, high: float | None, low_open: bool, hi
 # ------------------------------------------------------------------------------ numbers
 
 
-def number(value: Any, name: str, unit: str, *, low: float | None = None, high: float | None = None,
-           low_open: bool = False, high_open: bool = False, integer: bool = False, infinite: bool = False,
-           hint: str | None = None, hint_below: str | None = None) -> Any:
+def number(
+    value: Any,
+    name: str,
+    unit: str,
+    *,
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = False,
+    high_open: bool = False,
+    integer: bool = False,
+    infinite: bool = False,
+    hint: str | None = None,
+    hint_below: str | None = None,
+) -> Any:
     """``value`` as a float (an int with ``integer``) within the range given.
 
     Parameters
@@ -208,8 +220,11 @@ def number(value: Any, name: str, unit: str, *, low: float | None = None, high: 
             raise InputTypeError(f"{name} must be a number {_bracketed(unit)}; got {_show(value)}")
         v = float(value)
         if math.isnan(v) or (math.isinf(v) and not infinite):
-            rule = f"a finite number {_bracketed(unit)}" if low is None and high is None else \
-                f"finite and {_rule(low, high, low_open, high_open)} {_unit(unit)}"
+            rule = (
+                f"a finite number {_bracketed(unit)}"
+                if low is None and high is None
+                else f"finite and {_rule(low, high, low_open, high_open)} {_unit(unit)}"
+            )
             raise ValueError(f"{name} must be {rule}; got {_show(value)}")
         what = ""
     side = _outside(v, low, high, low_open, high_open)
@@ -220,14 +235,16 @@ def number(value: Any, name: str, unit: str, *, low: float | None = None, high: 
     return v
 
 
-def positive(value: Any, name: str, unit: str, *, high: float | None = None, high_open: bool = False,
-             hint: str | None = None) -> float:
+def positive(
+    value: Any, name: str, unit: str, *, high: float | None = None, high_open: bool = False, hint: str | None = None
+) -> float:
     """``value`` as a finite float > 0 (and <= ``high``); see :func:`number`."""
     return number(value, name, unit, low=0.0, low_open=True, high=high, high_open=high_open, hint=hint)
 
 
-def temperature(value: Any, name: str, *, allow_zero: bool = False, high: float | None = None,
-                hint: str | None = None) -> float:
+def temperature(
+    value: Any, name: str, *, allow_zero: bool = False, high: float | None = None, hint: str | None = None
+) -> float:
     """``value`` as an absolute temperature [K]: finite, > 0 (>= 0 with ``allow_zero``), <= ``high``
     (default :data:`TEMPERATURE_MAX_K`, so that what is rendered stays finite).
 
@@ -237,8 +254,13 @@ def temperature(value: Any, name: str, *, allow_zero: bool = False, high: float 
     celsius = "degrees Celsius passed where kelvin are expected?" if -_ZERO_CELSIUS_K < v < 0 else None
     if high is None:  # the ceiling of every scene, reported on its own
         number(v, name, "K", low=0.0, low_open=not allow_zero, hint_below=celsius)
-        return number(v, name, "K", high=TEMPERATURE_MAX_K, hint=hint or "beyond any lab source; the ceiling keeps "
-                      "the rendered radiance finite")
+        return number(
+            v,
+            name,
+            "K",
+            high=TEMPERATURE_MAX_K,
+            hint=hint or "beyond any lab source; the ceiling keeps the rendered radiance finite",
+        )
     return number(v, name, "K", low=0.0, low_open=not allow_zero, high=high, hint=hint, hint_below=celsius)
 
 
@@ -268,13 +290,16 @@ def wavelength(value: Any, name: str, unit: str = "m", *, band: bool = False) ->
     lo, hi, scale = _wavelength_limits(unit, band)
     v = number(value, name, unit)
     if not lo * scale <= v <= hi * scale:
-        raise ValueError(f"{name} must be within [{lo * scale:g}, {hi * scale:g}] {unit}; got {_show(value)}"
-                         f"{_wavelength_slip(v, unit, lo * scale, hi * scale)}")
+        raise ValueError(
+            f"{name} must be within [{lo * scale:g}, {hi * scale:g}] {unit}; got {_show(value)}"
+            f"{_wavelength_slip(v, unit, lo * scale, hi * scale)}"
+        )
     return v
 
 
-def wavelength_array(value: Any, name: str, unit: str = "m", *, band: bool = False,
-                     increasing: bool = False) -> NDArray[np.float64]:
+def wavelength_array(
+    value: Any, name: str, unit: str = "m", *, band: bool = False, increasing: bool = False
+) -> NDArray[np.float64]:
     """``value`` as a non-empty 1-D float array of wavelengths [``unit``], each as :func:`wavelength`
     checks it, strictly increasing with ``increasing``."""
     lo, hi, scale = _wavelength_limits(unit, band)
@@ -283,16 +308,28 @@ def wavelength_array(value: Any, name: str, unit: str = "m", *, band: bool = Fal
         raise ValueError(f"{name} must hold at least one wavelength [{unit}]; got an empty array")
     if lam.min() < lo * scale or lam.max() > hi * scale:
         worst = float(lam.max()) if lam.max() > hi * scale else float(lam.min())
-        raise ValueError(f"{name} must be within [{lo * scale:g}, {hi * scale:g}] {unit}; got {_describe(lam)}"
-                         f"{_wavelength_slip(worst, unit, lo * scale, hi * scale)}")
+        raise ValueError(
+            f"{name} must be within [{lo * scale:g}, {hi * scale:g}] {unit}; got {_describe(lam)}"
+            f"{_wavelength_slip(worst, unit, lo * scale, hi * scale)}"
+        )
     if increasing and not np.all(np.diff(lam) > 0):
         raise ValueError(f"{name} must be strictly increasing [{unit}]; got {_show(lam.tolist())}")
     return lam
 
 
-def finite_array(value: Any, name: str, unit: str, *, shape: tuple[int, ...] | None = None, ndim: int | None = None,
-                 low: float | None = None, high: float | None = None, low_open: bool = False, high_open: bool = False,
-                 read_only: bool = False) -> NDArray[np.float64]:
+def finite_array(
+    value: Any,
+    name: str,
+    unit: str,
+    *,
+    shape: tuple[int, ...] | None = None,
+    ndim: int | None = None,
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = False,
+    high_open: bool = False,
+    read_only: bool = False,
+) -> NDArray[np.float64]:
     """``value`` as a new float64 array of finite values (of the shape or dimension asked, within the range).
 
     Raises
@@ -303,8 +340,9 @@ def finite_array(value: Any, name: str, unit: str, *, shape: tuple[int, ...] | N
     try:
         raw = np.asarray(value)
     except ValueError:  # ragged nesting
-        raise InputTypeError(f"{name} must be an array of numbers {_bracketed(unit)} with rows of equal length; "
-                        f"got {_show(value)}") from None
+        raise InputTypeError(
+            f"{name} must be an array of numbers {_bracketed(unit)} with rows of equal length; got {_show(value)}"
+        ) from None
     if raw.dtype.kind not in "iuf":
         raise InputTypeError(f"{name} must be an array of numbers {_bracketed(unit)}; got {_show(value)}")
     a = np.array(raw, dtype=np.float64)
@@ -314,8 +352,10 @@ def finite_array(value: Any, name: str, unit: str, *, shape: tuple[int, ...] | N
         raise ValueError(f"{name} must be a {ndim}-D array {_bracketed(unit)}; got shape {a.shape}")
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{name} must be finite {_bracketed(unit)}; got {_describe(a)}")
-    if a.size and (_outside(float(a.min()), low, high, low_open, high_open) or
-                   _outside(float(a.max()), low, high, low_open, high_open)):
+    if a.size and (
+        _outside(float(a.min()), low, high, low_open, high_open)
+        or _outside(float(a.max()), low, high, low_open, high_open)
+    ):
         raise ValueError(f"{name} must be {_rule(low, high, low_open, high_open)} {_unit(unit)}; got {_describe(a)}")
     if read_only:
         a.flags.writeable = False
@@ -336,11 +376,14 @@ def vector(value: Any, name: str, unit: str, length: int | None = 3, **limits: A
     if isinstance(value, np.ndarray) and value.ndim == 1:
         value = value.tolist()
     if not isinstance(value, (list, tuple)):
-        raise InputTypeError(f"{name} must be {'a list of ' if length is not None else ''}{count} {_bracketed(unit)}; "
-                        f"got {_show(value)}")
+        raise InputTypeError(
+            f"{name} must be {'a list of ' if length is not None else ''}{count} {_bracketed(unit)}; got {_show(value)}"
+        )
     if (length is not None and len(value) != length) or not value:
-        raise ValueError(f"{name} must be {'a list of ' if length is not None else ''}{count} {_bracketed(unit)}; "
-                         f"got {_show(value)} ({len(value)} values)")
+        raise ValueError(
+            f"{name} must be {'a list of ' if length is not None else ''}{count} {_bracketed(unit)}; "
+            f"got {_show(value)} ({len(value)} values)"
+        )
     return tuple(number(x, f"{name}[{i}]", unit, **limits) for i, x in enumerate(value))
 
 
@@ -377,11 +420,25 @@ def text(value: Any, name: str) -> str:
 NAME_MAX_CHARS = 64
 #: Names the output layouts reserve (render, series, dataset, session folders): no camera, label or session may
 #: take them, or its files would merge with the layout's own.  Compared without regard to case.
-RESERVED_NAMES = frozenset({
-    "ground_truth", "manifest.json", "series.json", "cameras", "samples", "calibration", "dataset.json",
-    "index.jsonl", "sample.json", "camera.json", "radiance.exr", "run_log.jsonl", "session.json",
-    "sensor_truth.exr", "shots.json",
-})
+RESERVED_NAMES = frozenset(
+    {
+        "ground_truth",
+        "manifest.json",
+        "series.json",
+        "cameras",
+        "samples",
+        "calibration",
+        "dataset.json",
+        "index.jsonl",
+        "sample.json",
+        "camera.json",
+        "radiance.exr",
+        "run_log.jsonl",
+        "session.json",
+        "sensor_truth.exr",
+        "shots.json",
+    }
+)
 _NAME_RE = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*")
 
 
@@ -398,8 +455,9 @@ def folder_name(value: Any, name: str) -> str:
     TypeError   Not a string (a bool, a number, a list).
     ValueError  Empty, a character outside the set, too long, or reserved.
     """
-    rule = (f"{name} must be a name of 1 to {NAME_MAX_CHARS} letters, digits, '_', '.' or '-', not starting "
-            f"with '.' or '-'")
+    rule = (
+        f"{name} must be a name of 1 to {NAME_MAX_CHARS} letters, digits, '_', '.' or '-', not starting with '.' or '-'"
+    )
     if not isinstance(value, str):
         raise InputTypeError(f"{rule}; got {_show(value)}")
     if len(value) > NAME_MAX_CHARS:
@@ -407,8 +465,9 @@ def folder_name(value: Any, name: str) -> str:
     if not _NAME_RE.fullmatch(value):
         raise ValueError(f"{rule}; got {_show(value)}")
     if value.lower() in RESERVED_NAMES:
-        raise ValueError(f"{name} {value!r} is reserved by the output layout (reserved: "
-                         f"{', '.join(sorted(RESERVED_NAMES))})")
+        raise ValueError(
+            f"{name} {value!r} is reserved by the output layout (reserved: {', '.join(sorted(RESERVED_NAMES))})"
+        )
     return value
 
 
@@ -435,9 +494,13 @@ def _path(path: Any, name: str) -> Path:
 def _kind_of(mode: int) -> str:
     import stat
 
-    for test, what in ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
-                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
-                       (stat.S_ISSOCK, "a socket")):
+    for test, what in (
+        (stat.S_ISDIR, "a folder"),
+        (stat.S_ISFIFO, "a FIFO (named pipe)"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
         if test(mode):
             return what
     return "not a regular file"
@@ -522,15 +585,18 @@ def available_memory_bytes() -> int:
         return 1 << 62
 
 
-def grid_memory(voxels: int, name: str, *, bytes_per_voxel: int = _GRID_BYTES_PER_VOXEL,
-                available: int | None = None) -> int:
+def grid_memory(
+    voxels: int, name: str, *, bytes_per_voxel: int = _GRID_BYTES_PER_VOXEL, available: int | None = None
+) -> int:
     """The estimated memory of building a grid of ``voxels`` cells [bytes], refused when it exceeds half of
     what the machine has (:func:`available_memory_bytes`), with the estimate in the message."""
     need = int(voxels) * int(bytes_per_voxel)
     have = available_memory_bytes() if available is None else int(available)
     if need > have // 2:
-        raise ValueError(f"{name}: a grid of {voxels} voxels needs about {need / 1e9:.1f} GB of memory; this machine "
-                         f"has {have / 1e9:.1f} GB available (at most half is used): choose a coarser shape")
+        raise ValueError(
+            f"{name}: a grid of {voxels} voxels needs about {need / 1e9:.1f} GB of memory; this machine "
+            f"has {have / 1e9:.1f} GB available (at most half is used): choose a coarser shape"
+        )
     return need
 
 
@@ -596,8 +662,9 @@ def get_number(table: dict, key: str, where: str, unit: str, default: Any = None
     return number(table[key], f"{where}.{key}", unit, **limits)
 
 
-def get_vector(table: dict, key: str, where: str, unit: str, default: Any = None, length: int | None = 3,
-               **limits: Any) -> tuple[Any, ...]:
+def get_vector(
+    table: dict, key: str, where: str, unit: str, default: Any = None, length: int | None = 3, **limits: Any
+) -> tuple[Any, ...]:
     """``table[key]`` checked by :func:`vector`, or ``tuple(default)`` when absent (None: required)."""
     if key not in table:
         if default is None:

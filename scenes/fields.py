@@ -20,10 +20,27 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pyrosynth.scenes.atomic_write import atomic_path
-from pyrosynth.scenes.checks import (FIELD_FILE_MAX_BYTES, TEMPERATURE_MAX_K, choice, finite_array, number, positive, regular_file, vector,
-                                     wavelength)
+from pyrosynth.scenes.checks import (
+    FIELD_FILE_MAX_BYTES,
+    TEMPERATURE_MAX_K,
+    choice,
+    finite_array,
+    number,
+    positive,
+    regular_file,
+    vector,
+    wavelength,
+)
 
-__all__ = ["GridField", "SootOptics", "load_field", "gaussian_flame", "resample_field", "ABSORPTION_MODELS", "RESAMPLING_METHODS"]
+__all__ = [
+    "GridField",
+    "SootOptics",
+    "load_field",
+    "gaussian_flame",
+    "resample_field",
+    "ABSORPTION_MODELS",
+    "RESAMPLING_METHODS",
+]
 
 ABSORPTION_MODELS = ("grey", "soot")
 RESAMPLING_METHODS = ("average", "trilinear")
@@ -49,8 +66,9 @@ class SootOptics:
     def __post_init__(self) -> None:
         object.__setattr__(self, "e_m", number(self.e_m, "soot E(m)", "-", low=0.0, high=1.0, low_open=True))
         object.__setattr__(self, "alpha", number(self.alpha, "soot dispersion exponent alpha", "-", low=0.0, high=4.0))
-        object.__setattr__(self, "reference_wavelength",
-                           wavelength(self.reference_wavelength, "soot reference_wavelength", band=True))
+        object.__setattr__(
+            self, "reference_wavelength", wavelength(self.reference_wavelength, "soot reference_wavelength", band=True)
+        )
 
     def absorption_coefficient(self, wavelength: Any, soot_volume_fraction: Any) -> NDArray[np.float64]:
         """κ_λ [m⁻¹] for wavelength [m] and f_v [-] (broadcast)."""
@@ -94,15 +112,24 @@ class GridField:
         T = finite_array(self.temperature, f"{w} temperature", "K", ndim=3, low=0.0)
         finite_array(T, f"{w} temperature", "K", high=TEMPERATURE_MAX_K)  # the ceiling, reported on its own
         soot = self.absorption_model == "soot"
-        g = finite_array(self.absorption, f"{w} {'soot volume fraction f_v' if soot else 'absorption coefficient'}",
-                         "-" if soot else "m^-1", shape=T.shape, low=0.0)
+        g = finite_array(
+            self.absorption,
+            f"{w} {'soot volume fraction f_v' if soot else 'absorption coefficient'}",
+            "-" if soot else "m^-1",
+            shape=T.shape,
+            low=0.0,
+        )
         choice(self.absorption_model, f"field {self.name!r}: absorption_model", ABSORPTION_MODELS)
         lo = vector(self.bounds_min, f"field {self.name!r}: bounds_min", "m")
         hi = vector(self.bounds_max, f"field {self.name!r}: bounds_max", "m")
         if not all(b > a for a, b in zip(lo, hi)):
-            raise ValueError(f"field {self.name!r}: bounds_max must exceed bounds_min on every axis [m]; got {lo}, {hi}")
+            raise ValueError(
+                f"field {self.name!r}: bounds_max must exceed bounds_min on every axis [m]; got {lo}, {hi}"
+            )
         if max(abs(v) for v in lo + hi) > 100:
-            raise ValueError(f"field {self.name!r}: bounds beyond ±100 m — millimetres passed where metres are expected?")
+            raise ValueError(
+                f"field {self.name!r}: bounds beyond ±100 m — millimetres passed where metres are expected?"
+            )
         for a in (T, g):
             a.flags.writeable = False
         object.__setattr__(self, "temperature", T)
@@ -151,8 +178,11 @@ class GridField:
             for dz in (0, 1):
                 for dy in (0, 1):
                     for dx in (0, 1):
-                        w = (f[..., 0] if dx else 1 - f[..., 0]) * (f[..., 1] if dy else 1 - f[..., 1]) * (
-                            f[..., 2] if dz else 1 - f[..., 2])
+                        w = (
+                            (f[..., 0] if dx else 1 - f[..., 0])
+                            * (f[..., 1] if dy else 1 - f[..., 1])
+                            * (f[..., 2] if dz else 1 - f[..., 2])
+                        )
                         ix = np.minimum(i0[..., 0] + dx, nx - 1)
                         iy = np.minimum(i0[..., 1] + dy, ny - 1)
                         iz = np.minimum(i0[..., 2] + dz, nz - 1)
@@ -285,9 +315,17 @@ def gaussian_flame(
     shape : (nz, ny, nx)               Grid size [-].
     soot : SootOptics                  Soot optics.
     """
-    radius, height = (positive(v, f"gaussian flame {label}", "m", high=10.0, high_open=True,
-                                hint="millimetres passed where metres are expected?")
-                       for label, v in (("radius", radius), ("height", height)))
+    radius, height = (
+        positive(
+            v,
+            f"gaussian flame {label}",
+            "m",
+            high=10.0,
+            high_open=True,
+            hint="millimetres passed where metres are expected?",
+        )
+        for label, v in (("radius", radius), ("height", height))
+    )
     nz, ny, nx = shape
     lo = (base[0] - 1.6 * radius, base[1] - 1.6 * radius, base[2])
     hi = (base[0] + 1.6 * radius, base[1] + 1.6 * radius, base[2] + height)
@@ -302,10 +340,14 @@ def gaussian_flame(
     T = ambient_temperature + (peak_temperature - ambient_temperature) * np.exp(-((r / sigma) ** 2)) * profile
     fv = peak_soot_volume_fraction * np.exp(-(((r - 0.6 * sigma) / (0.35 * sigma)) ** 2)) * np.sin(np.pi * zeta) ** 2
     fv[fv < 1e-4 * peak_soot_volume_fraction] = 0.0
-    return GridField(temperature=T, absorption=fv, bounds_min=lo, bounds_max=hi, absorption_model="soot", soot=soot, name=name)
+    return GridField(
+        temperature=T, absorption=fv, bounds_min=lo, bounds_max=hi, absorption_model="soot", soot=soot, name=name
+    )
 
 
-def _overlap_matrix(src_lo: float, src_hi: float, n_src: int, dst_lo: float, dst_hi: float, n_dst: int) -> NDArray[np.float64]:
+def _overlap_matrix(
+    src_lo: float, src_hi: float, n_src: int, dst_lo: float, dst_hi: float, n_dst: int
+) -> NDArray[np.float64]:
     """W[i, j] = length of (target cell i ∩ source cell j) / length of target cell i [-]."""
     se = np.linspace(src_lo, src_hi, n_src + 1)
     de = np.linspace(dst_lo, dst_hi, n_dst + 1)
@@ -314,7 +356,9 @@ def _overlap_matrix(src_lo: float, src_hi: float, n_src: int, dst_lo: float, dst
     return np.clip(hi - lo, 0.0, None) / np.diff(de)[:, None]
 
 
-def _linear_matrix(src_lo: float, src_hi: float, n_src: int, dst_lo: float, dst_hi: float, n_dst: int) -> tuple[NDArray, NDArray]:
+def _linear_matrix(
+    src_lo: float, src_hi: float, n_src: int, dst_lo: float, dst_hi: float, n_dst: int
+) -> tuple[NDArray, NDArray]:
     """(W, inside): linear interpolation weights from source centres to target centres, clamped
     inside the source box (as the renderer's texture), and which target centres lie inside it."""
     h = (src_hi - src_lo) / n_src
@@ -331,8 +375,15 @@ def _linear_matrix(src_lo: float, src_hi: float, n_src: int, dst_lo: float, dst_
     return W, inside
 
 
-def resample_field(field: GridField, *, bounds_min: tuple[float, float, float], bounds_max: tuple[float, float, float],
-                   shape: tuple[int, int, int], method: str = "average", fill_temperature: float | None = None) -> GridField:
+def resample_field(
+    field: GridField,
+    *,
+    bounds_min: tuple[float, float, float],
+    bounds_max: tuple[float, float, float],
+    shape: tuple[int, int, int],
+    method: str = "average",
+    fill_temperature: float | None = None,
+) -> GridField:
     """The field on another regular grid (a render grid), without negative overshoot.
 
     Methods
@@ -362,8 +413,11 @@ def resample_field(field: GridField, *, bounds_min: tuple[float, float, float], 
     hi = vector(bounds_max, "target bounds_max", "m")
     if not all(b > a for a, b in zip(lo, hi)):
         raise ValueError(f"target bounds_max must exceed bounds_min on every axis [m]; got {lo}, {hi}")
-    T_fill = float(field.temperature.min()) if fill_temperature is None else \
-        number(fill_temperature, "fill_temperature", "K", low=0.0)
+    T_fill = (
+        float(field.temperature.min())
+        if fill_temperature is None
+        else number(fill_temperature, "fill_temperature", "K", low=0.0)
+    )
     nz, ny, nx = field.shape
     src = [(field.bounds_min[a], field.bounds_max[a], n) for a, n in zip(range(3), (nx, ny, nz))]
     dst = [(lo[a], hi[a], n) for a, n in zip(range(3), shp[::-1])]
@@ -386,6 +440,13 @@ def resample_field(field: GridField, *, bounds_min: tuple[float, float, float], 
     g = np.maximum(apply(field.absorption), 0.0)  # convex weights: >= 0 up to rounding, which the clip removes
     T = apply(field.temperature) + (1.0 - weight) * T_fill
     T = np.clip(T, min(T_fill, float(field.temperature.min())), max(T_fill, float(field.temperature.max())))
-    return GridField(temperature=T, absorption=g, bounds_min=lo, bounds_max=hi, absorption_model=field.absorption_model,
-                     soot=field.soot, name=field.name,
-                     description={**(field.description or {}), "resampled": {"method": method, "shape_zyx": list(shp)}})
+    return GridField(
+        temperature=T,
+        absorption=g,
+        bounds_min=lo,
+        bounds_max=hi,
+        absorption_model=field.absorption_model,
+        soot=field.soot,
+        name=field.name,
+        description={**(field.description or {}), "resampled": {"method": method, "shape_zyx": list(shp)}},
+    )

@@ -56,8 +56,9 @@ under the soot absorption model) is cut at the box top.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -82,8 +83,13 @@ __all__ = [
 FLAME_TYPES = ("candle", "ethylene_coflow", "flickering")
 
 
-def roper_flame_height(fuel_flow: float, stoichiometric_air_fuel_ratio: float, *, fuel_temperature: float = 300.0,
-                       ambient_temperature: float = 300.0) -> float:
+def roper_flame_height(
+    fuel_flow: float,
+    stoichiometric_air_fuel_ratio: float,
+    *,
+    fuel_temperature: float = 300.0,
+    ambient_temperature: float = 300.0,
+) -> float:
     """Visible flame height of a circular-port laminar jet flame (Roper et al. 1977 correlation).
 
     L_f = 1330 s m⁻² · Q_F (T∞/T_F) / ln(1 + 1/S).
@@ -98,10 +104,16 @@ def roper_flame_height(fuel_flow: float, stoichiometric_air_fuel_ratio: float, *
     -------
     float  L_f [m].
     """
-    fuel_flow = positive(fuel_flow, "fuel_flow", "m^3/s", high=1e-2, high_open=True,
-                         hint="cm³/s passed where m³/s are expected?")
+    fuel_flow = positive(
+        fuel_flow, "fuel_flow", "m^3/s", high=1e-2, high_open=True, hint="cm³/s passed where m³/s are expected?"
+    )
     positive(stoichiometric_air_fuel_ratio, "stoichiometric_air_fuel_ratio", "-")
-    return 1330.0 * fuel_flow * (ambient_temperature / fuel_temperature) / math.log(1.0 + 1.0 / stoichiometric_air_fuel_ratio)
+    return (
+        1330.0
+        * fuel_flow
+        * (ambient_temperature / fuel_temperature)
+        / math.log(1.0 + 1.0 / stoichiometric_air_fuel_ratio)
+    )
 
 
 def _smoothstep(x: NDArray) -> NDArray:
@@ -156,8 +168,9 @@ class LaminarFlameModel:
 
     def __post_init__(self) -> None:
         def check(name: str, lo: float, hi: float, unit: str, lo_open: bool = True) -> None:
-            object.__setattr__(self, name, number(getattr(self, name), f"flame {name}", unit, low=lo, high=hi,
-                                                  low_open=lo_open))
+            object.__setattr__(
+                self, name, number(getattr(self, name), f"flame {name}", unit, low=lo, high=hi, low_open=lo_open)
+            )
 
         check("flame_height", 0.0, 2.0, "m")
         check("base_radius", 0.0, 0.5, "m")
@@ -176,7 +189,9 @@ class LaminarFlameModel:
         check("soot_inception_height", 0.0, 1.0, "-", lo_open=False)
         check("soot_growth_height", 0.0, 1.0, "-")
         if self.soot_growth_height <= self.soot_inception_height:
-            raise ValueError("flame soot_growth_height must exceed soot_inception_height (fractions of the flame height)")
+            raise ValueError(
+                "flame soot_growth_height must exceed soot_inception_height (fractions of the flame height)"
+            )
         check("soot_tip_fraction", 0.0, 1.0, "-")
         check("core_length", 0.0, 1.0, "-", lo_open=False)
         object.__setattr__(self, "_plume", self._solve_plume())
@@ -238,7 +253,9 @@ class LaminarFlameModel:
         window = np.where((x > 0) & (x < 1), np.sin(np.pi * np.clip(x, 0.0, 1.0)) ** 2, 0.0)
         zeta = np.asarray(z, float) / self.flame_height
         zi, zg = self.soot_inception_height, self.soot_growth_height
-        h = _smoothstep((zeta - zi) / (zg - zi)) * (1.0 - (1.0 - self.soot_tip_fraction) * _smoothstep((zeta - zg) / (1.0 - zg)))
+        h = _smoothstep((zeta - zi) / (zg - zi)) * (
+            1.0 - (1.0 - self.soot_tip_fraction) * _smoothstep((zeta - zg) / (1.0 - zg))
+        )
         return window * h
 
     def _soot_norm(self) -> float:
@@ -290,10 +307,21 @@ def candle_flame_model(**overrides: Any) -> LaminarFlameModel:
     (the paper's 22.5 °C room).
     """
     params: dict[str, Any] = dict(
-        flame_height=0.045, base_radius=0.003, max_radius=0.005, stoichiometric_mixture_fraction=0.063,
-        sheet_temperature=1670.0, fuel_temperature=800.0, ambient_temperature=295.65, rich_exponent=2.0,
-        peak_soot_volume_fraction=3e-6, soot_window=3.0, soot_inception_height=0.15, soot_growth_height=0.4,
-        soot_tip_fraction=0.7, core_length=0.2, label="candle (paraffin) flame, semi-empirical",
+        flame_height=0.045,
+        base_radius=0.003,
+        max_radius=0.005,
+        stoichiometric_mixture_fraction=0.063,
+        sheet_temperature=1670.0,
+        fuel_temperature=800.0,
+        ambient_temperature=295.65,
+        rich_exponent=2.0,
+        peak_soot_volume_fraction=3e-6,
+        soot_window=3.0,
+        soot_inception_height=0.15,
+        soot_growth_height=0.4,
+        soot_tip_fraction=0.7,
+        core_length=0.2,
+        label="candle (paraffin) flame, semi-empirical",
     )
     params.update(overrides)
     return LaminarFlameModel(**params)
@@ -310,10 +338,20 @@ def ethylene_flame_model(*, fuel_flow_cm3_s: float = 3.85, **overrides: Any) -> 
     """
     positive(fuel_flow_cm3_s, "fuel_flow_cm3_s", "cm^3/s", high=1e4, high_open=True)
     params: dict[str, Any] = dict(
-        flame_height=roper_flame_height(fuel_flow_cm3_s * 1e-6, 14.28), base_radius=0.00555, max_radius=0.0065,
-        stoichiometric_mixture_fraction=0.0637, sheet_temperature=1950.0, fuel_temperature=295.0,
-        ambient_temperature=295.0, rich_exponent=1.0, peak_soot_volume_fraction=8e-6, soot_window=2.5,
-        soot_inception_height=0.05, soot_growth_height=0.4, soot_tip_fraction=0.6, core_length=0.15,
+        flame_height=roper_flame_height(fuel_flow_cm3_s * 1e-6, 14.28),
+        base_radius=0.00555,
+        max_radius=0.0065,
+        stoichiometric_mixture_fraction=0.0637,
+        sheet_temperature=1950.0,
+        fuel_temperature=295.0,
+        ambient_temperature=295.0,
+        rich_exponent=1.0,
+        peak_soot_volume_fraction=8e-6,
+        soot_window=2.5,
+        soot_inception_height=0.05,
+        soot_growth_height=0.4,
+        soot_tip_fraction=0.6,
+        core_length=0.15,
         label=f"Santoro-like laminar ethylene co-flow flame, {fuel_flow_cm3_s:g} cm^3/s, semi-empirical",
     )
     params.update(overrides)
@@ -339,8 +377,9 @@ def _block_mean(a: NDArray, m: int) -> NDArray:
 Evaluator = Callable[[NDArray, NDArray, NDArray], tuple[NDArray, NDArray]]
 
 
-def sample_on_grid(evaluate: Evaluator, *, base: tuple, half_width: float, top: float, shape: tuple[int, int, int],
-            oversample: int) -> tuple[NDArray, NDArray, tuple, tuple]:
+def sample_on_grid(
+    evaluate: Evaluator, *, base: tuple, half_width: float, top: float, shape: tuple[int, int, int], oversample: int
+) -> tuple[NDArray, NDArray, tuple, tuple]:
     """Evaluate (T, f_v) = evaluate(dx, dy, z) on the oversampled grid and box-average onto voxels."""
     nz, ny, nx = shape
     m = oversample
@@ -354,7 +393,7 @@ def sample_on_grid(evaluate: Evaluator, *, base: tuple, half_width: float, top: 
     chunk = max(1, 2_000_000 // (nx * ny * m**3))  # voxel layers per evaluation batch (bounded memory)
     for k0 in range(0, nz, chunk):
         k1 = min(nz, k0 + chunk)
-        Z, Y, X = np.meshgrid(fz[k0 * m:k1 * m], fy, fx, indexing="ij")
+        Z, Y, X = np.meshgrid(fz[k0 * m : k1 * m], fy, fx, indexing="ij")
         t, f = evaluate(X, Y, Z)
         T[k0:k1] = _block_mean(t, m)
         fv[k0:k1] = _block_mean(f, m)
@@ -363,9 +402,17 @@ def sample_on_grid(evaluate: Evaluator, *, base: tuple, half_width: float, top: 
     return T, fv, lo, hi
 
 
-def sample_flame(model: LaminarFlameModel, *, base: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                 shape: tuple[int, int, int] = (128, 48, 48), oversample: int = 2, top_fraction: float = 1.2,
-                 soot: SootOptics = SootOptics(), name: str = "flame", kind: str = "laminar") -> GridField:
+def sample_flame(
+    model: LaminarFlameModel,
+    *,
+    base: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    shape: tuple[int, int, int] = (128, 48, 48),
+    oversample: int = 2,
+    top_fraction: float = 1.2,
+    soot: SootOptics = SootOptics(),
+    name: str = "flame",
+    kind: str = "laminar",
+) -> GridField:
     """A laminar flame on a regular grid: T [K] and f_v [-], axis vertical through ``base``.
 
     Parameters
@@ -389,22 +436,57 @@ def sample_flame(model: LaminarFlameModel, *, base: tuple[float, float, float] =
         return model.fields(np.sqrt(X * X + Y * Y), Z)
 
     T, fv, lo, hi = sample_on_grid(evaluate, base=b, half_width=half, top=top, shape=shape, oversample=m)
-    desc = {"type": kind, "model": model.to_dict(), "base_m": list(b), "oversample": m,
-            "axisymmetric": True, "generator": "pyrosynth.scenes.flames.sample_flame"}
-    return GridField(temperature=T, absorption=fv, bounds_min=lo, bounds_max=hi, absorption_model="soot",
-                     soot=soot, name=name, description=desc)
+    desc = {
+        "type": kind,
+        "model": model.to_dict(),
+        "base_m": list(b),
+        "oversample": m,
+        "axisymmetric": True,
+        "generator": "pyrosynth.scenes.flames.sample_flame",
+    }
+    return GridField(
+        temperature=T,
+        absorption=fv,
+        bounds_min=lo,
+        bounds_max=hi,
+        absorption_model="soot",
+        soot=soot,
+        name=name,
+        description=desc,
+    )
 
 
-def candle_flame(*, base: tuple[float, float, float] = (0.0, 0.0, 0.0), shape: tuple[int, int, int] = (128, 48, 48),
-                 oversample: int = 2, soot: SootOptics = SootOptics(), name: str = "candle", **model: Any) -> GridField:
+def candle_flame(
+    *,
+    base: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    shape: tuple[int, int, int] = (128, 48, 48),
+    oversample: int = 2,
+    soot: SootOptics = SootOptics(),
+    name: str = "candle",
+    **model: Any,
+) -> GridField:
     """The candle of :func:`candle_flame_model` (keyword overrides go to the model) on a grid."""
-    return sample_flame(candle_flame_model(**model), base=base, shape=shape, oversample=oversample, soot=soot,
-                        name=name, kind="candle")
+    return sample_flame(
+        candle_flame_model(**model), base=base, shape=shape, oversample=oversample, soot=soot, name=name, kind="candle"
+    )
 
 
-def ethylene_coflow_flame(*, base: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                          shape: tuple[int, int, int] = (160, 48, 48), oversample: int = 2,
-                          soot: SootOptics = SootOptics(), name: str = "ethylene", **model: Any) -> GridField:
+def ethylene_coflow_flame(
+    *,
+    base: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    shape: tuple[int, int, int] = (160, 48, 48),
+    oversample: int = 2,
+    soot: SootOptics = SootOptics(),
+    name: str = "ethylene",
+    **model: Any,
+) -> GridField:
     """The ethylene flame of :func:`ethylene_flame_model` (keyword overrides go to the model) on a grid."""
-    return sample_flame(ethylene_flame_model(**model), base=base, shape=shape, oversample=oversample, soot=soot,
-                        name=name, kind="ethylene_coflow")
+    return sample_flame(
+        ethylene_flame_model(**model),
+        base=base,
+        shape=shape,
+        oversample=oversample,
+        soot=soot,
+        name=name,
+        kind="ethylene_coflow",
+    )

@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pyrosynth.scenes.fields import GridField, SootOptics
 from pyrosynth.scenes.checks import number, vector
+from pyrosynth.scenes.fields import GridField, SootOptics
 from pyrosynth.scenes.flames import LaminarFlameModel, check_grid, ethylene_flame_model, sample_on_grid
 
 __all__ = ["flickering_flame", "cetegen_ahmed_flicker_frequency"]
@@ -29,7 +29,6 @@ def cetegen_ahmed_flicker_frequency(diameter: float) -> float:
     return 1.5 / math.sqrt(diameter)
 
 
-
 def _noise_volume(gen: np.random.Generator, extent_lo: NDArray, extent_hi: NDArray, correlation_length: float) -> tuple:
     """Unit-variance Gaussian random field with Gaussian correlation of standard deviation ℓ on a grid of ℓ/4."""
     from scipy.ndimage import gaussian_filter
@@ -37,19 +36,33 @@ def _noise_volume(gen: np.random.Generator, extent_lo: NDArray, extent_hi: NDArr
     spacing = correlation_length / 4.0
     n = np.maximum(np.ceil((extent_hi - extent_lo) / spacing).astype(int) + 2, 4)
     if np.prod(n) > 40_000_000:
-        raise ValueError(f"flicker noise grid {tuple(n)} too large: raise correlation_length ({correlation_length!r} m)")
+        raise ValueError(
+            f"flicker noise grid {tuple(n)} too large: raise correlation_length ({correlation_length!r} m)"
+        )
     white = gen.standard_normal(tuple(n[::-1]))  # (z, y, x)
     field = gaussian_filter(white, sigma=(4.0 / math.sqrt(2.0)), mode="wrap")  # filter σ = ℓ/√2
     field /= field.std()
     return field, extent_lo, spacing
 
 
-def flickering_flame(model: LaminarFlameModel | None = None, *, n_frames: int = 8, frame_rate_hz: float = 100.0,
-                     frequency_hz: float | None = None, amplitude: float = 0.15, turbulence: float = 0.3,
-                     correlation_length: float = 2e-3, convective_speed: float = 1.0,
-                     rng: np.random.Generator | int | None = None, frames: Any = None,
-                     base: tuple[float, float, float] = (0.0, 0.0, 0.0), shape: tuple[int, int, int] = (160, 48, 48),
-                     oversample: int = 2, soot: SootOptics = SootOptics(), name: str = "flicker") -> tuple[GridField, ...]:
+def flickering_flame(
+    model: LaminarFlameModel | None = None,
+    *,
+    n_frames: int = 8,
+    frame_rate_hz: float = 100.0,
+    frequency_hz: float | None = None,
+    amplitude: float = 0.15,
+    turbulence: float = 0.3,
+    correlation_length: float = 2e-3,
+    convective_speed: float = 1.0,
+    rng: np.random.Generator | int | None = None,
+    frames: Any = None,
+    base: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    shape: tuple[int, int, int] = (160, 48, 48),
+    oversample: int = 2,
+    soot: SootOptics = SootOptics(),
+    name: str = "flicker",
+) -> tuple[GridField, ...]:
     """Frames of a flickering flame: a seeded perturbation of a laminar one (see the module doc).
 
     Parameters
@@ -81,8 +94,11 @@ def flickering_flame(model: LaminarFlameModel | None = None, *, n_frames: int = 
     convective_speed = number(convective_speed, "flicker convective_speed", "m/s", low=0.0, high=20.0, low_open=True)
     f = cetegen_ahmed_flicker_frequency(2 * model.base_radius) if frequency_hz is None else frequency_hz
     f = number(f, "flicker frequency_hz", "Hz", low=0.0, high=1e4, low_open=True, high_open=True)
-    idx = list(range(n_frames)) if frames is None else list(vector(list(frames), "frames", "-", None,
-                                                                      integer=True, low=0, high=n_frames - 1))
+    idx = (
+        list(range(n_frames))
+        if frames is None
+        else list(vector(list(frames), "frames", "-", None, integer=True, low=0, high=n_frames - 1))
+    )
     gen = np.random.default_rng(rng)
     # draw every random number first, in a fixed order, so frame k does not depend on `frames`
     phase_v, phase_s, phase_h, psi = gen.uniform(0.0, 2 * np.pi, 4)
@@ -117,21 +133,47 @@ def flickering_flame(model: LaminarFlameModel | None = None, *, n_frames: int = 
             Zs = Z / stretch
             T, fv = model.fields(r, Zs)
             if noise is not None:
-                coords = np.stack([(Z - convective_speed * t - origin[2]) / spacing,
-                                   (Y - origin[1]) / spacing, (X - origin[0]) / spacing])
+                coords = np.stack(
+                    [
+                        (Z - convective_speed * t - origin[2]) / spacing,
+                        (Y - origin[1]) / spacing,
+                        (X - origin[0]) / spacing,
+                    ]
+                )
                 n = map_coordinates(noise, coords.reshape(3, -1), order=1, mode="nearest").reshape(X.shape)
                 fv = fv * np.maximum(1.0 + turbulence * n, 0.0)
             return T, fv
 
         T, fv, lo, hi = sample_on_grid(evaluate, base=b, half_width=half, top=top, shape=shape, oversample=m)
-        desc = {"type": "flickering", "base_model": model.to_dict(), "base_m": list(b), "oversample": m,
-                "axisymmetric": False, "frame": k, "n_frames": n_frames, "time_s": t,
-                "frame_rate_hz": frame_rate_hz, "frequency_hz": f, "amplitude": amplitude,
-                "amplitudes_drawn": {"varicose": a_v, "sinuous": a_s, "height": a_h},
-                "phases_rad": {"varicose": phase_v, "sinuous": phase_s, "height": phase_h, "sinuous_azimuth": psi},
-                "turbulence": turbulence, "correlation_length_m": ell, "convective_speed_m_s": convective_speed,
-                "generator": "pyrosynth.scenes.flames.flickering_flame"}
-        out.append(GridField(temperature=T, absorption=fv, bounds_min=lo, bounds_max=hi, absorption_model="soot",
-                             soot=soot, name=name if len(idx) == 1 else f"{name}_{k:03d}", description=desc))
+        desc = {
+            "type": "flickering",
+            "base_model": model.to_dict(),
+            "base_m": list(b),
+            "oversample": m,
+            "axisymmetric": False,
+            "frame": k,
+            "n_frames": n_frames,
+            "time_s": t,
+            "frame_rate_hz": frame_rate_hz,
+            "frequency_hz": f,
+            "amplitude": amplitude,
+            "amplitudes_drawn": {"varicose": a_v, "sinuous": a_s, "height": a_h},
+            "phases_rad": {"varicose": phase_v, "sinuous": phase_s, "height": phase_h, "sinuous_azimuth": psi},
+            "turbulence": turbulence,
+            "correlation_length_m": ell,
+            "convective_speed_m_s": convective_speed,
+            "generator": "pyrosynth.scenes.flames.flickering_flame",
+        }
+        out.append(
+            GridField(
+                temperature=T,
+                absorption=fv,
+                bounds_min=lo,
+                bounds_max=hi,
+                absorption_model="soot",
+                soot=soot,
+                name=name if len(idx) == 1 else f"{name}_{k:03d}",
+                description=desc,
+            )
+        )
     return tuple(out)
-

@@ -63,8 +63,13 @@ def world_records(world: World) -> dict[str, Any]:
                 if info:
                     target[f"{key}_preset"] = info
     d["format"] = FORMAT
-    d["conventions"] = {"frame": "world, +z up", "lengths": "m", "temperatures": "K (set-points also in degC)",
-                        "angles": "deg", "wavelengths": "nm in records, m in code"}
+    d["conventions"] = {
+        "frame": "world, +z up",
+        "lengths": "m",
+        "temperatures": "K (set-points also in degC)",
+        "angles": "deg",
+        "wavelengths": "nm in records, m in code",
+    }
     return d
 
 
@@ -75,8 +80,13 @@ def _json(path: Path, obj: Any) -> None:
             f.write("\n")
 
 
-def write_ground_truth(world: World, folder: str | Path, *, wavelengths: dict[str, float] | None = None,
-                       extra: dict[str, Any] | None = None) -> list[str]:
+def write_ground_truth(
+    world: World,
+    folder: str | Path,
+    *,
+    wavelengths: dict[str, float] | None = None,
+    extra: dict[str, Any] | None = None,
+) -> list[str]:
     """Write ``world``'s ground truth into ``folder`` (created if missing).
 
     Parameters
@@ -109,7 +119,9 @@ def write_ground_truth(world: World, folder: str | Path, *, wavelengths: dict[st
         kappa = {f"kappa_{label}_per_m": vol.absorption_coefficient(float(lam)) for label, lam in lams.items()}
         vol.save(folder / name, extra_arrays=kappa)
         rec["file"] = name
-        rec["kappa_arrays"] = {f"kappa_{label}_per_m": {"wavelength_nm": float(lam) * 1e9} for label, lam in lams.items()}
+        rec["kappa_arrays"] = {
+            f"kappa_{label}_per_m": {"wavelength_nm": float(lam) * 1e9} for label, lam in lams.items()
+        }
         files.append(name)
     for i, (plate, rec) in enumerate(zip(world.plates, records["plates"])):
         if plate.temperature_map is None:

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Union
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -81,8 +81,9 @@ class BlackbodySpectrum:
     narrowband = False
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "temperature", temperature(self.temperature, "blackbody spectrum temperature",
-                                                            high=10000.0))
+        object.__setattr__(
+            self, "temperature", temperature(self.temperature, "blackbody spectrum temperature", high=10000.0)
+        )
         if self.wavelength is None:
             if np.ndim(self.emissivity) != 0:
                 raise ValueError("a tabulated lamp emissivity needs 'wavelength_nm'")
@@ -91,8 +92,10 @@ class BlackbodySpectrum:
         else:
             lam = wavelength_array(self.wavelength, "lamp emissivity wavelength", increasing=True)
             if lam.size < 2:
-                raise ValueError(f"lamp emissivity table: wavelength_nm and emissivity must be lists of equal length >= 2; "
-                                 f"got {lam.size} wavelength(s)")
+                raise ValueError(
+                    f"lamp emissivity table: wavelength_nm and emissivity must be lists of equal length >= 2; "
+                    f"got {lam.size} wavelength(s)"
+                )
             e = finite_array(self.emissivity, "lamp emissivity", "-", shape=lam.shape, low=0.0, high=1.0, low_open=True)
             lam.flags.writeable = False
             e.flags.writeable = False
@@ -142,10 +145,14 @@ class GaussianLineSpectrum:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (nm)."""
-        return {"type": "gaussian", "peak_nm": round(self.peak_wavelength * 1e9, 6), "fwhm_nm": round(self.fwhm * 1e9, 6)}
+        return {
+            "type": "gaussian",
+            "peak_nm": round(self.peak_wavelength * 1e9, 6),
+            "fwhm_nm": round(self.fwhm * 1e9, 6),
+        }
 
 
-Spectrum = Union[BlackbodySpectrum, GaussianLineSpectrum]
+Spectrum = BlackbodySpectrum | GaussianLineSpectrum
 
 
 def spectrum_from_dict(spec: Any, where: str = "spectrum") -> Spectrum:
@@ -158,8 +165,10 @@ def spectrum_from_dict(spec: Any, where: str = "spectrum") -> Spectrum:
     TypeError   A table or value of the wrong kind; the message names ``where``.
     ValueError  Unknown type or key, missing key, out-of-range value; the message names ``where``.
     """
-    allowed = {"blackbody": {"type", "temperature", "emissivity", "wavelength_nm"},
-               "gaussian": {"type", "peak_nm", "fwhm_nm"}}
+    allowed = {
+        "blackbody": {"type", "temperature", "emissivity", "wavelength_nm"},
+        "gaussian": {"type", "peak_nm", "fwhm_nm"},
+    }
     if not isinstance(spec, dict):
         raise InputTypeError(f"{where} must be a table; got {spec!r}")
     kind = choice(spec.get("type"), f"{where}.type", sorted(allowed))
@@ -170,13 +179,16 @@ def spectrum_from_dict(spec: Any, where: str = "spectrum") -> Spectrum:
                 raise ValueError("missing key 'temperature' [K]")
             key = "wavelength_nm"
             lam = wavelength_array(spec[key], f"{where}.{key}", "nm", increasing=True) * 1e-9 if key in spec else None
-            return BlackbodySpectrum(temperature=spec["temperature"], emissivity=spec.get("emissivity", 1.0), wavelength=lam)
+            return BlackbodySpectrum(
+                temperature=spec["temperature"], emissivity=spec.get("emissivity", 1.0), wavelength=lam
+            )
         missing = sorted({"peak_nm", "fwhm_nm"} - set(spec))
         if missing:
             raise ValueError(f"missing key(s) {missing} [nm]")
         peak = wavelength(spec["peak_nm"], f"{where}.peak_nm", "nm", band=True)
-        return GaussianLineSpectrum(peak_wavelength=peak * 1e-9,
-                                    fwhm=positive(spec["fwhm_nm"], f"{where}.fwhm_nm", "nm") * 1e-9)
+        return GaussianLineSpectrum(
+            peak_wavelength=peak * 1e-9, fwhm=positive(spec["fwhm_nm"], f"{where}.fwhm_nm", "nm") * 1e-9
+        )
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -204,9 +216,14 @@ class PointLamp:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready description."""
-        return {"type": "point", "name": self.name, "position_m": list(self.position),
-                "radiant_flux_W": self.radiant_flux, "spectrum": self.spectrum.to_dict(),
-                "model": "isotropic point source: E = flux / (4 pi d^2) on a surface facing it"}
+        return {
+            "type": "point",
+            "name": self.name,
+            "position_m": list(self.position),
+            "radiant_flux_W": self.radiant_flux,
+            "spectrum": self.spectrum.to_dict(),
+            "model": "isotropic point source: E = flux / (4 pi d^2) on a surface facing it",
+        }
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -237,9 +254,14 @@ class DirectionalLight:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready description."""
-        return {"type": "directional", "name": self.name, "direction": list(self.direction),
-                "irradiance_W_m2": self.irradiance, "spectrum": self.spectrum.to_dict(),
-                "model": "distant source: irradiance E cos(incidence) everywhere"}
+        return {
+            "type": "directional",
+            "name": self.name,
+            "direction": list(self.direction),
+            "irradiance_W_m2": self.irradiance,
+            "spectrum": self.spectrum.to_dict(),
+            "model": "distant source: irradiance E cos(incidence) everywhere",
+        }
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -282,7 +304,9 @@ class Projector:
         set_look_at_pose(self, w, "projection direction", "the light needs a direction")
         fov = number(self.fov_deg, f"{w} fov_deg", "deg", low=0.0, high=170.0, low_open=True, high_open=True)
         object.__setattr__(self, "fov_deg", fov)
-        object.__setattr__(self, "radiant_intensity", positive(self.radiant_intensity, f"{w} radiant_intensity", "W sr^-1"))
+        object.__setattr__(
+            self, "radiant_intensity", positive(self.radiant_intensity, f"{w} radiant_intensity", "W sr^-1")
+        )
         pat = finite_array(self.pattern, f"{w} pattern", "-", ndim=2, low=0.0, high=1.0, read_only=True)
         if min(pat.shape) < 1:
             raise ValueError(f"{w} pattern must have at least one row and column; got shape {pat.shape}")
@@ -290,16 +314,23 @@ class Projector:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready description (the pattern itself is written to a file by the ground-truth writer)."""
-        return {"type": "projector", "name": self.name, "position_m": list(self.position),
-                "look_at_m": list(self.look_at), "up": list(self.up), "fov_deg": self.fov_deg,
-                "radiant_intensity_W_sr": self.radiant_intensity, "spectrum": self.spectrum.to_dict(),
-                "pattern_shape_rows_cols": list(self.pattern.shape),
-                "pattern_mean_transmittance": float(self.pattern.mean()),
-                "pattern_info": dict(self.pattern_info or {}),
-                "model": "pinhole projector: I = I0 * P(direction); E = I cos(incidence) / d^2"}
+        return {
+            "type": "projector",
+            "name": self.name,
+            "position_m": list(self.position),
+            "look_at_m": list(self.look_at),
+            "up": list(self.up),
+            "fov_deg": self.fov_deg,
+            "radiant_intensity_W_sr": self.radiant_intensity,
+            "spectrum": self.spectrum.to_dict(),
+            "pattern_shape_rows_cols": list(self.pattern.shape),
+            "pattern_mean_transmittance": float(self.pattern.mean()),
+            "pattern_info": dict(self.pattern_info or {}),
+            "model": "pinhole projector: I = I0 * P(direction); E = I cos(incidence) / d^2",
+        }
 
 
-Light = Union[PointLamp, DirectionalLight, Projector]
+Light = PointLamp | DirectionalLight | Projector
 
 
 def random_cloud_pattern(

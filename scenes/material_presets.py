@@ -26,12 +26,18 @@ name                       kind   what
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
-from pyrosynth.scenes.materials import ConductorMaterial, DiffuseMaterial, Material, TabulatedMaterial, load_optical_constants
+from pyrosynth.scenes.materials import (
+    ConductorMaterial,
+    DiffuseMaterial,
+    Material,
+    TabulatedMaterial,
+    load_optical_constants,
+)
 
 __all__ = ["MaterialPreset", "MATERIAL_PRESETS", "material_preset", "preset_names"]
 
@@ -103,48 +109,70 @@ def _nk(table: str, name: str) -> Callable[[], Material]:
 
 _PRESETS = (
     MaterialPreset(
-        name="black_coating", kind="model",
+        name="black_coating",
+        kind="model",
         description="High-emissivity black paint (Nextel-Velvet / Pyromark type), grey and Lambertian, "
         "epsilon = 0.95 over 400-1800 nm: the value such coatings are usually quoted at in the visible and "
         "near infrared (0.93-0.97); a reasoned choice, not a measurement.",
         build=lambda: DiffuseMaterial(emissivity=0.95, name="black_coating"),
     ),
     MaterialPreset(
-        name="flat_blackbody", kind="model",
+        name="flat_blackbody",
+        kind="model",
         description="Commercial flat (extended-area) blackbody plate: isotropic (Lambertian) grey epsilon = 0.97, "
         "inside the 0.95-0.98 that makers of structured high-emissivity plates specify; the stereo-NIR paper "
         "finds its commercial blackbody 'realistically isotropic'.",
         build=lambda: DiffuseMaterial(emissivity=0.97, name="flat_blackbody"),
     ),
     MaterialPreset(
-        name="white_diffuser", kind="model",
+        name="white_diffuser",
+        kind="model",
         description="Sintered-PTFE (Spectralon-type) white diffuser for flat-field (white) images: Lambertian, "
         "reflectance 0.99 (epsilon = 0.01), grey over 400-1800 nm (makers quote > 0.98 over 400-1500 nm).",
         build=lambda: DiffuseMaterial(emissivity=0.01, name="white_diffuser"),
     ),
     MaterialPreset(
-        name="white_paper", kind="model",
+        name="white_paper",
+        kind="model",
         description="Printer paper of a printed calibration target: Lambertian, reflectance 0.80 (epsilon = 0.20), "
         "grey over 400-1800 nm; a typical value, not a measurement.",
         build=lambda: DiffuseMaterial(emissivity=0.20, name="white_paper"),
     ),
     MaterialPreset(
-        name="black_toner", kind="model",
+        name="black_toner",
+        kind="model",
         description="Carbon-black laser toner of a printed calibration target: Lambertian, reflectance 0.05 "
         "(epsilon = 0.95), grey over 400-1800 nm.  Carbon black stays dark in the NIR (dye inks would not), which "
         "is why a checkerboard for an InGaAs camera is laser-printed.",
         build=lambda: DiffuseMaterial(emissivity=0.95, name="black_toner"),
     ),
-    MaterialPreset(name="polished_silver", kind="data", description="Smooth silver, Fresnel with nk/Ag.csv.",
-                   build=_nk("Ag", "polished_silver")),
-    MaterialPreset(name="polished_aluminium", kind="data", description="Smooth aluminium, Fresnel with nk/Al.csv.",
-                   build=_nk("Al", "polished_aluminium")),
-    MaterialPreset(name="polished_copper", kind="data", description="Smooth copper, Fresnel with nk/Cu.csv.",
-                   build=_nk("Cu", "polished_copper")),
-    MaterialPreset(name="polished_iron", kind="data", description="Smooth iron, Fresnel with nk/Fe.csv.",
-                   build=_nk("Fe", "polished_iron")),
     MaterialPreset(
-        name="oxidised_steel", kind="model",
+        name="polished_silver",
+        kind="data",
+        description="Smooth silver, Fresnel with nk/Ag.csv.",
+        build=_nk("Ag", "polished_silver"),
+    ),
+    MaterialPreset(
+        name="polished_aluminium",
+        kind="data",
+        description="Smooth aluminium, Fresnel with nk/Al.csv.",
+        build=_nk("Al", "polished_aluminium"),
+    ),
+    MaterialPreset(
+        name="polished_copper",
+        kind="data",
+        description="Smooth copper, Fresnel with nk/Cu.csv.",
+        build=_nk("Cu", "polished_copper"),
+    ),
+    MaterialPreset(
+        name="polished_iron",
+        kind="data",
+        description="Smooth iron, Fresnel with nk/Fe.csv.",
+        build=_nk("Fe", "polished_iron"),
+    ),
+    MaterialPreset(
+        name="oxidised_steel",
+        kind="model",
         description="Heavily oxidised steel: the angular shape of a smooth dielectric of index n = 2.2 "
         "(normal epsilon 0.86, within the 0.7-0.9 handbooks give for oxidised steel in the NIR; epsilon falls "
         "towards grazing angles as for non-metals), grey, with diffuse (Lambertian, albedo 1 - epsilon(view)) "
@@ -152,7 +180,8 @@ _PRESETS = (
         build=_oxidised_steel,
     ),
     MaterialPreset(
-        name="silver_painted_copper", kind="model",
+        name="silver_painted_copper",
+        kind="model",
         description="The stereo-NIR paper's copper plate with an even, slightly roughened silver paint.  No public "
         "NIR emissivity data for silver paint were found, so it is modelled as a smooth conductor with a grey "
         "effective index N = 4.0 + 6.0i: normal epsilon 0.26 (the order of the 0.2-0.5 tabulated for "
@@ -161,12 +190,16 @@ _PRESETS = (
         "degrees) - the metallic trend the paper reports (its Figs. 6-7: apparent temperature rising with "
         "angle).  Roughness and oxidation are not modelled; reflection is specular.",
         build=lambda: ConductorMaterial(
-            n=4.0, k=6.0, name="silver_painted_copper",
+            n=4.0,
+            k=6.0,
+            name="silver_painted_copper",
             source="model: effective index N = 4.0 + 6.0i chosen for normal emissivity 0.26 and a metallic "
-            "rise with angle (no public NIR data for silver paint)"),
+            "rise with angle (no public NIR data for silver paint)",
+        ),
     ),
     MaterialPreset(
-        name="silver_paint_diffuse", kind="model",
+        name="silver_paint_diffuse",
+        kind="model",
         description="silver_painted_copper's emissivity (Fresnel of N = 4.0 + 6.0i, tabulated every 1 degree) with "
         "diffuse (Lambertian, albedo 1 - epsilon(view)) instead of specular reflection: the 'slightly roughened' "
         "paint as a scatterer, so that a projected speckle pattern is seen on it (a mirror sends the projector's "
@@ -194,4 +227,3 @@ def material_preset(name: str) -> Material:
     if not isinstance(name, str) or name not in MATERIAL_PRESETS:
         raise ValueError(f"unknown material preset {name!r}; presets are {list(preset_names())}")
     return MATERIAL_PRESETS[name].build()
-

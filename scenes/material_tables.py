@@ -77,7 +77,9 @@ def material_from_dict(spec: dict[str, Any], where: str = "material") -> Materia
                 if set(spec) & {"n", "k", "wavelength_nm"}:
                     raise ValueError("give either 'nk' (a shipped table) or 'n' and 'k', not both")
                 m = load_optical_constants(spec["nk"])
-                return ConductorMaterial(n=m.n, k=m.k, wavelength=m.wavelength, name=spec.get("name", m.name), source=m.source)
+                return ConductorMaterial(
+                    n=m.n, k=m.k, wavelength=m.wavelength, name=spec.get("name", m.name), source=m.source
+                )
             if "n" not in spec or "k" not in spec:
                 raise ValueError("needs 'nk' (a shipped table) or both 'n' and 'k'")
             lam = metres()

@@ -22,9 +22,8 @@ Wavelengths are metres inside; the dictionary form (scene files, JSON) uses
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, Union
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -41,7 +40,6 @@ __all__ = [
     "load_optical_constants",
     "optical_constant_names",
 ]
-
 
 
 def _wavelengths(values: Any) -> NDArray[np.float64]:
@@ -207,7 +205,9 @@ class TabulatedMaterial:
             )
         eps = _table(self.emissivity, "emissivity", 2, low=0.0, high=1.0)
         if eps.shape != (lam.size, ang.size):
-            raise ValueError(f"emissivity must have shape (len(wavelength), len(angle)) = {(lam.size, ang.size)}; got {eps.shape}")
+            raise ValueError(
+                f"emissivity must have shape (len(wavelength), len(angle)) = {(lam.size, ang.size)}; got {eps.shape}"
+            )
         object.__setattr__(self, "wavelength", lam)
         object.__setattr__(self, "angle", ang)
         object.__setattr__(self, "emissivity", eps)
@@ -224,7 +224,7 @@ class TabulatedMaterial:
         }
 
 
-Material = Union[DiffuseMaterial, ConductorMaterial, DielectricMaterial, TabulatedMaterial]
+Material = DiffuseMaterial | ConductorMaterial | DielectricMaterial | TabulatedMaterial
 
 
 def optical_constant_names() -> tuple[str, ...]:
@@ -241,7 +241,9 @@ def load_optical_constants(name: str) -> ConductorMaterial:
     """
     path = shipped_path("pyrosynth.scenes", "data", "nk", f"{name}.csv")
     if not path.exists():
-        raise ValueError(f"unknown optical-constant table {name!r}; shipped tables are {list(optical_constant_names())}")
+        raise ValueError(
+            f"unknown optical-constant table {name!r}; shipped tables are {list(optical_constant_names())}"
+        )
     source_lines = []
     rows = []
     for line in path.read_text(encoding="utf-8").splitlines():

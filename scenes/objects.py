@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Union
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,8 +27,18 @@ from pyrosynth.scenes.checks import TEMPERATURE_MAX_K, WORLD_EXTENT_M, choice, f
 from pyrosynth.scenes.fields import ABSORPTION_MODELS, GridField, SootOptics
 from pyrosynth.scenes.materials import Material
 
-__all__ = ["Plate", "UniformVolume", "Volume", "World", "plate_frame", "facing_normal", "effective_tilt_axis", "resolve_pose",
-           "rectangle_corners", "set_look_at_pose"]
+__all__ = [
+    "Plate",
+    "UniformVolume",
+    "Volume",
+    "World",
+    "plate_frame",
+    "facing_normal",
+    "effective_tilt_axis",
+    "resolve_pose",
+    "rectangle_corners",
+    "set_look_at_pose",
+]
 
 
 def set_look_at_pose(obj: object, where: str, direction: str, need: str) -> None:
@@ -72,8 +81,13 @@ def plate_frame(normal: tuple[float, float, float], up: tuple[float, float, floa
     return np.stack([right, up2, n], axis=1)
 
 
-def facing_normal(center: tuple[float, float, float], facing: tuple[float, float, float], angle_deg: float,
-                  tilt_axis: tuple[float, float, float] = (0.0, 0.0, 1.0), where: str = "plate") -> NDArray[np.float64]:
+def facing_normal(
+    center: tuple[float, float, float],
+    facing: tuple[float, float, float],
+    angle_deg: float,
+    tilt_axis: tuple[float, float, float] = (0.0, 0.0, 1.0),
+    where: str = "plate",
+) -> NDArray[np.float64]:
     """Unit normal turned by ``angle_deg`` about ``tilt_axis`` away from the line of sight to ``facing`` [-].
 
     Parameters
@@ -89,8 +103,17 @@ def facing_normal(center: tuple[float, float, float], facing: tuple[float, float
     ndarray (3,)  n = v cos θ + (a × v) sin θ, v the unit line of sight, a the unit axis (Rodrigues, a ⊥ v).
     """
     edge_on = "at 90 degrees the plate is edge-on to the camera, beyond it faces away"
-    a = number(angle_deg, f"{where} angle_deg", "deg", low=-90.0, high=90.0, low_open=True, high_open=True,
-               hint=edge_on, hint_below=edge_on)
+    a = number(
+        angle_deg,
+        f"{where} angle_deg",
+        "deg",
+        low=-90.0,
+        high=90.0,
+        low_open=True,
+        high_open=True,
+        hint=edge_on,
+        hint_below=edge_on,
+    )
     v = np.subtract(facing, center).astype(float)
     if np.linalg.norm(v) == 0:
         raise ValueError(f"{where}: 'facing' {tuple(facing)} equals its centre")
@@ -112,13 +135,16 @@ def effective_tilt_axis(center: tuple, facing: tuple, tilt_axis: tuple, where: s
     ax = _unit(tilt_axis, f"{where} tilt_axis")
     ax = ax - np.dot(ax, v) * v
     if np.linalg.norm(ax) < 1e-3:
-        raise ValueError(f"{where} tilt_axis {tuple(float(x) for x in tilt_axis)} is (nearly) parallel to the line of "
-                         f"sight {tuple(round(float(x), 6) for x in v)} from the centre to 'facing'")
+        raise ValueError(
+            f"{where} tilt_axis {tuple(float(x) for x in tilt_axis)} is (nearly) parallel to the line of "
+            f"sight {tuple(round(float(x), 6) for x in v)} from the centre to 'facing'"
+        )
     return ax / np.linalg.norm(ax)
 
 
-def resolve_pose(where: str, center: tuple, normal: tuple, up: tuple, facing: tuple | None, angle_deg: float,
-                 tilt_axis: tuple) -> tuple[tuple[float, float, float], ...]:
+def resolve_pose(
+    where: str, center: tuple, normal: tuple, up: tuple, facing: tuple | None, angle_deg: float, tilt_axis: tuple
+) -> tuple[tuple[float, float, float], ...]:
     """Validated (center, normal, up, facing or None, tilt_axis) of an object given either a normal or a facing point.
 
     With ``facing`` the normal comes from :func:`facing_normal`; ``up`` is kept unless it is
@@ -188,21 +214,42 @@ class Plate:
     tilt_axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
 
     def __post_init__(self) -> None:
-        pose = resolve_pose(f"plate {self.name!r}", self.center, self.normal, self.up, self.facing, self.angle_deg,
-                            self.tilt_axis)
+        pose = resolve_pose(
+            f"plate {self.name!r}", self.center, self.normal, self.up, self.facing, self.angle_deg, self.tilt_axis
+        )
         for key, value in zip(("center", "normal", "up", "facing", "tilt_axis"), pose):
             object.__setattr__(self, key, value)
         object.__setattr__(self, "angle_deg", float(self.angle_deg))
         w = f"plate {self.name!r}"
-        object.__setattr__(self, "size", vector(self.size, f"{w} size", "m", 2, low=0.0, low_open=True,
-                                                high=100.0, hint="millimetres passed where metres are expected?"))
+        object.__setattr__(
+            self,
+            "size",
+            vector(
+                self.size,
+                f"{w} size",
+                "m",
+                2,
+                low=0.0,
+                low_open=True,
+                high=100.0,
+                hint="millimetres passed where metres are expected?",
+            ),
+        )
         if self.temperature_map is None:
             object.__setattr__(self, "temperature", temperature(self.temperature, f"{w} temperature"))
         else:
             object.__setattr__(self, "temperature", float(self.temperature))
-            object.__setattr__(self, "temperature_map", finite_array(
-                finite_array(self.temperature_map, f"{w} temperature_map", "K", ndim=2, low=0.0),
-                f"{w} temperature_map", "K", high=TEMPERATURE_MAX_K, read_only=True))
+            object.__setattr__(
+                self,
+                "temperature_map",
+                finite_array(
+                    finite_array(self.temperature_map, f"{w} temperature_map", "K", ndim=2, low=0.0),
+                    f"{w} temperature_map",
+                    "K",
+                    high=TEMPERATURE_MAX_K,
+                    read_only=True,
+                ),
+            )
         plate_frame(self.normal, self.up)
 
     def to_world(self) -> NDArray[np.float64]:
@@ -267,8 +314,10 @@ class UniformVolume:
         lo = vector(self.bounds_min, f"{w} bounds_min", "m")
         hi = vector(self.bounds_max, f"{w} bounds_max", "m")
         if not all(b > a for a, b in zip(lo, hi)):
-            raise ValueError(f"volume {self.name!r}: bounds_max must exceed bounds_min on every axis [m]; got bounds_min "
-                             f"{list(lo)}, bounds_max {list(hi)}")
+            raise ValueError(
+                f"volume {self.name!r}: bounds_max must exceed bounds_min on every axis [m]; got bounds_min "
+                f"{list(lo)}, bounds_max {list(hi)}"
+            )
         object.__setattr__(self, "bounds_min", lo)
         object.__setattr__(self, "bounds_max", hi)
         choice(self.geometry, f"{w} geometry", ("box", "sphere"))
@@ -291,7 +340,7 @@ class UniformVolume:
         }
 
 
-Volume = Union[GridField, UniformVolume]
+Volume = GridField | UniformVolume
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -322,5 +371,9 @@ class World:
         vols = []
         for v in self.volumes:
             vols.append(v.to_dict() if isinstance(v, UniformVolume) else {"type": "grid_field", **v.meta()})
-        return {"plates": [p.to_dict() for p in self.plates], "volumes": vols,
-                "targets": [t.to_dict() for t in self.targets], "lights": [light.to_dict() for light in self.lights]}
+        return {
+            "plates": [p.to_dict() for p in self.plates],
+            "volumes": vols,
+            "targets": [t.to_dict() for t in self.targets],
+            "lights": [light.to_dict() for light in self.lights],
+        }

@@ -13,13 +13,33 @@ from typing import Any
 
 import numpy as np
 
-from pyrosynth.scenes.checks import (TEMPERATURE_MAX_K, TOML_MAX_DEPTH, InputTypeError, check_keys, folder_name,
-                                     get_number, get_text, get_vector, grid_memory, prefixed, read_text_file,
-                                     table_list, toml_depth, vector)
+from pyrosynth.scenes.checks import (
+    TEMPERATURE_MAX_K,
+    TOML_MAX_DEPTH,
+    InputTypeError,
+    check_keys,
+    folder_name,
+    get_number,
+    get_text,
+    get_vector,
+    grid_memory,
+    prefixed,
+    read_text_file,
+    table_list,
+    toml_depth,
+    vector,
+)
 from pyrosynth.scenes.fields import GridField, gaussian_flame, load_field
 from pyrosynth.scenes.material_tables import material_from_dict
 from pyrosynth.scenes.objects import Plate, UniformVolume, World
-from pyrosynth.scenes.scene_tables import POSE_KEYS, parse_flame, parse_light, parse_target, pose_from_table, soot_from_table
+from pyrosynth.scenes.scene_tables import (
+    POSE_KEYS,
+    parse_flame,
+    parse_light,
+    parse_target,
+    pose_from_table,
+    soot_from_table,
+)
 from pyrosynth.scenes.targets import celsius_to_kelvin
 from pyrosynth.scenes.temperature_maps import temperature_map_from_dict
 
@@ -42,7 +62,9 @@ def read_toml(path: str | Path, what: str = "file") -> dict[str, Any]:
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{what} {str(path)!r} is not valid TOML: {exc}") from None
     except RecursionError:  # arrays nested thousands deep
-        raise ValueError(f"{what} {str(path)!r} nests tables and arrays more than {TOML_MAX_DEPTH} levels deep") from None
+        raise ValueError(
+            f"{what} {str(path)!r} nests tables and arrays more than {TOML_MAX_DEPTH} levels deep"
+        ) from None
     return toml_depth(doc, f"{what} {str(path)!r}")
 
 
@@ -51,11 +73,14 @@ def _plate(t: dict, where: str) -> Plate:
     check_keys(t, allowed, where, {"name", "center", "size", "material"})
     given = [k for k in ("temperature", "temperature_degC", "temperature_map") if k in t]
     if not given:
-        raise ValueError(f"{where}: missing required key 'temperature' [K] (or 'temperature_degC' [degC], "
-                         "or a 'temperature_map' table)")
+        raise ValueError(
+            f"{where}: missing required key 'temperature' [K] (or 'temperature_degC' [degC], "
+            "or a 'temperature_map' table)"
+        )
     if len(given) > 1:
-        raise ValueError(f"{where}: give only one of 'temperature' [K], 'temperature_degC' [degC] and "
-                         f"'temperature_map'; got {given}")
+        raise ValueError(
+            f"{where}: give only one of 'temperature' [K], 'temperature_degC' [degC] and 'temperature_map'; got {given}"
+        )
     material = material_from_dict(t["material"], f"{where}.material")
     size = get_vector(t, "size", where, "m", length=2)
     tmap, info = None, None
@@ -66,13 +91,30 @@ def _plate(t: dict, where: str) -> Plate:
         T = celsius_to_kelvin(t["temperature_degC"], f"{where}.temperature_degC")
     else:
         T = get_number(t, "temperature", where, "K", low=0.0, low_open=True)
-    return Plate(name=get_text(t, "name", where), size=size, temperature=T, temperature_map=tmap, temperature_map_info=info,
-                 material=material, **pose_from_table(t, where))
+    return Plate(
+        name=get_text(t, "name", where),
+        size=size,
+        temperature=T,
+        temperature_map=tmap,
+        temperature_map_info=info,
+        material=material,
+        **pose_from_table(t, where),
+    )
 
 
 def _volume(t: dict, where: str, base_dir: Path) -> GridField | UniformVolume:
-    allowed = {"name", "geometry", "bounds_min", "bounds_max", "temperature", "absorption", "absorption_model",
-               "soot", "field", "procedural"}
+    allowed = {
+        "name",
+        "geometry",
+        "bounds_min",
+        "bounds_max",
+        "temperature",
+        "absorption",
+        "absorption_model",
+        "soot",
+        "field",
+        "procedural",
+    }
     check_keys(t, allowed, where, {"name"})
     name = folder_name(t["name"], f"{where}.name")  # names its ground-truth file
     sources = [k for k in ("field", "procedural") if k in t]
@@ -88,25 +130,66 @@ def _volume(t: dict, where: str, base_dir: Path) -> GridField | UniformVolume:
         path = path if path.is_absolute() else base_dir / path
         f = load_field(path)
         model = t.get("absorption_model", f.absorption_model)
-        return GridField(temperature=f.temperature, absorption=f.absorption, bounds_min=f.bounds_min,
-                         bounds_max=f.bounds_max, absorption_model=model,
-                         soot=soot if "soot" in t else f.soot, name=name)
+        return GridField(
+            temperature=f.temperature,
+            absorption=f.absorption,
+            bounds_min=f.bounds_min,
+            bounds_max=f.bounds_max,
+            absorption_model=model,
+            soot=soot if "soot" in t else f.soot,
+            name=name,
+        )
     if "procedural" in t:
         w = f"{where}.procedural"
-        check_keys(t["procedural"], {"type", "base", "radius", "height", "peak_temperature", "ambient_temperature",
-                                     "peak_soot_volume_fraction", "shape"}, w)
+        check_keys(
+            t["procedural"],
+            {
+                "type",
+                "base",
+                "radius",
+                "height",
+                "peak_temperature",
+                "ambient_temperature",
+                "peak_soot_volume_fraction",
+                "shape",
+            },
+            w,
+        )
         p = dict(t["procedural"])
         kind = p.pop("type", None)
         if kind != "gaussian_flame":
             raise ValueError(f"{w}.type must be 'gaussian_flame'; got {kind!r}")
-        check_keys(p, {"base", "radius", "height", "peak_temperature", "ambient_temperature",
-                       "peak_soot_volume_fraction", "shape"}, w)
+        check_keys(
+            p,
+            {
+                "base",
+                "radius",
+                "height",
+                "peak_temperature",
+                "ambient_temperature",
+                "peak_soot_volume_fraction",
+                "shape",
+            },
+            w,
+        )
         kw: dict[str, Any] = {}
-        for key, unit, lo in (("radius", "m", 0.0), ("height", "m", 0.0), ("peak_temperature", "K", 0.0),
-                              ("ambient_temperature", "K", 0.0), ("peak_soot_volume_fraction", "-", 0.0)):
+        for key, unit, lo in (
+            ("radius", "m", 0.0),
+            ("height", "m", 0.0),
+            ("peak_temperature", "K", 0.0),
+            ("ambient_temperature", "K", 0.0),
+            ("peak_soot_volume_fraction", "-", 0.0),
+        ):
             if key in p:
-                kw[key] = get_number(p, key, w, unit, low=lo, low_open=key != "peak_soot_volume_fraction",
-                                     high=TEMPERATURE_MAX_K if unit == "K" else None)
+                kw[key] = get_number(
+                    p,
+                    key,
+                    w,
+                    unit,
+                    low=lo,
+                    low_open=key != "peak_soot_volume_fraction",
+                    high=TEMPERATURE_MAX_K if unit == "K" else None,
+                )
         if "base" in p:
             kw["base"] = vector(p["base"], f"{w}.base", "m")
         if "shape" in p:
@@ -168,7 +251,9 @@ def _set_path(doc: dict[str, Any], path: str, value: Any, where: str) -> None:
     """Set ``value`` at ``table.object.key[.subkey…]`` (array tables, by object name) or ``table.key…``."""
     parts = path.split(".") if isinstance(path, str) else []
     if len(parts) < 2 or not all(parts):
-        raise ValueError(f"{where} must be a dotted path 'table.object.key' (e.g. 'target.cavity.setpoint_degC'); got {path!r}")
+        raise ValueError(
+            f"{where} must be a dotted path 'table.object.key' (e.g. 'target.cavity.setpoint_degC'); got {path!r}"
+        )
     if parts[0] == SERIES_KEY or parts[0] not in doc:
         raise ValueError(f"{where}: the scene has no table {parts[0]!r} (path {path!r})")
     node = doc[parts[0]]
@@ -232,7 +317,9 @@ def expand_series(doc: dict[str, Any]) -> list[tuple[str, tuple, dict[str, Any]]
         elif isinstance(v, list) and len(v) == len(paths):
             members_values.append(tuple(v))
         else:
-            raise ValueError(f"series.values[{i}] must be a list of {len(paths)} values (one per 'set' path); got {v!r}")
+            raise ValueError(
+                f"series.values[{i}] must be a list of {len(paths)} values (one per 'set' path); got {v!r}"
+            )
     if "labels" in s:
         labels = s["labels"]
         if not isinstance(labels, list):

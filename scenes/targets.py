@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Union
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,8 +31,9 @@ def celsius_to_kelvin(temperature_degC: float, where: str = "temperature_degC") 
     return number(temperature_degC, where, "degC", low=-ZERO_CELSIUS, low_open=True) + ZERO_CELSIUS
 
 
-def cavity_effective_emissivity_Gouffe1945(wall_emissivity: float, aperture_diameter: float, cavity_diameter: float,
-                                           depth: float) -> float:
+def cavity_effective_emissivity_Gouffe1945(
+    wall_emissivity: float, aperture_diameter: float, cavity_diameter: float, depth: float
+) -> float:
     """Effective emissivity of an isothermal, diffusely reflecting cylindrical cavity (Gouffé 1945).
 
     ε₀ = ε_w / (ε_w (1 − a/A) + a/A),  ε_eff = ε₀ (1 + k),  k = (1 − ε_w)(a/A − a/A₀),
@@ -55,8 +56,10 @@ def cavity_effective_emissivity_Gouffe1945(wall_emissivity: float, aperture_diam
     float  ε_eff [-].
     """
     ew = number(wall_emissivity, "cavity wall_emissivity", "-", low=0.0, high=1.0, low_open=True)
-    d_a, d_c, L = (_length(v, f"cavity {key}") for v, key in ((aperture_diameter, "aperture_diameter"),
-                                                               (cavity_diameter, "cavity_diameter"), (depth, "depth")))
+    d_a, d_c, L = (
+        _length(v, f"cavity {key}")
+        for v, key in ((aperture_diameter, "aperture_diameter"), (cavity_diameter, "cavity_diameter"), (depth, "depth"))
+    )
     if d_c < d_a:
         raise ValueError(f"cavity_diameter {d_c!r} m must be >= aperture_diameter {d_a!r} m")
     a = math.pi * d_a**2 / 4
@@ -65,14 +68,17 @@ def cavity_effective_emissivity_Gouffe1945(wall_emissivity: float, aperture_diam
     e0 = ew / (ew * (1 - a / A) + a / A)
     eff = e0 * (1 + (1 - ew) * (a / A - a / A0))
     if not 0 < eff <= 1:
-        raise ValueError(f"cavity geometry gives an effective emissivity {eff!r} outside (0, 1]: too shallow for Gouffé's formula")
+        raise ValueError(
+            f"cavity geometry gives an effective emissivity {eff!r} outside (0, 1]: too shallow for Gouffé's formula"
+        )
     return eff
 
 
 def _set_pose(target: Any, where: str) -> None:
     """Resolve a frozen target's pose fields (:func:`pyrosynth.scenes.objects.resolve_pose`) and store them."""
-    pose = resolve_pose(where, target.center, target.normal, target.up, target.facing, target.angle_deg,
-                        target.tilt_axis)
+    pose = resolve_pose(
+        where, target.center, target.normal, target.up, target.facing, target.angle_deg, target.tilt_axis
+    )
     for key, value in zip(("center", "normal", "up", "facing", "tilt_axis"), pose):
         object.__setattr__(target, key, value)
     object.__setattr__(target, "angle_deg", float(target.angle_deg))
@@ -139,8 +145,9 @@ class BlackbodyCavity:
         """Effective emissivity of the aperture ε_eff [-]."""
         if self.effective_emissivity is not None:
             return self.effective_emissivity
-        return cavity_effective_emissivity_Gouffe1945(self.wall_emissivity, self.aperture_diameter,
-                                                      self.cavity_diameter, self.cavity_depth)
+        return cavity_effective_emissivity_Gouffe1945(
+            self.wall_emissivity, self.aperture_diameter, self.cavity_diameter, self.cavity_depth
+        )
 
     @property
     def material(self) -> Material:
@@ -156,13 +163,21 @@ class BlackbodyCavity:
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready description."""
         d = {
-            "type": self.kind, "name": self.name, "center_m": list(self.center), "normal": list(self.normal),
-            "up": list(self.up), "temperature_K": self.temperature, "setpoint_degC": self.setpoint_degC,
-            "aperture_diameter_m": self.aperture_diameter, "cavity_diameter_m": self.cavity_diameter,
-            "cavity_depth_m": self.cavity_depth, "wall_emissivity": self.wall_emissivity,
+            "type": self.kind,
+            "name": self.name,
+            "center_m": list(self.center),
+            "normal": list(self.normal),
+            "up": list(self.up),
+            "temperature_K": self.temperature,
+            "setpoint_degC": self.setpoint_degC,
+            "aperture_diameter_m": self.aperture_diameter,
+            "cavity_diameter_m": self.cavity_diameter,
+            "cavity_depth_m": self.cavity_depth,
+            "wall_emissivity": self.wall_emissivity,
             "effective_emissivity": self.emissivity,
-            "emissivity_model": "given" if self.effective_emissivity is not None else
-            "Gouffe (1945) isothermal diffuse cylindrical cavity",
+            "emissivity_model": "given"
+            if self.effective_emissivity is not None
+            else "Gouffe (1945) isothermal diffuse cylindrical cavity",
             "material": self.material.to_dict(),
             "geometry": "aperture rendered as a Lambertian grey disc of the effective emissivity",
         }
@@ -213,10 +228,15 @@ class Checkerboard:
     def __post_init__(self) -> None:
         w = f"target {self.name!r}"
         _set_pose(self, w)
-        object.__setattr__(self, "inner_corners", vector(self.inner_corners, f"{w} inner_corners", "-", 2,
-                                                         integer=True, low=2, high=1000))
+        object.__setattr__(
+            self,
+            "inner_corners",
+            vector(self.inner_corners, f"{w} inner_corners", "-", 2, integer=True, low=2, high=1000),
+        )
         object.__setattr__(self, "square_size", _length(self.square_size, f"{w} square_size"))
-        margin = self.square_size if self.margin is None else number(self.margin, f"{w} margin", "m", low=0.0, high=10.0)
+        margin = (
+            self.square_size if self.margin is None else number(self.margin, f"{w} margin", "m", low=0.0, high=10.0)
+        )
         object.__setattr__(self, "margin", margin)
         object.__setattr__(self, "temperature", temperature(self.temperature, f"{w} temperature"))
         if self.white is None:
@@ -289,17 +309,29 @@ class Checkerboard:
         m = self.margin
         if m > 0:
             W, H = pw / 2 + m, ph / 2 + m
-            out["white"] += [quad(-W, W, ph / 2, H), quad(-W, W, -H, -ph / 2),
-                             quad(-W, -pw / 2, -ph / 2, ph / 2), quad(pw / 2, W, -ph / 2, ph / 2)]
+            out["white"] += [
+                quad(-W, W, ph / 2, H),
+                quad(-W, W, -H, -ph / 2),
+                quad(-W, -pw / 2, -ph / 2, ph / 2),
+                quad(pw / 2, W, -ph / 2, ph / 2),
+            ]
         return {k: np.array(v) for k, v in out.items()}
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready description, including every inner corner in world coordinates."""
         d = {
-            "type": self.kind, "name": self.name, "center_m": list(self.center), "normal": list(self.normal),
-            "up": list(self.up), "inner_corners_cols_rows": list(self.inner_corners),
-            "square_size_m": self.square_size, "margin_m": self.margin, "size_m": list(self.size),
-            "temperature_K": self.temperature, "white": self.white.to_dict(), "black": self.black.to_dict(),
+            "type": self.kind,
+            "name": self.name,
+            "center_m": list(self.center),
+            "normal": list(self.normal),
+            "up": list(self.up),
+            "inner_corners_cols_rows": list(self.inner_corners),
+            "square_size_m": self.square_size,
+            "margin_m": self.margin,
+            "size_m": list(self.size),
+            "temperature_K": self.temperature,
+            "white": self.white.to_dict(),
+            "black": self.black.to_dict(),
             "board_corners_m": rectangle_corners(self.center, self.frame(), self.size),
             "corner_order": "row by row from the top-left inner corner as seen from the front",
             "corners_world_m": self.corner_positions().tolist(),
@@ -312,4 +344,4 @@ class Checkerboard:
         return d
 
 
-Target = Union[BlackbodyCavity, Checkerboard]
+Target = BlackbodyCavity | Checkerboard

@@ -29,7 +29,9 @@ def _texel_centres(n: int) -> NDArray[np.float64]:
     return (np.arange(n) + 0.5) / n
 
 
-def linear_temperature_map(start: float, end: float, *, axis: str = "u", resolution: tuple[int, int] = (64, 64)) -> NDArray[np.float64]:
+def linear_temperature_map(
+    start: float, end: float, *, axis: str = "u", resolution: tuple[int, int] = (64, 64)
+) -> NDArray[np.float64]:
     """A linear gradient T = start + (end − start)·s, s = u or v ∈ [0, 1], sampled at texel centres.
 
     Parameters
@@ -50,8 +52,15 @@ def linear_temperature_map(start: float, end: float, *, axis: str = "u", resolut
     return np.broadcast_to(start + (end - start) * s, (rows, cols)).copy()
 
 
-def hot_spot_temperature_map(background: float, peak: float, *, center_uv: tuple[float, float] = (0.5, 0.5),
-                             sigma: float, size: tuple[float, float], resolution: tuple[int, int] = (64, 64)) -> NDArray[np.float64]:
+def hot_spot_temperature_map(
+    background: float,
+    peak: float,
+    *,
+    center_uv: tuple[float, float] = (0.5, 0.5),
+    sigma: float,
+    size: tuple[float, float],
+    resolution: tuple[int, int] = (64, 64),
+) -> NDArray[np.float64]:
     """A Gaussian hot spot T = T_bg + (T_peak − T_bg)·exp(−d²/(2σ²)), d the distance on the plate.
 
     Parameters
@@ -105,8 +114,10 @@ def temperature_map_from_dict(spec: Any, size: tuple[float, float], where: str) 
     ``{type = "hot_spot", background, peak, sigma, center_uv = [0.5, 0.5], resolution = [64, 64]}``
     (temperatures [K], ``sigma`` [m]).
     """
-    allowed = {"linear": {"type", "start", "end", "axis", "resolution"},
-               "hot_spot": {"type", "background", "peak", "sigma", "center_uv", "resolution"}}
+    allowed = {
+        "linear": {"type", "start", "end", "axis", "resolution"},
+        "hot_spot": {"type", "background", "peak", "sigma", "center_uv", "resolution"},
+    }
     if not isinstance(spec, dict):
         raise InputTypeError(f"{where} must be a table; got {spec!r}")
     kind = choice(spec.get("type"), f"{where}.type", sorted(allowed))
@@ -117,8 +128,14 @@ def temperature_map_from_dict(spec: Any, size: tuple[float, float], where: str) 
         if kind == "linear":
             m = linear_temperature_map(spec["start"], spec["end"], axis=spec.get("axis", "u"), resolution=res)
         else:
-            m = hot_spot_temperature_map(spec["background"], spec["peak"], sigma=spec["sigma"],
-                                         center_uv=spec.get("center_uv", (0.5, 0.5)), size=size, resolution=res)
+            m = hot_spot_temperature_map(
+                spec["background"],
+                spec["peak"],
+                sigma=spec["sigma"],
+                center_uv=spec.get("center_uv", (0.5, 0.5)),
+                size=size,
+                resolution=res,
+            )
     info = {k: (list(v) if isinstance(v, (list, tuple)) else v) for k, v in spec.items()}
     info.setdefault("resolution", list(res))
     info["units"] = "temperatures K, sigma m, uv in [0, 1]"

@@ -41,9 +41,15 @@ def local_effective_wavelength(response, T: float) -> float:
 
 def nominal_camera(bands: BandSet, effective: dict[str, float], name: str) -> NominalCamera:
     """recon's view of a band set: nominal tables and the lab's effective wavelengths."""
-    return NominalCamera(name=name, channels=tuple(
-        NominalChannel(name=c.name, wavelength=c.wavelength, response=c.response, effective_wavelength=effective[c.name])
-        for c in bands.channels))
+    return NominalCamera(
+        name=name,
+        channels=tuple(
+            NominalChannel(
+                name=c.name, wavelength=c.wavelength, response=c.response, effective_wavelength=effective[c.name]
+            )
+            for c in bands.channels
+        ),
+    )
 
 
 RGB_CAMERA = nominal_camera(RGB, PAPER_WAVELENGTHS, "plenoptic_rgb")
@@ -81,7 +87,8 @@ class LinearCamera:
         T = np.asarray(T, float)
         t = np.broadcast_to(np.asarray(t, float), T.shape)
         return BlackbodySeries(
-            temperature=T, integration_time=t,
+            temperature=T,
+            integration_time=t,
             signals={c.name: self.body(c.name, T, t) for c in self.bands.channels},
             dark={c.name: np.full(T.shape, self.offset_dn) for c in self.bands.channels},
         )
@@ -92,7 +99,11 @@ class LinearCamera:
         y = level * (1 - b)
         x = y if b == 0 else (1 - np.sqrt(1 - 4 * b * y)) / (2 * b)
         c = self.bands[channel]
-        t = x * self.full_scale_dn / (self.gain[channel] * band_radiance(np.asarray(T, float), c.wavelength, c.response))
+        t = (
+            x
+            * self.full_scale_dn
+            / (self.gain[channel] * band_radiance(np.asarray(T, float), c.wavelength, c.response))
+        )
         return np.array([float(f"{v:.{significant}g}") for v in np.atleast_1d(t)])
 
 

@@ -43,13 +43,21 @@ def board_poses(o: PlenopticOptics, obj: np.ndarray, n_random: int = 4, rng=0, z
     """The checkerboard_poses preset's four (0°, 30° and −25° about the vertical, 35° about the horizontal) and
     ``n_random`` tilted 10–30° about random in-plane axes, the board's centre imaged at the sensor centre."""
     gen = np.random.default_rng(rng)
-    poses = [(rotation([0, 1, 0], 0), z), (rotation([0, 1, 0], 30), z), (rotation([0, 1, 0], -25), z),
-             (rotation([1, 0, 0], 35), z)]
+    poses = [
+        (rotation([0, 1, 0], 0), z),
+        (rotation([0, 1, 0], 30), z),
+        (rotation([0, 1, 0], -25), z),
+        (rotation([1, 0, 0], 35), z),
+    ]
     for _ in range(n_random):
         ax = gen.normal(size=3)
         ax[2] = 0
-        poses.append((rotation(ax, gen.uniform(10, 30)) @ rotation([0, 0, 1], gen.uniform(-15, 15)),
-                      z + gen.uniform(-0.04, 0.04)))
+        poses.append(
+            (
+                rotation(ax, gen.uniform(10, 30)) @ rotation([0, 0, 1], gen.uniform(-15, 15)),
+                z + gen.uniform(-0.04, 0.04),
+            )
+        )
     cols, rows = o.resolution
     direction = (np.array([(cols - 1) / 2, (rows - 1) / 2]) - o.principal_point_px) * o.pixel_pitch / o.f_main
     out = []
@@ -61,9 +69,12 @@ def board_poses(o: PlenopticOptics, obj: np.ndarray, n_random: int = 4, rng=0, z
 
 def true_mla(o: PlenopticOptics) -> MicrolensArray:
     table = microlens_table(o)
-    return MicrolensArray(micro_image_centres_px=table.micro_image_centre_px,
-                          micro_image_radius_px=o.D * o.l_m / o.L / 2 / o.pixel_pitch,
-                          pitch_px=o.p * (1 + o.l_m / o.L) / o.pixel_pitch, layout=o.mla_layout)
+    return MicrolensArray(
+        micro_image_centres_px=table.micro_image_centre_px,
+        micro_image_radius_px=o.D * o.l_m / o.L / 2 / o.pixel_pitch,
+        pitch_px=o.p * (1 + o.l_m / o.L) / o.pixel_pitch,
+        layout=o.mla_layout,
+    )
 
 
 def image_points(o: PlenopticOptics, obj: np.ndarray, poses, noise_px: float = 0.0, rng=1, max_offset=0.7):
@@ -85,5 +96,12 @@ def image_points(o: PlenopticOptics, obj: np.ndarray, poses, noise_px: float = 0
 
 
 def datasheet(o: PlenopticOptics, prior=2e-4) -> PlenopticDatasheet:
-    return PlenopticDatasheet(pixel_pitch=o.pixel_pitch, resolution=o.resolution, f_main=0.047, f_number=11.0,
-                              mla_pitch=o.p, f_MLA=o.f_MLA, mla_pitch_sigma_rel=prior)
+    return PlenopticDatasheet(
+        pixel_pitch=o.pixel_pitch,
+        resolution=o.resolution,
+        f_main=0.047,
+        f_number=11.0,
+        mla_pitch=o.p,
+        f_MLA=o.f_MLA,
+        mla_pitch_sigma_rel=prior,
+    )

@@ -78,17 +78,44 @@ def calibrate_rig(session_dir: str | Path, left: str, right: str) -> dict[str, A
         corners[cam] = {label: c for label, c in found.items() if c is not None}
         views = sorted(corners[cam])
         rms, K, D, rvecs, tvecs, std, _, _ = cv2.calibrateCameraExtended(
-            [obj] * len(views), [corners[cam][v] for v in views], size, None, None, flags=cv2.CALIB_FIX_K3,
-            criteria=(cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 200, 1e-12))
-        cams[cam] = {"rms": rms, "K": K, "D": D.ravel(), "std": std.ravel(), "views": views, "rvecs": rvecs,
-                     "tvecs": tvecs}
+            [obj] * len(views),
+            [corners[cam][v] for v in views],
+            size,
+            None,
+            None,
+            flags=cv2.CALIB_FIX_K3,
+            criteria=(cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 200, 1e-12),
+        )
+        cams[cam] = {
+            "rms": rms,
+            "K": K,
+            "D": D.ravel(),
+            "std": std.ravel(),
+            "views": views,
+            "rvecs": rvecs,
+            "tvecs": tvecs,
+        }
     common = sorted(set(corners[left]) & set(corners[right]))
     rms, *_, R, T, _, _ = cv2.stereoCalibrate(
-        [obj] * len(common), [corners[left][v] for v in common], [corners[right][v] for v in common],
-        cams[left]["K"], cams[left]["D"], cams[right]["K"], cams[right]["D"], size, flags=cv2.CALIB_FIX_INTRINSIC,
-        criteria=(cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 200, 1e-12))
-    return {"corners": corners, "cameras": cams, "stereo": {"rms": rms, "R": R, "T": T.ravel(), "views": common},
-            "object_points": obj, "image_size": size, "index": index}
+        [obj] * len(common),
+        [corners[left][v] for v in common],
+        [corners[right][v] for v in common],
+        cams[left]["K"],
+        cams[left]["D"],
+        cams[right]["K"],
+        cams[right]["D"],
+        size,
+        flags=cv2.CALIB_FIX_INTRINSIC,
+        criteria=(cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 200, 1e-12),
+    )
+    return {
+        "corners": corners,
+        "cameras": cams,
+        "stereo": {"rms": rms, "R": R, "T": T.ravel(), "views": common},
+        "object_points": obj,
+        "image_size": size,
+        "index": index,
+    }
 
 
 def triangulate(calibration: dict[str, Any], left: str, right: str, view: str) -> np.ndarray:

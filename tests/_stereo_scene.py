@@ -74,8 +74,16 @@ def _undistorted_rays(K: np.ndarray, D: np.ndarray, size: tuple[int, int], super
     return np.column_stack([xy, np.ones(len(xy))])
 
 
-def render_plane(rig: StereoCalibration, centre, normal, *, half_size_m: float = 0.05, min_wavelength_m: float = 2e-3,
-                 supersample: int = 3, rng: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def render_plane(
+    rig: StereoCalibration,
+    centre,
+    normal,
+    *,
+    half_size_m: float = 0.05,
+    min_wavelength_m: float = 2e-3,
+    supersample: int = 3,
+    rng: int = 0,
+) -> tuple[np.ndarray, np.ndarray]:
     """(left, right) images (rows, cols) of the textured square plane (texture 0 outside it) [arbitrary unit]."""
     c, n, axes = plane_frame(centre, normal)
     images = []
@@ -97,8 +105,9 @@ def true_match(rig: StereoCalibration, centre, normal, left_px: np.ndarray) -> t
     """(plane points [m] in the left frame, their right-image positions [px]) of left pixel positions (n, 2)."""
     c, n, _ = plane_frame(centre, normal)
     crit = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 1e-14)
-    xy = cv2.undistortPointsIter(np.asarray(left_px, float).reshape(-1, 1, 2), rig.K1, rig.D1, None, None,
-                                 crit).reshape(-1, 2)
+    xy = cv2.undistortPointsIter(
+        np.asarray(left_px, float).reshape(-1, 1, 2), rig.K1, rig.D1, None, None, crit
+    ).reshape(-1, 2)
     d = np.column_stack([xy, np.ones(len(xy))])
     X = d * ((c @ n) / (d @ n))[:, None]
     rv, _ = cv2.Rodrigues(rig.R)
@@ -106,8 +115,17 @@ def true_match(rig: StereoCalibration, centre, normal, left_px: np.ndarray) -> t
     return X, uv.reshape(-1, 2)
 
 
-def render_board(K: np.ndarray, D: np.ndarray, size: tuple[int, int], rvec: np.ndarray, tvec: np.ndarray,
-                 inner_corners: tuple[int, int], square_m: float, *, supersample: int = 4) -> np.ndarray:
+def render_board(
+    K: np.ndarray,
+    D: np.ndarray,
+    size: tuple[int, int],
+    rvec: np.ndarray,
+    tvec: np.ndarray,
+    inner_corners: tuple[int, int],
+    square_m: float,
+    *,
+    supersample: int = 4,
+) -> np.ndarray:
     """Image (rows, cols) of a printed checkerboard (white 1, black 0.05, a one-square white margin; the dark
     surroundings 0.02) whose board frame (x right, y down, z into the board; first inner corner at the origin)
     is at (rvec, tvec) in the camera, area-integrated over ``supersample``² sub-pixel rays."""

@@ -32,12 +32,25 @@ ALLOWED = {
     "pyrosynth.sim.physics": ("pyrosynth.sim.physics", "pyrosynth.scenes"),
     "pyrosynth.sim": ("pyrosynth.sim", "pyrosynth.scenes"),
     "pyrosynth.recon": ("pyrosynth.recon", "pyrosynth.sim.physics"),
-    "pyrosynth.validation": ("pyrosynth.validation", "pyrosynth.recon", "pyrosynth.sim", "pyrosynth.scenes",
-                             "pyrosynth"),  # the CLI's --version
+    "pyrosynth.validation": (
+        "pyrosynth.validation",
+        "pyrosynth.recon",
+        "pyrosynth.sim",
+        "pyrosynth.scenes",
+        "pyrosynth",
+    ),  # the CLI's --version
 }
 RENDERER = ("mitsuba", "drjit")
-GROUND_TRUTH_WORDS = ("ground_truth", "groundtruth", "truth.exr", "gt.exr", "fields.npz", "microlenses.npz",
-                      "principal_rays.exr", "sensor_truth")
+GROUND_TRUTH_WORDS = (
+    "ground_truth",
+    "groundtruth",
+    "truth.exr",
+    "gt.exr",
+    "fields.npz",
+    "microlenses.npz",
+    "principal_rays.exr",
+    "sensor_truth",
+)
 
 
 def module_name(path: Path) -> str:
@@ -182,8 +195,11 @@ def test_recon_reaches_only_recon_and_physics():
         if m not in seen:
             seen.add(m)
             todo += DEPS[m]
-    outside = sorted(m for m in seen if not m.startswith(("pyrosynth.recon", "pyrosynth.sim.physics"))
-                     and m not in ("pyrosynth", "pyrosynth.sim"))
+    outside = sorted(
+        m
+        for m in seen
+        if not m.startswith(("pyrosynth.recon", "pyrosynth.sim.physics")) and m not in ("pyrosynth", "pyrosynth.sim")
+    )
     assert outside == []
 
 
@@ -199,8 +215,11 @@ def private_imports(tree: ast.AST, mod: str) -> list[str]:
         target_pkg = target.rpartition(".")[0] if MODULES[target].name != "__init__.py" else target
         if private_mod and not own_pkg.startswith(target_pkg):
             bad.append(f"line {line}: private module {target}")
-        bad += [f"line {line}: {target}.{n}" for n in names
-                if n.startswith("_") and not n.startswith("__") and f"{target}.{n}" not in MODULES]
+        bad += [
+            f"line {line}: {target}.{n}"
+            for n in names
+            if n.startswith("_") and not n.startswith("__") and f"{target}.{n}" not in MODULES
+        ]
     # a private name reached through an imported module: ``from pyrosynth.x import m`` / ``import ... as m``
     # then ``m._name``
     aliases: dict[str, str] = {}
@@ -214,8 +233,14 @@ def private_imports(tree: ast.AST, mod: str) -> list[str]:
                 if a.asname and a.name in MODULES:
                     aliases[a.asname] = a.name
     for node in ast.walk(tree):
-        if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id in aliases
-                and node.attr.startswith("_") and not node.attr.startswith("__") and aliases[node.value.id] != mod):
+        if (
+            isinstance(node, ast.Attribute)
+            and isinstance(node.value, ast.Name)
+            and node.value.id in aliases
+            and node.attr.startswith("_")
+            and not node.attr.startswith("__")
+            and aliases[node.value.id] != mod
+        ):
             bad.append(f"line {node.lineno}: {aliases[node.value.id]}.{node.attr}")
     return bad
 
@@ -228,8 +253,12 @@ def test_no_private_names_across_modules(mod):
 @pytest.mark.parametrize("mod", sorted(MODULES), ids=str)
 def test_no_string_dispatch(mod):
     tree = ast.parse(MODULES[mod].read_text(encoding="utf-8"))
-    calls = [n.lineno for n in ast.walk(tree) if isinstance(n, ast.Call)
-             and getattr(n.func, "id", getattr(n.func, "attr", "")) in ("import_module", "__import__")]
+    calls = [
+        n.lineno
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Call)
+        and getattr(n.func, "id", getattr(n.func, "attr", "")) in ("import_module", "__import__")
+    ]
     assert calls == [], f"importlib dispatch at lines {calls}"
 
 
@@ -244,24 +273,34 @@ def test_recon_never_names_ground_truth(mod):
 
 def test_recon_imports_load_no_renderer_and_no_scenes():
     mods = sorted(m for m in MODULES if m.startswith("pyrosynth.recon"))
-    code = ("import sys\n" + "".join(f"import {m}\n" for m in mods)
-            + "bad = [m for m in sys.modules if m.split('.')[0] in ('mitsuba', 'drjit') or m.startswith('pyrosynth.scenes')"
-            " or (m.startswith('pyrosynth.sim.') and not m.startswith('pyrosynth.sim.physics'))]\nprint(bad)\n")
+    code = (
+        "import sys\n"
+        + "".join(f"import {m}\n" for m in mods)
+        + "bad = [m for m in sys.modules if m.split('.')[0] in ('mitsuba', 'drjit') or m.startswith('pyrosynth.scenes')"
+        " or (m.startswith('pyrosynth.sim.') and not m.startswith('pyrosynth.sim.physics'))]\nprint(bad)\n"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
 
 
 def test_the_checks_can_fail():
     """Each checker catches a planted violation."""
-    planted = {"pyrosynth.recon.a": {"pyrosynth.scenes.fields"}, "pyrosynth.sim.physics.b": {"pyrosynth.sim.mitsuba.render"},
-               "pyrosynth.scenes.c": {"pyrosynth.sim.physics.radiometry"}}
-    assert violations_of_layers(planted) == ["pyrosynth.recon.a imports pyrosynth.scenes.fields",
-                                             "pyrosynth.scenes.c imports pyrosynth.sim.physics.radiometry",
-                                             "pyrosynth.sim.physics.b imports pyrosynth.sim.mitsuba.render"]
+    planted = {
+        "pyrosynth.recon.a": {"pyrosynth.scenes.fields"},
+        "pyrosynth.sim.physics.b": {"pyrosynth.sim.mitsuba.render"},
+        "pyrosynth.scenes.c": {"pyrosynth.sim.physics.radiometry"},
+    }
+    assert violations_of_layers(planted) == [
+        "pyrosynth.recon.a imports pyrosynth.scenes.fields",
+        "pyrosynth.scenes.c imports pyrosynth.sim.physics.radiometry",
+        "pyrosynth.sim.physics.b imports pyrosynth.sim.mitsuba.render",
+    ]
     assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
     tree = ast.parse("from pyrosynth.sim.mitsuba.scene import _hidden\nfrom pyrosynth.recon._checks import describe\n")
     assert private_imports(tree, "pyrosynth.validation.suite") == [
-        "line 1: pyrosynth.sim.mitsuba.scene._hidden", "line 2: private module pyrosynth.recon._checks"]
+        "line 1: pyrosynth.sim.mitsuba.scene._hidden",
+        "line 2: private module pyrosynth.recon._checks",
+    ]
     assert private_imports(ast.parse("from pyrosynth.recon._checks import describe\n"), "pyrosynth.recon.ratio") == []
     tree = ast.parse("from pyrosynth.sim.physics import radiometry as rad\nrad._hidden(1)\n")
     assert private_imports(tree, "pyrosynth.sim.truth.surface") == ["line 2: pyrosynth.sim.physics.radiometry._hidden"]

@@ -81,8 +81,9 @@ def venv(wheel, tmp_path_factory) -> Path:
 
 def _user_env(venv: Path) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
-    env["PATH"] = os.pathsep.join([str(venv / "bin"), *(p for p in env.get("PATH", "").split(os.pathsep)
-                                                        if not p.startswith(str(ROOT)))])
+    env["PATH"] = os.pathsep.join(
+        [str(venv / "bin"), *(p for p in env.get("PATH", "").split(os.pathsep) if not p.startswith(str(ROOT)))]
+    )
     return env
 
 
@@ -103,7 +104,8 @@ def test_installed_wheel_runs_outside_the_checkout(venv, tmp_path):
     assert r.returncode == 0, r.stderr[-3000:]
     card = json.loads((cwd / "val" / "scorecard.json").read_text())
     assert [c["name"] for c in card["cases"]] == ["blackbody_setpoints"] and card["passed"]
-    r = _run([cli, "render", "blackbody_plate", "--out", "bb", "--resolution-scale", "0.1", "--spp", "1"],
-             cwd=cwd, env=env)
+    r = _run(
+        [cli, "render", "blackbody_plate", "--out", "bb", "--resolution-scale", "0.1", "--spp", "1"], cwd=cwd, env=env
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     assert sorted(p.parent.name for p in (cwd / "bb").glob("*/radiance.exr")), r.stdout

@@ -40,12 +40,12 @@ from pyrosynth.scenes.atomic_write import atomic_path
 from pyrosynth.scenes.checks import InputTypeError, choice, text, vector
 from pyrosynth.scenes.scene_file import check_keys, read_toml
 from pyrosynth.sim.io.provenance import provenance
-from pyrosynth.validation.jobs.render import write_json
+from pyrosynth.validation.case import Case
 from pyrosynth.validation.case_params import PARAMS, check_case_params
 from pyrosynth.validation.jobs.executor import Executor
+from pyrosynth.validation.jobs.render import write_json
 from pyrosynth.validation.metrics import METRIC_UNITS
 from pyrosynth.validation.progress import Progress
-from pyrosynth.validation.case import Case
 from pyrosynth.validation.runners import run_case
 from pyrosynth.validation.suite import load_suite
 
@@ -90,11 +90,11 @@ def set_param(params: dict[str, Any], key: str, value: Any, declared: frozenset[
     for i, part in enumerate(parts[:-1]):
         if isinstance(node, list):
             if not part.isdigit() or int(part) >= len(node):
-                raise ValueError(f"factor {key!r}: {'.'.join(parts[:i + 1])!r} does not exist in the case params")
+                raise ValueError(f"factor {key!r}: {'.'.join(parts[: i + 1])!r} does not exist in the case params")
             node = node[int(part)]
             continue
         if not isinstance(node, dict) or part not in node:
-            raise ValueError(f"factor {key!r}: {'.'.join(parts[:i + 1])!r} does not exist in the case params")
+            raise ValueError(f"factor {key!r}: {'.'.join(parts[: i + 1])!r} does not exist in the case params")
         if part == "sensor" and isinstance(node[part], str):
             node[part] = {"preset": node[part]}
         node = node[part]
@@ -121,8 +121,9 @@ def load_ablation(path: str | Path) -> AblationSpec:
     doc = read_toml(path, "ablation spec")
     check_keys(doc, {"ablation", "factor"}, "ablation spec", {"ablation", "factor"})
     a = doc["ablation"]
-    check_keys(a, {"name", "suite", "case", "seeds", "metric", "groups", "description", "design"}, "ablation",
-               {"name", "case"})
+    check_keys(
+        a, {"name", "suite", "case", "seeds", "metric", "groups", "description", "design"}, "ablation", {"name", "case"}
+    )
     design = a.get("design", "grid")
     if design not in ("grid", "one_at_a_time"):
         raise ValueError(f"ablation.design must be 'grid' or 'one_at_a_time'; got {design!r}")
@@ -146,8 +147,16 @@ def load_ablation(path: str | Path) -> AblationSpec:
         if not f["values"]:
             raise ValueError(f"factor[{i}] ({f['key']!r}): values must be a non-empty list; got []")
         factors.append((str(f["key"]), tuple(f["values"])))
-    spec = AblationSpec(name=str(a["name"]), case=cases[a["case"]], factors=tuple(factors), seeds=tuple(seeds),
-                        metric=metric, groups=tuple(groups), source=str(path), design=design)
+    spec = AblationSpec(
+        name=str(a["name"]),
+        case=cases[a["case"]],
+        factors=tuple(factors),
+        seeds=tuple(seeds),
+        metric=metric,
+        groups=tuple(groups),
+        source=str(path),
+        design=design,
+    )
     for setting in spec.settings():  # fail on a bad path or value before any rendering
         params = _setting_params(spec.case, setting)
         where = f"ablation setting {', '.join(f'{k} = {v!r}' for k, v in setting.items())}: case {spec.case.name!r}"
@@ -155,7 +164,9 @@ def load_ablation(path: str | Path) -> AblationSpec:
     return spec
 
 
-def _job(item: tuple[int, dict[str, Any], int], *, case: Case, workdir: str, threads: int | None = None) -> dict[str, Any]:
+def _job(
+    item: tuple[int, dict[str, Any], int], *, case: Case, workdir: str, threads: int | None = None
+) -> dict[str, Any]:
     index, setting, seed = item
     if threads is not None:
         import drjit as dr
@@ -171,26 +182,37 @@ def _job(item: tuple[int, dict[str, Any], int], *, case: Case, workdir: str, thr
     return {"metrics": res.metrics, "timings": res.timings}
 
 
-def run_ablation(spec: AblationSpec, out: str | Path, *, workers: int | None = 0, scheduler: str | None = None,
-                 progress: bool = True) -> dict[str, Any]:
+def run_ablation(
+    spec: AblationSpec, out: str | Path, *, workers: int | None = 0, scheduler: str | None = None, progress: bool = True
+) -> dict[str, Any]:
     """Run every setting × seed; write ``metrics.csv``, ``ablation.json`` and the plots."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    jobs = [(i, setting, seed) for i, (setting, seed) in
-            enumerate((st, sd) for st in spec.settings() for sd in spec.seeds)]
+    jobs = [
+        (i, setting, seed) for i, (setting, seed) in enumerate((st, sd) for st in spec.settings() for sd in spec.seeds)
+    ]
     bar = Progress(len(jobs), f"ablation {spec.name}") if progress else None
     rows, failures = [], []
     with Executor(workers=workers, scheduler=scheduler) as ex:
-        for (_, setting, seed), record, error in ex.run(_job, jobs, case=spec.case, workdir=str(out / "work"),
-                                                     threads=ex.threads_per_worker):
+        for (_, setting, seed), record, error in ex.run(
+            _job, jobs, case=spec.case, workdir=str(out / "work"), threads=ex.threads_per_worker
+        ):
             if record is None:
                 failures.append({"setting": setting, "seed": seed, "error": error})
             else:
                 for group, metrics in record["metrics"].items():
                     for name, value in metrics.items():
-                        rows.append({**{k: "" for k, _ in spec.factors},  # "" = as the case has it
-                                     **{k: _cell(v) for k, v in setting.items()}, "seed": seed, "group": group,
-                                     "metric": name, "value": value, "unit": METRIC_UNITS.get(name, "")})
+                        rows.append(
+                            {
+                                **{k: "" for k, _ in spec.factors},  # "" = as the case has it
+                                **{k: _cell(v) for k, v in setting.items()},
+                                "seed": seed,
+                                "group": group,
+                                "metric": name,
+                                "value": value,
+                                "unit": METRIC_UNITS.get(name, ""),
+                            }
+                        )
             if bar:
                 bar.advance(failed=record is None)
     fields = [k for k, _ in spec.factors] + ["seed", "group", "metric", "value", "unit"]
@@ -203,10 +225,21 @@ def run_ablation(spec: AblationSpec, out: str | Path, *, workers: int | None = 0
     if work.is_dir() and not any(work.iterdir()):
         work.rmdir()
     plots = _plots(spec, rows, out)
-    write_json(out / "ablation.json", {"name": spec.name, "source": spec.source, "case": spec.case.name,
-                                        "factors": [{"key": k, "values": [_cell(v) for v in vals]} for k, vals in spec.factors],
-                                        "seeds": list(spec.seeds), "metric": spec.metric, "n_jobs": len(jobs),
-                                        "failures": failures, "plots": plots, "provenance": provenance()})
+    write_json(
+        out / "ablation.json",
+        {
+            "name": spec.name,
+            "source": spec.source,
+            "case": spec.case.name,
+            "factors": [{"key": k, "values": [_cell(v) for v in vals]} for k, vals in spec.factors],
+            "seeds": list(spec.seeds),
+            "metric": spec.metric,
+            "n_jobs": len(jobs),
+            "failures": failures,
+            "plots": plots,
+            "provenance": provenance(),
+        },
+    )
     return {"rows": len(rows), "failures": failures, "plots": plots}
 
 
@@ -234,8 +267,9 @@ def _plots(spec: AblationSpec, rows: list[dict[str, Any]], out: Path) -> list[st
     if spec.groups:
         missing = [g for g in spec.groups if g not in groups]
         if missing:
-            warnings.warn(f"ablation.groups: no results for {missing}; groups of {spec.case.name!r}: {groups}",
-                          stacklevel=2)
+            warnings.warn(
+                f"ablation.groups: no results for {missing}; groups of {spec.case.name!r}: {groups}", stacklevel=2
+            )
         groups = [g for g in spec.groups if g in groups]
     for key, values in spec.factors:
         xs = [_cell(v) for v in values]
@@ -248,29 +282,36 @@ def _plots(spec: AblationSpec, rows: list[dict[str, Any]], out: Path) -> list[st
             for level in levels:
                 mean, lo, hi = [], [], []
                 for x in xs:
-                    vals = [r["value"] for r in metric_rows if r["group"] == g and r[key] == x
-                            and tuple(r[k] for k in others) == level
-                            and r["value"] is not None and np.isfinite(r["value"])]
+                    vals = [
+                        r["value"]
+                        for r in metric_rows
+                        if r["group"] == g
+                        and r[key] == x
+                        and tuple(r[k] for k in others) == level
+                        and r["value"] is not None
+                        and np.isfinite(r["value"])
+                    ]
                     mean.append(np.mean(vals) if vals else np.nan)
                     lo.append(np.min(vals) if vals else np.nan)
                     hi.append(np.max(vals) if vals else np.nan)
                 pos = np.asarray(xs, float) if numeric else np.arange(len(xs))
                 m = np.asarray(mean)
-                label = g + "".join(f", {k} = {v} {param_unit(spec.case.runner, k)}".rstrip()
-                                    for k, v in zip(others, level))
+                label = g + "".join(
+                    f", {k} = {v} {param_unit(spec.case.runner, k)}".rstrip() for k, v in zip(others, level)
+                )
                 ax.errorbar(pos, m, yerr=[m - np.asarray(lo), np.asarray(hi) - m], fmt="o-", capsize=3, label=label)
                 n_lines += 1
         if not numeric:
             ax.set_xticks(np.arange(len(xs)), [str(x) for x in xs], rotation=20)
         finite = [r["value"] for r in metric_rows if r["value"] is not None and np.isfinite(r["value"])]
-        if (spec.metric not in SIGNED_METRICS and finite and min(finite) > 0
-                and max(finite) / min(finite) > 100):
+        if spec.metric not in SIGNED_METRICS and finite and min(finite) > 0 and max(finite) / min(finite) > 100:
             ax.set_yscale("log")
         unit = param_unit(spec.case.runner, key)
         ax.set_xlabel(f"{key} [{unit}]" if unit else key)
         ax.set_ylabel(f"{spec.metric} [{METRIC_UNITS[spec.metric]}]")
-        ax.set_title(f"{spec.case.name}: {spec.metric} vs {key}\n(mean, min–max over {len(spec.seeds)} seeds)",
-                     fontsize=10)
+        ax.set_title(
+            f"{spec.case.name}: {spec.metric} vs {key}\n(mean, min–max over {len(spec.seeds)} seeds)", fontsize=10
+        )
         ax.grid(alpha=0.3)
         if spec.metric in SIGNED_METRICS:
             ax.axhline(0.0, color="k", lw=0.6)

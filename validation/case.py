@@ -86,6 +86,12 @@ class CaseResult:
                     out.append({"threshold": t.describe(), "group": g, "value": None, "passed": False})
                     continue
                 v = self.metrics[g].get(t.metric)
-                out.append({"threshold": t.describe(), "group": g, "value": v,
-                            "passed": check_threshold(self.metrics[g], t.metric, t.op, t.value)})
+                out.append(
+                    {
+                        "threshold": t.describe(),
+                        "group": g,
+                        "value": v,
+                        "passed": check_threshold(self.metrics[g], t.metric, t.op, t.value),
+                    }
+                )
         return out + (list(self.extra_checks) if extra else [])

@@ -53,13 +53,21 @@ from typing import Any
 import numpy as np
 
 from pyrosynth.recon.camera_data import NominalCamera, NominalChannel
-from pyrosynth.scenes import checks
 from pyrosynth.recon.true_temperature import EmissivityTable
+from pyrosynth.scenes import checks
 from pyrosynth.scenes.materials import DiffuseMaterial
 from pyrosynth.sim.physics.emissivity import directional_emissivity
 
-__all__ = ["LabKnowledge", "case_knowledge", "KNOWLEDGE_KEYS", "FIXED_KEYS", "EFFECTIVE_WAVELENGTHS", "HOTTEL_BROUGHTON_ALPHA",
-           "STATED_CALIBRATOR_EMISSIVITY", "PLENOPTIC_DATASHEET_SIGMA"]
+__all__ = [
+    "LabKnowledge",
+    "case_knowledge",
+    "KNOWLEDGE_KEYS",
+    "FIXED_KEYS",
+    "EFFECTIVE_WAVELENGTHS",
+    "HOTTEL_BROUGHTON_ALPHA",
+    "STATED_CALIBRATOR_EMISSIVITY",
+    "PLENOPTIC_DATASHEET_SIGMA",
+]
 
 #: Effective wavelengths a lab types for Wien-form formulas [m]: the light-field paper's 610/530/460 nm for
 #: R/G/B; NIR: a nominal 1.55 µm InGaAs value.
@@ -71,16 +79,30 @@ _VISIBLE_LIMIT = 1.0e-6  # a band whose centroid lies below this is a visible co
 
 #: The knowledge parameters a case may set (``[case.params] knowledge = {...}``), with their units.
 KNOWLEDGE_KEYS = {
-    "seed": "-", "oracle": "-",
-    "band_centre_sigma_visible_nm": "nm", "band_centre_sigma_nir_nm": "nm", "band_width_sigma": "-",
-    "datasheet_step_visible_nm": "nm", "datasheet_step_nir_nm": "nm",
-    "emissivity_grey_sigma": "-", "reflectance_sigma": "-",
-    "angle_resolution_deg": "deg", "mounting_sigma_deg": "deg",
-    "soot_alpha": "-", "setpoint_accuracy_pct": "%", "setpoint_repeatability_K": "K",
+    "seed": "-",
+    "oracle": "-",
+    "band_centre_sigma_visible_nm": "nm",
+    "band_centre_sigma_nir_nm": "nm",
+    "band_width_sigma": "-",
+    "datasheet_step_visible_nm": "nm",
+    "datasheet_step_nir_nm": "nm",
+    "emissivity_grey_sigma": "-",
+    "reflectance_sigma": "-",
+    "angle_resolution_deg": "deg",
+    "mounting_sigma_deg": "deg",
+    "soot_alpha": "-",
+    "setpoint_accuracy_pct": "%",
+    "setpoint_repeatability_K": "K",
 }
 #: Fixed deviations that replace a random draw (for ablations that sweep one error on its own), any sign.
-FIXED_KEYS = {"band_shift_nm": "nm", "band_width_change": "-", "emissivity_grey_error": "-",
-              "reflectance_error": "-", "mounting_error_deg": "deg", "setpoint_error_pct": "%"}
+FIXED_KEYS = {
+    "band_shift_nm": "nm",
+    "band_width_change": "-",
+    "emissivity_grey_error": "-",
+    "reflectance_error": "-",
+    "mounting_error_deg": "deg",
+    "setpoint_error_pct": "%",
+}
 #: The calibrator's effective emissivity as makers state it and recon's calibrations assume [-].
 STATED_CALIBRATOR_EMISSIVITY = 1.0
 #: A plenoptic camera's data sheet against the unit (module docstring): 1σ relative deviations [-].
@@ -98,8 +120,12 @@ def _summary(a: Any) -> Any:
     arr = np.asarray(a, float)
     if arr.size <= 12:
         return arr.round(12).tolist()
-    return {"shape": list(arr.shape), "min": float(np.nanmin(arr)), "max": float(np.nanmax(arr)),
-            "mean": float(np.nanmean(arr))}
+    return {
+        "shape": list(arr.shape),
+        "min": float(np.nanmin(arr)),
+        "max": float(np.nanmax(arr)),
+        "mean": float(np.nanmean(arr)),
+    }
 
 
 def _centroid(lam: np.ndarray, S: np.ndarray) -> float:
@@ -194,25 +220,39 @@ class LabKnowledge:
         return np.random.default_rng([self.seed, key])
 
     def _note(self, name: str, given: Any, truth: Any, deviation: Any, source: str) -> None:
-        self.records[name] = {"given": _summary(given), "truth": _summary(truth), "deviation": _summary(deviation),
-                              "source": source if not self.oracle else f"oracle: the truth itself ({source})"}
+        self.records[name] = {
+            "given": _summary(given),
+            "truth": _summary(truth),
+            "deviation": _summary(deviation),
+            "source": source if not self.oracle else f"oracle: the truth itself ({source})",
+        }
 
     def record(self) -> dict[str, Any]:
         """The ``knowledge`` object of the scorecard."""
         return {"oracle": self.oracle, "settings": self.settings(), "inputs": dict(self.records)}
 
     # -- band responses ------------------------------------------------------------------------------
-    def datasheet_channel(self, response: Any, *, camera: str = "", effective_wavelength: float | None = None
-                          ) -> NominalChannel:
+    def datasheet_channel(
+        self, response: Any, *, camera: str = "", effective_wavelength: float | None = None
+    ) -> NominalChannel:
         """The data-sheet response of one channel (``response``: the unit's true :class:`SpectralResponse`)."""
         lam, S = np.asarray(response.wavelength, float), np.asarray(response.response, float)
         name = f"band {camera}.{response.name}" if camera else f"band {response.name}"
         eff = effective_wavelength if effective_wavelength is not None else EFFECTIVE_WAVELENGTHS.get(response.name)
         if self.oracle:
-            self._note(name, {"centroid_nm": _centroid(lam, S) * 1e9}, {"centroid_nm": _centroid(lam, S) * 1e9}, 0.0,
-                       "the rendering band")
-            return NominalChannel(name=response.name, wavelength=lam, response=S,
-                                  effective_wavelength=eff if eff is not None else float(lam[np.argmax(S)]))
+            self._note(
+                name,
+                {"centroid_nm": _centroid(lam, S) * 1e9},
+                {"centroid_nm": _centroid(lam, S) * 1e9},
+                0.0,
+                "the rendering band",
+            )
+            return NominalChannel(
+                name=response.name,
+                wavelength=lam,
+                response=S,
+                effective_wavelength=eff if eff is not None else float(lam[np.argmax(S)]),
+            )
         c0 = _centroid(lam, S)
         visible = c0 < _VISIBLE_LIMIT
         sigma_c = (self.band_centre_sigma_visible_nm if visible else self.band_centre_sigma_nir_nm) * 1e-9
@@ -241,12 +281,19 @@ class LabKnowledge:
         keep = np.nonzero(sheet > 1e-4 * sheet.max())[0]
         lo, hi = max(keep[0] - 1, 0), min(keep[-1] + 2, grid.size)
         grid, sheet = grid[lo:hi], sheet[lo:hi] / sheet[lo:hi].max()
-        self._note(name, {"centroid_nm": _centroid(grid, sheet) * 1e9, "rms_width_nm": _rms_width(grid, sheet) * 1e9,
-                          "samples": int(grid.size), "step_nm": step * 1e9},
-                   {"centroid_nm": c0 * 1e9, "rms_width_nm": _rms_width(lam, S) * 1e9, "samples": int(lam.size)},
-                   {"centre_shift_nm": d * 1e9, "width_change": wc},
-                   f"data-sheet typical curve: unit centre σ {sigma_c * 1e9:g} nm, width σ "
-                   f"{100 * self.band_width_sigma:g} %, sampled and smoothed over {step * 1e9:g} nm")
+        self._note(
+            name,
+            {
+                "centroid_nm": _centroid(grid, sheet) * 1e9,
+                "rms_width_nm": _rms_width(grid, sheet) * 1e9,
+                "samples": int(grid.size),
+                "step_nm": step * 1e9,
+            },
+            {"centroid_nm": c0 * 1e9, "rms_width_nm": _rms_width(lam, S) * 1e9, "samples": int(lam.size)},
+            {"centre_shift_nm": d * 1e9, "width_change": wc},
+            f"data-sheet typical curve: unit centre σ {sigma_c * 1e9:g} nm, width σ "
+            f"{100 * self.band_width_sigma:g} %, sampled and smoothed over {step * 1e9:g} nm",
+        )
         if eff is None:  # a channel the lab has no quoted wavelength for: the data sheet's peak
             eff = float(grid[np.argmax(sheet)])
         return NominalChannel(name=response.name, wavelength=grid, response=sheet, effective_wavelength=eff)
@@ -254,9 +301,13 @@ class LabKnowledge:
     def nominal_camera(self, camera: Any, effective_wavelengths: dict[str, float] | None = None) -> NominalCamera:
         """The camera's data sheet as the lab has it: every channel through :meth:`datasheet_channel`."""
         eff = {**EFFECTIVE_WAVELENGTHS, **(effective_wavelengths or {})}
-        return NominalCamera(name=camera.name, channels=tuple(
-            self.datasheet_channel(ch, camera=camera.name, effective_wavelength=eff.get(ch.name))
-            for ch in camera.bands.channels))
+        return NominalCamera(
+            name=camera.name,
+            channels=tuple(
+                self.datasheet_channel(ch, camera=camera.name, effective_wavelength=eff.get(ch.name))
+                for ch in camera.bands.channels
+            ),
+        )
 
     # -- emissivity -----------------------------------------------------------------------------------
     def emissivity_table(self, material: Any, wavelength: np.ndarray, *, name: str = "") -> EmissivityTable:
@@ -271,21 +322,36 @@ class LabKnowledge:
         true = directional_emissivity(material, lam[:, None], np.cos(theta)[None, :])
         if self.oracle:
             self._note(label, _summary(true), _summary(true), 0.0, "the rendered material")
-            return EmissivityTable(wavelength=lam, angle=theta, emissivity=true,
-                                   provenance=f"oracle: the rendered material {name or material.name}")
+            return EmissivityTable(
+                wavelength=lam,
+                angle=theta,
+                emissivity=true,
+                provenance=f"oracle: the rendered material {name or material.name}",
+            )
         rng = self._rng(label)
         if isinstance(material, DiffuseMaterial) and material.wavelength is None:
             eps0 = float(material.emissivity)
-            d = rng.normal(0.0, self.emissivity_grey_sigma) if self.emissivity_grey_error is None \
+            d = (
+                rng.normal(0.0, self.emissivity_grey_sigma)
+                if self.emissivity_grey_error is None
                 else self.emissivity_grey_error
+            )
             given = float(np.clip(eps0 + d, 0.0, 1.0))
             table = np.full_like(true, given)
-            self._note(label, given, eps0, given - eps0,
-                       f"maker's stated grey emissivity, σ {self.emissivity_grey_sigma:g} absolute")
+            self._note(
+                label,
+                given,
+                eps0,
+                given - eps0,
+                f"maker's stated grey emissivity, σ {self.emissivity_grey_sigma:g} absolute",
+            )
             src = "maker's stated value"
         else:
-            d_rho = float(rng.normal(0.0, self.reflectance_sigma)) if self.reflectance_error is None \
+            d_rho = (
+                float(rng.normal(0.0, self.reflectance_sigma))
+                if self.reflectance_error is None
                 else float(self.reflectance_error)
+            )
             m_theta = np.deg2rad(np.arange(10.0, 80.01, 10.0))
             m_lam = np.linspace(lam[0], lam[-1], 4)
             meas = directional_emissivity(material, m_lam[:, None], np.cos(m_theta)[None, :]) - d_rho
@@ -294,13 +360,24 @@ class LabKnowledge:
             along_lam = np.stack([np.interp(lam, m_lam, meas[:, j]) for j in range(m_theta.size)], axis=1)
             table = np.stack([np.interp(theta, m_theta, along_lam[i]) for i in range(lam.size)], axis=0)
             dev = table - true
-            self._note(label, _summary(table), _summary(true),
-                       {"reflectance_error": d_rho, "max_abs": float(np.max(np.abs(dev))),
-                        "max_abs_0_60deg": float(np.max(np.abs(dev[:, theta <= np.deg2rad(60.0) + 1e-9])))},
-                       f"reflectometer table (10°–80° in 10° steps, 4 wavelengths), ρ error σ {self.reflectance_sigma:g}")
+            self._note(
+                label,
+                _summary(table),
+                _summary(true),
+                {
+                    "reflectance_error": d_rho,
+                    "max_abs": float(np.max(np.abs(dev))),
+                    "max_abs_0_60deg": float(np.max(np.abs(dev[:, theta <= np.deg2rad(60.0) + 1e-9]))),
+                },
+                f"reflectometer table (10°–80° in 10° steps, 4 wavelengths), ρ error σ {self.reflectance_sigma:g}",
+            )
             src = "reflectometer measurement"
-        return EmissivityTable(wavelength=lam, angle=theta, emissivity=np.clip(table, 0.0, 1.0),
-                               provenance=f"lab table of {name or material.name}: {src}")
+        return EmissivityTable(
+            wavelength=lam,
+            angle=theta,
+            emissivity=np.clip(table, 0.0, 1.0),
+            provenance=f"lab table of {name or material.name}: {src}",
+        )
 
     # -- angles ---------------------------------------------------------------------------------------
     def stage_angle_deg(self, true_angle_deg: float, *, plate: str = "plate", label: str = "") -> float:
@@ -315,24 +392,38 @@ class LabKnowledge:
             self._note(name, true_angle_deg, true_angle_deg, 0.0, "the rendered pose")
             return float(true_angle_deg)
         if plate not in self._mounting:
-            self._mounting[plate] = float(self._rng(f"mounting {plate}").normal(0.0, self.mounting_sigma_deg)) \
-                if self.mounting_error_deg is None else float(self.mounting_error_deg)
+            self._mounting[plate] = (
+                float(self._rng(f"mounting {plate}").normal(0.0, self.mounting_sigma_deg))
+                if self.mounting_error_deg is None
+                else float(self.mounting_error_deg)
+            )
         setting = float(self._rng(name).uniform(-0.5, 0.5)) * self.angle_resolution_deg
         # an observation angle has no sign: a stage turned past its zero reads the same angle the other way
         reading = float(min(abs(true_angle_deg - self._mounting[plate] - setting), 89.5))
-        self._note(name, reading, true_angle_deg, reading - true_angle_deg,
-                   f"the lab's angle: the stage sits within ±{self.angle_resolution_deg / 2:g}° of its setting "
-                   f"(uniform) and the plate is mounted with σ {self.mounting_sigma_deg:g}°; the true angle is the "
-                   "lab's plus both")
+        self._note(
+            name,
+            reading,
+            true_angle_deg,
+            reading - true_angle_deg,
+            f"the lab's angle: the stage sits within ±{self.angle_resolution_deg / 2:g}° of its setting "
+            f"(uniform) and the plate is mounted with σ {self.mounting_sigma_deg:g}°; the true angle is the "
+            "lab's plus both",
+        )
         return reading
 
     # -- soot -----------------------------------------------------------------------------------------
     def soot_alpha_assumed(self, true_alpha: float, *, flame: str = "flame") -> float:
         """The soot dispersion exponent α the lab assumes for ``flame`` [-]."""
         given = float(true_alpha) if self.oracle else float(self.soot_alpha)
-        self._note(f"soot alpha {flame}", given, float(true_alpha), given - float(true_alpha),
-                   "literature value (Hottel & Broughton 1932, visible)" if given == HOTTEL_BROUGHTON_ALPHA
-                   else "the case's assumed value (knowledge.soot_alpha)")
+        self._note(
+            f"soot alpha {flame}",
+            given,
+            float(true_alpha),
+            given - float(true_alpha),
+            "literature value (Hottel & Broughton 1932, visible)"
+            if given == HOTTEL_BROUGHTON_ALPHA
+            else "the case's assumed value (knowledge.soot_alpha)",
+        )
         return given
 
     # -- calibrator -----------------------------------------------------------------------------------
@@ -351,13 +442,19 @@ class LabKnowledge:
         # repeatability: one draw per set-point, keyed by its temperature (order and company do not matter)
         noise = np.array([self._rng(f"{name} at {t:.3f} K").normal(0.0, self.setpoint_repeatability_K) for t in T])
         given = 273.15 + (T - 273.15) * (1.0 + e) + noise
-        self._note(name, given, T, {"systematic_rel_degC": e, "max_abs_K": float(np.max(np.abs(given - T)))},
-                   f"controller accuracy ±{self.setpoint_accuracy_pct:g} % of the reading in °C (uniform, "
-                   f"systematic), repeatability σ {self.setpoint_repeatability_K:g} K")
+        self._note(
+            name,
+            given,
+            T,
+            {"systematic_rel_degC": e, "max_abs_K": float(np.max(np.abs(given - T)))},
+            f"controller accuracy ±{self.setpoint_accuracy_pct:g} % of the reading in °C (uniform, "
+            f"systematic), repeatability σ {self.setpoint_repeatability_K:g} K",
+        )
         return given
 
-    def calibrator_emissivity_stated(self, true_emissivity: float, *, calibrator: str = "calibrator",
-                                     kind: str = "cavity") -> float:
+    def calibrator_emissivity_stated(
+        self, true_emissivity: float, *, calibrator: str = "calibrator", kind: str = "cavity"
+    ) -> float:
         """The calibrator's effective emissivity as the lab takes it [-]: a cavity's maker states
         :data:`STATED_CALIBRATOR_EMISSIVITY`; a flat plate's maker states its grey ε to σ ``emissivity_grey_sigma``."""
         name = f"emissivity {calibrator}"
@@ -365,16 +462,25 @@ class LabKnowledge:
             raise ValueError(f"calibrator kind must be 'cavity' or 'plate'; got {kind!r}")
         if kind == "cavity":  # recon's calibrations take a cavity as a blackbody, in the oracle run too
             given = STATED_CALIBRATOR_EMISSIVITY
-            source = ("maker's statement, ε_eff = 1.0 (the light-field paper's); recon's calibrations take a cavity "
-                      "as a blackbody, so the oracle run has it too (it costs < 0.02 %)")
-            self.records[name] = {"given": given, "truth": _summary(float(true_emissivity)),
-                                  "deviation": _summary(given - float(true_emissivity)), "source": source}
+            source = (
+                "maker's statement, ε_eff = 1.0 (the light-field paper's); recon's calibrations take a cavity "
+                "as a blackbody, so the oracle run has it too (it costs < 0.02 %)"
+            )
+            self.records[name] = {
+                "given": given,
+                "truth": _summary(float(true_emissivity)),
+                "deviation": _summary(given - float(true_emissivity)),
+                "source": source,
+            }
             return given
         if self.oracle:
             given, source = float(true_emissivity), "the rendered calibrator"
         else:
-            d = float(self._rng(name).normal(0.0, self.emissivity_grey_sigma)) if self.emissivity_grey_error is None \
+            d = (
+                float(self._rng(name).normal(0.0, self.emissivity_grey_sigma))
+                if self.emissivity_grey_error is None
                 else float(self.emissivity_grey_error)
+            )
             given = float(np.clip(true_emissivity + d, 0.0, 1.0))
             source = f"maker's stated grey emissivity, σ {self.emissivity_grey_sigma:g} absolute"
         self._note(name, given, float(true_emissivity), given - float(true_emissivity), source)
@@ -387,31 +493,48 @@ class LabKnowledge:
         :class:`pyrosynth.recon.plenoptic_calibration.PlenopticDatasheet` (SI; sizes in the module docstring)."""
         sig = PLENOPTIC_DATASHEET_SIGMA
         name = f"plenoptic data sheet {camera}"
-        truth = {"mla_pitch": optics.p, "f_MLA": list(optics.f_MLA), "f_main": optics.f_main,
-                 "f_number": optics.f_main / optics.D}
+        truth = {
+            "mla_pitch": optics.p,
+            "f_MLA": list(optics.f_MLA),
+            "f_main": optics.f_main,
+            "f_number": optics.f_main / optics.D,
+        }
         if self.oracle:
             given = dict(truth)
         else:
             rng = self._rng(name)
             design = optics.p / (1.0 + rng.normal(0.0, sig["mla_pitch"]))  # the unit = design × (1 + δ)
-            given = {"mla_pitch": round(design, 8),  # 0.01 µm
-                     "f_MLA": [round(f / (1.0 + rng.normal(0.0, sig["f_MLA"])), 6) for f in optics.f_MLA],
-                     "f_main": round(optics.f_main / (1.0 + rng.normal(0.0, sig["f_main"])), 4),
-                     "f_number": float(f"{optics.f_main / (optics.D * (1.0 + rng.normal(0.0, sig['aperture']))):.2g}")}
-        record = {"pixel_pitch": optics.pixel_pitch, "resolution": list(optics.resolution), **given,
-                  "mla_layout": optics.mla_layout, "mla_pitch_sigma_rel": sig["mla_pitch"]}
+            given = {
+                "mla_pitch": round(design, 8),  # 0.01 µm
+                "f_MLA": [round(f / (1.0 + rng.normal(0.0, sig["f_MLA"])), 6) for f in optics.f_MLA],
+                "f_main": round(optics.f_main / (1.0 + rng.normal(0.0, sig["f_main"])), 4),
+                "f_number": float(f"{optics.f_main / (optics.D * (1.0 + rng.normal(0.0, sig['aperture']))):.2g}"),
+            }
+        record = {
+            "pixel_pitch": optics.pixel_pitch,
+            "resolution": list(optics.resolution),
+            **given,
+            "mla_layout": optics.mla_layout,
+            "mla_pitch_sigma_rel": sig["mla_pitch"],
+        }
         deviation = {k: (np.asarray(given[k], float) / np.asarray(truth[k], float) - 1.0).tolist() for k in truth}
-        self._note(name, given, truth, {"relative": deviation},
-                   "maker's data sheet: pitch design value to 0.01 um (unit within 0.02 %), microlens focal lengths "
-                   "2.5 %, main lens focal length 2 %, f-number as set (stop diameter 3 %)")
+        self._note(
+            name,
+            given,
+            truth,
+            {"relative": deviation},
+            "maker's data sheet: pitch design value to 0.01 um (unit within 0.02 %), microlens focal lengths "
+            "2.5 %, main lens focal length 2 %, f-number as set (stop diameter 3 %)",
+        )
         return record
 
 
 def case_knowledge(case: Any) -> LabKnowledge:
     """The knowledge of one run of ``case``: its ``knowledge`` parameters, seeded by the case's ``seed``, exact on
     the case's oracle run."""
-    knowledge = LabKnowledge.from_params(case.params.get("knowledge"), seed=int(case.params.get("seed", 0)),
-                                         oracle=bool(case.exact_knowledge))
+    knowledge = LabKnowledge.from_params(
+        case.params.get("knowledge"), seed=int(case.params.get("seed", 0)), oracle=bool(case.exact_knowledge)
+    )
     if case.exact_knowledge:  # the oracle run is exact whatever the case's knowledge table says
         knowledge.oracle = True
     return knowledge

@@ -19,8 +19,17 @@ from pyrosynth.recon.camera_data import NominalCamera, NominalChannel
 from pyrosynth.recon.lab_data import BlackbodySeries, Frame
 from pyrosynth.sim.io.exr import read_exr
 
-__all__ = ["nominal_camera", "calibrator_radiance_temperature", "read_frame", "session_frames", "blackbody_series", "dark_levels", "roi_mean",
-           "centre_roi", "EFFECTIVE_WAVELENGTHS"]
+__all__ = [
+    "nominal_camera",
+    "calibrator_radiance_temperature",
+    "read_frame",
+    "session_frames",
+    "blackbody_series",
+    "dark_levels",
+    "roi_mean",
+    "centre_roi",
+    "EFFECTIVE_WAVELENGTHS",
+]
 
 #: Effective wavelengths a lab would type for Wien-form formulas [m]: the light-field
 #: paper's 610/530/460 nm for R/G/B; NIR: a nominal 1.55 µm InGaAs value unless given.
@@ -36,8 +45,12 @@ def nominal_camera(camera: Any, effective_wavelengths: dict[str, float] | None =
     """
     eff = {**EFFECTIVE_WAVELENGTHS, **(effective_wavelengths or {})}
     channels = tuple(
-        NominalChannel(name=ch.name, wavelength=ch.wavelength, response=ch.response,
-                       effective_wavelength=eff.get(ch.name, float(ch.peak_wavelength)))
+        NominalChannel(
+            name=ch.name,
+            wavelength=ch.wavelength,
+            response=ch.response,
+            effective_wavelength=eff.get(ch.name, float(ch.peak_wavelength)),
+        )
         for ch in camera.bands.channels
     )
     return NominalCamera(name=camera.name, channels=channels)
@@ -61,8 +74,9 @@ def read_frame(path: str | Path, *, dark: dict[str, np.ndarray] | None = None) -
     bits = meta.get("bit_depth")
     sat = 2 ** int(bits) - 1 if bits is not None else None  # the datasheet's ADC range
     signals = {k: v.astype(np.float64) for k, v in channels.items()}
-    return Frame(signals=signals, integration_time=float(t), dark=dark,
-                 saturation_dn=float(sat) if sat is not None else None)
+    return Frame(
+        signals=signals, integration_time=float(t), dark=dark, saturation_dn=float(sat) if sat is not None else None
+    )
 
 
 def session_frames(session_dir: str | Path, camera: str) -> list[dict[str, Any]]:
@@ -75,8 +89,15 @@ def session_frames(session_dir: str | Path, camera: str) -> list[dict[str, Any]]
     out = []
     for f in doc["frames"]:
         if f["camera"] == camera:
-            out.append({"file": session_dir / f["file"], "shot": f["shot"], "integration_time_s": f["integration_time_s"],
-                        "dark": f["dark"], "setpoints_K": f["plate_temperatures_K"]})
+            out.append(
+                {
+                    "file": session_dir / f["file"],
+                    "shot": f["shot"],
+                    "integration_time_s": f["integration_time_s"],
+                    "dark": f["dark"],
+                    "setpoints_K": f["plate_temperatures_K"],
+                }
+            )
     return out
 
 
@@ -108,8 +129,14 @@ def dark_levels(dark_session_dir: str | Path, camera: str, roi: Any = None) -> d
     return {t: {k: float(np.mean(v)) for k, v in ch.items()} for t, ch in acc.items()}
 
 
-def blackbody_series(session_dir: str | Path, camera: str, *, plate: str = "blackbody", roi: Any = None,
-                     darks: dict[float, dict[str, float]] | None = None) -> BlackbodySeries:
+def blackbody_series(
+    session_dir: str | Path,
+    camera: str,
+    *,
+    plate: str = "blackbody",
+    roi: Any = None,
+    darks: dict[float, dict[str, float]] | None = None,
+) -> BlackbodySeries:
     """A blackbody set-point series from a recorded session: mean raw signal over ``roi`` and frames per shot.
 
     ``darks`` (from :func:`dark_levels`) gives the dark signal at each integration time; without
@@ -139,5 +166,9 @@ def blackbody_series(session_dir: str | Path, camera: str, *, plate: str = "blac
                     raise ValueError(f"no dark frames at integration time {s['t']!r} s for camera {camera!r}")
                 vals.append(darks[key][k])
             dark[k] = np.array(vals)
-    return BlackbodySeries(temperature=np.array([s["T"] for s in order]), integration_time=np.array([s["t"] for s in order]),
-                           signals=signals, dark=dark)
+    return BlackbodySeries(
+        temperature=np.array([s["T"] for s in order]),
+        integration_time=np.array([s["t"] for s in order]),
+        signals=signals,
+        dark=dark,
+    )

@@ -23,17 +23,32 @@ from typing import Any
 
 import numpy as np
 
-from pyrosynth.recon.plenoptic_calibration import (BoardImagePoints, PlenopticCalibration, PlenopticDatasheet,
-                                                   calibrate_plenoptic_Sun2016)
+from pyrosynth.recon.plenoptic_calibration import (
+    PlenopticCalibration,
+    PlenopticDatasheet,
+    calibrate_plenoptic_Sun2016,
+)
 from pyrosynth.recon.plenoptic_camera import CalibratedPlenopticCamera, MicrolensArray
-from pyrosynth.recon.plenoptic_centres import (MicroImageCentres, detect_micro_image_centres_Sun2016,
-                                               equalise_bayer_sites)
+from pyrosynth.recon.plenoptic_centres import (
+    MicroImageCentres,
+    detect_micro_image_centres_Sun2016,
+    equalise_bayer_sites,
+)
 from pyrosynth.recon.plenoptic_corners import BoardCorners, detect_board_corners_plenoptic
 from pyrosynth.sim.io.exr import read_exr
 from pyrosynth.sim.io.provenance import provenance
 
-__all__ = ["read_plenoptic_session", "mean_frame", "white_image", "board_frames", "PlenopticLabResult",
-           "calibrate_plenoptic_lab", "calibration_record", "write_plenoptic_calibration", "read_datasheet"]
+__all__ = [
+    "read_plenoptic_session",
+    "mean_frame",
+    "white_image",
+    "board_frames",
+    "PlenopticLabResult",
+    "calibrate_plenoptic_lab",
+    "calibration_record",
+    "write_plenoptic_calibration",
+    "read_datasheet",
+]
 
 
 def read_plenoptic_session(folder: str | Path, kind: str) -> dict[str, Any]:
@@ -156,12 +171,14 @@ class PlenopticLabResult:
 
     def camera_model(self) -> CalibratedPlenopticCamera:
         """The calibrated camera (world frame = camera frame)."""
-        return CalibratedPlenopticCamera(intrinsics=self.calibration.intrinsics, mla=self.mla,
-                                         resolution=self.datasheet.resolution)
+        return CalibratedPlenopticCamera(
+            intrinsics=self.calibration.intrinsics, mla=self.mla, resolution=self.datasheet.resolution
+        )
 
 
-def calibrate_plenoptic_lab(white_dir: str | Path, board_dir: str | Path, datasheet: PlenopticDatasheet, *,
-                            camera: str | None = None) -> PlenopticLabResult:
+def calibrate_plenoptic_lab(
+    white_dir: str | Path, board_dir: str | Path, datasheet: PlenopticDatasheet, *, camera: str | None = None
+) -> PlenopticLabResult:
     """Centres → corners and virtual depth → calibration → 3D corners, from the lab's folders (module docstring)."""
     import time
 
@@ -169,12 +186,23 @@ def calibrate_plenoptic_lab(white_dir: str | Path, board_dir: str | Path, datash
     seconds: dict[str, float] = {}
     white, bayer, cam = white_image(white_dir, camera)
     if white.shape != datasheet.resolution[::-1]:
-        raise ValueError(f"the white image is {white.shape[1]} x {white.shape[0]} px, the data sheet's sensor "
-                         f"{datasheet.resolution[0]} x {datasheet.resolution[1]} px")
-    centres = detect_micro_image_centres_Sun2016(equalise_bayer_sites(white, bayer), pitch_px=datasheet.mla_pitch / datasheet.pixel_pitch,
-                                                 layout=datasheet.mla_layout, focal_lengths=datasheet.f_MLA)
-    mla = MicrolensArray(micro_image_centres_px=centres.centres_px, micro_image_radius_px=centres.radius_px,
-                         pitch_px=centres.lattice.pitch_px, layout=datasheet.mla_layout, lens_type=centres.lens_type)
+        raise ValueError(
+            f"the white image is {white.shape[1]} x {white.shape[0]} px, the data sheet's sensor "
+            f"{datasheet.resolution[0]} x {datasheet.resolution[1]} px"
+        )
+    centres = detect_micro_image_centres_Sun2016(
+        equalise_bayer_sites(white, bayer),
+        pitch_px=datasheet.mla_pitch / datasheet.pixel_pitch,
+        layout=datasheet.mla_layout,
+        focal_lengths=datasheet.f_MLA,
+    )
+    mla = MicrolensArray(
+        micro_image_centres_px=centres.centres_px,
+        micro_image_radius_px=centres.radius_px,
+        pitch_px=centres.lattice.pitch_px,
+        layout=datasheet.mla_layout,
+        lens_type=centres.lens_type,
+    )
     seconds["centres"] = time.perf_counter() - t0
     frames, board = board_frames(board_dir, cam)
     inner = tuple(int(x) for x in board["inner_corners_cols_rows"])
@@ -191,8 +219,10 @@ def calibrate_plenoptic_lab(white_dir: str | Path, board_dir: str | Path, datash
             corners[label] = found
     seconds["corners"] = time.perf_counter() - t1
     if len(corners) < 3:
-        raise ValueError(f"the board was found in only {len(corners)} of {len(frames)} frames ({sorted(corners)}); "
-                         "the calibration needs >= 3")
+        raise ValueError(
+            f"the board was found in only {len(corners)} of {len(frames)} frames ({sorted(corners)}); "
+            "the calibration needs >= 3"
+        )
     t2 = time.perf_counter()
     cal = calibrate_plenoptic_Sun2016([c.points for c in corners.values()], obj, mla, datasheet)
     seconds["calibration"] = time.perf_counter() - t2
@@ -205,12 +235,26 @@ def calibrate_plenoptic_lab(white_dir: str | Path, board_dir: str | Path, datash
             sel = p.corner == k
             if sel.sum() >= 3:
                 out = model.triangulate(p.lens[sel], p.uv[sel])
-                per[int(k)] = {"point_m": out["point"], "beta_m": out["beta_m"], "image_points": int(sel.sum()),
-                               "residual_rms_px": out["residual_rms_px"]}
+                per[int(k)] = {
+                    "point_m": out["point"],
+                    "beta_m": out["beta_m"],
+                    "image_points": int(sel.sum()),
+                    "residual_rms_px": out["residual_rms_px"],
+                }
         points[label] = per
     seconds["total"] = time.perf_counter() - t0
-    return PlenopticLabResult(camera=cam, datasheet=datasheet, centres=centres, mla=mla, corners=corners,
-                              calibration=cal, object_points=obj, points_3d=points, missed=missed, seconds=seconds)
+    return PlenopticLabResult(
+        camera=cam,
+        datasheet=datasheet,
+        centres=centres,
+        mla=mla,
+        corners=corners,
+        calibration=cal,
+        object_points=obj,
+        points_3d=points,
+        missed=missed,
+        seconds=seconds,
+    )
 
 
 def _param(value: float, unit: str, sigma: float | None) -> dict[str, Any]:
@@ -228,41 +272,57 @@ def calibration_record(res: PlenopticLabResult) -> dict[str, Any]:
     sig_sv = math.hypot(s["L"], s["f"] * (z_bar / (z_bar - I.f)) ** 2)
     pitch_m = res.mla.pitch_px * ds.pixel_pitch / (1 + I.l_m / I.L)
     params = {
-        "f": _param(I.f, "m", s["f"]), "L": _param(I.L, "m", s["L"]), "l_m": _param(I.l_m, "m", s["l_m"]),
-        "S_v": _param(S_v, "m", sig_sv), "beta_m": _param(I.l_m / S_v, "-", abs(I.l_m / S_v) * math.hypot(
-            s["l_m"] / I.l_m, sig_sv / abs(S_v))),
-        "pitch": _param(pitch_m, "m", None), "micro_image_pitch": _param(res.mla.pitch_px, "px", None),
-        "u0": _param(I.principal_point_px[0], "px", s["u0"]), "v0": _param(I.principal_point_px[1], "px", s["v0"]),
+        "f": _param(I.f, "m", s["f"]),
+        "L": _param(I.L, "m", s["L"]),
+        "l_m": _param(I.l_m, "m", s["l_m"]),
+        "S_v": _param(S_v, "m", sig_sv),
+        "beta_m": _param(I.l_m / S_v, "-", abs(I.l_m / S_v) * math.hypot(s["l_m"] / I.l_m, sig_sv / abs(S_v))),
+        "pitch": _param(pitch_m, "m", None),
+        "micro_image_pitch": _param(res.mla.pitch_px, "px", None),
+        "u0": _param(I.principal_point_px[0], "px", s["u0"]),
+        "v0": _param(I.principal_point_px[1], "px", s["v0"]),
         "board_depth_mean": _param(z_bar, "m", None),
     }
     for t, f in enumerate(ds.f_MLA):  # the plane each lens type focuses on the sensor (nominal f_MLA)
         sv_t = 1.0 / (1.0 / f - 1.0 / I.l_m)
-        params[f"S_v_in_focus_type{t}"] = _param(sv_t, "m", sv_t ** 2 / I.l_m ** 2 * s["l_m"])
+        params[f"S_v_in_focus_type{t}"] = _param(sv_t, "m", sv_t**2 / I.l_m**2 * s["l_m"])
         params[f"beta_m_in_focus_type{t}"] = _param(I.l_m / sv_t, "-", None)
     D = I.f / ds.f_number
     d = 2 * res.mla.micro_image_radius_px * ds.pixel_pitch
     return {
         "camera": res.camera,
         "method": "Sun et al. 2016 eqs. 1-2 (white-image centres, lattice), eq. 16 per corner, Zhang on eq. 10's "
-                  "virtual image points, eqs. 17-20 (closed form); bundle adjustment with the thin-lens model",
+        "virtual image points, eqs. 17-20 (closed form); bundle adjustment with the thin-lens model",
         "frame": "camera frame as OpenCV's (x right, y down, z forward), origin at the main lens; pixels (u, v) "
-                 "in OpenCV's convention",
+        "in OpenCV's convention",
         "parameters": params,
         "micro_image_centres_px": res.centres.centres_px.round(4).tolist(),
         "lens_type": res.centres.lens_type.tolist(),
         "micro_image_radius_px": res.mla.micro_image_radius_px,
         "centre_diagnostics": res.centres.diagnostics,
-        "reprojection_px": [{k: r[k] for k in ("image", "mean", "max", "rms", "points", "dropped")}
-                            for r in cal.reprojection],
+        "reprojection_px": [
+            {k: r[k] for k in ("image", "mean", "max", "rms", "points", "dropped")} for r in cal.reprojection
+        ],
         "closed_form_Sun2016": cal.closed_form,
-        "f_number_check_eq17": {"L_over_D": I.L / D, "l_m_over_d": I.l_m / d, "D_m": D, "d_m": d,
-                                "relative_difference": (I.L / D) / (I.l_m / d) - 1.0},
-        "poses": [{"image": im, "rotation": R.tolist(), "translation_m": t.tolist()}
-                  for im, R, t in zip(cal.images, cal.rotations, cal.translations)],
-        "corners": {label: {"lambda": c.lam, "corners_found": len(c.per_corner), "image_points": len(c.points.uv)}
-                    for label, c in res.corners.items()},
-        "points_3d": {label: [[k, *v["point_m"].tolist(), v["beta_m"], v["image_points"]] for k, v in per.items()]
-                      for label, per in res.points_3d.items()},
+        "f_number_check_eq17": {
+            "L_over_D": I.L / D,
+            "l_m_over_d": I.l_m / d,
+            "D_m": D,
+            "d_m": d,
+            "relative_difference": (I.L / D) / (I.l_m / d) - 1.0,
+        },
+        "poses": [
+            {"image": im, "rotation": R.tolist(), "translation_m": t.tolist()}
+            for im, R, t in zip(cal.images, cal.rotations, cal.translations)
+        ],
+        "corners": {
+            label: {"lambda": c.lam, "corners_found": len(c.per_corner), "image_points": len(c.points.uv)}
+            for label, c in res.corners.items()
+        },
+        "points_3d": {
+            label: [[k, *v["point_m"].tolist(), v["beta_m"], v["image_points"]] for k, v in per.items()]
+            for label, per in res.points_3d.items()
+        },
         "points_3d_columns": ["corner", "x_m", "y_m", "z_m", "beta_m", "image_points"],
         "boards_missed": res.missed,
         "datasheet": ds.to_dict(),

@@ -56,20 +56,21 @@ LONG_TABLE_ROWS = 15
 
 def _alt(name: str, fig: dict[str, Any]) -> str:
     """Alt text of a figure: its title and what it shows."""
-    what = {"maps": "ground truth, recovered and error maps", "curves": "curves",
-            "image": "preview image"}.get(fig.get("kind", ""), "figure")
+    what = {"maps": "ground truth, recovered and error maps", "curves": "curves", "image": "preview image"}.get(
+        fig.get("kind", ""), "figure"
+    )
     detail = ""
     if fig.get("kind") == "curves":
         detail = f": {fig.get('ylabel', '')} against {fig.get('xlabel', '')}; " + ", ".join(
-            s["label"] for s in fig.get("series", []))
+            s["label"] for s in fig.get("series", [])
+        )
     return html.escape(f"{fig.get('title', name)} ({what}){detail}", quote=True)
 
 
 def _section_table(title: str, rows: list[dict[str, Any]]) -> str:
     """A titled table, folded when long."""
     if len(rows) > LONG_TABLE_ROWS:
-        return (f"<details><summary>{html.escape(title)} ({len(rows)} rows)</summary>" + _table(rows)
-                + "</details>")
+        return f"<details><summary>{html.escape(title)} ({len(rows)} rows)</summary>" + _table(rows) + "</details>"
     return f"<h3>{html.escape(title)}</h3>" + _table(rows)
 
 
@@ -90,7 +91,7 @@ def figure_png(spec: dict[str, Any]) -> str:
         fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
         finite = np.isfinite(truth) & np.isfinite(est)
         both = np.concatenate([truth[finite], est[finite]])
-        lo, hi = (np.percentile(both, [1, 99]) if both.size else (0.0, 1.0))
+        lo, hi = np.percentile(both, [1, 99]) if both.size else (0.0, 1.0)
         if hi - lo <= 1e-9 * max(abs(hi), 1.0):  # a uniform field: a ±1 % scale around it
             lo, hi = lo - 0.01 * abs(lo) - 1e-9, hi + 0.01 * abs(hi) + 1e-9
         for ax, data, title in ((axes[0], truth, "ground truth"), (axes[1], est, "recovered")):
@@ -125,8 +126,13 @@ def figure_png(spec: dict[str, Any]) -> str:
         for s in spec["series"]:
             v = np.asarray(s["values"], float)
             v = v[np.isfinite(v)]
-            ax.hist(v, bins=bins, histtype="step", linewidth=1.5,
-                    label=f"{s['label']} (n = {v.size}, median {np.median(v) if v.size else float('nan'):.3g})")
+            ax.hist(
+                v,
+                bins=bins,
+                histtype="step",
+                linewidth=1.5,
+                label=f"{s['label']} (n = {v.size}, median {np.median(v) if v.size else float('nan'):.3g})",
+            )
         ax.set_xlabel(spec.get("xlabel", ""))
         ax.set_ylabel(spec.get("ylabel", "count"))
         ax.grid(alpha=0.3)
@@ -193,22 +199,30 @@ def write_report(path: str | Path, *, title: str, scorecard: dict[str, Any], res
     scorecard : dict     The scorecard (see :func:`pyrosynth.validation.validate.run_suite`).
     results : dict       Case name → :class:`~pyrosynth.validation.case.CaseResult`.
     """
-    parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
-             f"<style>{_CSS}</style></head><body><h1>{html.escape(title)}</h1>"]
+    parts = [
+        f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+        f"<style>{_CSS}</style></head><body><h1>{html.escape(title)}</h1>"
+    ]
     rows = []
     for case in scorecard["cases"]:
         status = "<span class='pass'>pass</span>" if case["passed"] else "<span class='fail'>FAIL</span>"
-        rows.append(f"<tr><td><a href='#{html.escape(case['name'])}'>{html.escape(case['name'])}</a></td>"
-                    f"<td>{html.escape(case['description'])}</td><td>{status}</td>"
-                    f"<td>{sum(bool(c['passed']) for c in case['checks'] if not c.get('informational'))}/"
-                    f"{sum(not c.get('informational') for c in case['checks'])}</td></tr>")
-    parts.append("<h2>Scorecard</h2><table><thead><tr><th>case</th><th>what</th><th>result</th><th>checks</th>"
-                 "</tr></thead><tbody>" + "".join(rows) + "</tbody></table>")
+        rows.append(
+            f"<tr><td><a href='#{html.escape(case['name'])}'>{html.escape(case['name'])}</a></td>"
+            f"<td>{html.escape(case['description'])}</td><td>{status}</td>"
+            f"<td>{sum(bool(c['passed']) for c in case['checks'] if not c.get('informational'))}/"
+            f"{sum(not c.get('informational') for c in case['checks'])}</td></tr>"
+        )
+    parts.append(
+        "<h2>Scorecard</h2><table><thead><tr><th>case</th><th>what</th><th>result</th><th>checks</th>"
+        "</tr></thead><tbody>" + "".join(rows) + "</tbody></table>"
+    )
     parts.append(f"<p>{html.escape(scorecard.get('summary', ''))}</p>")
     for case in scorecard["cases"]:
         res = results.get(case["name"])
-        parts.append(f"<h2 id='{html.escape(case['name'])}'>{html.escape(case['name'])}</h2>"
-                     f"<p>{html.escape(case['description'])}</p>")
+        parts.append(
+            f"<h2 id='{html.escape(case['name'])}'>{html.escape(case['name'])}</h2>"
+            f"<p>{html.escape(case['description'])}</p>"
+        )
         oracle = {(c["threshold"], str(c["group"])): c for c in case.get("oracle", {}).get("checks", [])}
         check_rows = []
         for c in case["checks"]:
@@ -223,17 +237,31 @@ def write_report(path: str | Path, *, title: str, scorecard: dict[str, Any], res
         parts.append(_table(check_rows))
         inputs = case.get("knowledge", {}).get("inputs", {})
         if inputs:
-            parts.append("<details><summary>What recon was given, against the truth "
-                         f"({len(inputs)} inputs)</summary>" + _table([
-                             {"input": k, "given": _knowledge_cell(v["given"]), "truth": _knowledge_cell(v["truth"]),
-                              "deviation": _knowledge_cell(v["deviation"]), "source": v["source"]}
-                             for k, v in inputs.items()]) + "</details>")
+            parts.append(
+                "<details><summary>What recon was given, against the truth "
+                f"({len(inputs)} inputs)</summary>"
+                + _table(
+                    [
+                        {
+                            "input": k,
+                            "given": _knowledge_cell(v["given"]),
+                            "truth": _knowledge_cell(v["truth"]),
+                            "deviation": _knowledge_cell(v["deviation"]),
+                            "source": v["source"],
+                        }
+                        for k, v in inputs.items()
+                    ]
+                )
+                + "</details>"
+            )
         if res is None:
             parts.append(f"<p class='fail'>{html.escape(case.get('error', 'no result'))}</p>")
             continue
         for name, fig in res.figures.items():
-            parts.append(f"<h3>{html.escape(fig.get('title', name))}</h3>"
-                         f"<img alt='{_alt(name, fig)}' src='data:image/png;base64,{figure_png(fig)}'>")
+            parts.append(
+                f"<h3>{html.escape(fig.get('title', name))}</h3>"
+                f"<img alt='{_alt(name, fig)}' src='data:image/png;base64,{figure_png(fig)}'>"
+            )
         for name, rows_ in res.tables.items():
             parts.append(_section_table(name, rows_))
         metric_rows = [{"group": g, **{k: v for k, v in m.items()}} for g, m in res.metrics.items()]

@@ -49,13 +49,29 @@ from pyrosynth.sim.io.provenance import provenance
 from pyrosynth.sim.physics.spectral import load_band_set
 from pyrosynth.validation.lab import calibrator_radiance_temperature, centre_roi, nominal_camera
 
-__all__ = ["LAB_FOLDERS", "read_emissivity_table", "read_session", "rig_camera_names", "camera_stack", "lab_cleanups", "lab_calibration",
-           "lab_radiometry", "measurement_frame", "matching_images", "reconstruct_measurement", "LabReconstruction",
-           "reconstruct_lab"]
+__all__ = [
+    "LAB_FOLDERS",
+    "read_emissivity_table",
+    "read_session",
+    "rig_camera_names",
+    "camera_stack",
+    "lab_cleanups",
+    "lab_calibration",
+    "lab_radiometry",
+    "measurement_frame",
+    "matching_images",
+    "reconstruct_measurement",
+    "LabReconstruction",
+    "reconstruct_lab",
+]
 
 #: Session kind → its folder under LAB (and what it must hold).
-LAB_FOLDERS = {"checkerboard": "checkerboard", "darks": "darks", "intensity_series": "intensity_series",
-               "blackbody": "blackbody"}
+LAB_FOLDERS = {
+    "checkerboard": "checkerboard",
+    "darks": "darks",
+    "intensity_series": "intensity_series",
+    "blackbody": "blackbody",
+}
 
 
 def read_emissivity_table(spec: str | Path) -> EmissivityTable:
@@ -69,8 +85,12 @@ def read_emissivity_table(spec: str | Path) -> EmissivityTable:
     if eps is not None:
         if not 0 < eps <= 1:
             raise ValueError(f"--emissivity must be within (0, 1] or a .npz table; got {text}")
-        return EmissivityTable(wavelength=np.array([3e-7, 2e-5]), angle=np.deg2rad([0.0, 90.0]),
-                               emissivity=np.full((2, 2), eps), provenance=f"grey ε = {eps:g} (command line)")
+        return EmissivityTable(
+            wavelength=np.array([3e-7, 2e-5]),
+            angle=np.deg2rad([0.0, 90.0]),
+            emissivity=np.full((2, 2), eps),
+            provenance=f"grey ε = {eps:g} (command line)",
+        )
     path = Path(text)
     if not path.is_file():
         raise FileNotFoundError(f"emissivity table not found: {text!r} (give a number or a .npz file)")
@@ -78,8 +98,12 @@ def read_emissivity_table(spec: str | Path) -> EmissivityTable:
         missing = [k for k in ("wavelength_m", "angle_deg", "emissivity") if k not in z]
         if missing:
             raise ValueError(f"{text!r}: an emissivity table needs arrays {missing}")
-        return EmissivityTable(wavelength=z["wavelength_m"], angle=np.deg2rad(z["angle_deg"]),
-                               emissivity=z["emissivity"], provenance=f"table {path.name}")
+        return EmissivityTable(
+            wavelength=z["wavelength_m"],
+            angle=np.deg2rad(z["angle_deg"]),
+            emissivity=z["emissivity"],
+            provenance=f"table {path.name}",
+        )
 
 
 def read_session(folder: str | Path, kind: str) -> dict[str, Any]:
@@ -107,8 +131,10 @@ def read_session(folder: str | Path, kind: str) -> dict[str, Any]:
     elif kind == "darks":
         times = {round(s["integration_time_s"], 12) for s in shots}
         if not all(s["dark"] for s in shots) or len(times) < 3:
-            raise ValueError(f"{wrong}: it must hold only dark shots at >= 3 integration times; got "
-                             f"{sum(not s['dark'] for s in shots)} lit shot(s), {len(times)} time(s)")
+            raise ValueError(
+                f"{wrong}: it must hold only dark shots at >= 3 integration times; got "
+                f"{sum(not s['dark'] for s in shots)} lit shot(s), {len(times)} time(s)"
+            )
     elif kind == "intensity_series":
         if sum(not s["dark"] for s in shots) < 1 or sum(not f["dark"] for f in frames) < 3 * len(index["cameras"]):
             raise ValueError(f"{wrong}: it needs >= 3 lit frames per camera")
@@ -128,8 +154,10 @@ def rig_camera_names(index: dict[str, Any]) -> tuple[str, str]:
     """(left, right) camera names of a session's stereo rig (``session.json`` camera records)."""
     roles = {c.get("rig", {}).get("role"): c["name"] for c in index["cameras"]}
     if "left" not in roles or "right" not in roles:
-        raise ValueError(f"the session's cameras {[c['name'] for c in index['cameras']]} are not a stereo rig "
-                         "(no left and right roles)")
+        raise ValueError(
+            f"the session's cameras {[c['name'] for c in index['cameras']]} are not a stereo rig "
+            "(no left and right roles)"
+        )
     return roles["left"], roles["right"]
 
 
@@ -140,15 +168,17 @@ def _camera_record(index: dict[str, Any], camera: str) -> dict[str, Any]:
     raise ValueError(f"the session has no camera {camera!r}; cameras are {[c['name'] for c in index['cameras']]}")
 
 
-def camera_stack(folder: str | Path, index: dict[str, Any], camera: str, shot: str | None = None, *,
-                 channel: str | None = None) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+def camera_stack(
+    folder: str | Path, index: dict[str, Any], camera: str, shot: str | None = None, *, channel: str | None = None
+) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
     """Raw frames of ``camera`` (one shot, or all) as (n, rows, cols) [DN], their integration times [s] and the
     last frame's header (bit depth)."""
     folder = Path(folder)
     recs = [f for f in index["frames"] if f["camera"] == camera and (shot is None or f["shot"] == shot)]
     if not recs:
-        raise ValueError(f"session {str(folder)!r} has no frames of camera {camera!r}"
-                         + (f" in shot {shot!r}" if shot else ""))
+        raise ValueError(
+            f"session {str(folder)!r} has no frames of camera {camera!r}" + (f" in shot {shot!r}" if shot else "")
+        )
     images, header = [], {}
     for f in recs:
         path = folder / f["file"]
@@ -160,8 +190,9 @@ def camera_stack(folder: str | Path, index: dict[str, Any], camera: str, shot: s
     return np.stack(images), np.array([f["integration_time_s"] for f in recs], float), header
 
 
-def lab_cleanups(lab: str | Path, cameras: tuple[str, ...],
-                 pipeline: StereoPipeline | None = None) -> dict[str, FrameCleanup]:
+def lab_cleanups(
+    lab: str | Path, cameras: tuple[str, ...], pipeline: StereoPipeline | None = None
+) -> dict[str, FrameCleanup]:
     """Each camera's defective pixels (intensity series) and dark model (darks), with the pipeline's clean-up."""
     pipeline = pipeline or StereoPipeline()
     fit = FRAME_CLEANUPS[pipeline.cleanup].function
@@ -178,8 +209,9 @@ def lab_cleanups(lab: str | Path, cameras: tuple[str, ...],
     return out
 
 
-def lab_calibration(lab: str | Path, cleanups: Mapping[str, FrameCleanup],
-                    pipeline: StereoPipeline | None = None) -> StereoCalibration:
+def lab_calibration(
+    lab: str | Path, cleanups: Mapping[str, FrameCleanup], pipeline: StereoPipeline | None = None
+) -> StereoCalibration:
     """The rig's calibration from ``LAB/checkerboard`` (each pose's frames averaged and cleaned)."""
     folder = Path(lab) / LAB_FOLDERS["checkerboard"]
     index = read_session(folder, "checkerboard")
@@ -192,14 +224,28 @@ def lab_calibration(lab: str | Path, cleanups: Mapping[str, FrameCleanup],
             stack, t, _ = camera_stack(folder, index, cam, shot["label"])
             images[cam][shot["label"]] = cleanups[cam].net(stack.mean(axis=0), float(t[0]))
     size = tuple(_camera_record(index, left)["resolution_px"])
-    return calibrate_rig(images[left], images[right], tuple(board["inner_corners_cols_rows"]),
-                         float(board["square_size_m"]), size, pipeline)
+    return calibrate_rig(
+        images[left],
+        images[right],
+        tuple(board["inner_corners_cols_rows"]),
+        float(board["square_size_m"]),
+        size,
+        pipeline,
+    )
 
 
-def lab_radiometry(lab: str | Path, camera: str, cleanup: FrameCleanup, *, model: str = "ew3",
-                   plate: str = "blackbody", roi_fraction: float = 0.5, nominal: NominalCamera | None = None,
-                   calibrator_emissivity: float = 1.0,
-                   setpoints: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[dict[str, Any], Any] | None:
+def lab_radiometry(
+    lab: str | Path,
+    camera: str,
+    cleanup: FrameCleanup,
+    *,
+    model: str = "ew3",
+    plate: str = "blackbody",
+    roi_fraction: float = 0.5,
+    nominal: NominalCamera | None = None,
+    calibrator_emissivity: float = 1.0,
+    setpoints: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> tuple[dict[str, Any], Any] | None:
     """The camera's radiometric calibration from ``LAB/blackbody`` and the nominal camera it is fitted for; None
     when the lab has no blackbody session.
 
@@ -230,23 +276,33 @@ def lab_radiometry(lab: str | Path, camera: str, cleanup: FrameCleanup, *, model
     if not temps:
         raise ValueError(f"{str(folder)!r} holds no shot of a plate named {plate!r}")
     typed = np.array(temps) if setpoints is None else np.asarray(setpoints(np.array(temps)), float)
-    series = BlackbodySeries(temperature=calibrator_radiance_temperature(typed, calibrator_emissivity, nominal[ch]),
-                             integration_time=np.array(times), signals={ch: np.array(sig)}, dark={ch: np.array(dark)})
+    series = BlackbodySeries(
+        temperature=calibrator_radiance_temperature(typed, calibrator_emissivity, nominal[ch]),
+        integration_time=np.array(times),
+        signals={ch: np.array(sig)},
+        dark={ch: np.array(dark)},
+    )
     return calibrate_camera(model, series, nominal, channels=(ch,)), nominal
 
 
-def measurement_frame(folder: str | Path, index: dict[str, Any], camera: str, cleanup: FrameCleanup,
-                      channel: str) -> Frame:
+def measurement_frame(
+    folder: str | Path, index: dict[str, Any], camera: str, cleanup: FrameCleanup, channel: str
+) -> Frame:
     """The cleaned thermometry frame of ``camera``: the mean of the ``thermal`` shot (else of ``projector_off``)."""
     shot = "thermal" if any(s["label"] == "thermal" for s in index["shots"]) else "projector_off"
     stack, t, header = camera_stack(folder, index, camera, shot)
     bits = header.get("bit_depth")
-    return cleanup.frame(stack.mean(axis=0), float(t[0]), channel=channel,
-                         saturation_dn=None if bits is None else float(2 ** int(bits) - 1))
+    return cleanup.frame(
+        stack.mean(axis=0),
+        float(t[0]),
+        channel=channel,
+        saturation_dn=None if bits is None else float(2 ** int(bits) - 1),
+    )
 
 
-def matching_images(folder: str | Path, index: dict[str, Any], camera: str, cleanup: FrameCleanup,
-                    what: str = "speckle") -> tuple[np.ndarray, np.ndarray]:
+def matching_images(
+    folder: str | Path, index: dict[str, Any], camera: str, cleanup: FrameCleanup, what: str = "speckle"
+) -> tuple[np.ndarray, np.ndarray]:
     """The image ``camera`` is matched on and the noise of each pixel [DN]: ``"speckle"`` (projector on minus off,
     :func:`pyrosynth.recon.stereo_pipeline.speckle_image`) or ``"thermal"`` (the projector-off frames alone: the
     object's own emission, what a rig without a projector has)."""
@@ -262,11 +318,17 @@ def matching_images(folder: str | Path, index: dict[str, Any], camera: str, clea
     return speckle_image(on, off, float(t_on[0]), cleanup)
 
 
-def reconstruct_measurement(folder: str | Path, calibration: StereoCalibration, cleanups: Mapping[str, FrameCleanup],
-                            pipeline: StereoPipeline | None = None, *, radiometry: tuple | None = None,
-                            emissivity: EmissivityTable | Mapping[int, EmissivityTable] | None = None,
-                            regions: Callable[[Path], np.ndarray] | np.ndarray | None = None,
-                            match_on: str = "speckle") -> tuple[SurfaceMap, Any]:
+def reconstruct_measurement(
+    folder: str | Path,
+    calibration: StereoCalibration,
+    cleanups: Mapping[str, FrameCleanup],
+    pipeline: StereoPipeline | None = None,
+    *,
+    radiometry: tuple | None = None,
+    emissivity: EmissivityTable | Mapping[int, EmissivityTable] | None = None,
+    regions: Callable[[Path], np.ndarray] | np.ndarray | None = None,
+    match_on: str = "speckle",
+) -> tuple[SurfaceMap, Any]:
     """The surface of one measurement session and its correspondences, with temperatures when ``radiometry``
     (from :func:`lab_radiometry`) and ``emissivity`` are given (``regions``: a label map, or a function of the
     measurement folder giving one, for one table per region); ``match_on``: see :func:`matching_images`."""
@@ -280,8 +342,16 @@ def reconstruct_measurement(folder: str | Path, calibration: StereoCalibration, 
         models, nominal = radiometry
         frame = measurement_frame(folder, index, left, cleanups[left], nominal.channels[0].name)
         labels = regions(folder) if callable(regions) else regions
-        surface = surface_temperature(surface, frame, nominal, models, emissivity, regions=labels,
-                                      method=pipeline.temperature_method, unmeasured=cleanups[left].defective)
+        surface = surface_temperature(
+            surface,
+            frame,
+            nominal,
+            models,
+            emissivity,
+            regions=labels,
+            method=pipeline.temperature_method,
+            unmeasured=cleanups[left].defective,
+        )
     return surface, corr
 
 
@@ -297,12 +367,19 @@ class LabReconstruction:
     seconds: dict[str, float]
 
 
-def reconstruct_lab(lab: str | Path, measurements: list[str | Path], out: str | Path, *,
-                    pipeline: StereoPipeline | None = None,
-                    emissivity: EmissivityTable | Mapping[int, EmissivityTable] | None = None,
-                    regions: Any = None, calibration_model: str = "ew3", match_on: str = "speckle",
-                    radiometry_options: Mapping[str, Any] | None = None,
-                    say: Callable[[str], None] | None = None) -> LabReconstruction:
+def reconstruct_lab(
+    lab: str | Path,
+    measurements: list[str | Path],
+    out: str | Path,
+    *,
+    pipeline: StereoPipeline | None = None,
+    emissivity: EmissivityTable | Mapping[int, EmissivityTable] | None = None,
+    regions: Any = None,
+    calibration_model: str = "ew3",
+    match_on: str = "speckle",
+    radiometry_options: Mapping[str, Any] | None = None,
+    say: Callable[[str], None] | None = None,
+) -> LabReconstruction:
     """Clean-up, calibration (once) and every measurement's surface; files in ``OUT/<measurement name>/``
     (``surface.npz``, ``surface.ply``, ``stereo.yml``) and ``OUT/stereo.yml``.
 
@@ -325,40 +402,67 @@ def reconstruct_lab(lab: str | Path, measurements: list[str | Path], out: str | 
     left, right = rig_camera_names(cb)
     for f, idx in zip(folders, indices):
         if rig_camera_names(idx) != (left, right):
-            raise ValueError(f"{str(f)!r} was recorded with cameras {rig_camera_names(idx)}, the checkerboard with "
-                             f"{(left, right)}")
+            raise ValueError(
+                f"{str(f)!r} was recorded with cameras {rig_camera_names(idx)}, the checkerboard with {(left, right)}"
+            )
     if emissivity is not None and not (lab / LAB_FOLDERS["blackbody"] / "session.json").is_file():
-        raise FileNotFoundError(f"true temperatures need the radiometric calibration: no "
-                                f"{str(lab / LAB_FOLDERS['blackbody'] / 'session.json')!r}")
+        raise FileNotFoundError(
+            f"true temperatures need the radiometric calibration: no "
+            f"{str(lab / LAB_FOLDERS['blackbody'] / 'session.json')!r}"
+        )
     seconds: dict[str, float] = {}
     t0 = time.perf_counter()
     tell("frame clean-up (intensity series, darks)")
     cleanups = lab_cleanups(lab, (left, right), pipeline)
     tell("stereo calibration (checkerboard)")
     calibration = lab_calibration(lab, cleanups, pipeline)
-    radiometry = (lab_radiometry(lab, left, cleanups[left], model=calibration_model, **dict(radiometry_options or {}))
-                  if emissivity is not None else None)
+    radiometry = (
+        lab_radiometry(lab, left, cleanups[left], model=calibration_model, **dict(radiometry_options or {}))
+        if emissivity is not None
+        else None
+    )
     seconds["calibration"] = time.perf_counter() - t0
     surfaces, corrs = [], {}
     for f in folders:
         tell(f"surface of {f.name}")
         t0 = time.perf_counter()
-        surface, corrs[f.name] = reconstruct_measurement(f, calibration, cleanups, pipeline, radiometry=radiometry,
-                                                         emissivity=emissivity, regions=regions, match_on=match_on)
+        surface, corrs[f.name] = reconstruct_measurement(
+            f,
+            calibration,
+            cleanups,
+            pipeline,
+            radiometry=radiometry,
+            emissivity=emissivity,
+            regions=regions,
+            match_on=match_on,
+        )
         seconds[f.name] = time.perf_counter() - t0
-        meta = {"measurement": str(f), "lab": str(lab), "matched_on": match_on,
-                "calibration_rms_px": calibration.rms_px,
-                "calibration_views": len(calibration.details.get("stereo_views", ())),
-                "radiometric_calibration": calibration_model if radiometry else None,
-                "seconds": seconds[f.name], "provenance": provenance()}
+        meta = {
+            "measurement": str(f),
+            "lab": str(lab),
+            "matched_on": match_on,
+            "calibration_rms_px": calibration.rms_px,
+            "calibration_views": len(calibration.details.get("stereo_views", ())),
+            "radiometric_calibration": calibration_model if radiometry else None,
+            "seconds": seconds[f.name],
+            "provenance": provenance(),
+        }
         surfaces.append((f.name, replace(surface, metadata={**surface.metadata, **meta})))
     files: dict[str, dict[str, Path]] = {}
     for name, surface in surfaces:  # everything computed: now write
         folder = out / name
         folder.mkdir(parents=True, exist_ok=True)
-        files[name] = {"surface.npz": write_surface_npz(folder / "surface.npz", surface),
-                       "surface.ply": write_surface_ply(folder / "surface.ply", surface),
-                       "stereo.yml": write_stereo_calibration(folder / "stereo.yml", calibration)}
+        files[name] = {
+            "surface.npz": write_surface_npz(folder / "surface.npz", surface),
+            "surface.ply": write_surface_ply(folder / "surface.ply", surface),
+            "stereo.yml": write_stereo_calibration(folder / "stereo.yml", calibration),
+        }
     write_stereo_calibration(out / "stereo.yml", calibration)
-    return LabReconstruction(files=files, calibration=calibration, cleanups=cleanups, radiometry=radiometry,
-                             correspondences=corrs, seconds=seconds)
+    return LabReconstruction(
+        files=files,
+        calibration=calibration,
+        cleanups=cleanups,
+        radiometry=radiometry,
+        correspondences=corrs,
+        seconds=seconds,
+    )

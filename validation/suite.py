@@ -28,14 +28,12 @@ from typing import Any
 from pyrosynth.scenes.checks import InputTypeError, boolean, folder_name, number
 from pyrosynth.scenes.resources import shipped_names, shipped_path
 from pyrosynth.scenes.scene_file import check_keys, read_toml
+from pyrosynth.validation.case import Case, Threshold
 from pyrosynth.validation.case_params import check_case_params
-from pyrosynth.validation.case import Case, CaseResult, Threshold
 from pyrosynth.validation.metrics import METRIC_UNITS
 from pyrosynth.validation.runners import RUNNERS
 
 __all__ = ["Suite", "load_suite", "suite_names"]
-
-
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -81,8 +79,12 @@ def load_suite(name_or_path: str | Path) -> Suite:
         raise InputTypeError(f"suite.case must be a list of tables ([[case]]); got {type(doc['case']).__name__}")
     for i, c in enumerate(doc["case"]):
         where = f"case {c.get('name', i)!r}" if isinstance(c, dict) else f"case {i}"
-        check_keys(c, {"name", "runner", "description", "params", "thresholds", "oracle", "oracle_thresholds"}, where,
-                   {"name", "runner"})
+        check_keys(
+            c,
+            {"name", "runner", "description", "params", "thresholds", "oracle", "oracle_thresholds"},
+            where,
+            {"name", "runner"},
+        )
         folder_name(c["name"], f"case {i} name")  # names its folder in the validation output
         boolean(c.get("oracle", True), f"{where} oracle")
         if c["runner"] not in RUNNERS:
@@ -90,9 +92,17 @@ def load_suite(name_or_path: str | Path) -> Suite:
         ths = _thresholds(c.get("thresholds", []), where)
         params = c.get("params", {})
         check_case_params(c["runner"], params, where)  # a bad key or value fails here, before any rendering
-        cases.append(Case(name=c["name"], runner=c["runner"], description=c.get("description", ""),
-                          params=dict(params), thresholds=tuple(ths), oracle=c.get("oracle", True),
-                          oracle_thresholds=tuple(_thresholds(c.get("oracle_thresholds", []), f"{where} oracle"))))
+        cases.append(
+            Case(
+                name=c["name"],
+                runner=c["runner"],
+                description=c.get("description", ""),
+                params=dict(params),
+                thresholds=tuple(ths),
+                oracle=c.get("oracle", True),
+                oracle_thresholds=tuple(_thresholds(c.get("oracle_thresholds", []), f"{where} oracle")),
+            )
+        )
     names = [c.name for c in cases]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:

@@ -8,15 +8,16 @@ import shutil
 import sys
 import time
 import traceback
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from pyrosynth.sim.io.provenance import provenance
+from pyrosynth.validation.case import CaseResult
+from pyrosynth.validation.cases.harness import shared_renders
 from pyrosynth.validation.jobs.render import write_json
 from pyrosynth.validation.progress import Progress
 from pyrosynth.validation.report import write_report
-from pyrosynth.validation.case import CaseResult
-from pyrosynth.validation.cases.harness import shared_renders
 from pyrosynth.validation.runners import run_case
 from pyrosynth.validation.suite import Suite, load_suite
 
@@ -75,34 +76,54 @@ def run_suite(
     t0 = time.perf_counter()
     for case in cases:
         tell(f"case {case.name}: {case.description}")
-        rec: dict[str, Any] = {"name": case.name, "description": case.description, "runner": case.runner,
-                               "params": case.params}
+        rec: dict[str, Any] = {
+            "name": case.name,
+            "description": case.description,
+            "runner": case.runner,
+            "params": case.params,
+        }
         try:
             with shared_renders():  # the oracle run sees the lab run's radiance
-                res, exact = _run_both(case, work, tell, case.oracle if oracle is None else oracle,
-                                       out / "cases" if keep else None)
+                res, exact = _run_both(
+                    case, work, tell, case.oracle if oracle is None else oracle, out / "cases" if keep else None
+                )
             results[case.name] = res
             checks = res.check(case.thresholds)
             if exact is not None and case.oracle_thresholds:  # the method itself, given exact knowledge
-                checks += [{**c, "threshold": f"oracle: {c['threshold']}", "run": "oracle"}
-                           for c in exact.check(case.oracle_thresholds, extra=False)]
+                checks += [
+                    {**c, "threshold": f"oracle: {c['threshold']}", "run": "oracle"}
+                    for c in exact.check(case.oracle_thresholds, extra=False)
+                ]
             if exact is not None:  # a crashed oracle run fails the case in a check of its own
                 checks += [{**c, "run": "oracle"} for c in exact.extra_checks if c["threshold"] == "oracle run ran"]
-            rec.update(metrics=res.metrics, checks=checks,
-                       passed=all(c["passed"] for c in checks if not c.get("informational")),
-                       timings=res.timings, notes=res.notes, knowledge=res.knowledge)
+            rec.update(
+                metrics=res.metrics,
+                checks=checks,
+                passed=all(c["passed"] for c in checks if not c.get("informational")),
+                timings=res.timings,
+                notes=res.notes,
+                knowledge=res.knowledge,
+            )
             for k, v in res.timings.items():
                 timings[k] = timings.get(k, 0.0) + v
             if exact is not None:
                 results[f"{case.name} (oracle)"] = exact
-                rec["oracle"] = {"metrics": exact.metrics, "checks": exact.check(case.thresholds),
-                                 "timings": exact.timings, "knowledge": exact.knowledge}
+                rec["oracle"] = {
+                    "metrics": exact.metrics,
+                    "checks": exact.check(case.thresholds),
+                    "timings": exact.timings,
+                    "knowledge": exact.knowledge,
+                }
                 for k, v in exact.timings.items():
                     timings[k] = timings.get(k, 0.0) + v
         except Exception as exc:  # noqa: BLE001 - a crashing case is a failed case, reported with its error
-            rec.update(metrics={}, checks=[{"threshold": "case ran", "group": "-", "value": None, "passed": False}],
-                       passed=False, error=f"{type(exc).__name__}: {exc}",
-                       traceback=traceback.format_exc(limit=6))
+            rec.update(
+                metrics={},
+                checks=[{"threshold": "case ran", "group": "-", "value": None, "passed": False}],
+                passed=False,
+                error=f"{type(exc).__name__}: {exc}",
+                traceback=traceback.format_exc(limit=6),
+            )
             tell(f"case {case.name} failed: {type(exc).__name__}: {exc}")
         records.append(rec)
         if bar:
@@ -114,7 +135,7 @@ def run_suite(
     scorecard: dict[str, Any] = {
         "suite": suite.name,
         "source": suite.source,
-        "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "created_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "passed": n_pass == len(records),
         "summary": f"{n_pass}/{len(records)} cases pass",
         "cases": records,
@@ -122,15 +143,17 @@ def run_suite(
         "provenance": provenance(),
     }
     t1 = time.perf_counter()
-    write_report(out / "report.html", title=f"pyrosynth validation — suite {suite.name}", scorecard=scorecard,
-                 results=results)
+    write_report(
+        out / "report.html", title=f"pyrosynth validation — suite {suite.name}", scorecard=scorecard, results=results
+    )
     scorecard["timings_seconds"]["report"] = time.perf_counter() - t1
     write_json(out / "scorecard.json", _jsonable(scorecard))
     return scorecard, results
 
 
-def _run_both(case: Any, work: Path, tell: Callable[[str], None], oracle: bool,
-              keep_in: Path | None = None) -> tuple[CaseResult, CaseResult | None]:
+def _run_both(
+    case: Any, work: Path, tell: Callable[[str], None], oracle: bool, keep_in: Path | None = None
+) -> tuple[CaseResult, CaseResult | None]:
     """The case with the lab's knowledge, and (``oracle``) again with exact knowledge; each run's scratch is
     removed, or moved into ``keep_in`` (``--keep``)."""
     res = run_case(case, work / case.name)
@@ -142,8 +165,17 @@ def _run_both(case: Any, work: Path, tell: Callable[[str], None], oracle: bool,
         exact = run_case(dataclasses.replace(case, exact_knowledge=True), work / f"{case.name}.oracle")
     except Exception as exc:  # noqa: BLE001 - reported as a failed check; the lab run's result stays
         tell(f"case {case.name}: oracle run failed: {type(exc).__name__}: {exc}")
-        failed = CaseResult(extra_checks=[{"threshold": "oracle run ran", "group": "-", "value": None,
-                                           "passed": False, "error": f"{type(exc).__name__}: {exc}"}])
+        failed = CaseResult(
+            extra_checks=[
+                {
+                    "threshold": "oracle run ran",
+                    "group": "-",
+                    "value": None,
+                    "passed": False,
+                    "error": f"{type(exc).__name__}: {exc}",
+                }
+            ]
+        )
         return res, failed
     _finish(work / f"{case.name}.oracle", keep_in)
     return res, exact
@@ -193,16 +225,30 @@ def format_scorecard(scorecard: dict[str, Any]) -> str:
                 rows.append((case["name"], c["threshold"], str(c["group"]), "", _value(c["value"]), verdict))
                 continue
             o = oracle.get((c["threshold"], str(c["group"])))
-            rows.append((case["name"], c["threshold"], str(c["group"]), _value(c["value"]),
-                         "" if o is None else _value(o["value"]), verdict))
+            rows.append(
+                (
+                    case["name"],
+                    c["threshold"],
+                    str(c["group"]),
+                    _value(c["value"]),
+                    "" if o is None else _value(o["value"]),
+                    verdict,
+                )
+            )
         if "error" in case:
             rows.append(("", f"error: {case['error']}", "", "", "", ""))
     head = ("case", "check", "group", "value", "oracle", "result")
     widths = [max(len(r[i]) for r in (head, *rows)) for i in range(len(head))]
 
     def line(r: tuple[str, ...]) -> str:
-        cells = [r[0].ljust(widths[0]), r[1].ljust(widths[1]), r[2].ljust(widths[2]), r[3].rjust(widths[3]),
-                 r[4].rjust(widths[4]), r[5]]
+        cells = [
+            r[0].ljust(widths[0]),
+            r[1].ljust(widths[1]),
+            r[2].ljust(widths[2]),
+            r[3].rjust(widths[3]),
+            r[4].rjust(widths[4]),
+            r[5],
+        ]
         return "  ".join(cells).rstrip()
 
     lines = [line(head), "-" * (sum(widths) + 2 * (len(widths) - 1))]

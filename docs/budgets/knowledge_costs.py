@@ -26,8 +26,11 @@ T_EXPOSURE = 1e-3  # [s]; any value: the fits are linear in it
 
 
 def _series(bands, names, cal_T, typed_T):
-    return BlackbodySeries(temperature=typed_T, integration_time=T_EXPOSURE,
-                           signals={n: 1e6 * T_EXPOSURE * bands[n].band_radiance(cal_T) for n in names})
+    return BlackbodySeries(
+        temperature=typed_T,
+        integration_time=T_EXPOSURE,
+        signals={n: 1e6 * T_EXPOSURE * bands[n].band_radiance(cal_T) for n in names},
+    )
 
 
 def ratio_error(kn: LabKnowledge, cal_T: np.ndarray, test_T: np.ndarray, typed_T: np.ndarray | None = None):
@@ -58,9 +61,12 @@ def main(n: int = 300) -> None:
         "ratio_band at 1700 K": (ratio_error, cavity, np.array([1700.0]), False),
         "ratio_band at 1800 K": (ratio_error, cavity, np.array([1800.0]), False),
         "NIR band response, max over 800-1000 °C": (nir_error, cavity, in_range, True),
-        "NIR band response at 633 K (plates, 573-698 K)": (nir_error, np.array([573.15, 598.15, 623.15, 648.15,
-                                                                                673.15, 698.15]),
-                                                          np.array([633.15]), False),
+        "NIR band response at 633 K (plates, 573-698 K)": (
+            nir_error,
+            np.array([573.15, 598.15, 623.15, 648.15, 673.15, 698.15]),
+            np.array([633.15]),
+            False,
+        ),
     }
     print(f"data-sheet bands ({n} seeds): std and 99.73 % quantile of |error| [%]")
     for label, (f, cal, test, take_max) in rows.items():
@@ -69,9 +75,11 @@ def main(n: int = 300) -> None:
         print(f"  {label:50s} std {np.std(e):.3f}  q99.73 {np.percentile(e, 99.73):.3f}")
     print("set-point accuracy at its bound (+-0.25 % of the reading in °C, exact bands), max |error| [%]")
     exact = LabKnowledge(oracle=True)
-    for label, (f, cal, test, take_max) in rows.items():
-        worst = max(float(np.max(np.abs(f(exact, cal, test, typed_T=273.15 + (cal - 273.15) * (1 + s * 0.0025)))))
-                    for s in (-1, 1))
+    for label, (f, cal, test, _take_max) in rows.items():
+        worst = max(
+            float(np.max(np.abs(f(exact, cal, test, typed_T=273.15 + (cal - 273.15) * (1 + s * 0.0025)))))
+            for s in (-1, 1)
+        )
         print(f"  {label:50s} {worst:.3f}")
 
 

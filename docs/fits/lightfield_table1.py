@@ -26,8 +26,13 @@ from scipy.optimize import least_squares, minimize
 
 #: Table 1 of the light-field paper: grey values of the cavity at 800, 850, ..., 1000 °C (R, G, B) [-].
 TABLE1_DEGC = (800.0, 850.0, 900.0, 950.0, 1000.0)
-TABLE1 = ((0.137, 0.118, 0.145), (0.235, 0.201, 0.243), (0.404, 0.326, 0.396), (0.796, 0.675, 0.801),
-          (0.992, 0.902, 0.977))
+TABLE1 = (
+    (0.137, 0.118, 0.145),
+    (0.235, 0.201, 0.243),
+    (0.404, 0.326, 0.396),
+    (0.796, 0.675, 0.801),
+    (0.992, 0.902, 0.977),
+)
 
 #: Band model (see the CSV header): visible peaks/widths of rgb_raytrix, NIR leak onset and level.
 _VIS = {"R": (610.0, 28.0, 24.0), "G": (530.0, 30.0, 32.0), "B": (460.0, 26.0, 30.0)}
@@ -62,8 +67,9 @@ def mean_electrons(sensor, bands) -> np.ndarray:
     return np.array([[float(ch.band_radiance(t)) * k[i] for i, ch in enumerate(bands.channels)] for t in T])
 
 
-def grey_values(e: np.ndarray, *, gain: float, channel_gains, gamma: float, clip_knee: float, offset: float,
-                bit_depth: int = 12) -> np.ndarray:
+def grey_values(
+    e: np.ndarray, *, gain: float, channel_gains, gamma: float, clip_knee: float, offset: float, bit_depth: int = 12
+) -> np.ndarray:
     """Recorded grey values (offset + y)/(2^bits − 1) [-] of mean electrons ``e`` (…, 3) [e⁻]."""
     from pyrosynth.sim.sensor.response import power_soft_clip
 
@@ -80,8 +86,12 @@ def fit(sensor, bands) -> dict:
     top = sensor.adc_max
 
     def unpack(th):
-        return dict(channel_gains=tuple(float(v) for v in np.exp(th[:3])), gamma=float(th[3]),
-                    clip_knee=float(th[4]), offset=float(th[5]) * top)
+        return dict(
+            channel_gains=tuple(float(v) for v in np.exp(th[:3])),
+            gamma=float(th[3]),
+            clip_knee=float(th[4]),
+            offset=float(th[5]) * top,
+        )
 
     def residual(th):
         return (grey_values(e, gain=sensor.gain, **unpack(th)) / tab - 1).ravel()
@@ -99,8 +109,9 @@ def fit(sensor, bands) -> dict:
             return np.inf
         return float(np.sum(residual(th) ** 8)) ** 0.125
 
-    best = minimize(cost, best.x, method="Nelder-Mead",
-                    options={"maxiter": 20000, "maxfev": 20000, "xatol": 1e-8, "fatol": 1e-12})
+    best = minimize(
+        cost, best.x, method="Nelder-Mead", options={"maxiter": 20000, "maxfev": 20000, "xatol": 1e-8, "fatol": 1e-12}
+    )
     p = unpack(best.x)
     err = 100 * (grey_values(e, gain=sensor.gain, **p) / tab - 1)
     return {**p, "errors_pct": err, "electrons": e}
@@ -117,8 +128,15 @@ def main(argv: list[str]) -> int:
     np.set_printoptions(precision=4, suppress=True)
     print("mean electrons (rows 800..1000 degC; R, G, B):\n", r["electrons"].round(0))
     print(f"channel_gains = [{', '.join(f'{g:.4f}' for g in r['channel_gains'])}]")
-    print(f"gamma = {r['gamma']:.4f}\nclip_knee = {r['clip_knee']:.4f}\noffset = {r['offset']:.2f}  # DN of the 12-bit scale")
-    print("error vs Table 1 [%]:\n", r["errors_pct"].round(2), "\nmax |error| [%]:", np.abs(r["errors_pct"]).max().round(2))
+    print(
+        f"gamma = {r['gamma']:.4f}\nclip_knee = {r['clip_knee']:.4f}\noffset = {r['offset']:.2f}  # DN of the 12-bit scale"
+    )
+    print(
+        "error vs Table 1 [%]:\n",
+        r["errors_pct"].round(2),
+        "\nmax |error| [%]:",
+        np.abs(r["errors_pct"]).max().round(2),
+    )
     return 0
 
 

@@ -61,7 +61,9 @@ def _jacobian(x: NDArray, y: NDArray, c: tuple[float, ...]) -> tuple[NDArray, ND
     return a, b, b, d
 
 
-def undistort_normalized(xy_distorted: ArrayLike, distortion: ArrayLike, steps: int = NEWTON_STEPS) -> NDArray[np.float64]:
+def undistort_normalized(
+    xy_distorted: ArrayLike, distortion: ArrayLike, steps: int = NEWTON_STEPS
+) -> NDArray[np.float64]:
     """Undistorted normalised coordinates of distorted ones (Newton's method from x = x_d) [-], shape (..., 2)."""
     c = _coeffs(distortion)
     t = np.asarray(xy_distorted, dtype=float)
@@ -75,8 +77,9 @@ def undistort_normalized(xy_distorted: ArrayLike, distortion: ArrayLike, steps: 
     return np.stack([x, y], axis=-1)
 
 
-def project_points(points: ArrayLike, camera_matrix: ArrayLike, distortion: ArrayLike, rotation: ArrayLike,
-                   translation: ArrayLike) -> NDArray[np.float64]:
+def project_points(
+    points: ArrayLike, camera_matrix: ArrayLike, distortion: ArrayLike, rotation: ArrayLike, translation: ArrayLike
+) -> NDArray[np.float64]:
     """Pixel coordinates (u, v) [px] of world points [m], shape (n, 3) → (n, 2) (as ``cv2.projectPoints``)."""
     X = np.asarray(points, dtype=float).reshape(-1, 3)
     xc = X @ np.asarray(rotation, float).T + np.asarray(translation, float)
@@ -87,7 +90,9 @@ def project_points(points: ArrayLike, camera_matrix: ArrayLike, distortion: Arra
     return np.stack([K[0, 0] * xd[:, 0] + K[0, 1] * xd[:, 1] + K[0, 2], K[1, 1] * xd[:, 1] + K[1, 2]], axis=-1)
 
 
-def check_invertible(camera_matrix: ArrayLike, distortion: ArrayLike, resolution: tuple[int, int], where: str = "camera") -> None:
+def check_invertible(
+    camera_matrix: ArrayLike, distortion: ArrayLike, resolution: tuple[int, int], where: str = "camera"
+) -> None:
     """Raise ValueError unless the distortion is invertible over the whole image.
 
     The image border (pixel edges included) and a grid inside it are undistorted and
@@ -109,5 +114,7 @@ def check_invertible(camera_matrix: ArrayLike, distortion: ArrayLike, resolution
     ray = s * x.reshape(1, -1, 2)
     a, b, cc, d = _jacobian(ray[..., 0], ray[..., 1], c)
     if not (np.all(np.isfinite(x)) and err_px < 1e-6 and np.all(a * d - b * cc > 0)):
-        raise ValueError(f"{where}: lens distortion {np.asarray(distortion, float).tolist()} is not invertible over the "
-                         f"{cols}x{rows} px image (round trip {err_px:.3g} px) — coefficients too strong or of the wrong sign?")
+        raise ValueError(
+            f"{where}: lens distortion {np.asarray(distortion, float).tolist()} is not invertible over the "
+            f"{cols}x{rows} px image (round trip {err_px:.3g} px) — coefficients too strong or of the wrong sign?"
+        )

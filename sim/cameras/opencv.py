@@ -29,13 +29,17 @@ from pyrosynth.sim.sensor.model import SensorModel
 __all__ = ["OpenCVCamera", "pose_look_at", "opencv_camera_from_dict", "OPENCV_KEYS"]
 
 
-def pose_look_at(position: Any, look_at: Any, up: Any = (0.0, 0.0, 1.0), where: str = "camera") -> tuple[NDArray, NDArray]:
+def pose_look_at(
+    position: Any, look_at: Any, up: Any = (0.0, 0.0, 1.0), where: str = "camera"
+) -> tuple[NDArray, NDArray]:
     """World→camera (R, t) of a camera at ``position`` [m] looking at ``look_at`` [m], image up along ``up``.
 
     OpenCV's camera frame: z forward, x right (= forward × up), y down.
     """
-    C, T, U = (np.array(vector(v, f"{where} {key}", unit)) for v, key, unit in
-               ((position, "position", "m"), (look_at, "look_at", "m"), (up, "up", "-")))
+    C, T, U = (
+        np.array(vector(v, f"{where} {key}", unit))
+        for v, key, unit in ((position, "position", "m"), (look_at, "look_at", "m"), (up, "up", "-"))
+    )
     z = T - C
     if np.linalg.norm(z) == 0:
         raise ValueError(f"{where}: position and look_at must be distinct [m]; got {C.tolist()}, {T.tolist()}")
@@ -85,22 +89,32 @@ class OpenCVCamera:
         object.__setattr__(self, "resolution", camera_resolution(self.resolution, w))
         object.__setattr__(self, "ground_truth", boolean(self.ground_truth, f"{w} ground_truth"))
         K = finite_array(self.camera_matrix, f"{w} camera_matrix", "px", shape=(3, 3), read_only=True)
-        if not (K[0, 0] > 0 and K[1, 1] > 0 and K[0, 1] == 0 and K[1, 0] == 0 and K[2, 0] == 0 and K[2, 1] == 0
-                and K[2, 2] == 1):
-            raise ValueError(f"{w} camera_matrix must be [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0 px; "
-                             f"got {K.tolist()}")
+        if not (
+            K[0, 0] > 0
+            and K[1, 1] > 0
+            and K[0, 1] == 0
+            and K[1, 0] == 0
+            and K[2, 0] == 0
+            and K[2, 1] == 0
+            and K[2, 2] == 1
+        ):
+            raise ValueError(
+                f"{w} camera_matrix must be [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0 px; got {K.tolist()}"
+            )
         object.__setattr__(self, "camera_matrix", K)
         d = finite_array(self.distortion, f"{w} distortion (k1, k2, p1, p2[, k3])", "-").ravel()
         if d.size == 4:
             d = np.append(d, 0.0)
-        object.__setattr__(self, "distortion", finite_array(d, f"{w} distortion (k1, k2, p1, p2, k3)", "-", shape=(5,),
-                                                            read_only=True))
+        object.__setattr__(
+            self, "distortion", finite_array(d, f"{w} distortion (k1, k2, p1, p2, k3)", "-", shape=(5,), read_only=True)
+        )
         R = finite_array(self.rotation, f"{w} rotation", "-", shape=(3, 3), read_only=True)
         if not (np.allclose(R @ R.T, np.eye(3), atol=1e-9) and np.linalg.det(R) > 0):
             raise ValueError(f"{w} rotation must be a proper rotation matrix (R Rᵀ = I, det R = +1); got {R.tolist()}")
         object.__setattr__(self, "rotation", R)
-        object.__setattr__(self, "translation", finite_array(self.translation, f"{w} translation", "m", shape=(3,),
-                                                             read_only=True))
+        object.__setattr__(
+            self, "translation", finite_array(self.translation, f"{w} translation", "m", shape=(3,), read_only=True)
+        )
         if self.sensor is not None and not isinstance(self.sensor, SensorModel):
             raise InputTypeError(f"{w} sensor must be a SensorModel; got {type(self.sensor).__name__}")
         check_invertible(K, self.distortion, self.resolution, w)
@@ -128,7 +142,7 @@ class OpenCVCamera:
 
         return project_points(points, self.camera_matrix, self.distortion, self.rotation, self.translation)
 
-    def scaled(self, factor: float) -> "OpenCVCamera":
+    def scaled(self, factor: float) -> OpenCVCamera:
         """The same camera sampled at ``factor`` × the resolution (field of view and distortion kept)."""
         factor = positive(factor, "resolution scale", "-")
         cols, rows = self.resolution
@@ -153,9 +167,17 @@ class OpenCVCamera:
         k1, k2, p1, p2, k3 = (float(v) for v in self.distortion)
         cols, rows = self.resolution
         return {
-            "type": "distorted_pinhole", "id": self.name,
-            "fx": float(fx), "fy": float(fy), "cx": float(cx), "cy": float(cy),
-            "k1": k1, "k2": k2, "p1": p1, "p2": p2, "k3": k3,
+            "type": "distorted_pinhole",
+            "id": self.name,
+            "fx": float(fx),
+            "fy": float(fy),
+            "cx": float(cx),
+            "cy": float(cy),
+            "k1": k1,
+            "k2": k2,
+            "p1": p1,
+            "p2": p2,
+            "k3": k3,
             "to_world": mi.ScalarTransform4f(M.tolist()),
             "film": {"type": "hdrfilm", "width": cols, "height": rows, "rfilter": {"type": "box"}},
         }
@@ -163,10 +185,17 @@ class OpenCVCamera:
     def calibration_entries(self) -> dict[str, Any]:
         """What ``calibration.yml`` holds (OpenCV names)."""
         cols, rows = self.resolution
-        return {"camera_name": self.name, "image_width": cols, "image_height": rows,
-                "camera_matrix": self.camera_matrix, "distortion_coefficients": self.distortion[None, :],
-                "R": self.rotation, "t": self.translation[:, None], "rvec": self.rvec[:, None],
-                "units": "camera_matrix px; t m (world to camera: x_c = R X + t); rvec rad"}
+        return {
+            "camera_name": self.name,
+            "image_width": cols,
+            "image_height": rows,
+            "camera_matrix": self.camera_matrix,
+            "distortion_coefficients": self.distortion[None, :],
+            "R": self.rotation,
+            "t": self.translation[:, None],
+            "rvec": self.rvec[:, None],
+            "units": "camera_matrix px; t m (world to camera: x_c = R X + t); rvec rad",
+        }
 
     def extra_products(self, context: Any) -> list[str]:
         """``calibration.yml`` (and ``stereo.yml`` for a rig member), raw frame, sensor truth, ground truth."""
@@ -205,11 +234,28 @@ class OpenCVCamera:
 
 
 #: Keys of an ``opencv`` camera table.
-OPENCV_KEYS = {"name", "model", "bands", "filter", "resolution", "intrinsics_px", "distortion", "position", "look_at",
-               "up", "rotation", "translation", "f_number", "sensor", "ground_truth"}
+OPENCV_KEYS = {
+    "name",
+    "model",
+    "bands",
+    "filter",
+    "resolution",
+    "intrinsics_px",
+    "distortion",
+    "position",
+    "look_at",
+    "up",
+    "rotation",
+    "translation",
+    "f_number",
+    "sensor",
+    "ground_truth",
+}
 
 
-def opencv_camera_from_dict(t: dict[str, Any], where: str, base_dir: str | Path = ".", rig: dict | None = None) -> OpenCVCamera:
+def opencv_camera_from_dict(
+    t: dict[str, Any], where: str, base_dir: str | Path = ".", rig: dict | None = None
+) -> OpenCVCamera:
     """An :class:`OpenCVCamera` from a ``model = "opencv"`` camera table."""
     check_keys(t, OPENCV_KEYS, where, {"name", "bands", "resolution", "intrinsics_px"})
     with prefixed(where):
@@ -217,17 +263,31 @@ def opencv_camera_from_dict(t: dict[str, Any], where: str, base_dir: str | Path 
         if has_look == has_rt:
             raise ValueError("give the pose either as position + look_at (+ up) or as rotation + translation")
         if has_look:
-            check_keys({k: t[k] for k in ("position", "look_at") if k in t}, {"position", "look_at"}, where,
-                       {"position", "look_at"})
+            check_keys(
+                {k: t[k] for k in ("position", "look_at") if k in t},
+                {"position", "look_at"},
+                where,
+                {"position", "look_at"},
+            )
             R, tr = pose_look_at(t["position"], t["look_at"], t.get("up", (0.0, 0.0, 1.0)), where)
         else:
-            check_keys({k: t[k] for k in ("rotation", "translation") if k in t}, {"rotation", "translation"}, where,
-                       {"rotation", "translation"})
+            check_keys(
+                {k: t[k] for k in ("rotation", "translation") if k in t},
+                {"rotation", "translation"},
+                where,
+                {"rotation", "translation"},
+            )
             R, tr = t["rotation"], t["translation"]
         fx, fy, cx, cy = vector(t["intrinsics_px"], f"{where}.intrinsics_px", "px", 4)
         return OpenCVCamera(
-            name=t["name"], bands=bands_from_table(t, base_dir), resolution=t["resolution"],
+            name=t["name"],
+            bands=bands_from_table(t, base_dir),
+            resolution=t["resolution"],
             camera_matrix=[[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]],
-            distortion=t.get("distortion", (0.0, 0.0, 0.0, 0.0, 0.0)), rotation=R, translation=tr,
-            sensor=camera_sensor(t, where), ground_truth=t.get("ground_truth", True), rig=rig,
+            distortion=t.get("distortion", (0.0, 0.0, 0.0, 0.0, 0.0)),
+            rotation=R,
+            translation=tr,
+            sensor=camera_sensor(t, where),
+            ground_truth=t.get("ground_truth", True),
+            rig=rig,
         )

@@ -17,7 +17,13 @@ from typing import Any
 import numpy as np
 
 from pyrosynth.scenes.checks import boolean, check_keys, number, positive, prefixed
-from pyrosynth.sim.cameras.tables import bands_from_table, camera_name, camera_resolution, camera_sensor, set_look_at_pose
+from pyrosynth.sim.cameras.tables import (
+    bands_from_table,
+    camera_name,
+    camera_resolution,
+    camera_sensor,
+    set_look_at_pose,
+)
 from pyrosynth.sim.physics.spectral import BandSet
 
 __all__ = ["PinholeCamera", "pinhole_from_dict"]
@@ -55,8 +61,11 @@ class PinholeCamera:
     def __post_init__(self) -> None:
         w = f"camera {camera_name(self.name)!r}"
         object.__setattr__(self, "resolution", camera_resolution(self.resolution, w))
-        object.__setattr__(self, "fov_deg", number(self.fov_deg, f"{w} fov_deg", "deg", low=0.0, high=180.0,
-                                                   low_open=True, high_open=True))
+        object.__setattr__(
+            self,
+            "fov_deg",
+            number(self.fov_deg, f"{w} fov_deg", "deg", low=0.0, high=180.0, low_open=True, high_open=True),
+        )
         object.__setattr__(self, "ground_truth", boolean(self.ground_truth, f"{w} ground_truth"))
         set_look_at_pose(self)
 
@@ -71,7 +80,7 @@ class PinholeCamera:
         cols, rows = self.resolution
         return np.array([[f, 0.0, (cols - 1) / 2], [0.0, f, (rows - 1) / 2], [0.0, 0.0, 1.0]])
 
-    def scaled(self, factor: float) -> "PinholeCamera":
+    def scaled(self, factor: float) -> PinholeCamera:
         """The same camera with the resolution scaled by ``factor`` (field of view kept)."""
         factor = positive(factor, "resolution scale", "-")
         cols, rows = self.resolution
@@ -89,7 +98,9 @@ class PinholeCamera:
             "fov_axis": "x",
             "near_clip": 1e-4,
             "far_clip": 1e4,
-            "to_world": mi.ScalarTransform4f().look_at(origin=list(self.position), target=list(self.look_at), up=list(self.up)),
+            "to_world": mi.ScalarTransform4f().look_at(
+                origin=list(self.position), target=list(self.look_at), up=list(self.up)
+            ),
             "film": {"type": "hdrfilm", "width": cols, "height": rows, "rfilter": {"type": "box"}},
         }
 
@@ -118,8 +129,25 @@ class PinholeCamera:
 
 
 def pinhole_from_dict(t: dict[str, Any], where: str, base_dir: str | Path = ".") -> PinholeCamera:
-    check_keys(t, {"name", "model", "bands", "filter", "resolution", "fov_deg", "position", "look_at", "up", "sensor",
-                   "f_number", "ground_truth"}, where, {"name", "bands", "resolution", "fov_deg", "position", "look_at"})
+    check_keys(
+        t,
+        {
+            "name",
+            "model",
+            "bands",
+            "filter",
+            "resolution",
+            "fov_deg",
+            "position",
+            "look_at",
+            "up",
+            "sensor",
+            "f_number",
+            "ground_truth",
+        },
+        where,
+        {"name", "bands", "resolution", "fov_deg", "position", "look_at"},
+    )
     with prefixed(where):
         return PinholeCamera(
             name=t["name"],

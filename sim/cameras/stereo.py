@@ -48,8 +48,18 @@ from pyrosynth.sim.cameras.opencv import OpenCVCamera, opencv_camera_from_dict, 
 __all__ = ["rig_cameras", "RIG_PRESETS", "convergent_extrinsics"]
 
 _CAMERA_KEYS = {"bands", "filter", "resolution", "intrinsics_px", "distortion", "f_number", "sensor", "ground_truth"}
-_RIG_KEYS = {"name", "preset", "position", "look_at", "up", "rotation_left_to_right", "translation_left_to_right",
-             "left", "right", *_CAMERA_KEYS}
+_RIG_KEYS = {
+    "name",
+    "preset",
+    "position",
+    "look_at",
+    "up",
+    "rotation_left_to_right",
+    "translation_left_to_right",
+    "left",
+    "right",
+    *_CAMERA_KEYS,
+}
 
 
 def convergent_extrinsics(baseline: float, convergence_deg: float) -> tuple[np.ndarray, np.ndarray]:
@@ -67,12 +77,20 @@ def convergent_extrinsics(baseline: float, convergence_deg: float) -> tuple[np.n
 def _preset_lab() -> dict[str, Any]:
     R, T = convergent_extrinsics(0.15, 8.0)
     return {
-        "bands": "ingaas", "resolution": [320, 256],
-        "rotation_left_to_right": R.tolist(), "translation_left_to_right": T.tolist(),
-        "left": {"intrinsics_px": [533.3, 533.3, 161.2, 126.4], "distortion": [-0.18, 0.12, 4e-4, -3e-4, 0.0],
-                 "sensor": {"preset": "ingaas_xeva_like", "fixed_pattern_seed": 11}},
-        "right": {"intrinsics_px": [531.8, 532.1, 158.7, 129.1], "distortion": [-0.17, 0.10, -2e-4, 5e-4, 0.0],
-                  "sensor": {"preset": "ingaas_xeva_like", "fixed_pattern_seed": 12}},
+        "bands": "ingaas",
+        "resolution": [320, 256],
+        "rotation_left_to_right": R.tolist(),
+        "translation_left_to_right": T.tolist(),
+        "left": {
+            "intrinsics_px": [533.3, 533.3, 161.2, 126.4],
+            "distortion": [-0.18, 0.12, 4e-4, -3e-4, 0.0],
+            "sensor": {"preset": "ingaas_xeva_like", "fixed_pattern_seed": 11},
+        },
+        "right": {
+            "intrinsics_px": [531.8, 532.1, 158.7, 129.1],
+            "distortion": [-0.17, 0.10, -2e-4, 5e-4, 0.0],
+            "sensor": {"preset": "ingaas_xeva_like", "fixed_pattern_seed": 12},
+        },
     }
 
 
@@ -118,8 +136,14 @@ def rig_cameras(t: dict[str, Any], where: str, base_dir: str | Path = ".") -> tu
         own = t.get(side, {})
         check_keys(own, _CAMERA_KEYS, f"{where}.{side}")
         R, tr = poses[side]
-        table = {**shared, **own, "name": f"{rig_name}_{side}", "model": "opencv",
-                 "rotation": R.tolist(), "translation": tr.tolist()}
+        table = {
+            **shared,
+            **own,
+            "name": f"{rig_name}_{side}",
+            "model": "opencv",
+            "rotation": R.tolist(),
+            "translation": tr.tolist(),
+        }
         rig = {"name": rig_name, "role": side, "partner": f"{rig_name}_{'right' if side == 'left' else 'left'}"}
         cams.append(opencv_camera_from_dict(table, f"{where}.{side}", base_dir, rig=rig))
     return cams[0], cams[1]

@@ -33,11 +33,22 @@ def write_stereo_calibration(context: Any, camera: Any) -> str | None:
     E = tx @ R
     F = np.linalg.inv(right.camera_matrix).T @ E @ np.linalg.inv(left.camera_matrix)
     cols, rows = left.resolution
-    entries = {"rig_name": camera.rig["name"], "left_camera": left.name, "right_camera": right.name,
-               "image_width": cols, "image_height": rows,
-               "K1": left.camera_matrix, "D1": left.distortion[None, :], "K2": right.camera_matrix,
-               "D2": right.distortion[None, :], "R": R, "T": T[:, None], "E": E, "F": F,
-               "baseline_m": float(np.linalg.norm(T)),
-               "units": "K px; T m; x_right = R x_left + T (cv2.stereoCalibrate convention)"}
+    entries = {
+        "rig_name": camera.rig["name"],
+        "left_camera": left.name,
+        "right_camera": right.name,
+        "image_width": cols,
+        "image_height": rows,
+        "K1": left.camera_matrix,
+        "D1": left.distortion[None, :],
+        "K2": right.camera_matrix,
+        "D2": right.distortion[None, :],
+        "R": R,
+        "T": T[:, None],
+        "E": E,
+        "F": F,
+        "baseline_m": float(np.linalg.norm(T)),
+        "units": "K px; T m; x_right = R x_left + T (cv2.stereoCalibrate convention)",
+    }
     write_filestorage(context.folder / "stereo.yml", entries)
     return "stereo.yml"

@@ -32,8 +32,12 @@ def write_png(path: str | Path, image: ArrayLike) -> Path:
     rows, cols = a.shape[:2]
     raw = np.zeros((rows, 1 + cols * channels), np.uint8)  # filter byte 0 (None) per scanline
     raw[:, 1:] = a.reshape(rows, cols * channels)
-    body = (b"\x89PNG\r\n\x1a\n" + _chunk(b"IHDR", struct.pack(">IIBBBBB", cols, rows, 8, colour, 0, 0, 0))
-            + _chunk(b"IDAT", zlib.compress(raw.tobytes(), 6)) + _chunk(b"IEND", b""))
+    body = (
+        b"\x89PNG\r\n\x1a\n"
+        + _chunk(b"IHDR", struct.pack(">IIBBBBB", cols, rows, 8, colour, 0, 0, 0))
+        + _chunk(b"IDAT", zlib.compress(raw.tobytes(), 6))
+        + _chunk(b"IEND", b"")
+    )
     path = Path(path)
     with atomic_path(path) as tmp:
         Path(tmp).write_bytes(body)

@@ -20,7 +20,14 @@ from pyrosynth.scenes.lights import GaussianLineSpectrum
 from pyrosynth.sim.physics.constants import C1L, C2
 from pyrosynth.sim.physics.light_spectra import blackbody_norm
 
-__all__ = ["planck_radiance", "one_minus_exp_neg", "fresnel_reflectance", "interp_uniform", "planck_factors", "spectral_density"]
+__all__ = [
+    "planck_radiance",
+    "one_minus_exp_neg",
+    "fresnel_reflectance",
+    "interp_uniform",
+    "planck_factors",
+    "spectral_density",
+]
 
 
 def planck_factors(wavelength: Any) -> tuple[Any, Any]:
@@ -92,7 +99,6 @@ def interp_uniform(x: Any, x0: float, dx: float, table: Any, n: int) -> Any:
     lo = dr.gather(type(table), table, i)
     hi = dr.gather(type(table), table, i + 1)
     return dr.fma(f, hi - lo, lo)
-
 
 
 def spectral_density(spectrum: Any, wavelength: Any) -> Any:

@@ -94,7 +94,10 @@ def render_bands(
             active = weight > 0.0  # blocked rays (weight 0) are not traced
         else:
             ray, _ = sensor.sample_ray(0.0, 0.5, film_pos, aperture)
-            weight, active = 1.0, True  # stock pinhole/thin-lens sensors: their weight is the wavelength sampling weight
+            weight, active = (
+                1.0,
+                True,
+            )  # stock pinhole/thin-lens sensors: their weight is the wavelength sampling weight
         bands = integrator.band_radiance(scene, sampler, ray, quadrature, active)
         sums = [dr.block_sum(b * weight, spp) for b in bands]
         dr.eval(*sums)

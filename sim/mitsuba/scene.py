@@ -20,8 +20,8 @@ from pyrosynth.scenes.checks import InputTypeError, choice, number, table_list, 
 from pyrosynth.scenes.fields import GridField
 from pyrosynth.scenes.lights import DirectionalLight, PointLamp, Projector
 from pyrosynth.scenes.objects import Plate, UniformVolume, World
-from pyrosynth.scenes.targets import BlackbodyCavity, Checkerboard
 from pyrosynth.scenes.scene_file import SERIES_KEY, WORLD_KEYS, check_keys, expand_series, parse_world, read_toml
+from pyrosynth.scenes.targets import BlackbodyCavity, Checkerboard
 from pyrosynth.sim.cameras.factory import camera_from_dict
 from pyrosynth.sim.cameras.pinhole import PinholeCamera
 from pyrosynth.sim.mitsuba.variant import DEFAULT_VARIANT, SUPPORTED_VARIANTS
@@ -73,7 +73,7 @@ class RenderSettings:
         check("rr_depth", "interactions", integer=True, low=1)
         check("background_temperature", "K", low=0.0)
         if self.nodes_per_band != "auto":
-            check("nodes_per_band", "nodes (or \"auto\")", integer=True, low=1, high=40)
+            check("nodes_per_band", 'nodes (or "auto")', integer=True, low=1, high=40)
         check("step_voxels", "voxel edges", low=0.0, high=4.0, low_open=True)
         choice(self.volume_estimator, "render.volume_estimator", ("quadrature", "tracking"))
         check("tracking_density", "collisions per unit majorant optical depth", low=1.0, high=1e4)
@@ -100,8 +100,14 @@ class Scene:
             raise ValueError(f"camera names must be unique; repeated: {dup}")
         number(self.seed, "seed", "-", integer=True, low=0)
 
-    def with_overrides(self, *, spp: int | None = None, seed: int | None = None, variant: str | None = None,
-                       resolution_scale: float | None = None) -> "Scene":
+    def with_overrides(
+        self,
+        *,
+        spp: int | None = None,
+        seed: int | None = None,
+        variant: str | None = None,
+        resolution_scale: float | None = None,
+    ) -> Scene:
         """A copy with command-line overrides applied (validated like the file values)."""
         render = self.render
         if spp is not None:
@@ -126,8 +132,17 @@ class Scene:
 
 
 def render_settings(t: dict[str, Any]) -> RenderSettings:
-    fields = {"spp", "max_depth", "rr_depth", "background_temperature", "nodes_per_band", "step_voxels",
-              "volume_estimator", "tracking_density", "variant"}
+    fields = {
+        "spp",
+        "max_depth",
+        "rr_depth",
+        "background_temperature",
+        "nodes_per_band",
+        "step_voxels",
+        "volume_estimator",
+        "tracking_density",
+        "variant",
+    }
     check_keys(t, fields, "render")
     return RenderSettings(**t)
 
@@ -150,14 +165,20 @@ class SceneSeries:
     members: tuple[tuple[str, tuple, Scene], ...]
     source: str = ""
 
-    def with_overrides(self, **overrides: Any) -> "SceneSeries":
+    def with_overrides(self, **overrides: Any) -> SceneSeries:
         """A copy with :meth:`Scene.with_overrides` applied to every member."""
-        return replace(self, members=tuple((lab, vals, sc.with_overrides(**overrides)) for lab, vals, sc in self.members))
+        return replace(
+            self, members=tuple((lab, vals, sc.with_overrides(**overrides)) for lab, vals, sc in self.members)
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary (the members' scenes are in their own manifests)."""
-        return {"name": self.name, "source": self.source, "parameters": list(self.parameters),
-                "members": [{"label": lab, "values": list(vals), "folder": lab} for lab, vals, _ in self.members]}
+        return {
+            "name": self.name,
+            "source": self.source,
+            "parameters": list(self.parameters),
+            "members": [{"label": lab, "values": list(vals), "folder": lab} for lab, vals, _ in self.members],
+        }
 
 
 def parse_series(doc: dict[str, Any], base_dir: str | Path = ".", source: str = "") -> SceneSeries:
@@ -174,9 +195,12 @@ def parse_series(doc: dict[str, Any], base_dir: str | Path = ".", source: str = 
     if not members:
         raise ValueError("scene file has no [series] table")
     paths = doc[SERIES_KEY]["set"]
-    return SceneSeries(name=text(doc.get("name", Path(source).stem if source else "series"), "scene file: name"),
-                       parameters=tuple(paths if isinstance(paths, list) else [paths]), members=tuple(members),
-                       source=source)
+    return SceneSeries(
+        name=text(doc.get("name", Path(source).stem if source else "series"), "scene file: name"),
+        parameters=tuple(paths if isinstance(paths, list) else [paths]),
+        members=tuple(members),
+        source=source,
+    )
 
 
 def parse_scene(doc: dict[str, Any], base_dir: str | Path = ".", source: str = "") -> Scene:
@@ -283,16 +307,23 @@ def _frame_transform(mi: Any, center: tuple, frame: np.ndarray, sx: float, sy: f
 
 def _thermal_pair(material: Any, temperature: float, name: str) -> tuple[dict, dict]:
     m = json.dumps(material.to_dict())
-    return ({"type": "thermal", "material": m, "temperature": temperature, "object_name": name},
-            {"type": "kirchhoff", "material": m})
+    return (
+        {"type": "thermal", "material": m, "temperature": temperature, "object_name": name},
+        {"type": "kirchhoff", "material": m},
+    )
 
 
 def _cavity_dict(mi: Any, cavity: BlackbodyCavity) -> dict[str, Any]:
     """The aperture as a Lambertian grey disc of the effective emissivity at the cavity temperature."""
     emitter, bsdf = _thermal_pair(cavity.material, cavity.temperature, cavity.name)
     r = cavity.aperture_diameter / 2
-    return {"type": "disk", "id": cavity.name, "to_world": _frame_transform(mi, cavity.center, cavity.frame(), r, r),
-            "emitter": emitter, "bsdf": bsdf}
+    return {
+        "type": "disk",
+        "id": cavity.name,
+        "to_world": _frame_transform(mi, cavity.center, cavity.frame(), r, r),
+        "emitter": emitter,
+        "bsdf": bsdf,
+    }
 
 
 def _quad_mesh(mi: Any, name: str, quads: np.ndarray, material: Any, temperature: float) -> Any:
@@ -315,16 +346,32 @@ def _quad_mesh(mi: Any, name: str, quads: np.ndarray, material: Any, temperature
 def _light_dict(mi: Any, light: Any) -> dict[str, Any]:
     spectrum = json.dumps(light.spectrum.to_dict())
     if isinstance(light, PointLamp):
-        return {"type": "lamp", "kind": "point", "position": mi.ScalarPoint3f(list(light.position)),
-                "power": light.radiant_flux, "spectrum": spectrum}
+        return {
+            "type": "lamp",
+            "kind": "point",
+            "position": mi.ScalarPoint3f(list(light.position)),
+            "power": light.radiant_flux,
+            "spectrum": spectrum,
+        }
     if isinstance(light, DirectionalLight):
-        return {"type": "lamp", "kind": "directional", "direction": mi.ScalarVector3f(list(light.direction)),
-                "power": light.irradiance, "spectrum": spectrum}
+        return {
+            "type": "lamp",
+            "kind": "directional",
+            "direction": mi.ScalarVector3f(list(light.direction)),
+            "power": light.irradiance,
+            "spectrum": spectrum,
+        }
     if isinstance(light, Projector):
-        return {"type": "pattern_projector", "fov": light.fov_deg, "intensity": light.radiant_intensity,
-                "to_world": mi.ScalarTransform4f().look_at(origin=list(light.position), target=list(light.look_at),
-                                                           up=list(light.up)),
-                "pattern": mi.TensorXf(light.pattern.astype(np.float32)[..., None]), "spectrum": spectrum}
+        return {
+            "type": "pattern_projector",
+            "fov": light.fov_deg,
+            "intensity": light.radiant_intensity,
+            "to_world": mi.ScalarTransform4f().look_at(
+                origin=list(light.position), target=list(light.look_at), up=list(light.up)
+            ),
+            "pattern": mi.TensorXf(light.pattern.astype(np.float32)[..., None]),
+            "spectrum": spectrum,
+        }
     raise InputTypeError(f"unknown light {type(light).__name__}")
 
 

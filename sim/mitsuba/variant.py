@@ -69,8 +69,9 @@ def use_variant(variant: str = DEFAULT_VARIANT) -> Any:
         mi.set_variant(variant)
     except ImportError as exc:  # e.g. a CUDA variant on a machine without an NVIDIA GPU and driver
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise ValueError(f"variant {variant!r} cannot start on this machine ({reason}); "
-                         f"use {DEFAULT_VARIANT} (CPU)") from None
+        raise ValueError(
+            f"variant {variant!r} cannot start on this machine ({reason}); use {DEFAULT_VARIANT} (CPU)"
+        ) from None
     if variant not in _registered:
         from pyrosynth.sim.mitsuba.plugins import register_all
 

@@ -23,7 +23,9 @@ from pyrosynth.sim.physics.radiometry import validate_wavelength
 __all__ = ["directional_emissivity", "refractive_index", "is_specular"]
 
 
-def refractive_index(material: ConductorMaterial | DielectricMaterial, wavelength: ArrayLike) -> tuple[NDArray, NDArray]:
+def refractive_index(
+    material: ConductorMaterial | DielectricMaterial, wavelength: ArrayLike
+) -> tuple[NDArray, NDArray]:
     """(n, k) of a Fresnel material at ``wavelength`` [m] (linear interpolation, clamped) [-]."""
     lam = validate_wavelength(wavelength)
     if isinstance(material, DielectricMaterial):

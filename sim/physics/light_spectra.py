@@ -20,7 +20,6 @@ only the other sources at the band's nodes).
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -53,12 +52,18 @@ def spectral_density(spectrum: Spectrum, wavelength: ArrayLike) -> NDArray[np.fl
         sig = spectrum.sigma
         return np.exp(-0.5 * ((lam - spectrum.peak_wavelength) / sig) ** 2) / (sig * math.sqrt(2 * math.pi))
     if isinstance(spectrum, BlackbodySpectrum):
-        eps = spectrum.emissivity if spectrum.wavelength is None else np.interp(lam, spectrum.wavelength, spectrum.emissivity)
+        eps = (
+            spectrum.emissivity
+            if spectrum.wavelength is None
+            else np.interp(lam, spectrum.wavelength, spectrum.emissivity)
+        )
         return eps * radiometry.planck_radiance(lam, spectrum.temperature) / blackbody_norm(spectrum)
     raise TypeError(f"unknown spectrum {type(spectrum).__name__}")
 
 
-def _refined_band_measure(wavelength: NDArray, response: NDArray, lo: float, hi: float, step: float) -> tuple[NDArray, NDArray]:
+def _refined_band_measure(
+    wavelength: NDArray, response: NDArray, lo: float, hi: float, step: float
+) -> tuple[NDArray, NDArray]:
     """4-point Gauss–Legendre nodes/weights of S(λ)dλ on [lo, hi], with intervals no wider than ``step``."""
     inside = wavelength[(wavelength > lo) & (wavelength < hi)]
     edges = np.union1d(np.union1d(inside, [lo, hi]), np.arange(lo, hi, step))
@@ -68,7 +73,9 @@ def _refined_band_measure(wavelength: NDArray, response: NDArray, lo: float, hi:
     return radiometry.band_nodes(edges, S)
 
 
-def line_quadrature(bands: BandSet, spectrum: Spectrum, nodes_per_band: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def line_quadrature(
+    bands: BandSet, spectrum: Spectrum, nodes_per_band: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Gauss nodes and weights of the measures S_k(λ) s(λ) dλ of a narrow line, band by band.
 
     Parameters

@@ -310,8 +310,7 @@ def _inverter_tables(lam_bytes: bytes, S_bytes: bytes, t_min: float, t_max: floa
     inv_t = np.linspace(1.0 / t_max, 1.0 / t_min, n_grid)
     lnL = np.log(band_radiance(1.0 / inv_t, lam, S))
     order = np.argsort(lnL)
-    return (x, w, CubicSpline(lnL[order], inv_t[order]), (float(lnL.min()), float(lnL.max())),
-            CubicSpline(inv_t, lnL))
+    return (x, w, CubicSpline(lnL[order], inv_t[order]), (float(lnL.min()), float(lnL.max())), CubicSpline(inv_t, lnL))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -348,8 +347,9 @@ class BandInverter:
             raise ValueError(f"need 0 K < t_min < t_max; got t_min={self.t_min!r} K, t_max={self.t_max!r} K")
         lam = np.ascontiguousarray(self.wavelength, dtype=float)
         S = np.ascontiguousarray(self.response, dtype=float)
-        x, w, spline, lnL_range, forward = _inverter_tables(lam.tobytes(), S.tobytes(), float(self.t_min),
-                                                            float(self.t_max), int(self.n_grid))
+        x, w, spline, lnL_range, forward = _inverter_tables(
+            lam.tobytes(), S.tobytes(), float(self.t_min), float(self.t_max), int(self.n_grid)
+        )
         object.__setattr__(self, "_x", x)
         object.__setattr__(self, "_w", w)
         object.__setattr__(self, "_spline", spline)
@@ -381,9 +381,7 @@ class BandInverter:
         return T
 
 
-def band_brightness_temperature(
-    radiance: ArrayLike, wavelength: ArrayLike, response: ArrayLike
-) -> NDArray[np.float64]:
+def band_brightness_temperature(radiance: ArrayLike, wavelength: ArrayLike, response: ArrayLike) -> NDArray[np.float64]:
     """Band brightness temperature: the blackbody T whose band radiance equals ``radiance``.
 
     Parameters

@@ -38,7 +38,6 @@ __all__ = [
 ]
 
 
-
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class SpectralResponse:
     """One channel's relative spectral response, or a filter's transmittance.
@@ -113,7 +112,7 @@ class SpectralResponse:
         lam = radiometry.validate_wavelength(wavelength)
         return scale * np.interp(lam, self.wavelength, self.response, left=0.0, right=0.0) / lam
 
-    def with_filter(self, transmittance: "SpectralResponse") -> "SpectralResponse":
+    def with_filter(self, transmittance: SpectralResponse) -> SpectralResponse:
         """This response multiplied by a filter's transmittance curve (both piecewise linear).
 
         The product is sampled on the union of both tables plus interval midpoints, so
@@ -197,7 +196,7 @@ class BandSet:
         """Band radiance of every channel [W m⁻² sr⁻¹], shape ``temperature.shape + (n_channels,)``."""
         return np.stack([c.band_radiance(temperature, emissivity) for c in self.channels], axis=-1)
 
-    def with_filter(self, transmittance: SpectralResponse, name: str | None = None) -> "BandSet":
+    def with_filter(self, transmittance: SpectralResponse, name: str | None = None) -> BandSet:
         """Every channel multiplied by one filter transmittance."""
         return BandSet(
             name=name or f"{self.name}+{transmittance.name}",
@@ -231,7 +230,9 @@ def load_band_set(name_or_path: str | Path) -> BandSet:
     if not p.suffix:
         p = shipped_path("pyrosynth.sim.physics", "data", "bands", f"{name_or_path}.csv")
         if not p.exists():
-            raise FileNotFoundError(f"unknown band set {str(name_or_path)!r}; shipped band sets are {list(band_set_names())}")
+            raise FileNotFoundError(
+                f"unknown band set {str(name_or_path)!r}; shipped band sets are {list(band_set_names())}"
+            )
     elif not p.exists():
         raise FileNotFoundError(f"band set file not found: {str(p)!r}")
     meta: dict[str, str] = {}
@@ -256,14 +257,18 @@ def load_band_set(name_or_path: str | Path) -> BandSet:
         if columns is None:
             columns = [c.strip() for c in line.split(",")]
             if columns[0] != "wavelength_nm" or len(columns) < 2:
-                raise ValueError(f"band set file {str(p)!r}: the first line after the '#' comments must be the CSV "
-                                 f"header 'wavelength_nm,<channel>,...'; got {len(columns)} column(s) not starting "
-                                 f"with 'wavelength_nm'")
+                raise ValueError(
+                    f"band set file {str(p)!r}: the first line after the '#' comments must be the CSV "
+                    f"header 'wavelength_nm,<channel>,...'; got {len(columns)} column(s) not starting "
+                    f"with 'wavelength_nm'"
+                )
             continue
         try:
             rows.append([float(v) for v in line.split(",")])
         except ValueError:
-            raise ValueError(f"band set file {str(p)!r}: table row {len(rows) + 1} is not comma-separated numbers") from None
+            raise ValueError(
+                f"band set file {str(p)!r}: table row {len(rows) + 1} is not comma-separated numbers"
+            ) from None
     if columns is None or not rows:
         raise ValueError(f"{p}: no table found")
     table = np.array(rows)
@@ -313,7 +318,9 @@ def gauss_christoffel(response: SpectralResponse, n: int) -> tuple[NDArray[np.fl
     return gauss_from_discrete_measure(x, w, n)
 
 
-def gauss_from_discrete_measure(x: NDArray[np.float64], w: NDArray[np.float64], n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def gauss_from_discrete_measure(
+    x: NDArray[np.float64], w: NDArray[np.float64], n: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """n-point Gauss rule of a measure given as a fine discrete rule (nodes ``x`` [m], weights ``w`` > 0).
 
     Discretised Stieltjes recurrence and Golub–Welsch; used by :func:`gauss_christoffel` and for
@@ -406,8 +413,9 @@ class SpectralQuadrature:
         return float(np.max(np.abs(approx - exact) / exact[-1:]))
 
     @classmethod
-    def for_scene(cls, bands: BandSet, t_min: float, t_max: float, rtol: float = 1e-6,
-                  n_min: int = 6, n_max: int = 16) -> "SpectralQuadrature":
+    def for_scene(
+        cls, bands: BandSet, t_min: float, t_max: float, rtol: float = 1e-6, n_min: int = 6, n_max: int = 16
+    ) -> SpectralQuadrature:
         """The fewest nodes per band (n_min…n_max) whose :meth:`max_scene_error` is below ``rtol``.
 
         ``n_min = 6`` keeps a margin for integrands that are not pure Planck (emissivity

@@ -19,12 +19,24 @@ import numpy as np
 
 from pyrosynth.scenes.checks import InputTypeError, check_keys, number, positive, prefixed, vector
 from pyrosynth.sim.cameras.tables import bands_from_table, camera_name, set_look_at_pose
-from pyrosynth.sim.plenoptic.optics import PIXEL_VALUE_DEFINITION, PRESETS, PlenopticOptics, preset_parameters
-from pyrosynth.sim.plenoptic.geometry import ImagePoints, MicrolensTable, microlens_table, principal_rays_camera, project_camera
 from pyrosynth.sim.physics.spectral import BandSet
+from pyrosynth.sim.plenoptic.geometry import (
+    ImagePoints,
+    MicrolensTable,
+    microlens_table,
+    principal_rays_camera,
+    project_camera,
+)
+from pyrosynth.sim.plenoptic.optics import PIXEL_VALUE_DEFINITION, PRESETS, PlenopticOptics, preset_parameters
 
-__all__ = ["PlenopticCamera", "plenoptic_from_dict", "plenoptic_sensor_model", "look_at_matrix", "OPTICS_KEYS",
-           "SENSOR_KEYS_FROM_OPTICS"]
+__all__ = [
+    "PlenopticCamera",
+    "plenoptic_from_dict",
+    "plenoptic_sensor_model",
+    "look_at_matrix",
+    "OPTICS_KEYS",
+    "SENSOR_KEYS_FROM_OPTICS",
+]
 
 
 def look_at_matrix(position: Any, target: Any, up: Any) -> np.ndarray:
@@ -75,18 +87,24 @@ class PlenopticCamera:
     def __post_init__(self) -> None:
         camera_name(self.name)
         if not isinstance(self.optics, PlenopticOptics):
-            raise InputTypeError(f"camera {self.name!r}: optics must be a PlenopticOptics; got {type(self.optics).__name__}")
+            raise InputTypeError(
+                f"camera {self.name!r}: optics must be a PlenopticOptics; got {type(self.optics).__name__}"
+            )
         set_look_at_pose(self)
         if self.sensor is not None:
             from pyrosynth.sim.sensor.model import SensorModel
 
             if not isinstance(self.sensor, SensorModel):
-                raise InputTypeError(f"camera {self.name!r}: sensor must be a SensorModel; got {type(self.sensor).__name__}")
+                raise InputTypeError(
+                    f"camera {self.name!r}: sensor must be a SensorModel; got {type(self.sensor).__name__}"
+                )
             n = self.optics.equivalent_f_number
             if not math.isclose(self.sensor.f_number, n, rel_tol=1e-9) or self.sensor.optics_transmittance != 1.0:
-                raise ValueError(f"camera {self.name!r}: the sensor of a plenoptic camera needs f_number = 1/(2 sin "
-                                 f"theta_m) = {n!r} and optics_transmittance = 1; got {self.sensor.f_number!r} and "
-                                 f"{self.sensor.optics_transmittance!r} (use plenoptic_sensor_model)")
+                raise ValueError(
+                    f"camera {self.name!r}: the sensor of a plenoptic camera needs f_number = 1/(2 sin "
+                    f"theta_m) = {n!r} and optics_transmittance = 1; got {self.sensor.f_number!r} and "
+                    f"{self.sensor.optics_transmittance!r} (use plenoptic_sensor_model)"
+                )
 
     # ------------------------------------------------------------------------ protocol
     @property
@@ -98,7 +116,7 @@ class PlenopticCamera:
         """4×4 camera-frame-to-world matrix (camera frame of :mod:`pyrosynth.sim.plenoptic.optics`) [m]."""
         return look_at_matrix(self.position, self.look_at, self.up)
 
-    def scaled(self, factor: float) -> "PlenopticCamera":
+    def scaled(self, factor: float) -> PlenopticCamera:
         """The same camera read out at ``factor`` times the resolution (same sensor area and optics).
 
         The sensor model keeps its full-resolution pixel (as a pinhole camera's does), so a preview reads
@@ -107,7 +125,7 @@ class PlenopticCamera:
         """
         return replace(self, optics=self.optics.scaled(factor))
 
-    def cropped(self, resolution: tuple[int, int]) -> "PlenopticCamera":
+    def cropped(self, resolution: tuple[int, int]) -> PlenopticCamera:
         """The same camera with only the central ``resolution`` = (cols, rows) pixels of its sensor
         (:meth:`pyrosynth.sim.plenoptic.optics.PlenopticOptics.cropped`): same pixels and micro-images, a smaller field."""
         return replace(self, optics=self.optics.cropped(resolution))
@@ -130,8 +148,8 @@ class PlenopticCamera:
     def extra_products(self, context: Any) -> list[str]:
         """Ground truth, white image and preview written with every render (:mod:`pyrosynth.sim.plenoptic.products`);
         with a sensor also ``raw.exr`` and ``sensor_truth.exr`` (:mod:`pyrosynth.sim.truth.camera_products`)."""
-        from pyrosynth.sim.truth.camera_products import write_camera_products
         from pyrosynth.sim.plenoptic.products import write_products
+        from pyrosynth.sim.truth.camera_products import write_camera_products
 
         return write_products(self, context) + write_camera_products(context, sensor=self.sensor, ground_truth=False)
 
@@ -144,8 +162,10 @@ class PlenopticCamera:
 
     def geometry_key(self) -> str:
         """JSON of everything :attr:`geometry_files` depend on: equal keys, identical files."""
-        return json.dumps({"name": self.name, "to_world": self.to_world().tolist(), "parameters": self.optics.to_dict()},
-                          sort_keys=True)
+        return json.dumps(
+            {"name": self.name, "to_world": self.to_world().tolist(), "parameters": self.optics.to_dict()},
+            sort_keys=True,
+        )
 
     def write_geometry(self, folder: Any) -> list[str]:
         """Write :attr:`geometry_files` into ``folder`` (:func:`pyrosynth.sim.plenoptic.products.write_camera_geometry`)."""
@@ -156,10 +176,25 @@ class PlenopticCamera:
     def to_dict(self) -> dict[str, Any]:
         """The ``camera.json`` description: pose, the parameter file (papers' names, SI) and derived values."""
         o = self.optics
-        units = {"resolution": "px", "pixel_pitch": "m", "f_main": "m", "l_m": "m", "p": "m", "f_MLA": "m", "L": "m",
-                 "focus_distance": "m", "d": "m", "D": "m", "main_aperture_sides": "-", "main_aperture_rotation_deg": "deg",
-                 "mla_layout": "-", "mla_rotation_deg": "deg", "mla_offset": "m", "principal_point_px": "px",
-                 "transmittance": "-"}
+        units = {
+            "resolution": "px",
+            "pixel_pitch": "m",
+            "f_main": "m",
+            "l_m": "m",
+            "p": "m",
+            "f_MLA": "m",
+            "L": "m",
+            "focus_distance": "m",
+            "d": "m",
+            "D": "m",
+            "main_aperture_sides": "-",
+            "main_aperture_rotation_deg": "deg",
+            "mla_layout": "-",
+            "mla_rotation_deg": "deg",
+            "mla_offset": "m",
+            "principal_point_px": "px",
+            "transmittance": "-",
+        }
         out = {
             "name": self.name,
             "model": self.model,
@@ -170,7 +205,7 @@ class PlenopticCamera:
             "up": list(self.up),
             "to_world": self.to_world().tolist(),
             "camera_frame": "main lens Z=0, scene Z>0, MLA Z=-L, sensor Z=-(L+l_m); X along columns, Y along rows; "
-                            "pixel (u, v) at X=(u-u0)*pixel_pitch, Y=(v-v0)*pixel_pitch (OpenCV pixel centres)",
+            "pixel (u, v) at X=(u-u0)*pixel_pitch, Y=(v-v0)*pixel_pitch (OpenCV pixel centres)",
             "parameters": o.to_dict(),
             "parameter_units": units,
             "derived": o.derived_dict(),
@@ -180,9 +215,11 @@ class PlenopticCamera:
             "sensor": None if self.sensor is None else self.sensor.to_dict(),
         }
         if self.sensor is not None:
-            out["sensor_optics"] = (f"sensor f_number = 1/(2 sin theta_m) = {o.equivalent_f_number:.6g} and "
-                                    "optics_transmittance = 1 (the optics' transmittance is in the pixel value): "
-                                    "irradiance E = pi sin^2(theta_m) x pixel value")
+            out["sensor_optics"] = (
+                f"sensor f_number = 1/(2 sin theta_m) = {o.equivalent_f_number:.6g} and "
+                "optics_transmittance = 1 (the optics' transmittance is in the pixel value): "
+                "irradiance E = pi sin^2(theta_m) x pixel value"
+            )
         if self.preset is not None:
             sources = {}
             for k, (v, src) in PRESETS[self.preset].items():
@@ -218,9 +255,25 @@ class PlenopticCamera:
 
 
 #: Optics keys of a ``[[camera]]`` table with ``model = "plenoptic"`` (besides ``main_f_number``).
-OPTICS_KEYS = ("resolution", "pixel_pitch", "f_main", "l_m", "p", "f_MLA", "L", "focus_distance", "d", "D",
-               "main_aperture_sides", "main_aperture_rotation_deg", "mla_layout", "mla_rotation_deg", "mla_offset",
-               "principal_point_px", "transmittance")
+OPTICS_KEYS = (
+    "resolution",
+    "pixel_pitch",
+    "f_main",
+    "l_m",
+    "p",
+    "f_MLA",
+    "L",
+    "focus_distance",
+    "d",
+    "D",
+    "main_aperture_sides",
+    "main_aperture_rotation_deg",
+    "mla_layout",
+    "mla_rotation_deg",
+    "mla_offset",
+    "principal_point_px",
+    "transmittance",
+)
 _ALTERNATIVES = (("L", "focus_distance"), ("D", "main_f_number"))
 #: Sensor-model parameters a plenoptic camera sets from its optics (a ``sensor`` table must not give them).
 SENSOR_KEYS_FROM_OPTICS = ("pixel_pitch", "f_number", "optics_transmittance")
@@ -239,16 +292,24 @@ def plenoptic_sensor_model(value: Any, optics: PlenopticOptics, where: str) -> A
     if isinstance(value, dict):
         fixed = sorted(set(value) & set(SENSOR_KEYS_FROM_OPTICS))
         if fixed:
-            raise ValueError(f"{where}.sensor: {fixed} are set by the plenoptic camera (pixel_pitch: the optics'; "
-                             "f_number = 1/(2 sin theta_m) of the microlenses; optics_transmittance = 1, the camera's "
-                             "transmittance being in its pixel values): set pixel_pitch or transmittance on the camera")
-    return sensor_from_table(value, where).with_overrides(pixel_pitch=optics.pixel_pitch,
-                                                          f_number=optics.equivalent_f_number, optics_transmittance=1.0)
+            raise ValueError(
+                f"{where}.sensor: {fixed} are set by the plenoptic camera (pixel_pitch: the optics'; "
+                "f_number = 1/(2 sin theta_m) of the microlenses; optics_transmittance = 1, the camera's "
+                "transmittance being in its pixel values): set pixel_pitch or transmittance on the camera"
+            )
+    return sensor_from_table(value, where).with_overrides(
+        pixel_pitch=optics.pixel_pitch, f_number=optics.equivalent_f_number, optics_transmittance=1.0
+    )
 
 
 #: Units of the optics keys of a camera table (the others: resolution [px], mla_layout, main_aperture_sides).
-_UNITS = {"principal_point_px": "px", "main_aperture_rotation_deg": "deg", "mla_rotation_deg": "deg",
-          "transmittance": "-", "main_f_number": "-"}
+_UNITS = {
+    "principal_point_px": "px",
+    "main_aperture_rotation_deg": "deg",
+    "mla_rotation_deg": "deg",
+    "transmittance": "-",
+    "main_f_number": "-",
+}
 
 
 def _table_value(key: str, v: Any, where: str) -> Any:
@@ -268,8 +329,19 @@ def _table_value(key: str, v: Any, where: str) -> Any:
 
 def plenoptic_from_dict(t: dict[str, Any], where: str, base_dir: str | Path = ".") -> PlenopticCamera:
     """A :class:`PlenopticCamera` from its scene-file table: ``preset`` plus overrides (README.md)."""
-    allowed = {"name", "model", "bands", "filter", "position", "look_at", "up", "preset", "main_f_number", "sensor",
-               *OPTICS_KEYS}
+    allowed = {
+        "name",
+        "model",
+        "bands",
+        "filter",
+        "position",
+        "look_at",
+        "up",
+        "preset",
+        "main_f_number",
+        "sensor",
+        *OPTICS_KEYS,
+    }
     check_keys(t, allowed, where, {"name", "position", "look_at"})
     with prefixed(where):
         preset = t.get("preset")
@@ -294,6 +366,13 @@ def plenoptic_from_dict(t: dict[str, Any], where: str, base_dir: str | Path = ".
         optics = PlenopticOptics(**kw)
         bands = bands_from_table({"bands": "rgb_raytrix", **t}, base_dir)  # RGB unless told otherwise
         sensor = plenoptic_sensor_model(t["sensor"], optics, where) if "sensor" in t else None
-        return PlenopticCamera(name=t["name"], bands=bands, optics=optics, position=t["position"],
-                               look_at=t["look_at"], up=t.get("up", (0.0, 0.0, 1.0)), preset=preset, sensor=sensor)
-
+        return PlenopticCamera(
+            name=t["name"],
+            bands=bands,
+            optics=optics,
+            position=t["position"],
+            look_at=t["look_at"],
+            up=t.get("up", (0.0, 0.0, 1.0)),
+            preset=preset,
+            sensor=sensor,
+        )

@@ -70,13 +70,17 @@ class Lattice:
     hexagonal: bool
 
     @classmethod
-    def of(cls, o: PlenopticOptics) -> "Lattice":
+    def of(cls, o: PlenopticOptics) -> Lattice:
         th = math.radians(o.mla_rotation_deg)
         R = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])
         hexagonal = o.mla_layout == "hexagonal"
         a2 = (0.5, math.sqrt(3) / 2) if hexagonal else (0.0, 1.0)
-        return cls(a1=R @ np.array([o.p, 0.0]), a2=R @ (o.p * np.array(a2)), origin=np.array(o.mla_offset, float),
-                   hexagonal=hexagonal)
+        return cls(
+            a1=R @ np.array([o.p, 0.0]),
+            a2=R @ (o.p * np.array(a2)),
+            origin=np.array(o.mla_offset, float),
+            hexagonal=hexagonal,
+        )
 
     def centre(self, i: NDArray, j: NDArray) -> tuple[NDArray, NDArray]:
         """Lens centres (x, y) in the MLA plane [m] of lattice indices i, j."""
@@ -346,7 +350,6 @@ def project_camera(o: PlenopticOptics, table: MicrolensTable, points: NDArray, *
     P = np.atleast_2d(np.asarray(points, float))
     if P.ndim != 2 or P.shape[1] != 3:
         raise ValueError(f"points must have shape (n, 3) [m]; got {np.shape(points)}")
-    n = len(P)
     a = P[:, 2]
     with np.errstate(divide="ignore", invalid="ignore"):
         b = np.where(a > 0, 1.0 / (1.0 / o.f_main - 1.0 / a), np.nan)
@@ -359,7 +362,7 @@ def project_camera(o: PlenopticOptics, table: MicrolensTable, points: NDArray, *
     out_p, out_l, out_xy, out_own, out_chief, out_full = [], [], [], [], [], []
     ok_pts = np.nonzero(np.isfinite(S_v) & (np.abs(S_v) > 1e-12) & np.isfinite(b) & (b != 0))[0]
     for start in range(0, len(ok_pts), chunk):
-        idx = ok_pts[start:start + chunk]
+        idx = ok_pts[start : start + chunk]
         Vx, Vy, bb, sv = V[idx, 0], V[idx, 1], b[idx], S_v[idx]
         # lenses whose aperture meets the cone from the stop to V: the cone cuts the MLA plane in the stop
         # scaled by −S_v/b about V L/b, so |M − V L/b| <= (D/2)|S_v/b| + d/2 bounds them
@@ -403,6 +406,13 @@ def project_camera(o: PlenopticOptics, table: MicrolensTable, points: NDArray, *
     else:
         pi = li = np.zeros(0, np.int64)
         xy, own, chief, full = np.zeros((0, 2)), np.zeros(0, bool), np.zeros(0, bool), np.zeros(0, bool)
-    return ImagePoints(point_index=pi, lens_id=li, position_px=xy, in_own_micro_image=own, chief_ray_passes=chief,
-                       unclipped=full,
-                       S_v=np.where(np.isfinite(S_v), S_v, np.nan), virtual_point=V)
+    return ImagePoints(
+        point_index=pi,
+        lens_id=li,
+        position_px=xy,
+        in_own_micro_image=own,
+        chief_ray_passes=chief,
+        unclipped=full,
+        S_v=np.where(np.isfinite(S_v), S_v, np.nan),
+        virtual_point=V,
+    )

@@ -85,8 +85,13 @@ _LAYOUTS = ("hexagonal", "rectangular")
 
 def _length(name: str, v: Any, high: float) -> float:
     """A length of the optics [m]: > 0 and <= ``high`` (larger is likely millimetres or micrometres)."""
-    return positive(v, f"plenoptic camera: {name}", "m", high=high,
-                    hint="millimetres or micrometres passed where metres are expected?")
+    return positive(
+        v,
+        f"plenoptic camera: {name}",
+        "m",
+        high=high,
+        hint="millimetres or micrometres passed where metres are expected?",
+    )
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -145,39 +150,55 @@ class PlenopticOptics:
         set_("p", _length("p (microlens pitch)", self.p, 0.1))
         d = self.p if self.d is None else _length("d (microlens diameter)", self.d, 0.1)
         if d > self.p * (1 + 1e-12):
-            raise ValueError(f"plenoptic camera: microlens diameter d must be <= pitch p = {self.p!r} m "
-                             f"(neighbouring lenses would overlap); got {d!r} m")
+            raise ValueError(
+                f"plenoptic camera: microlens diameter d must be <= pitch p = {self.p!r} m "
+                f"(neighbouring lenses would overlap); got {d!r} m"
+            )
         set_("d", d)
         width, height = self.sensor_size
         if self.p > min(width, height):
-            raise ValueError(f"plenoptic camera: microlens pitch p = {self.p!r} m is larger than the sensor "
-                             f"({width:.4g} m x {height:.4g} m)")
+            raise ValueError(
+                f"plenoptic camera: microlens pitch p = {self.p!r} m is larger than the sensor "
+                f"({width:.4g} m x {height:.4g} m)"
+            )
         f_mla = self.f_MLA if isinstance(self.f_MLA, (tuple, list, np.ndarray)) else (self.f_MLA,)
         f_mla = tuple(_length(f"f_MLA[{i}]", f, 0.1) for i, f in enumerate(f_mla))
         if len(f_mla) not in (1, 3):
-            raise ValueError(f"plenoptic camera: f_MLA must hold 1 or 3 focal lengths [m] (lens types); got {len(f_mla)}")
+            raise ValueError(
+                f"plenoptic camera: f_MLA must hold 1 or 3 focal lengths [m] (lens types); got {len(f_mla)}"
+            )
         set_("f_MLA", f_mla)
 
         if self.focus_distance is not None:
             a = number(self.focus_distance, "plenoptic camera: focus_distance", "m")
             if a <= 0:
-                raise ValueError(f"plenoptic camera: focus_distance must be > 0 m in front of the main lens; got {a!r} m "
-                                 "(focus behind the lens)")
+                raise ValueError(
+                    f"plenoptic camera: focus_distance must be > 0 m in front of the main lens; got {a!r} m "
+                    "(focus behind the lens)"
+                )
             if a <= self.f_main:
-                raise ValueError(f"plenoptic camera: focus_distance {a!r} m must exceed f_main = {self.f_main!r} m "
-                                 "(closer objects have no real image: focus behind the lens)")
+                raise ValueError(
+                    f"plenoptic camera: focus_distance {a!r} m must exceed f_main = {self.f_main!r} m "
+                    "(closer objects have no real image: focus behind the lens)"
+                )
             if abs(1 / f_mla[0] - 1 / self.l_m) < 1e-9 / self.l_m:
-                raise ValueError("plenoptic camera: f_MLA[0] equals l_m (microlenses focused at infinity, an unfocused "
-                                 "plenoptic camera): give L instead of focus_distance")
+                raise ValueError(
+                    "plenoptic camera: f_MLA[0] equals l_m (microlenses focused at infinity, an unfocused "
+                    "plenoptic camera): give L instead of focus_distance"
+                )
             s_v0 = 1.0 / (1.0 / f_mla[0] - 1.0 / self.l_m)
             b = 1.0 / (1.0 / self.f_main - 1.0 / a)
             L_focus = b + s_v0
             if self.L is not None and not math.isclose(float(self.L), L_focus, rel_tol=1e-9):
-                raise ValueError(f"plenoptic camera: give L or focus_distance, not both; L = {self.L!r} m contradicts "
-                                 f"focus_distance = {a!r} m (which gives L = {L_focus!r} m)")
+                raise ValueError(
+                    f"plenoptic camera: give L or focus_distance, not both; L = {self.L!r} m contradicts "
+                    f"focus_distance = {a!r} m (which gives L = {L_focus!r} m)"
+                )
             if L_focus <= self.l_m:
-                raise ValueError(f"plenoptic camera: focus_distance {a!r} m puts the MLA at L = {L_focus!r} m, not "
-                                 f"beyond l_m = {self.l_m!r} m from the main lens")
+                raise ValueError(
+                    f"plenoptic camera: focus_distance {a!r} m puts the MLA at L = {L_focus!r} m, not "
+                    f"beyond l_m = {self.l_m!r} m from the main lens"
+                )
             set_("focus_distance", a)
             set_("L", L_focus)
         elif self.L is None:
@@ -193,21 +214,33 @@ class PlenopticOptics:
 
         D = self.L * self.d / self.l_m if self.D is None else _length("D (main aperture diameter)", self.D, 10.0)
         set_("D", D)
-        n = number(self.main_aperture_sides, "plenoptic camera: main_aperture_sides (0: circle)", "-", integer=True,
-                   low=0, high=64)
+        n = number(
+            self.main_aperture_sides,
+            "plenoptic camera: main_aperture_sides (0: circle)",
+            "-",
+            integer=True,
+            low=0,
+            high=64,
+        )
         if n in (1, 2):
-            raise ValueError(f"plenoptic camera: main_aperture_sides must be 0 (circle) or an integer in [3, 64]; got {n!r}")
+            raise ValueError(
+                f"plenoptic camera: main_aperture_sides must be 0 (circle) or an integer in [3, 64]; got {n!r}"
+            )
         set_("main_aperture_sides", n)
-        set_("main_aperture_rotation_deg", number(self.main_aperture_rotation_deg,
-                                                  "plenoptic camera: main_aperture_rotation_deg", "deg"))
+        set_(
+            "main_aperture_rotation_deg",
+            number(self.main_aperture_rotation_deg, "plenoptic camera: main_aperture_rotation_deg", "deg"),
+        )
         choice(self.mla_layout, "plenoptic camera: mla_layout", _LAYOUTS)
         set_("mla_rotation_deg", number(self.mla_rotation_deg, "plenoptic camera: mla_rotation_deg", "deg"))
         set_("mla_offset", vector(self.mla_offset, "plenoptic camera: mla_offset", "m", 2))
         cols, rows = self.resolution
         pp = ((cols - 1) / 2, (rows - 1) / 2) if self.principal_point_px is None else self.principal_point_px
         set_("principal_point_px", vector(pp, "plenoptic camera: principal_point_px", "px", 2))
-        set_("transmittance", number(self.transmittance, "plenoptic camera: transmittance", "-", low=0.0, high=1.0,
-                                     low_open=True))
+        set_(
+            "transmittance",
+            number(self.transmittance, "plenoptic camera: transmittance", "-", low=0.0, high=1.0, low_open=True),
+        )
         self.check_f_numbers()
 
     # ----------------------------------------------------------------------- derived
@@ -282,7 +315,7 @@ class PlenopticOptics:
             return False
         return True
 
-    def scaled(self, factor: float) -> "PlenopticOptics":
+    def scaled(self, factor: float) -> PlenopticOptics:
         """The same optics read out at ``factor`` times the resolution (same sensor area, pitch / factor)."""
         factor = positive(factor, "resolution scale", "-")
         cols, rows = self.resolution
@@ -294,15 +327,17 @@ class PlenopticOptics:
             warnings.simplefilter("ignore", FNumberMismatchWarning)  # already said for these optics
             return replace(self, resolution=(c2, r2), pixel_pitch=pitch, principal_point_px=pp)
 
-    def cropped(self, resolution: tuple[int, int]) -> "PlenopticOptics":
+    def cropped(self, resolution: tuple[int, int]) -> PlenopticOptics:
         """The central ``resolution`` = (cols, rows) pixels of this sensor: same pixel pitch, lenses and
         micro-images; the principal point moves with the crop (by whole pixels: the crop starts at column
         (cols − cols')//2 and row (rows − rows')//2 of the full sensor)."""
         cols, rows = self.resolution
         c2, r2 = vector(resolution, "plenoptic camera: crop resolution", "px", 2, integer=True, low=1)
         if c2 > cols or r2 > rows:
-            raise ValueError(f"plenoptic camera: crop resolution must be within the sensor's [{cols}, {rows}] px; "
-                             f"got {list(resolution)!r}")
+            raise ValueError(
+                f"plenoptic camera: crop resolution must be within the sensor's [{cols}, {rows}] px; "
+                f"got {list(resolution)!r}"
+            )
         u0, v0 = self.principal_point_px
         pp = (u0 - (cols - c2) // 2, v0 - (rows - r2) // 2)
         with warnings.catch_warnings():
@@ -319,7 +354,7 @@ class PlenopticOptics:
         return out
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "PlenopticOptics":
+    def from_dict(cls, d: dict[str, Any]) -> PlenopticOptics:
         """Optics from :meth:`to_dict` output (unknown keys are errors)."""
         names = {f.name for f in fields(cls)}
         unknown = sorted(set(d) - names)
@@ -338,8 +373,15 @@ class PlenopticOptics:
             sv = math.inf if inv == 0 else 1.0 / inv
             bt = self.L - sv
             a = 1.0 / (1.0 / self.f_main - 1.0 / bt) if bt != self.f_main else math.inf
-            types.append({"type": t, "f_MLA": f, "S_v_in_focus": sv, "virtual_depth_in_focus": sv / self.l_m,
-                          "object_distance_in_focus": a if a > 0 else None})
+            types.append(
+                {
+                    "type": t,
+                    "f_MLA": f,
+                    "S_v_in_focus": sv,
+                    "virtual_depth_in_focus": sv / self.l_m,
+                    "object_distance_in_focus": a if a > 0 else None,
+                }
+            )
         out = {
             "S_v": s_v,
             "b": b,
@@ -374,17 +416,25 @@ def _finite_or_none(obj: Any) -> Any:
 #: Preset parameters, each value with its source.
 PRESETS: dict[str, dict[str, tuple[Any, str]]] = {
     "raytrix_r8_like": {
-        "resolution": ((3840, 2160), "assumed: an 8-megapixel (UHD) sensor, as the model name R8 suggests; "
-                                     "the paper states only the pixel size"),
+        "resolution": (
+            (3840, 2160),
+            "assumed: an 8-megapixel (UHD) sensor, as the model name R8 suggests; the paper states only the pixel size",
+        ),
         "pixel_pitch": (2.24e-6, "light-field paper, sec. 4: 'the single pixel size of the CCD is 2.24 um'"),
         "f_main": (35e-3, "light-field paper, sec. 4: main lens 'short focal length of 35 mm'"),
         "focus_distance": (0.300, "light-field paper, sec. 4: the candle 300 mm from the camera"),
         "p": (100e-6, "assumed: typical order of Raytrix microlens pitch (not stated in the paper)"),
         "d": (100e-6, "assumed: d = p (touching round lenses)"),
-        "l_m": (2.8 * 100e-6, "derived: MLA 'F-number 2.8' (light-field paper, sec. 4) read as the image-side "
-                              "working f-number l_m/d of calibration paper eq. 17, which all three lens types share"),
-        "f_MLA": ((0.42e-3, 0.56e-3, 0.35e-3), "derived: the three types focus at virtual depths -S_v/l_m = 3, 2, 5 "
-                                               "(1/f = 1/l_m + 1/S_v); the spread is assumed"),
+        "l_m": (
+            2.8 * 100e-6,
+            "derived: MLA 'F-number 2.8' (light-field paper, sec. 4) read as the image-side "
+            "working f-number l_m/d of calibration paper eq. 17, which all three lens types share",
+        ),
+        "f_MLA": (
+            (0.42e-3, 0.56e-3, 0.35e-3),
+            "derived: the three types focus at virtual depths -S_v/l_m = 3, 2, 5 "
+            "(1/f = 1/l_m + 1/S_v); the spread is assumed",
+        ),
         "main_aperture_sides": (5, "light-field paper, secs. 3-4: pentagonal diaphragm, pentagonal micro-images"),
         "main_aperture_rotation_deg": (-90.0, "assumed: one vertex towards -Y (image up)"),
         "mla_layout": ("hexagonal", "Raytrix cameras: hexagonal MLA with three lens types"),
@@ -393,16 +443,23 @@ PRESETS: dict[str, dict[str, tuple[Any, str]]] = {
         # (L/D = l_m/d).  Set main_f_number = 1.4 to see the mismatch warning and the crosstalk.
     },
     "r29_like": {
-        "resolution": ((6576, 4384), "calibration paper, sec. III: 4384 x 6576 pixels (rows x cols: u0 = 3190.8 "
-                                     "is near the middle of 6576 columns)"),
+        "resolution": (
+            (6576, 4384),
+            "calibration paper, sec. III: 4384 x 6576 pixels (rows x cols: u0 = 3190.8 "
+            "is near the middle of 6576 columns)",
+        ),
         "pixel_pitch": (5.5e-6, "calibration paper, sec. III: pixel 5.5 x 5.5 um"),
         "L": (48.63e-3, "calibration paper, Table I: L = 48.63 mm"),
         "l_m": (0.5922e-3, "calibration paper, Table I: l_m printed '0.592 .2', read as 0.5922 mm"),
-        "f_MLA": ((1.0 / (1.0 / 0.5922e-3 + 1.0 / -2.575e-3),),
-                  "derived: one lens type focused at Table I's S_v = -2.575 mm, 1/f = 1/l_m + 1/S_v (0.769 mm)"),
-        "f_main": (1.0 / (1.0 / 0.270 + 1.0 / (48.63e-3 + 2.575e-3)),
-                   "derived: the virtual focal plane 270 mm from the camera (sec. I) is conjugate to the virtual "
-                   "image plane at b = L - S_v = 51.205 mm, 1/f = 1/a + 1/b (43.04 mm)"),
+        "f_MLA": (
+            (1.0 / (1.0 / 0.5922e-3 + 1.0 / -2.575e-3),),
+            "derived: one lens type focused at Table I's S_v = -2.575 mm, 1/f = 1/l_m + 1/S_v (0.769 mm)",
+        ),
+        "f_main": (
+            1.0 / (1.0 / 0.270 + 1.0 / (48.63e-3 + 2.575e-3)),
+            "derived: the virtual focal plane 270 mm from the camera (sec. I) is conjugate to the virtual "
+            "image plane at b = L - S_v = 51.205 mm, 1/f = 1/a + 1/b (43.04 mm)",
+        ),
         "D": (4e-3, "calibration paper, sec. I: 'diameter of main lens aperture of 4 mm'"),
         "p": (0.5922e-3 * 4e-3 / 48.63e-3, "derived: matched f-numbers (eq. 17), p = d = l_m D/L (48.7 um)"),
         "principal_point_px": ((3190.8, 2545.1), "calibration paper, Table I: u0, v0"),

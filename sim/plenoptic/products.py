@@ -38,8 +38,8 @@ import numpy as np
 
 from pyrosynth.scenes.atomic_write import atomic_path
 from pyrosynth.sim.io.exr import write_exr
-from pyrosynth.sim.plenoptic.geometry import NO_LENS
 from pyrosynth.sim.io.png import tone_map, write_png
+from pyrosynth.sim.plenoptic.geometry import NO_LENS
 
 __all__ = ["write_products", "write_camera_geometry", "write_microlenses", "PRODUCT_FILES", "CAMERA_GEOMETRY_FILES"]
 
@@ -82,10 +82,18 @@ def _write_microlenses(camera: Any, table: Any, folder: Path) -> None:
 
 
 def _write_rays(camera: Any, rays: dict[str, np.ndarray], folder: Path) -> None:
-    write_exr(folder / "principal_rays.exr", rays,
-              {"camera": camera.name, "frame": "world", "unit": "m", "no_lens": int(NO_LENS),
-               "definition": "ray through the pixel centre and the centre of its microlens (nearest micro-image "
-                             "centre), refracted by the main lens; origin on the main-lens plane"})
+    write_exr(
+        folder / "principal_rays.exr",
+        rays,
+        {
+            "camera": camera.name,
+            "frame": "world",
+            "unit": "m",
+            "no_lens": int(NO_LENS),
+            "definition": "ray through the pixel centre and the centre of its microlens (nearest micro-image "
+            "centre), refracted by the main lens; origin on the main-lens plane",
+        },
+    )
 
 
 def _trace(camera: Any, table: Any, mitsuba_scene: Any | None) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
@@ -96,8 +104,11 @@ def _trace(camera: Any, table: Any, mitsuba_scene: Any | None) -> tuple[dict[str
     rays = {n: np.empty((rows, cols), np.float32) for n in _RAY_NAMES}
     rays["valid"] = np.empty((rows, cols), np.uint32)
     rays["lens_id"] = np.empty((rows, cols), np.uint32)
-    depth = {n: np.empty((rows, cols), np.float32) for n in ("depth", "distance", "virtual_depth")} \
-        if mitsuba_scene is not None else {}
+    depth = (
+        {n: np.empty((rows, cols), np.float32) for n in ("depth", "distance", "virtual_depth")}
+        if mitsuba_scene is not None
+        else {}
+    )
     step = max(1, (1 << 20) // cols)
     for r0 in range(0, rows, step):
         sl = slice(r0, min(rows, r0 + step))
@@ -110,13 +121,18 @@ def _trace(camera: Any, table: Any, mitsuba_scene: Any | None) -> tuple[dict[str
         if mitsuba_scene is None:
             continue
         n = r["valid"].size
-        t = _surface_hits(mitsuba_scene, r["origin"].reshape(n, 3), r["direction"].reshape(n, 3),
-                          r["valid"].reshape(n)).reshape(r["valid"].shape)
+        t = _surface_hits(
+            mitsuba_scene, r["origin"].reshape(n, 3), r["direction"].reshape(n, 3), r["valid"].reshape(n)
+        ).reshape(r["valid"].shape)
         z = t * (r["direction"] @ M[:3, 2])  # distance times the direction's camera-frame Z
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             b = o.image_distance(z)
             sv = np.where(np.isfinite(z), (o.L - b) / o.l_m, np.inf)
-        depth["depth"][sl], depth["distance"][sl], depth["virtual_depth"][sl] = np.where(np.isfinite(t), z, np.inf), t, sv
+        depth["depth"][sl], depth["distance"][sl], depth["virtual_depth"][sl] = (
+            np.where(np.isfinite(t), z, np.inf),
+            t,
+            sv,
+        )
     return rays, depth
 
 
@@ -148,16 +164,32 @@ def write_products(camera: Any, context: Any) -> list[str]:
     rays, depth = _trace(camera, table, context.mitsuba_scene)
     if "principal_rays.exr" not in omit:
         _write_rays(camera, rays, folder)
-    write_exr(folder / "depth.exr", depth,
-              {"camera": camera.name, "frame": "world", "unit": "m", "scene": context.scene.name,
-               "definition": "depth: camera-frame Z of the principal ray's first surface hit [m]; distance: "
-                             "along the ray [m]; virtual_depth: S_v/l_m of the hit's main-lens image [-]; inf: no hit"})
+    write_exr(
+        folder / "depth.exr",
+        depth,
+        {
+            "camera": camera.name,
+            "frame": "world",
+            "unit": "m",
+            "scene": context.scene.name,
+            "definition": "depth: camera-frame Z of the principal ray's first surface hit [m]; distance: "
+            "along the ray [m]; virtual_depth: S_v/l_m of the hit's main-lens image [-]; inf: no hit",
+        },
+    )
 
     sensor = context.mitsuba_scene.sensors()[context.sensor_index]
     white = sensor.render_white(context.scene.render.spp, context.scene.seed)
-    write_exr(folder / "white.exr", {"white": white},
-              {"camera": camera.name, "quantity": "pixel value per unit radiance of a uniform Lambertian field",
-               "unit": "-", "spp": context.scene.render.spp, "seed": context.scene.seed})
+    write_exr(
+        folder / "white.exr",
+        {"white": white},
+        {
+            "camera": camera.name,
+            "quantity": "pixel value per unit radiance of a uniform Lambertian field",
+            "unit": "-",
+            "spp": context.scene.render.spp,
+            "seed": context.scene.seed,
+        },
+    )
 
     img = np.asarray(context.radiance)
     names_b = list(camera.bands.names)

@@ -76,8 +76,14 @@ _BAYER = ("none", "RGGB")
 _CHUNK_PIXELS = 1 << 18  # 1 MB of float32: best of 2^16-2^20 on the 28.8 Mpx benchmark frame
 
 
-def electrons_per_band_radiance(response: SpectralResponse, *, pixel_area: float, integration_time: float,
-                                f_number: float, optics_transmittance: float) -> float:
+def electrons_per_band_radiance(
+    response: SpectralResponse,
+    *,
+    pixel_area: float,
+    integration_time: float,
+    f_number: float,
+    optics_transmittance: float,
+) -> float:
     """Mean photo-electrons per unit band radiance for one channel (camera equation × QE).
 
     Parameters
@@ -93,8 +99,10 @@ def electrons_per_band_radiance(response: SpectralResponse, *, pixel_area: float
     float  μ_e / L_b [e⁻ per W m⁻² sr⁻¹] = A t π τ q / (4 N² m h c), m = max(S/λ) [m⁻¹].
     """
     if response.quantum_efficiency_peak is None:
-        raise ValueError(f"band {response.name!r} has no quantum_efficiency_peak [e⁻/photon]; the sensor model needs it "
-                         "(band-set CSV header 'quantum_efficiency_peak: NAME=0.8')")
+        raise ValueError(
+            f"band {response.name!r} has no quantum_efficiency_peak [e⁻/photon]; the sensor model needs it "
+            "(band-set CSV header 'quantum_efficiency_peak: NAME=0.8')"
+        )
     m = float(np.max(response.response / response.wavelength))
     q = float(response.quantum_efficiency_peak)
     return pixel_area * integration_time * math.pi * optics_transmittance / (4.0 * f_number**2) * q / (m * H * C)
@@ -130,8 +138,9 @@ class FixedPattern:
 
 
 @functools.lru_cache(maxsize=2)
-def _fixed_pattern(seed: int, rows: int, cols: int, mu: float, sd: float, prnu_rms: float, dead: float, stuck: float,
-                   adc_max: int) -> FixedPattern:
+def _fixed_pattern(
+    seed: int, rows: int, cols: int, mu: float, sd: float, prnu_rms: float, dead: float, stuck: float, adc_max: int
+) -> FixedPattern:
     streams = [np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(k,))) for k in range(5)]
     if mu > 0 and sd > 0:  # Gamma: non-negative with the given mean and rms
         dark = streams[0].standard_gamma((mu / sd) ** 2, size=(rows, cols), dtype=np.float32) * np.float32(sd**2 / mu)
@@ -158,8 +167,15 @@ def _fixed_pattern(seed: int, rows: int, cols: int, mu: float, sd: float, prnu_r
     stuck_px = np.divmod(np.sort(chosen[n_dead:]), cols)
     for a in (*dead_px, *stuck_px):
         a.flags.writeable = False
-    return FixedPattern(dark_current=dark, prnu=prnu, column=column, defects=defects.reshape(rows, cols),
-                        stuck_level=stuck_level.reshape(rows, cols), dead_px=dead_px, stuck_px=stuck_px)
+    return FixedPattern(
+        dark_current=dark,
+        prnu=prnu,
+        column=column,
+        defects=defects.reshape(rows, cols),
+        stuck_level=stuck_level.reshape(rows, cols),
+        dead_px=dead_px,
+        stuck_px=stuck_px,
+    )
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -248,8 +264,14 @@ class SensorModel:
             object.__setattr__(self, key, number(getattr(self, key), f"{w} {key}", unit, **limits))
 
         check("pixel_pitch", "m", low=1e-7, high=1e-3, hint="micrometres passed where metres are expected?")
-        check("integration_time", "s", low=0.0, high=10.0, low_open=True,
-              hint="milliseconds passed where seconds are expected?")
+        check(
+            "integration_time",
+            "s",
+            low=0.0,
+            high=10.0,
+            low_open=True,
+            hint="milliseconds passed where seconds are expected?",
+        )
         check("f_number", "-", low=0.5)
         check("optics_transmittance", "-", low=0.0, high=1.0, low_open=True)
         check("full_well", "e-", low=0.0, low_open=True)
@@ -263,8 +285,10 @@ class SensorModel:
         check("dead_pixel_fraction", "-", low=0.0, high=1.0)
         check("stuck_pixel_fraction", "-", low=0.0, high=1.0)
         if self.dead_pixel_fraction + self.stuck_pixel_fraction > 1:
-            raise ValueError(f"sensor {self.name!r}: dead_pixel_fraction + stuck_pixel_fraction must be <= 1; got "
-                             f"{self.dead_pixel_fraction!r} + {self.stuck_pixel_fraction!r}")
+            raise ValueError(
+                f"sensor {self.name!r}: dead_pixel_fraction + stuck_pixel_fraction must be <= 1; got "
+                f"{self.dead_pixel_fraction!r} + {self.stuck_pixel_fraction!r}"
+            )
         check("striping_offset", "e- rms", low=0.0)
         check("striping_rate", "e-/s rms", low=0.0)
         choice(self.bayer, f"{w} bayer", _BAYER)
@@ -275,9 +299,17 @@ class SensorModel:
         check("clip_knee", "-", low=0.0, high=1.0, low_open=True)
         self._check_response_table(w)
         if isinstance(self.channel_gains, (str, bytes)) or not hasattr(self.channel_gains, "__iter__"):
-            raise InputTypeError(f"{w} channel_gains must be a list of numbers [-], one per band; got {self.channel_gains!r}")
-        object.__setattr__(self, "channel_gains", tuple(
-            number(g, f"{w} channel_gains[{i}]", "-", low=0.0, low_open=True) for i, g in enumerate(self.channel_gains)))
+            raise InputTypeError(
+                f"{w} channel_gains must be a list of numbers [-], one per band; got {self.channel_gains!r}"
+            )
+        object.__setattr__(
+            self,
+            "channel_gains",
+            tuple(
+                number(g, f"{w} channel_gains[{i}]", "-", low=0.0, low_open=True)
+                for i, g in enumerate(self.channel_gains)
+            ),
+        )
         check("output_bit_depth", "bit", integer=True, low=0, high=24)
         check("poisson_threshold", "e-", low=100.0, infinite=True)  # inf: exact Poisson everywhere
         object.__setattr__(self, "temporal_noise", boolean(self.temporal_noise, f"{w} temporal_noise"))
@@ -291,12 +323,17 @@ class SensorModel:
         for i, row in enumerate(t):
             if isinstance(row, (str, bytes)) or not hasattr(row, "__len__") or len(row) != 2:
                 raise InputTypeError(f"{w} response_table[{i}] must be a [DN in, DN out] pair [DN]; got {row!r}")
-            pairs.append((number(row[0], f"{w} response_table[{i}][0]", "DN"),
-                          number(row[1], f"{w} response_table[{i}][1]", "DN")))
+            pairs.append(
+                (
+                    number(row[0], f"{w} response_table[{i}][0]", "DN"),
+                    number(row[1], f"{w} response_table[{i}][1]", "DN"),
+                )
+            )
         object.__setattr__(self, "response_table", tuple(pairs))
         if self.response == "table" and len(pairs) < 2:
-            raise ValueError(f"{w} response 'table' needs response_table with >= 2 [DN in, DN out] pairs [DN]; "
-                             f"got {len(pairs)}")
+            raise ValueError(
+                f"{w} response 'table' needs response_table with >= 2 [DN in, DN out] pairs [DN]; got {len(pairs)}"
+            )
         if pairs:
             x, y = np.array(pairs).T
             if not np.all(np.diff(x) > 0):
@@ -327,12 +364,20 @@ class SensorModel:
 
     def electrons_per_band_radiance(self, bands: BandSet) -> NDArray[np.float64]:
         """Mean photo-electrons per unit band radiance, per band [e⁻ per W m⁻² sr⁻¹], shape (n_bands,)."""
-        return np.array([electrons_per_band_radiance(ch, pixel_area=self.pixel_area,
-                                                     integration_time=self.integration_time, f_number=self.f_number,
-                                                     optics_transmittance=self.optics_transmittance)
-                         for ch in bands.channels])
+        return np.array(
+            [
+                electrons_per_band_radiance(
+                    ch,
+                    pixel_area=self.pixel_area,
+                    integration_time=self.integration_time,
+                    f_number=self.f_number,
+                    optics_transmittance=self.optics_transmittance,
+                )
+                for ch in bands.channels
+            ]
+        )
 
-    def with_overrides(self, **changes: Any) -> "SensorModel":
+    def with_overrides(self, **changes: Any) -> SensorModel:
         """A copy with some parameters changed (validated again)."""
         d = self.parameters()
         unknown = sorted(set(changes) - set(d))
@@ -350,11 +395,26 @@ class SensorModel:
         d = self.parameters()
         if d["poisson_threshold"] == math.inf:
             d["poisson_threshold"] = None  # JSON has no infinity: None = exact Poisson everywhere
-        d["units"] = {"pixel_pitch": "m", "integration_time": "s", "full_well": "e-", "read_noise": "e- rms",
-                      "dark_current": "e-/s", "dark_current_nonuniformity": "e-/s rms", "prnu": "-",
-                      "gain": "DN/e-", "bit_depth": "bit", "offset": "DN", "striping_offset": "e- rms",
-                      "striping_rate": "e-/s rms", "knee_dn": "DN", "poisson_threshold": "e-", "clip_knee": "-",
-                      "response_table": "DN", "channel_gains": "-", "output_bit_depth": "bit"}
+        d["units"] = {
+            "pixel_pitch": "m",
+            "integration_time": "s",
+            "full_well": "e-",
+            "read_noise": "e- rms",
+            "dark_current": "e-/s",
+            "dark_current_nonuniformity": "e-/s rms",
+            "prnu": "-",
+            "gain": "DN/e-",
+            "bit_depth": "bit",
+            "offset": "DN",
+            "striping_offset": "e- rms",
+            "striping_rate": "e-/s rms",
+            "knee_dn": "DN",
+            "poisson_threshold": "e-",
+            "clip_knee": "-",
+            "response_table": "DN",
+            "channel_gains": "-",
+            "output_bit_depth": "bit",
+        }
         d["response_table"] = [list(p) for p in self.response_table]
         d["channel_gains"] = list(self.channel_gains)
         d["adc_max_dn"] = self.adc_max
@@ -370,8 +430,17 @@ class SensorModel:
         with changing integration times reuses them.
         """
         rows, cols = (int(v) for v in shape)
-        return _fixed_pattern(self.fixed_pattern_seed, rows, cols, self.dark_current, self.dark_current_nonuniformity,
-                              self.prnu, self.dead_pixel_fraction, self.stuck_pixel_fraction, self.adc_max)
+        return _fixed_pattern(
+            self.fixed_pattern_seed,
+            rows,
+            cols,
+            self.dark_current,
+            self.dark_current_nonuniformity,
+            self.prnu,
+            self.dead_pixel_fraction,
+            self.stuck_pixel_fraction,
+            self.adc_max,
+        )
 
     # ------------------------------------------------------------------ the chain
     def mean_electrons(self, radiance: ArrayLike, bands: BandSet) -> NDArray[np.float64]:
@@ -379,7 +448,9 @@ class SensorModel:
         L = np.asarray(radiance, dtype=float)
         return L * self.electrons_per_band_radiance(bands)
 
-    def expose(self, radiance: ArrayLike, bands: BandSet, *, rng: np.random.Generator | int | None = None) -> NDArray[np.uint32]:
+    def expose(
+        self, radiance: ArrayLike, bands: BandSet, *, rng: np.random.Generator | int | None = None
+    ) -> NDArray[np.uint32]:
         """One raw frame from a band-radiance image.
 
         Parameters
@@ -401,21 +472,25 @@ class SensorModel:
             raise ValueError("radiance must be finite and >= 0 W m^-2 sr^-1")
         rows, cols, nb = L.shape
         if self.channel_gains and len(self.channel_gains) != nb:
-            raise ValueError(f"sensor {self.name!r}: channel_gains has {len(self.channel_gains)} value(s), the bands "
-                             f"{list(bands.names)} need {nb} [-]")
+            raise ValueError(
+                f"sensor {self.name!r}: channel_gains has {len(self.channel_gains)} value(s), the bands "
+                f"{list(bands.names)} need {nb} [-]"
+            )
         k = self.electrons_per_band_radiance(bands)
         fp = self.fixed_pattern((rows, cols))
         shot_rng, read_rng = np.random.default_rng(rng).spawn(2)
         if self.bayer == "RGGB":
             if nb != 3:
-                raise ValueError(f"sensor {self.name!r}: a Bayer mosaic needs 3 bands (R, G, B); got {list(bands.names)}")
+                raise ValueError(
+                    f"sensor {self.name!r}: a Bayer mosaic needs 3 bands (R, G, B); got {list(bands.names)}"
+                )
             out = np.empty((rows, cols), np.uint32)
 
             k32 = k.astype(np.float32)
 
             def mosaic(sl: slice) -> NDArray[np.float32]:
                 mu = np.empty((sl.stop - sl.start, cols), np.float32)
-                even = (sl.start % 2 == 0)
+                even = sl.start % 2 == 0
                 for dy in (0, 1):
                     r = 0 if (dy == 0) == even else 1  # first row of the chunk with parity dy
                     for dx in (0, 1):
@@ -427,8 +502,14 @@ class SensorModel:
             return out
         out = np.empty((rows, cols, nb), np.uint32)
         for b in range(nb):
-            self._to_dn(lambda sl: L[sl, :, b].astype(np.float32) * np.float32(k[b]), out[..., b], fp, shot_rng, read_rng,
-                        band=b)
+            self._to_dn(
+                lambda sl: L[sl, :, b].astype(np.float32) * np.float32(k[b]),
+                out[..., b],
+                fp,
+                shot_rng,
+                read_rng,
+                band=b,
+            )
         return out
 
     def _white_balance(self, v: NDArray[np.float32], row0: int, band: int | None) -> None:
@@ -438,14 +519,21 @@ class SensorModel:
         if band is not None:
             v *= g[band]
             return
-        even = (row0 % 2 == 0)
+        even = row0 % 2 == 0
         for dy in (0, 1):
             r = 0 if (dy == 0) == even else 1
             for dx in (0, 1):
                 v[r::2, dx::2] *= g[2 * dy + dx - (dy == 1)]  # R G / G B
 
-    def _to_dn(self, mu_of_rows: Any, out: NDArray[np.uint32], fp: FixedPattern, shot_rng: np.random.Generator,
-               read_rng: np.random.Generator, band: int | None = None) -> None:
+    def _to_dn(
+        self,
+        mu_of_rows: Any,
+        out: NDArray[np.uint32],
+        fp: FixedPattern,
+        shot_rng: np.random.Generator,
+        read_rng: np.random.Generator,
+        band: int | None = None,
+    ) -> None:
         """Fill ``out`` (rows, cols) with DN from the mean photo-electrons ``mu_of_rows(row slice)`` [e⁻]
         (a fresh float32 array this method may overwrite); ``band`` is the band index, None for the RGGB mosaic."""
         rows, cols = out.shape

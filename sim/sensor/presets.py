@@ -49,33 +49,83 @@ from pyrosynth.sim.sensor.model import SensorModel
 __all__ = ["SENSOR_PRESETS", "sensor_preset", "sensor_from_table"]
 
 _INGAAS = dict(
-    pixel_pitch=30e-6, integration_time=2e-5, f_number=2.8, optics_transmittance=0.9,
-    full_well=40_000.0, read_noise=60.0, dark_current=5.0e4, dark_current_nonuniformity=1.0e4, prnu=0.015,
-    gain=0.38, bit_depth=14, offset=400.0, dead_pixel_fraction=0.002, stuck_pixel_fraction=0.001,
-    striping_offset=5.0, striping_rate=5.0e3, fixed_pattern_seed=1,
-    source=("Xenics Xeva-1.7-320-class InGaAs FPA: 320x256, 30 um pitch, 14-bit (class datasheets); full well, "
-            "read noise, dark current, DSNU, PRNU typical of TE-cooled InGaAs with CTIA read-out (high gain); "
-            "defects ~99.7 % operability; column striping after the stereo-NIR paper section 4.1"),
+    pixel_pitch=30e-6,
+    integration_time=2e-5,
+    f_number=2.8,
+    optics_transmittance=0.9,
+    full_well=40_000.0,
+    read_noise=60.0,
+    dark_current=5.0e4,
+    dark_current_nonuniformity=1.0e4,
+    prnu=0.015,
+    gain=0.38,
+    bit_depth=14,
+    offset=400.0,
+    dead_pixel_fraction=0.002,
+    stuck_pixel_fraction=0.001,
+    striping_offset=5.0,
+    striping_rate=5.0e3,
+    fixed_pattern_seed=1,
+    source=(
+        "Xenics Xeva-1.7-320-class InGaAs FPA: 320x256, 30 um pitch, 14-bit (class datasheets); full well, "
+        "read noise, dark current, DSNU, PRNU typical of TE-cooled InGaAs with CTIA read-out (high gain); "
+        "defects ~99.7 % operability; column striping after the stereo-NIR paper section 4.1"
+    ),
 )
 
 _CMOS_RGB = dict(
-    pixel_pitch=5.5e-6, integration_time=3e-4, f_number=1.4, optics_transmittance=0.85,
-    full_well=20_000.0, read_noise=10.0, dark_current=30.0, dark_current_nonuniformity=10.0, prnu=0.01,
-    gain=0.2, bit_depth=12, offset=64.0, dead_pixel_fraction=1e-5, stuck_pixel_fraction=1e-5,
-    striping_offset=0.0, striping_rate=0.0, bayer="RGGB", fixed_pattern_seed=2, poisson_threshold=1000.0,
-    source=("5.5 um RGB sensor of the focused plenoptic camera (4384x6576, calibration paper): 20 ke- full well, "
-            "~10 e- read noise, 12 bit as in EMVA 1288 datasheets of 5.5 um global-shutter CMOS / KAI-29050-class "
-            "sensors; dark current, DSNU, PRNU typical EMVA 1288 values; f/1.4 and 0.3 ms from the light-field paper"),
+    pixel_pitch=5.5e-6,
+    integration_time=3e-4,
+    f_number=1.4,
+    optics_transmittance=0.85,
+    full_well=20_000.0,
+    read_noise=10.0,
+    dark_current=30.0,
+    dark_current_nonuniformity=10.0,
+    prnu=0.01,
+    gain=0.2,
+    bit_depth=12,
+    offset=64.0,
+    dead_pixel_fraction=1e-5,
+    stuck_pixel_fraction=1e-5,
+    striping_offset=0.0,
+    striping_rate=0.0,
+    bayer="RGGB",
+    fixed_pattern_seed=2,
+    poisson_threshold=1000.0,
+    source=(
+        "5.5 um RGB sensor of the focused plenoptic camera (4384x6576, calibration paper): 20 ke- full well, "
+        "~10 e- read noise, 12 bit as in EMVA 1288 datasheets of 5.5 um global-shutter CMOS / KAI-29050-class "
+        "sensors; dark current, DSNU, PRNU typical EMVA 1288 values; f/1.4 and 0.3 ms from the light-field paper"
+    ),
 )
 
 _LIGHTFIELD = dict(
-    pixel_pitch=2.24e-6, integration_time=3e-4, f_number=2.8, optics_transmittance=0.85,
-    full_well=12_000.0, read_noise=3.0, dark_current=30.0, dark_current_nonuniformity=10.0, prnu=0.01,
-    gain=4095.0 / 12_000.0, bit_depth=12, output_bit_depth=8, offset=296.7, bayer="RGGB", fixed_pattern_seed=3,
-    poisson_threshold=1000.0, response="power_clip", gamma=1.379, clip_knee=0.495, channel_gains=(1.607, 1.380, 2.366),
-    source=("light-field paper (Raytrix R8 class): 2.24 um pixels, F/2.8 MLA, 0.3 ms, 8-bit grey values (Table 1); "
-            "12 ke- full well, 3 e- read noise, 12-bit ADC typical of 2-2.5 um CMOS pixels; white balance, power law, "
-            "soft clip and black level fitted to Table 1 by docs/fits/lightfield_table1.py"),
+    pixel_pitch=2.24e-6,
+    integration_time=3e-4,
+    f_number=2.8,
+    optics_transmittance=0.85,
+    full_well=12_000.0,
+    read_noise=3.0,
+    dark_current=30.0,
+    dark_current_nonuniformity=10.0,
+    prnu=0.01,
+    gain=4095.0 / 12_000.0,
+    bit_depth=12,
+    output_bit_depth=8,
+    offset=296.7,
+    bayer="RGGB",
+    fixed_pattern_seed=3,
+    poisson_threshold=1000.0,
+    response="power_clip",
+    gamma=1.379,
+    clip_knee=0.495,
+    channel_gains=(1.607, 1.380, 2.366),
+    source=(
+        "light-field paper (Raytrix R8 class): 2.24 um pixels, F/2.8 MLA, 0.3 ms, 8-bit grey values (Table 1); "
+        "12 ke- full well, 3 e- read noise, 12-bit ADC typical of 2-2.5 um CMOS pixels; white balance, power law, "
+        "soft clip and black level fitted to Table 1 by docs/fits/lightfield_table1.py"
+    ),
 )
 
 #: Preset name → SensorModel parameters (SI).
@@ -108,11 +158,16 @@ def sensor_from_table(value: Any, where: str) -> SensorModel:
     if preset is None:
         import dataclasses
 
-        required = {f.name for f in dataclasses.fields(SensorModel)
-                    if f.init and f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING}
+        required = {
+            f.name
+            for f in dataclasses.fields(SensorModel)
+            if f.init and f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+        }
         missing = sorted(required - set(t))
         if missing:
-            raise ValueError(f"{where}.sensor: missing key(s) {missing} (or give preset = one of {sorted(SENSOR_PRESETS)})")
+            raise ValueError(
+                f"{where}.sensor: missing key(s) {missing} (or give preset = one of {sorted(SENSOR_PRESETS)})"
+            )
         return SensorModel(**t)
     if not isinstance(preset, str):
         raise InputTypeError(f"{where}.sensor.preset must be a preset name {sorted(SENSOR_PRESETS)}; got {preset!r}")

@@ -49,7 +49,9 @@ def power_soft_clip(x: NDArray[np.float32], full_scale: float, gamma: float, kne
     return (fs * soft_clip(power_law(x, full_scale, gamma) / fs, knee)).astype(np.float32)
 
 
-def table_response(x: NDArray[np.float32], dn_in: NDArray[np.float64], dn_out: NDArray[np.float64]) -> NDArray[np.float32]:
+def table_response(
+    x: NDArray[np.float32], dn_in: NDArray[np.float64], dn_out: NDArray[np.float64]
+) -> NDArray[np.float32]:
     """Recorded signal [DN above black level] by linear interpolation of the table (``dn_in`` increasing [DN],
     ``dn_out`` [DN]); constant ``dn_out[0]`` below and ``dn_out[-1]`` above the table (``numpy.interp``)."""
     return np.interp(x, dn_in, dn_out).astype(np.float32)

@@ -38,8 +38,13 @@ def raw_seed(scene_seed: int, camera_index: int, *more: int) -> np.random.SeedSe
     return np.random.SeedSequence(scene_seed, spawn_key=(camera_index, RAW_STREAM, *more))
 
 
-def raw_record(camera: Any, sensor: SensorModel, radiance: Any, seed: np.random.SeedSequence,
-               extra_header: dict[str, Any] | None = None) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+def raw_record(
+    camera: Any,
+    sensor: SensorModel,
+    radiance: Any,
+    seed: np.random.SeedSequence,
+    extra_header: dict[str, Any] | None = None,
+) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """Channels and header of one raw frame of ``camera`` exposed to ``radiance`` [W m⁻² sr⁻¹] with noise ``seed``."""
     dn = sensor.expose(radiance, camera.bands, rng=np.random.default_rng(seed))
     channels = {"raw": dn} if dn.ndim == 2 else {b: dn[..., k] for k, b in enumerate(camera.bands.names)}
@@ -50,17 +55,22 @@ def raw_record(camera: Any, sensor: SensorModel, radiance: Any, seed: np.random.
         "dtype": "uint32",
         "channels": list(channels),
         "bayer": sensor.bayer,
-        "bayer_sites": ("(even row, even col) R, (even, odd) and (odd, even) G, (odd, odd) B"
-                        if sensor.bayer == "RGGB" else None),
+        "bayer_sites": (
+            "(even row, even col) R, (even, odd) and (odd, even) G, (odd, odd) B" if sensor.bayer == "RGGB" else None
+        ),
         "integration_time_s": sensor.integration_time,
         "gain_dn_per_electron": sensor.gain,
         "bit_depth": sensor.bit_depth,
         "offset_dn": sensor.offset,
-        "noise_seed": {"entropy": int(seed.entropy), "spawn_key": [int(k) for k in seed.spawn_key],
-                       "rule": "numpy.random.SeedSequence(entropy, spawn_key=spawn_key)"},
+        "noise_seed": {
+            "entropy": int(seed.entropy),
+            "spawn_key": [int(k) for k in seed.spawn_key],
+            "rule": "numpy.random.SeedSequence(entropy, spawn_key=spawn_key)",
+        },
         "fixed_pattern_seed": sensor.fixed_pattern_seed,
-        "electrons_per_band_radiance": dict(zip(camera.bands.names,
-                                                sensor.electrons_per_band_radiance(camera.bands).tolist())),
+        "electrons_per_band_radiance": dict(
+            zip(camera.bands.names, sensor.electrons_per_band_radiance(camera.bands).tolist())
+        ),
         "sensor": sensor.to_dict(),
         **(extra_header or {}),
     }
@@ -70,8 +80,13 @@ def raw_record(camera: Any, sensor: SensorModel, radiance: Any, seed: np.random.
 def write_raw(context: Any, sensor: SensorModel) -> str:
     """Expose ``sensor`` to ``context.radiance`` and write ``raw.exr``; returns the file name."""
     seed = raw_seed(context.scene.seed, context.sensor_index)
-    channels, header = raw_record(context.camera, sensor, context.radiance, seed,
-                                  {"seed": context.scene.seed, "camera_index": context.sensor_index})
+    channels, header = raw_record(
+        context.camera,
+        sensor,
+        context.radiance,
+        seed,
+        {"seed": context.scene.seed, "camera_index": context.sensor_index},
+    )
     write_exr(context.folder / "raw.exr", channels, header)
     return "raw.exr"
 
@@ -89,8 +104,12 @@ def sensor_truth_record(camera: Any, sensor: SensorModel, shape: tuple[int, int]
     header = {
         "camera": camera.name,
         "quantity": "fixed-pattern truth of the sensor (not for reconstruction)",
-        "units": {"defect": "0 good, 1 dead, 2 stuck (uint32)", "dark_current": "e-/s", "prnu": "-",
-                  "striping": "e- (column offset at this integration time)"},
+        "units": {
+            "defect": "0 good, 1 dead, 2 stuck (uint32)",
+            "dark_current": "e-/s",
+            "prnu": "-",
+            "striping": "e- (column offset at this integration time)",
+        },
         "fixed_pattern_seed": sensor.fixed_pattern_seed,
         "integration_time_s": sensor.integration_time,
     }

@@ -68,11 +68,25 @@ def camera_truth(camera: Any, depth_m: float | None = None) -> dict[str, Any]:
         sv = 1.0 / inv if inv != 0 else float("inf")
         types.append({"type": t, "f_MLA": f, "S_v_in_focus": sv, "beta_m_in_focus": o.l_m / sv})
     return {
-        "f": o.f_main, "L": o.L, "l_m": o.l_m, "D": o.D, "d": o.d, "p": o.p, "pixel_pitch": o.pixel_pitch,
-        "u0": o.principal_point_px[0], "v0": o.principal_point_px[1], "depth": z, "b": b, "S_v": o.L - b,
-        "beta_m": o.l_m / (o.L - b), "micro_image_pitch_px": o.p * (1 + o.l_m / o.L) / o.pixel_pitch,
-        "epsilon": o.l_m / o.L, "mla_layout": o.mla_layout, "mla_rotation_deg": o.mla_rotation_deg,
-        "lens_types": types, "resolution": list(o.resolution),
+        "f": o.f_main,
+        "L": o.L,
+        "l_m": o.l_m,
+        "D": o.D,
+        "d": o.d,
+        "p": o.p,
+        "pixel_pitch": o.pixel_pitch,
+        "u0": o.principal_point_px[0],
+        "v0": o.principal_point_px[1],
+        "depth": z,
+        "b": b,
+        "S_v": o.L - b,
+        "beta_m": o.l_m / (o.L - b),
+        "micro_image_pitch_px": o.p * (1 + o.l_m / o.L) / o.pixel_pitch,
+        "epsilon": o.l_m / o.L,
+        "mla_layout": o.mla_layout,
+        "mla_rotation_deg": o.mla_rotation_deg,
+        "lens_types": types,
+        "resolution": list(o.resolution),
         "frame": "recon's camera frame is OpenCV's (x right, y down, z forward); the simulator's is (-x, -y, z)",
     }
 

@@ -34,7 +34,11 @@ from pyrosynth.sim.physics import radiometry
 from pyrosynth.sim.physics.emissivity import directional_emissivity
 from pyrosynth.sim.physics.spectral import BandSet
 
-__all__ = ["pixel_centre_rays", "surface_ground_truth", "write_ground_truth", ]
+__all__ = [
+    "pixel_centre_rays",
+    "surface_ground_truth",
+    "write_ground_truth",
+]
 
 #: Grid of cosθ and of 1/T on which the band emissivity is tabulated before spline interpolation [-].
 _COS_NODES, _INV_T_NODES = 257, 65
@@ -107,8 +111,9 @@ def _band_emissivity(material: Any, channel: Any, cos: NDArray, T: NDArray) -> t
     return eps, eps * np.exp(CubicSpline(inv_T, np.log(den))(1.0 / T))
 
 
-def surface_ground_truth(mitsuba_scene: Any, sensor_index: int, resolution: tuple[int, int], plates: tuple,
-                         bands: BandSet) -> tuple[dict[str, NDArray], dict[str, Any]]:
+def surface_ground_truth(
+    mitsuba_scene: Any, sensor_index: int, resolution: tuple[int, int], plates: tuple, bands: BandSet
+) -> tuple[dict[str, NDArray], dict[str, Any]]:
     """Ground-truth channels (name → (rows, cols) array) and their header for one sensor.
 
     Parameters
@@ -211,8 +216,9 @@ def write_ground_truth(context: Any) -> str:
     from pyrosynth.sim.io.exr import write_exr
 
     cam = context.camera
-    channels, header = surface_ground_truth(context.mitsuba_scene, context.sensor_index, cam.resolution,
-                                            context.scene.world.plates, cam.bands)
+    channels, header = surface_ground_truth(
+        context.mitsuba_scene, context.sensor_index, cam.resolution, context.scene.world.plates, cam.bands
+    )
     header["camera"] = cam.name
     write_exr(context.folder / "ground_truth.exr", channels, header)
     return "ground_truth.exr"

@@ -59,7 +59,9 @@ def los_temperature(mscene: Any, quadrature: SpectralQuadrature, rays: Any) -> t
     return temps, bands
 
 
-def render_los_temperature(mscene: Any, quadrature: SpectralQuadrature, sensor_index: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def render_los_temperature(
+    mscene: Any, quadrature: SpectralQuadrature, sensor_index: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
     """Per-pixel emission-weighted temperature of one sensor, from pixel-centre rays.
 
     Sensors that define ``principal_ray(film_pos)`` (the plenoptic sensor) give each pixel

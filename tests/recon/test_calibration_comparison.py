@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from _lab import NIR_CAMERA, nir_camera
+
 from pyrosynth.recon.calibration_comparison import calibration_residuals, compare_calibration_models
 from pyrosynth.recon.lab_data import BlackbodySeries
 from pyrosynth.recon.registry import fit_calibration
@@ -67,7 +67,9 @@ def test_statistics_are_those_of_the_absolute_residuals():
     table = compare_calibration_models(series, NIR, models=("ew2",))
     err = np.abs(calibration_residuals(fit_calibration("ew2", series, NIR), series))
     row = table["ew2"]
-    assert (row.min, row.max, row.mean, row.std) == pytest.approx((err.min(), err.max(), err.mean(), err.std()), rel=1e-12)
+    assert (row.min, row.max, row.mean, row.std) == pytest.approx(
+        (err.min(), err.max(), err.mean(), err.std()), rel=1e-12
+    )
     assert row.n == T_BB.size and row.n_failed == 0
 
 

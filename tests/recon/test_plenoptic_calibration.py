@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _plenoptic import board, board_poses, datasheet, image_points, r29, true_mla
 
 from pyrosynth.recon.plenoptic_calibration import calibrate_plenoptic_Sun2016, corner_disparity_fit
-from _plenoptic import board, board_poses, datasheet, image_points, r29, true_mla
 
 
 @pytest.fixture(scope="module")

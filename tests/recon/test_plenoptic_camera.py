@@ -27,12 +27,18 @@ FLIP = np.array([-1.0, -1.0, 1.0])  # Mitsuba camera frame <-> OpenCV camera fra
 
 def true_model(o: PlenopticOptics) -> tuple[PlenopticIntrinsics, MicrolensArray, object]:
     table = microlens_table(o)
-    intr = PlenopticIntrinsics(pixel_pitch=o.pixel_pitch, f=o.f_main, L=o.L, l_m=o.l_m,
-                               principal_point_px=o.principal_point_px)
+    intr = PlenopticIntrinsics(
+        pixel_pitch=o.pixel_pitch, f=o.f_main, L=o.L, l_m=o.l_m, principal_point_px=o.principal_point_px
+    )
     r = o.D * o.l_m / o.L / 2 / o.pixel_pitch  # the stop's image through a lens centre (circumscribed circle)
     pitch = o.p * (1 + o.l_m / o.L) / o.pixel_pitch
-    mla = MicrolensArray(micro_image_centres_px=table.micro_image_centre_px, micro_image_radius_px=r, pitch_px=pitch,
-                         layout=o.mla_layout, lens_type=table.lens_type)
+    mla = MicrolensArray(
+        micro_image_centres_px=table.micro_image_centre_px,
+        micro_image_radius_px=r,
+        pitch_px=pitch,
+        layout=o.mla_layout,
+        lens_type=table.lens_type,
+    )
     return intr, mla, table
 
 
@@ -55,8 +61,11 @@ def test_image_points_equal_the_simulators_projection(name):
     ours = image_points(intr, mla, P, max_offset_fraction=0.98)
     sim = project_camera(o, table, P * FLIP)
     assert len(ours) > 40 * 4
-    sim_pos = {(int(p), int(k)): xy for p, k, xy, chief in zip(sim.point_index, sim.lens_id, sim.position_px,
-                                                                 sim.chief_ray_passes) if chief}
+    sim_pos = {
+        (int(p), int(k)): xy
+        for p, k, xy, chief in zip(sim.point_index, sim.lens_id, sim.position_px, sim.chief_ray_passes)
+        if chief
+    }
     matched = 0
     for p, k, xy in zip(ours.point_index, ours.lens_index, ours.position_px):
         if (int(p), int(k)) in sim_pos:  # the simulator drops image points beyond the sensor edge
@@ -68,9 +77,13 @@ def test_image_points_equal_the_simulators_projection(name):
     assert matched > 0.8 * len(ours)
     # inside its micro-image (offset < 98 % of the radius) <=> the chief ray passes the stop (circular stop)
     ours_keys = set(zip(ours.point_index.tolist(), ours.lens_index.tolist()))
-    inner = [key for key, xy in sim_pos.items()
-             if 1 <= xy[0] <= o.resolution[0] - 2 and 1 <= xy[1] <= o.resolution[1] - 2
-             and np.hypot(*(xy - table.micro_image_centre_px[key[1]])) < 0.97 * mla.micro_image_radius_px]
+    inner = [
+        key
+        for key, xy in sim_pos.items()
+        if 1 <= xy[0] <= o.resolution[0] - 2
+        and 1 <= xy[1] <= o.resolution[1] - 2
+        and np.hypot(*(xy - table.micro_image_centre_px[key[1]])) < 0.97 * mla.micro_image_radius_px
+    ]
     assert set(inner) <= ours_keys
 
 

@@ -14,17 +14,21 @@ import warnings
 
 import numpy as np
 import pytest
-from scipy.special import erfc
 from scipy.spatial import cKDTree
+from scipy.special import erfc
 
-from pyrosynth.recon.plenoptic_centres import (MicroImageLattice, detect_micro_image_centres_Sun2016,
-                                               fit_micro_image_lattice)
+from pyrosynth.recon.plenoptic_centres import (
+    MicroImageLattice,
+    detect_micro_image_centres_Sun2016,
+    fit_micro_image_lattice,
+)
 
 
 @pytest.mark.parametrize("layout, theta_deg", [("hexagonal", 0.3), ("hexagonal", -17.0), ("rectangular", 2.0)])
 def test_lattice_fit_recovers_a_synthetic_lattice(layout, theta_deg):
-    truth = MicroImageLattice(origin_px=(301.37, 207.81), pitch_px=11.234, rotation_rad=math.radians(theta_deg),
-                              layout=layout)
+    truth = MicroImageLattice(
+        origin_px=(301.37, 207.81), pitch_px=11.234, rotation_rad=math.radians(theta_deg), layout=layout
+    )
     I, J = np.meshgrid(np.arange(-60, 61), np.arange(-60, 61), indexing="ij")
     ij = np.stack([I.ravel(), J.ravel()], axis=1)
     pts = truth.centres(ij)
@@ -51,7 +55,7 @@ def synthetic_white(shape, lattice, pp, eps, l_m_px, radius, blur):
             C = lattice.centres(home + [di, dj])
             M = pp + (C - pp) / (1 + eps)
             r = np.hypot(*(uv - C).T)
-            W += 0.5 * erfc((r - radius) / (math.sqrt(2) * blur)) / (1 + ((uv - M) ** 2).sum(1) / l_m_px ** 2) ** 2
+            W += 0.5 * erfc((r - radius) / (math.sqrt(2) * blur)) / (1 + ((uv - M) ** 2).sum(1) / l_m_px**2) ** 2
     return W.reshape(rows, cols)
 
 
@@ -68,7 +72,11 @@ def test_centres_remove_the_cos4_bias_of_a_synthetic_white_image():
     assert len(found.centres_px) > 400
     assert np.hypot(*err.T).max() < 0.03
     flat = detect_micro_image_centres_Sun2016(W, pitch_px=21.3 / 1.0125, layout="hexagonal", tilt_model=False)
-    towards_axis = (flat.centres_px - found.centres_px) @ (-(found.centres_px.mean(0) - pp)) / np.hypot(*(found.centres_px.mean(0) - pp))
+    towards_axis = (
+        (flat.centres_px - found.centres_px)
+        @ (-(found.centres_px.mean(0) - pp))
+        / np.hypot(*(found.centres_px.mean(0) - pp))
+    )
     assert towards_axis.mean() > 0.1  # the bias that the plateau tilt removes
 
 
@@ -84,9 +92,19 @@ def sim_optics(name, **kw):
 def render_white(mi, o, spp, seed=4):
     from pyrosynth.sim.mitsuba.plugins.plenoptic_sensor import optics_properties
 
-    sensor = mi.load_dict({"type": "plenoptic", **optics_properties(o), "to_world": mi.ScalarTransform4f(),
-                           "film": {"type": "hdrfilm", "width": o.resolution[0], "height": o.resolution[1],
-                                    "rfilter": {"type": "box"}}})
+    sensor = mi.load_dict(
+        {
+            "type": "plenoptic",
+            **optics_properties(o),
+            "to_world": mi.ScalarTransform4f(),
+            "film": {
+                "type": "hdrfilm",
+                "width": o.resolution[0],
+                "height": o.resolution[1],
+                "rfilter": {"type": "box"},
+            },
+        }
+    )
     return sensor.render_white(spp, seed)
 
 
@@ -120,11 +138,12 @@ def test_r8_like_white_image_types_and_centres_stopped_down(mi):
     (full sensor: RMS 0.05 px, max 0.09 px)."""
     base = sim_optics("raytrix_r8_like")
     o = sim_optics("raytrix_r8_like", resolution=(1280, 768), principal_point_px=(-500.0, -500.0), D=0.8 * base.D)
-    found = detect_micro_image_centres_Sun2016(render_white(mi, o, 64), pitch_px=o.p / o.pixel_pitch,
-                                               focal_lengths=o.f_MLA)
+    found = detect_micro_image_centres_Sun2016(
+        render_white(mi, o, 64), pitch_px=o.p / o.pixel_pitch, focal_lengths=o.f_MLA
+    )
     err, types = score(found, o)
     assert np.all(found.lens_type == types)
-    assert np.sqrt(np.mean(np.sum(err ** 2, axis=1))) < 0.1
+    assert np.sqrt(np.mean(np.sum(err**2, axis=1))) < 0.1
     assert np.hypot(*err.T).max() < 0.15
 
 
@@ -133,17 +152,24 @@ def test_r8_like_matched_stop_overlap_bias_is_reported(mi):
     one side, an edge on the other; measured over the full sensor, docs/plenoptic-calibration.md).  Pinned here
     as a known limitation: all within 0.2 px, the mean shift along v between 0.05 and 0.2 px."""
     o = sim_optics("raytrix_r8_like", resolution=(768, 512))
-    found = detect_micro_image_centres_Sun2016(render_white(mi, o, 64), pitch_px=o.p / o.pixel_pitch,
-                                               focal_lengths=o.f_MLA)
+    found = detect_micro_image_centres_Sun2016(
+        render_white(mi, o, 64), pitch_px=o.p / o.pixel_pitch, focal_lengths=o.f_MLA
+    )
     err, types = score(found, o)
     assert np.all(found.lens_type == types)
     assert np.hypot(*err.T).max() < 0.2
     assert 0.05 < err[:, 1].mean() < 0.2
 
 
-@pytest.mark.parametrize("kw, message", [({"pitch_px": 1e-4}, "pitch_px"), ({"pitch_px": 20.0, "layout": "square"}, "layout"),
-                                        ({"pitch_px": 20.0, "focal_lengths": [0.4e-3, 0.5e-3]}, "1 or 3"),
-                                        ({"pitch_px": 20.0, "focal_lengths": [0.42]}, "millimetres")])
+@pytest.mark.parametrize(
+    "kw, message",
+    [
+        ({"pitch_px": 1e-4}, "pitch_px"),
+        ({"pitch_px": 20.0, "layout": "square"}, "layout"),
+        ({"pitch_px": 20.0, "focal_lengths": [0.4e-3, 0.5e-3]}, "1 or 3"),
+        ({"pitch_px": 20.0, "focal_lengths": [0.42]}, "millimetres"),
+    ],
+)
 def test_bad_arguments_are_named(kw, message):
     with pytest.raises(ValueError, match=message):
         detect_micro_image_centres_Sun2016(np.ones((200, 200)), **kw)

@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 import pytest
-from scipy.special import erf
 from scipy.spatial import cKDTree
+from scipy.special import erf
 
 from pyrosynth.recon.plenoptic_camera import MicrolensArray
 from pyrosynth.recon.plenoptic_centres import detect_micro_image_centres_Sun2016
@@ -37,11 +37,11 @@ def test_saddle_fit_finds_a_closed_form_corner():
         d1 = np.cos(ang[k, 0]) * du + np.sin(ang[k, 0]) * dv
         d2 = np.cos(ang[k, 1]) * du + np.sin(ang[k, 1]) * dv
         Rk[sel] = 0.45 + 0.4 * erf(d1 / (math.sqrt(2) * 0.7)) * erf(d2 / (math.sqrt(2) * 0.7))
-        out = fit_saddles(Rk, C[k:k + 1], start[k:k + 1], jitter[k:k + 1], 4.0, iterations=30)
+        out = fit_saddles(Rk, C[k : k + 1], start[k : k + 1], jitter[k : k + 1], 4.0, iterations=30)
         if out["ok"][0]:
             errs.append(np.hypot(*(out["uv"][0] - true[k])))
         Rk[sel] += rng.normal(0, 0.02, sel.sum())
-        out = fit_saddles(Rk, C[k:k + 1], start[k:k + 1], jitter[k:k + 1], 4.0, iterations=30)
+        out = fit_saddles(Rk, C[k : k + 1], start[k : k + 1], jitter[k : k + 1], 4.0, iterations=30)
         if out["ok"][0]:
             errs_noisy.append(np.hypot(*(out["uv"][0] - true[k])))
     assert len(errs) > 0.9 * n and np.median(errs) < 1e-4
@@ -52,23 +52,42 @@ def test_saddle_fit_finds_a_closed_form_corner():
 def rendered_board(mi):
     """A 10 x 6 board of 2.5 mm squares square to the r29-like camera (a 1024 x 768 window) at 520.7 mm, 16 spp,
     with the white image (uniform unit radiance, 32 spp) and the true image points."""
-    from dataclasses import replace
 
     from _plenoptic import R29_F_MAIN
+
     from pyrosynth.sim.cameras.factory import camera_from_dict
     from pyrosynth.sim.mitsuba.plugins.plenoptic_sensor import optics_properties
     from pyrosynth.sim.truth.plenoptic_board import board_truth
     from pyrosynth.validation.cases.harness import StageTimer, render
     from pyrosynth.validation.sessions.plenoptic import board_scene
 
-    cam = camera_from_dict({"name": "rgb", "model": "plenoptic", "preset": "r29_like", "f_main": R29_F_MAIN,
-                            "position": [0.0, -0.5207, 0.0], "look_at": [0.0, 0.0, 0.0]}, "camera").cropped((1024, 768))
+    cam = camera_from_dict(
+        {
+            "name": "rgb",
+            "model": "plenoptic",
+            "preset": "r29_like",
+            "f_main": R29_F_MAIN,
+            "position": [0.0, -0.5207, 0.0],
+            "look_at": [0.0, 0.0, 0.0],
+        },
+        "camera",
+    ).cropped((1024, 768))
     scene = board_scene(cam, inner_corners=(10, 6), square_size=0.0025, distance=0.5207, spp=16)
     _, images = render(scene, StageTimer(0))
     o = cam.optics
-    sensor = mi.load_dict({"type": "plenoptic", **optics_properties(o), "to_world": mi.ScalarTransform4f(),
-                           "film": {"type": "hdrfilm", "width": o.resolution[0], "height": o.resolution[1],
-                                    "rfilter": {"type": "box"}}})
+    sensor = mi.load_dict(
+        {
+            "type": "plenoptic",
+            **optics_properties(o),
+            "to_world": mi.ScalarTransform4f(),
+            "film": {
+                "type": "hdrfilm",
+                "width": o.resolution[0],
+                "height": o.resolution[1],
+                "rfilter": {"type": "box"},
+            },
+        }
+    )
     white = sensor.render_white(32, 5)
     truth = board_truth(cam, scene.world.targets[0])
     return images["rgb"].sum(axis=-1), white, cam, truth
@@ -78,8 +97,9 @@ def test_board_corners_in_a_rendered_frame(rendered_board):
     frame, white, cam, truth = rendered_board
     o = cam.optics
     found = detect_micro_image_centres_Sun2016(white, pitch_px=o.p / o.pixel_pitch)
-    mla = MicrolensArray(micro_image_centres_px=found.centres_px, micro_image_radius_px=found.radius_px,
-                         pitch_px=found.lattice.pitch_px)
+    mla = MicrolensArray(
+        micro_image_centres_px=found.centres_px, micro_image_radius_px=found.radius_px, pitch_px=found.lattice.pitch_px
+    )
     res = detect_board_corners_plenoptic(frame, white, mla, (10, 6), image="pose")
     assert res is not None
     assert len(res.per_corner) == 60  # every inner corner, each in >= 3 micro-images
@@ -94,8 +114,11 @@ def test_board_corners_in_a_rendered_frame(rendered_board):
     key = {(int(p), int(k)): xy for p, k, xy in zip(truth["point"], truth["lens"], truth["uv_px"])}
     best = None
     for order in (np.arange(60), np.arange(60)[::-1]):
-        e = [uv - key[(int(order[c]), int(lens[k]))] for c, k, uv in
-             zip(res.points.corner, res.points.lens, res.points.uv) if (int(order[c]), int(lens[k])) in key]
+        e = [
+            uv - key[(int(order[c]), int(lens[k]))]
+            for c, k, uv in zip(res.points.corner, res.points.lens, res.points.uv)
+            if (int(order[c]), int(lens[k])) in key
+        ]
         if e and (best is None or len(e) > len(best)):
             best = np.array(e)
     assert len(best) == len(res.points.uv) > 400

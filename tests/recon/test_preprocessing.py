@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from _lab import NIR_CAMERA, SET_POINTS_K, nir_camera
+
 from pyrosynth.recon.lab_data import Frame
 from pyrosynth.recon.methods import MethodInputs
 from pyrosynth.recon.preprocessing import dead_pixel_mask, fit_dark_model, restore_pixels, temporal_variance
@@ -129,8 +129,7 @@ def dark_frames(rng, times):
     stripes = SIGMA_STRIPE * rng.standard_normal(COLS)
 
     def frame(t):
-        return (offset + current * t + stripes[None, :] * (1 + t / 5e-3)
-                + SIGMA_READ * rng.standard_normal((ROWS, COLS)))
+        return offset + current * t + stripes[None, :] * (1 + t / 5e-3) + SIGMA_READ * rng.standard_normal((ROWS, COLS))
 
     return np.stack([frame(t) for t in times]), frame
 
@@ -182,8 +181,11 @@ def test_dark_model_feeds_a_frame_before_calibration():
     cal = calibrate_camera("ew3", nir_camera().series(SET_POINTS_K, t), NIR_CAMERA)
     signal = nir_camera().body("NIR", 1200.0, t)
     raw = frame(t) + signal  # dark pattern (offset, dark current, stripes, read noise) + signal
-    inp = MethodInputs(frame=Frame(signals={"NIR": raw}, integration_time=t, dark={"NIR": model.dark_frame(t)}),
-                       camera=NIR_CAMERA, calibration=cal)
+    inp = MethodInputs(
+        frame=Frame(signals={"NIR": raw}, integration_time=t, dark={"NIR": model.dark_frame(t)}),
+        camera=NIR_CAMERA,
+        calibration=cal,
+    )
     T = run_method("radiance_temperature", inp).temperature
     # residual dark error ~3 DN of read noise on ~1e4 DN: ΔT/T ≈ (λT/c₂)·3e-4 ≈ 3e-5
     np.testing.assert_allclose(np.median(T), 1200.0, rtol=2e-5)

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from _lab import NIR_CAMERA, RGB_CAMERA, SET_POINTS_K, T_EXPOSURE, nir_camera, rgb_camera
+
 from pyrosynth.recon.lab_data import BlackbodySeries
 from pyrosynth.recon.nir_calibration import ExtendedWavelengthModel, PolynomialModel, PowerModel
 from pyrosynth.recon.registry import CALIBRATION_MODELS, calibrate_camera, fit_calibration
@@ -37,8 +37,9 @@ def test_signal_and_temperature_are_inverses(name):
 
 
 def test_extended_wavelength_fit_recovers_its_own_coefficients():
-    truth = ExtendedWavelengthModel(channel="NIR", log_D=30.0, a=(7.5e5, 2.0e7, -4.0e9),
-                                    temperature_range=(800.0, 1300.0), rate_range=(1.0, 2.0))
+    truth = ExtendedWavelengthModel(
+        channel="NIR", log_D=30.0, a=(7.5e5, 2.0e7, -4.0e9), temperature_range=(800.0, 1300.0), rate_range=(1.0, 2.0)
+    )
     T = np.linspace(800.0, 1300.0, 9)
     t = np.geomspace(1e-5, 1e-3, 9)
     series = BlackbodySeries(temperature=T, integration_time=t, signals={"NIR": truth.signal(T, t)})
@@ -63,8 +64,15 @@ def test_polynomial_fit_reproduces_polynomial_data():
     I = rng.uniform(1000, 12000, 30)
     t = rng.uniform(1e-5, 1e-3, 30)
     a, b = (500.0, 300.0, -40.0, 6.0, -0.5), (20.0, -8.0, 2.0, -0.3)
-    truth = PolynomialModel(channel="NIR", a=a, b=b, signal_scale=12000.0, time_scale=1e-3,
-                            signal_range=(1000.0, 12000.0), rate_range=(1.0, 2.0))
+    truth = PolynomialModel(
+        channel="NIR",
+        a=a,
+        b=b,
+        signal_scale=12000.0,
+        time_scale=1e-3,
+        signal_range=(1000.0, 12000.0),
+        rate_range=(1.0, 2.0),
+    )
     T = truth.temperature(I, t)
     fit = fit_calibration("polynomial", BlackbodySeries(temperature=T, integration_time=t, signals={"NIR": I}), NIR)
     # 9 unknowns, 30 exact equations: residual at round-off level
@@ -155,7 +163,9 @@ def test_negative_and_celsius_temperatures_are_refused():
         BlackbodySeries(temperature=[-20.0, 800.0], integration_time=1e-3, signals={"NIR": [1.0, 2.0]})
     with pytest.raises(ValueError, match="above -273.15"):
         BlackbodySeries.from_celsius(temperature_degC=[-300.0], integration_time=1e-3, signals={"NIR": [1.0]})
-    s = BlackbodySeries.from_celsius(temperature_degC=[800.0, 850.0], integration_time=1e-3, signals={"NIR": [1.0, 2.0]})
+    s = BlackbodySeries.from_celsius(
+        temperature_degC=[800.0, 850.0], integration_time=1e-3, signals={"NIR": [1.0, 2.0]}
+    )
     np.testing.assert_allclose(s.temperature, [1073.15, 1123.15])
 
 

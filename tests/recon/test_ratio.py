@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _lab import PAPER_WAVELENGTHS, RGB, RGB_CAMERA, SET_POINTS_K, T_EXPOSURE, local_effective_wavelength, rgb_camera
 from scipy.optimize import brentq
 
-from _lab import PAPER_WAVELENGTHS, RGB, RGB_CAMERA, SET_POINTS_K, T_EXPOSURE, local_effective_wavelength, rgb_camera
 from pyrosynth.recon.lab_data import Frame
 from pyrosynth.recon.methods import MethodInputs
 from pyrosynth.recon.ratio import BandRatioInverter, grey_ratio_temperature, ratio_temperature_Wien
@@ -36,8 +36,10 @@ def inputs_for(cam, T, calibration, emissivity=None, t=T_EXPOSURE):
 @pytest.fixture(scope="module")
 def calibrations():
     series = rgb_camera().series(SET_POINTS_K, T_EXPOSURE)
-    return {"cubic": calibrate_camera("cubic_greylevel", series, RGB_CAMERA),
-            "band": calibrate_camera("band_response", series, RGB_CAMERA)}
+    return {
+        "cubic": calibrate_camera("cubic_greylevel", series, RGB_CAMERA),
+        "band": calibrate_camera("band_response", series, RGB_CAMERA),
+    }
 
 
 # --------------------------------------------------------------------------- formulas
@@ -46,7 +48,9 @@ def calibrations():
 def test_wien_form_is_exact_on_wien_radiances():
     T = np.array([800.0, 1500.0, 2500.0])
     eps1, eps2 = 0.3, 0.45
-    got = ratio_temperature_Wien(eps1 * wien(L1, T), eps2 * wien(L2, T), L1, L2, alpha=-np.log(eps1 / eps2) / np.log(L1 / L2))
+    got = ratio_temperature_Wien(
+        eps1 * wien(L1, T), eps2 * wien(L2, T), L1, L2, alpha=-np.log(eps1 / eps2) / np.log(L1 / L2)
+    )
     # eq. 16 inverts Wien's law algebraically: round-off only
     np.testing.assert_allclose(got, T, rtol=1e-12)
     grey = ratio_temperature_Wien(wien(L2, T), wien(L1, T), L2, L1)  # either order
@@ -129,7 +133,9 @@ def test_ratio_wien_grey_dependence_matches_first_order_prediction(calibrations,
     # first order in ln ε, λ_e taken at T (not between T_b and T): agreement within 10 % of the shift
     np.testing.assert_allclose(measured, d_inv, rtol=0.1)
     assert np.all(r.temperature < T)  # it reads low, by ~1.5 % at ε = 0.3
-    cubic = run_method("ratio_Wien", inputs_for(rgb_camera(), T, calibrations["cubic"], lambda lam: np.full(lam.shape, eps)))
+    cubic = run_method(
+        "ratio_Wien", inputs_for(rgb_camera(), T, calibrations["cubic"], lambda lam: np.full(lam.shape, eps))
+    )
     # the paper's pipeline (cubic eq. 18 + eq. 19) adds its fit residual: measured ≤ 2.0 % at ε = 0.3
     assert np.all(np.abs(cubic.temperature / T - 1) < 0.03)
 
@@ -156,8 +162,9 @@ def test_low_signal_pixels_are_nan_with_the_documented_threshold(calibrations):
     cal = calibrations["band"]
     # grey bodies at the coolest set-point (800 °C) with ε around the threshold
     eps = np.array([[0.05, 0.09, 0.11, 0.5]])
-    frame = Frame(signals={c: eps * cam.body(c, SET_POINTS_K[0], T_EXPOSURE) for c in "RGB"},
-                  integration_time=T_EXPOSURE)
+    frame = Frame(
+        signals={c: eps * cam.body(c, SET_POINTS_K[0], T_EXPOSURE) for c in "RGB"}, integration_time=T_EXPOSURE
+    )
     inp = MethodInputs(frame=frame, camera=RGB_CAMERA, calibration=cal)
     # threshold: net rate below 0.1 × the coolest set-point's rate (DEFAULT_MIN_SIGNAL_FRACTION) → NaN
     r = run_method("ratio_band", inp)

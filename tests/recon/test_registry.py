@@ -6,8 +6,8 @@ import inspect
 
 import numpy as np
 import pytest
-
 from _lab import NIR_CAMERA, RGB_CAMERA, SET_POINTS_K, T_EXPOSURE, nir_camera, rgb_camera
+
 from pyrosynth.recon import methods
 from pyrosynth.recon.lab_data import Frame
 from pyrosynth.recon.methods import MethodInputs, TemperatureResult
@@ -25,8 +25,10 @@ from pyrosynth.recon.registry import (
 @pytest.fixture(scope="module")
 def rgb_inputs():
     cal = calibrate_camera("band_response", rgb_camera().series(SET_POINTS_K, T_EXPOSURE), RGB_CAMERA)
-    frame = Frame(signals={c: np.full((2, 3), rgb_camera().body(c, 1150.0, T_EXPOSURE)) for c in "RGB"},
-                  integration_time=T_EXPOSURE)
+    frame = Frame(
+        signals={c: np.full((2, 3), rgb_camera().body(c, 1150.0, T_EXPOSURE)) for c in "RGB"},
+        integration_time=T_EXPOSURE,
+    )
     return MethodInputs(frame=frame, camera=RGB_CAMERA, calibration=cal)
 
 
@@ -35,8 +37,11 @@ def test_available_methods():
 
 
 def test_unknown_method_lists_the_available_ones(rgb_inputs):
-    with pytest.raises(ValueError, match="unknown method 'ratio_planck'; available: ratio_Wien, ratio_band, "
-                                         "radiance_temperature, true_Wien, true_band"):
+    with pytest.raises(
+        ValueError,
+        match="unknown method 'ratio_planck'; available: ratio_Wien, ratio_band, "
+        "radiance_temperature, true_Wien, true_band",
+    ):
         run_method("ratio_planck", rgb_inputs)
     with pytest.raises(TypeError, match="must be a string"):
         get_method(3)
@@ -85,8 +90,17 @@ def test_a_new_method_is_added_without_touching_the_registry_module(rgb_inputs):
         T = run_method("radiance_temperature", inputs, channel="R").temperature * scale
         return TemperatureResult(temperature=T, method="hottest", options={"scale": scale})
 
-    extended = METHODS.with_entry(MethodInfo(name="hottest", function=hottest_channel, summary="test", reference="none",
-                                             channels=1, calibration="temperature", options={"scale": 1.0}))
+    extended = METHODS.with_entry(
+        MethodInfo(
+            name="hottest",
+            function=hottest_channel,
+            summary="test",
+            reference="none",
+            channels=1,
+            calibration="temperature",
+            options={"scale": 1.0},
+        )
+    )
     assert "hottest" in extended and "hottest" not in METHODS
     r = run_method("hottest", rgb_inputs, registry=extended, scale=2.0)
     assert r.temperature == pytest.approx(2 * 1150.0, rel=1e-6)
@@ -99,8 +113,10 @@ def test_method_checks_what_it_needs(rgb_inputs):
         cubic = calibrate_camera("cubic_greylevel", rgb_camera().series(SET_POINTS_K, T_EXPOSURE), RGB_CAMERA)
         run_method("ratio_band", MethodInputs(frame=rgb_inputs.frame, camera=RGB_CAMERA, calibration=cubic))
     with pytest.raises(ValueError, match="no calibration for channel 'G'"):
-        run_method("ratio_Wien", MethodInputs(frame=rgb_inputs.frame, camera=RGB_CAMERA,
-                                              calibration={"R": rgb_inputs.calibration["R"]}))
+        run_method(
+            "ratio_Wien",
+            MethodInputs(frame=rgb_inputs.frame, camera=RGB_CAMERA, calibration={"R": rgb_inputs.calibration["R"]}),
+        )
     with pytest.raises(ValueError, match="pass channel="):
         run_method("radiance_temperature", rgb_inputs)
     with pytest.raises(ValueError, match="has no channel 'NIR'"):
@@ -144,6 +160,7 @@ def test_inputs_validation(rgb_inputs):
         MethodInputs(frame={"R": 1}, camera=RGB_CAMERA, calibration={})
     with pytest.raises(ValueError, match="nanometres"):
         from pyrosynth.recon.camera_data import NominalChannel
+
         NominalChannel(name="X", wavelength=[500.0, 600.0], response=[1.0, 1.0], effective_wavelength=550e-9)
 
 

@@ -60,8 +60,9 @@ def _project(rig: StereoCalibration, poses, side: str) -> dict[str, np.ndarray]:
 
 def test_board_object_points_run_row_by_row_from_the_top_left():
     obj = board_object_points((3, 2), 0.01)
-    np.testing.assert_allclose(obj, [[0, 0, 0], [0.01, 0, 0], [0.02, 0, 0], [0, 0.01, 0], [0.01, 0.01, 0],
-                                     [0.02, 0.01, 0]], atol=1e-9)  # float32 storage
+    np.testing.assert_allclose(
+        obj, [[0, 0, 0], [0.01, 0, 0], [0.02, 0, 0], [0, 0.01, 0], [0.01, 0.01, 0], [0.02, 0.01, 0]], atol=1e-9
+    )  # float32 storage
     with pytest.raises(ValueError, match="millimetres passed"):
         board_object_points((3, 2), 9.0)
     with pytest.raises(ValueError, match="inner_corners"):
@@ -85,8 +86,9 @@ def test_calibration_on_exactly_projected_corners_recovers_the_rig():
     np.testing.assert_allclose(cal.T, rig.T, atol=1e-6)
     assert abs(cal.baseline_m / rig.baseline_m - 1) < 1e-5
     assert cal.details["stereo_views"] == tuple(sorted(left))
-    joint = calibrate_stereo_Zhang2000(left, right, board_object_points(BOARD, SQUARE), rig.image_size,
-                                       refine_intrinsics=True)
+    joint = calibrate_stereo_Zhang2000(
+        left, right, board_object_points(BOARD, SQUARE), rig.image_size, refine_intrinsics=True
+    )
     np.testing.assert_allclose(joint.T, rig.T, atol=1e-6)
 
 
@@ -100,23 +102,33 @@ def test_calibration_refuses_too_few_views_and_wrong_corner_counts():
         calibrate_stereo_Zhang2000(only_two, right, obj, rig.image_size)
     disjoint = {k: right[k] for k in ("pose_002", "pose_003")} | {"other": right["pose_001"]}
     with pytest.raises(ValueError, match="both cameras found the board in only 0 view"):
-        calibrate_stereo_Zhang2000({k: left[k] for k in ("pose_000", "pose_001")} | {"x": left["pose_002"]},
-                                   {"a": disjoint["pose_002"], "b": disjoint["pose_003"], "c": disjoint["other"]},
-                                   obj, rig.image_size)
+        calibrate_stereo_Zhang2000(
+            {k: left[k] for k in ("pose_000", "pose_001")} | {"x": left["pose_002"]},
+            {"a": disjoint["pose_002"], "b": disjoint["pose_003"], "c": disjoint["other"]},
+            obj,
+            rig.image_size,
+        )
     with pytest.raises(ValueError, match="corners; the board has 220"):
         calibrate_stereo_Zhang2000({"p": left["pose_000"][:10]}, right, obj, rig.image_size)
 
 
-@pytest.mark.parametrize("rv, tv", [((0.3, -0.2, 0.05), (-0.09, -0.04, 0.5)), ((-0.45, 0.3, 0.1), (-0.1, -0.05, 0.55)),
-                                    ((0.0, 0.0, 0.0), (-0.1, -0.045, 0.5))])
+@pytest.mark.parametrize(
+    "rv, tv",
+    [
+        ((0.3, -0.2, 0.05), (-0.09, -0.04, 0.5)),
+        ((-0.45, 0.3, 0.1), (-0.1, -0.05, 0.55)),
+        ((0.0, 0.0, 0.0), (-0.1, -0.045, 0.5)),
+    ],
+)
 def test_detected_corners_lie_where_the_board_projects(rv, tv):
     """An exactly rendered board (area-integrated pixels, the preset's distorted lens, ~9.6 px squares): the
     saddle-point corners are within 0.08 px RMS of cv2.projectPoints (measured 0.03-0.05 px), cornerSubPix's
     alone within 0.15 px (measured 0.08-0.10 px: its bias on squares this small), and in the board's order."""
     rig = lab_rig()
     img = render_board(rig.K1, rig.D1, rig.image_size, np.array(rv), np.array(tv), BOARD, SQUARE, supersample=8)
-    uv, _ = cv2.projectPoints(board_object_points(BOARD, SQUARE).astype(float), np.array(rv), np.array(tv),
-                              rig.K1, rig.D1)
+    uv, _ = cv2.projectPoints(
+        board_object_points(BOARD, SQUARE).astype(float), np.array(rv), np.array(tv), rig.K1, rig.D1
+    )
     uv = uv.reshape(-1, 2)
     for refine, tol in (("saddle", 0.08), ("cornerSubPix", 0.15)):
         c = detect_board_corners(1e4 * img, BOARD, refine=refine)
@@ -135,8 +147,9 @@ def test_no_board_gives_none():
 def test_yaml_round_trip_and_the_simulators_keys(tmp_path):
     """Written with the simulator's stereo.yml keys, read back equal; and the simulator's own file reads."""
     rig = lab_rig()
-    cal = StereoCalibration(K1=rig.K1, D1=rig.D1, K2=rig.K2, D2=rig.D2, R=rig.R, T=rig.T, image_size=rig.image_size,
-                            rms_px=0.07)
+    cal = StereoCalibration(
+        K1=rig.K1, D1=rig.D1, K2=rig.K2, D2=rig.D2, R=rig.R, T=rig.T, image_size=rig.image_size, rms_px=0.07
+    )
     path = write_stereo_calibration(tmp_path / "stereo.yml", cal)
     back = read_stereo_calibration(path)
     for k in ("K1", "D1", "K2", "D2", "R", "T"):
@@ -150,8 +163,9 @@ def test_yaml_round_trip_and_the_simulators_keys(tmp_path):
     from pyrosynth.sim.cameras.stereo import rig_cameras
     from pyrosynth.sim.cameras.stereo_calibration import write_stereo_calibration as sim_write
 
-    left, right = rig_cameras({"name": "nir", "preset": "stereo_nir_lab", "position": [0, -0.5, 0],
-                               "look_at": [0, 0, 0]}, "rig")
+    left, right = rig_cameras(
+        {"name": "nir", "preset": "stereo_nir_lab", "position": [0, -0.5, 0], "look_at": [0, 0, 0]}, "rig"
+    )
     (tmp_path / "sim").mkdir()
     sim_write(SimpleNamespace(folder=tmp_path / "sim", scene=SimpleNamespace(cameras=(left, right))), left)
     sim = read_stereo_calibration(tmp_path / "sim" / "stereo.yml")

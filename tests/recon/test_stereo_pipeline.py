@@ -79,7 +79,9 @@ def test_calibrate_rig_on_rendered_boards_and_refuses_views_without_a_board():
     while len(left) < 8:
         rv = gen.uniform(-0.4, 0.4, 3) * [1.0, 1.0, 0.3]
         Rb, _ = cv2.Rodrigues(rv)
-        tv = np.array([gen.uniform(0.0, 0.05), gen.uniform(-0.02, 0.02), gen.uniform(0.47, 0.53)]) - Rb @ obj.mean(axis=0)
+        tv = np.array([gen.uniform(0.0, 0.05), gen.uniform(-0.02, 0.02), gen.uniform(0.47, 0.53)]) - Rb @ obj.mean(
+            axis=0
+        )
         rvr, _ = cv2.Rodrigues(RIG.R @ Rb)
         uv_l, _ = cv2.projectPoints(obj, rv, tv, RIG.K1, RIG.D1)
         uv_r, _ = cv2.projectPoints(obj, rvr, RIG.R @ tv + RIG.T, RIG.K2, RIG.D2)
@@ -87,8 +89,9 @@ def test_calibrate_rig_on_rendered_boards_and_refuses_views_without_a_board():
             continue
         k = f"pose_{len(left):03d}"
         left[k] = 1e4 * render_board(RIG.K1, RIG.D1, RIG.image_size, rv, tv, (22, 10), 0.009, supersample=4)
-        right[k] = 1e4 * render_board(RIG.K2, RIG.D2, RIG.image_size, rvr, RIG.R @ tv + RIG.T, (22, 10), 0.009,
-                                      supersample=4)
+        right[k] = 1e4 * render_board(
+            RIG.K2, RIG.D2, RIG.image_size, rvr, RIG.R @ tv + RIG.T, (22, 10), 0.009, supersample=4
+        )
     cal = calibrate_rig(left, right, (22, 10), 0.009, RIG.image_size)
     assert abs(cal.baseline_m / RIG.baseline_m - 1) < 2e-3
     assert np.degrees(np.linalg.norm(cv2.Rodrigues(cal.R @ RIG.R.T)[0])) < 0.3
@@ -109,16 +112,24 @@ def test_surface_temperature_uses_each_region_its_table_and_skips_unmeasured_pix
     frame = Frame(signals={"NIR": sig}, integration_time=1e-4)
     lam = np.linspace(0.8e-6, 1.8e-6, 11)
     grey = lambda e: EmissivityTable(wavelength=lam, angle=np.deg2rad([0.0, 89.0]), emissivity=np.full((11, 2), e))
-    surface = SurfaceMap(points_camera_m=np.zeros((rows, cols, 3)), normals_camera=np.zeros((rows, cols, 3)),
-                         theta_deg=np.full((rows, cols), 30.0))
+    surface = SurfaceMap(
+        points_camera_m=np.zeros((rows, cols, 3)),
+        normals_camera=np.zeros((rows, cols, 3)),
+        theta_deg=np.full((rows, cols), 30.0),
+    )
     regions = np.zeros((rows, cols), int)
     regions[:, :3], regions[:, 3:5] = 1, 2
     bad = np.zeros((rows, cols), bool)
     bad[0, 0] = True
-    out = surface_temperature(surface, frame, NIR_CAMERA, models, {1: grey(0.5), 2: grey(1.0)}, regions=regions,
-                              unmeasured=bad)
-    ref = run_method("true_band", MethodInputs(frame=frame, camera=NIR_CAMERA, calibration=models, emissivity=grey(0.5),
-                                               observation_angle=np.deg2rad(30.0))).temperature
+    out = surface_temperature(
+        surface, frame, NIR_CAMERA, models, {1: grey(0.5), 2: grey(1.0)}, regions=regions, unmeasured=bad
+    )
+    ref = run_method(
+        "true_band",
+        MethodInputs(
+            frame=frame, camera=NIR_CAMERA, calibration=models, emissivity=grey(0.5), observation_angle=np.deg2rad(30.0)
+        ),
+    ).temperature
     np.testing.assert_allclose(out.temperature_K[1:, :3], ref[1:, :3], rtol=1e-12)
     np.testing.assert_allclose(out.temperature_K[1:, :3], 1000.0, rtol=1e-4)  # calibration fit to 1e-4
     np.testing.assert_allclose(out.temperature_K[:, 3:5], out.radiance_temperature_K[:, 3:5], rtol=1e-9)

@@ -94,8 +94,9 @@ def test_pca_normals_noise_shrinks_with_the_radius_and_weights_and_guards():
     out[0] += 0.003 * n
     w = np.ones(len(P))
     w[0] = 0.0
-    np.testing.assert_allclose(estimate_normals_pca(out, 0.008, weights=w)[1:], estimate_normals_pca(P, 0.008, weights=w)[1:],
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        estimate_normals_pca(out, 0.008, weights=w)[1:], estimate_normals_pca(P, 0.008, weights=w)[1:], atol=1e-12
+    )
     with pytest.raises(ValueError, match="millimetres passed"):
         estimate_normals_pca(P, 8.0 * 1000)
     with pytest.raises(ValueError, match="min_neighbours"):

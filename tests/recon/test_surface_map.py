@@ -27,9 +27,15 @@ def _surface() -> SurfaceMap:
     T = gen.uniform(600, 650, (rows, cols))
     P[0, :3] = np.nan  # no point
     th[1, 1] = np.nan  # no angle
-    T[2, 2] = np.nan   # a point without temperature stays in the cloud
-    return SurfaceMap(points_camera_m=P, normals_camera=N, theta_deg=th, temperature_K=T,
-                      radiance_temperature_K=T - 30, metadata={"pipeline": {"matcher": "sgbm_refined"}})
+    T[2, 2] = np.nan  # a point without temperature stays in the cloud
+    return SurfaceMap(
+        points_camera_m=P,
+        normals_camera=N,
+        theta_deg=th,
+        temperature_K=T,
+        radiance_temperature_K=T - 30,
+        metadata={"pipeline": {"matcher": "sgbm_refined"}},
+    )
 
 
 def test_npz_round_trip(tmp_path):

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from _lab import INGAAS, NIR_CAMERA, NIR_EFFECTIVE, SET_POINTS_K, nir_camera
+
 from pyrosynth.recon.lab_data import Frame
 from pyrosynth.recon.methods import MethodInputs
 from pyrosynth.recon.registry import calibrate_camera, run_method
@@ -29,8 +29,12 @@ T_EXP = 1e-4
 def lab_table(metal: str) -> EmissivityTable:
     m = load_optical_constants(metal)
     lam = np.arange(850e-9, 1751e-9, 10e-9)
-    return EmissivityTable.from_fresnel(wavelength=lam, n=np.interp(lam, m.wavelength, m.n),
-                                        k=np.interp(lam, m.wavelength, m.k), provenance=f"{metal}, Johnson & Christy")
+    return EmissivityTable.from_fresnel(
+        wavelength=lam,
+        n=np.interp(lam, m.wavelength, m.n),
+        k=np.interp(lam, m.wavelength, m.k),
+        provenance=f"{metal}, Johnson & Christy",
+    )
 
 
 def plate_signal(metal: str, T, angle_deg: float):
@@ -48,8 +52,13 @@ def calibrations():
 
 def run(calibration, metal, angle_deg, method):
     frame = Frame(signals={"NIR": plate_signal(metal, T_PLATE, angle_deg)}, integration_time=T_EXP)
-    inp = MethodInputs(frame=frame, camera=NIR_CAMERA, calibration=calibration, emissivity=lab_table(metal),
-                       observation_angle=np.deg2rad(angle_deg))
+    inp = MethodInputs(
+        frame=frame,
+        camera=NIR_CAMERA,
+        calibration=calibration,
+        emissivity=lab_table(metal),
+        observation_angle=np.deg2rad(angle_deg),
+    )
     return run_method(method, inp)
 
 
@@ -59,7 +68,7 @@ def run(calibration, metal, angle_deg, method):
 def test_eq3_inverts_eq1_exactly_for_a_monochromatic_wien_channel():
     lam, T, eps = 1.55e-6, np.array([600.0, 1000.0, 1500.0]), np.array([0.05, 0.3, 0.9])
     L = eps * C1L / lam**5 * np.exp(-C2 / (lam * T))  # eq. 1 with Wien (eq. 2)
-    TR = C2 / (lam * np.log(C1L / (lam**5 * L)))      # the blackbody temperature of that radiance
+    TR = C2 / (lam * np.log(C1L / (lam**5 * L)))  # the blackbody temperature of that radiance
     np.testing.assert_allclose(true_temperature_Wien(TR, lam, eps), T, rtol=1e-13)
 
 
@@ -125,8 +134,12 @@ def test_fe_plate_true_temperature_within_1_percent_from_0_to_60_degrees(calibra
 
 def test_uncorrected_radiance_temperature_rises_with_angle_for_a_metal(calibrations):
     """Stereo-NIR paper Fig. 7: a metal's radiance temperature rises with angle (ε(θ) rises to ~80°)."""
-    TR = np.array([run(calibrations["band_response"], "Fe", a, "true_band").details["radiance_temperature"][1]
-                   for a in ANGLES_DEG])
+    TR = np.array(
+        [
+            run(calibrations["band_response"], "Fe", a, "true_band").details["radiance_temperature"][1]
+            for a in ANGLES_DEG
+        ]
+    )
     assert np.all(np.diff(TR) > 0)
     assert np.all(TR < T_PLATE[1])  # and it stays below the true temperature (ε < 1)
 
@@ -134,12 +147,16 @@ def test_uncorrected_radiance_temperature_rises_with_angle_for_a_metal(calibrati
 def test_a_per_pixel_angle_map_matches_the_stage_angle_results(calibrations):
     angles = np.deg2rad(np.linspace(0.0, 60.0, 100)).reshape(10, 10)  # > 64 distinct: the grid path
     m = load_optical_constants("Fe")
-    c = INGAAS["NIR"]
     sig = np.empty(angles.shape)
     for idx, a in np.ndenumerate(angles):
         sig[idx] = nir_camera().body("NIR", 1273.15, T_EXP, lambda lam: directional_emissivity(m, lam, np.cos(a)))
-    inp = MethodInputs(frame=Frame(signals={"NIR": sig}, integration_time=T_EXP), camera=NIR_CAMERA,
-                       calibration=calibrations["band_response"], emissivity=lab_table("Fe"), observation_angle=angles)
+    inp = MethodInputs(
+        frame=Frame(signals={"NIR": sig}, integration_time=T_EXP),
+        camera=NIR_CAMERA,
+        calibration=calibrations["band_response"],
+        emissivity=lab_table("Fe"),
+        observation_angle=angles,
+    )
     r = run_method("true_band", inp)
     assert r.temperature.shape == (10, 10)
     # 0.05° angle grid, linear in θ, plus the table's own interpolation: measured ≤ 1.8e-6
@@ -155,11 +172,21 @@ def test_true_temperature_methods_refuse_missing_inputs(calibrations):
     with pytest.raises(ValueError, match="needs the observation angle"):
         run_method("true_Wien", with_eps)
     with pytest.raises(ValueError, match="degrees passed"):
-        MethodInputs(frame=frame, camera=NIR_CAMERA, calibration=calibrations["ew3"], emissivity=lab_table("Fe"),
-                     observation_angle=45.0)
+        MethodInputs(
+            frame=frame,
+            camera=NIR_CAMERA,
+            calibration=calibrations["ew3"],
+            emissivity=lab_table("Fe"),
+            observation_angle=45.0,
+        )
     with pytest.raises(ValueError, match="does not broadcast"):
-        MethodInputs(frame=frame, camera=NIR_CAMERA, calibration=calibrations["ew3"], emissivity=lab_table("Fe"),
-                     observation_angle=np.zeros(3))
+        MethodInputs(
+            frame=frame,
+            camera=NIR_CAMERA,
+            calibration=calibrations["ew3"],
+            emissivity=lab_table("Fe"),
+            observation_angle=np.zeros(3),
+        )
     with pytest.raises(ValueError, match=r"within \(0, 1\]"):
         true_temperature_Wien(1000.0, 1.5e-6, 0.0)
     with pytest.raises(ValueError, match="shape"):

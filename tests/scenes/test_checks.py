@@ -39,8 +39,8 @@ from pyrosynth.scenes.checks import (
     prefixed,
     read_text_file,
     regular_file,
-    temperature,
     table_list,
+    temperature,
     text,
     toml_depth,
     vector,
@@ -84,12 +84,15 @@ def test_number_accepts_python_and_numpy_numbers_as_float():
         number(math.nan, "t", "e-", infinite=True)  # NaN never passes
 
 
-@pytest.mark.parametrize("low_open, high_open, inside, outside, rule", [
-    (False, False, [0.0, 0.5, 1.0], [-1e-12, 1.0 + 1e-12], r"within \[0, 1\]"),
-    (True, False, [1e-12, 1.0], [0.0], r"within \(0, 1\]"),
-    (False, True, [0.0, 0.999], [1.0], r"within \[0, 1\)"),
-    (True, True, [0.5], [0.0, 1.0], r"within \(0, 1\)"),
-])
+@pytest.mark.parametrize(
+    "low_open, high_open, inside, outside, rule",
+    [
+        (False, False, [0.0, 0.5, 1.0], [-1e-12, 1.0 + 1e-12], r"within \[0, 1\]"),
+        (True, False, [1e-12, 1.0], [0.0], r"within \(0, 1\]"),
+        (False, True, [0.0, 0.999], [1.0], r"within \[0, 1\)"),
+        (True, True, [0.5], [0.0, 1.0], r"within \(0, 1\)"),
+    ],
+)
 def test_number_range_ends_open_or_closed(low_open, high_open, inside, outside, rule):
     for v in inside:
         assert number(v, "fill", "-", low=0.0, high=1.0, low_open=low_open, high_open=high_open) == v
@@ -160,8 +163,11 @@ def test_wavelength_ranges_and_slips():
         wavelength(650.0, "peak")
     with pytest.raises(ValueError, match=r"got 6.5e-16 — metres converted from nanometres twice\?$"):
         wavelength(6.5e-16, "peak")
-    with pytest.raises(ValueError, match=r"^soot.reference_wavelength_nm must be within \[100, 20000\] nm; got 6.5e-07 "
-                                         r"— metres passed where nanometres are expected\?$"):
+    with pytest.raises(
+        ValueError,
+        match=r"^soot.reference_wavelength_nm must be within \[100, 20000\] nm; got 6.5e-07 "
+        r"— metres passed where nanometres are expected\?$",
+    ):
         wavelength(650e-9, "soot.reference_wavelength_nm", "nm", band=True)
     with pytest.raises(TypeError, match=r"peak must be a number \[m\]"):
         wavelength("650e-9", "peak")
@@ -176,8 +182,11 @@ def test_wavelength_array():
     assert lam.dtype == np.float64 and lam.tolist() == [400.0, 500.0, 900.0]
     with pytest.raises(ValueError, match=r"strictly increasing \[m\]"):
         wavelength_array([5e-7, 4e-7], "wavelength", increasing=True)
-    with pytest.raises(ValueError, match=r"^wavelength must be within \[1e-08, 0.001\] m; "
-                                         r"got values in \[400.0, 900.0\] — nanometres"):
+    with pytest.raises(
+        ValueError,
+        match=r"^wavelength must be within \[1e-08, 0.001\] m; "
+        r"got values in \[400.0, 900.0\] — nanometres",
+    ):
         wavelength_array([400.0, 900.0], "wavelength")
     with pytest.raises(ValueError, match="at least one wavelength"):
         wavelength_array([], "wavelength")
@@ -202,8 +211,11 @@ def test_finite_array():
         finite_array(np.eye(2), "camera_matrix", "px", shape=(3, 3))
     with pytest.raises(ValueError, match=r"must be a 2-D array \[K\]; got shape \(4,\)"):
         finite_array(np.ones(4), "map", "K", ndim=2)
-    with pytest.raises(ValueError, match=r"^map must be finite \[K\]; got values in \[1.0, 1.0\] and 1 NaN or "
-                                         r"infinite$"):
+    with pytest.raises(
+        ValueError,
+        match=r"^map must be finite \[K\]; got values in \[1.0, 1.0\] and 1 NaN or "
+        r"infinite$",
+    ):
         finite_array([1.0, np.nan], "map", "K")
     with pytest.raises(ValueError, match=r"^map must be finite \[K\]; got inf$"):
         finite_array([np.inf], "map", "K")
@@ -336,8 +348,11 @@ def test_read_text_file_and_toml_depth(tmp_path: Path):
 def test_grid_memory_is_estimated_before_allocating():
     assert available_memory_bytes() > 0 and FIELD_FILE_MAX_BYTES == 4 << 30
     assert grid_memory(1000, "shape", bytes_per_voxel=8, available=10**6) == 8000
-    with pytest.raises(ValueError, match=r"^procedural.shape: a grid of 1073741824 voxels needs about 103.1 GB of "
-                                         r"memory; this machine has 16.0 GB available"):
+    with pytest.raises(
+        ValueError,
+        match=r"^procedural.shape: a grid of 1073741824 voxels needs about 103.1 GB of "
+        r"memory; this machine has 16.0 GB available",
+    ):
         grid_memory(1024**3, "procedural.shape", available=16 * 10**9)
 
 

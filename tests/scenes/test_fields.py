@@ -49,8 +49,12 @@ def test_gaussian_flame_is_axisymmetric_and_positive():
     ],
 )
 def test_bad_fields(kw, match):
-    base = dict(temperature=np.ones((2, 2, 2)) * 1000, absorption=np.zeros((2, 2, 2)), bounds_min=(0, 0, 0),
-                bounds_max=(1, 1, 1))
+    base = dict(
+        temperature=np.ones((2, 2, 2)) * 1000,
+        absorption=np.zeros((2, 2, 2)),
+        bounds_min=(0, 0, 0),
+        bounds_max=(1, 1, 1),
+    )
     base.update(kw)
     with pytest.raises(ValueError, match=match):
         GridField(**base)
@@ -77,8 +81,14 @@ def test_resampling_is_safe_and_an_identity_on_the_same_grid(method):
     np.testing.assert_allclose(same.absorption, f.absorption, rtol=1e-12, atol=1e-22)  # float64 weights of 0 and 1
     np.testing.assert_allclose(same.temperature, f.temperature, rtol=1e-12)
     for shape in ((3, 3, 2), (13, 17, 11)):
-        g = resample_field(f, bounds_min=(-0.02, -0.03, -0.01), bounds_max=(0.02, 0.03, 0.04), shape=shape,
-                           method=method, fill_temperature=295.0)
+        g = resample_field(
+            f,
+            bounds_min=(-0.02, -0.03, -0.01),
+            bounds_max=(0.02, 0.03, 0.04),
+            shape=shape,
+            method=method,
+            fill_temperature=295.0,
+        )
         assert g.absorption.min() >= 0 and g.absorption.max() <= f.absorption.max() * (1 + 1e-12)
         assert 295.0 - 1e-9 <= g.temperature.min() and g.temperature.max() <= f.temperature.max() + 1e-9
 
@@ -91,11 +101,16 @@ def test_average_resampling_conserves_the_soot_volume():
     def total(field):
         return field.absorption.sum() * np.prod(field.voxel_size)
 
-    for lo, hi, shape in [(f.bounds_min, f.bounds_max, (4, 3, 3)), ((-0.03, -0.05, -0.01), (0.03, 0.05, 0.05), (9, 8, 7))]:
+    for lo, hi, shape in [
+        (f.bounds_min, f.bounds_max, (4, 3, 3)),
+        ((-0.03, -0.05, -0.01), (0.03, 0.05, 0.05), (9, 8, 7)),
+    ]:
         g = resample_field(f, bounds_min=lo, bounds_max=hi, shape=shape, method="average")
         assert total(g) == pytest.approx(total(f), rel=1e-12)  # the target box covers the source: exact
     # outside the source box: no soot, fill temperature
-    g = resample_field(f, bounds_min=(0.1, 0.1, 0.1), bounds_max=(0.2, 0.2, 0.2), shape=(2, 2, 2), fill_temperature=290.0)
+    g = resample_field(
+        f, bounds_min=(0.1, 0.1, 0.1), bounds_max=(0.2, 0.2, 0.2), shape=(2, 2, 2), fill_temperature=290.0
+    )
     assert np.all(g.absorption == 0) and np.all(g.temperature == 290.0)
 
 
@@ -130,8 +145,13 @@ def test_resampling_rejects_bad_arguments():
 
 
 def test_field_description_round_trips(tmp_path):
-    f = GridField(temperature=np.ones((2, 2, 2)) * 900, absorption=np.zeros((2, 2, 2)), bounds_min=(0, 0, 0),
-                  bounds_max=(1, 1, 1), description={"type": "candle", "model": {"flame_height": 0.045}})
+    f = GridField(
+        temperature=np.ones((2, 2, 2)) * 900,
+        absorption=np.zeros((2, 2, 2)),
+        bounds_min=(0, 0, 0),
+        bounds_max=(1, 1, 1),
+        description={"type": "candle", "model": {"flame_height": 0.045}},
+    )
     g = load_field(f.save(tmp_path / "f.npz", extra_arrays={"kappa_x_per_m": np.ones((2, 2, 2))}))
     assert g.description == f.description
     with pytest.raises(ValueError, match="clash"):

@@ -144,8 +144,9 @@ def test_soot_absorption_of_a_flame_grid_is_rayleigh(ethylene):
 def test_flicker_without_perturbation_is_the_laminar_flame():
     model = ethylene_flame_model()
     lam = sample_flame(model, shape=(24, 12, 12), oversample=1)
-    (fl,) = flickering_flame(model, amplitude=0.0, turbulence=0.0, n_frames=3, frames=[2], shape=(24, 12, 12),
-                             oversample=1, rng=5)
+    (fl,) = flickering_flame(
+        model, amplitude=0.0, turbulence=0.0, n_frames=3, frames=[2], shape=(24, 12, 12), oversample=1, rng=5
+    )
     assert fl.bounds_min == lam.bounds_min and fl.bounds_max == lam.bounds_max
     assert np.array_equal(fl.temperature, lam.temperature) and np.array_equal(fl.absorption, lam.absorption)
 

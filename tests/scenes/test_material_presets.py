@@ -61,11 +61,15 @@ def test_silver_paint_diffuse_has_the_silver_plates_emissivity_and_scatters():
 
     diffuse, smooth = material_preset("silver_paint_diffuse"), material_preset("silver_painted_copper")
     nodes = np.radians(np.arange(0.0, 89.0, 1.0))
-    np.testing.assert_allclose(directional_emissivity(diffuse, 1.3e-6, np.cos(nodes)),
-                               fresnel_emissivity(np.cos(nodes), 4.0, 6.0), rtol=1e-12)
+    np.testing.assert_allclose(
+        directional_emissivity(diffuse, 1.3e-6, np.cos(nodes)), fresnel_emissivity(np.cos(nodes), 4.0, 6.0), rtol=1e-12
+    )
     mid = np.radians(np.arange(0.5, 80.0, 1.0))
     # linear interpolation over h = 1°: error h² |ε''| / 8, |ε''| growing toward the peak near 82° to ~8e-4 per
     # deg² at 80° (measured 1.6e-4 at 79.5°, < 1e-5 below 60°)
-    np.testing.assert_allclose(directional_emissivity(diffuse, 1.3e-6, np.cos(mid)),
-                               directional_emissivity(smooth, 1.3e-6, np.cos(mid)), atol=2.5e-4)
+    np.testing.assert_allclose(
+        directional_emissivity(diffuse, 1.3e-6, np.cos(mid)),
+        directional_emissivity(smooth, 1.3e-6, np.cos(mid)),
+        atol=2.5e-4,
+    )
     assert is_specular(smooth) and not is_specular(diffuse)

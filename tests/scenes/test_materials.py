@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pyrosynth.scenes.material_tables import material_from_dict
 from pyrosynth.scenes.materials import (
     ConductorMaterial,
     DiffuseMaterial,
     load_optical_constants,
     optical_constant_names,
 )
-from pyrosynth.scenes.material_tables import material_from_dict
 from pyrosynth.sim.physics.emissivity import directional_emissivity
 from pyrosynth.sim.physics.fresnel import fresnel_reflectance
 
@@ -28,10 +28,15 @@ def test_shipped_tables_cover_400_to_1800_nm_with_sources():
 # Normal-incidence reflectance bands from handbook values (Palik; Bass, Handbook of Optics Vol. IV):
 # the shipped tables must fall inside them.
 EXPECTED_R = {
-    ("Ag", 650e-9): (0.97, 0.995), ("Ag", 1550e-9): (0.98, 0.999),
-    ("Al", 650e-9): (0.88, 0.93), ("Al", 815e-9): (0.85, 0.89), ("Al", 1550e-9): (0.95, 0.985),
-    ("Cu", 450e-9): (0.45, 0.65), ("Cu", 1000e-9): (0.95, 0.99),
-    ("Fe", 650e-9): (0.50, 0.62), ("Fe", 1550e-9): (0.62, 0.78),
+    ("Ag", 650e-9): (0.97, 0.995),
+    ("Ag", 1550e-9): (0.98, 0.999),
+    ("Al", 650e-9): (0.88, 0.93),
+    ("Al", 815e-9): (0.85, 0.89),
+    ("Al", 1550e-9): (0.95, 0.985),
+    ("Cu", 450e-9): (0.45, 0.65),
+    ("Cu", 1000e-9): (0.95, 0.99),
+    ("Fe", 650e-9): (0.50, 0.62),
+    ("Fe", 1550e-9): (0.62, 0.78),
 }
 
 
@@ -58,8 +63,12 @@ def test_dictionary_round_trip():
         {"type": "grey", "emissivity": 0.3},
         {"type": "conductor", "n": 0.2, "k": 3.0},
         {"type": "dielectric", "n": 1.5},
-        {"type": "tabulated", "wavelength_nm": [900.0, 1700.0], "angle_deg": [0.0, 80.0],
-         "emissivity": [[0.2, 0.4], [0.3, 0.5]]},
+        {
+            "type": "tabulated",
+            "wavelength_nm": [900.0, 1700.0],
+            "angle_deg": [0.0, 80.0],
+            "emissivity": [[0.2, 0.4], [0.3, 0.5]],
+        },
     ):
         m = material_from_dict(spec)
         again = material_from_dict(m.to_dict())
@@ -79,10 +88,14 @@ def test_dictionary_round_trip():
         ({"type": "conductor", "nk": "Unobtainium"}, "unknown optical-constant table"),
         ({"type": "conductor", "n": -1.0, "k": 2.0}, "n must be > 0"),
         ({"type": "plasma"}, "type must be one of"),
-        ({"type": "tabulated", "wavelength_nm": [900.0], "angle_deg": [0.0, 100.0], "emissivity": [[0.2, 0.3]]},
-         r"angle_deg must be within \[0, 90\] deg; got values in \[0.0, 100.0\]"),
-        ({"type": "diffuse", "wavelength_nm": [9e-7, 1.7e-6], "emissivity": [0.2, 0.3]},
-         "wavelength_nm .* nm; got .* metres passed where nanometres"),
+        (
+            {"type": "tabulated", "wavelength_nm": [900.0], "angle_deg": [0.0, 100.0], "emissivity": [[0.2, 0.3]]},
+            r"angle_deg must be within \[0, 90\] deg; got values in \[0.0, 100.0\]",
+        ),
+        (
+            {"type": "diffuse", "wavelength_nm": [9e-7, 1.7e-6], "emissivity": [0.2, 0.3]},
+            "wavelength_nm .* nm; got .* metres passed where nanometres",
+        ),
     ],
 )
 def test_bad_materials_name_the_problem(spec, match):

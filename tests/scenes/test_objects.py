@@ -43,8 +43,15 @@ def test_tilt_axis_is_projected_perpendicular_to_the_line_of_sight():
 
 def test_plate_turned_towards_a_camera_about_the_vertical():
     m = material_preset("flat_blackbody")
-    p = Plate(name="p", center=(0, 0, 0), size=(0.1, 0.05), material=m, temperature=633.15,
-              facing=(0, -0.5, 0), angle_deg=40.0)
+    p = Plate(
+        name="p",
+        center=(0, 0, 0),
+        size=(0.1, 0.05),
+        material=m,
+        temperature=633.15,
+        facing=(0, -0.5, 0),
+        angle_deg=40.0,
+    )
     assert np.allclose(p.normal, (math.sin(math.radians(40)), -math.cos(math.radians(40)), 0), atol=1e-12)
     assert p.up == (0.0, 0.0, 1.0)
     F = plate_frame(p.normal, p.up)
@@ -55,8 +62,16 @@ def test_plate_turned_towards_a_camera_about_the_vertical():
     assert np.allclose((corners - p.center) @ F[:, 2], 0)
     assert d["angle_deg"] == 40.0 and d["facing_m"] == [0.0, -0.5, 0.0]
     # tilting about a horizontal axis keeps the world-up hint in the plate's plane
-    q = Plate(name="q", center=(0, 0, 0), size=(0.1, 0.1), material=m, temperature=300.0, facing=(0, -0.5, 0),
-              angle_deg=30.0, tilt_axis=(1, 0, 0))
+    q = Plate(
+        name="q",
+        center=(0, 0, 0),
+        size=(0.1, 0.1),
+        material=m,
+        temperature=300.0,
+        facing=(0, -0.5, 0),
+        angle_deg=30.0,
+        tilt_axis=(1, 0, 0),
+    )
     assert abs(np.dot(q.normal, (1, 0, 0))) < 1e-12 and q.normal[2] < 0
 
 

@@ -5,7 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pyrosynth.scenes.targets import BlackbodyCavity, Checkerboard, cavity_effective_emissivity_Gouffe1945, celsius_to_kelvin
+from pyrosynth.scenes.targets import (
+    BlackbodyCavity,
+    Checkerboard,
+    cavity_effective_emissivity_Gouffe1945,
+    celsius_to_kelvin,
+)
 
 
 def test_gouffe_limits_and_trends():
@@ -16,7 +21,9 @@ def test_gouffe_limits_and_trends():
     a = np.pi * da**2 / 4
     A = np.pi * dc * L + np.pi * dc**2 / 2
     e0 = ew / (1 - (1 - ew) * (1 - a / A))
-    assert cavity_effective_emissivity_Gouffe1945(ew, da, dc, L) == pytest.approx(e0 * (1 + (1 - ew) * (a / A - a / (np.pi * L**2))))
+    assert cavity_effective_emissivity_Gouffe1945(ew, da, dc, L) == pytest.approx(
+        e0 * (1 + (1 - ew) * (a / A - a / (np.pi * L**2)))
+    )
     deep = [cavity_effective_emissivity_Gouffe1945(0.8, 0.025, 0.025, d) for d in (0.05, 0.1, 0.15, 0.3)]
     assert np.all(np.diff(deep) > 0) and 0.99 < deep[2] < 1.0  # default graphite cavity: ~0.997
     walls = [cavity_effective_emissivity_Gouffe1945(e, 0.025, 0.025, 0.15) for e in (0.5, 0.7, 0.9)]
@@ -47,7 +54,9 @@ def test_checkerboard_corners(board):
     assert (cols, rows) == (22, 10) and P.shape == (220, 3)
     F = board.frame()
     grid = P.reshape(rows, cols, 3)
-    np.testing.assert_allclose(grid[:, 1:] - grid[:, :-1], np.broadcast_to(0.005 * F[:, 0], (rows, cols - 1, 3)), atol=1e-15)
+    np.testing.assert_allclose(
+        grid[:, 1:] - grid[:, :-1], np.broadcast_to(0.005 * F[:, 0], (rows, cols - 1, 3)), atol=1e-15
+    )
     np.testing.assert_allclose(grid[1:] - grid[:-1], np.broadcast_to(-0.005 * F[:, 1], (rows - 1, cols, 3)), atol=1e-15)
     np.testing.assert_allclose(P.mean(axis=0), board.center, atol=1e-15)  # corners centred on the board
     np.testing.assert_allclose((P - board.center) @ F[:, 2], 0, atol=1e-15)  # in the board plane
@@ -60,7 +69,7 @@ def test_checkerboard_corners(board):
 
 def test_checkerboard_quads_tile_the_board_and_meet_at_the_corners(board):
     q = board.quads()
-    n_sq = (23 * 11)
+    n_sq = 23 * 11
     assert q["black"].shape == ((n_sq + 1) // 2, 4, 3) and q["white"].shape == (n_sq // 2 + 4, 4, 3)
 
     def area(quads):

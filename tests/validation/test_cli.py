@@ -7,9 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from _cli import run_cli
-
 
 GOOD = """
 name = "t"
@@ -60,69 +58,144 @@ def test_render_writes_documented_outputs(tmp_path):
 
 BAD = [
     ("missing file", None, "scene file not found"),
-    ("unknown key", GOOD.replace('size = [0.4, 0.4]', 'size = [0.4, 0.4]\ncolour = "red"'), "unknown key(s) ['colour']"),
+    (
+        "unknown key",
+        GOOD.replace("size = [0.4, 0.4]", 'size = [0.4, 0.4]\ncolour = "red"'),
+        "unknown key(s) ['colour']",
+    ),
     ("negative temperature", GOOD.replace("temperature = 1000.0", "temperature = -5.0"), "temperature must be > 0 K"),
     ("zero temperature", GOOD.replace("temperature = 1000.0", "temperature = 0.0"), "temperature must be > 0 K"),
     ("emissivity > 1", GOOD.replace("emissivity = 0.5", "emissivity = 1.2"), "emissivity must be within [0, 1]"),
     ("nan", GOOD.replace("temperature = 1000.0", "temperature = nan"), "must be finite"),
     ("bad spp", GOOD.replace("spp = 2", "spp = -1"), "render.spp must be an integer >= 1"),
-    ("unknown volume estimator", GOOD.replace("spp = 2", 'spp = 2\nvolume_estimator = "delta"'),
-     "render.volume_estimator must be one of ['quadrature', 'tracking']; got 'delta'"),
-    ("tracking density < 1", GOOD.replace("spp = 2", "spp = 2\ntracking_density = 0.5"),
-     "render.tracking_density must be within [1, 10000] collisions per unit majorant optical depth; got 0.5"),
+    (
+        "unknown volume estimator",
+        GOOD.replace("spp = 2", 'spp = 2\nvolume_estimator = "delta"'),
+        "render.volume_estimator must be one of ['quadrature', 'tracking']; got 'delta'",
+    ),
+    (
+        "tracking density < 1",
+        GOOD.replace("spp = 2", "spp = 2\ntracking_density = 0.5"),
+        "render.tracking_density must be within [1, 10000] collisions per unit majorant optical depth; got 0.5",
+    ),
     ("plate size in mm", GOOD.replace("size = [0.4, 0.4]", "size = [400.0, 400.0]"), "millimetres passed"),
-    ("nm where m expected", GOOD.replace('material = { type = "grey", emissivity = 0.5 }',
-                                         'material = { type = "tabulated", wavelength_nm = [9e-7, 1.7e-6], '
-                                         'angle_deg = [0, 80], emissivity = [[0.5, 0.6], [0.5, 0.6]] }'),
-     "wavelength_nm must be within [10, 1e+06] nm; got values in [9e-07, 1.7e-06] — metres passed where nanometres"),
+    (
+        "nm where m expected",
+        GOOD.replace(
+            'material = { type = "grey", emissivity = 0.5 }',
+            'material = { type = "tabulated", wavelength_nm = [9e-7, 1.7e-6], '
+            "angle_deg = [0, 80], emissivity = [[0.5, 0.6], [0.5, 0.6]] }",
+        ),
+        "wavelength_nm must be within [10, 1e+06] nm; got values in [9e-07, 1.7e-06] — metres passed where nanometres",
+    ),
     ("unknown material", GOOD.replace('type = "grey"', 'type = "unobtainium"'), "material.type must be one of"),
-    ("unknown material preset", GOOD.replace('material = { type = "grey", emissivity = 0.5 }', 'material = "unobtainium"'),
-     "unknown material preset 'unobtainium'"),
-    ("plate angle 90", GOOD.replace('size = [0.4, 0.4]', 'size = [0.4, 0.4]\nfacing = [0.0, -0.5, 0.0]\nangle_deg = 90.0'),
-     "angle_deg must be within (-90, 90) deg; got 90.0 — at 90 degrees the plate is edge-on"),
-    ("plate angle 120", GOOD.replace('size = [0.4, 0.4]', 'size = [0.4, 0.4]\nfacing = [0.0, -0.5, 0.0]\nangle_deg = 120.0'),
-     "angle_deg must be within (-90, 90) deg; got 120.0 — at 90 degrees the plate is edge-on"),
-    ("negative soot", GOOD + '[[flame]]\nname = "f"\ntype = "candle"\npeak_soot_volume_fraction = -1e-6\n',
-     "flame 'f'.peak_soot_volume_fraction must be >= 0"),
-    ("negative soot in a volume", GOOD + '[[volume]]\nname = "v"\nbounds_min = [0, 0, 0]\nbounds_max = [0.1, 0.1, 0.1]\n'
-     'temperature = 1500.0\nabsorption = -2e-6\nabsorption_model = "soot"\n', "absorption must be >= 0"),
-    ("nan flame", GOOD + '[[flame]]\nname = "f"\ntype = "ethylene_coflow"\nsheet_temperature = nan\n',
-     "sheet_temperature must be finite"),
+    (
+        "unknown material preset",
+        GOOD.replace('material = { type = "grey", emissivity = 0.5 }', 'material = "unobtainium"'),
+        "unknown material preset 'unobtainium'",
+    ),
+    (
+        "plate angle 90",
+        GOOD.replace("size = [0.4, 0.4]", "size = [0.4, 0.4]\nfacing = [0.0, -0.5, 0.0]\nangle_deg = 90.0"),
+        "angle_deg must be within (-90, 90) deg; got 90.0 — at 90 degrees the plate is edge-on",
+    ),
+    (
+        "plate angle 120",
+        GOOD.replace("size = [0.4, 0.4]", "size = [0.4, 0.4]\nfacing = [0.0, -0.5, 0.0]\nangle_deg = 120.0"),
+        "angle_deg must be within (-90, 90) deg; got 120.0 — at 90 degrees the plate is edge-on",
+    ),
+    (
+        "negative soot",
+        GOOD + '[[flame]]\nname = "f"\ntype = "candle"\npeak_soot_volume_fraction = -1e-6\n',
+        "flame 'f'.peak_soot_volume_fraction must be >= 0",
+    ),
+    (
+        "negative soot in a volume",
+        GOOD + '[[volume]]\nname = "v"\nbounds_min = [0, 0, 0]\nbounds_max = [0.1, 0.1, 0.1]\n'
+        'temperature = 1500.0\nabsorption = -2e-6\nabsorption_model = "soot"\n',
+        "absorption must be >= 0",
+    ),
+    (
+        "nan flame",
+        GOOD + '[[flame]]\nname = "f"\ntype = "ethylene_coflow"\nsheet_temperature = nan\n',
+        "sheet_temperature must be finite",
+    ),
     ("missing flame type", GOOD + '[[flame]]\nname = "f"\n', "missing required key 'type'"),
-    ("missing lamp power", GOOD + '[[light]]\nname = "l"\ntype = "point"\nposition = [0, -1, 0]\n'
-     'spectrum = { type = "blackbody", temperature = 3000.0 }\n', "missing required key(s) ['radiant_flux']"),
-    ("missing cavity set-point", GOOD + '[[target]]\nname = "c"\ntype = "blackbody_cavity"\ncenter = [0, 1, 0]\n',
-     "exactly one of 'setpoint_degC'"),
-    ("bad series path", GOOD + '[series]\nset = ["plate.nope.temperature"]\nvalues = [900.0]\n', "no single [[plate]] named 'nope'"),
-    ("bad series member", GOOD + '[series]\nset = ["plate.p.temperature"]\nvalues = [900.0, -3.0]\n',
-     "series member 'member_-3'"),
+    (
+        "missing lamp power",
+        GOOD + '[[light]]\nname = "l"\ntype = "point"\nposition = [0, -1, 0]\n'
+        'spectrum = { type = "blackbody", temperature = 3000.0 }\n',
+        "missing required key(s) ['radiant_flux']",
+    ),
+    (
+        "missing cavity set-point",
+        GOOD + '[[target]]\nname = "c"\ntype = "blackbody_cavity"\ncenter = [0, 1, 0]\n',
+        "exactly one of 'setpoint_degC'",
+    ),
+    (
+        "bad series path",
+        GOOD + '[series]\nset = ["plate.nope.temperature"]\nvalues = [900.0]\n',
+        "no single [[plate]] named 'nope'",
+    ),
+    (
+        "bad series member",
+        GOOD + '[series]\nset = ["plate.p.temperature"]\nvalues = [900.0, -3.0]\n',
+        "series member 'member_-3'",
+    ),
     ("bad toml", "name = ", "not valid TOML"),
     # issue #17: a camera's name is one folder of DIR, never a reserved name of the layout, never a bool
-    ("camera named ground_truth", GOOD.replace('name = "nir"', 'name = "ground_truth"'), "is reserved by the output layout"),
+    (
+        "camera named ground_truth",
+        GOOD.replace('name = "nir"', 'name = "ground_truth"'),
+        "is reserved by the output layout",
+    ),
     ("camera named manifest.json", GOOD.replace('name = "nir"', 'name = "manifest.json"'), "is reserved by the output"),
     ("camera name of 300 characters", GOOD.replace('name = "nir"', f'name = "{"c" * 300}"'), "(300 characters)"),
     ("camera named true", GOOD.replace('name = "nir"', "name = true"), "must be a name of 1 to 64"),
     # issue #17, finding 4: a string is never a number, a bool never a name; temperatures bounded for finite output
-    ("strings as a vector", GOOD.replace("position = [0.0, -0.5, 0.0]", 'position = ["0.0", -0.5, true]'),
-     "position[0] must be a number [m]; got '0.0'"),
+    (
+        "strings as a vector",
+        GOOD.replace("position = [0.0, -0.5, 0.0]", 'position = ["0.0", -0.5, true]'),
+        "position[0] must be a number [m]; got '0.0'",
+    ),
     ("scene named true", GOOD.replace('name = "t"', "name = true"), "scene file: name must be a non-empty string"),
-    ("plate at 1e30 K", GOOD.replace("temperature = 1000.0", "temperature = 1e30"),
-     "temperature must be <= 100000 K; got 1e+30"),
+    (
+        "plate at 1e30 K",
+        GOOD.replace("temperature = 1000.0", "temperature = 1e30"),
+        "temperature must be <= 100000 K; got 1e+30",
+    ),
     ("bands true", GOOD.replace('bands = "ingaas"', "bands = true"), "bands must be a shipped band-set name"),
     # issue #17, finding 3: one line instead of a traceback
     ("100 000-deep array", 'name = "t"\nx = ' + "[" * 100000 + "]" * 100000 + "\n", "more than 32 levels deep"),
     ("field file /etc/passwd", GOOD + '[[volume]]\nname = "v"\nfield = "/etc/passwd"\n', "is not an .npz archive"),
-    ("field file a folder", GOOD + '[[volume]]\nname = "v"\nfield = "/tmp"\n', "must be a regular file; '/tmp' is a folder"),
-    ("field path with NUL", GOOD + '[[volume]]\nname = "v"\nfield = "a\\u0000b"\n', "field file must be a path without NUL"),
+    (
+        "field file a folder",
+        GOOD + '[[volume]]\nname = "v"\nfield = "/tmp"\n',
+        "must be a regular file; '/tmp' is a folder",
+    ),
+    (
+        "field path with NUL",
+        GOOD + '[[volume]]\nname = "v"\nfield = "a\\u0000b"\n',
+        "field file must be a path without NUL",
+    ),
     ("band file /dev/zero", GOOD.replace('bands = "ingaas"', 'bands = "/dev/zero.csv"'), "not found"),
-    ("procedural 1024^3", GOOD + '[[volume]]\nname = "v"\nprocedural = { type = "gaussian_flame", shape = [1024, 1024, 1024] }\n',
-     "a grid of 1073741824 voxels needs about 103.1 GB of memory"),
+    (
+        "procedural 1024^3",
+        GOOD + '[[volume]]\nname = "v"\nprocedural = { type = "gaussian_flame", shape = [1024, 1024, 1024] }\n',
+        "a grid of 1073741824 voxels needs about 103.1 GB of memory",
+    ),
     ("procedural not a table", GOOD + '[[volume]]\nname = "v"\nprocedural = 5\n', "procedural must be a table"),
     # finding 7: a band file that is no band table is described, its first line not echoed (here: the scene itself)
-    ("look_at at 1.8e19 m (found by the fuzz test)", GOOD.replace("look_at = [0.0, 0.0, 0.0]", "look_at = [1.8e19, 0.0, 0.0]"),
-     "look_at[0] must be within [-10000, 10000] m; got 1.8e+19"),
-    ("band file echoes nothing", GOOD.replace('bands = "ingaas"', 'bands = "s.toml"'),
-     "got 1 column(s) not starting with 'wavelength_nm'"),
+    (
+        "look_at at 1.8e19 m (found by the fuzz test)",
+        GOOD.replace("look_at = [0.0, 0.0, 0.0]", "look_at = [1.8e19, 0.0, 0.0]"),
+        "look_at[0] must be within [-10000, 10000] m; got 1.8e+19",
+    ),
+    (
+        "band file echoes nothing",
+        GOOD.replace('bands = "ingaas"', 'bands = "s.toml"'),
+        "got 1 column(s) not starting with 'wavelength_nm'",
+    ),
 ]
 
 
@@ -224,7 +297,9 @@ def test_special_scene_files_one_line(tmp_path, special):
     kind = {"fifo": "a FIFO", "/dev/zero": "a character device", "folder": "a folder"}[special]
     assert r.returncode == 2 and r.stderr.strip().splitlines() == [
         f"pyrosynth: error: scene file must be a regular file; {str(path)!r} is {kind} (named pipe)"
-        if special == "fifo" else f"pyrosynth: error: scene file must be a regular file; {str(path)!r} is {kind}"]
+        if special == "fifo"
+        else f"pyrosynth: error: scene file must be a regular file; {str(path)!r} is {kind}"
+    ]
     assert not (tmp_path / "out").exists()
 
 
@@ -254,14 +329,16 @@ def test_os_failures_exit_1_one_line_nothing_staged(tmp_path, monkeypatch, capsy
 
     rc, err = _in_process(tmp_path, monkeypatch, capsys, fail)
     errors = [line for line in err.splitlines() if not line.startswith("pyrosynth: rendering")]
-    assert rc == 1 and errors == [f"pyrosynth: error: {str(tmp_path / 'out' / 'nir' / 'radiance.exr')!r}: "
-                                  f"{os.strerror(code)}"], err
+    assert rc == 1 and errors == [
+        f"pyrosynth: error: {str(tmp_path / 'out' / 'nir' / 'radiance.exr')!r}: {os.strerror(code)}"
+    ], err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]  # no output, no staging folder
 
 
 def test_a_bug_keeps_its_traceback(tmp_path, monkeypatch, capsys):
     """A plain TypeError or KeyError is a bug: the command line does not turn it into 'error: ...' and exit 2."""
     for bug in (TypeError("unsupported operand"), KeyError("camera")):
+
         def fail(*a, _bug=bug, **kw):
             raise _bug
 

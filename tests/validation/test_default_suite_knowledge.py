@@ -5,21 +5,33 @@ from __future__ import annotations
 import json
 
 import pytest
-
 from _cli import run_cli as cli
 
 #: What each default-suite case must record as given to recon (input-name prefixes).
 EXPECTED = {
     "blackbody_setpoints": ("band rgb.", "band nir.", "setpoints cavity", "emissivity cavity"),
     "calibration_models": ("band nir.", "setpoints flat blackbody", "emissivity flat blackbody"),
-    "plates_angle": ("band nir_left.", "setpoints flat blackbody", "emissivity flat blackbody", "emissivity silver",
-                     "emissivity blackbody", "angle silver", "angle blackbody"),
+    "plates_angle": (
+        "band nir_left.",
+        "setpoints flat blackbody",
+        "emissivity flat blackbody",
+        "emissivity silver",
+        "emissivity blackbody",
+        "angle silver",
+        "angle blackbody",
+    ),
     "grey_plates_ratio": ("band rgb.", "setpoints cavity"),
     "soot_ratio_bias": ("band rgb.", "setpoints cavity", "soot alpha"),
     "candle_ratio": ("band rgb.", "setpoints cavity", "soot alpha"),
     "lightfield_table1": ("band rgb.", "setpoints cavity", "emissivity cavity"),
-    "plates_stereo_3d": ("band nir_left.", "setpoints flat blackbody", "emissivity flat blackbody", "emissivity ",
-                         "angle "),
+    "plates_stereo_3d": (
+        "band nir_left.",
+        "setpoints flat blackbody",
+        "emissivity flat blackbody",
+        "emissivity ",
+        "angle ",
+    ),
+    "plenoptic_calibration": ("plenoptic data sheet rgb",),
 }
 
 

@@ -18,11 +18,25 @@ def test_render_key_covers_every_array_a_render_depends_on():
     scene = series.members[0][2]
     plate = scene.world.plates[0]
     tmap = np.linspace(600.0, 640.0, 12).reshape(3, 4)
-    a = dataclasses.replace(scene, world=dataclasses.replace(scene.world, plates=(
-        dataclasses.replace(plate, temperature_map=np.tile(tmap, (4, 3))), *scene.world.plates[1:])))
-    b = dataclasses.replace(scene, world=dataclasses.replace(scene.world, plates=(
-        dataclasses.replace(plate, temperature_map=np.tile(tmap, (4, 3)).T.copy().reshape(12, 12)[:, ::-1].copy()),
-        *scene.world.plates[1:])))
+    a = dataclasses.replace(
+        scene,
+        world=dataclasses.replace(
+            scene.world,
+            plates=(dataclasses.replace(plate, temperature_map=np.tile(tmap, (4, 3))), *scene.world.plates[1:]),
+        ),
+    )
+    b = dataclasses.replace(
+        scene,
+        world=dataclasses.replace(
+            scene.world,
+            plates=(
+                dataclasses.replace(
+                    plate, temperature_map=np.tile(tmap, (4, 3)).T.copy().reshape(12, 12)[:, ::-1].copy()
+                ),
+                *scene.world.plates[1:],
+            ),
+        ),
+    )
     t = StageTimer(0)
     assert _scene_key(a, t) == _scene_key(dataclasses.replace(a), t)
     assert _scene_key(a, t) != _scene_key(b, t)

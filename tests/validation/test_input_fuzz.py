@@ -72,11 +72,59 @@ uniform = [1600.0, 2000.0]
 """
 
 #: Strings that have broken path and name handling before, or could.
-NASTY = ["", ".", "..", "../x", "a/b", "/", "ground_truth", "manifest.json", "cameras", "samples", "calibration",
-         "/dev/zero", "/etc/passwd", "/proc/self/mem", "/tmp", "a\x00b", "x" * 300, "nir", "p", "ingaas", "grey",
-         "0.0", "1e30", "true", "gaussian_flame", "plate.p.temperature", "smoke_scene.toml", "C:\\x", "é"]
-KEYS = ["name", "type", "temperature", "size", "center", "shape", "bands", "resolution", "position", "spp",
-        "values", "labels", "set", "field", "procedural", "material", "emissivity", "seed", "colour", "key"]
+NASTY = [
+    "",
+    ".",
+    "..",
+    "../x",
+    "a/b",
+    "/",
+    "ground_truth",
+    "manifest.json",
+    "cameras",
+    "samples",
+    "calibration",
+    "/dev/zero",
+    "/etc/passwd",
+    "/proc/self/mem",
+    "/tmp",
+    "a\x00b",
+    "x" * 300,
+    "nir",
+    "p",
+    "ingaas",
+    "grey",
+    "0.0",
+    "1e30",
+    "true",
+    "gaussian_flame",
+    "plate.p.temperature",
+    "smoke_scene.toml",
+    "C:\\x",
+    "é",
+]
+KEYS = [
+    "name",
+    "type",
+    "temperature",
+    "size",
+    "center",
+    "shape",
+    "bands",
+    "resolution",
+    "position",
+    "spp",
+    "values",
+    "labels",
+    "set",
+    "field",
+    "procedural",
+    "material",
+    "emissivity",
+    "seed",
+    "colour",
+    "key",
+]
 
 _scalars = st.one_of(
     st.booleans(),
@@ -87,10 +135,14 @@ _scalars = st.one_of(
     st.sampled_from(NASTY),
     st.text(max_size=12),
 )
-_values = st.recursive(_scalars, lambda inner: st.one_of(
-    st.lists(inner, max_size=4),
-    st.dictionaries(st.one_of(st.sampled_from(KEYS), st.text(min_size=1, max_size=6)), inner, max_size=3),
-), max_leaves=12)
+_values = st.recursive(
+    _scalars,
+    lambda inner: st.one_of(
+        st.lists(inner, max_size=4),
+        st.dictionaries(st.one_of(st.sampled_from(KEYS), st.text(min_size=1, max_size=6)), inner, max_size=3),
+    ),
+    max_leaves=12,
+)
 
 
 def _toml_value(v: Any) -> str:
@@ -180,10 +232,19 @@ def _count(name: str, outcome: str) -> None:
     COUNTS[name][outcome] += 1
 
 
-_FAST = settings(max_examples=250, deadline=None, database=None, derandomize=True,
-                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
-_SLOW = settings(max_examples=3000, deadline=None, database=None,
-                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+_FAST = settings(
+    max_examples=250,
+    deadline=None,
+    database=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+_SLOW = settings(
+    max_examples=3000,
+    deadline=None,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
 _BASE_SCENE_DOC = tomllib.loads(SCENE)
 _BASE_SPEC_DOC = tomllib.loads(SPEC)
 
@@ -235,9 +296,23 @@ def test_mutated_dataset_specs_are_valid_or_one_line(tmp_path: Path, doc: dict[s
 
 
 @_FAST
-@given(data=st.one_of(st.text(max_size=200).map(str.encode), st.binary(max_size=200),
-                      st.sampled_from([b"[", b"a = [" * 50, b'name = "t"\n' * 2, b"[[camera]]\n[camera]",
-                                       b"a = 1979-05-27", b"\xff\xfe", SCENE.encode() + b"\x00"])))
+@given(
+    data=st.one_of(
+        st.text(max_size=200).map(str.encode),
+        st.binary(max_size=200),
+        st.sampled_from(
+            [
+                b"[",
+                b"a = [" * 50,
+                b'name = "t"\n' * 2,
+                b"[[camera]]\n[camera]",
+                b"a = 1979-05-27",
+                b"\xff\xfe",
+                SCENE.encode() + b"\x00",
+            ]
+        ),
+    )
+)
 def test_any_bytes_as_a_scene_file_are_valid_or_one_line(tmp_path: Path, data: bytes) -> None:
     scene = tmp_path / "s.toml"
     scene.write_bytes(data)

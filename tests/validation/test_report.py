@@ -23,8 +23,16 @@ def test_maps_turn_for_display_and_keep_a_scale_on_uniform_fields():
     upright = _image(figure_png({"kind": "image", "title": "", "image": np.ones((60, 20))}))
     turned = _image(figure_png({"kind": "image", "title": "", "image": np.ones((60, 20)), "rot90": 1}))
     assert upright.shape[0] > upright.shape[1] and turned.shape[1] > turned.shape[0]  # portrait → landscape
-    for spec in ({"kind": "maps", "title": "t", "truth": tall, "estimate": tall + 1.0, "unit": "K", "rot90": -1},
-                 {"kind": "maps", "title": "uniform", "truth": tall, "estimate": tall, "unit": "K"},
-                 {"kind": "curves", "title": "c", "x": [0, 1], "xlabel": "x", "ylabel": "y",
-                  "series": [{"label": "a", "y": [1.0, 2.0]}, {"label": "b", "y": [1.0, 1.5], "yerr": [0.1, 0.1]}]}):
+    for spec in (
+        {"kind": "maps", "title": "t", "truth": tall, "estimate": tall + 1.0, "unit": "K", "rot90": -1},
+        {"kind": "maps", "title": "uniform", "truth": tall, "estimate": tall, "unit": "K"},
+        {
+            "kind": "curves",
+            "title": "c",
+            "x": [0, 1],
+            "xlabel": "x",
+            "ylabel": "y",
+            "series": [{"label": "a", "y": [1.0, 2.0]}, {"label": "b", "y": [1.0, 1.5], "yerr": [0.1, 0.1]}],
+        },
+    ):
         assert _image(figure_png(spec)).size > 0

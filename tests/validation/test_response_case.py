@@ -44,8 +44,13 @@ def test_default_case_matches_table1_within_10_percent(default_result):
     assert result.metrics["ratio_Wien (linear band response)"]["max_rel_pct"] > 5.0
 
 
-@pytest.mark.parametrize("sensor", [{"preset": "raytrix_r8_lightfield", "gain": 0.8 * 4095.0 / 12_000.0},
-                                    {"preset": "raytrix_r8_lightfield", "response": "linear"}])
+@pytest.mark.parametrize(
+    "sensor",
+    [
+        {"preset": "raytrix_r8_lightfield", "gain": 0.8 * 4095.0 / 12_000.0},
+        {"preset": "raytrix_r8_lightfield", "response": "linear"},
+    ],
+)
 def test_table1_check_fails_for_a_wrong_camera(tmp_path, sensor):
     case = _case()
     params = copy.deepcopy(case.params)

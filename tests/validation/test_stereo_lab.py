@@ -30,14 +30,22 @@ def _session(folder, shots, frames=(), **extra):
 
 
 def _shot(label, dark=False, t=1e-5, plates=None):
-    return {"label": label, "dark": dark, "integration_time_s": t, "plate_temperatures_K": plates or {},
-            "lights_off": [], "frames": 1}
+    return {
+        "label": label,
+        "dark": dark,
+        "integration_time_s": t,
+        "plate_temperatures_K": plates or {},
+        "lights_off": [],
+        "frames": 1,
+    }
 
 
 def test_sessions_of_the_wrong_kind_are_named(tmp_path):
     darks = _session(tmp_path / "darks", [_shot(f"d{k}", dark=True, t=t) for k, t in enumerate((1e-5, 2e-5, 3e-5))])
     assert read_session(darks, "darks")["shots"][0]["dark"]
-    with pytest.raises(ValueError, match="is not a measurement session: it has no shot.s. .'projector_off', 'projector_on'"):
+    with pytest.raises(
+        ValueError, match="is not a measurement session: it has no shot.s. .'projector_off', 'projector_on'"
+    ):
         read_session(darks, "measurement")
     with pytest.raises(ValueError, match="is not a checkerboard session"):
         read_session(darks, "checkerboard")
@@ -51,8 +59,12 @@ def test_sessions_of_the_wrong_kind_are_named(tmp_path):
 def test_emissivity_tables_from_the_command_line(tmp_path):
     grey = read_emissivity_table("0.97")
     assert grey(1.55e-6, np.deg2rad(40.0)) == pytest.approx(0.97)
-    np.savez(tmp_path / "e.npz", wavelength_m=[1e-6, 1.6e-6], angle_deg=[0.0, 45.0, 89.0],
-             emissivity=[[0.2, 0.25, 0.3], [0.3, 0.35, 0.4]])
+    np.savez(
+        tmp_path / "e.npz",
+        wavelength_m=[1e-6, 1.6e-6],
+        angle_deg=[0.0, 45.0, 89.0],
+        emissivity=[[0.2, 0.25, 0.3], [0.3, 0.35, 0.4]],
+    )
     table = read_emissivity_table(str(tmp_path / "e.npz"))
     assert table(1.3e-6, np.deg2rad(45.0)) == pytest.approx(0.30)  # bilinear: halfway in λ at the 45° node
     with pytest.raises(ValueError, match="within .0, 1.|emissivity"):
@@ -98,8 +110,17 @@ def test_recon_stereo_runs_on_a_rendered_session_set(small_lab, tmp_path):
     truth with 16 board poses (the case's 40 give ~0.25 mm); a board layout that is not the printed one exits 2,
     naming the views, and writes nothing."""
     out = tmp_path / "out"
-    r = run_cli("recon", "stereo", "--lab", str(small_lab), str(small_lab / "angle_40"), "--out", str(out),
-                "--emissivity", "0.97")
+    r = run_cli(
+        "recon",
+        "stereo",
+        "--lab",
+        str(small_lab),
+        str(small_lab / "angle_40"),
+        "--out",
+        str(out),
+        "--emissivity",
+        "0.97",
+    )
     assert r.returncode == 0, r.stderr
     assert "angle_40 surface.ply" in r.stdout
     with np.load(out / "angle_40" / "surface.npz") as z:

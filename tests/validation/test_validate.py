@@ -7,7 +7,6 @@ import json
 from pathlib import Path
 
 import pytest
-
 from _cli import run_cli as cli
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -64,16 +63,20 @@ def test_check_mode_fails_exactly_when_a_threshold_breaks(tmp_path, limit, statu
 
 
 def test_ablation_writes_tidy_metrics_and_plots(tmp_path):
-    spec = ablation_spec(tmp_path, '[[factor]]\nkey = "alpha"\nvalues = [1.0, 1.39]',
-                         'seeds = [0, 1]\nmetric = "bias_pct"')
+    spec = ablation_spec(
+        tmp_path, '[[factor]]\nkey = "alpha"\nvalues = [1.0, 1.39]', 'seeds = [0, 1]\nmetric = "bias_pct"'
+    )
     out = tmp_path / "abl"
     r = cli("ablate", str(spec), "--out", str(out), "--no-progress")
     assert r.returncode == 0, r.stderr
     with (out / "metrics.csv").open(encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
     assert {row["alpha"] for row in rows} == {"1.0", "1.39"} and {row["seed"] for row in rows} == {"0", "1"}
-    bias = {row["alpha"]: float(row["value"]) for row in rows if row["metric"] == "bias_pct" and row["seed"] == "0"
-            and row["group"] == "grey assumption"}
+    bias = {
+        row["alpha"]: float(row["value"])
+        for row in rows
+        if row["metric"] == "bias_pct" and row["seed"] == "0" and row["group"] == "grey assumption"
+    }
     # the grey reading is compared with its own prediction, so its bias stays small for every alpha
     assert all(abs(v) < 0.2 for v in bias.values())
     assert (out / "alpha_bias_pct.png").stat().st_size > 1000
@@ -82,12 +85,18 @@ def test_ablation_writes_tidy_metrics_and_plots(tmp_path):
     assert not (out / "work").exists()  # finished jobs leave no scratch
 
 
-@pytest.mark.parametrize("edit, message", [
-    (lambda t: t.replace('key = "alpha"', 'key = "nosuch"'), "does not exist in the case params"),
-    (lambda t: t.replace('case = "soot"', 'case = "other"'), "has no case 'other'"),
-    (lambda t: t.replace("values = [1.0, 1.39]", "values = []"), "non-empty list"),
-    (lambda t: t.replace('case = "soot"', 'case = "soot"\ngroups = "grey assumption"'), "ablation.groups must be a list"),
-])
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda t: t.replace('key = "alpha"', 'key = "nosuch"'), "does not exist in the case params"),
+        (lambda t: t.replace('case = "soot"', 'case = "other"'), "has no case 'other'"),
+        (lambda t: t.replace("values = [1.0, 1.39]", "values = []"), "non-empty list"),
+        (
+            lambda t: t.replace('case = "soot"', 'case = "soot"\ngroups = "grey assumption"'),
+            "ablation.groups must be a list",
+        ),
+    ],
+)
 def test_bad_ablation_specs_exit_2(tmp_path, edit, message):
     spec = ablation_spec(tmp_path, '[[factor]]\nkey = "alpha"\nvalues = [1.0, 1.39]')
     spec.write_text(edit(spec.read_text()))
@@ -95,15 +104,27 @@ def test_bad_ablation_specs_exit_2(tmp_path, edit, message):
     assert r.returncode == 2 and message in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
 
-@pytest.mark.parametrize("edit, message", [
-    (lambda t: t.replace("thickness = 0.02", "thickness = 0.02\nthicknes = 0.03"), "unknown key(s) ['thicknes']"),
-    (lambda t: t.replace("alpha = 1.39", "alpha = -1.0"), "params.alpha must be within [0, 4] [-]; got -1.0"),
-    (lambda t: t.replace("thickness = 0.02", "thickness = 0.0"), "params.thickness must be within (0, 10] m; got 0.0"),
-    (lambda t: t.replace("gain = 3.2", "gain = -1.0"), "gain"),
-    (lambda t: t.replace("resolution = [12, 9]", "resolution = [0, 9]"), "resolution"),
-    (lambda t: t.replace('method = "ratio_band"', 'method = "ratio_nope"'), "params.pipelines[0].method must be one of"),
-    (lambda t: t.replace("value = 0.2", "value = nan"), "threshold 'max_rel_pct': value must be a finite number [%]; got nan"),
-])
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda t: t.replace("thickness = 0.02", "thickness = 0.02\nthicknes = 0.03"), "unknown key(s) ['thicknes']"),
+        (lambda t: t.replace("alpha = 1.39", "alpha = -1.0"), "params.alpha must be within [0, 4] [-]; got -1.0"),
+        (
+            lambda t: t.replace("thickness = 0.02", "thickness = 0.0"),
+            "params.thickness must be within (0, 10] m; got 0.0",
+        ),
+        (lambda t: t.replace("gain = 3.2", "gain = -1.0"), "gain"),
+        (lambda t: t.replace("resolution = [12, 9]", "resolution = [0, 9]"), "resolution"),
+        (
+            lambda t: t.replace('method = "ratio_band"', 'method = "ratio_nope"'),
+            "params.pipelines[0].method must be one of",
+        ),
+        (
+            lambda t: t.replace("value = 0.2", "value = nan"),
+            "threshold 'max_rel_pct': value must be a finite number [%]; got nan",
+        ),
+    ],
+)
 def test_bad_suite_params_exit_2_before_rendering(tmp_path, edit, message):
     """A suite file's case parameters are checked when it loads: one line naming the key, nothing written."""
     suite = tmp_path / "mini.toml"
@@ -114,11 +135,14 @@ def test_bad_suite_params_exit_2_before_rendering(tmp_path, edit, message):
     assert not out.exists()
 
 
-@pytest.mark.parametrize("factor, message", [
-    ('key = "camera.sensor.read_nois"\nvalues = [20.0]', "read_nois"),
-    ('key = "camera.sensor.read_noise"\nvalues = [-20.0]', "read_noise"),
-    ('key = "thickness"\nvalues = [0.01, -0.01]', "thickness = -0.01"),
-])
+@pytest.mark.parametrize(
+    "factor, message",
+    [
+        ('key = "camera.sensor.read_nois"\nvalues = [20.0]', "read_nois"),
+        ('key = "camera.sensor.read_noise"\nvalues = [-20.0]', "read_noise"),
+        ('key = "thickness"\nvalues = [0.01, -0.01]', "thickness = -0.01"),
+    ],
+)
 def test_ablation_settings_are_checked_before_running(tmp_path, factor, message):
     spec = ablation_spec(tmp_path, f"[[factor]]\n{factor}")
     out = tmp_path / "abl"
@@ -137,13 +161,18 @@ def test_shipped_ablations_load():
     for path in specs:
         assert load_ablation(path).settings()
     assert load_ablation(ROOT / "scenes/ablations/plates_emissivity_error.toml").groups == (
-        "silver true temperature 0–60°", "blackbody true temperature 0–60°")
+        "silver true temperature 0–60°",
+        "blackbody true temperature 0–60°",
+    )
 
 
 def test_output_folder_that_is_a_file_exits_2(tmp_path):
     f = tmp_path / "file"
     f.write_text("x")
-    for args in (("validate", "--out", str(f)), ("ablate", str(ROOT / "scenes/ablations/soot_dispersion.toml"), "--out", str(f))):
+    for args in (
+        ("validate", "--out", str(f)),
+        ("ablate", str(ROOT / "scenes/ablations/soot_dispersion.toml"), "--out", str(f)),
+    ):
         r = cli(*args)
         assert r.returncode == 2 and "is a file" in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
@@ -152,7 +181,9 @@ def test_unreachable_scheduler_is_refused_in_one_line():
     from pyrosynth.validation.jobs.executor import check_scheduler
 
     check_scheduler(None)
-    with pytest.raises(ValueError, match="scheduler address 'tcp://127.0.0.1:1': no Dask scheduler answers there") as info:
+    with pytest.raises(
+        ValueError, match="scheduler address 'tcp://127.0.0.1:1': no Dask scheduler answers there"
+    ) as info:
         check_scheduler("tcp://127.0.0.1:1", timeout="2s")
     assert "--" not in str(info.value)  # the library names no command-line flag
 
@@ -186,20 +217,30 @@ def test_case_param_checks_accept_what_the_runners_accept():
     with pytest.raises(TypeError, match=r"pipelines\[0\]\.calibration must be one of \[.*\]; got \['band_response'\]"):
         check_case_params("soot_ratio_bias", bad, "case 'soot'")
     # the plates_angle case builds its scene from scenes/presets/: a camera file path starts there
-    cam = {"name": "nir", "bands": "../../sim/physics/data/bands/ingaas.csv", "resolution": [8, 6], "fov_deg": 10.0,
-           "position": [0.0, -0.5, 0.0], "look_at": [0.0, 0.0, 0.0]}
+    cam = {
+        "name": "nir",
+        "bands": "../../sim/physics/data/bands/ingaas.csv",
+        "resolution": [8, 6],
+        "fov_deg": 10.0,
+        "position": [0.0, -0.5, 0.0],
+        "look_at": [0.0, 0.0, 0.0],
+    }
     check_case_params("plates_angle", {"calibration_K": [600.0, 700.0], "camera": cam}, "case 'p'")
     with pytest.raises(ValueError, match="case 'p'.params.camera"):
-        check_case_params("plates_angle", {"calibration_K": [600.0, 700.0],
-                                           "camera": {**cam, "bands": "nope.csv"}}, "case 'p'")
+        check_case_params(
+            "plates_angle", {"calibration_K": [600.0, 700.0], "camera": {**cam, "bands": "nope.csv"}}, "case 'p'"
+        )
 
 
 def test_lab_knowledge_and_oracle_runs_side_by_side(tmp_path):
     """A case runs with the lab's knowledge and again with exact knowledge: the scorecard records what recon was
     given against the truth for each run, the terminal table and the report show both values."""
     suite = tmp_path / "mini.toml"
-    text = SUITE.format(limit=50.0).replace("oracle = false  #", "oracle = true  #").replace(
-        "knowledge = { oracle = true }\n", "")
+    text = (
+        SUITE.format(limit=50.0)
+        .replace("oracle = false  #", "oracle = true  #")
+        .replace("knowledge = { oracle = true }\n", "")
+    )
     suite.write_text(text)
     out = tmp_path / "out"
     r = cli("validate", "--suite", str(suite), "--out", str(out), "--no-progress")
@@ -212,15 +253,17 @@ def test_lab_knowledge_and_oracle_runs_side_by_side(tmp_path):
         assert set(rec) == {"given", "truth", "deviation", "source"} and rec["given"] != rec["truth"], name
     # exact knowledge: every input is the truth, but the cavity's ε_eff, which recon's calibrations take as 1.0
     assert exact["inputs"]["emissivity cavity"]["given"] == 1.0
-    assert all(rec["given"] == rec["truth"] and rec["source"].startswith("oracle")
-               for name, rec in exact["inputs"].items() if name != "emissivity cavity")
+    assert all(
+        rec["given"] == rec["truth"] and rec["source"].startswith("oracle")
+        for name, rec in exact["inputs"].items()
+        if name != "emissivity cavity"
+    )
     lab_value = case["checks"][0]["value"]
     oracle_value = case["oracle"]["checks"][0]["value"]
     assert lab_value != oracle_value
     assert "oracle" in r.stdout.splitlines()[0]  # the terminal table has the oracle column
     html = (out / "report.html").read_text()
     assert "oracle (exact knowledge)" in html and "What recon was given" in html
-
 
 
 def test_two_factor_ablation_plots_each_level_and_labels_units(tmp_path):
@@ -235,16 +278,22 @@ def test_two_factor_ablation_plots_each_level_and_labels_units(tmp_path):
     assert param_unit("plates_angle", "knowledge.mounting_error_deg") == "deg"
     assert param_unit("calibration_models", "camera.sensor.read_noise") == "e- rms"
     assert "bias_pct" in SIGNED_METRICS
-    spec = ablation_spec(tmp_path, '[[factor]]\nkey = "alpha"\nvalues = [1.0, 1.39]\n\n'
-                                   '[[factor]]\nkey = "thickness"\nvalues = [0.01, 0.02]',
-                         header='metric = "bias_pct"\nseeds = [0]')
+    spec = ablation_spec(
+        tmp_path,
+        '[[factor]]\nkey = "alpha"\nvalues = [1.0, 1.39]\n\n[[factor]]\nkey = "thickness"\nvalues = [0.01, 0.02]',
+        header='metric = "bias_pct"\nseeds = [0]',
+    )
     out = tmp_path / "out"
     r = cli("ablate", str(spec), "--out", str(out), "--no-progress")
     assert r.returncode == 0, r.stderr
     with (out / "metrics.csv").open(encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
-    assert {(row["alpha"], row["thickness"]) for row in rows} == {("1.0", "0.01"), ("1.0", "0.02"), ("1.39", "0.01"),
-                                                                  ("1.39", "0.02")}
+    assert {(row["alpha"], row["thickness"]) for row in rows} == {
+        ("1.0", "0.01"),
+        ("1.0", "0.02"),
+        ("1.39", "0.01"),
+        ("1.39", "0.02"),
+    }
     for name in ("alpha_bias_pct.png", "thickness_bias_pct.png"):
         img = mpimg.imread(out / name)
         assert img.shape[1] >= 900  # >= 150 dpi at 7 in wide (bbox-tight)

@@ -25,7 +25,7 @@ from pyrosynth.recon.calibration_comparison import compare_calibration_models
 from pyrosynth.recon.lab_data import BlackbodySeries
 from pyrosynth.recon.methods import MethodInputs
 from pyrosynth.recon.registry import calibrate_camera, run_method
-from pyrosynth.validation.sessions.recipes import integration_time_for_level
+from pyrosynth.validation.case import Case, CaseResult
 from pyrosynth.validation.cases.harness import (
     StageTimer,
     build,
@@ -40,14 +40,21 @@ from pyrosynth.validation.cases.harness import (
 )
 from pyrosynth.validation.knowledge import case_knowledge
 from pyrosynth.validation.metrics import temperature_metrics
-from pyrosynth.validation.case import Case, CaseResult
+from pyrosynth.validation.sessions.recipes import integration_time_for_level
 
 __all__ = ["run_blackbody_setpoints", "run_calibration_models"]
 
 #: Sensor parameters set to zero for ``noise = false``: what remains is the deterministic chain
 #: (camera equation, QE, gain, offset, ADC rounding and clipping).
-_NOISE_FREE = dict(temporal_noise=False, prnu=0.0, dark_current_nonuniformity=0.0, dead_pixel_fraction=0.0,
-                   stuck_pixel_fraction=0.0, striping_offset=0.0, striping_rate=0.0)
+_NOISE_FREE = dict(
+    temporal_noise=False,
+    prnu=0.0,
+    dark_current_nonuniformity=0.0,
+    dead_pixel_fraction=0.0,
+    stuck_pixel_fraction=0.0,
+    striping_offset=0.0,
+    striping_rate=0.0,
+)
 
 
 def _cameras(scene: Any, noise: bool, adc_bits: int | None = None) -> dict[str, Any]:
@@ -122,21 +129,30 @@ def run_blackbody_setpoints(case: Case, workdir: Path) -> CaseResult:
             roi = disc_roi(lab[max(all_T)].net(cam.bands.names[0]))
             results[key] = {"lab": lab, "roi": roi, "t": t_int, "dark": dark_frame}
             adc = f", {cam.sensor.bit_depth}-bit ADC" if not noise else ""
-            notes.append(f"{key}: exposure {t_int * 1e3:.4g} ms (hottest set-point at {100 * level:.0f} % of the ADC "
-                         f"range), ROI {int(roi.sum())} px of the cavity image, {'with' if noise else 'no'} noise{adc}")
+            notes.append(
+                f"{key}: exposure {t_int * 1e3:.4g} ms (hottest set-point at {100 * level:.0f} % of the ADC "
+                f"range), ROI {int(roi.sum())} px of the cavity image, {'with' if noise else 'no'} noise{adc}"
+            )
         r = results[key]
         with timer("recon"):
             series = BlackbodySeries(
-                temperature=np.array([lab_K[T] for T in cal_T]), integration_time=r["t"],
-                signals={n: np.array([np.mean(r["lab"][T].signals[n][r["roi"]]) for T in cal_T]) for n in cam.bands.names},
-                dark={n: np.array([np.mean(r["dark"].signals[n][r["roi"]]) for _ in cal_T]) for n in cam.bands.names})
+                temperature=np.array([lab_K[T] for T in cal_T]),
+                integration_time=r["t"],
+                signals={
+                    n: np.array([np.mean(r["lab"][T].signals[n][r["roi"]]) for T in cal_T]) for n in cam.bands.names
+                },
+                dark={n: np.array([np.mean(r["dark"].signals[n][r["roi"]]) for _ in cal_T]) for n in cam.bands.names},
+            )
             nominal = knowledge.nominal_camera(cam)
             channels = tuple(pipe.get("channels", cam.bands.names if len(cam.bands) == 1 else ("R", "G")))
             models = calibrate_camera(pipe["calibration"], series, nominal, channels=channels)
             est, tru, per_T = [], [], []
             for T in test_T:
-                res = run_method(pipe["method"], MethodInputs(frame=r["lab"][T], camera=nominal, calibration=models),
-                                 **pipe.get("options", {}))
+                res = run_method(
+                    pipe["method"],
+                    MethodInputs(frame=r["lab"][T], camera=nominal, calibration=models),
+                    **pipe.get("options", {}),
+                )
                 vals = res.temperature[r["roi"]]
                 est.append(vals)
                 tru.append(np.full(vals.shape, T + 273.15))
@@ -144,12 +160,25 @@ def run_blackbody_setpoints(case: Case, workdir: Path) -> CaseResult:
         with timer("scoring"):
             metrics[pipe["group"]] = temperature_metrics(np.concatenate(est), np.concatenate(tru))
         curves[pipe["group"]] = per_T
-    figures = {"errors": {"kind": "curves", "title": "Recovered cavity temperature vs set-point (ROI mean)",
-                          "x": test_T, "xlabel": "set-point [°C]", "ylabel": "error [%]",
-                          "series": [{"label": g, "y": y} for g, y in curves.items()]}}
+    figures = {
+        "errors": {
+            "kind": "curves",
+            "title": "Recovered cavity temperature vs set-point (ROI mean)",
+            "x": test_T,
+            "xlabel": "set-point [°C]",
+            "ylabel": "error [%]",
+            "series": [{"label": g, "y": y} for g, y in curves.items()],
+        }
+    }
     table = [{"set-point [°C]": T, **{g: curves[g][i] for g in curves}} for i, T in enumerate(test_T)]
-    return CaseResult(metrics=metrics, figures=figures, tables={"error per set-point [%] (ROI mean)": table},
-                      notes=notes, timings=timer.seconds, knowledge=knowledge.record())
+    return CaseResult(
+        metrics=metrics,
+        figures=figures,
+        tables={"error per set-point [%] (ROI mean)": table},
+        notes=notes,
+        timings=timer.seconds,
+        knowledge=knowledge.record(),
+    )
 
 
 def run_calibration_models(case: Case, workdir: Path) -> CaseResult:
@@ -158,22 +187,37 @@ def run_calibration_models(case: Case, workdir: Path) -> CaseResult:
     ``distance`` and ``size`` of the flat blackbody [m], ``expect_best`` (model that must rank first
     in Table 1)."""
     from pyrosynth.sim.cameras.factory import camera_from_dict
-    from pyrosynth.validation.sessions.recipes import blackbody_session, dark_session, flat_blackbody_scene, record_session
     from pyrosynth.validation.lab import blackbody_series, calibrator_radiance_temperature, centre_roi, dark_levels
+    from pyrosynth.validation.sessions.recipes import (
+        blackbody_session,
+        dark_session,
+        flat_blackbody_scene,
+        record_session,
+    )
 
     p = case.params
     timer = StageTimer(int(p.get("seed", 0)))
     knowledge = case_knowledge(case)
     cam = camera_from_dict(p["camera"], "case camera")
     eps_cal = float(p.get("calibrator_emissivity", 0.97))
-    scene = flat_blackbody_scene((cam,), distance=float(p.get("distance", 0.37)), size=float(p.get("size", 1.0)),
-                                 spp=int(p.get("spp", 1)), seed=int(p.get("seed", 0)), emissivity=eps_cal)
+    scene = flat_blackbody_scene(
+        (cam,),
+        distance=float(p.get("distance", 0.37)),
+        size=float(p.get("size", 1.0)),
+        spp=int(p.get("spp", 1)),
+        seed=int(p.get("seed", 0)),
+        emissivity=eps_cal,
+    )
     setpoints = tuple(float(t) for t in p["setpoints_K"])
     frames = int(p.get("frames", 4))
     models = tuple(p.get("models", ("polynomial", "power", "ew2", "ew3")))
-    tables = {"table1": (float(p.get("level", 0.75)),),
-              "table2": tuple(float(v) for v in p.get("levels", (0.25, 0.35, 0.45, 0.55, 0.65, 0.75)))}
-    sessions = {name: blackbody_session(scene, setpoints, levels=lv, frames=frames, name=name) for name, lv in tables.items()}
+    tables = {
+        "table1": (float(p.get("level", 0.75)),),
+        "table2": tuple(float(v) for v in p.get("levels", (0.25, 0.35, 0.45, 0.55, 0.65, 0.75))),
+    }
+    sessions = {
+        name: blackbody_session(scene, setpoints, levels=lv, frames=frames, name=name) for name, lv in tables.items()
+    }
     times = sorted({s.integration_time for sess in sessions.values() for s in sess.shots})
     darks_session = dark_session(scene, tuple(times), frames=frames)
     with timer("render"):  # rendering and exposure of the recorded sessions (one call each)
@@ -195,16 +239,27 @@ def run_calibration_models(case: Case, workdir: Path) -> CaseResult:
             series = blackbody_series(folders[name], cam.name, roi=roi, darks=darks)
             typed = np.array([lab_K[float(t)] for t in series.temperature])
             series = replace(series, temperature=calibrator_radiance_temperature(typed, eps_stated, channel))
-            comparisons[name] = (series, compare_calibration_models(series, channel, models=models,
-                                                                    title=f"{name}: levels {tables[name]}"))
+            comparisons[name] = (
+                series,
+                compare_calibration_models(series, channel, models=models, title=f"{name}: levels {tables[name]}"),
+            )
     with timer("scoring"):
         from pyrosynth.recon.registry import fit_calibration
 
         for name, (series, comp) in comparisons.items():
             label = "Table 1 (one pixel level)" if name == "table1" else "Table 2 (series of pixel levels)"
             result.tables[f"{label}: |T_fit − T_BB| [K]"] = [
-                {"model": r.model, "min": r.min, "max": r.max, "mean": r.mean, "std dev": r.std, "n": r.n,
-                 "failed": r.n_failed} for r in comp.rows]
+                {
+                    "model": r.model,
+                    "min": r.min,
+                    "max": r.max,
+                    "mean": r.mean,
+                    "std dev": r.std,
+                    "n": r.n,
+                    "failed": r.n_failed,
+                }
+                for r in comp.rows
+            ]
             for m in models:
                 model = fit_calibration(m, series, channel)
                 net = series.net(channel.name)
@@ -214,10 +269,13 @@ def run_calibration_models(case: Case, workdir: Path) -> CaseResult:
             result.notes.append(f"{label}: ranking by mean error {' < '.join(ranking)}")
         best = p.get("expect_best", "ew3")
         rank1 = comparisons["table1"][1].ranking()[0]
-        result.extra_checks.append({"threshold": f"{best} ranks first in Table 1", "group": "table1",
-                                    "value": rank1, "passed": rank1 == best})
+        result.extra_checks.append(
+            {"threshold": f"{best} ranks first in Table 1", "group": "table1", "value": rank1, "passed": rank1 == best}
+        )
     result.knowledge = knowledge.record()
-    result.notes.append(f"set-points {setpoints[0]:.0f}–{setpoints[-1]:.0f} K ({len(setpoints)}), {frames} frames "
-                        f"averaged per shot, ROI {roi[0].stop - roi[0].start}×{roi[1].stop - roi[1].start} px, "
-                        f"exposures {times[0] * 1e3:.3g}–{times[-1] * 1e3:.3g} ms")
+    result.notes.append(
+        f"set-points {setpoints[0]:.0f}–{setpoints[-1]:.0f} K ({len(setpoints)}), {frames} frames "
+        f"averaged per shot, ROI {roi[0].stop - roi[0].start}×{roi[1].stop - roi[1].start} px, "
+        f"exposures {times[0] * 1e3:.3g}–{times[-1] * 1e3:.3g} ms"
+    )
     return result

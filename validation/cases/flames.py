@@ -30,8 +30,8 @@ from scipy.optimize import brentq
 from pyrosynth.recon.lab_data import BlackbodySeries
 from pyrosynth.recon.methods import MethodInputs
 from pyrosynth.recon.registry import calibrate_camera, run_method
-from pyrosynth.validation.sessions.recipes import integration_time_for_level
 from pyrosynth.sim.physics.spectral import SpectralQuadrature
+from pyrosynth.validation.case import Case, CaseResult
 from pyrosynth.validation.cases.harness import (
     StageTimer,
     build,
@@ -46,7 +46,7 @@ from pyrosynth.validation.cases.harness import (
 )
 from pyrosynth.validation.knowledge import LabKnowledge, case_knowledge
 from pyrosynth.validation.metrics import temperature_metrics
-from pyrosynth.validation.case import Case, CaseResult
+from pyrosynth.validation.sessions.recipes import integration_time_for_level
 
 __all__ = ["run_candle_ratio", "run_soot_ratio_bias"]
 
@@ -64,8 +64,15 @@ def _cavity_images(cam: Any, p: dict[str, Any], timer: StageTimer) -> dict[float
     return images
 
 
-def calibrate_on_cavity(cam: Any, p: dict[str, Any], timer: StageTimer, t_int: float,
-                        images: dict[float, np.ndarray] | None = None, *, knowledge: LabKnowledge) -> tuple[dict, Any]:
+def calibrate_on_cavity(
+    cam: Any,
+    p: dict[str, Any],
+    timer: StageTimer,
+    t_int: float,
+    images: dict[float, np.ndarray] | None = None,
+    *,
+    knowledge: LabKnowledge,
+) -> tuple[dict, Any]:
     """Calibrate ``cam`` on the cavity blackbody series at exposure ``t_int``: returns
     {calibration name: per-channel models} and the nominal camera (the lab's data sheet, from ``knowledge``,
     which also gives the controller's set-points and the maker's ε_eff)."""
@@ -86,13 +93,18 @@ def calibrate_on_cavity(cam: Any, p: dict[str, Any], timer: StageTimer, t_int: f
     cavity = build(with_cameras(doc, [dict(p["camera"])], p.get("render")), base).world.targets[0]
     knowledge.calibrator_emissivity_stated(cavity.emissivity, calibrator="cavity")
     typed = knowledge.calibrator_setpoints_K(np.array(setpoints) + 273.15, calibrator="cavity")
-    series = BlackbodySeries(temperature=typed, integration_time=t_int,
-                             signals={n: np.array(v) for n, v in sig.items()},
-                             dark={n: np.full(len(setpoints), float(dark.signals[n][roi].mean())) for n in sig})
+    series = BlackbodySeries(
+        temperature=typed,
+        integration_time=t_int,
+        signals={n: np.array(v) for n, v in sig.items()},
+        dark={n: np.full(len(setpoints), float(dark.signals[n][roi].mean())) for n in sig},
+    )
     nominal = knowledge.nominal_camera(cam)
     with timer("recon"):
-        models = {name: calibrate_camera(name, series, nominal, channels=("R", "G"))
-                  for name in {pipe["calibration"] for pipe in p["pipelines"]}}
+        models = {
+            name: calibrate_camera(name, series, nominal, channels=("R", "G"))
+            for name in {pipe["calibration"] for pipe in p["pipelines"]}
+        }
     return models, nominal
 
 
@@ -112,7 +124,9 @@ def _options(pipe: dict[str, Any], knowledge: LabKnowledge, true_alpha: float, f
     return options
 
 
-def _closest_pixels(mscene: Any, sensor_index: int, resolution: tuple[int, int], points: np.ndarray) -> list[tuple[int, int]]:
+def _closest_pixels(
+    mscene: Any, sensor_index: int, resolution: tuple[int, int], points: np.ndarray
+) -> list[tuple[int, int]]:
     """(row, col) of the pixel whose centre ray passes closest to each world point."""
     from pyrosynth.sim.truth.surface import pixel_centre_rays
 
@@ -169,7 +183,9 @@ def run_candle_ratio(case: Case, workdir: Path) -> CaseResult:
     # brightest pixel at `level` of the ADC range, unless the hottest set-point would then saturate
     level = float(p.get("level", 0.8))
     t_flame = integration_time_for_level(cam, float(np.percentile(image[..., 0], 99.9)), level)
-    t_bb = integration_time_for_level(cam, radiance_of_blackbody(cam, max(p.get("setpoints_degC", [1000.0])) + 273.15), 0.95)
+    t_bb = integration_time_for_level(
+        cam, radiance_of_blackbody(cam, max(p.get("setpoints_degC", [1000.0])) + 273.15), 0.95
+    )
     t_int = min(t_flame, t_bb)
     cavity = _cavity_images(cam, p, timer)
     with timer("scoring"):
@@ -187,32 +203,55 @@ def run_candle_ratio(case: Case, workdir: Path) -> CaseResult:
         cam_ro = replace(cam, sensor=cam.sensor.with_overrides(bayer=ro.get("bayer", cam.sensor.bayer)))
         models, nominal = calibrate_on_cavity(cam_ro, p, timer, t_int, cavity, knowledge=knowledge)
         zero = np.zeros_like(image)
-        dark = lab_frame(cam_ro, expose(cam_ro, zero, timer, integration_time=t_int, seed=5, frames=max(frames, 4)), t_int)
-        frame = lab_frame(cam_ro, expose(cam_ro, image, timer, integration_time=t_int, seed=6, frames=frames), t_int,
-                          dark=dict(dark.signals))
+        dark = lab_frame(
+            cam_ro, expose(cam_ro, zero, timer, integration_time=t_int, seed=5, frames=max(frames, 4)), t_int
+        )
+        frame = lab_frame(
+            cam_ro,
+            expose(cam_ro, image, timer, integration_time=t_int, seed=6, frames=frames),
+            t_int,
+            dark=dict(dark.signals),
+        )
         for pipe in p["pipelines"]:
             group = f"{pipe['group']}{' [' + ro['label'] + ']' if ro.get('label') else ''}"
             with timer("recon"):
-                res = run_method(pipe["method"], MethodInputs(frame=frame, camera=nominal,
-                                                              calibration=models[pipe["calibration"]]),
-                                 **_options(pipe, knowledge, flame_alpha, "candle"))
+                res = run_method(
+                    pipe["method"],
+                    MethodInputs(frame=frame, camera=nominal, calibration=models[pipe["calibration"]]),
+                    **_options(pipe, knowledge, flame_alpha, "candle"),
+                )
             with timer("scoring"):
                 est = np.where(scored, res.temperature, np.nan)
                 result.metrics[group] = temperature_metrics(est[scored], truth[scored])
                 estimates[group] = res.temperature
             if ro.get("informational"):
                 m = result.metrics[group]
-                result.extra_checks.append({"threshold": f"{group}: median per-pixel error [%] (finding)",
-                                            "group": group, "value": m["p50_rel_pct"], "passed": None,
-                                            "informational": True})
+                result.extra_checks.append(
+                    {
+                        "threshold": f"{group}: median per-pixel error [%] (finding)",
+                        "group": group,
+                        "value": m["p50_rel_pct"],
+                        "passed": None,
+                        "informational": True,
+                    }
+                )
     first = next(iter(estimates))
     turn = _upright_turns(mscene, cam, scene)
-    result.figures["maps"] = {"kind": "maps", "title": f"candle: ratio temperature ({first}) vs emission-weighted truth",
-                              "truth": np.where(scored, truth, np.nan), "rot90": turn,
-                              "estimate": np.where(scored, estimates[first], np.nan), "unit": "K"}
+    result.figures["maps"] = {
+        "kind": "maps",
+        "title": f"candle: ratio temperature ({first}) vs emission-weighted truth",
+        "truth": np.where(scored, truth, np.nan),
+        "rot90": turn,
+        "estimate": np.where(scored, estimates[first], np.nan),
+        "unit": "K",
+    }
     preview = image[..., :3] / max(float(np.percentile(image[..., 0], 99.5)), 1e-30)
-    result.figures["preview"] = {"kind": "image", "title": "candle, band radiance R/G/B (normalised)", "rot90": turn,
-                                 "image": np.clip(preview, 0, 1) ** (1 / 2.2)}
+    result.figures["preview"] = {
+        "kind": "image",
+        "title": "candle, band radiance R/G/B (normalised)",
+        "rot90": turn,
+        "image": np.clip(preview, 0, 1) ** (1 / 2.2),
+    }
     probes = np.array(p.get("probes", []), float).reshape(-1, 3)
     if probes.size:
         from pyrosynth.scenes.fields import GridField
@@ -221,16 +260,24 @@ def run_candle_ratio(case: Case, workdir: Path) -> CaseResult:
         local_T, _ = field.sample(probes)
         rows = []
         for k, (q, (r, c)) in enumerate(zip(probes, _closest_pixels(mscene, 0, cam.resolution, probes))):
-            row = {"probe": k + 1, "x [mm]": 1e3 * q[0], "y [mm]": 1e3 * q[1], "z [mm]": 1e3 * q[2],
-                   "local T [K]": float(local_T[k]), "emission-weighted LOS T [K]": float(truth[r, c])}
+            row = {
+                "probe": k + 1,
+                "x [mm]": 1e3 * q[0],
+                "y [mm]": 1e3 * q[1],
+                "z [mm]": 1e3 * q[2],
+                "local T [K]": float(local_T[k]),
+                "emission-weighted LOS T [K]": float(truth[r, c]),
+            }
             row.update({f"{g} [K]": float(v[r, c]) for g, v in estimates.items()})
             rows.append(row)
         result.tables["probe points (thermocouple positions)"] = rows
     result.knowledge = knowledge.record()
-    result.notes.append(f"camera {cam.name}: {cam.resolution[0]}×{cam.resolution[1]} px, exposure {t_int * 1e3:.4g} ms "
-                        f"for flame and calibration, {frames} frame(s); {int(scored.sum())} pixels scored (G-band "
-                        f"emission above {100 * float(p.get('min_emission_fraction', 0.05)):.0f} % of its maximum); "
-                        "truth = emission-weighted line-of-sight temperature, mean of the R and G bands")
+    result.notes.append(
+        f"camera {cam.name}: {cam.resolution[0]}×{cam.resolution[1]} px, exposure {t_int * 1e3:.4g} ms "
+        f"for flame and calibration, {frames} frame(s); {int(scored.sum())} pixels scored (G-band "
+        f"emission above {100 * float(p.get('min_emission_fraction', 0.05)):.0f} % of its maximum); "
+        "truth = emission-weighted line-of-sight temperature, mean of the R and G bands"
+    )
     return result
 
 
@@ -247,25 +294,48 @@ def run_soot_ratio_bias(case: Case, workdir: Path) -> CaseResult:
     p = case.params
     timer = StageTimer(int(p.get("seed", 0)))
     knowledge = case_knowledge(case)
-    T, alpha, fv, ell = float(p["temperature"]), float(p["alpha"]), float(p["soot_volume_fraction"]), float(p["thickness"])
+    T, alpha, fv, ell = (
+        float(p["temperature"]),
+        float(p["alpha"]),
+        float(p["soot_volume_fraction"]),
+        float(p["thickness"]),
+    )
     cam_table = dict(p["camera"])
     half = 0.05
-    doc = {"name": "soot_slab", "render": {"spp": 1, "max_depth": 1, **p.get("render", {})},
-           "camera": [cam_table],
-           "volume": [{"name": "slab", "bounds_min": [-half, -ell / 2, -half], "bounds_max": [half, ell / 2, half],
-                       "temperature": T, "absorption": fv, "absorption_model": "soot",
-                       "soot": {"e_m": 0.26, "alpha": alpha}}]}
+    doc = {
+        "name": "soot_slab",
+        "render": {"spp": 1, "max_depth": 1, **p.get("render", {})},
+        "camera": [cam_table],
+        "volume": [
+            {
+                "name": "slab",
+                "bounds_min": [-half, -ell / 2, -half],
+                "bounds_max": [half, ell / 2, half],
+                "temperature": T,
+                "absorption": fv,
+                "absorption_model": "soot",
+                "soot": {"e_m": 0.26, "alpha": alpha},
+            }
+        ],
+    }
     scene = build(doc, Path("."))
     cam = scene.cameras[0]
     _, rad = render(scene, timer)
     image = rad[cam.name]
-    t_int = min(integration_time_for_level(cam, float(image[..., 0].max()), 0.8),
-                integration_time_for_level(cam, radiance_of_blackbody(cam, 1273.15), 0.95))
+    t_int = min(
+        integration_time_for_level(cam, float(image[..., 0].max()), 0.8),
+        integration_time_for_level(cam, radiance_of_blackbody(cam, 1273.15), 0.95),
+    )
     cal_p = {**p, "camera": cam_table}
     models, nominal = calibrate_on_cavity(cam, cal_p, timer, t_int, knowledge=knowledge)
-    frame = lab_frame(cam, expose(cam, image, timer, integration_time=t_int, seed=1, frames=1), t_int,
-                      dark=dict(lab_frame(cam, expose(cam, np.zeros_like(image), timer, integration_time=t_int, seed=2),
-                                          t_int).signals))
+    frame = lab_frame(
+        cam,
+        expose(cam, image, timer, integration_time=t_int, seed=1, frames=1),
+        t_int,
+        dark=dict(
+            lab_frame(cam, expose(cam, np.zeros_like(image), timer, integration_time=t_int, seed=2), t_int).signals
+        ),
+    )
     optics = SootOptics(alpha=alpha)
     eps = lambda lam: -np.expm1(-optics.absorption_coefficient(lam, fv) * ell)  # noqa: E731
     ratio = _band_ratio(cam.bands, T, eps)
@@ -273,8 +343,12 @@ def run_soot_ratio_bias(case: Case, workdir: Path) -> CaseResult:
     def reading(assumed_alpha: float) -> float:
         """The ratio temperature of a method that takes ε ∝ λ^-α with α = ``assumed_alpha`` (0: grey) [K]."""
         lam_min = min(float(ch.wavelength[0]) for ch in cam.bands.channels)  # (λ/λ_min)^-α <= 1: an emissivity
-        return brentq(lambda Tg: _band_ratio(cam.bands, Tg, lambda lam: (lam / lam_min) ** -assumed_alpha) - ratio,
-                      300.0, 20000.0, xtol=1e-9)
+        return brentq(
+            lambda Tg: _band_ratio(cam.bands, Tg, lambda lam: (lam / lam_min) ** -assumed_alpha) - ratio,
+            300.0,
+            20000.0,
+            xtol=1e-9,
+        )
 
     predicted = reading(0.0)
     from pyrosynth.sim.physics.constants import C2
@@ -283,13 +357,16 @@ def run_soot_ratio_bias(case: Case, workdir: Path) -> CaseResult:
     wien = 1.0 / (1.0 / T - alpha * np.log(l1 / l2) * l1 * l2 / (C2 * (l1 - l2)))
     result = CaseResult(timings=timer.seconds)
     roi = np.zeros(frame.shape, bool)
-    roi[frame.shape[0] // 4: 3 * frame.shape[0] // 4, frame.shape[1] // 4: 3 * frame.shape[1] // 4] = True
+    roi[frame.shape[0] // 4 : 3 * frame.shape[0] // 4, frame.shape[1] // 4 : 3 * frame.shape[1] // 4] = True
     rows = []
     for pipe in p["pipelines"]:
         options = _options(pipe, knowledge, alpha, "soot slab")
         with timer("recon"):
-            res = run_method(pipe["method"], MethodInputs(frame=frame, camera=nominal, calibration=models[pipe["calibration"]]),
-                             **options)
+            res = run_method(
+                pipe["method"],
+                MethodInputs(frame=frame, camera=nominal, calibration=models[pipe["calibration"]]),
+                **options,
+            )
         vals = res.temperature[roi]
         # what the method must read: the exact band ratio of the slab inverted with the α it assumes (the true gas
         # temperature when that α is the slab's own)
@@ -297,14 +374,29 @@ def run_soot_ratio_bias(case: Case, workdir: Path) -> CaseResult:
         expected = T if assumed == alpha else reading(assumed)
         result.metrics[pipe["group"]] = temperature_metrics(vals, np.full(vals.shape, expected))
         result.metrics[f"{pipe['group']} vs gas temperature"] = temperature_metrics(vals, np.full(vals.shape, T))
-        rows.append({"pipeline": pipe["group"], "assumed α": assumed, "reading [K]": float(np.nanmean(vals)),
-                     "expected [K]": expected, "true gas T [K]": T})
+        rows.append(
+            {
+                "pipeline": pipe["group"],
+                "assumed α": assumed,
+                "reading [K]": float(np.nanmean(vals)),
+                "expected [K]": expected,
+                "true gas T [K]": T,
+            }
+        )
     result.tables["ratio readings of a thin soot slab"] = rows
-    result.notes.append(f"soot slab {T:.0f} K, f_v {fv:.3g}, ℓ {ell * 1e3:.1f} mm, α = {alpha}: optical depth at 650 nm "
-                        f"{optics.absorption_coefficient(650e-9, fv) * ell:.3g}; grey-body reading predicted "
-                        f"{predicted:.2f} K from the exact band ratio (+{predicted - T:.1f} K), {wien:.2f} K from the Wien "
-                        "closed form at 610/530 nm")
-    result.extra_checks.append({"threshold": "grey assumption reads high (bias > 0)", "group": "grey",
-                                "value": float(predicted - T), "passed": bool(predicted > T)})
+    result.notes.append(
+        f"soot slab {T:.0f} K, f_v {fv:.3g}, ℓ {ell * 1e3:.1f} mm, α = {alpha}: optical depth at 650 nm "
+        f"{optics.absorption_coefficient(650e-9, fv) * ell:.3g}; grey-body reading predicted "
+        f"{predicted:.2f} K from the exact band ratio (+{predicted - T:.1f} K), {wien:.2f} K from the Wien "
+        "closed form at 610/530 nm"
+    )
+    result.extra_checks.append(
+        {
+            "threshold": "grey assumption reads high (bias > 0)",
+            "group": "grey",
+            "value": float(predicted - T),
+            "passed": bool(predicted > T),
+        }
+    )
     result.knowledge = knowledge.record()
     return result

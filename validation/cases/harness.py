@@ -17,14 +17,26 @@ from typing import Any
 import numpy as np
 
 from pyrosynth.recon.lab_data import Frame
+from pyrosynth.recon.preprocessing import demosaic_bilinear
 from pyrosynth.scenes.checks import number
 from pyrosynth.scenes.resources import preset_path
 from pyrosynth.scenes.scene_file import read_toml
-from pyrosynth.recon.preprocessing import demosaic_bilinear
 from pyrosynth.sim.mitsuba.scene import Scene, SceneSeries, mitsuba_scene_dict, parse_scene, parse_series
 
-__all__ = ["StageTimer", "shared_renders", "load_doc", "set_path", "with_cameras", "build", "render", "expose", "lab_frame",
-           "disc_roi", "radiance_of_blackbody"]
+__all__ = [
+    "StageTimer",
+    "shared_renders",
+    "load_doc",
+    "set_path",
+    "with_cameras",
+    "build",
+    "render",
+    "expose",
+    "lab_frame",
+    "disc_roi",
+    "radiance_of_blackbody",
+]
+
 
 class StageTimer:
     """Seconds per stage, accumulated with ``with timer("render"): ...``, and the case's seed.
@@ -65,7 +77,9 @@ def set_path(doc: dict[str, Any], key: str, value: Any) -> None:
     node[parts[-1]] = value
 
 
-def with_cameras(doc: dict[str, Any], cameras: list[dict[str, Any]], render: dict[str, Any] | None = None) -> dict[str, Any]:
+def with_cameras(
+    doc: dict[str, Any], cameras: list[dict[str, Any]], render: dict[str, Any] | None = None
+) -> dict[str, Any]:
     """A copy of ``doc`` whose cameras are ``cameras`` (rigs removed) and whose [render] is updated."""
     out = copy.deepcopy(doc)
     out.pop("rig", None)
@@ -149,8 +163,8 @@ def render(scene: Scene, timer: StageTimer) -> tuple[Any, dict[str, np.ndarray]]
 
 
 def _render(scene: Scene, timer: StageTimer) -> tuple[Any, dict[str, np.ndarray]]:
-    from pyrosynth.sim.mitsuba.variant import use_variant
     from pyrosynth.sim.mitsuba.render import render_bands
+    from pyrosynth.sim.mitsuba.variant import use_variant
     from pyrosynth.validation.jobs.render import band_quadrature
 
     with timer("render"):
@@ -165,8 +179,15 @@ def _render(scene: Scene, timer: StageTimer) -> tuple[Any, dict[str, np.ndarray]
     return mscene, images
 
 
-def expose(camera: Any, radiance: np.ndarray, timer: StageTimer, *, integration_time: float | None = None,
-           seed: int = 0, frames: int = 1) -> list[np.ndarray]:
+def expose(
+    camera: Any,
+    radiance: np.ndarray,
+    timer: StageTimer,
+    *,
+    integration_time: float | None = None,
+    seed: int = 0,
+    frames: int = 1,
+) -> list[np.ndarray]:
     """``frames`` raw frames [DN] of ``camera`` (its sensor model) seeing ``radiance``."""
     sensor = camera.sensor
     if sensor is None:
@@ -174,12 +195,15 @@ def expose(camera: Any, radiance: np.ndarray, timer: StageTimer, *, integration_
     if integration_time is not None:
         sensor = sensor.with_overrides(integration_time=float(integration_time))
     with timer("sensor"):
-        return [sensor.expose(radiance, camera.bands, rng=np.random.SeedSequence(seed, spawn_key=(timer.seed, f)))
-                for f in range(frames)]
+        return [
+            sensor.expose(radiance, camera.bands, rng=np.random.SeedSequence(seed, spawn_key=(timer.seed, f)))
+            for f in range(frames)
+        ]
 
 
-def lab_frame(camera: Any, dn: np.ndarray | list[np.ndarray], integration_time: float,
-              dark: dict[str, np.ndarray] | None = None) -> Frame:
+def lab_frame(
+    camera: Any, dn: np.ndarray | list[np.ndarray], integration_time: float, dark: dict[str, np.ndarray] | None = None
+) -> Frame:
     """The frame a lab works with: channel images (demosaiced when the sensor has a Bayer mosaic),
     averaged over repeated frames, with the ADC range of the datasheet as saturation level."""
     stack = np.mean(np.stack([np.asarray(d, np.float64) for d in (dn if isinstance(dn, list) else [dn])]), axis=0)

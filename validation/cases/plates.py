@@ -27,18 +27,27 @@ from pyrosynth.recon.methods import MethodInputs
 from pyrosynth.recon.registry import calibrate_camera, run_method
 from pyrosynth.recon.true_temperature import EmissivityTable
 from pyrosynth.sim.physics.emissivity import directional_emissivity
-from pyrosynth.validation.sessions.recipes import flat_blackbody_scene, integration_time_for_level
-from pyrosynth.validation.cases.harness import StageTimer, build_series, expose, lab_frame, load_doc, render, with_cameras
+from pyrosynth.validation.case import Case, CaseResult
+from pyrosynth.validation.cases.harness import (
+    StageTimer,
+    build_series,
+    expose,
+    lab_frame,
+    load_doc,
+    render,
+    with_cameras,
+)
 from pyrosynth.validation.knowledge import LabKnowledge, case_knowledge
 from pyrosynth.validation.lab import calibrator_radiance_temperature, centre_roi
 from pyrosynth.validation.metrics import temperature_metrics
-from pyrosynth.validation.case import Case, CaseResult
+from pyrosynth.validation.sessions.recipes import flat_blackbody_scene, integration_time_for_level
 
 __all__ = ["run_plates_angle", "emissivity_table"]
 
 
-def emissivity_table(material: Any, wavelength: np.ndarray, *, error: float = 0.0, name: str = "",
-                     knowledge: LabKnowledge | None = None) -> EmissivityTable:
+def emissivity_table(
+    material: Any, wavelength: np.ndarray, *, error: float = 0.0, name: str = "", knowledge: LabKnowledge | None = None
+) -> EmissivityTable:
     """The ε(λ, θ) table a lab has for ``material`` over ``wavelength`` [m]: the lab's own
     (:meth:`LabKnowledge.emissivity_table`) when ``knowledge`` is given, else the material's exact ε(λ, θ)
     (an oracle table); optionally with a further relative error ``error`` [-] (ablations: ε·(1 + error),
@@ -65,8 +74,12 @@ def _crop(frame: Any, mask: np.ndarray) -> tuple[tuple[slice, slice], Any]:
     else:
         roi = (slice(max(rr.min() - 1, 0), rr.max() + 2), slice(max(cc.min() - 1, 0), cc.max() + 2))
     dark = None if frame.dark is None else {k: np.broadcast_to(v, frame.shape)[roi] for k, v in frame.dark.items()}
-    return roi, Frame(signals={k: v[roi] for k, v in frame.signals.items()}, integration_time=frame.integration_time,
-                      dark=dark, saturation_dn=frame.saturation_dn)
+    return roi, Frame(
+        signals={k: v[roi] for k, v in frame.signals.items()},
+        integration_time=frame.integration_time,
+        dark=dark,
+        saturation_dn=frame.saturation_dn,
+    )
 
 
 def _uncrop(values: np.ndarray, roi: tuple[slice, slice], shape: tuple[int, int]) -> np.ndarray:
@@ -105,8 +118,10 @@ def run_plates_angle(case: Case, workdir: Path) -> CaseResult:
     members = build_series(series_doc, base).members
     if "camera" not in p:
         name = p.get("camera_name", members[0][2].cameras[0].name)
-        members = tuple((lab, vals, replace(sc, cameras=tuple(c for c in sc.cameras if c.name == name)))
-                        for lab, vals, sc in members)
+        members = tuple(
+            (lab, vals, replace(sc, cameras=tuple(c for c in sc.cameras if c.name == name)))
+            for lab, vals, sc in members
+        )
         if not members[0][2].cameras:
             raise ValueError(f"plates_angle: the scene has no camera {name!r}")
     frames = int(p.get("frames", 4))
@@ -116,18 +131,23 @@ def run_plates_angle(case: Case, workdir: Path) -> CaseResult:
     cam = members[0][2].cameras[0]
     cal_T = [float(t) for t in p["calibration_K"]]
     plates_T = max(pl.temperature for pl in members[0][2].world.plates)
-    t_int = integration_time_for_level(cam, float(cam.bands.channels[0].band_radiance(max(cal_T))), float(p.get("level", 0.8)))
+    t_int = integration_time_for_level(
+        cam, float(cam.bands.channels[0].band_radiance(max(cal_T))), float(p.get("level", 0.8))
+    )
     cam = replace(cam, sensor=cam.sensor.with_overrides(integration_time=t_int))
     eps_cal = float(p.get("calibrator_emissivity", 0.97))
-    bb = flat_blackbody_scene((cam,), distance=0.3, size=1.0, spp=int(p.get("calibration_spp", 1)), seed=7,
-                              emissivity=eps_cal)
+    bb = flat_blackbody_scene(
+        (cam,), distance=0.3, size=1.0, spp=int(p.get("calibration_spp", 1)), seed=7, emissivity=eps_cal
+    )
     zero = np.zeros((cam.resolution[1], cam.resolution[0], len(cam.bands)))
     dark = lab_frame(cam, expose(cam, zero, timer, seed=99, frames=frames), t_int)
     dark_signals = dict(dark.signals)
     sig = []
     roi = None
     for i, T in enumerate(cal_T):
-        bscene = replace(bb, world=replace(bb.world, plates=tuple(replace(pl, temperature=T) for pl in bb.world.plates)))
+        bscene = replace(
+            bb, world=replace(bb.world, plates=tuple(replace(pl, temperature=T) for pl in bb.world.plates))
+        )
         _, rad = render(bscene, timer)
         fr = lab_frame(cam, expose(cam, rad[cam.name], timer, seed=1000 + i, frames=frames), t_int)
         roi = centre_roi(fr.shape, 0.5) if roi is None else roi
@@ -138,9 +158,12 @@ def run_plates_angle(case: Case, workdir: Path) -> CaseResult:
         # the lab's set-points and the maker's ε of the flat blackbody, entered as its radiance temperatures
         typed = knowledge.calibrator_setpoints_K(np.array(cal_T), calibrator="flat blackbody")
         eps_stated = knowledge.calibrator_emissivity_stated(eps_cal, calibrator="flat blackbody", kind="plate")
-        series = BlackbodySeries(temperature=calibrator_radiance_temperature(typed, eps_stated, nominal[ch]),
-                                 integration_time=t_int, signals={ch: np.array(sig)},
-                                 dark={ch: np.full(len(cal_T), dark.signals[ch][roi].mean())})
+        series = BlackbodySeries(
+            temperature=calibrator_radiance_temperature(typed, eps_stated, nominal[ch]),
+            integration_time=t_int,
+            signals={ch: np.array(sig)},
+            dark={ch: np.full(len(cal_T), dark.signals[ch][roi].mean())},
+        )
         models = calibrate_camera(p.get("calibration_model", "ew3"), series, nominal, channels=(ch,))
 
     # --- the plates at each stage angle
@@ -159,8 +182,9 @@ def run_plates_angle(case: Case, workdir: Path) -> CaseResult:
         angles.append(angle)
         with timer("render"):
             gt, _ = surface_ground_truth(mscene, 0, cam.resolution, scene.world.plates, cam.bands)
-        fr = lab_frame(cam, expose(cam, rad[cam.name], timer, seed=2000 + len(angles), frames=frames), t_int,
-                       dark=dark_signals)
+        fr = lab_frame(
+            cam, expose(cam, rad[cam.name], timer, seed=2000 + len(angles), frames=frames), t_int, dark=dark_signals
+        )
         with timer("recon"):
             radiance_t = run_method("radiance_temperature", MethodInputs(frame=fr, camera=nominal, calibration=models))
         map_here = maps is None and angle >= 40  # the report's maps: every plate, each with its own ε(θ)
@@ -173,15 +197,29 @@ def run_plates_angle(case: Case, workdir: Path) -> CaseResult:
             stage = knowledge.stage_angle_deg(angle, plate=plate.name, label=label)  # what the lab reads
             roi, sub_frame = _crop(fr, mask)  # the lab draws a box around the plate
             with timer("recon"):
-                normal_eps = run_method("true_band", MethodInputs(frame=sub_frame, camera=nominal, calibration=models,
-                                                                  emissivity=table, observation_angle=0.0))
-                corrected = run_method("true_band", MethodInputs(frame=sub_frame, camera=nominal, calibration=models,
-                                                                 emissivity=table, observation_angle=np.deg2rad(stage)))
+                normal_eps = run_method(
+                    "true_band",
+                    MethodInputs(
+                        frame=sub_frame, camera=nominal, calibration=models, emissivity=table, observation_angle=0.0
+                    ),
+                )
+                corrected = run_method(
+                    "true_band",
+                    MethodInputs(
+                        frame=sub_frame,
+                        camera=nominal,
+                        calibration=models,
+                        emissivity=table,
+                        observation_angle=np.deg2rad(stage),
+                    ),
+                )
             with timer("scoring"):
                 truth = np.full(int(mask.sum()), plate.temperature)
-                for kind, T_map in (("radiance temperature", radiance_t.temperature),
-                                    ("constant ε(0°)", _uncrop(normal_eps.temperature, roi, mask.shape)),
-                                    ("true temperature", _uncrop(corrected.temperature, roi, mask.shape))):
+                for kind, T_map in (
+                    ("radiance temperature", radiance_t.temperature),
+                    ("constant ε(0°)", _uncrop(normal_eps.temperature, roi, mask.shape)),
+                    ("true temperature", _uncrop(corrected.temperature, roi, mask.shape)),
+                ):
                     vals = T_map[mask]
                     group = f"{plate.name} {kind}"
                     curves.setdefault(group, []).append(float(np.nanmean(vals)) if vals.size else np.nan)
@@ -201,34 +239,59 @@ def run_plates_angle(case: Case, workdir: Path) -> CaseResult:
     truth_line = [plates_T] * len(angles)
     for plate in members[0][2].world.plates:
         result.figures[f"{plate.name}_vs_angle"] = {
-            "kind": "curves", "title": f"{plate.name}: temperature vs observation angle (stereo-NIR paper Figs. 5/7)",
-            "x": angles, "xlabel": "observation angle [deg]", "ylabel": "mean over the plate [K]",
-            "series": [{"label": "radiance temperature T_R (ε = 1)", "y": curves[f"{plate.name} radiance temperature"]},
-                       {"label": "normal emissivity ε(0°) at every angle (no correction)",
-                        "y": curves[f"{plate.name} constant ε(0°)"]},
-                       {"label": "angular emissivity ε(θ) (corrected)", "y": curves[f"{plate.name} true temperature"]},
-                       {"label": "truth", "y": truth_line, "style": "k--"}]}
+            "kind": "curves",
+            "title": f"{plate.name}: temperature vs observation angle (stereo-NIR paper Figs. 5/7)",
+            "x": angles,
+            "xlabel": "observation angle [deg]",
+            "ylabel": "mean over the plate [K]",
+            "series": [
+                {"label": "radiance temperature T_R (ε = 1)", "y": curves[f"{plate.name} radiance temperature"]},
+                {
+                    "label": "normal emissivity ε(0°) at every angle (no correction)",
+                    "y": curves[f"{plate.name} constant ε(0°)"],
+                },
+                {"label": "angular emissivity ε(θ) (corrected)", "y": curves[f"{plate.name} true temperature"]},
+                {"label": "truth", "y": truth_line, "style": "k--"},
+            ],
+        }
     if maps is not None:
-        result.figures["maps"] = {"kind": "maps", "unit": "K", "truth": maps["truth"], "estimate": maps["estimate"],
-                                  "title": f"ε(θ)-corrected true temperature of every plate at {maps['angle']:.0f}° "
-                                           f"(plate interiors)"}
+        result.figures["maps"] = {
+            "kind": "maps",
+            "unit": "K",
+            "truth": maps["truth"],
+            "estimate": maps["estimate"],
+            "title": f"ε(θ)-corrected true temperature of every plate at {maps['angle']:.0f}° (plate interiors)",
+        }
     result.tables["mean temperature per angle [K]"] = [
-        {"angle [deg]": a, **{g: curves[g][i] for g in curves}} for i, a in enumerate(angles)]
+        {"angle [deg]": a, **{g: curves[g][i] for g in curves}} for i, a in enumerate(angles)
+    ]
     # the paper's observations: the metal's apparent temperature rises with angle (Fig. 7), so a constant
     # emissivity misreads it more and more; the blackbody plate is isotropic (Fig. 5)
     metal = members[0][2].world.plates[-1].name
     tr = np.array(curves[f"{metal} radiance temperature"])
     # near normal incidence Fresnel ε(θ) is flat to second order: allow steps within the frame noise there
-    result.extra_checks.append({"threshold": f"{metal}: radiance temperature rises with angle (Fig. 7)",
-                                "group": "0–80°", "value": float(tr[-1] - tr[0]),
-                                "passed": bool(np.all(np.diff(tr) > -0.2) and tr[-1] - tr[0] > 1.0)})
+    result.extra_checks.append(
+        {
+            "threshold": f"{metal}: radiance temperature rises with angle (Fig. 7)",
+            "group": "0–80°",
+            "value": float(tr[-1] - tr[0]),
+            "passed": bool(np.all(np.diff(tr) > -0.2) and tr[-1] - tr[0] > 1.0),
+        }
+    )
     err = np.abs(np.array(curves[f"{metal} constant ε(0°)"]) - plates_T)
-    result.extra_checks.append({"threshold": f"{metal}: error without angular correction grows with angle",
-                                "group": "0–80°", "value": float(err[-1] - err[0]),
-                                "passed": bool(np.all(np.diff(err) > -0.2) and err[-1] - err[0] > 1.0)})
-    result.notes.append(f"camera {cam.name}: {cam.resolution[0]}×{cam.resolution[1]} px, exposure {t_int * 1e6:.3g} µs, "
-                        f"{frames} frames averaged, calibration {p.get('calibration_model', 'ew3')} on "
-                        f"{cal_T[0]:.0f}–{cal_T[-1]:.0f} K; emissivity table error {eps_error:+.3g}")
+    result.extra_checks.append(
+        {
+            "threshold": f"{metal}: error without angular correction grows with angle",
+            "group": "0–80°",
+            "value": float(err[-1] - err[0]),
+            "passed": bool(np.all(np.diff(err) > -0.2) and err[-1] - err[0] > 1.0),
+        }
+    )
+    result.notes.append(
+        f"camera {cam.name}: {cam.resolution[0]}×{cam.resolution[1]} px, exposure {t_int * 1e6:.3g} µs, "
+        f"{frames} frames averaged, calibration {p.get('calibration_model', 'ew3')} on "
+        f"{cal_T[0]:.0f}–{cal_T[-1]:.0f} K; emissivity table error {eps_error:+.3g}"
+    )
     return result
 
 
@@ -236,8 +299,8 @@ def run_grey_plates_ratio(case: Case, workdir: Path) -> CaseResult:
     """Grey plates of several emissivities at one temperature seen by the RGB camera: the ratio
     temperature must not depend on ε.  Params: ``temperature`` [K], ``emissivities``, ``camera``,
     ``pipelines``, ``setpoints_degC``, ``frames``, ``render``."""
-    from pyrosynth.validation.cases.harness import build
     from pyrosynth.validation.cases.flames import calibrate_on_cavity
+    from pyrosynth.validation.cases.harness import build
 
     p = case.params
     timer = StageTimer(int(p.get("seed", 0)))
@@ -245,9 +308,21 @@ def run_grey_plates_ratio(case: Case, workdir: Path) -> CaseResult:
     T = float(p["temperature"])
     emissivities = [float(e) for e in p["emissivities"]]
     cam_table = dict(p["camera"])
-    doc = {"name": "grey_plates", "render": {"spp": 1, "max_depth": 1, **p.get("render", {})}, "camera": [cam_table],
-           "plate": [{"name": "plate", "center": [0.0, 0.0, 0.0], "size": [1.0, 1.0], "facing": cam_table["position"],
-                      "temperature": T, "material": {"type": "grey", "emissivity": 1.0}}]}
+    doc = {
+        "name": "grey_plates",
+        "render": {"spp": 1, "max_depth": 1, **p.get("render", {})},
+        "camera": [cam_table],
+        "plate": [
+            {
+                "name": "plate",
+                "center": [0.0, 0.0, 0.0],
+                "size": [1.0, 1.0],
+                "facing": cam_table["position"],
+                "temperature": T,
+                "material": {"type": "grey", "emissivity": 1.0},
+            }
+        ],
+    }
     from pyrosynth.validation.cases.harness import radiance_of_blackbody
 
     images = {}
@@ -257,24 +332,36 @@ def run_grey_plates_ratio(case: Case, workdir: Path) -> CaseResult:
         _, rad = render(scene, timer)
         images[e] = rad[scene.cameras[0].name]
     cam = scene.cameras[0]
-    t_int = integration_time_for_level(cam, max(radiance_of_blackbody(cam, T, max(emissivities)),
-                                                 radiance_of_blackbody(cam, 1273.15)), 0.9)
+    t_int = integration_time_for_level(
+        cam, max(radiance_of_blackbody(cam, T, max(emissivities)), radiance_of_blackbody(cam, 1273.15)), 0.9
+    )
     models, nominal = calibrate_on_cavity(cam, {**p, "camera": cam_table}, timer, t_int, knowledge=knowledge)
     frames = int(p.get("frames", 1))
-    dark = lab_frame(cam, expose(cam, np.zeros_like(images[emissivities[0]]), timer, integration_time=t_int, seed=3,
-                                 frames=max(frames, 4)), t_int)
+    dark = lab_frame(
+        cam,
+        expose(
+            cam, np.zeros_like(images[emissivities[0]]), timer, integration_time=t_int, seed=3, frames=max(frames, 4)
+        ),
+        t_int,
+    )
     roi = centre_roi((cam.resolution[1], cam.resolution[0]), 0.5)
     result = CaseResult(timings=timer.seconds)
     readings: dict[str, list[float]] = {}
     result.knowledge = knowledge.record()  # filled by the calibration above (the plates' ε is not an input here)
     for i, e in enumerate(emissivities):
-        fr = lab_frame(cam, expose(cam, images[e], timer, integration_time=t_int, seed=10 + i, frames=frames), t_int,
-                       dark=dict(dark.signals))
+        fr = lab_frame(
+            cam,
+            expose(cam, images[e], timer, integration_time=t_int, seed=10 + i, frames=frames),
+            t_int,
+            dark=dict(dark.signals),
+        )
         for pipe in p["pipelines"]:
             with timer("recon"):
-                res = run_method(pipe["method"], MethodInputs(frame=fr, camera=nominal,
-                                                              calibration=models[pipe["calibration"]]),
-                                 **pipe.get("options", {}))
+                res = run_method(
+                    pipe["method"],
+                    MethodInputs(frame=fr, camera=nominal, calibration=models[pipe["calibration"]]),
+                    **pipe.get("options", {}),
+                )
             vals = res.temperature[roi]
             result.metrics[f"{pipe['group']} ε={e:g}"] = temperature_metrics(vals, np.full(vals.shape, T))
             readings.setdefault(pipe["group"], []).append(float(np.nanmean(vals)))
@@ -282,15 +369,28 @@ def run_grey_plates_ratio(case: Case, workdir: Path) -> CaseResult:
         g = pipe["group"]
         r = readings[g]
         spread = 100 * (max(r) - min(r)) / T
-        result.extra_checks.append({"threshold": f"{g}: spread of the mean over ε ≤ {p.get('max_spread_pct', 0.5)} %",
-                                    "group": "all ε", "value": spread,
-                                    "passed": bool(spread <= float(p.get("max_spread_pct", 0.5))),
-                                    "informational": not pipe.get("check_spread", True)})
+        result.extra_checks.append(
+            {
+                "threshold": f"{g}: spread of the mean over ε ≤ {p.get('max_spread_pct', 0.5)} %",
+                "group": "all ε",
+                "value": spread,
+                "passed": bool(spread <= float(p.get("max_spread_pct", 0.5))),
+                "informational": not pipe.get("check_spread", True),
+            }
+        )
     result.figures["ratio_vs_emissivity"] = {
-        "kind": "curves", "title": f"ratio temperature of grey plates at {T:.0f} K", "x": emissivities,
-        "xlabel": "emissivity ε [-]", "ylabel": "ratio temperature [K]",
-        "series": [*({"label": g, "y": r} for g, r in readings.items()),
-                   {"label": "truth", "y": [T] * len(emissivities), "style": "k--"}]}
-    result.notes.append(f"exposure {t_int * 1e3:.4g} ms, {frames} frame(s), ROI {roi[0].stop - roi[0].start}×"
-                        f"{roi[1].stop - roi[1].start} px")
+        "kind": "curves",
+        "title": f"ratio temperature of grey plates at {T:.0f} K",
+        "x": emissivities,
+        "xlabel": "emissivity ε [-]",
+        "ylabel": "ratio temperature [K]",
+        "series": [
+            *({"label": g, "y": r} for g, r in readings.items()),
+            {"label": "truth", "y": [T] * len(emissivities), "style": "k--"},
+        ],
+    }
+    result.notes.append(
+        f"exposure {t_int * 1e3:.4g} ms, {frames} frame(s), ROI {roi[0].stop - roi[0].start}×"
+        f"{roi[1].stop - roi[1].start} px"
+    )
     return result

@@ -31,7 +31,17 @@ from pyrosynth.recon.lab_data import BlackbodySeries
 from pyrosynth.recon.methods import MethodInputs
 from pyrosynth.recon.registry import calibrate_camera, run_method
 from pyrosynth.validation.case import Case, CaseResult
-from pyrosynth.validation.cases.harness import StageTimer, build, disc_roi, expose, lab_frame, load_doc, render, set_path, with_cameras
+from pyrosynth.validation.cases.harness import (
+    StageTimer,
+    build,
+    disc_roi,
+    expose,
+    lab_frame,
+    load_doc,
+    render,
+    set_path,
+    with_cameras,
+)
 from pyrosynth.validation.knowledge import case_knowledge
 from pyrosynth.validation.metrics import temperature_metrics
 
@@ -40,14 +50,21 @@ __all__ = ["run_lightfield_table1", "TABLE1_DEGC", "TABLE1"]
 #: Table 1 of the light-field paper (seed file, "Grayscale values of the central cavity image of blackbody at
 #: different temperatures"): set-points [°C] and grey values R, G, B in [0, 1] [-].
 TABLE1_DEGC = (800.0, 850.0, 900.0, 950.0, 1000.0)
-TABLE1 = ((0.137, 0.118, 0.145), (0.235, 0.201, 0.243), (0.404, 0.326, 0.396), (0.796, 0.675, 0.801),
-          (0.992, 0.902, 0.977))
+TABLE1 = (
+    (0.137, 0.118, 0.145),
+    (0.235, 0.201, 0.243),
+    (0.404, 0.326, 0.396),
+    (0.796, 0.675, 0.801),
+    (0.992, 0.902, 0.977),
+)
 
 #: The linear twin: the same sensor read out linearly at 12 bit (what a calibration assuming linearity expects).
 _LINEAR = dict(response="linear", channel_gains=(), output_bit_depth=0)
 
-_PIPELINES = (("cubic_greylevel", "ratio_Wien", "ratio_Wien (cubic eq. 18 + eq. 19)"),
-              ("band_response", "ratio_Wien", "ratio_Wien (linear band response)"))
+_PIPELINES = (
+    ("cubic_greylevel", "ratio_Wien", "ratio_Wien (cubic eq. 18 + eq. 19)"),
+    ("band_response", "ratio_Wien", "ratio_Wien (linear band response)"),
+)
 
 
 def run_lightfield_table1(case: Case, workdir: Path) -> CaseResult:
@@ -88,8 +105,10 @@ def run_lightfield_table1(case: Case, workdir: Path) -> CaseResult:
     for label, c in cameras.items():
         zero = np.zeros_like(radiance[cal_T[0]])
         dark = lab_frame(c, expose(c, zero, timer, seed=9_000_000, frames=frames), t_int)
-        lab = {T: lab_frame(c, expose(c, radiance[T], timer, seed=i, frames=frames), t_int,
-                            dark=dict(dark.signals)) for i, T in enumerate(test_T)}
+        lab = {
+            T: lab_frame(c, expose(c, radiance[T], timer, seed=i, frames=frames), t_int, dark=dict(dark.signals))
+            for i, T in enumerate(test_T)
+        }
         if roi is None:  # the cavity's image, marked once on the hottest frame of the camera itself
             roi = disc_roi(lab[max(cal_T)].signals[names[0]] - dark.signals[names[0]])
         mean = {T: {n: float(np.mean(lab[T].signals[n][roi])) for n in names} for T in test_T}
@@ -97,9 +116,11 @@ def run_lightfield_table1(case: Case, workdir: Path) -> CaseResult:
             _table1(result, mean, c.sensor.output_max, names)
         with timer("recon"):
             series = BlackbodySeries(
-                temperature=np.array([lab_K[T] for T in cal_T]), integration_time=t_int,
+                temperature=np.array([lab_K[T] for T in cal_T]),
+                integration_time=t_int,
                 signals={n: np.array([mean[T][n] for T in cal_T]) for n in names},
-                dark={n: np.full(len(cal_T), float(np.mean(dark.signals[n][roi]))) for n in names})
+                dark={n: np.full(len(cal_T), float(np.mean(dark.signals[n][roi]))) for n in names},
+            )
             for model, method, group in _PIPELINES:
                 options = {"full_scale_dn": float(c.sensor.output_max)} if model == "cubic_greylevel" else {}
                 models = calibrate_camera(model, series, nominal, channels=("R", "G"), **options)
@@ -113,12 +134,21 @@ def run_lightfield_table1(case: Case, workdir: Path) -> CaseResult:
                     per_T.append(100 * (float(np.mean(vals[ok])) / (T + 273.15) - 1) if ok.any() else float("nan"))
                 with timer("scoring"):
                     result.metrics[label + group] = temperature_metrics(np.concatenate(est), np.concatenate(tru))
-                result.figures.setdefault("errors", {
-                    "kind": "curves", "title": "Ratio temperature vs set-point (ROI mean), non-linear camera and "
-                    "its linear twin", "x": test_T, "xlabel": "set-point [°C]", "ylabel": "error [%]", "series": []})
+                result.figures.setdefault(
+                    "errors",
+                    {
+                        "kind": "curves",
+                        "title": "Ratio temperature vs set-point (ROI mean), non-linear camera and its linear twin",
+                        "x": test_T,
+                        "xlabel": "set-point [°C]",
+                        "ylabel": "error [%]",
+                        "series": [],
+                    },
+                )
                 result.figures["errors"]["series"].append({"label": label + group, "y": per_T})
-                table = result.tables.setdefault("ratio temperature error per set-point [%] (ROI mean)",
-                                                 [{"set-point [°C]": T} for T in test_T])
+                table = result.tables.setdefault(
+                    "ratio temperature error per set-point [%] (ROI mean)", [{"set-point [°C]": T} for T in test_T]
+                )
                 for row, e in zip(table, per_T):
                     row[label + group] = e
     s = cam.sensor
@@ -127,9 +157,12 @@ def run_lightfield_table1(case: Case, workdir: Path) -> CaseResult:
         f"{s.name!r} ({s.pixel_pitch * 1e6:.3g} um pixels, f/{s.f_number:g}, {t_int * 1e3:.3g} ms, {s.response} "
         f"gamma {s.gamma:g}, soft clip from {s.clip_knee:g} of full scale, white balance {list(s.channel_gains)}, "
         f"black level {s.offset:g} DN of {s.adc_max}, {s.output_bit_depth or s.bit_depth}-bit output), bands "
-        f"{cam.bands.name!r}; ROI {int(roi.sum())} px, {frames} frames per set-point, with noise")
-    result.notes.append("linear twin: the same sensor read out linearly at 12 bit (no white balance, power law or "
-                        "shoulder; same black level): what a calibration assuming a linear camera expects")
+        f"{cam.bands.name!r}; ROI {int(roi.sum())} px, {frames} frames per set-point, with noise"
+    )
+    result.notes.append(
+        "linear twin: the same sensor read out linearly at 12 bit (no white balance, power law or "
+        "shoulder; same black level): what a calibration assuming a linear camera expects"
+    )
     result.knowledge = knowledge.record()
     return result
 
@@ -148,5 +181,8 @@ def _table1(result: CaseResult, mean: dict[float, dict[str, float]], full_scale:
     result.tables["Table 1: grey values of the cavity, paper vs simulated"] = rows
     for n in names:
         e = np.array(err[n])
-        result.metrics[f"Table 1 {n}"] = {"n": len(e), "max_rel_pct": float(np.max(np.abs(e))),
-                                          "bias_pct": float(np.mean(e))}
+        result.metrics[f"Table 1 {n}"] = {
+            "n": len(e),
+            "max_rel_pct": float(np.max(np.abs(e))),
+            "bias_pct": float(np.mean(e)),
+        }

@@ -65,8 +65,10 @@ BOARD_DISTANCE_M = 0.5
 def lab_emissivity_tables(plates: tuple, wavelength: np.ndarray, knowledge: LabKnowledge) -> dict[int, EmissivityTable]:
     """Region label (1 + plate index) → the ε(λ, θ) table the lab has for that plate: one call per plate of
     :func:`pyrosynth.validation.cases.plates.emissivity_table`, as ``plates_angle`` takes them."""
-    return {k + 1: emissivity_table(plate.material, wavelength, name=plate.name, knowledge=knowledge)
-            for k, plate in enumerate(plates)}
+    return {
+        k + 1: emissivity_table(plate.material, wavelength, name=plate.name, knowledge=knowledge)
+        for k, plate in enumerate(plates)
+    }
 
 
 def _with_sensor(scene: Any, overrides: dict[str, float]) -> Any:
@@ -76,8 +78,9 @@ def _with_sensor(scene: Any, overrides: dict[str, float]) -> Any:
     return replace(scene, cameras=cams)
 
 
-def record_stereo_lab(members: tuple, lab: Path, p: dict[str, Any], timer: StageTimer,
-                      say: Any = None) -> dict[str, Any]:
+def record_stereo_lab(
+    members: tuple, lab: Path, p: dict[str, Any], timer: StageTimer, say: Any = None
+) -> dict[str, Any]:
     """Record every session of the module docstring into ``lab``; returns the exposures chosen [s]."""
     tell = say or (lambda _m: None)
     seed = timer.seed
@@ -87,24 +90,29 @@ def record_stereo_lab(members: tuple, lab: Path, p: dict[str, Any], timer: Stage
     left = cams[0]
     # the thermometry exposure: the hottest calibration set-point at `level` of the ADC range (as plates_angle)
     cal_T = tuple(float(t) for t in p.get("calibration_K", (573.15, 598.15, 623.15, 648.15, 673.15, 698.15)))
-    t_thermal = integration_time_for_level(left, float(left.bands.channels[0].band_radiance(max(cal_T))),
-                                           float(p.get("level", 0.8)))
+    t_thermal = integration_time_for_level(
+        left, float(left.bands.channels[0].band_radiance(max(cal_T))), float(p.get("level", 0.8))
+    )
     t_speckle = float(p.get("speckle_integration_time_s", 5e-6))
     t_board = float(p.get("board_integration_time_s", 2e-5))
     times = {"thermal_s": t_thermal, "speckle_s": t_speckle, "board_s": t_board}
     with timer("render"):
         tell("recording the checkerboard session")
-        board_scene = checkerboard_scene(cams, distance=BOARD_DISTANCE_M, spp=int(p.get("checkerboard_spp", 32)),
-                                         seed=3 + seed)
-        boards = random_board_poses(board_scene.world.targets[0], cams, int(p.get("calibration_poses", 40)),
-                                    rng=seed, depth_fraction=0.2)
-        board_session = checkerboard_session(board_scene, boards, frames=int(p.get("checkerboard_frames", 2)),
-                                             integration_time=t_board)
+        board_scene = checkerboard_scene(
+            cams, distance=BOARD_DISTANCE_M, spp=int(p.get("checkerboard_spp", 32)), seed=3 + seed
+        )
+        boards = random_board_poses(
+            board_scene.world.targets[0], cams, int(p.get("calibration_poses", 40)), rng=seed, depth_fraction=0.2
+        )
+        board_session = checkerboard_session(
+            board_scene, boards, frames=int(p.get("checkerboard_frames", 2)), integration_time=t_board
+        )
         record_session(replace(board_session, surface_truth=False), lab / "checkerboard")
         dark_times = tuple(sorted({t_speckle, t_board, t_thermal, 0.5 * t_speckle, 2.0 * t_thermal}))
         record_session(dark_session(first, dark_times, frames=8), lab / "darks")
-        bb = flat_blackbody_scene(cams, distance=0.3, size=1.0, spp=1, seed=7 + seed,
-                                  emissivity=float(p.get("calibrator_emissivity", 0.97)))
+        bb = flat_blackbody_scene(
+            cams, distance=0.3, size=1.0, spp=1, seed=7 + seed, emissivity=float(p.get("calibrator_emissivity", 0.97))
+        )
         series = (373.15, 473.15, 523.15, 573.15, 623.15, 673.15)
         record_session(intensity_series_session(bb, series, t_thermal, frames_per_level=1), lab / "intensity_series")
         record_session(blackbody_session(bb, cal_T, integration_times=(t_thermal,), frames=4), lab / "blackbody")
@@ -113,9 +121,11 @@ def record_stereo_lab(members: tuple, lab: Path, p: dict[str, Any], timer: Stage
             tell(f"recording {label}")
             scene = _with_sensor(replace(scene, seed=scene.seed + seed), sensor)
             projector = next(light.name for light in scene.world.lights if light.kind == "projector")
-            shots = (Shot(label="projector_on", integration_time=t_speckle, frames=n_speckle),
-                     Shot(label="projector_off", integration_time=t_speckle, frames=n_speckle, lights_off=(projector,)),
-                     Shot(label="thermal", integration_time=t_thermal, frames=n_thermal, lights_off=(projector,)))
+            shots = (
+                Shot(label="projector_on", integration_time=t_speckle, frames=n_speckle),
+                Shot(label="projector_off", integration_time=t_speckle, frames=n_speckle, lights_off=(projector,)),
+                Shot(label="thermal", integration_time=t_thermal, frames=n_thermal, lights_off=(projector,)),
+            )
             record_session(Session(name=label, scene=scene, shots=shots), lab / label)
     return times
 
@@ -142,33 +152,52 @@ def run_plates_stereo_3d(case: Case, workdir: Path) -> CaseResult:
             raise ValueError(f"plates_stereo_3d: angles_deg {want} must be angles of the scene's series {have}")
     lab, out = workdir / "lab", workdir / "recon"
     times = record_stereo_lab(members, lab, p, timer)
-    pipeline = StereoPipeline(matcher=p.get("matcher", "sgbm_refined"),
-                              normal_radius_m=float(p.get("normal_radius_mm", 10.0)) * 1e-3)
+    pipeline = StereoPipeline(
+        matcher=p.get("matcher", "sgbm_refined"), normal_radius_m=float(p.get("normal_radius_mm", 10.0)) * 1e-3
+    )
     plates = members[0][2].world.plates
     left = members[0][2].cameras[0]
     nominal = knowledge.nominal_camera(left)
     ch = nominal.channels[0]
     lam = np.linspace(ch.wavelength[0], ch.wavelength[-1], 181)
     tables = lab_emissivity_tables(plates, lam, knowledge)
-    eps_cal = knowledge.calibrator_emissivity_stated(float(p.get("calibrator_emissivity", 0.97)),
-                                                      calibrator="flat blackbody", kind="plate")
-    radiometry = {"nominal": nominal, "calibrator_emissivity": eps_cal,
-                  "setpoints": lambda T: knowledge.calibrator_setpoints_K(T, calibrator="flat blackbody")}
-    stage = {m[0]: {pl.name: knowledge.stage_angle_deg(float(m[1][0]), plate=pl.name, label=m[0]) for pl in plates}
-             for m in members}
+    eps_cal = knowledge.calibrator_emissivity_stated(
+        float(p.get("calibrator_emissivity", 0.97)), calibrator="flat blackbody", kind="plate"
+    )
+    radiometry = {
+        "nominal": nominal,
+        "calibrator_emissivity": eps_cal,
+        "setpoints": lambda T: knowledge.calibrator_setpoints_K(T, calibrator="flat blackbody"),
+    }
+    stage = {
+        m[0]: {pl.name: knowledge.stage_angle_deg(float(m[1][0]), plate=pl.name, label=m[0]) for pl in plates}
+        for m in members
+    }
     with timer("recon"):
-        rec = reconstruct_lab(lab, [lab / m[0] for m in members], out, pipeline=pipeline, emissivity=tables,
-                              regions=plate_regions, calibration_model=p.get("calibration_model", "ew3"),
-                              match_on=p.get("match_on", "speckle"), radiometry_options=radiometry)
+        rec = reconstruct_lab(
+            lab,
+            [lab / m[0] for m in members],
+            out,
+            pipeline=pipeline,
+            emissivity=tables,
+            regions=plate_regions,
+            calibration_model=p.get("calibration_model", "ew3"),
+            match_on=p.get("match_on", "speckle"),
+            radiometry_options=radiometry,
+        )
     with timer("scoring"):
         result = score_lab(members, lab, rec, tables, pipeline, p, stage)
     result.timings = timer.seconds
     result.knowledge = knowledge.record()
-    result.notes.append(f"exposures: thermal {times['thermal_s'] * 1e6:.3g} µs, speckle pair "
-                        f"{times['speckle_s'] * 1e6:.3g} µs, board {times['board_s'] * 1e6:.3g} µs; "
-                        f"{p.get('calibration_poses', 40)} board poses at {p.get('checkerboard_spp', 32)} spp; "
-                        f"matcher {pipeline.matcher} on the {p.get('match_on', 'speckle')} images; normals: "
-                        f"{pipeline.normals}, radius {pipeline.normal_radius_m * 1e3:.3g} mm")
-    result.notes.append("ε(λ, θ) tables, band, calibrator and stage readings from the lab knowledge "
-                        "(validation.knowledge" + (", oracle run: exact)" if knowledge.oracle else ")"))
+    result.notes.append(
+        f"exposures: thermal {times['thermal_s'] * 1e6:.3g} µs, speckle pair "
+        f"{times['speckle_s'] * 1e6:.3g} µs, board {times['board_s'] * 1e6:.3g} µs; "
+        f"{p.get('calibration_poses', 40)} board poses at {p.get('checkerboard_spp', 32)} spp; "
+        f"matcher {pipeline.matcher} on the {p.get('match_on', 'speckle')} images; normals: "
+        f"{pipeline.normals}, radius {pipeline.normal_radius_m * 1e3:.3g} mm"
+    )
+    result.notes.append(
+        "ε(λ, θ) tables, band, calibrator and stage readings from the lab knowledge "
+        "(validation.knowledge" + (", oracle run: exact)" if knowledge.oracle else ")")
+    )
     return result

@@ -55,8 +55,13 @@ def left_truth(folder: Path, shot: str = "thermal") -> dict[str, np.ndarray]:
     R, t = cam["R"], cam["t"].ravel()
     P = np.stack([gt[f"point_{a}"] for a in "xyz"], axis=-1).astype(np.float64)
     N = np.stack([gt[f"normal_{a}"] for a in "xyz"], axis=-1).astype(np.float64)
-    return {"points": P @ R.T + t, "normals": N @ R.T, "theta_deg": gt["observation_angle_deg"].astype(np.float64),
-            "temperature": gt["temperature"].astype(np.float64), "object_id": gt["object_id"]}
+    return {
+        "points": P @ R.T + t,
+        "normals": N @ R.T,
+        "theta_deg": gt["observation_angle_deg"].astype(np.float64),
+        "temperature": gt["temperature"].astype(np.float64),
+        "object_id": gt["object_id"],
+    }
 
 
 def true_rig(lab: Path) -> StereoCalibration:
@@ -73,7 +78,7 @@ def plate_regions(folder: Path) -> np.ndarray:
     labels = np.zeros(oid.shape, np.int64)
     for k in sorted(int(v) for v in np.unique(oid) if v > 0):
         rr, cc = np.nonzero(oid == k)
-        labels[max(rr.min() - 1, 0):rr.max() + 2, max(cc.min() - 1, 0):cc.max() + 2] = k
+        labels[max(rr.min() - 1, 0) : rr.max() + 2, max(cc.min() - 1, 0) : cc.max() + 2] = k
     return labels
 
 
@@ -82,18 +87,45 @@ def calibration_errors(est: StereoCalibration, true: StereoCalibration) -> list[
     rows = []
     for side, K, D, K0, D0 in (("left", est.K1, est.D1, true.K1, true.D1), ("right", est.K2, est.D2, true.K2, true.D2)):
         std = np.asarray(est.details.get(side, {}).get("std", np.full(9, np.nan)), float)
-        values = {"fx [px]": (K[0, 0], K0[0, 0], std[0]), "fy [px]": (K[1, 1], K0[1, 1], std[1]),
-                  "cx [px]": (K[0, 2], K0[0, 2], std[2]), "cy [px]": (K[1, 2], K0[1, 2], std[3]),
-                  "k1 [-]": (D[0], D0[0], std[4]), "k2 [-]": (D[1], D0[1], std[5]),
-                  "p1 [-]": (D[2], D0[2], std[6]), "p2 [-]": (D[3], D0[3], std[7])}
+        values = {
+            "fx [px]": (K[0, 0], K0[0, 0], std[0]),
+            "fy [px]": (K[1, 1], K0[1, 1], std[1]),
+            "cx [px]": (K[0, 2], K0[0, 2], std[2]),
+            "cy [px]": (K[1, 2], K0[1, 2], std[3]),
+            "k1 [-]": (D[0], D0[0], std[4]),
+            "k2 [-]": (D[1], D0[1], std[5]),
+            "p1 [-]": (D[2], D0[2], std[6]),
+            "p2 [-]": (D[3], D0[3], std[7]),
+        }
         for name, (e, t, s) in values.items():
-            rows.append({"parameter": f"{side} {name}", "estimate": float(e), "truth": float(t),
-                         "error": float(e - t), "OpenCV σ (single-camera fit)": float(s)})
-    rows.append({"parameter": "baseline [m]", "estimate": est.baseline_m, "truth": true.baseline_m,
-                 "error": est.baseline_m - true.baseline_m, "OpenCV σ (single-camera fit)": float("nan")})
+            rows.append(
+                {
+                    "parameter": f"{side} {name}",
+                    "estimate": float(e),
+                    "truth": float(t),
+                    "error": float(e - t),
+                    "OpenCV σ (single-camera fit)": float(s),
+                }
+            )
+    rows.append(
+        {
+            "parameter": "baseline [m]",
+            "estimate": est.baseline_m,
+            "truth": true.baseline_m,
+            "error": est.baseline_m - true.baseline_m,
+            "OpenCV σ (single-camera fit)": float("nan"),
+        }
+    )
     rot = float(np.degrees(np.linalg.norm(cv2.Rodrigues(est.R @ true.R.T)[0])))
-    rows.append({"parameter": "rotation left→right [deg]", "estimate": rot, "truth": 0.0, "error": rot,
-                 "OpenCV σ (single-camera fit)": float("nan")})
+    rows.append(
+        {
+            "parameter": "rotation left→right [deg]",
+            "estimate": rot,
+            "truth": 0.0,
+            "error": rot,
+            "OpenCV σ (single-camera fit)": float("nan"),
+        }
+    )
     return rows
 
 
@@ -105,8 +137,9 @@ def _normal_angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.degrees(np.arccos(np.clip(np.abs(np.sum(a * b, axis=-1)), 0.0, 1.0)))
 
 
-def _sparse_errors(folder: Path, calibration: StereoCalibration, cleanups: Any, truth: dict[str, np.ndarray],
-                   interior: np.ndarray) -> np.ndarray:
+def _sparse_errors(
+    folder: Path, calibration: StereoCalibration, cleanups: Any, truth: dict[str, np.ndarray], interior: np.ndarray
+) -> np.ndarray:
     """Point errors [mm] of the paper's sparse SIFT matcher, truth interpolated at the sub-pixel keypoints."""
     _, corr = reconstruct_measurement(folder, calibration, cleanups, StereoPipeline(matcher="sift_epipolar"))
     if len(corr) == 0:
@@ -114,13 +147,21 @@ def _sparse_errors(folder: Path, calibration: StereoCalibration, cleanups: Any, 
     X = triangulate_points(calibration, corr.left_px, corr.right_px)
     coords = [corr.left_px[:, 1], corr.left_px[:, 0]]
     inside = ndimage.map_coordinates(interior.astype(float), coords, order=1, cval=0.0) > 0.999
-    P = np.stack([ndimage.map_coordinates(np.nan_to_num(truth["points"][..., k]), coords, order=1)
-                  for k in range(3)], axis=1)
+    P = np.stack(
+        [ndimage.map_coordinates(np.nan_to_num(truth["points"][..., k]), coords, order=1) for k in range(3)], axis=1
+    )
     return np.linalg.norm(X - P, axis=1)[inside] * 1e3
 
 
-def score_lab(members: tuple, lab: Path, rec: Any, tables: dict[int, Any], pipeline: StereoPipeline,
-              p: dict[str, Any], stage: dict[str, dict[str, float]]) -> CaseResult:
+def score_lab(
+    members: tuple,
+    lab: Path,
+    rec: Any,
+    tables: dict[int, Any],
+    pipeline: StereoPipeline,
+    p: dict[str, Any],
+    stage: dict[str, dict[str, float]],
+) -> CaseResult:
     """Metrics, tables and figures of the case (module docstring); ``stage``: measurement label → plate → the stage
     reading the lab has [deg]."""
     erode_px = int(p.get("erode_px", 1))
@@ -151,11 +192,19 @@ def score_lab(members: tuple, lab: Path, rec: Any, tables: dict[int, Any], pipel
         for k, plate in enumerate(plates):
             reading[regions == k + 1] = stage[label][plate.name]
         for kind, theta in (("stage θ", reading), ("ε(0°), no correction", np.zeros(surface.shape))):
-            const = SurfaceMap(points_camera_m=surface.points_camera_m, normals_camera=surface.normals_camera,
-                               theta_deg=theta)
-            fixed[kind] = surface_temperature(const, frame, nominal, models, tables, regions=regions,
-                                              method=pipeline.temperature_method,
-                                              unmeasured=rec.cleanups[left].defective).temperature_K
+            const = SurfaceMap(
+                points_camera_m=surface.points_camera_m, normals_camera=surface.normals_camera, theta_deg=theta
+            )
+            fixed[kind] = surface_temperature(
+                const,
+                frame,
+                nominal,
+                models,
+                tables,
+                regions=regions,
+                method=pipeline.temperature_method,
+                unmeasured=rec.cleanups[left].defective,
+            ).temperature_K
         corr = rec.correspondences[label]
         X_true_rig = triangulate_points(rig, corr.left_px, corr.right_px)
         u, v = np.round(corr.left_px[:, 0]).astype(int), np.round(corr.left_px[:, 1]).astype(int)
@@ -171,8 +220,11 @@ def score_lab(members: tuple, lab: Path, rec: Any, tables: dict[int, Any], pipel
             on = interior[v, u]
             dp_rig = np.linalg.norm(X_true_rig[on] - truth["points"][v[on], u[on]], axis=1) * 1e3
             T0 = truth["temperature"][interior]
-            est = {"stereo θ": surface.temperature_K[interior], **{kk: vv[interior] for kk, vv in fixed.items()},
-                   "radiance temperature": surface.radiance_temperature_K[interior]}
+            est = {
+                "stereo θ": surface.temperature_K[interior],
+                **{kk: vv[interior] for kk, vv in fixed.items()},
+                "radiance temperature": surface.radiance_temperature_K[interior],
+            }
             g = f"{plate.name} {angle:.0f}°"
             metrics[f"{g} points"] = geometry_metrics(dp, "mm")
             metrics[f"{g} normals"] = geometry_metrics(dn, "deg")
@@ -180,26 +232,39 @@ def score_lab(members: tuple, lab: Path, rec: Any, tables: dict[int, Any], pipel
             metrics[f"{g} coverage"] = {"fraction": cover, "n": int(interior.sum())}
             for kind, T in est.items():
                 metrics[f"{g} {kind}"] = temperature_metrics(T, T0)
-                curves.setdefault(f"{plate.name} {kind}", []).append(float(np.nanmean(T)) if np.isfinite(T).any()
-                                                                     else np.nan)
-            rows.append({"angle [deg]": angle, "plate": plate.name, "reconstructed": cover,
-                         "points p50 [mm]": metrics[f"{g} points"]["p50_mm"],
-                         "points p95 [mm]": metrics[f"{g} points"]["p95_mm"],
-                         "true rig p50 [mm]": float(np.median(dp_rig)) if dp_rig.size else np.nan,
-                         "normals p50 [deg]": metrics[f"{g} normals"]["p50_deg"],
-                         "normals p95 [deg]": metrics[f"{g} normals"]["p95_deg"],
-                         "θ bias [deg]": metrics[f"{g} θ"]["bias_deg"],
-                         "T stereo θ max [%]": metrics[f"{g} stereo θ"]["max_rel_pct"],
-                         "T stage θ max [%]": metrics[f"{g} stage θ"]["max_rel_pct"]})
+                curves.setdefault(f"{plate.name} {kind}", []).append(
+                    float(np.nanmean(T)) if np.isfinite(T).any() else np.nan
+                )
+            rows.append(
+                {
+                    "angle [deg]": angle,
+                    "plate": plate.name,
+                    "reconstructed": cover,
+                    "points p50 [mm]": metrics[f"{g} points"]["p50_mm"],
+                    "points p95 [mm]": metrics[f"{g} points"]["p95_mm"],
+                    "true rig p50 [mm]": float(np.median(dp_rig)) if dp_rig.size else np.nan,
+                    "normals p50 [deg]": metrics[f"{g} normals"]["p50_deg"],
+                    "normals p95 [deg]": metrics[f"{g} normals"]["p95_deg"],
+                    "θ bias [deg]": metrics[f"{g} θ"]["bias_deg"],
+                    "T stereo θ max [%]": metrics[f"{g} stereo θ"]["max_rel_pct"],
+                    "T stage θ max [%]": metrics[f"{g} stage θ"]["max_rel_pct"],
+                }
+            )
             if in_budget:
-                for key, val in (("points", dp), ("normals", dn), ("θ", dth), ("points, true rig", dp_rig),
-                                 (f"{plate.name} stereo θ", surface.temperature_K[interior]),
-                                 (f"{plate.name} stereo θ truth", T0),
-                                 (f"{plate.name} stage θ", fixed["stage θ"][interior])):
+                for key, val in (
+                    ("points", dp),
+                    ("normals", dn),
+                    ("θ", dth),
+                    ("points, true rig", dp_rig),
+                    (f"{plate.name} stereo θ", surface.temperature_K[interior]),
+                    (f"{plate.name} stereo θ truth", T0),
+                    (f"{plate.name} stage θ", fixed["stage θ"][interior]),
+                ):
                     pooled.setdefault(key, []).append(val)
                 if p.get("sparse_check", True):
                     pooled.setdefault("points, sift_epipolar", []).append(
-                        _sparse_errors(folder, rec.calibration, rec.cleanups, truth, interior))
+                        _sparse_errors(folder, rec.calibration, rec.cleanups, truth, interior)
+                    )
             if angle == fig_angle:
                 m = interior
                 maps.setdefault("z_true", np.full(m.shape, np.nan))[m] = truth["points"][m, 2] * 1e3
@@ -222,48 +287,78 @@ def score_lab(members: tuple, lab: Path, rec: Any, tables: dict[int, Any], pipel
         metrics[f"{plate.name} coverage {span}"] = {"fraction": float(min(cov)) if cov else float("nan")}
         for kind in ("stereo θ", "stage θ"):
             metrics[f"{plate.name} true temperature, {kind}, {span}"] = temperature_metrics(
-                cat[f"{plate.name} {kind}"], cat[f"{plate.name} stereo θ truth"])
+                cat[f"{plate.name} {kind}"], cat[f"{plate.name} stereo θ truth"]
+            )
     cal_rows = calibration_errors(rec.calibration, rig)
     base = next(r for r in cal_rows if r["parameter"] == "baseline [m]")
     rot = next(r for r in cal_rows if r["parameter"].startswith("rotation"))
     metrics["calibration baseline"] = {"abs_err_pct": abs(100.0 * base["error"] / base["truth"])}
     metrics["calibration rotation"] = {"abs_err_deg": rot["error"]}
-    metrics["calibration principal points"] = {"abs_err_px": max(abs(r["error"]) for r in cal_rows
-                                                                 if r["parameter"].split()[1] in ("cx", "cy"))}
+    metrics["calibration principal points"] = {
+        "abs_err_px": max(abs(r["error"]) for r in cal_rows if r["parameter"].split()[1] in ("cx", "cy"))
+    }
     result = CaseResult(metrics=metrics)
     result.tables["per angle and plate"] = rows
     result.tables["calibration against the true rig"] = cal_rows
     result.tables["mean temperature per angle [K]"] = [
-        {"angle [deg]": a, **{g: curves[g][i] for g in curves}} for i, a in enumerate(angles)]
+        {"angle [deg]": a, **{g: curves[g][i] for g in curves}} for i, a in enumerate(angles)
+    ]
     T_truth = [float(plates[0].temperature)] * len(angles)
     for plate in plates:
         result.figures[f"{plate.name}_T_vs_angle"] = {
-            "kind": "curves", "title": f"{plate.name}: temperature vs angle, stage θ, stereo θ and no correction",
-            "x": angles, "xlabel": "stage angle [deg]", "ylabel": "mean over the plate interior [K]",
-            "series": [{"label": "radiance temperature T_R (ε = 1)", "y": curves[f"{plate.name} radiance temperature"]},
-                       {"label": "ε(0°) at every angle (no correction)",
-                        "y": curves[f"{plate.name} ε(0°), no correction"]},
-                       {"label": "ε(θ), stage θ", "y": curves[f"{plate.name} stage θ"]},
-                       {"label": "ε(θ), stereo θ (per pixel)", "y": curves[f"{plate.name} stereo θ"]},
-                       {"label": "truth", "y": T_truth, "style": "k--"}]}
+            "kind": "curves",
+            "title": f"{plate.name}: temperature vs angle, stage θ, stereo θ and no correction",
+            "x": angles,
+            "xlabel": "stage angle [deg]",
+            "ylabel": "mean over the plate interior [K]",
+            "series": [
+                {"label": "radiance temperature T_R (ε = 1)", "y": curves[f"{plate.name} radiance temperature"]},
+                {"label": "ε(0°) at every angle (no correction)", "y": curves[f"{plate.name} ε(0°), no correction"]},
+                {"label": "ε(θ), stage θ", "y": curves[f"{plate.name} stage θ"]},
+                {"label": "ε(θ), stereo θ (per pixel)", "y": curves[f"{plate.name} stereo θ"]},
+                {"label": "truth", "y": T_truth, "style": "k--"},
+            ],
+        }
     if maps:
-        for key, title, unit in (("z", "depth z in the left-camera frame", "mm"),
-                                 ("th", "observation angle θ from the stereo normals", "deg"),
-                                 ("T", "true temperature with the stereo θ", "K")):
-            result.figures[f"{key}_map"] = {"kind": "maps", "unit": unit, "truth": maps[f"{key}_true"],
-                                            "estimate": maps[f"{key}_est"],
-                                            "title": f"{title} at {fig_angle:.0f}° (plate interiors)"}
+        for key, title, unit in (
+            ("z", "depth z in the left-camera frame", "mm"),
+            ("th", "observation angle θ from the stereo normals", "deg"),
+            ("T", "true temperature with the stereo θ", "K"),
+        ):
+            result.figures[f"{key}_map"] = {
+                "kind": "maps",
+                "unit": unit,
+                "truth": maps[f"{key}_true"],
+                "estimate": maps[f"{key}_est"],
+                "title": f"{title} at {fig_angle:.0f}° (plate interiors)",
+            }
     result.figures["normal_error_histogram"] = {
-        "kind": "histogram", "title": f"normal error, both plates, {span}", "xlabel": "normal error [deg]",
+        "kind": "histogram",
+        "title": f"normal error, both plates, {span}",
+        "xlabel": "normal error [deg]",
         "bins": np.linspace(0.0, 6.0, 49).tolist(),
-        "series": [{"label": f"{pipeline.normals}, r = {pipeline.normal_radius_m * 1e3:.3g} mm", "values": cat["normals"]}]}
+        "series": [
+            {"label": f"{pipeline.normals}, r = {pipeline.normal_radius_m * 1e3:.3g} mm", "values": cat["normals"]}
+        ],
+    }
     result.figures["geometry_vs_angle"] = {
-        "kind": "curves", "title": "3D point error vs angle (median per plate)", "x": angles,
-        "xlabel": "stage angle [deg]", "ylabel": "median point error [mm]",
-        "series": [{"label": f"{pl.name}", "y": [r["points p50 [mm]"] for r in rows if r["plate"] == pl.name]}
-                   for pl in plates] + [{"label": f"{pl.name}, true rig (matching alone)",
-                                         "y": [r["true rig p50 [mm]"] for r in rows if r["plate"] == pl.name],
-                                         "style": "x--"} for pl in plates]}
+        "kind": "curves",
+        "title": "3D point error vs angle (median per plate)",
+        "x": angles,
+        "xlabel": "stage angle [deg]",
+        "ylabel": "median point error [mm]",
+        "series": [
+            {"label": f"{pl.name}", "y": [r["points p50 [mm]"] for r in rows if r["plate"] == pl.name]} for pl in plates
+        ]
+        + [
+            {
+                "label": f"{pl.name}, true rig (matching alone)",
+                "y": [r["true rig p50 [mm]"] for r in rows if r["plate"] == pl.name],
+                "style": "x--",
+            }
+            for pl in plates
+        ],
+    }
     sig = [r["OpenCV σ (single-camera fit)"] for r in cal_rows if r["parameter"] in ("left cx [px]", "left cy [px]")]
     f = float(rec.calibration.K1[0, 0])
     result.notes.append(
@@ -271,7 +366,10 @@ def score_lab(members: tuple, lab: Path, rec: Any, tables: dict[int, Any], pipel
         f"Z²/(f b) = {0.5**2 / (f * rig.baseline_m) * 1e3:.2f} mm of depth; the left principal point's OpenCV σ "
         f"({sig[0]:.2f}, {sig[1]:.2f}) px turns the calibrated frame by σ/f, {0.5 * sig[0] / f * 1e3:.2f} mm at 0.5 m; "
         f"with the true rig the same matches give {metrics[f'points {span}, true rig (matching alone)']['p50_mm']:.3f} mm "
-        f"median over {span}")
-    result.notes.append(f"{len(budget)} angles within {span}; calibration: {len(rec.calibration.details.get('stereo_views', ()))} "
-                        f"stereo views, RMS {rec.calibration.rms_px:.3f} px")
+        f"median over {span}"
+    )
+    result.notes.append(
+        f"{len(budget)} angles within {span}; calibration: {len(rec.calibration.details.get('stereo_views', ()))} "
+        f"stereo views, RMS {rec.calibration.rms_px:.3f} px"
+    )
     return result

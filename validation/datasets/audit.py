@@ -58,7 +58,9 @@ def card_problems(root: Path, card: dict[str, Any], index: dict[int, dict[str, A
             problems.append(f"sample {sid}: seed {rec.get('seed')!r} is not the one root_seed {root_seed} gives")
         cams = {rel.split("/")[2] for rel in rec.get("files", {}) if rel.count("/") >= 3} - {GROUND_TRUTH_DIR}
         if cams != channels:
-            problems.append(f"sample {sid}: cameras {sorted(cams)} differ from dataset.json channels {sorted(channels)}")
+            problems.append(
+                f"sample {sid}: cameras {sorted(cams)} differ from dataset.json channels {sorted(channels)}"
+            )
     return problems
 
 
@@ -67,9 +69,14 @@ def _session_cameras(spec: dict[str, Any]) -> list[str]:
     doc = spec.get("base_scene_document", {})
     chosen = spec.get("cameras")
     cams = doc.get("camera", []) if isinstance(doc, dict) else []
-    return [c["name"] for c in (cams if isinstance(cams, list) else [cams])
-            if isinstance(c, dict) and "sensor" in c and isinstance(c.get("name"), str)
-            and (chosen is None or c["name"] in chosen)]
+    return [
+        c["name"]
+        for c in (cams if isinstance(cams, list) else [cams])
+        if isinstance(c, dict)
+        and "sensor" in c
+        and isinstance(c.get("name"), str)
+        and (chosen is None or c["name"] in chosen)
+    ]
 
 
 def session_problems(root: Path, card: dict[str, Any]) -> list[str]:
@@ -93,8 +100,11 @@ def session_problems(root: Path, card: dict[str, Any]) -> list[str]:
             elif not (folder / cam / "manifest.json").exists():
                 problems.append(f"calibration/{name}/{cam}/manifest.json: missing (the session is incomplete)")
     listed_names = {s.get("name") for s in sessions if isinstance(s, dict)}
-    for extra in sorted(p.name for p in (root / "calibration").iterdir() if p.name not in listed_names) \
-            if (root / "calibration").is_dir() else ():
+    for extra in (
+        sorted(p.name for p in (root / "calibration").iterdir() if p.name not in listed_names)
+        if (root / "calibration").is_dir()
+        else ()
+    ):
         problems.append(f"calibration/{extra}: not a session of the spec")
     return problems
 

@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from pyrosynth.validation.datasets.writer import read_index, sample_folder
 from pyrosynth.sim.io.exr import read_exr
+from pyrosynth.validation.datasets.writer import read_index, sample_folder
 
 __all__ = ["DatasetReader", "SampleView", "LabCamera", "NOMINAL_CAMERA_KEYS"]
 

@@ -6,15 +6,27 @@ import json
 import shutil
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from pyrosynth.validation.datasets.audit import CARD_HASH_KEY, card_sha256
 from pyrosynth.validation.datasets.spec import DatasetSpec, load_dataset_spec
-from pyrosynth.validation.datasets.writer import (CAMERAS_DIR, TIMING_KEYS, append_index, append_run_log,
-                                compact_index, dataset_lock, prepare_dataset_folder, read_index,
-                                render_dataset_session, render_sample, repair_index, session_folder,
-                                write_shared_cameras)
+from pyrosynth.validation.datasets.writer import (
+    CAMERAS_DIR,
+    TIMING_KEYS,
+    append_index,
+    append_run_log,
+    compact_index,
+    dataset_lock,
+    prepare_dataset_folder,
+    read_index,
+    render_dataset_session,
+    render_sample,
+    repair_index,
+    session_folder,
+    write_shared_cameras,
+)
 from pyrosynth.validation.jobs.executor import Executor, check_scheduler
 from pyrosynth.validation.progress import Progress
 
@@ -62,12 +74,27 @@ def run_dataset(
     # the lock comes first: a refused run (--force included) touches nothing of the dataset another run writes
     with dataset_lock(out) as root:
         root = prepare_dataset_folder(spec, root, force=force)
-        return _run(spec, root, workers=workers, scheduler=scheduler, threads_per_worker=threads_per_worker,
-                    progress=progress, tell=tell)
+        return _run(
+            spec,
+            root,
+            workers=workers,
+            scheduler=scheduler,
+            threads_per_worker=threads_per_worker,
+            progress=progress,
+            tell=tell,
+        )
 
 
-def _run(spec: DatasetSpec, root: Path, *, workers: int | None, scheduler: str | None,
-         threads_per_worker: int | None, progress: bool, tell: Callable[[str], None]) -> dict[str, Any]:
+def _run(
+    spec: DatasetSpec,
+    root: Path,
+    *,
+    workers: int | None,
+    scheduler: str | None,
+    threads_per_worker: int | None,
+    progress: bool,
+    tell: Callable[[str], None],
+) -> dict[str, Any]:
     dropped = repair_index(root)
     if dropped:
         tell(f"index.jsonl: dropped {dropped} line(s) a killed run cut short")
@@ -75,11 +102,21 @@ def _run(spec: DatasetSpec, root: Path, *, workers: int | None, scheduler: str |
     todo = [s for s in spec.samples if not _complete(index.get(s.index), root)]
     skipped = len(spec.samples) - len(todo)
     tell(f"dataset {spec.name!r}: {len(spec.samples)} samples, {skipped} complete, {len(todo)} to render")
-    summary = {"rendered": 0, "skipped": skipped, "failed": 0, "setup_seconds": 0.0, "render_seconds": 0.0,
-               "write_seconds": 0.0, "hash_seconds": 0.0}
+    summary = {
+        "rendered": 0,
+        "skipped": skipped,
+        "failed": 0,
+        "setup_seconds": 0.0,
+        "render_seconds": 0.0,
+        "write_seconds": 0.0,
+        "hash_seconds": 0.0,
+    }
     t0 = time.perf_counter()
-    for stale in [*(root / "samples").glob(".*.staging-*"), *(root / "calibration").glob(".*.staging-*"),
-                  *(root / CAMERAS_DIR).glob(".*.staging-*")]:
+    for stale in [
+        *(root / "samples").glob(".*.staging-*"),
+        *(root / "calibration").glob(".*.staging-*"),
+        *(root / CAMERAS_DIR).glob(".*.staging-*"),
+    ]:
         shutil.rmtree(stale, ignore_errors=True)  # staging folders of a killed run
     # camera-only products (plenoptic microlens table, principal rays) of cameras shared by all samples:
     # written once here, omitted from the samples (the card, written with the folder, decides which)
@@ -98,16 +135,29 @@ def _run(spec: DatasetSpec, root: Path, *, workers: int | None, scheduler: str |
             if sessions and spec.samples:
                 tell(f"calibration sessions to record: {[s['name'] for s in sessions]}")
                 cameras = spec.samples[0].scene.cameras
-                for sess, record, error in ex.run(render_dataset_session, sessions, root=str(root), cameras=cameras,
-                                                  seed=spec.root_seed, threads=threads):
+                for sess, record, error in ex.run(
+                    render_dataset_session,
+                    sessions,
+                    root=str(root),
+                    cameras=cameras,
+                    seed=spec.root_seed,
+                    threads=threads,
+                ):
                     if record is None:  # recorded as failed; the samples still render
                         tell(f"calibration session {sess['name']!r} failed twice: {error}")
                         summary["failed_sessions"].append({"session": sess["name"], "error": error})
             bar = Progress(len(spec.samples), f"dataset {spec.name}", done=skipped) if progress and todo else None
             for sample, record, error in ex.run(render_sample, todo, root=str(root), threads=threads, omit=omit):
                 if record is None:
-                    record = {"index": sample.index, "id": sample.sample_id, "status": "failed", "seed": sample.seed,
-                              "params": sample.params, "error": error, "files": {}}
+                    record = {
+                        "index": sample.index,
+                        "id": sample.sample_id,
+                        "status": "failed",
+                        "seed": sample.seed,
+                        "params": sample.params,
+                        "error": error,
+                        "files": {},
+                    }
                     summary["failed"] += 1
                 else:
                     summary["rendered"] += 1
@@ -121,6 +171,13 @@ def _run(spec: DatasetSpec, root: Path, *, workers: int | None, scheduler: str |
                     bar.advance(failed=record["status"] != "complete")
     compact_index(root)  # one line per sample, in index order: the same bytes whatever the order of completion
     summary["seconds"] = time.perf_counter() - t0
-    append_run_log(root, {"run": "finished", "workers": workers, "scheduler": scheduler,
-                          **{k: summary[k] for k in ("rendered", "skipped", "failed", "seconds")}})
+    append_run_log(
+        root,
+        {
+            "run": "finished",
+            "workers": workers,
+            "scheduler": scheduler,
+            **{k: summary[k] for k in ("rendered", "skipped", "failed", "seconds")},
+        },
+    )
     return summary

@@ -74,9 +74,11 @@ def _check_values(params: dict[str, Any], where: str) -> None:
     for key, (unit, lo, hi) in scalar.items():
         if key in params:
             number(params[key], f"{where}: {key}", unit, low=lo, high=hi, low_open=True)
-    lists = {"integration_times_s": ("s", {"low": 0.0, "high": 10.0, "low_open": True}),
-             "setpoints_degC": ("degC", {"low": -273.15, "low_open": True}),
-             "levels": ("of the ADC range", {"low": 0.0, "high": 1.0, "low_open": True, "high_open": True})}
+    lists = {
+        "integration_times_s": ("s", {"low": 0.0, "high": 10.0, "low_open": True}),
+        "setpoints_degC": ("degC", {"low": -273.15, "low_open": True}),
+        "levels": ("of the ADC range", {"low": 0.0, "high": 1.0, "low_open": True, "high_open": True}),
+    }
     for key, (unit, limits) in lists.items():
         if key in params:
             vector(params[key], f"{where}: {key}", unit, None, **limits)
@@ -86,10 +88,17 @@ def _is_visible(camera: Any) -> bool:
     return camera.bands.support[1] < 1.0e-6
 
 
-def render_session(name: str, params: dict[str, Any], cameras: tuple, folder: str | Path, *, seed: int = 0) -> list[str]:
+def render_session(
+    name: str, params: dict[str, Any], cameras: tuple, folder: str | Path, *, seed: int = 0
+) -> list[str]:
     """Record session ``name`` for every camera with a sensor into ``folder/<camera>/``; returns the files
     written (relative to ``folder``)."""
-    from pyrosynth.validation.sessions.recipes import blackbody_session, dark_session, flat_blackbody_scene, record_session
+    from pyrosynth.validation.sessions.recipes import (
+        blackbody_session,
+        dark_session,
+        flat_blackbody_scene,
+        record_session,
+    )
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -99,11 +108,17 @@ def render_session(name: str, params: dict[str, Any], cameras: tuple, folder: st
 
         cams = tuple(c for c in cameras if getattr(c, "sensor", None) is not None)
         if cams:
-            scene = checkerboard_scene(cams, distance=float(params.get("distance", 0.55)),
-                                       spp=int(params.get("spp", 16)), seed=seed)
+            scene = checkerboard_scene(
+                cams, distance=float(params.get("distance", 0.55)), spp=int(params.get("spp", 16)), seed=seed
+            )
             t = params.get("integration_time_s")
-            session = checkerboard_session(scene, int(params.get("poses", 8)), frames=int(params.get("frames", 1)),
-                                           integration_time=float(t) if t is not None else None, rng=seed)
+            session = checkerboard_session(
+                scene,
+                int(params.get("poses", 8)),
+                frames=int(params.get("frames", 1)),
+                integration_time=float(t) if t is not None else None,
+                rng=seed,
+            )
             record_session(session, folder, timestamp=False)  # a dataset: same spec, same bytes
         return sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file())
     for cam in cameras:
@@ -119,8 +134,14 @@ def render_session(name: str, params: dict[str, Any], cameras: tuple, folder: st
             setpoints = tuple(float(v) + 273.15 for v in params.get("setpoints_degC", default))
             scene = flat_blackbody_scene((cam,), spp=int(params.get("spp", 1)), seed=seed)
             levels = tuple(float(v) for v in params.get("levels", ()))
-            session = blackbody_session(scene, setpoints, integration_times=() if levels else (t,), levels=levels,
-                                        frames=frames, name=f"blackbody_{cam.name}")
+            session = blackbody_session(
+                scene,
+                setpoints,
+                integration_times=() if levels else (t,),
+                levels=levels,
+                frames=frames,
+                name=f"blackbody_{cam.name}",
+            )
         else:  # white: the white_plate preset's diffuser and tungsten light, placed to fill this camera's view
             import numpy as np
 
@@ -128,14 +149,23 @@ def render_session(name: str, params: dict[str, Any], cameras: tuple, folder: st
             from pyrosynth.scenes.material_presets import material_preset
             from pyrosynth.validation.sessions.recipes import Session, Shot
 
-            base = flat_blackbody_scene((cam,), distance=0.3, temperature=295.65, spp=int(params.get("spp", 4)),
-                                        seed=seed, name="white")
+            base = flat_blackbody_scene(
+                (cam,), distance=0.3, temperature=295.65, spp=int(params.get("spp", 4)), seed=seed, name="white"
+            )
             plate = replace(base.world.plates[0], name="diffuser", material=material_preset("white_diffuser"))
             axis = -np.asarray(plate.normal, float)  # the light travels along the view, like a ring light
-            lamp = DirectionalLight(name="flat_field_lamp", direction=tuple(axis), irradiance=10.0,
-                                    spectrum=BlackbodySpectrum(temperature=3000.0))
+            lamp = DirectionalLight(
+                name="flat_field_lamp",
+                direction=tuple(axis),
+                irradiance=10.0,
+                spectrum=BlackbodySpectrum(temperature=3000.0),
+            )
             scene = replace(base, world=replace(base.world, plates=(plate,), lights=(lamp,)))
-            session = Session(name=f"white_{cam.name}", scene=scene, surface_truth=False,
-                              shots=(Shot(label="white", integration_time=t, frames=frames),))
+            session = Session(
+                name=f"white_{cam.name}",
+                scene=scene,
+                surface_truth=False,
+                shots=(Shot(label="white", integration_time=t, frames=frames),),
+            )
         record_session(session, folder / cam.name, timestamp=False)
     return sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file())

@@ -40,15 +40,24 @@ from typing import Any
 
 import numpy as np
 
-from pyrosynth.scenes.resources import preset_path
 from pyrosynth.scenes.checks import InputTypeError, check_keys, number, table_list, text, vector
+from pyrosynth.scenes.resources import preset_path
 from pyrosynth.scenes.scene_file import read_toml
 from pyrosynth.sim.mitsuba.scene import Scene, parse_scene
 
 __all__ = ["DatasetSpec", "Sweep", "SampleSpec", "load_dataset_spec", "sample_seed"]
 
-_DATASET_KEYS = {"name", "base_scene", "root_seed", "spp", "resolution_scale", "cameras", "sessions",
-                 "samples_per_point", "description"}
+_DATASET_KEYS = {
+    "name",
+    "base_scene",
+    "root_seed",
+    "spp",
+    "resolution_scale",
+    "cameras",
+    "sessions",
+    "samples_per_point",
+    "description",
+}
 _SWEEP_KEYS = {"key", "values", "uniform", "normal", "choice"}
 
 
@@ -170,8 +179,10 @@ def _resolve(doc: dict[str, Any], key: str) -> tuple[Any, Any]:
     if not isinstance(node, dict):
         raise ValueError(f"sweep key {key!r}: {'.'.join(parts[:-1])!r} is not a table")
     if last not in node:
-        raise ValueError(f"sweep key {key!r}: {last!r} does not exist in the base scene "
-                         f"(a swept value must be set there; present: {sorted(node)})")
+        raise ValueError(
+            f"sweep key {key!r}: {last!r} does not exist in the base scene "
+            f"(a swept value must be set there; present: {sorted(node)})"
+        )
     return node, last
 
 
@@ -185,7 +196,9 @@ def _sweep(t: dict[str, Any], i: int, base_doc: dict[str, Any]) -> Sweep:
     check_keys(t, _SWEEP_KEYS, where, {"key"})
     kinds = [k for k in ("values", "uniform", "normal", "choice") if k in t]
     if len(kinds) != 1:
-        raise ValueError(f"{where} ({t.get('key')!r}) needs exactly one of values, uniform, normal, choice; got {kinds}")
+        raise ValueError(
+            f"{where} ({t.get('key')!r}) needs exactly one of values, uniform, normal, choice; got {kinds}"
+        )
     kind = kinds[0]
     key = text(t["key"], f"{where}.key (a dotted path)")
     _resolve(copy.deepcopy(base_doc), key)
@@ -263,8 +276,9 @@ def load_dataset_spec(path: str | Path) -> DatasetSpec:
 
     spec = DatasetSpec(
         name=text(d["name"], "dataset.name"),
-        description=d.get("description", "") if isinstance(d.get("description", ""), str) else
-        text(d["description"], "dataset.description"),
+        description=d.get("description", "")
+        if isinstance(d.get("description", ""), str)
+        else text(d["description"], "dataset.description"),
         source=str(path),
         base_scene_path=str(d["base_scene"]),
         base_doc=base_doc,
@@ -291,7 +305,9 @@ def _check_random_ranges(spec: DatasetSpec, base_dir: Path) -> None:
             try:
                 parse_scene(doc, base_dir, source=f"{spec.source}#{sweep.key}")
             except (ValueError, InputTypeError, FileNotFoundError) as exc:
-                raise ValueError(f"sweep {sweep.key!r}: {sweep.kind} allows {v!r}, which is not a valid value: {exc}") from None
+                raise ValueError(
+                    f"sweep {sweep.key!r}: {sweep.kind} allows {v!r}, which is not a valid value: {exc}"
+                ) from None
 
 
 def _expand(spec: DatasetSpec, base_dir: Path) -> DatasetSpec:
@@ -322,5 +338,6 @@ def _expand(spec: DatasetSpec, base_dir: Path) -> DatasetSpec:
                 raise ValueError(f"sample {sid} ({shown}): {exc}") from None
             samples.append(SampleSpec(index=index, sample_id=sid, params=params, seed=seed, scene_doc=doc, scene=scene))
             index += 1
-    return DatasetSpec(**{**{f: getattr(spec, f) for f in spec.__dataclass_fields__ if f != "samples"},
-                          "samples": tuple(samples)})
+    return DatasetSpec(
+        **{**{f: getattr(spec, f) for f in spec.__dataclass_fields__ if f != "samples"}, "samples": tuple(samples)}
+    )

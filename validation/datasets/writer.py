@@ -32,8 +32,8 @@ from typing import Any
 
 from pyrosynth.scenes.atomic_write import atomic_path, set_published_modes
 from pyrosynth.scenes.checks import output_folder
-from pyrosynth.validation.datasets.spec import DatasetSpec, SampleSpec
 from pyrosynth.sim.io.provenance import provenance
+from pyrosynth.validation.datasets.spec import DatasetSpec, SampleSpec
 from pyrosynth.validation.jobs.render import sha256_file, write_json
 
 __all__ = [
@@ -60,7 +60,9 @@ __all__ = [
     "CONVENTIONS",
 ]
 
-DATASET_FORMAT_VERSION = 3  # 2: camera geometry stored once (DIR/cameras/); 3: index records hold dataset_sha256, timings in run_log.jsonl
+DATASET_FORMAT_VERSION = (
+    3  # 2: camera geometry stored once (DIR/cameras/); 3: index records hold dataset_sha256, timings in run_log.jsonl
+)
 
 #: Folder of the camera products stored once per dataset.
 CAMERAS_DIR = "cameras"
@@ -89,8 +91,9 @@ def _channel_dictionary(spec: DatasetSpec) -> dict[str, Any]:
     for cam in scene.cameras if scene else ():
         cams[cam.name] = {
             "model": getattr(cam, "model", "pinhole"),
-            "radiance.exr": {b: f"{getattr(cam, 'pixel_quantity', 'band radiance')} [W m^-2 sr^-1], float32"
-                             for b in cam.bands.names},
+            "radiance.exr": {
+                b: f"{getattr(cam, 'pixel_quantity', 'band radiance')} [W m^-2 sr^-1], float32" for b in cam.bands.names
+            },
         }
     return cams
 
@@ -133,8 +136,10 @@ def dataset_lock(root: str | Path) -> Iterator[Path]:
         try:
             fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
-            raise ValueError(f"dataset folder {str(root)!r} is being written by another 'pyrosynth dataset' run; wait "
-                             f"for it to finish (one run per dataset folder at a time)") from None
+            raise ValueError(
+                f"dataset folder {str(root)!r} is being written by another 'pyrosynth dataset' run; wait "
+                f"for it to finish (one run per dataset folder at a time)"
+            ) from None
         try:
             yield root
         finally:
@@ -169,25 +174,31 @@ def prepare_dataset_folder(spec: DatasetSpec, root: str | Path, *, force: bool =
                 elif p.exists():
                     p.unlink()
     elif root.exists() and any(p.name != LOCK_FILE for p in root.iterdir()) and not force:
-        raise DatasetFolderInUse(f"dataset folder {str(root)!r} is not empty and holds no dataset.json; choose an empty "
-                                 "folder")
+        raise DatasetFolderInUse(
+            f"dataset folder {str(root)!r} is not empty and holds no dataset.json; choose an empty folder"
+        )
     (root / "samples").mkdir(parents=True, exist_ok=True)
     if not card.exists():
-        write_json(card, {
-            "format": "pyrosynth dataset",
-            "format_version": DATASET_FORMAT_VERSION,
-            "name": spec.name,
-            "spec": spec.to_dict(),
-            "spec_hash": spec.spec_hash,
-            "root_seed": spec.root_seed,
-            "n_samples": len(spec.samples),
-            "seeds": "sample i: scene seed SeedSequence(root_seed, spawn_key=(i, 0)), draws spawn_key=(i, 1)",
-            "conventions": CONVENTIONS,
-            "channels": _channel_dictionary(spec),
-            "camera_geometry": {name: {"folder": f"{CAMERAS_DIR}/{name}", "files": files}
-                                for name, files in shared_cameras(spec).items()},
-            "provenance": provenance(),
-        })
+        write_json(
+            card,
+            {
+                "format": "pyrosynth dataset",
+                "format_version": DATASET_FORMAT_VERSION,
+                "name": spec.name,
+                "spec": spec.to_dict(),
+                "spec_hash": spec.spec_hash,
+                "root_seed": spec.root_seed,
+                "n_samples": len(spec.samples),
+                "seeds": "sample i: scene seed SeedSequence(root_seed, spawn_key=(i, 0)), draws spawn_key=(i, 1)",
+                "conventions": CONVENTIONS,
+                "channels": _channel_dictionary(spec),
+                "camera_geometry": {
+                    name: {"folder": f"{CAMERAS_DIR}/{name}", "files": files}
+                    for name, files in shared_cameras(spec).items()
+                },
+                "provenance": provenance(),
+            },
+        )
     return root
 
 
@@ -255,7 +266,7 @@ def append_run_log(root: str | Path, record: dict[str, Any]) -> None:
     It is not part of the dataset's identity: no index or manifest lists it and ``verify`` does not hash it."""
     import datetime as _dt
 
-    line = {"utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"), **record}
+    line = {"utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"), **record}
     with open(Path(root) / RUN_LOG, "a", encoding="utf-8") as f:
         f.write(json.dumps(line, sort_keys=True, separators=(",", ":"), default=str) + "\n")
 
@@ -290,8 +301,10 @@ def shared_cameras(spec: DatasetSpec) -> dict[str, list[str]]:
         if not files:
             continue
         key = cam.geometry_key()
-        same = all(next((c.geometry_key() for c in s.scene.cameras if c.name == cam.name), None) == key
-                   for s in spec.samples[1:])
+        same = all(
+            next((c.geometry_key() for c in s.scene.cameras if c.name == cam.name), None) == key
+            for s in spec.samples[1:]
+        )
         if same:
             out[cam.name] = list(files)
     return out
@@ -333,12 +346,15 @@ def write_shared_cameras(spec: DatasetSpec, root: str | Path, shared: dict[str, 
             written = cams[name].write_geometry(stage)
             if sorted(written) != sorted(files):
                 raise RuntimeError(f"camera {name!r} wrote {written}, expected {files}")
-            write_json(stage / "manifest.json", {
-                "camera": name,
-                "geometry_key": json.loads(cams[name].geometry_key()),
-                "files": {f: sha256_file(stage / f) for f in sorted(written)},
-                "note": "the same for every sample of the dataset (samples/<id>/<camera>/ omits these files)",
-            })
+            write_json(
+                stage / "manifest.json",
+                {
+                    "camera": name,
+                    "geometry_key": json.loads(cams[name].geometry_key()),
+                    "files": {f: sha256_file(stage / f) for f in sorted(written)},
+                    "note": "the same for every sample of the dataset (samples/<id>/<camera>/ omits these files)",
+                },
+            )
             set_published_modes(stage)
             os.replace(stage, final)
         finally:
@@ -348,8 +364,9 @@ def write_shared_cameras(spec: DatasetSpec, root: str | Path, shared: dict[str, 
     return done
 
 
-def render_sample(sample: SampleSpec, root: str | Path, *, threads: int | None = None,
-                  omit: dict[str, list[str]] | None = None) -> dict[str, Any]:
+def render_sample(
+    sample: SampleSpec, root: str | Path, *, threads: int | None = None, omit: dict[str, list[str]] | None = None
+) -> dict[str, Any]:
     """Render one sample into ``root/samples/<id>`` and return its index record.
 
     Runs in a Dask worker or in the calling process.  A stale folder of an unfinished
@@ -375,10 +392,12 @@ def render_sample(sample: SampleSpec, root: str | Path, *, threads: int | None =
         folder,
         manifest_name="sample.json",
         timestamp=False,
-        extra_manifest={"sample": {"index": sample.index, "id": sample.sample_id, "params": sample.params,
-                                   "seed": sample.seed},
-                        "shared_camera_files": {f"{cam}/{f}": f"{CAMERAS_DIR}/{cam}/{f}"
-                                                for cam, files in sorted((omit or {}).items()) for f in files}},
+        extra_manifest={
+            "sample": {"index": sample.index, "id": sample.sample_id, "params": sample.params, "seed": sample.seed},
+            "shared_camera_files": {
+                f"{cam}/{f}": f"{CAMERAS_DIR}/{cam}/{f}" for cam, files in sorted((omit or {}).items()) for f in files
+            },
+        },
         timings=timings,
         omit_products={cam: frozenset(files) for cam, files in (omit or {}).items()},
     )
@@ -406,8 +425,9 @@ def session_folder(root: Path, name: str) -> Path:
     return root / "calibration" / name
 
 
-def render_dataset_session(session: dict[str, Any], root: str | Path, cameras: tuple, seed: int,
-                           threads: int | None = None) -> dict[str, Any]:
+def render_dataset_session(
+    session: dict[str, Any], root: str | Path, cameras: tuple, seed: int, threads: int | None = None
+) -> dict[str, Any]:
     """Record one calibration session into ``root/calibration/<name>/`` (staged, renamed into place)."""
     import tempfile
 
@@ -486,16 +506,24 @@ def verify_dataset(root: str | Path) -> list[str]:
         raise ValueError(f"{str(card_path)!r} is not a JSON object: the dataset card is damaged")
     bad_lines: list[int] = []
     index = read_index(root, bad_lines)
-    problems: list[str | None] = [f"index.jsonl line {n}: not a sample record (cut short by a killed run? "
-                                  f"rerun 'pyrosynth dataset' to finish and repair)" for n in bad_lines]
+    problems: list[str | None] = [
+        f"index.jsonl line {n}: not a sample record (cut short by a killed run? "
+        f"rerun 'pyrosynth dataset' to finish and repair)"
+        for n in bad_lines
+    ]
     problems += card_problems(root, card, index)
     problems += session_problems(root, card)
     listed_all: set[str] = {f for rec in index.values() for f in rec.get("files", {})}
-    for manifest in [*root.glob("calibration/*/manifest.json"), *root.glob("calibration/*/*/manifest.json"),
-                     *root.glob(f"{CAMERAS_DIR}/*/manifest.json")]:
+    for manifest in [
+        *root.glob("calibration/*/manifest.json"),
+        *root.glob("calibration/*/*/manifest.json"),
+        *root.glob(f"{CAMERAS_DIR}/*/manifest.json"),
+    ]:
         files = _manifest_files(manifest) or {}
-        listed_all |= {manifest.relative_to(root).as_posix(), *((manifest.parent / f).relative_to(root).as_posix()
-                                                            for f in files)}
+        listed_all |= {
+            manifest.relative_to(root).as_posix(),
+            *((manifest.parent / f).relative_to(root).as_posix() for f in files),
+        }
     for sess in card.get("spec", {}).get("sessions", []):
         folder = session_folder(root, sess["name"])
         if not folder.exists():
@@ -504,12 +532,16 @@ def verify_dataset(root: str | Path) -> list[str]:
         for manifest in sorted([*folder.glob("manifest.json"), *folder.glob("*/manifest.json")]):
             listed = _manifest_files(manifest)
             if listed is None:
-                problems.append(f"{manifest.relative_to(root).as_posix()}: not a valid manifest (delete "
-                                f"calibration/{sess['name']}/ and rerun to record the session again)")
+                problems.append(
+                    f"{manifest.relative_to(root).as_posix()}: not a valid manifest (delete "
+                    f"calibration/{sess['name']}/ and rerun to record the session again)"
+                )
                 continue
-            problems += [_check_file(root, manifest.parent / rel, digest, "the session manifest")
-                         for rel, digest in sorted(listed.items())]
-    for name, entry in sorted(card.get("camera_geometry", {}).items()):
+            problems += [
+                _check_file(root, manifest.parent / rel, digest, "the session manifest")
+                for rel, digest in sorted(listed.items())
+            ]
+    for _name, entry in sorted(card.get("camera_geometry", {}).items()):
         folder = root / entry["folder"]
         manifest = folder / "manifest.json"
         if not manifest.exists():

@@ -38,8 +38,9 @@ def connect(address: str, timeout: str = "30s") -> Any:
         return Client(address, timeout=timeout)
     except (OSError, TimeoutError, ValueError) as exc:
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise ValueError(f"scheduler address {address!r}: no Dask scheduler answers there within {timeout} ({reason})"
-                         ) from None
+        raise ValueError(
+            f"scheduler address {address!r}: no Dask scheduler answers there within {timeout} ({reason})"
+        ) from None
 
 
 def check_scheduler(address: str | None, timeout: str = "30s") -> None:
@@ -76,7 +77,7 @@ class Executor:
     def is_serial(self) -> bool:
         return self.scheduler is None and self.workers == 0
 
-    def __enter__(self) -> "Executor":
+    def __enter__(self) -> Executor:
         if self.is_serial:
             return self
         from dask.distributed import Client, LocalCluster
@@ -84,8 +85,13 @@ class Executor:
         if self.scheduler is not None:
             self._client = connect(self.scheduler)
         else:
-            self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                         dashboard_address=None, silence_logs=logging.ERROR)
+            self._cluster = LocalCluster(
+                n_workers=self.workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
+            )
             self._client = Client(self._cluster)
         return self
 
@@ -115,8 +121,10 @@ class Executor:
         from dask.distributed import as_completed
 
         run = uuid.uuid4().hex[:12]  # keys must be unique per run: Dask returns a finished key's result again
-        futures = {self._client.submit(_attempt, fn, item, kwargs, pure=False, key=f"{fn.__name__}-{run}-{i}"): item
-                   for i, item in enumerate(items)}
+        futures = {
+            self._client.submit(_attempt, fn, item, kwargs, pure=False, key=f"{fn.__name__}-{run}-{i}"): item
+            for i, item in enumerate(items)
+        }
         for fut in as_completed(futures):
             result, error = fut.result()
             yield futures[fut], result, error

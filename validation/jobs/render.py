@@ -25,9 +25,10 @@ import os
 import shutil
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -39,8 +40,15 @@ from pyrosynth.sim.io.provenance import provenance
 from pyrosynth.sim.mitsuba.scene import Scene, SceneSeries, mitsuba_scene_dict
 from pyrosynth.sim.physics.spectral import SpectralQuadrature
 
-__all__ = ["render_scene", "render_series", "write_json", "sha256_file", "publish_staged", "ProductContext",
-           "ground_truth_extras"]
+__all__ = [
+    "render_scene",
+    "render_series",
+    "write_json",
+    "sha256_file",
+    "publish_staged",
+    "ProductContext",
+    "ground_truth_extras",
+]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -114,7 +122,7 @@ def _published_name(exc: OSError, stage: Path, out_dir: Path) -> OSError:
     name = str(exc.filename) if exc.filename is not None else None
     if name is None or not name.startswith(str(stage)) or exc.errno is None:
         return exc
-    return type(exc)(exc.errno, exc.strerror, str(out_dir) + name[len(str(stage)):])
+    return type(exc)(exc.errno, exc.strerror, str(out_dir) + name[len(str(stage)) :])
 
 
 def band_quadrature(bands: Any, nodes: int | str, t_range: tuple[float, float]) -> SpectralQuadrature:
@@ -192,8 +200,8 @@ def render_scene(
     -------
     dict  Camera name → path of its ``radiance.exr``, plus ``"manifest"``.
     """
-    from pyrosynth.sim.mitsuba.variant import use_variant
     from pyrosynth.sim.mitsuba.render import render_bands
+    from pyrosynth.sim.mitsuba.variant import use_variant
 
     say = progress or (lambda _msg: None)
     t_start = time.perf_counter()
@@ -218,8 +226,10 @@ def render_scene(
         outputs: dict[str, Path] = {}
         files = []
         for index, cam in enumerate(scene.cameras):
-            say(f"rendering camera {cam.name!r}: {cam.resolution[0]}x{cam.resolution[1]} px, {scene.render.spp} spp, "
-                f"bands {','.join(cam.bands.names)}")
+            say(
+                f"rendering camera {cam.name!r}: {cam.resolution[0]}x{cam.resolution[1]} px, {scene.render.spp} spp, "
+                f"bands {','.join(cam.bands.names)}"
+            )
             quad = band_quadrature(cam.bands, scene.render.nodes_per_band, t_range)
             t_render = time.perf_counter()
             image = render_bands(mscene, quad, spp=scene.render.spp, seed=scene.seed, sensor_index=index)
@@ -227,9 +237,11 @@ def render_scene(
             for k, band in enumerate(cam.bands.names):  # no pixel file ever holds NaN or inf
                 n_bad = int(np.count_nonzero(~np.isfinite(image[..., k])))
                 if n_bad:
-                    raise ValueError(f"camera {cam.name!r} band {band!r}: {n_bad} pixel(s) of the rendered radiance "
-                                     f"are NaN or infinite; nothing was written (a temperature or size beyond what "
-                                     f"float32 holds?)")
+                    raise ValueError(
+                        f"camera {cam.name!r} band {band!r}: {n_bad} pixel(s) of the rendered radiance "
+                        f"are NaN or infinite; nothing was written (a temperature or size beyond what "
+                        f"float32 holds?)"
+                    )
             cdir = stage / folder_name(cam.name, "camera name")
             cdir.mkdir()
             meta = {
@@ -256,16 +268,24 @@ def render_scene(
             plan = getattr(mscene.integrator(), "source_plan", None)
             if plan is not None and len(plan(quad)[0]) > quad.n_nodes:
                 lams_all = plan(quad)[0]
-                cam_record["spectral_quadrature"]["line_source_nodes_nm"] = [x * 1e9 for x in lams_all[quad.n_nodes:]]
+                cam_record["spectral_quadrature"]["line_source_nodes_nm"] = [x * 1e9 for x in lams_all[quad.n_nodes :]]
                 cam_record["spectral_quadrature"]["line_sources"] = (
                     "line-spectrum lights (LEDs) are integrated with the Gauss rule of S(lambda) s_line(lambda), "
-                    "traced at these extra nodes where only that light counts")
+                    "traced at these extra nodes where only that light counts"
+                )
             write_json(cdir / "camera.json", cam_record)
             outputs[cam.name] = out_dir / cam.name / "radiance.exr"
             files += [f"{cam.name}/radiance.exr", f"{cam.name}/camera.json"]
-            context = ProductContext(scene=scene, camera=cam, mitsuba_scene=mscene, sensor_index=index,
-                                     radiance=image, quadrature=quad, folder=cdir,
-                                     omit=frozenset((omit_products or {}).get(cam.name, ())))
+            context = ProductContext(
+                scene=scene,
+                camera=cam,
+                mitsuba_scene=mscene,
+                sensor_index=index,
+                radiance=image,
+                quadrature=quad,
+                folder=cdir,
+                omit=frozenset((omit_products or {}).get(cam.name, ())),
+            )
             files += [f"{cam.name}/{name}" for name in cam.extra_products(context)]
         lams, extra = ground_truth_extras(scene)
         gt_files = write_ground_truth(scene.world, stage / GROUND_TRUTH_DIR, wavelengths=lams, extra=extra)
@@ -281,7 +301,7 @@ def render_scene(
             "files": digests,
         }
         if timestamp:
-            manifest["created_utc"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+            manifest["created_utc"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
         manifest.update(extra_manifest or {})
         write_json(stage / manifest_name, manifest)
         publish_staged(stage, out_dir)
@@ -297,8 +317,9 @@ def render_scene(
     return outputs
 
 
-def render_series(series: SceneSeries, out_dir: str | Path, *,
-                  progress: Callable[[str], None] | None = None) -> dict[str, Path]:
+def render_series(
+    series: SceneSeries, out_dir: str | Path, *, progress: Callable[[str], None] | None = None
+) -> dict[str, Path]:
     """Render every member of ``series`` into ``out_dir/<label>/`` and write ``out_dir/series.json``.
 
     All members are rendered into one staging folder and moved into place together, so a
@@ -325,9 +346,13 @@ def render_series(series: SceneSeries, out_dir: str | Path, *,
             for key, path in member.items():
                 if key not in ("manifest", "ground_truth"):
                     outputs[f"{label}/{key}"] = out_dir / label / key / path.name
-        record = {"tool": "pyrosynth render", "series": series.to_dict(), "provenance": provenance(),
-                  "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-                  "manifests": {label: sha256_file(stage / label / "manifest.json") for label, _, _ in series.members}}
+        record = {
+            "tool": "pyrosynth render",
+            "series": series.to_dict(),
+            "provenance": provenance(),
+            "created_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+            "manifests": {label: sha256_file(stage / label / "manifest.json") for label, _, _ in series.members},
+        }
         write_json(stage / "series.json", record)
         publish_staged(stage, out_dir)
     except OSError as exc:

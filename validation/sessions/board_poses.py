@@ -75,10 +75,19 @@ def _rotate(v: NDArray[np.float64], axis: NDArray[np.float64], angle: float) -> 
     return v * math.cos(angle) + np.cross(axis, v) * math.sin(angle) + axis * np.dot(axis, v) * (1 - math.cos(angle))
 
 
-def random_board_poses(board: Checkerboard, cameras: tuple, n: int, *, rng: np.random.Generator | int | None = None,
-                       tilt_deg: tuple[float, float] = (10.0, 35.0), max_roll_deg: float = 20.0,
-                       shift_fraction: tuple[float, float] = (0.6, 1.2), depth_fraction: float = 0.1,
-                       margin_px: float = 2.0, max_tries: int = 20000) -> tuple[Checkerboard, ...]:
+def random_board_poses(
+    board: Checkerboard,
+    cameras: tuple,
+    n: int,
+    *,
+    rng: np.random.Generator | int | None = None,
+    tilt_deg: tuple[float, float] = (10.0, 35.0),
+    max_roll_deg: float = 20.0,
+    shift_fraction: tuple[float, float] = (0.6, 1.2),
+    depth_fraction: float = 0.1,
+    margin_px: float = 2.0,
+    max_tries: int = 20000,
+) -> tuple[Checkerboard, ...]:
     """``n`` poses of ``board`` that every camera sees whole, drawn around its pose in the scene.
 
     Each pose faces the cameras' mean centre C̄, is shifted in the board's plane by up to
@@ -131,11 +140,19 @@ def random_board_poses(board: Checkerboard, cameras: tuple, n: int, *, rng: np.r
         axis = math.cos(phi) * right + math.sin(phi) * up
         angle = gen.uniform(lo, hi) * gen.choice([-1.0, 1.0])
         roll = math.radians(gen.uniform(-max_roll_deg, max_roll_deg))
-        pose = replace(board, center=tuple(centre.tolist()), facing=tuple(C.tolist()), angle_deg=float(angle),
-                       tilt_axis=tuple(axis.tolist()), up=tuple(_rotate(up, sight, roll).tolist()))
+        pose = replace(
+            board,
+            center=tuple(centre.tolist()),
+            facing=tuple(C.tolist()),
+            angle_deg=float(angle),
+            tilt_axis=tuple(axis.tolist()),
+            up=tuple(_rotate(up, sight, roll).tolist()),
+        )
         if all(board_visible(cam, pose, margin_px) for cam in cameras):
             poses.append(pose)
             if len(poses) == n:
                 return tuple(poses)
-    raise ValueError(f"random_board_poses: only {len(poses)} of {n} poses in {max_tries} draws keep board "
-                     f"{board.name!r} inside every camera — board too large for the views, or placed outside them?")
+    raise ValueError(
+        f"random_board_poses: only {len(poses)} of {n} poses in {max_tries} draws keep board "
+        f"{board.name!r} inside every camera — board too large for the views, or placed outside them?"
+    )

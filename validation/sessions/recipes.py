@@ -50,9 +50,10 @@ import datetime as _dt
 import json
 import shutil
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -62,17 +63,27 @@ from pyrosynth.scenes.lights import BlackbodySpectrum, PointLamp, Projector
 from pyrosynth.scenes.materials import DiffuseMaterial
 from pyrosynth.scenes.objects import Plate, World
 from pyrosynth.scenes.targets import Checkerboard
-from pyrosynth.validation.sessions.records import lab_record, render_state, shot_truth, world_with, write_true_cameras
-from pyrosynth.validation.sessions.board_poses import board_visible, random_board_poses
-from pyrosynth.sim.truth.camera_products import raw_record, raw_seed, sensor_truth_record
 from pyrosynth.sim.io.exr import write_exr
 from pyrosynth.sim.io.provenance import provenance
-from pyrosynth.validation.jobs.render import publish_staged, sha256_file, write_json
 from pyrosynth.sim.mitsuba.scene import RenderSettings, Scene
+from pyrosynth.sim.truth.camera_products import raw_record, raw_seed, sensor_truth_record
+from pyrosynth.validation.jobs.render import publish_staged, sha256_file, write_json
+from pyrosynth.validation.sessions.board_poses import board_visible, random_board_poses
+from pyrosynth.validation.sessions.records import lab_record, render_state, shot_truth, world_with, write_true_cameras
 
-__all__ = ["Shot", "Session", "record_session", "dark_session", "blackbody_session", "intensity_series_session",
-           "checkerboard_session", "speckle_session", "flat_blackbody_scene", "checkerboard_scene",
-           "integration_time_for_level"]
+__all__ = [
+    "Shot",
+    "Session",
+    "record_session",
+    "dark_session",
+    "blackbody_session",
+    "intensity_series_session",
+    "checkerboard_session",
+    "speckle_session",
+    "flat_blackbody_scene",
+    "checkerboard_scene",
+    "integration_time_for_level",
+]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -103,22 +114,35 @@ class Shot:
     def __post_init__(self) -> None:
         w = f"shot {folder_name(self.label, 'shot label')!r}:"
         number(self.frames, f"{w} frames", "frames", integer=True, low=1)
-        number(self.integration_time, f"{w} integration_time", "s", low=0.0, high=10.0, low_open=True,
-               hint="milliseconds passed where seconds are expected?")
+        number(
+            self.integration_time,
+            f"{w} integration_time",
+            "s",
+            low=0.0,
+            high=10.0,
+            low_open=True,
+            hint="milliseconds passed where seconds are expected?",
+        )
         for name, T in self.plate_temperatures:
             temperature(T, f"{w} plate {name!r} temperature")
         names = [getattr(t, "name", None) for t in self.targets]
         if None in names or len(set(names)) != len(names):
-            raise ValueError(f"shot {self.label!r}: targets must be named target objects, each at most once; "
-                             f"got {names}")
+            raise ValueError(
+                f"shot {self.label!r}: targets must be named target objects, each at most once; got {names}"
+            )
         if not all(isinstance(n, str) for n in self.lights_off) or len(set(self.lights_off)) != len(self.lights_off):
             raise ValueError(f"shot {self.label!r}: lights_off must be distinct light names; got {self.lights_off!r}")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready description as the lab knows it (target poses are ground truth and left out)."""
-        return {"label": self.label, "integration_time_s": self.integration_time, "frames": self.frames,
-                "plate_temperatures_K": dict(self.plate_temperatures), "lights_off": list(self.lights_off),
-                "dark": self.dark}
+        return {
+            "label": self.label,
+            "integration_time_s": self.integration_time,
+            "frames": self.frames,
+            "plate_temperatures_K": dict(self.plate_temperatures),
+            "lights_off": list(self.lights_off),
+            "dark": self.dark,
+        }
 
     def world_key(self) -> tuple:
         """What identifies this shot's world state (shots with equal keys share one rendering):
@@ -169,15 +193,23 @@ class Session:
                 raise ValueError(f"{where}: no plate(s) {unknown}; plates are {sorted(plates)}")
             for t in s.targets:
                 if targets.get(t.name) is not type(t):
-                    raise ValueError(f"{where}: target {t.name!r} ({type(t).__name__}) replaces no target of that name "
-                                     f"and kind; targets are {sorted(targets)}")
+                    raise ValueError(
+                        f"{where}: target {t.name!r} ({type(t).__name__}) replaces no target of that name "
+                        f"and kind; targets are {sorted(targets)}"
+                    )
             unknown = sorted(set(s.lights_off) - lights)
             if unknown:
                 raise ValueError(f"{where}: no light(s) {unknown} to switch off; lights are {sorted(lights)}")
 
 
-def record_session(session: Session, out_dir: str | Path, *, progress: Callable[[str], None] | None = None,
-                   extra_truth: Callable[[Session, Path], None] | None = None, timestamp: bool = True) -> Path:
+def record_session(
+    session: Session,
+    out_dir: str | Path,
+    *,
+    progress: Callable[[str], None] | None = None,
+    extra_truth: Callable[[Session, Path], None] | None = None,
+    timestamp: bool = True,
+) -> Path:
     """Render and expose every shot of ``session`` into ``out_dir``; returns the path of ``session.json``.
 
     ``timestamp``: record the creation time in the manifest (a dataset omits it: same spec and seed, same bytes).
@@ -210,8 +242,13 @@ def record_session(session: Session, out_dir: str | Path, *, progress: Callable[
             else:
                 state = f"state_{len(rendered):03d}"
                 say(f"session {session.name!r}: rendering world state {state} (shot {shot.label!r})")
-                images = render_state(mi, replace(scene, world=world_with(scene.world, shot)), truth / state,
-                                      surfaces.get(key[:2]), session.surface_truth)
+                images = render_state(
+                    mi,
+                    replace(scene, world=world_with(scene.world, shot)),
+                    truth / state,
+                    surfaces.get(key[:2]),
+                    session.surface_truth,
+                )
                 surfaces.setdefault(key[:2], truth / state)
                 rendered[key] = (state, images)
             shots_truth[shot.label] = shot_truth(scene, shot, state)
@@ -219,35 +256,75 @@ def record_session(session: Session, out_dir: str | Path, *, progress: Callable[
                 folder = stage / cam.name / shot.label
                 folder.mkdir()
                 if not shot.dark:
-                    write_exr(folder / "radiance.exr", {b: image[..., k] for k, b in enumerate(cam.bands.names)},
-                              {"camera": cam.name, "quantity": "band radiance", "unit": "W m^-2 sr^-1",
-                               "shot": shot.to_dict(), "spp": scene.render.spp, "seed": scene.seed})
+                    write_exr(
+                        folder / "radiance.exr",
+                        {b: image[..., k] for k, b in enumerate(cam.bands.names)},
+                        {
+                            "camera": cam.name,
+                            "quantity": "band radiance",
+                            "unit": "W m^-2 sr^-1",
+                            "shot": shot.to_dict(),
+                            "spp": scene.render.spp,
+                            "seed": scene.seed,
+                        },
+                    )
                 sensor = cam.sensor.with_overrides(integration_time=shot.integration_time)
                 for f in range(shot.frames):
                     seed = raw_seed(scene.seed, i, s_idx, f)
-                    ch, hd = raw_record(cam, sensor, image, seed, {"session": session.name, "shot": shot.to_dict(),
-                                                                  "frame": f, "seed": scene.seed, "camera_index": i})
+                    ch, hd = raw_record(
+                        cam,
+                        sensor,
+                        image,
+                        seed,
+                        {
+                            "session": session.name,
+                            "shot": shot.to_dict(),
+                            "frame": f,
+                            "seed": scene.seed,
+                            "camera_index": i,
+                        },
+                    )
                     name = f"{cam.name}/{shot.label}/frame_{f:04d}.exr"
                     write_exr(stage / name, ch, hd)
-                    frames.append({"file": name, "camera": cam.name, "shot": shot.label, "frame": f,
-                                   "integration_time_s": shot.integration_time, "dark": shot.dark,
-                                   "plate_temperatures_K": dict(shot.plate_temperatures),
-                                   "lights_off": list(shot.lights_off),
-                                   "noise_seed_spawn_key": [int(k) for k in seed.spawn_key]})
+                    frames.append(
+                        {
+                            "file": name,
+                            "camera": cam.name,
+                            "shot": shot.label,
+                            "frame": f,
+                            "integration_time_s": shot.integration_time,
+                            "dark": shot.dark,
+                            "plate_temperatures_K": dict(shot.plate_temperatures),
+                            "lights_off": list(shot.lights_off),
+                            "noise_seed_spawn_key": [int(k) for k in seed.spawn_key],
+                        }
+                    )
         write_true_cameras(scene, truth / "cameras")
         if extra_truth is not None:
             extra_truth(session, truth)
-        write_json(truth / "shots.json", {"session": session.name, "shots": shots_truth,
-                                          "note": "ground truth: not for reconstruction"})
-        index = {"session": session.name, "shots": [s.to_dict() for s in session.shots], "frames": frames,
-                 "seed": scene.seed, **lab_record(scene),
-                 "ground_truth": f"{GROUND_TRUTH_DIR}/ (scoring only, never for reconstruction)"}
+        write_json(
+            truth / "shots.json",
+            {"session": session.name, "shots": shots_truth, "note": "ground truth: not for reconstruction"},
+        )
+        index = {
+            "session": session.name,
+            "shots": [s.to_dict() for s in session.shots],
+            "frames": frames,
+            "seed": scene.seed,
+            **lab_record(scene),
+            "ground_truth": f"{GROUND_TRUTH_DIR}/ (scoring only, never for reconstruction)",
+        }
         write_json(stage / "session.json", index)
         files = sorted(str(p.relative_to(stage)) for p in stage.rglob("*") if p.is_file())
-        manifest = {"tool": "pyrosynth session", "session": session.name, "scene": scene.to_dict(),
-                    "provenance": provenance(), "files": {f: sha256_file(stage / f) for f in files}}
+        manifest = {
+            "tool": "pyrosynth session",
+            "session": session.name,
+            "scene": scene.to_dict(),
+            "provenance": provenance(),
+            "files": {f: sha256_file(stage / f) for f in files},
+        }
         if timestamp:
-            manifest["created_utc"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+            manifest["created_utc"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
         write_json(stage / "manifest.json", manifest)
         publish_staged(stage, out_dir)  # sets folders 0755, files 0644
     finally:
@@ -271,15 +348,33 @@ def _view(cameras: tuple) -> tuple[np.ndarray, np.ndarray]:
     return np.mean(centres, axis=0), axis / np.linalg.norm(axis)
 
 
-def flat_blackbody_scene(cameras: tuple, *, distance: float = 0.37, size: float = 1.0, temperature: float = 873.15,
-                         emissivity: float = 1.0, spp: int = 4, seed: int = 0, name: str = "flat_blackbody") -> Scene:
+def flat_blackbody_scene(
+    cameras: tuple,
+    *,
+    distance: float = 0.37,
+    size: float = 1.0,
+    temperature: float = 873.15,
+    emissivity: float = 1.0,
+    spp: int = 4,
+    seed: int = 0,
+    name: str = "flat_blackbody",
+) -> Scene:
     """A flat, isotropic blackbody plate ``size`` [m] square, ``distance`` [m] along the first camera's axis,
     facing it (the stereo-NIR paper's commercial flat blackbody; 370 mm is the light-field paper's distance)."""
     C, axis = _view(cameras[:1])
     up = (0.0, 0.0, 1.0) if abs(axis[2]) < 0.9 else (0.0, 1.0, 0.0)
-    plate = Plate(name="blackbody", center=tuple(C + distance * axis), size=(size, size), normal=tuple(-axis), up=up,
-                  material=DiffuseMaterial(emissivity=emissivity, name="blackbody"), temperature=temperature)
-    return Scene(name=name, world=World(plates=(plate,)), cameras=tuple(cameras), render=RenderSettings(spp=spp), seed=seed)
+    plate = Plate(
+        name="blackbody",
+        center=tuple(C + distance * axis),
+        size=(size, size),
+        normal=tuple(-axis),
+        up=up,
+        material=DiffuseMaterial(emissivity=emissivity, name="blackbody"),
+        temperature=temperature,
+    )
+    return Scene(
+        name=name, world=World(plates=(plate,)), cameras=tuple(cameras), render=RenderSettings(spp=spp), seed=seed
+    )
 
 
 def integration_time_for_level(camera: Any, band_radiance: float, level: float) -> float:
@@ -294,13 +389,22 @@ def integration_time_for_level(camera: Any, band_radiance: float, level: float) 
 
 def dark_session(scene: Scene, integration_times: tuple[float, ...], frames: int = 8, name: str = "darks") -> Session:
     """Dark frames (lens cap on) at each integration time [s]."""
-    shots = tuple(Shot(label=f"dark_t{t:.6e}s", integration_time=t, frames=frames, dark=True) for t in integration_times)
+    shots = tuple(
+        Shot(label=f"dark_t{t:.6e}s", integration_time=t, frames=frames, dark=True) for t in integration_times
+    )
     return Session(name=name, scene=scene, shots=shots, surface_truth=False)
 
 
-def blackbody_session(scene: Scene, setpoints: tuple[float, ...], *, integration_times: tuple[float, ...] = (),
-                      levels: tuple[float, ...] = (), frames: int = 4, plate: str = "blackbody",
-                      name: str = "blackbody") -> Session:
+def blackbody_session(
+    scene: Scene,
+    setpoints: tuple[float, ...],
+    *,
+    integration_times: tuple[float, ...] = (),
+    levels: tuple[float, ...] = (),
+    frames: int = 4,
+    plate: str = "blackbody",
+    name: str = "blackbody",
+) -> Session:
     """The blackbody plate ``plate`` at each set-point [K], at fixed ``integration_times`` [s] and/or at the
     integration times that put the mean DN at ``levels`` (fractions of the ADC range, first camera, first band)."""
     if not integration_times and not levels:
@@ -317,16 +421,36 @@ def blackbody_session(scene: Scene, setpoints: tuple[float, ...], *, integration
         L = float(cam.bands.channels[0].band_radiance(T, material.emissivity)) if levels else 0.0
         times += [integration_time_for_level(cam, L, f) for f in levels]
         for t in times:
-            shots.append(Shot(label=f"T{T:.2f}K_t{t:.6e}s", integration_time=t, frames=frames,
-                              plate_temperatures=((plate, float(T)),)))
+            shots.append(
+                Shot(
+                    label=f"T{T:.2f}K_t{t:.6e}s",
+                    integration_time=t,
+                    frames=frames,
+                    plate_temperatures=((plate, float(T)),),
+                )
+            )
     return Session(name=name, scene=scene, shots=tuple(shots), surface_truth=False)
 
 
-def intensity_series_session(scene: Scene, temperatures: tuple[float, ...], integration_time: float, *,
-                             frames_per_level: int = 1, plate: str = "blackbody", name: str = "intensity_series") -> Session:
+def intensity_series_session(
+    scene: Scene,
+    temperatures: tuple[float, ...],
+    integration_time: float,
+    *,
+    frames_per_level: int = 1,
+    plate: str = "blackbody",
+    name: str = "intensity_series",
+) -> Session:
     """A series of frames of ``plate`` at varying temperatures [K] (varying intensity) at one integration time [s]."""
-    shots = tuple(Shot(label=f"level{i:03d}_T{T:.2f}K", integration_time=integration_time, frames=frames_per_level,
-                       plate_temperatures=((plate, float(T)),)) for i, T in enumerate(temperatures))
+    shots = tuple(
+        Shot(
+            label=f"level{i:03d}_T{T:.2f}K",
+            integration_time=integration_time,
+            frames=frames_per_level,
+            plate_temperatures=((plate, float(T)),),
+        )
+        for i, T in enumerate(temperatures)
+    )
     return Session(name=name, scene=scene, shots=shots, surface_truth=False)
 
 
@@ -345,15 +469,27 @@ def _named(objects: tuple, kind: type, name: str | None, what: str) -> Any:
     found = [o for o in objects if isinstance(o, kind) and (name is None or o.name == name)]
     if len(found) != 1:
         names = [o.name for o in objects if isinstance(o, kind)]
-        raise ValueError(f"the scene must hold {'one' if name is None else 'a'} {what} "
-                         f"{'' if name is None else repr(name) + ' '}(give its name); {what}s are {names}")
+        raise ValueError(
+            f"the scene must hold {'one' if name is None else 'a'} {what} "
+            f"{'' if name is None else repr(name) + ' '}(give its name); {what}s are {names}"
+        )
     return found[0]
 
 
-def checkerboard_scene(cameras: tuple, *, distance: float = 0.55, square_size: float = 0.009,
-                       inner_corners: tuple[int, int] = (22, 10), lamp_flux: float = 60.0,
-                       lamp_temperature: float = 3000.0, lamp_position: tuple[float, float, float] | None = None,
-                       temperature: float = 295.15, spp: int = 16, seed: int = 0, name: str = "checkerboard") -> Scene:
+def checkerboard_scene(
+    cameras: tuple,
+    *,
+    distance: float = 0.55,
+    square_size: float = 0.009,
+    inner_corners: tuple[int, int] = (22, 10),
+    lamp_flux: float = 60.0,
+    lamp_temperature: float = 3000.0,
+    lamp_position: tuple[float, float, float] | None = None,
+    temperature: float = 295.15,
+    spp: int = 16,
+    seed: int = 0,
+    name: str = "checkerboard",
+) -> Scene:
     """A printed checkerboard (22 × 10 inner corners) lit by a tungsten lamp, for geometric calibration.
 
     The board faces the cameras' mean centre C̄ from ``distance`` [m] along their mean optical axis
@@ -368,19 +504,41 @@ def checkerboard_scene(cameras: tuple, *, distance: float = 0.55, square_size: f
     """
     C, axis = _view(tuple(cameras))
     up = np.array([0.0, 0.0, 1.0]) if abs(axis[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    board = Checkerboard(name="board", center=tuple((C + distance * axis).tolist()), square_size=square_size,
-                         facing=tuple(C.tolist()), up=tuple(up.tolist()), inner_corners=inner_corners,
-                         temperature=temperature)
+    board = Checkerboard(
+        name="board",
+        center=tuple((C + distance * axis).tolist()),
+        square_size=square_size,
+        facing=tuple(C.tolist()),
+        up=tuple(up.tolist()),
+        inner_corners=inner_corners,
+        temperature=temperature,
+    )
     lamp_at = C + 0.15 * up + 0.1 * axis if lamp_position is None else np.asarray(lamp_position, float)
-    lamp = PointLamp(name="tungsten_lamp", position=tuple(lamp_at.tolist()),
-                     radiant_flux=lamp_flux, spectrum=BlackbodySpectrum(temperature=lamp_temperature))
-    return Scene(name=name, world=World(targets=(board,), lights=(lamp,)), cameras=tuple(cameras),
-                 render=RenderSettings(spp=spp, background_temperature=temperature), seed=seed)
+    lamp = PointLamp(
+        name="tungsten_lamp",
+        position=tuple(lamp_at.tolist()),
+        radiant_flux=lamp_flux,
+        spectrum=BlackbodySpectrum(temperature=lamp_temperature),
+    )
+    return Scene(
+        name=name,
+        world=World(targets=(board,), lights=(lamp,)),
+        cameras=tuple(cameras),
+        render=RenderSettings(spp=spp, background_temperature=temperature),
+        seed=seed,
+    )
 
 
-def checkerboard_session(scene: Scene, poses: int | tuple[Checkerboard, ...] = 12, *, board: str | None = None,
-                         integration_time: float | None = None, frames: int = 1,
-                         rng: np.random.Generator | int | None = 0, name: str = "checkerboard") -> Session:
+def checkerboard_session(
+    scene: Scene,
+    poses: int | tuple[Checkerboard, ...] = 12,
+    *,
+    board: str | None = None,
+    integration_time: float | None = None,
+    frames: int = 1,
+    rng: np.random.Generator | int | None = 0,
+    name: str = "checkerboard",
+) -> Session:
     """Views of the scene's checkerboard in several poses, for (stereo) geometric calibration.
 
     Parameters
@@ -407,19 +565,28 @@ def checkerboard_session(scene: Scene, poses: int | tuple[Checkerboard, ...] = 1
         boards = tuple(poses)
         for k, b in enumerate(boards):
             if not isinstance(b, Checkerboard) or b.name != target.name:
-                raise ValueError(f"checkerboard_session: pose {k} must be a Checkerboard named {target.name!r}; "
-                                 f"got {b!r}")
+                raise ValueError(
+                    f"checkerboard_session: pose {k} must be a Checkerboard named {target.name!r}; got {b!r}"
+                )
             hidden = [c.name for c in scene.cameras if not board_visible(c, b)]
             if hidden:
                 raise ValueError(f"checkerboard_session: camera(s) {hidden} do not see the whole board in pose {k}")
     t = _session_time(scene, integration_time)
-    shots = tuple(Shot(label=f"pose_{k:03d}", integration_time=t, frames=frames, targets=(b,))
-                  for k, b in enumerate(boards))
+    shots = tuple(
+        Shot(label=f"pose_{k:03d}", integration_time=t, frames=frames, targets=(b,)) for k, b in enumerate(boards)
+    )
     return Session(name=name, scene=scene, shots=shots)
 
 
-def speckle_session(scene: Scene, *, projector: str | None = None, integration_time: float | None = None,
-                    frames: int = 4, projector_off: bool = True, name: str = "speckle") -> Session:
+def speckle_session(
+    scene: Scene,
+    *,
+    projector: str | None = None,
+    integration_time: float | None = None,
+    frames: int = 4,
+    projector_off: bool = True,
+    name: str = "speckle",
+) -> Session:
     """The scene with its speckle projector on (shot ``projector_on``) and, if asked, off (``projector_off``).
 
     For stereo matching (the stereo-NIR paper's 940 nm LED behind a random-cloud mask, Fig. 4): the

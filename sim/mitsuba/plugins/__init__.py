@@ -34,8 +34,8 @@ def register_all() -> dict[str, type]:
     from pyrosynth.sim.mitsuba.plugins.emissive_grid import make_emissive_grid
     from pyrosynth.sim.mitsuba.plugins.kirchhoff_bsdf import make_kirchhoff_bsdf
     from pyrosynth.sim.mitsuba.plugins.lamp_emitter import make_lamp_emitter
-    from pyrosynth.sim.mitsuba.plugins.projector_emitter import make_projector_emitter
     from pyrosynth.sim.mitsuba.plugins.plenoptic_sensor import make_plenoptic_sensor
+    from pyrosynth.sim.mitsuba.plugins.projector_emitter import make_projector_emitter
     from pyrosynth.sim.mitsuba.plugins.thermal_emitter import make_thermal_emitter
     from pyrosynth.sim.mitsuba.plugins.thermal_integrator import make_thermal_integrator
 
@@ -55,6 +55,14 @@ def register_all() -> dict[str, type]:
     mi.register_sensor("distorted_pinhole", lambda props: distorted(props))
     plenoptic = make_plenoptic_sensor()
     mi.register_sensor("plenoptic", lambda props: plenoptic(props))
-    CLASSES.update(emitter=emitter, bsdf=bsdf, grid=grid, integrator=integrator, lamp=lamp, projector=projector,
-                   distorted_pinhole=distorted, sensor=plenoptic)
+    CLASSES.update(
+        emitter=emitter,
+        bsdf=bsdf,
+        grid=grid,
+        integrator=integrator,
+        lamp=lamp,
+        projector=projector,
+        distorted_pinhole=distorted,
+        sensor=plenoptic,
+    )
     return dict(CLASSES)

@@ -85,16 +85,18 @@ def make_distorted_pinhole() -> type:
             ray.d = dr.normalize(ray.d)
             return ray, mi.Float(1.0)
 
-        def sample_ray(self, time: Any, wavelength_sample: Any, film_pos: Any, aperture_sample: Any,
-                       active: Any = True) -> tuple[Any, Any]:
+        def sample_ray(
+            self, time: Any, wavelength_sample: Any, film_pos: Any, aperture_sample: Any, active: Any = True
+        ) -> tuple[Any, Any]:
             ray, _ = self.sample_ray_geometric(film_pos, aperture_sample)
             wavelengths, weight = self.sample_wavelengths(dr.zeros(mi.SurfaceInteraction3f), wavelength_sample, active)
             ray.time = time
             ray.wavelengths = wavelengths
             return ray, weight
 
-        def sample_ray_differential(self, time: Any, wavelength_sample: Any, film_pos: Any, aperture_sample: Any,
-                                    active: Any = True) -> tuple[Any, Any]:
+        def sample_ray_differential(
+            self, time: Any, wavelength_sample: Any, film_pos: Any, aperture_sample: Any, active: Any = True
+        ) -> tuple[Any, Any]:
             ray, weight = self.sample_ray(time, wavelength_sample, film_pos, aperture_sample, active)
             return mi.RayDifferential3f(ray), weight
 

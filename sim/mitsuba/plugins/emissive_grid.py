@@ -144,15 +144,22 @@ def make_emissive_grid() -> type:
             self.e_m = float(props.get("soot_e_m", 0.26)) if "soot_e_m" in keys else 0.26
             self.alpha = float(props.get("soot_alpha", 1.0)) if "soot_alpha" in keys else 1.0
             ref_nm = float(props.get("reference_wavelength_nm", 650.0)) if "reference_wavelength_nm" in keys else 650.0
-            self.reference_wavelength = wavelength(ref_nm, "emissive_grid: reference_wavelength_nm", "nm", band=True) * 1e-9
+            self.reference_wavelength = (
+                wavelength(ref_nm, "emissive_grid: reference_wavelength_nm", "nm", band=True) * 1e-9
+            )
             number(self.e_m, "emissive_grid: soot_e_m", "-", low=0.0, high=1.0, low_open=True)
             self.step_voxels = float(props.get("step_voxels", 0.5)) if "step_voxels" in keys else 0.5
             number(self.step_voxels, "emissive_grid: step_voxels", "voxel edges", low=0.0, high=4.0, low_open=True)
             self.estimator = props.get("estimator", "quadrature") if "estimator" in keys else "quadrature"
             choice(self.estimator, "emissive_grid: estimator", _ESTIMATORS)
             self.tracking_density = float(props.get("tracking_density", 1.0)) if "tracking_density" in keys else 1.0
-            number(self.tracking_density, "emissive_grid: tracking_density", "collisions per unit majorant optical depth",
-                   low=1.0, high=1e4)
+            number(
+                self.tracking_density,
+                "emissive_grid: tracking_density",
+                "collisions per unit majorant optical depth",
+                low=1.0,
+                high=1e4,
+            )
             crop = bool(props.get("crop", True)) if "crop" in keys else True
             to_world = props.get("to_world", mi.ScalarTransform4f()) if "to_world" in keys else mi.ScalarTransform4f()
             self.to_world_matrix = np.array(to_world.matrix, dtype=np.float64)
@@ -213,7 +220,7 @@ def make_emissive_grid() -> type:
                     ys = slice(max(j * size - 1, 0), min((j + 1) * size + 1, ny))
                     row = nzv[zs, ys, :]
                     for i in range(dims[0]):
-                        occ[k, j, i] = row[:, :, max(i * size - 1, 0):min((i + 1) * size + 1, nx)].any()
+                        occ[k, j, i] = row[:, :, max(i * size - 1, 0) : min((i + 1) * size + 1, nx)].any()
             self._cell_dims = dims
             self._cells_per_unit = (nx / size, ny / size, nz / size)
             self._occupancy = mi.Bool(occ.ravel())
@@ -267,8 +274,9 @@ def make_emissive_grid() -> type:
             planck = [drp.planck_factors(lam) for lam in wavelengths]
             return n, factors, planck, [mi.Float(0.0) for _ in range(n)], [mi.Float(1.0) for _ in range(n)]
 
-        def march(self, ray: Any, t_max: Any, wavelengths: list, active: Any,
-                  sampler: Any = None) -> tuple[list, list, Any]:
+        def march(
+            self, ray: Any, t_max: Any, wavelengths: list, active: Any, sampler: Any = None
+        ) -> tuple[list, list, Any]:
             """Emission and transmittance of the volume along ``ray`` up to ``t_max``.
 
             Returns ``(L, tau, t0)``: lists over ``wavelengths`` of the emitted radiance
@@ -312,7 +320,9 @@ def make_emissive_grid() -> type:
                 tiny = dr.abs(dq) < 1e-12
                 inv_dq = dr.select(tiny, big, dr.rcp(dr.select(tiny, 1.0, dq)))
                 dims = self._cell_dims
-                cell = mi.Vector3i(dr.clip(mi.Vector3i(dr.floor(q0)), 0, mi.Vector3i(dims[0] - 1, dims[1] - 1, dims[2] - 1)))
+                cell = mi.Vector3i(
+                    dr.clip(mi.Vector3i(dr.floor(q0)), 0, mi.Vector3i(dims[0] - 1, dims[1] - 1, dims[2] - 1))
+                )
                 step_i = dr.select(pos, mi.Vector3i(1), mi.Vector3i(-1))
                 t_delta = dr.select(tiny, big, dr.abs(inv_dq))
                 t_next = dr.select(tiny, big, t0 + (mi.Vector3f(cell) + dr.select(pos, 1.0, 0.0) - q0) * inv_dq)
@@ -353,8 +363,7 @@ def make_emissive_grid() -> type:
                         depth += x
                         j += 1
                     # advance to the next macrocell along the axis whose boundary comes first
-                    ax = dr.select(t_next.x <= dr.minimum(t_next.y, t_next.z), 0,
-                                   dr.select(t_next.y <= t_next.z, 1, 2))
+                    ax = dr.select(t_next.x <= dr.minimum(t_next.y, t_next.z), 0, dr.select(t_next.y <= t_next.z, 1, 2))
                     for k in range(3):
                         hit_k = ax == k
                         cell[k] = dr.select(hit_k, cell[k] + step_i[k], cell[k])

@@ -98,9 +98,21 @@ class LightInterface:
     @classmethod
     def copy_into(cls, namespace: dict) -> None:
         """Put the interface into a class body (``LightInterface.copy_into(locals())``)."""
-        for name in ("narrowband", "spectral_factor", "_spectral_value", "sample_direction", "pdf_direction",
-                     "eval_direction", "eval", "sample_position", "pdf_position", "sample_wavelengths",
-                     "sample_ray", "traverse", "parameters_changed"):
+        for name in (
+            "narrowband",
+            "spectral_factor",
+            "_spectral_value",
+            "sample_direction",
+            "pdf_direction",
+            "eval_direction",
+            "eval",
+            "sample_position",
+            "pdf_position",
+            "sample_wavelengths",
+            "sample_ray",
+            "traverse",
+            "parameters_changed",
+        ):
             namespace[name] = cls.__dict__[name]
 
 

@@ -17,7 +17,13 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from pyrosynth.scenes.materials import ConductorMaterial, DielectricMaterial, DiffuseMaterial, Material, TabulatedMaterial
+from pyrosynth.scenes.materials import (
+    ConductorMaterial,
+    DielectricMaterial,
+    DiffuseMaterial,
+    Material,
+    TabulatedMaterial,
+)
 from pyrosynth.sim.mitsuba import drjit_physics as drp
 from pyrosynth.sim.physics.emissivity import directional_emissivity, is_specular, refractive_index
 
@@ -53,7 +59,12 @@ class MaterialKernel:
             lo, hi = float(lam_tab[0]), float(lam_tab[-1])
             n = max(2, int(math.ceil((hi - lo) / _TABLE_DLAMBDA)) + 1)
             grid = np.linspace(lo, hi, n)
-            self._tables[key] = (lo, (hi - lo) / (n - 1) if n > 1 else 1.0, mi.Float(np.interp(grid, lam_tab, values)), n)
+            self._tables[key] = (
+                lo,
+                (hi - lo) / (n - 1) if n > 1 else 1.0,
+                mi.Float(np.interp(grid, lam_tab, values)),
+                n,
+            )
         return self._tables[key]
 
     def _eval_table(self, key: str, lam_tab: np.ndarray, values: np.ndarray, lam: Any) -> Any:
@@ -101,7 +112,9 @@ class MaterialKernel:
                 theta = np.linspace(0.0, math.pi / 2, _TABLE_N_THETA)
                 self._node_cache[lam] = mi.Float(directional_emissivity(m, np.full_like(theta, lam), np.cos(theta)))
             theta = dr.acos(dr.clip(cos_theta, 0.0, 1.0))
-            return drp.interp_uniform(theta, 0.0, (math.pi / 2) / (_TABLE_N_THETA - 1), self._node_cache[lam], _TABLE_N_THETA)
+            return drp.interp_uniform(
+                theta, 0.0, (math.pi / 2) / (_TABLE_N_THETA - 1), self._node_cache[lam], _TABLE_N_THETA
+            )
         raise TypeError(f"unknown material {type(m).__name__}")
 
     def _tabulated_array(self, lam: Any, cos_theta: Any) -> Any:

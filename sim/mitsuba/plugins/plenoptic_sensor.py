@@ -41,8 +41,8 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from pyrosynth.sim.plenoptic.optics import FNumberMismatchWarning, PlenopticOptics
 from pyrosynth.sim.plenoptic.geometry import Lattice, candidate_offsets, lens_k
+from pyrosynth.sim.plenoptic.optics import FNumberMismatchWarning, PlenopticOptics
 
 __all__ = ["make_plenoptic_sensor", "optics_properties", "SENSOR_PROPERTIES"]
 
@@ -87,7 +87,9 @@ def _optics_from_properties(props: Any, resolution: tuple[int, int]) -> Plenopti
             try:
                 v = tuple(float(x) for x in str(v).split())
             except ValueError:
-                raise ValueError(f"plenoptic sensor: property {prop!r} must be numbers separated by spaces; got {v!r}") from None
+                raise ValueError(
+                    f"plenoptic sensor: property {prop!r} must be numbers separated by spaces; got {v!r}"
+                ) from None
         elif field in ("main_aperture_sides",):
             v = int(v)
         elif field == "mla_layout":
@@ -334,15 +336,18 @@ def make_plenoptic_sensor() -> type:
             return ray, valid
 
         # -- Mitsuba's sensor interface ----------------------------------------------------
-        def sample_ray(self, time: Any, sample1: Any, sample2: Any, sample3: Any, active: Any = True) -> tuple[Any, Any]:
+        def sample_ray(
+            self, time: Any, sample1: Any, sample2: Any, sample3: Any, active: Any = True
+        ) -> tuple[Any, Any]:
             wavelengths, wav_weight = self.sample_wavelengths(dr.zeros(mi.SurfaceInteraction3f), sample1, active)
             ray, weight = self.sample_ray_geometric(sample2, sample3, active)
             ray.time = mi.Float(time)
             ray.wavelengths = wavelengths
             return ray, wav_weight * weight
 
-        def sample_ray_differential(self, time: Any, sample1: Any, sample2: Any, sample3: Any,
-                                    active: Any = True) -> tuple[Any, Any]:
+        def sample_ray_differential(
+            self, time: Any, sample1: Any, sample2: Any, sample3: Any, active: Any = True
+        ) -> tuple[Any, Any]:
             ray, weight = self.sample_ray(time, sample1, sample2, sample3, active)
             return mi.RayDifferential3f(ray), weight
 
@@ -361,16 +366,19 @@ def make_plenoptic_sensor() -> type:
                 x = mi.Float(pix % cols)
                 y = mi.Float(pix // cols) + dr.opaque(mi.Float, r0)
                 jitter = sampler.next_2d()
-                _, w = self.sample_ray_geometric(mi.Point2f((x + jitter.x) / cols, (y + jitter.y) / rows),
-                                                 sampler.next_2d())
+                _, w = self.sample_ray_geometric(
+                    mi.Point2f((x + jitter.x) / cols, (y + jitter.y) / rows), sampler.next_2d()
+                )
                 s = dr.block_sum(w, spp)
-                image[r0:r0 + nr] = np.asarray(s, dtype=np.float64).reshape(nr, cols) / spp
+                image[r0 : r0 + nr] = np.asarray(s, dtype=np.float64).reshape(nr, cols) / spp
             return image
 
         def to_string(self) -> str:
             o = self.optics
-            return (f"PlenopticSensor[f_main={o.f_main}, D={o.D}, L={o.L}, l_m={o.l_m}, p={o.p}, "
-                    f"f_MLA={o.f_MLA}, layout={o.mla_layout}, resolution={o.resolution}]")
+            return (
+                f"PlenopticSensor[f_main={o.f_main}, D={o.D}, L={o.L}, l_m={o.l_m}, p={o.p}, "
+                f"f_MLA={o.f_MLA}, layout={o.mla_layout}, resolution={o.resolution}]"
+            )
 
         def traverse(self, callback: Any) -> None:
             pass

@@ -55,7 +55,9 @@ def make_projector_emitter() -> type:
             if pat.ndim == 2:
                 pat = pat[..., None]
             if pat.ndim != 3 or pat.shape[-1] != 1 or not np.all(np.isfinite(pat)) or pat.min() < 0 or pat.max() > 1:
-                raise ValueError("pattern_projector: pattern must be a finite (rows, cols, 1) tensor with values in [0, 1]")
+                raise ValueError(
+                    "pattern_projector: pattern must be a finite (rows, cols, 1) tensor with values in [0, 1]"
+                )
             rows, cols = pat.shape[:2]
             self.tan_x = math.tan(math.radians(fov) / 2)
             self.tan_y = self.tan_x * rows / cols
@@ -63,13 +65,19 @@ def make_projector_emitter() -> type:
             M = np.array(to_world.matrix, dtype=np.float64)
             self.position = tuple(float(x) for x in M[:3, 3])
             self._inv = np.linalg.inv(M)[:3, :]
-            self._texture = mi.Texture2f(mi.TensorXf(np.ascontiguousarray(pat)), filter_mode=dr.FilterMode.Linear,
-                                         wrap_mode=dr.WrapMode.Clamp)
+            self._texture = mi.Texture2f(
+                mi.TensorXf(np.ascontiguousarray(pat)), filter_mode=dr.FilterMode.Linear, wrap_mode=dr.WrapMode.Clamp
+            )
             self.m_flags = mi.EmitterFlags.DeltaPosition
             # opaque parameters (made here, outside any kernel): one compiled kernel serves every projector pose
             op = lambda x: dr.opaque(mi.Float, float(x))
-            self._jit = ([[op(x) for x in row] for row in self._inv], mi.Point3f(*(op(x) for x in self.position)),
-                         op(self.power), op(self.tan_x), op(self.tan_y))
+            self._jit = (
+                [[op(x) for x in row] for row in self._inv],
+                mi.Point3f(*(op(x) for x in self.position)),
+                op(self.power),
+                op(self.tan_x),
+                op(self.tan_y),
+            )
 
         # -- used by the thermal integrator ---------------------------------------------------
         def illumination(self, p: Any, active: Any) -> tuple[Any, Any, Any]:

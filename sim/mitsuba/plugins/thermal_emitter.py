@@ -85,10 +85,16 @@ def make_thermal_emitter() -> type:
                     filter_mode=dr.FilterMode.Linear,
                     wrap_mode=dr.WrapMode.Clamp,
                 )
-            rng = str(props.get("wavelength_range_nm", "360 1800")) if "wavelength_range_nm" in props.keys() else "360 1800"
+            rng = (
+                str(props.get("wavelength_range_nm", "360 1800"))
+                if "wavelength_range_nm" in props.keys()
+                else "360 1800"
+            )
             lo, hi = (wavelength(float(v), "thermal emitter: wavelength_range_nm", "nm") for v in rng.split())
             if not lo < hi:
-                raise ValueError(f"thermal emitter: wavelength_range_nm must be 'min max' with min < max nm; got {rng!r}")
+                raise ValueError(
+                    f"thermal emitter: wavelength_range_nm must be 'min max' with min < max nm; got {rng!r}"
+                )
             self.wavelength_range_nm = (lo, hi)
             flags = mi.EmitterFlags.Surface
             if tmap is not None:

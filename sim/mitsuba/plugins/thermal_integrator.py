@@ -12,9 +12,9 @@ import numpy as np
 from pyrosynth.scenes.checks import number, temperature
 from pyrosynth.scenes.materials import DiffuseMaterial
 from pyrosynth.sim.mitsuba import drjit_physics as drp
-from pyrosynth.sim.physics.light_spectra import line_quadrature
 from pyrosynth.sim.mitsuba.plugins.emissive_grid import front_transmittances
 from pyrosynth.sim.mitsuba.plugins.material_kernel import MaterialKernel
+from pyrosynth.sim.physics.light_spectra import line_quadrature
 
 __all__ = ["make_thermal_integrator"]
 
@@ -77,8 +77,13 @@ def make_thermal_integrator(emitter_cls: type, bsdf_cls: type, grid_cls: type, l
                 float(props.get("background_temperature", 0.0)) if "background_temperature" in keys else 0.0
             )
             if self.max_depth != -1:
-                number(self.max_depth, "thermal integrator: max_depth", "interactions (or -1 for unbounded)",
-                       integer=True, low=1)
+                number(
+                    self.max_depth,
+                    "thermal integrator: max_depth",
+                    "interactions (or -1 for unbounded)",
+                    integer=True,
+                    low=1,
+                )
             number(self.rr_depth, "thermal integrator: rr_depth", "interactions", integer=True, low=1)
             temperature(self.background_temperature, "thermal integrator: background_temperature", allow_zero=True)
             self.volumes = []
@@ -169,8 +174,9 @@ def make_thermal_integrator(emitter_cls: type, bsdf_cls: type, grid_cls: type, l
                     tau[i] *= taua[i]
             return L, tau
 
-        def _direct(self, scene: Any, sampler: Any, si: Any, active: Any, n_f: Any, lams: list,
-                    light_factors: list) -> list:
+        def _direct(
+            self, scene: Any, sampler: Any, si: Any, active: Any, n_f: Any, lams: list, light_factors: list
+        ) -> list:
             """Σ over lights of E_λ cos θ_i V τ_λ / π at surface points ``si`` [W m⁻² sr⁻¹ m⁻¹ per unit albedo]."""
             n = len(lams)
             out = [mi.Float(0.0) for _ in range(n)]
@@ -199,8 +205,16 @@ def make_thermal_integrator(emitter_cls: type, bsdf_cls: type, grid_cls: type, l
             return thermal, factors
 
         @dr.syntax
-        def radiance(self, scene: Any, sampler: Any, ray: Any, lams: list, active: Any = True,
-                     thermal: list | None = None, light_factors: list | None = None) -> list:
+        def radiance(
+            self,
+            scene: Any,
+            sampler: Any,
+            ray: Any,
+            lams: list,
+            active: Any = True,
+            thermal: list | None = None,
+            light_factors: list | None = None,
+        ) -> list:
             """Spectral radiance arriving along ``ray`` at each wavelength of ``lams`` [W m⁻² sr⁻¹ m⁻¹].
 
             ``lams`` holds wavelengths [m]: Python floats (fixed nodes) or Float arrays.
@@ -302,8 +316,9 @@ def make_thermal_integrator(emitter_cls: type, bsdf_cls: type, grid_cls: type, l
                 return self._plans[key][1]
             lams = [float(x) for x in quadrature.wavelengths]
             thermal = [True] * len(lams)
-            factors = [[0.0 if light.narrowband else light.spectral_factor(lam) for lam in lams]
-                       for light in self.lights]
+            factors = [
+                [0.0 if light.narrowband else light.spectral_factor(lam) for lam in lams] for light in self.lights
+            ]
             W = [np.asarray(quadrature.weights, dtype=np.float64)]
             for l, light in enumerate(self.lights):
                 if not light.narrowband:
@@ -344,7 +359,9 @@ def make_thermal_integrator(emitter_cls: type, bsdf_cls: type, grid_cls: type, l
             return []
 
         def to_string(self) -> str:
-            return f"ThermalIntegrator[max_depth={self.max_depth}, volumes={len(self.volumes)}, lights={len(self.lights)}]"
+            return (
+                f"ThermalIntegrator[max_depth={self.max_depth}, volumes={len(self.volumes)}, lights={len(self.lights)}]"
+            )
 
         def traverse(self, callback: Any) -> None:
             pass

@@ -34,7 +34,9 @@ def test_undistortion_inverts_distortion_and_matches_cv2():
     np.testing.assert_allclose(undistort_normalized(xd, DIST), x, atol=1e-12)  # Newton to round-off
     # OpenCV's own iterative inverse (undistortPointsIter: undistortPoints takes no criteria in OpenCV 4.14), tightened
     uv = (xd * [K[0, 0], K[1, 1]] + K[:2, 2])[:, None, :]
-    ref = cv2.undistortPointsIter(uv, K, DIST, None, None, (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-15))
+    ref = cv2.undistortPointsIter(
+        uv, K, DIST, None, None, (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-15)
+    )
     np.testing.assert_allclose(ref[:, 0, :], x, atol=1e-9)
 
 
@@ -77,8 +79,12 @@ def test_rig_preset_extrinsics_and_pose():
 def test_rig_level_keys_override_the_preset_and_sides_override_them():
     """Keys at rig level apply to both cameras of a preset rig (a sensor table without a preset adjusts each
     camera's preset sensor); [rig.left] / [rig.right] still win."""
-    t = {**RIG, "sensor": {"integration_time": 5e-3}, "intrinsics_px": [520.0, 520.0, 160.0, 128.0],
-         "right": {"intrinsics_px": [510.0, 510.0, 159.0, 127.0]}}
+    t = {
+        **RIG,
+        "sensor": {"integration_time": 5e-3},
+        "intrinsics_px": [520.0, 520.0, 160.0, 128.0],
+        "right": {"intrinsics_px": [510.0, 510.0, 159.0, 127.0]},
+    }
     left, right = rig_cameras(t, "rig 'stereo'")
     assert left.sensor.integration_time == right.sensor.integration_time == 5e-3
     assert (left.sensor.fixed_pattern_seed, right.sensor.fixed_pattern_seed) == (11, 12)  # the preset's, kept
@@ -87,13 +93,16 @@ def test_rig_level_keys_override_the_preset_and_sides_override_them():
     assert left.sensor.fixed_pattern_seed == right.sensor.fixed_pattern_seed == 99
 
 
-@pytest.mark.parametrize("change, message", [
-    ({"left": {"distortion": [-3.0, 0, 0, 0, 0]}}, "not invertible"),
-    ({"left": {"intrinsics_px": [-5.0, 500.0, 160.0, 128.0]}}, "fx, fy > 0"),
-    ({"left": {"colour": 1}}, "unknown key(s) ['colour']"),
-    ({"rotation_left_to_right": [[1, 0, 0], [0, 1, 0], [0, 0, 2]]}, "proper rotation"),
-    ({"preset": "nope"}, "preset must be one of"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"left": {"distortion": [-3.0, 0, 0, 0, 0]}}, "not invertible"),
+        ({"left": {"intrinsics_px": [-5.0, 500.0, 160.0, 128.0]}}, "fx, fy > 0"),
+        ({"left": {"colour": 1}}, "unknown key(s) ['colour']"),
+        ({"rotation_left_to_right": [[1, 0, 0], [0, 1, 0], [0, 0, 2]]}, "proper rotation"),
+        ({"preset": "nope"}, "preset must be one of"),
+    ],
+)
 def test_bad_rig_tables(change, message):
     t = {**RIG, **change}
     with pytest.raises(ValueError) as info:
@@ -137,8 +146,15 @@ def _dot_plate(camera_pos, look, normal, up, size, n_dots, T_hot=1000.0, T_cold=
             r2 = (uu - a) ** 2 + (vv - b) ** 2
             tmap = np.maximum(tmap, T_cold + (T_hot - T_cold) * np.exp(-0.5 * r2 / sigma**2))
             centres.append(np.asarray(look) + a * frame[:, 0] + b * frame[:, 1])
-    plate = Plate(name="dots", center=tuple(look), size=size, normal=normal, up=up,
-                  material=material_from_dict({"type": "grey", "emissivity": 0.9}, "m"), temperature_map=tmap)
+    plate = Plate(
+        name="dots",
+        center=tuple(look),
+        size=size,
+        normal=normal,
+        up=up,
+        material=material_from_dict({"type": "grey", "emissivity": 0.9}, "m"),
+        temperature_map=tmap,
+    )
     return plate, np.array(centres)
 
 
@@ -156,12 +172,14 @@ def _centroids(img, predicted, half=12):
 def test_rendered_stereo_images_match_cv2_project_points_with_written_calibration(tmp_path):
     """Hot dots on a plate, rendered through both distorted cameras, sit where cv2.projectPoints says."""
     from pyrosynth.scenes.objects import World
-    from pyrosynth.validation.jobs.render import render_scene
     from pyrosynth.sim.mitsuba.scene import RenderSettings, Scene
+    from pyrosynth.validation.jobs.render import render_scene
 
     left, right = rig_cameras(RIG, "rig 'stereo'")
     plate, X = _dot_plate(RIG["position"], (0.0, 0.0, 0.0), (-0.07, -1.0, 0.0), (0.0, 0.0, 1.0), (0.36, 0.28), (6, 5))
-    scene = Scene(name="dots", world=World(plates=(plate,)), cameras=(left, right), render=RenderSettings(spp=64), seed=4)
+    scene = Scene(
+        name="dots", world=World(plates=(plate,)), cameras=(left, right), render=RenderSettings(spp=64), seed=4
+    )
     out = render_scene(scene, tmp_path / "dots")
     from pyrosynth.sim.io.exr import read_exr
 
@@ -201,8 +219,11 @@ def test_rig_band_pass_filter_on_one_camera(tmp_path):
     """A per-camera band-pass filter multiplies that camera's InGaAs response only."""
     lam = np.arange(1400.0, 1701.0, 5.0)
     trans = np.where(np.abs(lam - 1550.0) <= 25.0, 0.9, 0.0)
-    (tmp_path / "bp1550.csv").write_text("# band_set: bp1550\n# provenance: test filter\nwavelength_nm,T\n"
-                                         + "\n".join(f"{a},{b}" for a, b in zip(lam, trans)) + "\n")
+    (tmp_path / "bp1550.csv").write_text(
+        "# band_set: bp1550\n# provenance: test filter\nwavelength_nm,T\n"
+        + "\n".join(f"{a},{b}" for a, b in zip(lam, trans))
+        + "\n"
+    )
     left, right = rig_cameras({**RIG, "right": {"filter": "bp1550.csv"}}, "rig 'stereo'", tmp_path)
     nir_l, nir_r = left.bands["NIR"], right.bands["NIR"]
     assert nir_r(1550e-9) == pytest.approx(0.9 * nir_l(1550e-9), rel=1e-9)

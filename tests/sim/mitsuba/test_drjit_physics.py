@@ -7,8 +7,7 @@ import pytest
 
 from pyrosynth.scenes.fields import SootOptics
 from pyrosynth.scenes.material_tables import material_from_dict
-from pyrosynth.sim.physics import fresnel
-from pyrosynth.sim.physics import radiometry
+from pyrosynth.sim.physics import fresnel, radiometry
 from pyrosynth.sim.physics.emissivity import directional_emissivity
 
 
@@ -22,7 +21,9 @@ def test_planck(mi):
     # float node, array temperature (the renderer's band mode)
     got = np.array(drp.planck_radiance(650e-9, mi.Float(T[:50])))
     np.testing.assert_allclose(got, radiometry.planck_radiance(650e-9, T[:50]), rtol=2e-5)
-    assert drp.planck_radiance(650e-9, 1500.0) == pytest.approx(float(radiometry.planck_radiance(650e-9, 1500.0)), rel=1e-14)
+    assert drp.planck_radiance(650e-9, 1500.0) == pytest.approx(
+        float(radiometry.planck_radiance(650e-9, 1500.0)), rel=1e-14
+    )
     assert float(np.array(drp.planck_radiance(650e-9, mi.Float([0.0])))[0]) == 0.0
 
 
@@ -49,8 +50,12 @@ MATERIALS = [
     {"type": "conductor", "nk": "Cu"},
     {"type": "conductor", "n": 0.4, "k": 5.0},
     {"type": "dielectric", "n": 1.6},
-    {"type": "tabulated", "wavelength_nm": [500, 1000, 1600], "angle_deg": [0, 40, 70, 85],
-     "emissivity": [[0.3, 0.35, 0.45, 0.6], [0.2, 0.22, 0.3, 0.5], [0.1, 0.12, 0.2, 0.4]]},
+    {
+        "type": "tabulated",
+        "wavelength_nm": [500, 1000, 1600],
+        "angle_deg": [0, 40, 70, 85],
+        "emissivity": [[0.3, 0.35, 0.45, 0.6], [0.2, 0.22, 0.3, 0.5], [0.1, 0.12, 0.2, 0.4]],
+    },
 ]
 
 
@@ -67,7 +72,9 @@ def test_material_kernel_matches_numpy(mi, spec):
         arr = k.emissivity(mi.Float(np.full_like(cos, lam)), mi.Float(cos))
         # node path: float64 host values, float32 angles; array path: 0.5 nm λ tables, 0.125° θ tables
         np.testing.assert_allclose(np.broadcast_to(np.array(node, dtype=float), cos.shape), ref, atol=2e-4)
-        np.testing.assert_allclose(np.broadcast_to(np.array(arr), cos.shape), ref, atol=2e-3 if spec["type"] == "tabulated" else 2e-4)
+        np.testing.assert_allclose(
+            np.broadcast_to(np.array(arr), cos.shape), ref, atol=2e-3 if spec["type"] == "tabulated" else 2e-4
+        )
 
 
 def test_soot_factor(mi):

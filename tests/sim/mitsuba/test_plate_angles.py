@@ -30,14 +30,29 @@ def test_silver_painted_plate_brightness_temperature_rises_with_angle(mi):
     for row, preset in ((0.05, "flat_blackbody"), (-0.05, "silver_painted_copper")):
         for k, a in enumerate(ANGLES):
             c = (-0.4 + 0.1 * k, 0.0, row)
-            plates.append(Plate(name=f"{preset}_{k}", center=c, size=(0.06, 0.06), material=material_preset(preset),
-                                temperature=T, facing=(c[0], -1.0, c[2]), angle_deg=float(a)))
-    scene = {"type": "scene", "integrator": {"type": "thermal_transfer", "max_depth": 1},
-             "sensor": {"type": "orthographic",
-                        # orthographic: film x spans ±0.5 m, y ±0.5/aspect = ±0.1 m; 2.5 mm pixels
-                        "to_world": mi.ScalarTransform4f().look_at(origin=[0, -1, 0], target=[0, 0, 0], up=[0, 0, 1]).scale(
-                            [0.5, 0.5, 1.0]),
-                        "film": {"type": "hdrfilm", "width": 400, "height": 80, "rfilter": {"type": "box"}}}}
+            plates.append(
+                Plate(
+                    name=f"{preset}_{k}",
+                    center=c,
+                    size=(0.06, 0.06),
+                    material=material_preset(preset),
+                    temperature=T,
+                    facing=(c[0], -1.0, c[2]),
+                    angle_deg=float(a),
+                )
+            )
+    scene = {
+        "type": "scene",
+        "integrator": {"type": "thermal_transfer", "max_depth": 1},
+        "sensor": {
+            "type": "orthographic",
+            # orthographic: film x spans ±0.5 m, y ±0.5/aspect = ±0.1 m; 2.5 mm pixels
+            "to_world": mi.ScalarTransform4f()
+            .look_at(origin=[0, -1, 0], target=[0, 0, 0], up=[0, 0, 1])
+            .scale([0.5, 0.5, 1.0]),
+            "film": {"type": "hdrfilm", "width": 400, "height": 80, "rfilter": {"type": "box"}},
+        },
+    }
     for i, p in enumerate(plates):
         scene[f"p{i:02d}"] = _plate_dict(mi, p)
     bands = load_band_set("ingaas")
@@ -57,8 +72,11 @@ def test_silver_painted_plate_brightness_temperature_rises_with_angle(mi):
         exact = w @ (directional_emissivity(p.material, x, mu) * rad.planck_radiance(x, T))
         assert Lp == pytest.approx(exact, rel=2e-4)  # float32 Fresnel kernel, 8 Gauss–Christoffel nodes
         if i in (9, 17):  # anchor the Gauss–Legendre oracle on scipy's adaptive quadrature (0° and 80°)
-            g = lambda lam: directional_emissivity(p.material, lam, mu) * rad.planck_radiance(lam, T) * np.interp(
-                lam, ch.wavelength, ch.response)
+            g = lambda lam: (
+                directional_emissivity(p.material, lam, mu)
+                * rad.planck_radiance(lam, T)
+                * np.interp(lam, ch.wavelength, ch.response)
+            )
             ref = sum(integrate.quad(g, a, b, epsrel=1e-11)[0] for a, b in zip(ch.wavelength[:-1], ch.wavelength[1:]))
             assert exact == pytest.approx(ref, rel=1e-9)
     # flat blackbody: isotropic, T_R = inverse of 0.97 B(633.15 K), the same at every angle

@@ -20,13 +20,28 @@ def test_plate_temperature_map_renders_as_the_ground_truth_reads_it(mi):
 
     size = (0.2, 0.1)
     tmap = hot_spot_temperature_map(700.0, 1100.0, center_uv=(0.3, 0.6), sigma=0.02, size=size, resolution=(40, 20))
-    p = Plate(name="p", center=(0, 0, 0), size=size, material=material_preset("black_coating"), temperature_map=tmap,
-              temperature=float(tmap.mean()), normal=(0, -1, 0))
+    p = Plate(
+        name="p",
+        center=(0, 0, 0),
+        size=size,
+        material=material_preset("black_coating"),
+        temperature_map=tmap,
+        temperature=float(tmap.mean()),
+        normal=(0, -1, 0),
+    )
     res = (80, 40)  # pixels of 2.5 mm; the camera looks along +y, image columns along +x (u), rows down -z (v)
-    scene = {"type": "scene", "integrator": {"type": "thermal_transfer", "max_depth": 1}, "p": _plate_dict(mi, p),
-             "sensor": {"type": "orthographic",
-                        "to_world": mi.ScalarTransform4f().look_at(origin=[0, -1, 0], target=[0, 0, 0], up=[0, 0, 1]).scale(
-                            [0.1, 0.1, 1.0]), "film": {"type": "hdrfilm", "width": res[0], "height": res[1]}}}
+    scene = {
+        "type": "scene",
+        "integrator": {"type": "thermal_transfer", "max_depth": 1},
+        "p": _plate_dict(mi, p),
+        "sensor": {
+            "type": "orthographic",
+            "to_world": mi.ScalarTransform4f()
+            .look_at(origin=[0, -1, 0], target=[0, 0, 0], up=[0, 0, 1])
+            .scale([0.1, 0.1, 1.0]),
+            "film": {"type": "hdrfilm", "width": res[0], "height": res[1]},
+        },
+    }
     bands = load_band_set("ingaas")
     ch = bands["NIR"]
     img = render_bands(mi.load_dict(scene), SpectralQuadrature(bands=bands, nodes_per_band=8), spp=256, seed=2)[..., 0]
@@ -45,20 +60,31 @@ def test_plate_temperature_map_renders_as_the_ground_truth_reads_it(mi):
     np.testing.assert_allclose(TR, expected, atol=3.0)
     assert np.sqrt(np.mean((TR - expected) ** 2)) < 0.5  # and unbiased on average
     r, c = np.unravel_index(np.argmax(TR), TR.shape)
-    assert (c + 0.5) / res[0] == pytest.approx(0.3, abs=1.5 / res[0]) and 1 - (r + 0.5) / res[1] == pytest.approx(0.6, abs=1.5 / res[1])
+    assert (c + 0.5) / res[0] == pytest.approx(0.3, abs=1.5 / res[0]) and 1 - (r + 0.5) / res[1] == pytest.approx(
+        0.6, abs=1.5 / res[1]
+    )
 
 
 def test_cavity_aperture_is_a_disc_of_the_effective_emissivity(mi):
     from pyrosynth.sim.mitsuba.render import render_bands
     from pyrosynth.sim.mitsuba.scene import _cavity_dict
 
-    cav = BlackbodyCavity(name="bb", center=(0, 0, 0), temperature=celsius_to_kelvin(1000.0), setpoint_degC=1000.0,
-                          facing=(0, -1, 0))
+    cav = BlackbodyCavity(
+        name="bb", center=(0, 0, 0), temperature=celsius_to_kelvin(1000.0), setpoint_degC=1000.0, facing=(0, -1, 0)
+    )
     res = 50  # 1 mm pixels over 50 mm: the 25 mm aperture covers π 12.5² ≈ 491 pixels
-    scene = {"type": "scene", "integrator": {"type": "thermal_transfer", "max_depth": 1}, "bb": _cavity_dict(mi, cav),
-             "sensor": {"type": "orthographic",
-                        "to_world": mi.ScalarTransform4f().look_at(origin=[0, -1, 0], target=[0, 0, 0], up=[0, 0, 1]).scale(
-                            [0.025, 0.025, 1.0]), "film": {"type": "hdrfilm", "width": res, "height": res}}}
+    scene = {
+        "type": "scene",
+        "integrator": {"type": "thermal_transfer", "max_depth": 1},
+        "bb": _cavity_dict(mi, cav),
+        "sensor": {
+            "type": "orthographic",
+            "to_world": mi.ScalarTransform4f()
+            .look_at(origin=[0, -1, 0], target=[0, 0, 0], up=[0, 0, 1])
+            .scale([0.025, 0.025, 1.0]),
+            "film": {"type": "hdrfilm", "width": res, "height": res},
+        },
+    }
     bands = load_band_set("rgb_raytrix")
     img = render_bands(mi.load_dict(scene), SpectralQuadrature(bands=bands, nodes_per_band=8), spp=16, seed=1)
     for k, ch in enumerate(bands.channels):

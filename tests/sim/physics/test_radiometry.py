@@ -25,8 +25,9 @@ def test_planck_integrates_to_stefan_boltzmann(T):
 
 @pytest.mark.parametrize("T", [500.0, 1300.0, 3000.0])
 def test_wien_peak_is_maximum(T):
-    res = optimize.minimize_scalar(lambda x: -rad.planck_radiance(x * 1e-6, T), bounds=(0.1, 20), method="bounded",
-                                   options={"xatol": 1e-10})
+    res = optimize.minimize_scalar(
+        lambda x: -rad.planck_radiance(x * 1e-6, T), bounds=(0.1, 20), method="bounded", options={"xatol": 1e-10}
+    )
     # tolerance: the optimiser's xatol (1e-10 µm) relative to λmax (~1–6 µm)
     assert res.x * 1e-6 == pytest.approx(float(rad.wien_peak_wavelength(T)), rel=1e-7)
     assert float(rad.wien_peak_wavelength(1.0)) == pytest.approx(2.897771955e-3, rel=1e-9)  # CODATA 2018 b
@@ -42,7 +43,10 @@ def test_wien_approximation_error_matches_closed_form():
 @pytest.mark.parametrize("lam", [460e-9, 650e-9, 1.55e-6])
 def test_brightness_temperature_round_trip(lam):
     T = np.geomspace(300.0, 6000.0, 50)
-    for inv, fwd in ((rad.brightness_temperature, rad.planck_radiance), (rad.wien_brightness_temperature, rad.wien_radiance)):
+    for inv, fwd in (
+        (rad.brightness_temperature, rad.planck_radiance),
+        (rad.wien_brightness_temperature, rad.wien_radiance),
+    ):
         np.testing.assert_allclose(inv(lam, fwd(lam, T)), T, rtol=1e-12)  # float64 round-off, well under 1e-9
 
 

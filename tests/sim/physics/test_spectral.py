@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 from pyrosynth.sim.physics import radiometry as rad
-from pyrosynth.sim.physics.spectral import SpectralQuadrature, SpectralResponse, band_set_names, gauss_christoffel, load_band_set
+from pyrosynth.sim.physics.spectral import (
+    SpectralQuadrature,
+    SpectralResponse,
+    band_set_names,
+    gauss_christoffel,
+    load_band_set,
+)
 
 
 def test_shipped_band_sets():

@@ -13,12 +13,13 @@ import warnings
 import numpy as np
 import pytest
 
-from pyrosynth.sim.plenoptic.optics import PRESETS, FNumberMismatchWarning, PlenopticOptics, preset_parameters
 from pyrosynth.sim.plenoptic.camera import PlenopticCamera, look_at_matrix, plenoptic_from_dict
+from pyrosynth.sim.plenoptic.optics import PRESETS, FNumberMismatchWarning, PlenopticOptics, preset_parameters
 from tests.validation.test_cli import run_cli
 
-SMALL = dict(resolution=(64, 48), pixel_pitch=2.24e-6, f_main=35e-3, focus_distance=0.3, l_m=0.28e-3, p=100e-6,
-             f_MLA=(0.42e-3,))
+SMALL = dict(
+    resolution=(64, 48), pixel_pitch=2.24e-6, f_main=35e-3, focus_distance=0.3, l_m=0.28e-3, p=100e-6, f_MLA=(0.42e-3,)
+)
 
 
 def no_warning(**kw):
@@ -142,8 +143,9 @@ def test_sensor_takes_the_cameras_f_number_pixel_and_transmittance():
     from pyrosynth.sim.physics.constants import C, H
     from pyrosynth.sim.plenoptic.camera import plenoptic_sensor_model
 
-    cam = plenoptic_from_dict(dict(TABLE, resolution=[96, 64], sensor={"preset": "cmos_rgb_plenoptic", "gain": 1.0}),
-                              "camera 'lf'")
+    cam = plenoptic_from_dict(
+        dict(TABLE, resolution=[96, 64], sensor={"preset": "cmos_rgb_plenoptic", "gain": 1.0}), "camera 'lf'"
+    )
     o, s = cam.optics, cam.sensor
     assert s.f_number == pytest.approx(math.sqrt(0.25 + (o.l_m / o.d) ** 2), rel=1e-12)
     assert s.pixel_pitch == o.pixel_pitch == 2.24e-6 and s.optics_transmittance == 1.0 and s.gain == 1.0
@@ -157,8 +159,14 @@ def test_sensor_takes_the_cameras_f_number_pixel_and_transmittance():
         with pytest.raises(ValueError, match=f"'{key}'.*set by the plenoptic camera"):
             plenoptic_sensor_model({"preset": "cmos_rgb_plenoptic", key: 0.5}, o, "camera 'lf'")
     with pytest.raises(ValueError, match="needs f_number"):
-        PlenopticCamera(name="lf", bands=cam.bands, optics=o, position=(0, -0.3, 0), look_at=(0, 0, 0),
-                        sensor=s.with_overrides(f_number=1.4))
+        PlenopticCamera(
+            name="lf",
+            bands=cam.bands,
+            optics=o,
+            position=(0, -0.3, 0),
+            look_at=(0, 0, 0),
+            sensor=s.with_overrides(f_number=1.4),
+        )
 
 
 def test_look_at_matrix_equals_mitsuba(mi):
@@ -168,8 +176,13 @@ def test_look_at_matrix_equals_mitsuba(mi):
     np.testing.assert_allclose(ours, theirs, atol=1e-6)  # Mitsuba's scalar transform is float32
 
 
-TABLE = {"name": "lf", "model": "plenoptic", "preset": "raytrix_r8_like", "position": [0.0, -0.3, 0.0],
-         "look_at": [0.0, 0.0, 0.0]}
+TABLE = {
+    "name": "lf",
+    "model": "plenoptic",
+    "preset": "raytrix_r8_like",
+    "position": [0.0, -0.3, 0.0],
+    "look_at": [0.0, 0.0, 0.0],
+}
 
 
 def test_scene_table_preset_and_overrides():
@@ -180,10 +193,12 @@ def test_scene_table_preset_and_overrides():
     with pytest.warns(FNumberMismatchWarning):
         cam = plenoptic_from_dict(dict(TABLE, main_f_number=1.4), "camera 'lf'")
     assert cam.optics.D == pytest.approx(35e-3 / 1.4)
-    for bad, kind, msg in [({"focal": 1}, ValueError, "unknown key(s) ['focal']"),
-                           ({"L": 0.04, "focus_distance": 0.3}, ValueError, "not both"),
-                           ({"preset": "r99"}, ValueError, "preset must be one of"),
-                           ({"f_MLA": "x"}, TypeError, "f_MLA[0] must be a number [m]; got 'x'")]:  # wrong kind
+    for bad, kind, msg in [
+        ({"focal": 1}, ValueError, "unknown key(s) ['focal']"),
+        ({"L": 0.04, "focus_distance": 0.3}, ValueError, "not both"),
+        ({"preset": "r99"}, ValueError, "preset must be one of"),
+        ({"f_MLA": "x"}, TypeError, "f_MLA[0] must be a number [m]; got 'x'"),
+    ]:  # wrong kind
         with pytest.raises(kind) as err:
             plenoptic_from_dict(dict(TABLE, **bad), "camera 'lf'")
         assert msg in str(err.value) and str(err.value).startswith("camera 'lf'")
@@ -213,12 +228,15 @@ material = { type = "grey", emissivity = 1.0 }
 """
 
 
-@pytest.mark.parametrize("extra, message", [
-    ("p = -1e-4", "p (microlens pitch) must be within (0, 0.1] m; got -0.0001"),
-    ("p = 2e-3\nd = 2e-3", "larger than the sensor"),
-    ("focus_distance = -0.3", "focus behind the lens"),
-    ('sensor = { preset = "cmos_rgb_plenoptic", f_number = 1.4 }', "set by the plenoptic camera"),
-])
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        ("p = -1e-4", "p (microlens pitch) must be within (0, 0.1] m; got -0.0001"),
+        ("p = 2e-3\nd = 2e-3", "larger than the sensor"),
+        ("focus_distance = -0.3", "focus behind the lens"),
+        ('sensor = { preset = "cmos_rgb_plenoptic", f_number = 1.4 }', "set by the plenoptic camera"),
+    ],
+)
 def test_cli_rejects_invalid_camera_with_exit_2(tmp_path, extra, message):
     scene = tmp_path / "s.toml"
     scene.write_text(SCENE.replace("EXTRA", extra))
@@ -236,4 +254,6 @@ def test_cli_warns_in_one_line_for_f1_4(tmp_path):
     assert r.returncode == 0, r.stderr
     warn = [line for line in r.stderr.splitlines() if "warning" in line]
     assert len(warn) == 1 and warn[0].startswith("pyrosynth: warning: plenoptic camera: image-side f-numbers"), r.stderr
-    assert math.isfinite(json.loads((tmp_path / "out" / "lf" / "camera.json").read_text())["derived"]["N_main_image_side"])
+    assert math.isfinite(
+        json.loads((tmp_path / "out" / "lf" / "camera.json").read_text())["derived"]["N_main_image_side"]
+    )

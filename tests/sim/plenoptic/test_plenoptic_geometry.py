@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from pyrosynth.sim.plenoptic.optics import PlenopticOptics, preset_parameters
+from pyrosynth.sim.physics.spectral import load_band_set
 from pyrosynth.sim.plenoptic.camera import PlenopticCamera
 from pyrosynth.sim.plenoptic.geometry import (
     Lattice,
@@ -25,13 +25,26 @@ from pyrosynth.sim.plenoptic.geometry import (
     sensor_xy,
     xy_to_px,
 )
-from pyrosynth.sim.physics.spectral import load_band_set
+from pyrosynth.sim.plenoptic.optics import PlenopticOptics, preset_parameters
 
-BASE = dict(resolution=(384, 320), pixel_pitch=2.24e-6, f_main=35e-3, focus_distance=0.3, l_m=0.28e-3, p=100e-6,
-            f_MLA=(0.42e-3,))
+BASE = dict(
+    resolution=(384, 320),
+    pixel_pitch=2.24e-6,
+    f_main=35e-3,
+    focus_distance=0.3,
+    l_m=0.28e-3,
+    p=100e-6,
+    f_MLA=(0.42e-3,),
+)
 CASES = {
-    "hex-pentagon-3types": dict(BASE, f_MLA=(0.42e-3, 0.56e-3, 0.35e-3), main_aperture_sides=5,
-                                main_aperture_rotation_deg=-90.0, mla_rotation_deg=7.0, mla_offset=(13e-6, -4e-6)),
+    "hex-pentagon-3types": dict(
+        BASE,
+        f_MLA=(0.42e-3, 0.56e-3, 0.35e-3),
+        main_aperture_sides=5,
+        main_aperture_rotation_deg=-90.0,
+        mla_rotation_deg=7.0,
+        mla_offset=(13e-6, -4e-6),
+    ),
     "rect-circle": dict(BASE, mla_layout="rectangular"),
     "keplerian": dict(BASE, f_MLA=(0.2e-3,), mla_rotation_deg=-3.0),  # S_v > 0: image in front of the MLA
 }
@@ -43,9 +56,9 @@ def optics(name: str) -> PlenopticOptics:
 
 def conjugate(o: PlenopticOptics, x: np.ndarray, m: np.ndarray, f: float) -> np.ndarray:
     """Object-space point (camera frame) imaged at sensor point x through the lens centred at m (eqs. 21–22)."""
-    s_img = 1.0 / (1.0 / f - 1.0 / o.l_m)        # microlens: object distance l_m behind, image s' in front
-    x1 = m - s_img / o.l_m * (x - m)              # x'/x = −s'/s
-    s_main = o.L - s_img                          # that image seen from the main lens (image side)
+    s_img = 1.0 / (1.0 / f - 1.0 / o.l_m)  # microlens: object distance l_m behind, image s' in front
+    x1 = m - s_img / o.l_m * (x - m)  # x'/x = −s'/s
+    s_main = o.L - s_img  # that image seen from the main lens (image side)
     a = 1.0 / (1.0 / o.f_main - 1.0 / s_main)
     return np.array([*(-a / s_main * x1), a])
 
@@ -60,9 +73,9 @@ def forward_trace(o: PlenopticOptics, P: np.ndarray, n: int, rng: np.random.Gene
     r, t = R * np.sqrt(rng.random(n)), 2 * np.pi * rng.random(n)
     h = np.stack([r * np.cos(t), r * np.sin(t)], axis=1)
     h = h[inside_main_aperture(o, h[:, 0], h[:, 1])]
-    s = (h - P[:2]) / P[2]                        # slope per unit length towards the sensor (−Z): from P to h
-    s = s - h / o.f_main                          # main lens, slope convention "per unit length travelled"
-    q = h + o.L * s                               # MLA plane
+    s = (h - P[:2]) / P[2]  # slope per unit length towards the sensor (−Z): from P to h
+    s = s - h / o.f_main  # main lens, slope convention "per unit length travelled"
+    q = h + o.L * s  # MLA plane
     lat = Lattice.of(o)
     i, j = lat.nearest(q[:, 0], q[:, 1])
     mx, my = lat.centre(i, j)
@@ -206,8 +219,14 @@ def test_project_agrees_with_a_forward_ray_trace(name, depth):
 
 def test_camera_project_uses_the_pose():
     o = PlenopticOptics(**CASES["rect-circle"])
-    cam = PlenopticCamera(name="c", bands=load_band_set("ingaas"), optics=o, position=(0.1, -0.2, 0.05),
-                          look_at=(0.0, 0.1, 0.06), up=(0.0, 0.0, 1.0))
+    cam = PlenopticCamera(
+        name="c",
+        bands=load_band_set("ingaas"),
+        optics=o,
+        position=(0.1, -0.2, 0.05),
+        look_at=(0.0, 0.1, 0.06),
+        up=(0.0, 0.0, 1.0),
+    )
     P_cam = np.array([[0.4e-3, -0.2e-3, 0.3], [-0.3e-3, 0.1e-3, 0.35]])
     M = cam.to_world()
     P_world = P_cam @ M[:3, :3].T + M[:3, 3]
@@ -223,8 +242,14 @@ def test_sensor_rays_pass_through_pixel_conjugates(mi, name):
     """Every traced ray from a sensor point passes the conjugate point of that sensor point through the lens
     it entered (ideal imaging), leaves from inside the stop, and blocked samples weigh 0."""
     o = optics(name)
-    sensor = mi.load_dict({"type": "plenoptic", **_props(o), "to_world": mi.ScalarTransform4f(),
-                           "film": {"type": "hdrfilm", "width": o.resolution[0], "height": o.resolution[1]}})
+    sensor = mi.load_dict(
+        {
+            "type": "plenoptic",
+            **_props(o),
+            "to_world": mi.ScalarTransform4f(),
+            "film": {"type": "hdrfilm", "width": o.resolution[0], "height": o.resolution[1]},
+        }
+    )
     table = microlens_table(o)
     lat = Lattice.of(o)
     rng = np.random.default_rng(5)
@@ -269,8 +294,14 @@ def test_sensor_principal_ray_is_the_numpy_principal_ray(mi, name):
     from pyrosynth.sim.plenoptic.geometry import depth_inside_main_aperture
 
     o = optics(name)
-    cam = PlenopticCamera(name="c", bands=load_band_set("rgb_raytrix"), optics=o, position=(0.01, -0.3, 0.02),
-                          look_at=(0.0, 0.0, 0.0), up=(0.1, 0.0, 1.0))
+    cam = PlenopticCamera(
+        name="c",
+        bands=load_band_set("rgb_raytrix"),
+        optics=o,
+        position=(0.01, -0.3, 0.02),
+        look_at=(0.0, 0.0, 0.0),
+        up=(0.1, 0.0, 1.0),
+    )
     sensor = mi.load_dict(cam.mitsuba_dict())
     cols, rows = o.resolution
     v, u = np.mgrid[0:rows, 0:cols]

@@ -17,12 +17,26 @@ import numpy as np
 import pytest
 from scipy import integrate, ndimage
 
-from pyrosynth.sim.plenoptic.optics import FNumberMismatchWarning, PlenopticOptics
-from pyrosynth.sim.plenoptic.geometry import Lattice, candidate_offsets, lens_k, microlens_table, project_camera, sensor_xy
 from pyrosynth.sim.physics.spectral import SpectralQuadrature, load_band_set
+from pyrosynth.sim.plenoptic.geometry import (
+    Lattice,
+    candidate_offsets,
+    lens_k,
+    microlens_table,
+    project_camera,
+    sensor_xy,
+)
+from pyrosynth.sim.plenoptic.optics import FNumberMismatchWarning, PlenopticOptics
 
-BASE = dict(resolution=(384, 320), pixel_pitch=2.24e-6, f_main=35e-3, focus_distance=0.3, l_m=0.28e-3, p=100e-6,
-            f_MLA=(0.42e-3,))
+BASE = dict(
+    resolution=(384, 320),
+    pixel_pitch=2.24e-6,
+    f_main=35e-3,
+    focus_distance=0.3,
+    l_m=0.28e-3,
+    p=100e-6,
+    f_MLA=(0.42e-3,),
+)
 HEX_PENTAGON = dict(BASE, main_aperture_sides=5, main_aperture_rotation_deg=-90.0)
 RECT = dict(BASE, mla_layout="rectangular")
 
@@ -30,14 +44,22 @@ RECT = dict(BASE, mla_layout="rectangular")
 def sensor_dict(mi, o):
     from pyrosynth.sim.mitsuba.plugins.plenoptic_sensor import optics_properties
 
-    return {"type": "plenoptic", **optics_properties(o), "to_world": mi.ScalarTransform4f(),
-            "film": {"type": "hdrfilm", "width": o.resolution[0], "height": o.resolution[1], "rfilter": {"type": "box"}}}
+    return {
+        "type": "plenoptic",
+        **optics_properties(o),
+        "to_world": mi.ScalarTransform4f(),
+        "film": {"type": "hdrfilm", "width": o.resolution[0], "height": o.resolution[1], "rfilter": {"type": "box"}},
+    }
 
 
 def thermal(shape, T, **extra):
     m = json.dumps({"type": "grey", "emissivity": 1.0})
-    return {"type": shape, "emitter": {"type": "thermal", "material": m, "temperature": T},
-            "bsdf": {"type": "kirchhoff", "material": m}, **extra}
+    return {
+        "type": shape,
+        "emitter": {"type": "thermal", "material": m, "temperature": T},
+        "bsdf": {"type": "kirchhoff", "material": m},
+        **extra,
+    }
 
 
 def view_factor_disk(e, h, a):
@@ -49,7 +71,9 @@ def view_factor_disk(e, h, a):
 def test_view_factor_formula_against_quadrature():
     h, a = 0.28e-3, 0.05e-3
     for e in (0.0, 0.02e-3, 0.05e-3, 0.09e-3):
-        f = lambda r, t: (h / math.hypot(math.hypot(e - r * math.cos(t), r * math.sin(t)), h)) ** 4 * r / (math.pi * h * h)
+        f = lambda r, t: (
+            (h / math.hypot(math.hypot(e - r * math.cos(t), r * math.sin(t)), h)) ** 4 * r / (math.pi * h * h)
+        )
         ref = integrate.dblquad(f, 0, 2 * math.pi, 0, a, epsabs=0, epsrel=1e-11)[0]
         assert view_factor_disk(e, h, a) == pytest.approx(ref, rel=1e-9)
 
@@ -80,8 +104,13 @@ def test_uniform_blackbody_gives_the_camera_equation(mi, cfg):
 
     o = PlenopticOptics(**cfg, transmittance=0.9)
     T = 1000.0
-    scene = mi.load_dict({"type": "scene", "integrator": {"type": "thermal_transfer", "background_temperature": T},
-                          "sensor": sensor_dict(mi, o)})
+    scene = mi.load_dict(
+        {
+            "type": "scene",
+            "integrator": {"type": "thermal_transfer", "background_temperature": T},
+            "sensor": sensor_dict(mi, o),
+        }
+    )
     bands = load_band_set("ingaas")
     img = render_bands(scene, SpectralQuadrature(bands=bands), spp=256, seed=4)[..., 0]
     B = float(bands["NIR"].band_radiance(T))
@@ -113,14 +142,34 @@ def test_mitsuba_render_with_stock_path_integrator_agrees(mi):
     bands = load_band_set("ingaas")
     ch = bands["NIR"]
     plate = thermal("rectangle", 1100.0, to_world=mi.ScalarTransform4f().translate([0, 0, 0.3]).scale(0.05))
-    film = {"type": "specfilm", "width": 160, "height": 128, "rfilter": {"type": "box"},
-            "NIR": {"type": "irregular", "wavelengths": ", ".join(f"{x * 1e9:.4f}" for x in ch.wavelength),
-                    "values": ", ".join(f"{v:.8f}" for v in ch.response)}}
-    stock = mi.load_dict({"type": "scene", "integrator": {"type": "path", "max_depth": 2},
-                          "sensor": dict(sensor_dict(mi, o), film=film), "plate": plate})
+    film = {
+        "type": "specfilm",
+        "width": 160,
+        "height": 128,
+        "rfilter": {"type": "box"},
+        "NIR": {
+            "type": "irregular",
+            "wavelengths": ", ".join(f"{x * 1e9:.4f}" for x in ch.wavelength),
+            "values": ", ".join(f"{v:.8f}" for v in ch.response),
+        },
+    }
+    stock = mi.load_dict(
+        {
+            "type": "scene",
+            "integrator": {"type": "path", "max_depth": 2},
+            "sensor": dict(sensor_dict(mi, o), film=film),
+            "plate": plate,
+        }
+    )
     ref = np.array(mi.render(stock, spp=64, seed=1))[..., 0]
-    ours = mi.load_dict({"type": "scene", "integrator": {"type": "thermal_transfer", "max_depth": 1},
-                         "sensor": sensor_dict(mi, o), "plate": plate})
+    ours = mi.load_dict(
+        {
+            "type": "scene",
+            "integrator": {"type": "thermal_transfer", "max_depth": 1},
+            "sensor": sensor_dict(mi, o),
+            "plate": plate,
+        }
+    )
     img = render_bands(ours, SpectralQuadrature(bands=bands), spp=64, seed=1)[..., 0]
     sigma = ref.std() / math.sqrt(ref.size)
     assert abs(ref.mean() - img.mean()) < 5 * sigma + 3e-3 * img.mean()  # 5σ + specfilm λ-sampling noise
@@ -130,14 +179,19 @@ def test_mitsuba_render_with_stock_path_integrator_agrees(mi):
 def render_point_source(mi, o, P, radius=0.15e-3, spp=64):
     from pyrosynth.sim.mitsuba.render import render_bands
 
-    scene = mi.load_dict({"type": "scene", "integrator": {"type": "thermal_transfer", "max_depth": 1},
-                          "sensor": sensor_dict(mi, o),
-                          "src": thermal("sphere", 2000.0, center=list(P), radius=radius)})
+    scene = mi.load_dict(
+        {
+            "type": "scene",
+            "integrator": {"type": "thermal_transfer", "max_depth": 1},
+            "sensor": sensor_dict(mi, o),
+            "src": thermal("sphere", 2000.0, center=list(P), radius=radius),
+        }
+    )
     return render_bands(scene, SpectralQuadrature(bands=load_band_set("ingaas")), spp=spp, seed=2)[..., 0]
 
 
 def centroid(img, u, v, r=10.0):
-    vv, uu = np.mgrid[0:img.shape[0], 0:img.shape[1]]
+    vv, uu = np.mgrid[0 : img.shape[0], 0 : img.shape[1]]
     win = (uu - u) ** 2 + (vv - v) ** 2 < r * r
     w = img[win]
     return np.array([(uu[win] * w).sum() / w.sum(), (vv[win] * w).sum() / w.sum()])
@@ -157,7 +211,9 @@ def test_point_source_spots_follow_project_and_the_light_field_equations(mi):
     proj = project_camera(o, table, P[None])
     whole = proj.unclipped
     assert whole.sum() == 4 and len(proj) > 4
-    spots = {tuple(table.ij[k]): (centroid(img, *pos), pos) for k, pos in zip(proj.lens_id[whole], proj.position_px[whole])}
+    spots = {
+        tuple(table.ij[k]): (centroid(img, *pos), pos) for k, pos in zip(proj.lens_id[whole], proj.position_px[whole])
+    }
     for measured, predicted in spots.values():
         assert np.hypot(*(measured - predicted)) < 0.1  # the issue's bound; observed ~0.05 px
     (i, j) = min(spots)
@@ -225,7 +281,13 @@ def white_centroids(w, o, table):
     cents = []
     for idx, sl in enumerate(ndimage.find_objects(lab)):
         inside = lab[sl] == idx + 1
-        if sl[0].start < 2 or sl[1].start < 2 or sl[0].stop > rows - 2 or sl[1].stop > cols - 2 or inside.sum() < 0.2 * area:
+        if (
+            sl[0].start < 2
+            or sl[1].start < 2
+            or sl[0].stop > rows - 2
+            or sl[1].stop > cols - 2
+            or inside.sum() < 0.2 * area
+        ):
             continue
         vv, uu = np.mgrid[sl]
         I = w[sl] * inside
@@ -268,22 +330,48 @@ def test_crosstalk_appears_when_f_numbers_do_not_match(mi):
 def test_render_scene_writes_plenoptic_ground_truth(tmp_path):
     """End to end: files, depth of a plate at a known distance, virtual depth, principal rays, white, preview."""
     from pyrosynth.sim.io.exr import read_exr
-    from pyrosynth.validation.jobs.render import render_scene
     from pyrosynth.sim.mitsuba.scene import parse_scene
+    from pyrosynth.validation.jobs.render import render_scene
 
     doc = {
-        "name": "gt", "seed": 3, "render": {"spp": 4},
-        "camera": [{"name": "lf", "model": "plenoptic", "preset": "raytrix_r8_like", "resolution": [192, 144],
-                    "position": [0.0, -0.3, 0.01], "look_at": [0.0, 0.0, 0.01], "up": [0.0, 0.0, 1.0]}],
-        "plate": [{"name": "p", "center": [0.0, 0.0, 0.01], "size": [0.1, 0.1], "normal": [0.0, -1.0, 0.0],
-                   "temperature": 1200.0, "material": {"type": "grey", "emissivity": 1.0}}],
+        "name": "gt",
+        "seed": 3,
+        "render": {"spp": 4},
+        "camera": [
+            {
+                "name": "lf",
+                "model": "plenoptic",
+                "preset": "raytrix_r8_like",
+                "resolution": [192, 144],
+                "position": [0.0, -0.3, 0.01],
+                "look_at": [0.0, 0.0, 0.01],
+                "up": [0.0, 0.0, 1.0],
+            }
+        ],
+        "plate": [
+            {
+                "name": "p",
+                "center": [0.0, 0.0, 0.01],
+                "size": [0.1, 0.1],
+                "normal": [0.0, -1.0, 0.0],
+                "temperature": 1200.0,
+                "material": {"type": "grey", "emissivity": 1.0},
+            }
+        ],
     }
     scene = parse_scene(doc)
     out = render_scene(scene, tmp_path / "o")
     folder = tmp_path / "o" / "lf"
     manifest = json.loads((tmp_path / "o" / "manifest.json").read_text())
-    for f in ("radiance.exr", "camera.json", "microlenses.npz", "principal_rays.exr", "depth.exr", "white.exr",
-              "preview.png"):
+    for f in (
+        "radiance.exr",
+        "camera.json",
+        "microlenses.npz",
+        "principal_rays.exr",
+        "depth.exr",
+        "white.exr",
+        "preview.png",
+    ):
         assert (folder / f).exists() and f"lf/{f}" in manifest["files"]
     cam = scene.cameras[0]
     o = cam.optics
@@ -365,8 +453,14 @@ def test_r8_white_centroids_sit_on_the_written_centres_when_micro_images_do_not_
     base = PlenopticOptics(**{**preset_parameters("raytrix_r8_like"), "resolution": (384, 288)})
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FNumberMismatchWarning)
-        o = PlenopticOptics(**{**preset_parameters("raytrix_r8_like"), "resolution": (384, 288),
-                               "main_aperture_sides": sides, "D": 0.85 * base.D})
+        o = PlenopticOptics(
+            **{
+                **preset_parameters("raytrix_r8_like"),
+                "resolution": (384, 288),
+                "main_aperture_sides": sides,
+                "D": 0.85 * base.D,
+            }
+        )
     table = microlens_table(o)
     cents, k = white_centroids(white_image(mi, o, spp=256), o, table)
     offsets, types = cents - table.micro_image_centre_px[k], table.lens_type[k]

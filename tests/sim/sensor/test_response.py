@@ -21,8 +21,17 @@ F32 = 2e-6  # float32 arithmetic on values of order 1: a few ulp (1.2e-7) per op
 
 def _clean(**over) -> SensorModel:
     """A noise-free sensor without fixed pattern: DN = round(offset + y(K g_b μ_e)) exactly."""
-    base = dict(pixel_pitch=5e-6, integration_time=1e-3, f_number=2.0, full_well=1e6, read_noise=0.0, gain=0.5,
-                bit_depth=12, offset=100.0, temporal_noise=False)
+    base = dict(
+        pixel_pitch=5e-6,
+        integration_time=1e-3,
+        f_number=2.0,
+        full_well=1e6,
+        read_noise=0.0,
+        gain=0.5,
+        bit_depth=12,
+        offset=100.0,
+        temporal_noise=False,
+    )
     return SensorModel(**{**base, **over})
 
 
@@ -77,7 +86,9 @@ def test_table_response_is_numpy_interp():
 def test_power_clip_response_curve():
     s = _clean(response="power_clip", gamma=1.379, clip_knee=0.495)
     x = np.linspace(0.0, 6000.0, 61)
-    np.testing.assert_allclose(s.response_curve(x), power_soft_clip(x.astype(np.float32), 3995.0, 1.379, 0.495), rtol=F32)
+    np.testing.assert_allclose(
+        s.response_curve(x), power_soft_clip(x.astype(np.float32), 3995.0, 1.379, 0.495), rtol=F32
+    )
 
 
 def test_channel_gains_on_a_bayer_mosaic_match_a_hand_built_mosaic():
@@ -128,17 +139,23 @@ def test_eight_bit_output_range_and_scale():
 
 #: Regression snapshot: SHA-256 (first 16 hex digits) of the frames below, computed with the sensor model as it
 #: was before issue 12's response parameters (commit f3faa0a); new parameters at their defaults must not change them.
-_SNAPSHOT = {"cmos": "ad3e253610e1b24d", "cmos_none_gamma": "d356f345a96dce23", "cmos_knee": "ed32664379e664a3",
-             "ingaas": "602753b6c8877cc9"}
+_SNAPSHOT = {
+    "cmos": "ad3e253610e1b24d",
+    "cmos_none_gamma": "d356f345a96dce23",
+    "cmos_knee": "ed32664379e664a3",
+    "ingaas": "602753b6c8877cc9",
+}
 
 
 def test_existing_parameters_give_byte_identical_frames():
     rng = np.random.default_rng(5)
     L = rng.uniform(0, 1, (37, 29, 3)) * np.array([2.0, 1.5, 3.0])
     cmos = SENSOR_PRESETS["cmos_rgb_plenoptic"]
-    cases = {"cmos": (cmos, L, RGB),
-             "cmos_none_gamma": ({**cmos, "bayer": "none", "response": "gamma", "gamma": 0.6}, L, RGB),
-             "cmos_knee": ({**cmos, "response": "knee", "knee_dn": 300.0, "knee_slope": 0.3}, L, RGB)}
+    cases = {
+        "cmos": (cmos, L, RGB),
+        "cmos_none_gamma": ({**cmos, "bayer": "none", "response": "gamma", "gamma": 0.6}, L, RGB),
+        "cmos_knee": ({**cmos, "response": "knee", "knee_dn": 300.0, "knee_slope": 0.3}, L, RGB),
+    }
     Ln = rng.uniform(0, 1, (21, 17, 1)) * 3.0
     cases["ingaas"] = (SENSOR_PRESETS["ingaas_xeva_like"], Ln, NIR)
     for name, (p, radiance, bands) in cases.items():
@@ -147,8 +164,15 @@ def test_existing_parameters_give_byte_identical_frames():
 
 
 def test_lightfield_preset_from_a_camera_table():
-    s = sensor_from_table({"preset": "raytrix_r8_lightfield", "channel_gains": [1.0, 1.0, 1.0],
-                           "response_table": [[0, 0], [4000, 4000]], "response": "table"}, "camera")
+    s = sensor_from_table(
+        {
+            "preset": "raytrix_r8_lightfield",
+            "channel_gains": [1.0, 1.0, 1.0],
+            "response_table": [[0, 0], [4000, 4000]],
+            "response": "table",
+        },
+        "camera",
+    )
     assert s.channel_gains == (1.0, 1.0, 1.0) and s.response_table == ((0.0, 0.0), (4000.0, 4000.0))
     p = sensor_preset("raytrix_r8_lightfield")
     assert p.output_max == 255 and p.response == "power_clip" and len(p.channel_gains) == 3

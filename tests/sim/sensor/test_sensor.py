@@ -9,9 +9,9 @@ from scipy import integrate, stats
 
 from pyrosynth.sim.physics import radiometry as rad
 from pyrosynth.sim.physics.constants import C, H
+from pyrosynth.sim.physics.spectral import load_band_set
 from pyrosynth.sim.sensor.model import DEFECT_DEAD, DEFECT_GOOD, DEFECT_STUCK, SensorModel, _fixed_pattern
 from pyrosynth.sim.sensor.presets import SENSOR_PRESETS, sensor_from_table, sensor_preset
-from pyrosynth.sim.physics.spectral import load_band_set
 
 NIR = load_band_set("ingaas")
 RGB = load_band_set("rgb_raytrix")
@@ -26,9 +26,11 @@ def test_photon_count_equals_direct_spectral_integral():
     """μ_e = A t ∫ QE(λ) · π τ L_λ λ / (4 N² h c) dλ, integrated by scipy, for grey and non-grey spectra."""
     s = sensor_preset("ingaas_xeva_like")
     geom = s.pixel_area * s.integration_time * np.pi * s.optics_transmittance / (4 * s.f_number**2)
-    spectra = {"blackbody 900 K": lambda lam: rad.planck_radiance(lam, 900.0),
-               "blackbody 2500 K": lambda lam: rad.planck_radiance(lam, 2500.0),
-               "non-grey": lambda lam: rad.planck_radiance(lam, 1500.0) * (0.3 + 0.5 * np.sin(lam * 1e7) ** 2)}
+    spectra = {
+        "blackbody 900 K": lambda lam: rad.planck_radiance(lam, 900.0),
+        "blackbody 2500 K": lambda lam: rad.planck_radiance(lam, 2500.0),
+        "non-grey": lambda lam: rad.planck_radiance(lam, 1500.0) * (0.3 + 0.5 * np.sin(lam * 1e7) ** 2),
+    }
     for bands in (NIR, RGB):
         k = s.electrons_per_band_radiance(bands)
         for label, f in spectra.items():
@@ -36,8 +38,9 @@ def test_photon_count_equals_direct_spectral_integral():
                 w = ch.wavelength
                 photons = lambda lam: ch.quantum_efficiency(lam) * f(lam) * lam / (H * C)
                 direct = geom * sum(integrate.quad(photons, a, z, epsrel=1e-12)[0] for a, z in zip(w[:-1], w[1:]))
-                L_b = sum(integrate.quad(lambda lam: f(lam) * ch(lam), a, z, epsrel=1e-12)[0]
-                          for a, z in zip(w[:-1], w[1:]))
+                L_b = sum(
+                    integrate.quad(lambda lam: f(lam) * ch(lam), a, z, epsrel=1e-12)[0] for a, z in zip(w[:-1], w[1:])
+                )
                 # the relation is exact (QE·λ ∝ S); 1e-9 covers scipy's quadrature (epsrel 1e-12 per interval)
                 assert k[b] * L_b == pytest.approx(direct, rel=1e-9), (label, ch.name)
 
@@ -66,8 +69,9 @@ def test_same_seed_same_frame_and_fixed_pattern_is_the_same_camera():
 
 def test_shot_noise_is_poisson():
     """Gain 1 DN/e⁻, no read noise, no offset: DN are the electron counts, Poisson(μ) (χ² test)."""
-    s = SensorModel(pixel_pitch=10e-6, integration_time=1e-3, f_number=2.0, full_well=1e6, read_noise=0.0,
-                    gain=1.0, bit_depth=16)
+    s = SensorModel(
+        pixel_pitch=10e-6, integration_time=1e-3, f_number=2.0, full_well=1e6, read_noise=0.0, gain=1.0, bit_depth=16
+    )
     mu = 3.7
     L = flat(mu / s.electrons_per_band_radiance(NIR)[0])
     dn = s.expose(L, NIR, rng=1).ravel()
@@ -171,8 +175,9 @@ def test_defect_map_is_reproducible_and_is_what_raw_frames_show():
     np.testing.assert_array_equal(fp.stuck_level, again.stuck_level)
     # the stereo-NIR paper's detection (§4.1): variance over frames of varying intensity
     per_L = s.electrons_per_band_radiance(NIR)[0]
-    series = np.stack([s.expose(flat(f * s.full_well / per_L), NIR, rng=i)[..., 0]
-                       for i, f in enumerate(np.linspace(0.05, 0.9, 8))]).astype(float)
+    series = np.stack(
+        [s.expose(flat(f * s.full_well / per_L), NIR, rng=i)[..., 0] for i, f in enumerate(np.linspace(0.05, 0.9, 8))]
+    ).astype(float)
     frozen = series.var(axis=0) == 0
     np.testing.assert_array_equal(frozen, fp.defects != DEFECT_GOOD)
     dead = fp.defects == DEFECT_DEAD
@@ -183,8 +188,15 @@ def test_defect_map_is_reproducible_and_is_what_raw_frames_show():
 
 @pytest.mark.parametrize("gain, bits", [(0.38, 14), (5.0, 12), (1000.0, 16)])
 def test_saturation_clips_at_full_well_or_adc_max_and_never_wraps(gain, bits):
-    s = sensor_preset("ingaas_xeva_like", gain=gain, bit_depth=bits, dead_pixel_fraction=0, stuck_pixel_fraction=0,
-                      striping_offset=0.0, striping_rate=0.0)
+    s = sensor_preset(
+        "ingaas_xeva_like",
+        gain=gain,
+        bit_depth=bits,
+        dead_pixel_fraction=0,
+        stuck_pixel_fraction=0,
+        striping_offset=0.0,
+        striping_rate=0.0,
+    )
     per_L = s.electrons_per_band_radiance(NIR)[0]
     for level in (3.0 * s.full_well / per_L, 1e30):
         dn = s.expose(flat(level, (64, 64)), NIR, rng=3)[..., 0].astype(float)
@@ -199,8 +211,15 @@ def test_saturation_clips_at_full_well_or_adc_max_and_never_wraps(gain, bits):
 
 
 def test_bayer_mosaic_rggb_sites():
-    s = sensor_preset("cmos_rgb_plenoptic", dead_pixel_fraction=0, stuck_pixel_fraction=0, read_noise=0.0,
-                      dark_current=0.0, dark_current_nonuniformity=0.0, prnu=0.0)
+    s = sensor_preset(
+        "cmos_rgb_plenoptic",
+        dead_pixel_fraction=0,
+        stuck_pixel_fraction=0,
+        read_noise=0.0,
+        dark_current=0.0,
+        dark_current_nonuniformity=0.0,
+        prnu=0.0,
+    )
     k = s.electrons_per_band_radiance(RGB)
     L = np.zeros((7, 9, 3))
     L[..., 0] = 5000 / k[0]  # R only
@@ -216,9 +235,19 @@ def test_bayer_mosaic_rggb_sites():
 @pytest.mark.parametrize("response", ["gamma", "knee"])
 def test_nonlinear_response(response):
     kw = dict(gamma=0.6) if response == "gamma" else dict(knee_dn=4000.0, knee_slope=0.25)
-    s = sensor_preset("ingaas_xeva_like", response=response, read_noise=0.0, prnu=0.0, dark_current=0.0,
-                      dark_current_nonuniformity=0.0, striping_offset=0.0, striping_rate=0.0,
-                      dead_pixel_fraction=0.0, stuck_pixel_fraction=0.0, **kw)
+    s = sensor_preset(
+        "ingaas_xeva_like",
+        response=response,
+        read_noise=0.0,
+        prnu=0.0,
+        dark_current=0.0,
+        dark_current_nonuniformity=0.0,
+        striping_offset=0.0,
+        striping_rate=0.0,
+        dead_pixel_fraction=0.0,
+        stuck_pixel_fraction=0.0,
+        **kw,
+    )
     per_L = s.electrons_per_band_radiance(NIR)[0]
     fs = s.adc_max - s.offset
     for e in (2000.0, 10000.0, 30000.0):
@@ -230,17 +259,20 @@ def test_nonlinear_response(response):
         assert dn.mean() == pytest.approx(y, abs=5 * dy * s.gain * np.sqrt(e) / 64 + 0.5)
 
 
-@pytest.mark.parametrize("bad, message", [
-    (dict(gain=-1.0), "gain must be > 0 DN/e-"),
-    (dict(bit_depth=0), "bit_depth must be an integer within [1, 24]"),
-    (dict(dead_pixel_fraction=1.5), "dead_pixel_fraction must be within [0, 1]"),
-    (dict(dead_pixel_fraction=0.6, stuck_pixel_fraction=0.6), "dead_pixel_fraction + stuck_pixel_fraction"),
-    (dict(integration_time=20.0), "milliseconds passed"),
-    (dict(pixel_pitch=30.0), "micrometres passed"),
-    (dict(full_well=0.0), "full_well must be > 0 e-"),
-    (dict(offset=1e9), "offset must be within"),
-    (dict(bayer="GRBG"), "bayer must be one of"),
-])
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        (dict(gain=-1.0), "gain must be > 0 DN/e-"),
+        (dict(bit_depth=0), "bit_depth must be an integer within [1, 24]"),
+        (dict(dead_pixel_fraction=1.5), "dead_pixel_fraction must be within [0, 1]"),
+        (dict(dead_pixel_fraction=0.6, stuck_pixel_fraction=0.6), "dead_pixel_fraction + stuck_pixel_fraction"),
+        (dict(integration_time=20.0), "milliseconds passed"),
+        (dict(pixel_pitch=30.0), "micrometres passed"),
+        (dict(full_well=0.0), "full_well must be > 0 e-"),
+        (dict(offset=1e9), "offset must be within"),
+        (dict(bayer="GRBG"), "bayer must be one of"),
+    ],
+)
 def test_bad_parameters_name_the_parameter(bad, message):
     with pytest.raises(ValueError, match=None) as info:
         sensor_preset("ingaas_xeva_like", **bad)
@@ -261,16 +293,25 @@ def test_sensor_table_forms():
 
 def test_temporal_noise_off_gives_the_rounded_mean():
     """With temporal_noise = false a frame is the mean charge through gain, offset and ADC rounding."""
-    from pyrosynth.sim.sensor.presets import sensor_preset
     from pyrosynth.sim.physics.spectral import load_band_set
+    from pyrosynth.sim.sensor.presets import sensor_preset
 
-    s = sensor_preset("ingaas_xeva_like").with_overrides(temporal_noise=False, prnu=0.0, dark_current=0.0,
-                                                         dark_current_nonuniformity=0.0, dead_pixel_fraction=0.0,
-                                                         stuck_pixel_fraction=0.0, striping_offset=0.0, striping_rate=0.0)
+    s = sensor_preset("ingaas_xeva_like").with_overrides(
+        temporal_noise=False,
+        prnu=0.0,
+        dark_current=0.0,
+        dark_current_nonuniformity=0.0,
+        dead_pixel_fraction=0.0,
+        stuck_pixel_fraction=0.0,
+        striping_offset=0.0,
+        striping_rate=0.0,
+    )
     bands = load_band_set("ingaas")
     L = np.full((6, 7, 1), 40.0)
     a = s.expose(L, bands, rng=1)
     b = s.expose(L, bands, rng=2)
     assert np.array_equal(a, b)  # no randomness left
     mean_e = s.mean_electrons(L, bands)
-    np.testing.assert_array_equal(a, np.clip(np.rint(np.minimum(mean_e, s.full_well) * s.gain + s.offset), 0, s.adc_max))
+    np.testing.assert_array_equal(
+        a, np.clip(np.rint(np.minimum(mean_e, s.full_well) * s.gain + s.offset), 0, s.adc_max)
+    )

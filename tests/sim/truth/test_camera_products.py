@@ -7,11 +7,9 @@ import json
 import cv2
 import numpy as np
 import pytest
-
-from pyrosynth.sim.io.exr import read_exr
-
 from _cli import run_cli
 
+from pyrosynth.sim.io.exr import read_exr
 
 SCENE = """
 name = "raw"
@@ -80,11 +78,11 @@ def test_raw_frames_rig_and_calibration_files_through_the_cli(tmp_path):
 
 
 BAD = [
-    ("negative gain", 'gain = -1.0', "gain must be > 0"),
-    ("bit depth 0", 'bit_depth = 0', "bit_depth must be an integer within [1, 24]"),
-    ("dead fraction > 1", 'dead_pixel_fraction = 1.5', "dead_pixel_fraction must be within [0, 1]"),
-    ("integration time in ms", 'integration_time = 20.0', "milliseconds passed"),
-    ("unknown key", 'gian = 0.4', "unknown key(s) ['gian']"),
+    ("negative gain", "gain = -1.0", "gain must be > 0"),
+    ("bit depth 0", "bit_depth = 0", "bit_depth must be an integer within [1, 24]"),
+    ("dead fraction > 1", "dead_pixel_fraction = 1.5", "dead_pixel_fraction must be within [0, 1]"),
+    ("integration time in ms", "integration_time = 20.0", "milliseconds passed"),
+    ("unknown key", "gian = 0.4", "unknown key(s) ['gian']"),
 ]
 
 
@@ -92,8 +90,11 @@ BAD = [
 def test_bad_sensor_parameters_exit_2_with_one_line(tmp_path, label, override, message):
     key = override.split("=")[0].strip()
     old = {"dead_pixel_fraction": "dead_pixel_fraction = 0.01", "integration_time": "integration_time = 1e-4"}.get(key)
-    text = (SCENE.replace(old, override) if old else
-            SCENE.replace("dead_pixel_fraction = 0.01 }", f"dead_pixel_fraction = 0.01, {override} }}"))
+    text = (
+        SCENE.replace(old, override)
+        if old
+        else SCENE.replace("dead_pixel_fraction = 0.01 }", f"dead_pixel_fraction = 0.01, {override} }}")
+    )
     path = tmp_path / "s.toml"
     path.write_text(text)
     r = run_cli("render", str(path), "--out", str(tmp_path / "out"))

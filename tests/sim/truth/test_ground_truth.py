@@ -12,14 +12,14 @@ from scipy import integrate
 
 from pyrosynth.scenes.material_tables import material_from_dict
 from pyrosynth.scenes.objects import Plate, World
-from pyrosynth.sim.physics import radiometry as rad
 from pyrosynth.sim.cameras.pinhole import PinholeCamera
-from pyrosynth.sim.physics.emissivity import directional_emissivity
-from pyrosynth.sim.io.exr import read_exr
-from pyrosynth.validation.jobs.render import render_scene
-from pyrosynth.sim.mitsuba.scene import RenderSettings, Scene
-from pyrosynth.sim.physics.spectral import load_band_set
 from pyrosynth.sim.cameras.stereo import rig_cameras
+from pyrosynth.sim.io.exr import read_exr
+from pyrosynth.sim.mitsuba.scene import RenderSettings, Scene
+from pyrosynth.sim.physics import radiometry as rad
+from pyrosynth.sim.physics.emissivity import directional_emissivity
+from pyrosynth.sim.physics.spectral import load_band_set
+from pyrosynth.validation.jobs.render import render_scene
 
 RIG = {"name": "stereo", "preset": "stereo_nir_lab", "position": [-0.075, -0.55, 0.0], "look_at": [0.0, 0.0, 0.0]}
 
@@ -40,15 +40,27 @@ def test_plate_at_60_degrees_geometry_matches_cv2_back_projection(tmp_path):
     left = replace(left, sensor=None).scaled(0.5)
     axis = left.rotation[2]  # optical axis, world frame
     normal = _rot_z(60.0) @ -axis
-    plate = Plate(name="tilted", center=(0.0, 0.0, 0.0), size=(0.5, 0.4), normal=tuple(normal),
-                  material=material_from_dict({"type": "grey", "emissivity": 0.8}, "m"), temperature=800.0)
+    plate = Plate(
+        name="tilted",
+        center=(0.0, 0.0, 0.0),
+        size=(0.5, 0.4),
+        normal=tuple(normal),
+        material=material_from_dict({"type": "grey", "emissivity": 0.8}, "m"),
+        temperature=800.0,
+    )
     (gt, meta), _ = _render(tmp_path, [plate], [left])["stereo_left"]
     assert meta["units"]["observation_angle_deg"] == "deg" and meta["object_ids"] == {"1": "tilted"}
     # oracle: OpenCV's undistortion of every pixel centre, then the ray–plane intersection
     cols, rows = left.resolution
     uv = np.stack(np.meshgrid(np.arange(cols), np.arange(rows)), -1).reshape(-1, 1, 2).astype(np.float64)
-    xy = cv2.undistortPointsIter(uv, left.camera_matrix, left.distortion, None, None,
-                                 (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-15))[:, 0, :]
+    xy = cv2.undistortPointsIter(
+        uv,
+        left.camera_matrix,
+        left.distortion,
+        None,
+        None,
+        (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-15),
+    )[:, 0, :]
     d = np.concatenate([xy, np.ones((xy.shape[0], 1))], 1) @ left.rotation  # Rᵀ (x, y, 1)
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     C = left.position
@@ -78,10 +90,25 @@ def test_plate_at_60_degrees_geometry_matches_cv2_back_projection(tmp_path):
 
 def test_grey_plate_radiance_temperature_is_the_inverse_planck_band_value(tmp_path):
     eps, T = 0.6, 900.0
-    plate = Plate(name="grey", center=(0.0, 0.0, 0.0), size=(0.3, 0.3), normal=(0.0, -1.0, 0.0),
-                  material=material_from_dict({"type": "grey", "emissivity": eps}, "m"), temperature=T)
-    cams = [PinholeCamera(name=n, bands=load_band_set(b), resolution=(24, 18), fov_deg=20.0, position=(0.0, -0.5, 0.0),
-                          look_at=(0.0, 0.0, 0.0)) for n, b in (("nir", "ingaas"), ("rgb", "rgb_raytrix"))]
+    plate = Plate(
+        name="grey",
+        center=(0.0, 0.0, 0.0),
+        size=(0.3, 0.3),
+        normal=(0.0, -1.0, 0.0),
+        material=material_from_dict({"type": "grey", "emissivity": eps}, "m"),
+        temperature=T,
+    )
+    cams = [
+        PinholeCamera(
+            name=n,
+            bands=load_band_set(b),
+            resolution=(24, 18),
+            fov_deg=20.0,
+            position=(0.0, -0.5, 0.0),
+            look_at=(0.0, 0.0, 0.0),
+        )
+        for n, b in (("nir", "ingaas"), ("rgb", "rgb_raytrix"))
+    ]
     results = _render(tmp_path, [plate], cams)
     for cam in cams:
         (gt, _), (radiance, _) = results[cam.name]
@@ -102,8 +129,14 @@ def test_metal_band_emissivity_matches_scipy_band_integral(tmp_path):
     left = replace(left, sensor=None, ground_truth=True).scaled(0.25)
     normal = _rot_z(70.0) @ -left.rotation[2]
     T = 700.0
-    plate = Plate(name="ag", center=(0.0, 0.0, 0.0), size=(0.5, 0.4), normal=tuple(normal),
-                  material=material_from_dict({"type": "conductor", "nk": "Ag"}, "m"), temperature=T)
+    plate = Plate(
+        name="ag",
+        center=(0.0, 0.0, 0.0),
+        size=(0.5, 0.4),
+        normal=tuple(normal),
+        material=material_from_dict({"type": "conductor", "nk": "Ag"}, "m"),
+        temperature=T,
+    )
     (gt, _), _ = _render(tmp_path, [plate], [left])["stereo_left"]
     ch = left.bands["NIR"]
     w = ch.wavelength
@@ -111,8 +144,19 @@ def test_metal_band_emissivity_matches_scipy_band_integral(tmp_path):
     rows, cols = np.nonzero(gt["object_id"] == 1)
     for i in rng.choice(rows.size, 3, replace=False):
         th = np.radians(float(gt["observation_angle_deg"][rows[i], cols[i]]))
-        num = sum(integrate.quad(lambda lam: float(directional_emissivity(plate.material, lam, np.cos(th)))
-                                 * rad.planck_radiance(lam, T) * ch(lam), a, b, epsrel=1e-10)[0] for a, b in zip(w[:-1], w[1:]))
+        num = sum(
+            integrate.quad(
+                lambda lam: (
+                    float(directional_emissivity(plate.material, lam, np.cos(th)))
+                    * rad.planck_radiance(lam, T)
+                    * ch(lam)
+                ),
+                a,
+                b,
+                epsrel=1e-10,
+            )[0]
+            for a, b in zip(w[:-1], w[1:])
+        )
         den = float(ch.band_radiance(T))
         # composite Gauss–Legendre + splines against adaptive quadrature; float32 storage (1e-7 relative)
         assert gt["emissivity_NIR"][rows[i], cols[i]] == pytest.approx(num / den, rel=2e-6)
@@ -126,10 +170,22 @@ def test_temperature_map_plate_true_and_radiance_temperature(tmp_path):
 
     eps, size = 0.7, (0.2, 0.16)
     tmap = np.linspace(600.0, 1100.0, 40)[None, :] + np.linspace(0.0, 50.0, 30)[:, None]  # rows v, cols u
-    plate = Plate(name="grad", center=(0.0, 0.0, 0.0), size=size, normal=(0.0, -1.0, 0.0),
-                  material=material_from_dict({"type": "grey", "emissivity": eps}, "m"), temperature_map=tmap)
-    cam = PinholeCamera(name="nir", bands=load_band_set("ingaas"), resolution=(40, 32), fov_deg=18.0,
-                        position=(0.0, -0.5, 0.0), look_at=(0.0, 0.0, 0.0))
+    plate = Plate(
+        name="grad",
+        center=(0.0, 0.0, 0.0),
+        size=size,
+        normal=(0.0, -1.0, 0.0),
+        material=material_from_dict({"type": "grey", "emissivity": eps}, "m"),
+        temperature_map=tmap,
+    )
+    cam = PinholeCamera(
+        name="nir",
+        bands=load_band_set("ingaas"),
+        resolution=(40, 32),
+        fov_deg=18.0,
+        position=(0.0, -0.5, 0.0),
+        look_at=(0.0, 0.0, 0.0),
+    )
     (gt, _), _ = _render(tmp_path, [plate], [cam])["nir"]
     hit = gt["object_id"] == 1
     # plate frame: u along right = up × normal = +x, v along up = +z; texel centres at (i + ½)/n

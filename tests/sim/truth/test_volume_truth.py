@@ -11,21 +11,34 @@ from pyrosynth.sim.physics.spectral import SpectralQuadrature, load_band_set
 
 
 def ortho(mi, res=(4, 4), half=1e-3, origin=(0, -1, 0), target=(0, 0, 0)):
-    return {"type": "orthographic", "film": {"type": "hdrfilm", "width": res[0], "height": res[1]},
-            "to_world": mi.ScalarTransform4f().look_at(origin=list(origin), target=list(target), up=[0, 0, 1])
-            .scale([half, half, 1.0])}
+    return {
+        "type": "orthographic",
+        "film": {"type": "hdrfilm", "width": res[0], "height": res[1]},
+        "to_world": mi.ScalarTransform4f()
+        .look_at(origin=list(origin), target=list(target), up=[0, 0, 1])
+        .scale([half, half, 1.0]),
+    }
 
 
 def slab(mi, y0, y1, T, kappa):
-    return {"type": "emissive_grid", "temperature": T, "absorption": kappa,
-            "to_world": mi.ScalarTransform4f().translate([-0.05, y0, -0.05]).scale([0.1, y1 - y0, 0.1])}
+    return {
+        "type": "emissive_grid",
+        "temperature": T,
+        "absorption": kappa,
+        "to_world": mi.ScalarTransform4f().translate([-0.05, y0, -0.05]).scale([0.1, y1 - y0, 0.1]),
+    }
 
 
 def test_uniform_volume_gives_its_temperature(mi):
     from pyrosynth.sim.truth.volume import render_los_temperature
 
-    scene = mi.load_dict({"type": "scene", "integrator": {"type": "thermal_transfer", "gas": slab(mi, -0.01, 0.01, 1450.0, 30.0)},
-                          "sensor": ortho(mi)})
+    scene = mi.load_dict(
+        {
+            "type": "scene",
+            "integrator": {"type": "thermal_transfer", "gas": slab(mi, -0.01, 0.01, 1450.0, 30.0)},
+            "sensor": ortho(mi),
+        }
+    )
     q = SpectralQuadrature(bands=load_band_set("rgb_raytrix"))
     T, L = render_los_temperature(scene, q)
     np.testing.assert_allclose(T, 1450.0, rtol=1e-6)  # float32 ratio of identical sums
@@ -39,10 +52,17 @@ def test_two_slabs_weight_by_what_reaches_the_camera(mi):
 
     T1, k1, T2, k2, d = 1200.0, 40.0, 1900.0, 25.0, 0.01
     # camera at y = −1 looks along +y: the slab at y ∈ [−0.02, −0.01] is in front
-    scene = mi.load_dict({"type": "scene", "integrator": {"type": "thermal_transfer",
-                                                          "back": slab(mi, 0.0, d, T2, k2),
-                                                          "front": slab(mi, -0.02, -0.02 + d, T1, k1)},
-                          "sensor": ortho(mi)})
+    scene = mi.load_dict(
+        {
+            "type": "scene",
+            "integrator": {
+                "type": "thermal_transfer",
+                "back": slab(mi, 0.0, d, T2, k2),
+                "front": slab(mi, -0.02, -0.02 + d, T1, k1),
+            },
+            "sensor": ortho(mi),
+        }
+    )
     bands = load_band_set("ingaas")
     q = SpectralQuadrature(bands=bands)
     T, _ = render_los_temperature(scene, q)
@@ -63,11 +83,17 @@ def test_gridded_flame_matches_independent_ray_integration(mi):
     M = np.eye(4)
     M[:3, :3] = np.diag(hi - lo)
     M[:3, 3] = lo
-    grid = {"type": "emissive_grid", "absorption_model": "soot", "step_voxels": 0.25,
-            "temperature": mi.TensorXf(f.temperature.astype(np.float32)[..., None]),
-            "absorption": mi.TensorXf(f.absorption.astype(np.float32)[..., None]),
-            "to_world": mi.ScalarTransform4f(M.tolist())}
-    scene = mi.load_dict({"type": "scene", "integrator": {"type": "thermal_transfer", "flame": grid}, "sensor": ortho(mi)})
+    grid = {
+        "type": "emissive_grid",
+        "absorption_model": "soot",
+        "step_voxels": 0.25,
+        "temperature": mi.TensorXf(f.temperature.astype(np.float32)[..., None]),
+        "absorption": mi.TensorXf(f.absorption.astype(np.float32)[..., None]),
+        "to_world": mi.ScalarTransform4f(M.tolist()),
+    }
+    scene = mi.load_dict(
+        {"type": "scene", "integrator": {"type": "thermal_transfer", "flame": grid}, "sensor": ortho(mi)}
+    )
     bands = load_band_set("rgb_raytrix")
     q = SpectralQuadrature(bands=bands)
     z = lo[2] + 0.4 * (hi[2] - lo[2])
@@ -80,7 +106,11 @@ def test_gridded_flame_matches_independent_ray_integration(mi):
     T_s, fv = f.sample(o[None, :] + mid[:, None] * dvec[None, :])
     kappa = f.soot.absorption_coefficient(q.wavelengths[None, :], fv[:, None])
     tau_before = np.vstack([np.zeros((1, q.n_nodes)), np.cumsum(kappa * ds[:, None], axis=0)[:-1]])
-    dL = np.exp(-tau_before) * -np.expm1(-kappa * ds[:, None]) * rad.planck_radiance(q.wavelengths[None, :], T_s[:, None])
+    dL = (
+        np.exp(-tau_before)
+        * -np.expm1(-kappa * ds[:, None])
+        * rad.planck_radiance(q.wavelengths[None, :], T_s[:, None])
+    )
     for k in range(len(bands)):
         num = np.sum(q.weights[k] * np.sum(dL * T_s[:, None], axis=0))
         den = np.sum(q.weights[k] * np.sum(dL, axis=0))
@@ -92,8 +122,8 @@ def test_gridded_flame_matches_independent_ray_integration(mi):
 def test_plenoptic_sensor_uses_principal_rays(mi):
     """Through the plenoptic camera: a uniform slab's emission-weighted temperature is the slab's on pixels whose
     principal ray passes the stop, NaN where it does not; the radiance follows Beer–Lambert along that ray's chord."""
-    from pyrosynth.sim.plenoptic.optics import PlenopticOptics, preset_parameters
     from pyrosynth.sim.plenoptic.camera import PlenopticCamera
+    from pyrosynth.sim.plenoptic.optics import PlenopticOptics, preset_parameters
     from pyrosynth.sim.truth.volume import render_los_temperature
 
     bands = load_band_set("rgb_raytrix")
@@ -101,8 +131,13 @@ def test_plenoptic_sensor_uses_principal_rays(mi):
     o = PlenopticOptics(**preset_parameters("raytrix_r8_like")).cropped((96, 64))
     cam = PlenopticCamera(name="lf", bands=bands, optics=o, position=(0.0, -0.3, 0.0), look_at=(0.0, 0.0, 0.0))
     T, kappa, y0, y1 = 1450.0, 30.0, -0.01, 0.01
-    scene = mi.load_dict({"type": "scene", "integrator": {"type": "thermal_transfer", "gas": slab(mi, y0, y1, T, kappa)},
-                          "sensor": cam.mitsuba_dict()})
+    scene = mi.load_dict(
+        {
+            "type": "scene",
+            "integrator": {"type": "thermal_transfer", "gas": slab(mi, y0, y1, T, kappa)},
+            "sensor": cam.mitsuba_dict(),
+        }
+    )
     q = SpectralQuadrature(bands=bands)
     temps, L = render_los_temperature(scene, q)
     rays = cam.principal_rays()  # NumPy, float64: the rays principal_rays.exr holds

@@ -51,17 +51,26 @@ def test_expansion_and_seeds(tmp_path):
 @pytest.mark.parametrize(
     "mutate, match",
     [
-        (lambda t: t.replace("plate.blackbody.temperature", "plate.nosuch.temperature"), "does not exist in the base scene"),
+        (
+            lambda t: t.replace("plate.blackbody.temperature", "plate.nosuch.temperature"),
+            "does not exist in the base scene",
+        ),
         (lambda t: t.replace("values = [900.0, 1000.0, 1100.0]", "values = []"), "non-empty list"),
         (lambda t: t.replace("uniform = [0.5, 1.0]", "uniform = [1.0, 0.5]"), "range is empty"),
         # a range reaching past ε = 1 is refused whatever the seed would draw
-        (lambda t: t.replace("uniform = [0.5, 1.0]", "uniform = [0.5, 1.2]"), "uniform allows 1.2, which is not a valid value"),
+        (
+            lambda t: t.replace("uniform = [0.5, 1.0]", "uniform = [0.5, 1.2]"),
+            "uniform allows 1.2, which is not a valid value",
+        ),
         (lambda t: t.replace("uniform = [0.5, 1.0]", "choice = [0.5, -0.1]"), "choice allows -0.1"),
         (lambda t: t.replace("[dataset]", "[dataset]\nspp = -4"), "dataset.spp must be an integer >= 1"),
         (lambda t: t.replace("[dataset]", "[dataset]\ncolour = 1"), "unknown key"),
-        (lambda t: t.replace("values = [900.0, 1000.0, 1100.0]", "values = [900.0, -3.0]"), "temperature must be > 0 K"),
+        (
+            lambda t: t.replace("values = [900.0, 1000.0, 1100.0]", "values = [900.0, -3.0]"),
+            "temperature must be > 0 K",
+        ),
         (lambda t: t.replace("preset:blackbody_plate", "nope.toml"), "base_scene not found"),
-        (lambda t: t.replace("[dataset]", "[dataset]\nsessions = [\"nosuch\"]"), "unknown session"),
+        (lambda t: t.replace("[dataset]", '[dataset]\nsessions = ["nosuch"]'), "unknown session"),
     ],
 )
 def test_bad_specs_fail_before_rendering(tmp_path, mutate, match):

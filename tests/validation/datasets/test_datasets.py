@@ -10,13 +10,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _cli import start_cli as cli
 
-from pyrosynth.validation.datasets.writer import DatasetFolderInUse, read_index, verify_dataset
+from pyrosynth.sim.io.provenance import git_commit
 from pyrosynth.validation.datasets.reader import DatasetReader
 from pyrosynth.validation.datasets.runner import run_dataset
-from pyrosynth.sim.io.provenance import git_commit
-
-from _cli import start_cli as cli
+from pyrosynth.validation.datasets.writer import DatasetFolderInUse, read_index, verify_dataset
 
 ROOT = Path(__file__).resolve().parents[3]
 SMOKE = ROOT / "scenes" / "datasets" / "smoke.toml"
@@ -36,8 +35,11 @@ _NOT_IDENTITY = ("run_log.jsonl", ".lock")  # what varies between runs by design
 
 def _tree(root: Path) -> dict[str, bytes]:
     """Every file under ``root`` but the run log and the lock (relative path -> bytes)."""
-    return {p.relative_to(root).as_posix(): p.read_bytes() for p in sorted(root.rglob("*"))
-            if p.is_file() and p.name not in _NOT_IDENTITY}
+    return {
+        p.relative_to(root).as_posix(): p.read_bytes()
+        for p in sorted(root.rglob("*"))
+        if p.is_file() and p.name not in _NOT_IDENTITY
+    }
 
 
 def _assert_same_dataset(a: Path, b: Path, commit_before: dict) -> None:
@@ -51,8 +53,11 @@ def _assert_same_dataset(a: Path, b: Path, commit_before: dict) -> None:
 
 def _modes(root: Path) -> dict[str, int]:
     """Permission bits of every folder and file under ``root`` (the run log and the lock apart)."""
-    return {p.relative_to(root).as_posix(): p.stat().st_mode & 0o777 for p in sorted(root.rglob("*"))
-            if p.name not in _NOT_IDENTITY}
+    return {
+        p.relative_to(root).as_posix(): p.stat().st_mode & 0o777
+        for p in sorted(root.rglob("*"))
+        if p.name not in _NOT_IDENTITY
+    }
 
 
 def test_local_cluster_two_workers_then_noop_rerun(tmp_path):
@@ -89,7 +94,9 @@ def test_local_cluster_two_workers_then_noop_rerun(tmp_path):
     # the plenoptic camera is the same in every sample: its geometry is stored once, not per sample
     shared = out / "cameras" / "plenoptic"
     assert sorted(p.name for p in shared.iterdir()) == ["manifest.json", "microlenses.npz", "principal_rays.exr"]
-    assert not list((out / "samples").rglob("principal_rays.exr")) and not list((out / "samples").rglob("microlenses.npz"))
+    assert not list((out / "samples").rglob("principal_rays.exr")) and not list(
+        (out / "samples").rglob("microlenses.npz")
+    )
     assert (out / "samples" / "000002" / "plenoptic" / "depth.exr").exists()
     assert gt["sample"]["shared_camera_files"]["plenoptic/principal_rays.exr"] == "cameras/plenoptic/principal_rays.exr"
     assert read_index(out)[0]["files"].keys().isdisjoint({"samples/000000/plenoptic/principal_rays.exr"})
@@ -99,8 +106,11 @@ def test_local_cluster_two_workers_then_noop_rerun(tmp_path):
 
 def test_different_root_seed_changes_the_noise(tmp_path):
     spec = tmp_path / "s.toml"
-    spec.write_text(smoke_text(sessions=False).replace("samples_per_point = 2", "samples_per_point = 1")
-                    .replace("values = [800.0, 900.0, 1000.0]", "values = [800.0]"))
+    spec.write_text(
+        smoke_text(sessions=False)
+        .replace("samples_per_point = 2", "samples_per_point = 1")
+        .replace("values = [800.0, 900.0, 1000.0]", "values = [800.0]")
+    )
     run_dataset(spec, tmp_path / "a", workers=0, progress=False, say=lambda m: None)
     spec.write_text(spec.read_text().replace("root_seed = 2026", "root_seed = 2027"))
     run_dataset(spec, tmp_path / "b", workers=0, progress=False, say=lambda m: None)
@@ -116,8 +126,11 @@ def test_refuses_other_spec_without_force(tmp_path):
     run_dataset(spec, out, workers=0, progress=False, say=lambda m: None)
     spec.write_text(spec.read_text().replace("values = [800.0]", "values = [850.0]"))
     # the library names its parameter, the command line its flag
-    with pytest.raises(DatasetFolderInUse, match=r"^dataset folder '.*' holds dataset .* different spec .*; "
-                                                 r"force=True replaces it$") as info:
+    with pytest.raises(
+        DatasetFolderInUse,
+        match=r"^dataset folder '.*' holds dataset .* different spec .*; "
+        r"force=True replaces it$",
+    ) as info:
         run_dataset(spec, out, workers=0, progress=False, say=lambda m: None)
     assert "--" not in str(info.value)
     p = cli("dataset", str(spec), "--out", str(out), "--workers", "0")
@@ -140,8 +153,11 @@ def test_dataset_folder_must_be_a_folder_and_empty_or_a_dataset(tmp_path):
     junk = tmp_path / "junk"
     junk.mkdir()
     (junk / "notes.txt").write_text("")
-    with pytest.raises(DatasetFolderInUse, match=r"is not empty and holds no dataset.json; choose an empty folder; "
-                                                 r"force=True replaces it$"):
+    with pytest.raises(
+        DatasetFolderInUse,
+        match=r"is not empty and holds no dataset.json; choose an empty folder; "
+        r"force=True replaces it$",
+    ):
         run_dataset(spec, junk, workers=0, progress=False, say=lambda m: None)
 
 
@@ -186,7 +202,9 @@ def test_killed_at_any_point_resumes_byte_identical(tmp_path, kill_after):
         p = cli("dataset", str(spec), "--out", str(out), "--workers", "0", "--no-progress", start_new_session=True)
         deadline = time.time() + 240
         while time.time() < deadline and p.poll() is None:
-            if (kill_after == 0 and (out / "calibration").exists()) or (kill_after and len(read_index(out)) >= kill_after):
+            if (kill_after == 0 and (out / "calibration").exists()) or (
+                kill_after and len(read_index(out)) >= kill_after
+            ):
                 break
             time.sleep(0.02)
         os.killpg(p.pid, signal.SIGKILL)
@@ -269,21 +287,35 @@ def test_verify_catches_every_tampering_of_card_sessions_and_listing(tmp_path):
     card_bytes = _other_specs_card(tmp_path, text)
     tamperings = {
         "n_samples 2 -> 1": (lambda d: _edit_card(d, lambda c: c.update(n_samples=1)), "n_samples 1 differs"),
-        "camera dropped from channels": (lambda d: _edit_card(d, lambda c: c["channels"].pop("nir")),
-                                         "differ from dataset.json channels"),
+        "camera dropped from channels": (
+            lambda d: _edit_card(d, lambda c: c["channels"].pop("nir")),
+            "differ from dataset.json channels",
+        ),
         "root_seed edited": (lambda d: _edit_card(d, lambda c: c.update(root_seed=7)), "root_seed 7 differs"),
-        "spec's root_seed edited": (lambda d: _edit_card(d, lambda c: c["spec"].update(root_seed=7)),
-                                    "spec_hash does not match"),
-        "sessions removed": (lambda d: _edit_card(d, lambda c: c["spec"].update(sessions=[])),
-                             "spec_hash does not match"),
-        "another spec's dataset.json": (lambda d: (d / "dataset.json").write_bytes(card_bytes),
-                                        "made with another dataset.json"),
-        "session manifest deleted": (lambda d: (d / "calibration" / "darks" / "nir" / "manifest.json").unlink(),
-                                     "calibration/darks/nir/manifest.json: missing"),
-        "session camera folder deleted": (lambda d: shutil.rmtree(d / "calibration" / "blackbody" / "nir"),
-                                          "calibration/blackbody/nir: missing"),
-        "extra file in a sample": (lambda d: (d / "samples" / "000001" / "nir" / "notes.txt").write_text("x"),
-                                   "samples/000001/nir/notes.txt: not listed"),
+        "spec's root_seed edited": (
+            lambda d: _edit_card(d, lambda c: c["spec"].update(root_seed=7)),
+            "spec_hash does not match",
+        ),
+        "sessions removed": (
+            lambda d: _edit_card(d, lambda c: c["spec"].update(sessions=[])),
+            "spec_hash does not match",
+        ),
+        "another spec's dataset.json": (
+            lambda d: (d / "dataset.json").write_bytes(card_bytes),
+            "made with another dataset.json",
+        ),
+        "session manifest deleted": (
+            lambda d: (d / "calibration" / "darks" / "nir" / "manifest.json").unlink(),
+            "calibration/darks/nir/manifest.json: missing",
+        ),
+        "session camera folder deleted": (
+            lambda d: shutil.rmtree(d / "calibration" / "blackbody" / "nir"),
+            "calibration/blackbody/nir: missing",
+        ),
+        "extra file in a sample": (
+            lambda d: (d / "samples" / "000001" / "nir" / "notes.txt").write_text("x"),
+            "samples/000001/nir/notes.txt: not listed",
+        ),
         "extra session": (lambda d: (d / "calibration" / "white").mkdir(), "calibration/white: not a session"),
     }
     caught = {}
@@ -307,14 +339,15 @@ def test_camera_geometry_is_shared_only_when_no_sample_changes_the_camera(tmp_pa
     spec = tmp_path / "s.toml"
     spec.write_text(smoke_text(sessions=False))
     assert shared_cameras(load_dataset_spec(spec)) == {"plenoptic": ["microlenses.npz", "principal_rays.exr"]}
-    spec.write_text(smoke_text(sessions=False) + """
+    spec.write_text(
+        smoke_text(sessions=False)
+        + """
 [[sweep]]
 key = "camera.plenoptic.position"
 values = [[0.0, -0.300, 0.0225], [0.0, -0.310, 0.0225]]
-""")
+"""
+    )
     assert shared_cameras(load_dataset_spec(spec)) == {}
-
-
 
 
 def test_a_second_run_on_the_same_folder_is_refused(tmp_path):
@@ -323,8 +356,11 @@ def test_a_second_run_on_the_same_folder_is_refused(tmp_path):
     from pyrosynth.validation.datasets.writer import dataset_lock
 
     spec = tmp_path / "s.toml"
-    spec.write_text(smoke_text(sessions=False).replace("samples_per_point = 2", "samples_per_point = 1")
-                    .replace("values = [800.0, 900.0, 1000.0]", "values = [800.0]"))
+    spec.write_text(
+        smoke_text(sessions=False)
+        .replace("samples_per_point = 2", "samples_per_point = 1")
+        .replace("values = [800.0, 900.0, 1000.0]", "values = [800.0]")
+    )
     other = tmp_path / "other.toml"
     other.write_text(spec.read_text().replace("root_seed = 2026", "root_seed = 7"))
     out = tmp_path / "ds"
@@ -344,16 +380,31 @@ def test_a_second_run_on_the_same_folder_is_refused(tmp_path):
         assert [p.name for p in fresh.iterdir()] == [".lock"]
 
 
-@pytest.mark.parametrize("edit, match", [
-    (lambda t: t.replace("plate.back_plate.temperature", "plate.back_plate.colour"), "does not exist"),
-    (lambda t: t.replace("values = [800.0, 900.0, 1000.0]", "values = []"), "non-empty"),
-    (lambda t: t.replace("samples_per_point = 2", "samples_per_point = 2\nspp = -1"), "spp must be an integer >= 1"),
-    (lambda t: t.replace('{ name = "darks", frames = 4 }', '{ name = "darks", frames = 0 }'), "frames must be an integer"),
-    (lambda t: t.replace('{ name = "darks", frames = 4 }', '{ name = "darks", integration_times_s = [-1e-4] }'),
-     "integration_times_s[0] must be within (0, 10] s; got -0.0001"),
-    (lambda t: t.replace('{ name = "blackbody", frames = 2 }', '{ name = "blackbody", setpoints_degC = [-300.0] }'),
-     "setpoints_degC[0] must be > -273.15 degC; got -300.0"),
-])
+@pytest.mark.parametrize(
+    "edit, match",
+    [
+        (lambda t: t.replace("plate.back_plate.temperature", "plate.back_plate.colour"), "does not exist"),
+        (lambda t: t.replace("values = [800.0, 900.0, 1000.0]", "values = []"), "non-empty"),
+        (
+            lambda t: t.replace("samples_per_point = 2", "samples_per_point = 2\nspp = -1"),
+            "spp must be an integer >= 1",
+        ),
+        (
+            lambda t: t.replace('{ name = "darks", frames = 4 }', '{ name = "darks", frames = 0 }'),
+            "frames must be an integer",
+        ),
+        (
+            lambda t: t.replace('{ name = "darks", frames = 4 }', '{ name = "darks", integration_times_s = [-1e-4] }'),
+            "integration_times_s[0] must be within (0, 10] s; got -0.0001",
+        ),
+        (
+            lambda t: t.replace(
+                '{ name = "blackbody", frames = 2 }', '{ name = "blackbody", setpoints_degC = [-300.0] }'
+            ),
+            "setpoints_degC[0] must be > -273.15 degC; got -300.0",
+        ),
+    ],
+)
 def test_bad_spec_exits_2_before_rendering(tmp_path, edit, match):
     spec = tmp_path / "s.toml"
     spec.write_text(edit(smoke_text()))
@@ -369,6 +420,7 @@ def _raise(code: int):
 
     def fail(path, *a, **kw):
         raise OSError(code, os.strerror(code), str(path))
+
     return fail
 
 
@@ -383,8 +435,11 @@ def test_disk_full_and_read_only_dataset_folder(tmp_path, monkeypatch, capsys):
     from pyrosynth.validation.cli import main
 
     spec = tmp_path / "s.toml"
-    spec.write_text(smoke_text(sessions=False).replace("samples_per_point = 2", "samples_per_point = 1")
-                    .replace("values = [800.0, 900.0, 1000.0]", "values = [800.0]"))
+    spec.write_text(
+        smoke_text(sessions=False)
+        .replace("samples_per_point = 2", "samples_per_point = 1")
+        .replace("values = [800.0, 900.0, 1000.0]", "values = [800.0]")
+    )
     with monkeypatch.context() as m:
         m.setattr(writer, "write_json", _raise(errno.EACCES))
         rc = main(["dataset", str(spec), "--out", str(tmp_path / "ro"), "--workers", "0", "--no-progress"])

@@ -20,17 +20,25 @@ import numpy as np
 import pytest
 from scipy import integrate, ndimage
 
-from pyrosynth.scenes.resources import shipped_path
 from pyrosynth.scenes.fields import GridField
 from pyrosynth.scenes.ground_truth import read_ground_truth
+from pyrosynth.scenes.resources import shipped_path
 from pyrosynth.sim.io.exr import read_exr
+from pyrosynth.sim.mitsuba.scene import SceneSeries, load_scene
 from pyrosynth.sim.physics.light_spectra import spectral_density
 from pyrosynth.validation.jobs.render import render_scene, render_series, sha256_file
-from pyrosynth.sim.mitsuba.scene import SceneSeries, load_scene
 
 PRESETS = shipped_path("pyrosynth.scenes", "presets")
-NEW = ["candle_lightfield", "ethylene_lightfield", "blackbody_calibration", "white_plate", "checkerboard_poses",
-       "plates_stereo_nir", "speckle_plates", "plates_stereo_3d"]
+NEW = [
+    "candle_lightfield",
+    "ethylene_lightfield",
+    "blackbody_calibration",
+    "white_plate",
+    "checkerboard_poses",
+    "plates_stereo_nir",
+    "speckle_plates",
+    "plates_stereo_3d",
+]
 
 
 PLENOPTIC = ["candle_lightfield", "ethylene_lightfield", "blackbody_calibration", "white_plate", "checkerboard_poses"]
@@ -42,6 +50,7 @@ PLENOPTIC_CROP = (192, 144)
 def small(scene, scale: float, crop: tuple[int, int] | None):
     """``scene`` (or every member of a series) with plenoptic cameras cropped to ``crop`` (if given) and the
     other cameras scaled by ``scale``."""
+
     def camera(c):
         if crop is not None and c.model == "plenoptic":
             return c.cropped(crop)
@@ -55,8 +64,9 @@ def small(scene, scale: float, crop: tuple[int, int] | None):
     return shrink(scene)
 
 
-def render_preset(name: str, out: Path, scale: float = 0.06, spp: int | None = 1,
-                  crop: tuple[int, int] | None = PLENOPTIC_CROP):
+def render_preset(
+    name: str, out: Path, scale: float = 0.06, spp: int | None = 1, crop: tuple[int, int] | None = PLENOPTIC_CROP
+):
     scene = small(load_scene(PRESETS / f"{name}.toml").with_overrides(spp=spp), scale, crop)
     if isinstance(scene, SceneSeries):
         render_series(scene, out)
@@ -100,7 +110,7 @@ def test_preset_renders_and_its_ground_truth_round_trips(tmp_path, name):
     if isinstance(scene, SceneSeries):
         series = json.loads((tmp_path / name / "series.json").read_text())
         assert [m["label"] for m in series["series"]["members"]] == [m[0] for m in members]
-    for label, sc, folder in members:
+    for _label, sc, folder in members:
         check_ground_truth(sc, folder)
         for cam in sc.cameras:
             channels, meta = read_exr(folder / cam.name / "radiance.exr")
@@ -111,7 +121,10 @@ def test_preset_renders_and_its_ground_truth_round_trips(tmp_path, name):
             if cam.model == "plenoptic":
                 raw, hdr = read_exr(folder / cam.name / "raw.exr")
                 assert raw["raw"].dtype == np.uint32 and raw["raw"].shape == (cam.resolution[1], cam.resolution[0])
-                assert hdr["sensor"]["f_number"] == cam.optics.equivalent_f_number and raw["raw"].max() <= cam.sensor.adc_max
+                assert (
+                    hdr["sensor"]["f_number"] == cam.optics.equivalent_f_number
+                    and raw["raw"].max() <= cam.sensor.adc_max
+                )
 
 
 def flat_field_radiance(folder: Path, band: str) -> float:
@@ -158,7 +171,7 @@ def test_blackbody_calibration_shows_the_cavity_radiance(tmp_path):
     """The aperture fills the cropped view: radiance = ε_eff ∫ S B dλ times the white image."""
     scene, members = render_preset("blackbody_calibration", tmp_path / "bb", spp=4)
     setpoints = []
-    for label, sc, folder in members:
+    for _label, sc, folder in members:
         cavity = sc.world.targets[0]
         setpoints.append(cavity.setpoint_degC)
         cam = sc.cameras[0]
@@ -186,7 +199,9 @@ def test_white_plate_is_the_lambertian_closed_form(tmp_path):
     scene, [(_, sc, folder)] = render_preset("white_plate", tmp_path / "w", spp=4)
     for ch in sc.cameras[0].bands.channels:
         # two Monte Carlo estimates (render, white image), ~2e4 pixels x 4 spp: observed < 0.2 %
-        assert flat_field_radiance(folder / "raytrix_rgb", ch.name) == pytest.approx(lambertian_radiance(sc, ch), rel=1e-2)
+        assert flat_field_radiance(folder / "raytrix_rgb", ch.name) == pytest.approx(
+            lambertian_radiance(sc, ch), rel=1e-2
+        )
 
 
 def micro_image_centroids(w: np.ndarray, level: float, min_area_px: float) -> list[np.ndarray]:
@@ -329,7 +344,7 @@ def test_preset_renders_at_full_resolution(tmp_path, name):
     cameras' raw frames have no saturated pixel and (but for the cavity below 1000 °C: dim at the paper's 0.3 ms) a
     bright part whose mean net R signal is > 10x the read noise."""
     scene, members = render_preset(name, tmp_path / name, scale=1.0, spp=None, crop=None)
-    for label, sc, folder in members:
+    for _label, sc, folder in members:
         check_ground_truth(sc, folder)
         for cam in sc.cameras:
             channels = read_exr(folder / cam.name / "radiance.exr")[0]

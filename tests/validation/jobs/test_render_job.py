@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pyrosynth.sim.mitsuba.scene import parse_scene
 from pyrosynth.scenes.scene_file import read_toml
+from pyrosynth.sim.mitsuba.scene import parse_scene
 from pyrosynth.validation.jobs.render import render_scene
 
 SCENE = """

@@ -8,10 +8,10 @@ import pytest
 
 from pyrosynth.scenes.objects import rectangle_corners
 from pyrosynth.scenes.targets import Checkerboard
-from pyrosynth.validation.sessions.board_poses import board_visible, project_to_image, random_board_poses
 from pyrosynth.sim.cameras.pinhole import PinholeCamera
-from pyrosynth.sim.physics.spectral import load_band_set
 from pyrosynth.sim.cameras.stereo import rig_cameras
+from pyrosynth.sim.physics.spectral import load_band_set
+from pyrosynth.validation.sessions.board_poses import board_visible, project_to_image, random_board_poses
 
 RIG = {"name": "nir", "preset": "stereo_nir_lab", "position": [-0.075, -0.55, 0.0], "look_at": [0.0, 0.0, 0.0]}
 
@@ -25,8 +25,14 @@ def test_projection_is_opencv_for_rig_cameras_and_the_ideal_pinhole_otherwise():
     X = board().corner_positions()
     ref = cv2.projectPoints(X, left.rvec, left.translation, left.camera_matrix, left.distortion)[0][:, 0, :]
     np.testing.assert_allclose(project_to_image(left, X), ref, atol=1e-9)  # same closed form, float64
-    pin = PinholeCamera(name="p", bands=load_band_set("ingaas"), resolution=(320, 256), fov_deg=30.0,
-                        position=(0.0, -0.55, 0.0), look_at=(0.0, 0.0, 0.0))
+    pin = PinholeCamera(
+        name="p",
+        bands=load_band_set("ingaas"),
+        resolution=(320, 256),
+        fov_deg=30.0,
+        position=(0.0, -0.55, 0.0),
+        look_at=(0.0, 0.0, 0.0),
+    )
     # the point on the axis lands on the image centre; a point 0.1 m right at depth 0.55 m at f·0.1/0.55
     uv = project_to_image(pin, [[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.0, 0.1]])
     f, c = pin.focal_length_px, np.array([159.5, 127.5])
@@ -58,8 +64,9 @@ def test_visibility_and_impossible_requests():
     left, right = rig_cameras(RIG, "rig")
     assert board_visible(left, board())
     # turned away from the cameras, or too large for the views
-    assert not board_visible(left, Checkerboard(name="board", center=(0.0, 0.0, 0.0), square_size=0.009,
-                                                normal=(0.0, 1.0, 0.0)))
+    assert not board_visible(
+        left, Checkerboard(name="board", center=(0.0, 0.0, 0.0), square_size=0.009, normal=(0.0, 1.0, 0.0))
+    )
     huge = Checkerboard(name="board", center=(0.035, -0.01, 0.0), square_size=0.03, facing=(0.0, -0.55, 0.0))
     assert not board_visible(left, huge)
     with pytest.raises(ValueError, match="keep board 'board' inside every camera"):

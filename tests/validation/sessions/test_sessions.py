@@ -4,33 +4,49 @@ from __future__ import annotations
 
 import json
 from dataclasses import replace
-from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
 from _stereo_calibration import calibrate_rig, triangulate
 
-from pyrosynth.scenes.resources import shipped_path
 from pyrosynth.scenes.ground_truth import read_ground_truth
+from pyrosynth.scenes.resources import shipped_path
 from pyrosynth.scenes.targets import Checkerboard
-from pyrosynth.validation.sessions.board_poses import random_board_poses
 from pyrosynth.sim.cameras.pinhole import PinholeCamera
+from pyrosynth.sim.cameras.stereo import rig_cameras
 from pyrosynth.sim.io.exr import read_exr
 from pyrosynth.sim.mitsuba.scene import load_scene
-from pyrosynth.sim.sensor.presets import sensor_preset
-from pyrosynth.validation.sessions.recipes import (Session, Shot, blackbody_session, checkerboard_scene, checkerboard_session, dark_session,
-                          flat_blackbody_scene, intensity_series_session, record_session, speckle_session)
 from pyrosynth.sim.physics.spectral import load_band_set
-from pyrosynth.sim.cameras.stereo import rig_cameras
+from pyrosynth.sim.sensor.presets import sensor_preset
+from pyrosynth.validation.sessions.board_poses import random_board_poses
+from pyrosynth.validation.sessions.recipes import (
+    Session,
+    Shot,
+    blackbody_session,
+    checkerboard_scene,
+    checkerboard_session,
+    dark_session,
+    flat_blackbody_scene,
+    intensity_series_session,
+    record_session,
+    speckle_session,
+)
 
 PRESETS = shipped_path("pyrosynth.scenes", "presets")
 
 
 def camera(**sensor):
-    return PinholeCamera(name="nir", bands=load_band_set("ingaas"), resolution=(40, 32), fov_deg=20.0,
-                         position=(0.0, -0.5, 0.0), look_at=(0.0, 0.0, 0.0),
-                         sensor=sensor_preset("ingaas_xeva_like", **sensor), ground_truth=False)
+    return PinholeCamera(
+        name="nir",
+        bands=load_band_set("ingaas"),
+        resolution=(40, 32),
+        fov_deg=20.0,
+        position=(0.0, -0.5, 0.0),
+        look_at=(0.0, 0.0, 0.0),
+        sensor=sensor_preset("ingaas_xeva_like", **sensor),
+        ground_truth=False,
+    )
 
 
 def frames_of(out, index, shot):
@@ -58,7 +74,9 @@ def test_dark_session_frames_files_and_reproducibility(tmp_path):
     assert hdr["integration_time_s"] == 1e-2 and hdr["frame"] == 1 and hdr["shot"]["dark"] is True
     record_session(dark_session(scene, times, frames=3), tmp_path / "d2")
     for f in index["frames"]:
-        np.testing.assert_array_equal(read_exr(out / f["file"])[0]["NIR"], read_exr(tmp_path / "d2" / f["file"])[0]["NIR"])
+        np.testing.assert_array_equal(
+            read_exr(out / f["file"])[0]["NIR"], read_exr(tmp_path / "d2" / f["file"])[0]["NIR"]
+        )
 
 
 def test_blackbody_session_levels_reach_the_requested_mean_dn(tmp_path):
@@ -86,8 +104,9 @@ def test_intensity_series_finds_the_defects_by_variance(tmp_path):
     cam = camera(dead_pixel_fraction=0.02, stuck_pixel_fraction=0.01)
     scene = flat_blackbody_scene((cam,), spp=1)
     temps = tuple(np.linspace(560.0, 640.0, 6))
-    index = json.loads(record_session(intensity_series_session(scene, temps, 2e-5, frames_per_level=2),
-                                      tmp_path / "s").read_text())
+    index = json.loads(
+        record_session(intensity_series_session(scene, temps, 2e-5, frames_per_level=2), tmp_path / "s").read_text()
+    )
     out = tmp_path / "s"
     stack = np.stack([read_exr(out / f["file"])[0]["NIR"] for f in index["frames"]]).astype(float)
     frozen = stack.var(axis=0) == 0
@@ -99,10 +118,17 @@ def test_intensity_series_finds_the_defects_by_variance(tmp_path):
 def test_session_validation():
     scene = flat_blackbody_scene((camera(),), spp=1)
     with pytest.raises(ValueError, match="no plate"):
-        Session(name="x", scene=scene, shots=(Shot(label="a", integration_time=1e-3, plate_temperatures=(("nope", 500.0),)),))
+        Session(
+            name="x",
+            scene=scene,
+            shots=(Shot(label="a", integration_time=1e-3, plate_temperatures=(("nope", 500.0),)),),
+        )
     with pytest.raises(ValueError, match="has no sensor"):
-        Session(name="x", scene=replace(scene, cameras=(replace(scene.cameras[0], sensor=None),)),
-                shots=(Shot(label="a", integration_time=1e-3),))
+        Session(
+            name="x",
+            scene=replace(scene, cameras=(replace(scene.cameras[0], sensor=None),)),
+            shots=(Shot(label="a", integration_time=1e-3),),
+        )
     with pytest.raises(ValueError, match="integration_time must be within"):
         Shot(label="a", integration_time=20.0)
     board = Checkerboard(name="board", center=(0.0, 0.0, 0.0), square_size=0.01)
@@ -172,21 +198,31 @@ def check_stereo_calibration(out, n_poses):
         c = cal["cameras"][cam]
         assert len(c["views"]) >= 0.8 * n_poses, (cam, c["views"])  # a lab drops views the detector misses
         truth = {v: np.array(shots[v]["corner_image_points_px"][cam]["board"]) for v in c["views"]}
-        d = np.concatenate([np.linalg.norm(cal["corners"][cam][v].reshape(-1, 2) - truth[v], axis=1)
-                            for v in c["views"]])
-        gt = read_yml(out / "ground_truth" / "cameras" / cam / "calibration.yml",
-                      ["camera_matrix", "distortion_coefficients"])
+        d = np.concatenate(
+            [np.linalg.norm(cal["corners"][cam][v].reshape(-1, 2) - truth[v], axis=1) for v in c["views"]]
+        )
+        gt = read_yml(
+            out / "ground_truth" / "cameras" / cam / "calibration.yml", ["camera_matrix", "distortion_coefficients"]
+        )
         K0, D0 = gt["camera_matrix"], gt["distortion_coefficients"].ravel()
         K, D = c["K"], c["D"]
         est = np.array([K[0, 0], K[1, 1], K[0, 2], K[1, 2], D[0], D[1]])
         true = np.array([K0[0, 0], K0[1, 1], K0[0, 2], K0[1, 2], D0[0], D0[1]])
         sigma = c["std"][:6]
-        model = np.concatenate([np.linalg.norm(cv2.projectPoints(obj, r, t, K, D)[0].reshape(-1, 2) - truth[v], axis=1)
-                                for v, r, t in zip(c["views"], c["rvecs"], c["tvecs"])])
-        f = figures[cam] = {"views": len(c["views"]), "corner_rms_px": float(np.sqrt(np.mean(d**2))),
-                            "reprojection_rms_px": c["rms"], "model_vs_truth_rms_px": float(np.sqrt(np.mean(model**2))),
-                            "f_rel_err": (est[:2] / true[:2] - 1).tolist(),
-                            "err_over_sigma": ((est - true) / sigma).tolist()}
+        model = np.concatenate(
+            [
+                np.linalg.norm(cv2.projectPoints(obj, r, t, K, D)[0].reshape(-1, 2) - truth[v], axis=1)
+                for v, r, t in zip(c["views"], c["rvecs"], c["tvecs"])
+            ]
+        )
+        f = figures[cam] = {
+            "views": len(c["views"]),
+            "corner_rms_px": float(np.sqrt(np.mean(d**2))),
+            "reprojection_rms_px": c["rms"],
+            "model_vs_truth_rms_px": float(np.sqrt(np.mean(model**2))),
+            "f_rel_err": (est[:2] / true[:2] - 1).tolist(),
+            "err_over_sigma": ((est - true) / sigma).tolist(),
+        }
         assert f["corner_rms_px"] < 0.25, f
         assert f["reprojection_rms_px"] < 0.3, f
         assert np.all(np.abs(f["f_rel_err"]) < 0.01), f
@@ -197,10 +233,13 @@ def check_stereo_calibration(out, n_poses):
     R0, T0 = gt["R"], gt["T"].ravel()
     sigma_pp = [cal["cameras"][c]["std"][k] for c in ("nir_left", "nir_right") for k in (2, 3)]  # cx, cy [px]
     sigma_R = float(np.linalg.norm(sigma_pp) / cal["cameras"]["nir_left"]["K"][0, 0])  # [rad]
-    f = figures["stereo"] = {"views": len(st["views"]), "rms_px": st["rms"],
-                             "baseline_rel_err": float(np.linalg.norm(st["T"]) / np.linalg.norm(T0) - 1),
-                             "rotation_err_deg": float(np.degrees(np.linalg.norm(cv2.Rodrigues(st["R"] @ R0.T)[0]))),
-                             "rotation_tol_deg": float(np.degrees(3 * sigma_R))}
+    f = figures["stereo"] = {
+        "views": len(st["views"]),
+        "rms_px": st["rms"],
+        "baseline_rel_err": float(np.linalg.norm(st["T"]) / np.linalg.norm(T0) - 1),
+        "rotation_err_deg": float(np.degrees(np.linalg.norm(cv2.Rodrigues(st["R"] @ R0.T)[0]))),
+        "rotation_tol_deg": float(np.degrees(3 * sigma_R)),
+    }
     assert f["views"] >= 0.6 * n_poses and f["rms_px"] < 0.3, f
     assert abs(f["baseline_rel_err"]) < 0.01 and f["rotation_err_deg"] < min(1.0, f["rotation_tol_deg"]), f
     return cal, figures
@@ -210,9 +249,15 @@ def test_checkerboard_session_records_poses_for_the_lab_only_as_labels(tmp_path)
     scene, out = record_stereo_checkerboard(tmp_path / "cb", 3, spp=1)
     index = json.loads((out / "session.json").read_text())
     assert [s["label"] for s in index["shots"]] == ["pose_000", "pose_001", "pose_002"]
-    assert index["checkerboards"] == [{"name": "board", "type": "checkerboard", "inner_corners_cols_rows": [22, 10],
-                                       "square_size_m": 0.009,
-                                       "corner_order": "row by row from the top-left inner corner"}]
+    assert index["checkerboards"] == [
+        {
+            "name": "board",
+            "type": "checkerboard",
+            "inner_corners_cols_rows": [22, 10],
+            "square_size_m": 0.009,
+            "corner_order": "row by row from the top-left inner corner",
+        }
+    ]
     assert [c["rig"]["role"] for c in index["cameras"]] == ["left", "right"]
     lab_text = (out / "session.json").read_text() + json.dumps(read_exr(out / index["frames"][0]["file"])[1])
     for secret in ("corners_world_m", "center_m", "normal", "camera_matrix", "distortion", "rotation", "translation"):
@@ -225,11 +270,13 @@ def test_checkerboard_session_records_poses_for_the_lab_only_as_labels(tmp_path)
         t = truth[f"pose_{k:03d}"]
         assert t["state"] == f"state_{k:03d}"
         np.testing.assert_array_equal(t["targets"][0]["corners_world_m"], board.corner_positions())
-        np.testing.assert_array_equal(read_ground_truth(out / "ground_truth" / t["state"])["corners"]["board"],
-                                      board.corner_positions())
+        np.testing.assert_array_equal(
+            read_ground_truth(out / "ground_truth" / t["state"])["corners"]["board"], board.corner_positions()
+        )
         for cam in scene.cameras:
-            np.testing.assert_allclose(t["corner_image_points_px"][cam.name]["board"],
-                                       cam.project(board.corner_positions()), rtol=0, atol=1e-9)
+            np.testing.assert_allclose(
+                t["corner_image_points_px"][cam.name]["board"], cam.project(board.corner_positions()), rtol=0, atol=1e-9
+            )
             assert (out / "ground_truth" / t["state"] / cam.name / "ground_truth.exr").exists()
     for cam in scene.cameras:
         K = read_yml(out / "ground_truth" / "cameras" / cam.name / "calibration.yml", ["camera_matrix"])
@@ -288,11 +335,16 @@ def test_speckle_session_projector_on_off_and_the_truth_for_stereo_matching(tmp_
     scene = load_scene(PRESETS / "speckle_plates.toml").with_overrides(spp=4, resolution_scale=0.5)
     out = record_session(speckle_session(scene, frames=2), tmp_path / "sp").parent
     index = json.loads((out / "session.json").read_text())
-    assert [(s["label"], s["lights_off"]) for s in index["shots"]] == [("projector_on", []),
-                                                                       ("projector_off", ["speckle_projector"])]
+    assert [(s["label"], s["lights_off"]) for s in index["shots"]] == [
+        ("projector_on", []),
+        ("projector_off", ["speckle_projector"]),
+    ]
     left, right = scene.cameras
-    img = {(c.name, s): frames_of(out, {"frames": [f for f in index["frames"] if f["camera"] == c.name]}, s)
-           .mean(axis=0) for c in (left, right) for s in ("projector_on", "projector_off")}
+    img = {
+        (c.name, s): frames_of(out, {"frames": [f for f in index["frames"] if f["camera"] == c.name]}, s).mean(axis=0)
+        for c in (left, right)
+        for s in ("projector_on", "projector_off")
+    }
     states = json.loads((out / "ground_truth" / "shots.json").read_text())["shots"]
     truth = read_exr(out / "ground_truth" / states["projector_on"]["state"] / left.name / "ground_truth.exr")[0]
     on_plane = truth["object_id"] > 0
