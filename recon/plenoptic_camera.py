@@ -337,9 +337,16 @@ class CalibratedPlenopticCamera:
         """The same camera with another world frame (e.g. one board's: the calibration paper's burner frame)."""
         return replace(self, rotation=np.asarray(rotation, float), translation=np.asarray(translation, float))
 
+    def _pose(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(R, t) of the world → camera transform [-], [m]; the camera frame itself when no pose is set."""
+        R = np.eye(3) if self.rotation is None else self.rotation
+        t = np.zeros(3) if self.translation is None else self.translation
+        return R, t
+
     def to_camera(self, points_world: ArrayLike) -> NDArray[np.float64]:
         """Camera-frame coordinates (n, 3) [m] of world points (n, 3) [m]."""
-        return np.atleast_2d(np.asarray(points_world, float)) @ self.rotation.T + self.translation
+        R, t = self._pose()
+        return np.atleast_2d(np.asarray(points_world, float)) @ R.T + t
 
     def project(self, points_world: ArrayLike, *, max_offset_fraction: float = 1.0) -> CorrespondingPoints:
         """All corresponding image points of world points (see :func:`image_points`)."""
@@ -381,7 +388,7 @@ class CalibratedPlenopticCamera:
         d = np.concatenate([out_slope, np.ones((len(uv), 1))], axis=1)
         d /= np.linalg.norm(d, axis=1, keepdims=True)
         origin = np.concatenate([h, np.zeros((len(uv), 1))], axis=1)
-        R, t = self.rotation, self.translation
+        R, t = self._pose()
         shape = u.shape
         return {
             "origin": ((origin - t) @ R).reshape(*shape, 3),

@@ -227,7 +227,7 @@ def _design(ij: NDArray, layout: str, types: NDArray | None = None, n_types: int
     A[0::2, 2], A[0::2, 3] = i + j * c, -j * s
     A[1::2, 2], A[1::2, 3] = j * s, i + j * c
     for t in range(1, n_types):
-        sel = (types == t).astype(float)
+        sel = np.asarray(types == t, dtype=float)
         A[0::2, 4 + 2 * (t - 1)], A[1::2, 5 + 2 * (t - 1)] = sel, sel
     return A
 
@@ -482,7 +482,7 @@ def detect_micro_image_centres_Sun2016(
     if n_classes == 3:
         blur = np.array([np.nanmean(edge[cls == k]) for k in range(3)])
         rank_of_class = np.argsort(np.argsort(blur))  # 0: the sharpest class
-        rank_of_type = np.argsort(np.argsort(f))  # 0: the shortest focal length
+        rank_of_type = np.argsort(np.argsort(np.asarray(f, float)))  # 0: the shortest focal length
         type_of_class = tuple(int(np.nonzero(rank_of_type == r)[0][0]) for r in rank_of_class)
     else:
         blur, type_of_class = np.array([np.nanmean(edge)]), (0,)
