@@ -38,8 +38,13 @@ from scipy.optimize import least_squares
 from pyrosynth.recon._checks import finite_array, positive_scalar
 from pyrosynth.recon.plenoptic_camera import MicrolensArray, PlenopticIntrinsics
 
-__all__ = ["BoardImagePoints", "PlenopticDatasheet", "PlenopticCalibration", "corner_disparity_fit",
-           "calibrate_plenoptic_Sun2016"]
+__all__ = [
+    "BoardImagePoints",
+    "PlenopticDatasheet",
+    "PlenopticCalibration",
+    "corner_disparity_fit",
+    "calibrate_plenoptic_Sun2016",
+]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -63,8 +68,10 @@ class BoardImagePoints:
         c, k = np.asarray(self.corner, np.int64).ravel(), np.asarray(self.lens, np.int64).ravel()
         uv = finite_array(self.uv, f"image {self.image!r}: uv", "px").reshape(-1, 2)
         if not len(c) == len(k) == len(uv):
-            raise ValueError(f"image {self.image!r}: corner, lens and uv must have one row per image point; got "
-                             f"{len(c)}, {len(k)}, {len(uv)}")
+            raise ValueError(
+                f"image {self.image!r}: corner, lens and uv must have one row per image point; got "
+                f"{len(c)}, {len(k)}, {len(uv)}"
+            )
         object.__setattr__(self, "corner", c)
         object.__setattr__(self, "lens", k)
         object.__setattr__(self, "uv", uv)
@@ -99,8 +106,10 @@ class PlenopticDatasheet:
         for name, high in (("pixel_pitch", 1e-3), ("f_main", 10.0), ("mla_pitch", 0.01)):
             v = positive_scalar(getattr(self, name), f"data sheet: {name}", "m")
             if v > high:
-                raise ValueError(f"data sheet: {name} must be in metres, <= {high:g} m; got {v!r} — millimetres "
-                                 "or micrometres passed?")
+                raise ValueError(
+                    f"data sheet: {name} must be in metres, <= {high:g} m; got {v!r} — millimetres "
+                    "or micrometres passed?"
+                )
             object.__setattr__(self, name, v)
         object.__setattr__(self, "f_number", positive_scalar(self.f_number, "data sheet: f_number", "-"))
         f = tuple(float(x) for x in np.atleast_1d(finite_array(self.f_MLA, "data sheet: f_MLA", "m")))
@@ -114,14 +123,25 @@ class PlenopticDatasheet:
             raise ValueError(f"data sheet: resolution must be (cols, rows) [px]; got {self.resolution!r}")
         object.__setattr__(self, "resolution", res)
         if self.mla_pitch_sigma_rel is not None:
-            object.__setattr__(self, "mla_pitch_sigma_rel",
-                               positive_scalar(self.mla_pitch_sigma_rel, "data sheet: mla_pitch_sigma_rel", "-"))
+            object.__setattr__(
+                self,
+                "mla_pitch_sigma_rel",
+                positive_scalar(self.mla_pitch_sigma_rel, "data sheet: mla_pitch_sigma_rel", "-"),
+            )
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "PlenopticDatasheet":
+    def from_dict(cls, d: dict[str, Any]) -> PlenopticDatasheet:
         """From a JSON record with the field names (units in the names' docs); unknown keys are errors."""
-        allowed = {"pixel_pitch", "resolution", "f_main", "f_number", "mla_pitch", "f_MLA", "mla_layout",
-                   "mla_pitch_sigma_rel"}
+        allowed = {
+            "pixel_pitch",
+            "resolution",
+            "f_main",
+            "f_number",
+            "mla_pitch",
+            "f_MLA",
+            "mla_layout",
+            "mla_pitch_sigma_rel",
+        }
         unknown = sorted(set(d) - allowed)
         if unknown:
             raise ValueError(f"data sheet: unknown key(s) {unknown}; allowed: {sorted(allowed)}")
@@ -131,13 +151,21 @@ class PlenopticDatasheet:
         return cls(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items()})
 
     def to_dict(self) -> dict[str, Any]:
-        return {"pixel_pitch": self.pixel_pitch, "resolution": list(self.resolution), "f_main": self.f_main,
-                "f_number": self.f_number, "mla_pitch": self.mla_pitch, "f_MLA": list(self.f_MLA),
-                "mla_layout": self.mla_layout, "mla_pitch_sigma_rel": self.mla_pitch_sigma_rel}
+        return {
+            "pixel_pitch": self.pixel_pitch,
+            "resolution": list(self.resolution),
+            "f_main": self.f_main,
+            "f_number": self.f_number,
+            "mla_pitch": self.mla_pitch,
+            "f_MLA": list(self.f_MLA),
+            "mla_layout": self.mla_layout,
+            "mla_pitch_sigma_rel": self.mla_pitch_sigma_rel,
+        }
 
 
-def corner_disparity_fit(C: NDArray[np.float64], uv: NDArray[np.float64], *, origin: ArrayLike = (0.0, 0.0),
-                         max_sigma: float = 4.0) -> tuple[float, NDArray[np.float64], NDArray[np.bool_], float]:
+def corner_disparity_fit(
+    C: NDArray[np.float64], uv: NDArray[np.float64], *, origin: ArrayLike = (0.0, 0.0), max_sigma: float = 4.0
+) -> tuple[float, NDArray[np.float64], NDArray[np.bool_], float]:
     """Eq. 16 generalised: x_k − o = λ (C_k − o) + t by least squares over one corner's image points.
 
     Returns (λ [-], t (2,) [px], inliers (m,), residual RMS [px]); outliers beyond ``max_sigma`` × a robust σ
@@ -157,7 +185,9 @@ def corner_disparity_fit(C: NDArray[np.float64], uv: NDArray[np.float64], *, ori
         lam, t = float(sol[0]), sol[1:]
         res = np.hypot(*((uv - o) - lam * (C - o) - t).T)
         rms = float(np.sqrt(np.mean(res[use] ** 2)))
-        new = res <= max(max_sigma * 1.4826 * float(np.median(res[use])), 0.3)  # a robust σ: one outlier can own the RMS
+        new = res <= max(
+            max_sigma * 1.4826 * float(np.median(res[use])), 0.3
+        )  # a robust σ: one outlier can own the RMS
         if np.array_equal(new, use):
             break
         use = new
@@ -209,8 +239,15 @@ def _rotations(rvecs: NDArray[np.float64]) -> NDArray[np.float64]:
 class _Problem:
     """Residuals of the bundle adjustment; unknowns in mm and px: f, L, l_m, u0, v0, then (r, t) per image."""
 
-    def __init__(self, images: list[BoardImagePoints], object_points: NDArray, C: NDArray, dx: float,
-                 pitch_px: float, datasheet: PlenopticDatasheet) -> None:
+    def __init__(
+        self,
+        images: list[BoardImagePoints],
+        object_points: NDArray,
+        C: NDArray,
+        dx: float,
+        pitch_px: float,
+        datasheet: PlenopticDatasheet,
+    ) -> None:
         self.n = len(images)
         self.P = np.concatenate([object_points[im.corner] for im in images]) * 1e3  # mm
         self.C = np.concatenate([C[im.lens] for im in images])
@@ -221,6 +258,9 @@ class _Problem:
         self.prior = datasheet.mla_pitch_sigma_rel
         self.p_nom = datasheet.mla_pitch * 1e3
         self.use = np.ones(len(self.uv), bool)
+        # the image residuals are in px, the prior's in its own σ: it is weighted as an image coordinate of the
+        # image points' scatter (set from a first adjustment), so that both enter as χ² terms
+        self.sigma_px = 0.2
 
     def predict(self, x: NDArray) -> NDArray:
         f, L, lm, u0, v0 = x[:5]
@@ -240,7 +280,7 @@ class _Problem:
         if self.prior is None:
             return r
         f, L, lm = x[:3]
-        return np.append(r, (self.pitch_mm / (1 + lm / L) - self.p_nom) / (self.prior * self.p_nom))
+        return np.append(r, self.sigma_px * (self.pitch_mm / (1 + lm / L) - self.p_nom) / (self.prior * self.p_nom))
 
     def jacobian(self, x: NDArray) -> NDArray:
         """Forward differences in 11 evaluations: each intrinsic alone, each pose parameter of every image at
@@ -263,9 +303,14 @@ class _Problem:
         return J
 
 
-def calibrate_plenoptic_Sun2016(images: list[BoardImagePoints], object_points: ArrayLike, mla: MicrolensArray,
-                                datasheet: PlenopticDatasheet, *, max_residual_px: float = 1.0
-                                ) -> PlenopticCalibration:
+def calibrate_plenoptic_Sun2016(
+    images: list[BoardImagePoints],
+    object_points: ArrayLike,
+    mla: MicrolensArray,
+    datasheet: PlenopticDatasheet,
+    *,
+    max_residual_px: float = 1.0,
+) -> PlenopticCalibration:
     """The calibration paper's modified Zhang calibration, then a bundle adjustment (module docstring).
 
     Parameters
@@ -287,9 +332,16 @@ def calibrate_plenoptic_Sun2016(images: list[BoardImagePoints], object_points: A
     origin = np.array([(cols - 1) / 2, (rows - 1) / 2])
     C = mla.micro_image_centres_px
     for im in images:
-        if im.corner.size == 0 or im.corner.max() >= len(obj) or im.lens.max() >= len(C) or min(im.corner.min(), im.lens.min()) < 0:
-            raise ValueError(f"image {im.image!r}: corner or lens index outside the board ({len(obj)} corners) or the "
-                             f"lens table ({len(C)} lenses)")
+        if (
+            im.corner.size == 0
+            or im.corner.max() >= len(obj)
+            or im.lens.max() >= len(C)
+            or min(im.corner.min(), im.lens.min()) < 0
+        ):
+            raise ValueError(
+                f"image {im.image!r}: corner or lens index outside the board ({len(obj)} corners) or the "
+                f"lens table ({len(C)} lenses)"
+            )
     # 1. eq. 16 generalised per corner; the paper's virtual image points m' (eq. 10, lens centres = micro-image centres)
     fits: list[dict[int, tuple[float, NDArray, float, int]]] = []
     obj_pts, img_pts = [], []
@@ -311,8 +363,14 @@ def calibrate_plenoptic_Sun2016(images: list[BoardImagePoints], object_points: A
         img_pts.append(np.asarray(v_i, np.float32).reshape(-1, 1, 2))
     # 2. Zhang on m'
     K0 = np.array([[datasheet.f_main / dx, 0, origin[0]], [0, datasheet.f_main / dx, origin[1]], [0, 0, 1]])
-    flags = (cv2.CALIB_USE_INTRINSIC_GUESS | cv2.CALIB_FIX_ASPECT_RATIO | cv2.CALIB_ZERO_TANGENT_DIST
-             | cv2.CALIB_FIX_K1 | cv2.CALIB_FIX_K2 | cv2.CALIB_FIX_K3)
+    flags = (
+        cv2.CALIB_USE_INTRINSIC_GUESS
+        | cv2.CALIB_FIX_ASPECT_RATIO
+        | cv2.CALIB_ZERO_TANGENT_DIST
+        | cv2.CALIB_FIX_K1
+        | cv2.CALIB_FIX_K2
+        | cv2.CALIB_FIX_K3
+    )
     rms_z, K, _, rvecs, tvecs = cv2.calibrateCamera(obj_pts, img_pts, (cols, rows), K0, np.zeros(5), flags=flags)
     alpha = float(K[0, 0])
     rvecs = [np.asarray(r, float).ravel() for r in rvecs]
@@ -325,9 +383,19 @@ def calibrate_plenoptic_Sun2016(images: list[BoardImagePoints], object_points: A
     lm_cf = alpha * dx * d * beta_bar / (D * beta_bar - d)
     sv_cf = lm_cf / beta_bar
     z_bar = float(np.mean([t[2] for t in tvecs]))
-    closed = {"alpha_px": alpha, "u0": float(K[0, 2]), "v0": float(K[1, 2]), "beta_m": beta_bar, "l_m": lm_cf,
-              "S_v": sv_cf, "L": sv_cf + alpha * dx, "f": 1.0 / (1.0 / (alpha * dx) + 1.0 / z_bar),
-              "zhang_rms_px": float(rms_z), "micro_image_diameter_m": d, "D_from_datasheet_m": D}
+    closed = {
+        "alpha_px": alpha,
+        "u0": float(K[0, 2]),
+        "v0": float(K[1, 2]),
+        "beta_m": beta_bar,
+        "l_m": lm_cf,
+        "S_v": sv_cf,
+        "L": sv_cf + alpha * dx,
+        "f": 1.0 / (1.0 / (alpha * dx) + 1.0 / z_bar),
+        "zhang_rms_px": float(rms_z),
+        "micro_image_diameter_m": d,
+        "D_from_datasheet_m": D,
+    }
     # 4. start of the adjustment: Zhang's focal length is f (the virtual image is a pinhole projection from the
     # front focal point), its translations the front focal point's; l_m/L from the nominal pitch
     f0 = alpha * dx
@@ -343,28 +411,54 @@ def calibrate_plenoptic_Sun2016(images: list[BoardImagePoints], object_points: A
             beta = lam * (1 + eps0) - 1
             lm_est.append(b / (1 / eps0 - 1 / beta))
     lm0 = float(np.median(lm_est))
-    x0 = np.concatenate([[f0 * 1e3, lm0 / eps0 * 1e3, lm0 * 1e3, K[0, 2], K[1, 2]],
-                         *[np.concatenate([rv, (tv + [0, 0, f0]) * 1e3]) for rv, tv in zip(rvecs, tvecs)]])
+    x0 = np.concatenate(
+        [
+            [f0 * 1e3, lm0 / eps0 * 1e3, lm0 * 1e3, K[0, 2], K[1, 2]],
+            *[np.concatenate([rv, (tv + [0, 0, f0]) * 1e3]) for rv, tv in zip(rvecs, tvecs)],
+        ]
+    )
     prob = _Problem(images, obj, C, dx, mla.pitch_px, datasheet)
-    sol = least_squares(prob.residuals, x0, jac=prob.jacobian, x_scale="jac", method="trf", tr_solver="exact",
-                        xtol=1e-10, ftol=1e-12, gtol=1e-10, max_nfev=100)
-    for _ in range(2):  # drop mis-detections, adjust again
+    sol = least_squares(
+        prob.residuals,
+        x0,
+        jac=prob.jacobian,
+        x_scale="jac",
+        method="trf",
+        tr_solver="exact",
+        xtol=1e-10,
+        ftol=1e-12,
+        gtol=1e-10,
+        max_nfev=100,
+    )
+    for _ in range(2):  # drop mis-detections, adjust again (with the prior weighted by the points' scatter)
         res = np.hypot(*(prob.predict(sol.x) - prob.uv).T)
         sigma = float(np.sqrt(np.mean(res[prob.use] ** 2)))
         keep = res <= min(max_residual_px, max(4 * sigma, 0.05))
-        if np.array_equal(keep, prob.use):
+        scatter = max(sigma / math.sqrt(2.0), 1e-6)  # per coordinate
+        if np.array_equal(keep, prob.use) and abs(scatter / prob.sigma_px - 1) < 0.1:
             break
-        prob.use = keep
-        sol = least_squares(prob.residuals, sol.x, jac=prob.jacobian, x_scale="jac", method="trf", tr_solver="exact",
-                            xtol=1e-10, ftol=1e-12, gtol=1e-10, max_nfev=100)
+        prob.use, prob.sigma_px = keep, scatter
+        sol = least_squares(
+            prob.residuals,
+            sol.x,
+            jac=prob.jacobian,
+            x_scale="jac",
+            method="trf",
+            tr_solver="exact",
+            xtol=1e-10,
+            ftol=1e-12,
+            gtol=1e-10,
+            max_nfev=100,
+        )
     x = sol.x
     J = np.asarray(sol.jac)
     r = sol.fun
     dof = max(1, len(r) - len(x))
     cov = np.linalg.pinv(J.T @ J) * float(r @ r) / dof
     sd = np.sqrt(np.diag(cov))
-    intr = PlenopticIntrinsics(pixel_pitch=dx, f=x[0] * 1e-3, L=x[1] * 1e-3, l_m=x[2] * 1e-3,
-                               principal_point_px=(x[3], x[4]))
+    intr = PlenopticIntrinsics(
+        pixel_pitch=dx, f=x[0] * 1e-3, L=x[1] * 1e-3, l_m=x[2] * 1e-3, principal_point_px=(x[3], x[4])
+    )
     pose = x[5:].reshape(len(images), 6)
     Rs = list(_rotations(pose[:, :3]))
     ts = [p[3:] * 1e-3 for p in pose]
@@ -375,17 +469,39 @@ def calibrate_plenoptic_Sun2016(images: list[BoardImagePoints], object_points: A
         e = pred[sel] - prob.uv[sel]
         u = prob.use[sel]
         dist = np.hypot(*e[u].T)
-        reproj.append({"image": im.image, "mean": float(dist.mean()), "max": float(dist.max()),
-                       "rms": float(np.sqrt(np.mean(dist ** 2))), "points": int(u.sum()), "dropped": int((~u).sum())})
+        reproj.append(
+            {
+                "image": im.image,
+                "mean": float(dist.mean()),
+                "max": float(dist.max()),
+                "rms": float(np.sqrt(np.mean(dist**2))),
+                "points": int(u.sum()),
+                "dropped": int((~u).sum()),
+            }
+        )
         resid.append(e)
         used.append(u)
     sigma = {"f": sd[0] * 1e-3, "L": sd[1] * 1e-3, "l_m": sd[2] * 1e-3, "u0": sd[3], "v0": sd[4]}
-    notes = [f"bundle adjustment: {int(prob.use.sum())} image points of {len(images)} images, RMS "
-             f"{float(np.sqrt(np.mean(np.sum((pred - prob.uv)[prob.use] ** 2, axis=1)))):.3g} px, "
-             f"{sol.nfev} evaluations ({sol.message})"]
+    notes = [
+        f"bundle adjustment: {int(prob.use.sum())} image points of {len(images)} images, RMS "
+        f"{float(np.sqrt(np.mean(np.sum((pred - prob.uv)[prob.use] ** 2, axis=1)))):.3g} px, "
+        f"{sol.nfev} evaluations ({sol.message})"
+    ]
     if datasheet.mla_pitch_sigma_rel is not None:
-        notes.append(f"prior: l_m/L from the data sheet's microlens pitch ({datasheet.mla_pitch * 1e6:.6g} um, "
-                     f"1 sigma {100 * datasheet.mla_pitch_sigma_rel:.3g} %)")
-    return PlenopticCalibration(intrinsics=intr, sigma=sigma, rotations=Rs, translations=ts,
-                                images=tuple(im.image for im in images), closed_form=closed, reprojection=reproj,
-                                residuals=resid, used=used, corners=fits, notes=notes)
+        notes.append(
+            f"prior: l_m/L from the data sheet's microlens pitch ({datasheet.mla_pitch * 1e6:.6g} um, "
+            f"1 sigma {100 * datasheet.mla_pitch_sigma_rel:.3g} %)"
+        )
+    return PlenopticCalibration(
+        intrinsics=intr,
+        sigma=sigma,
+        rotations=Rs,
+        translations=ts,
+        images=tuple(im.image for im in images),
+        closed_form=closed,
+        reprojection=reproj,
+        residuals=resid,
+        used=used,
+        corners=fits,
+        notes=notes,
+    )

@@ -49,6 +49,14 @@ def integer(lo: int, hi: int | None = None, unit: str = "-") -> Check:
     return check
 
 
+def pair_of_integers(lo: int, unit: str) -> Check:
+    """Two integers >= lo [``unit``] (a sensor window, a board's inner-corner count)."""
+    def check(v: Any, where: str) -> None:
+        checks.vector(v, where, unit, 2, integer=True, low=lo)
+    check.unit = unit  # type: ignore[attr-defined]
+    return check
+
+
 def boolean(v: Any, where: str) -> None:
     checks.boolean(v, where)
 
@@ -203,7 +211,8 @@ _CAVITY: dict[str, Check] = {"calibration_scene": scene_ref, "setpoints_degC": n
 #: Runner name → the scene its cases build when ``params`` names none (camera files resolve from its folder).
 DEFAULT_SCENES = {"plates_stereo_3d": "preset:plates_stereo_3d",
                   "blackbody_setpoints": "preset:blackbody_calibration", "plates_angle": "preset:plates_stereo_nir",
-                  "candle_ratio": "preset:candle_lightfield", "lightfield_table1": "preset:blackbody_calibration"}
+                  "candle_ratio": "preset:candle_lightfield", "lightfield_table1": "preset:blackbody_calibration",
+                  "plenoptic_calibration": "preset:checkerboard_poses"}
 
 #: Runner name → (parameters it reads → check, required parameters).
 PARAMS: dict[str, tuple[dict[str, Check], set[str]]] = {
@@ -257,6 +266,14 @@ PARAMS: dict[str, tuple[dict[str, Check], set[str]]] = {
         "scene": scene_ref, "camera": camera, "render": render, "test_degC": numbers("degC", -273.15),
         "frames": _FRAMES,
     }, {"camera"}),
+    "plenoptic_calibration": ({
+        "scene": scene_ref, "camera": camera, "crop": pair_of_integers(1, "px"), "distance": number("m", 0.0, 10.0),
+        "inner_corners": pair_of_integers(2, "-"), "square_size": number("m", 0.0, 0.1),
+        "white_spp": integer(1, unit="spp"), "board_spp": integer(1, unit="spp"), "white_frames": _FRAMES,
+        "board_frames": _FRAMES, "white_levels": numbers("of the ADC range", 0.0, 1.0, hi_open=True),
+        "paper_poses": boolean, "random_poses": integer(0, 50, unit="poses"),
+        "depth_fraction": number("-", 0.0, 0.5, lo_open=False),
+    }, set()),
 }
 
 

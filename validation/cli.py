@@ -128,6 +128,20 @@ def build_parser() -> argparse.ArgumentParser:
                     help="radius of the PCA neighbourhood of the normals [mm] (default 10)")
     st.add_argument("--match-on", choices=("speckle", "thermal"), default="speckle",
                     help="match the speckle (projector on minus off, default) or the thermal images")
+    pc = rsub.add_parser("plenoptic-calibrate",
+                         help="focused plenoptic calibration: micro-image centres, corners, modified Zhang, 3D corners",
+                         description="pyrosynth recon plenoptic-calibrate --white WHITE --boards BOARDS --datasheet "
+                                     "FILE --out DIR: micro-image centres from the white images, the board's corners "
+                                     "in the micro-images, the calibration paper's modified Zhang method and a bundle "
+                                     "adjustment, 3D corners by the light-field paper's eqs. 5-8; writes "
+                                     "OUT/plenoptic_calibration.json (docs/plenoptic-calibration.md)")
+    pc.add_argument("--white", type=Path, required=True, help="white-image session folder (shots white_*, dark_*)")
+    pc.add_argument("--boards", type=Path, required=True, help="checkerboard session folder (shots pose_*, dark)")
+    pc.add_argument("--datasheet", type=Path, required=True,
+                    help="the camera's data sheet (JSON: pixel_pitch, resolution, f_main, f_number, mla_pitch, f_MLA, "
+                         "mla_layout[, mla_pitch_sigma_rel]; SI units)")
+    pc.add_argument("--camera", help="the plenoptic camera's name in the sessions (default: their only one)")
+    pc.add_argument("--out", type=Path, required=True, help="output folder")
     d = sub.add_parser("dataset", help="render a dataset spec (resumable, on Dask); 'dataset verify DIR' checks one",
                        description="pyrosynth dataset SPEC.toml --out DIR  |  pyrosynth dataset verify DIR")
     d.add_argument("spec", help="dataset spec (TOML), the name of a shipped one (e.g. smoke), or the word 'verify'")
@@ -238,7 +252,28 @@ def _render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _recon_plenoptic(args: argparse.Namespace) -> int:
+    from pyrosynth.scenes.checks import output_folder
+    from pyrosynth.validation.plenoptic_lab import calibrate_plenoptic_lab, read_datasheet, write_plenoptic_calibration
+
+    output_folder(args.out, "--out")
+    res = calibrate_plenoptic_lab(args.white, args.boards, read_datasheet(args.datasheet), camera=args.camera)
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = write_plenoptic_calibration(res, args.out / "plenoptic_calibration.json")
+    I, s = res.calibration.intrinsics, res.calibration.sigma
+    print(f"calibration: {path} ({len(res.corners)} board images, mean reprojection "
+          f"{max(r['mean'] for r in res.calibration.reprojection):.3f} px at most)")
+    print(f"f {I.f * 1e3:.4f} ± {s['f'] * 1e3:.4f} mm, L {I.L * 1e3:.4f} ± {s['L'] * 1e3:.4f} mm, "
+          f"l_m {I.l_m * 1e3:.5f} ± {s['l_m'] * 1e3:.5f} mm, (u0, v0) ({I.principal_point_px[0]:.1f}, "
+          f"{I.principal_point_px[1]:.1f}) px")
+    for label in res.missed:
+        print(f"board not found: {label}")
+    return 0
+
+
 def _recon(args: argparse.Namespace) -> int:
+    if args.pipeline == "plenoptic-calibrate":
+        return _recon_plenoptic(args)
     from pyrosynth.recon.stereo_pipeline import StereoPipeline
     from pyrosynth.scenes.checks import output_folder
     from pyrosynth.validation.stereo_lab import read_emissivity_table, reconstruct_lab

@@ -28,6 +28,7 @@ GEOMETRY_METRIC_UNITS = {
     "p50_mm": "mm", "p95_mm": "mm", "rms_mm": "mm", "bias_mm": "mm",
     "p50_deg": "deg", "p95_deg": "deg", "rms_deg": "deg", "bias_deg": "deg",
     "fraction": "fraction", "abs_err_pct": "%", "abs_err_deg": "deg", "abs_err_px": "px",
+    "p50_px": "px", "p95_px": "px", "rms_px": "px", "bias_px": "px", "mean_px": "px", "max_px": "px",
 }
 #: Unit of every metric a threshold may name.
 METRIC_UNITS = {**TEMPERATURE_METRIC_UNITS, **GEOMETRY_METRIC_UNITS}
@@ -84,15 +85,15 @@ def geometry_metrics(errors: ArrayLike, unit: str) -> dict[str, float]:
     Parameters
     ----------
     errors : array_like   Errors [``unit``], any shape; NaN entries are counted in ``n_invalid`` and left out.
-    unit : str            ``"mm"`` or ``"deg"`` (names the metrics: ``p50_mm``, ``p95_deg``, …).
+    unit : str            ``"mm"``, ``"deg"`` or ``"px"`` (names the metrics: ``p50_mm``, ``p95_deg``, …).
 
     Returns
     -------
     dict  ``n``, ``n_invalid``, ``p50_<unit>`` and ``p95_<unit>`` of |error|, ``rms_<unit>``, ``bias_<unit>``
           (the signed mean); NaN when no error is finite.
     """
-    if unit not in ("mm", "deg"):
-        raise ValueError(f"unit must be 'mm' or 'deg'; got {unit!r}")
+    if unit not in ("mm", "deg", "px"):
+        raise ValueError(f"unit must be 'mm', 'deg' or 'px'; got {unit!r}")
     e = np.asarray(errors, dtype=float).ravel()
     ok = np.isfinite(e)
     out: dict[str, float] = {"n": int(ok.sum()), "n_invalid": int((~ok).sum())}

@@ -9,6 +9,7 @@ from pyrosynth.validation.case import Case, CaseResult
 from pyrosynth.validation.cases.blackbody import run_blackbody_setpoints, run_calibration_models
 from pyrosynth.validation.cases.flames import run_candle_ratio, run_soot_ratio_bias
 from pyrosynth.validation.cases.plates import run_grey_plates_ratio, run_plates_angle
+from pyrosynth.validation.cases.plenoptic import run_plenoptic_calibration
 from pyrosynth.validation.cases.response import run_lightfield_table1
 from pyrosynth.validation.cases.stereo import run_plates_stereo_3d
 
@@ -24,6 +25,7 @@ RUNNERS: dict[str, Callable[[Case, Path], CaseResult]] = {
     "soot_ratio_bias": run_soot_ratio_bias,
     "plates_stereo_3d": run_plates_stereo_3d,
     "lightfield_table1": run_lightfield_table1,
+    "plenoptic_calibration": run_plenoptic_calibration,
 }
 
 

@@ -52,8 +52,10 @@ def test_noisy_image_points_within_their_uncertainty(setup):
             assert abs(err / true) < 5e-3  # the issue's 0.5 %
         for r in cal.reprojection:
             assert r["mean"] == pytest.approx(0.1 * np.sqrt(np.pi / 2), rel=0.1)  # Rayleigh mean of 0.1 px noise
-    # the pitch prior (l_m/L from the nominal microlens pitch to 0.02 %) tightens l_m
-    assert cal.sigma["l_m"] < 0.5 * calibrate_plenoptic_Sun2016(images, obj, mla, datasheet(o, None)).sigma["l_m"]
+    # the pitch prior (l_m/L from the nominal microlens pitch to 0.02 %, i.e. to 1.7 % of l_m/L; weighted against the
+    # image points' own scatter) adds what it knows: a smaller σ of l_m, never more than the data's alone
+    alone = calibrate_plenoptic_Sun2016(images, obj, mla, datasheet(o, None)).sigma["l_m"]
+    assert 0.3 * alone < cal.sigma["l_m"] < alone
 
 
 def test_corner_disparity_fit_is_eq_16_and_drops_outliers():

@@ -35,9 +35,18 @@ from pyrosynth.scenes.targets import Checkerboard
 from pyrosynth.sim.mitsuba.scene import RenderSettings, Scene
 from pyrosynth.validation.sessions.recipes import Session, Shot, record_session
 
-__all__ = ["white_scene", "white_session", "board_scene", "paper_board_poses", "random_board_poses_plenoptic",
-           "board_visible_plenoptic", "board_session", "write_plenoptic_session_truth", "record_plenoptic_session",
-           "exposure_for_level"]
+__all__ = [
+    "white_scene",
+    "white_session",
+    "board_scene",
+    "paper_board_poses",
+    "random_board_poses_plenoptic",
+    "board_visible_plenoptic",
+    "board_session",
+    "write_plenoptic_session_truth",
+    "record_plenoptic_session",
+    "exposure_for_level",
+]
 
 _LAMP_T = 3000.0
 
@@ -71,31 +80,62 @@ def exposure_for_level(camera: Any, band_radiance: np.ndarray, level: float) -> 
 def _lit_radiance(camera: Any, reflectance: float, irradiance: float) -> np.ndarray:
     """Band radiance per channel of a grey Lambertian surface of ``reflectance`` under ``irradiance`` [W m⁻²] of a
     3000 K blackbody spectrum: ρ E ∫S B_λ dλ/(σT⁴) [W m⁻² sr⁻¹]."""
-    return np.array([reflectance * irradiance * float(ch.band_radiance(_LAMP_T, 1.0)) / (STEFAN_BOLTZMANN * _LAMP_T ** 4)
-                     for ch in camera.bands.channels])
+    return np.array(
+        [
+            reflectance * irradiance * float(ch.band_radiance(_LAMP_T, 1.0)) / (STEFAN_BOLTZMANN * _LAMP_T**4)
+            for ch in camera.bands.channels
+        ]
+    )
 
 
-def white_scene(camera: Any, *, distance: float | None = None, irradiance: float = 10.0, spp: int = 16,
-                seed: int = 0, name: str = "plenoptic_white") -> Scene:
+def white_scene(
+    camera: Any,
+    *,
+    distance: float | None = None,
+    irradiance: float = 10.0,
+    spp: int = 16,
+    seed: int = 0,
+    nodes_per_band: int = 2,
+    name: str = "plenoptic_white",
+) -> Scene:
     """A diffuser filling the field of ``camera`` at ``distance`` [m] (default its focus distance), lit by a distant
-    3000 K source of ``irradiance`` [W m⁻²] arriving 30° off the plate's normal."""
+    3000 K source of ``irradiance`` [W m⁻²] arriving 30° off the plate's normal.  ``nodes_per_band``: the
+    spectral quadrature (2 by default: a grey surface under one smooth lamp spectrum needs no more for geometry; the
+    render time grows with it)."""
     C, fwd, right, up = _frame(camera)
     o = camera.optics
     z = float(distance if distance is not None else o.focus_distance)
     w, h = o.sensor_size
     size = 2.0 * max(w, h) * z / float(o.image_distance(z)) + 0.02
     centre = _sensor_centre_point(camera, z)
-    plate = Plate(name="diffuser", center=tuple(centre), size=(size, size), normal=tuple(-fwd), up=tuple(up),
-                  material=material_preset("white_diffuser"), temperature=295.65)
+    plate = Plate(
+        name="diffuser",
+        center=tuple(centre),
+        size=(size, size),
+        normal=tuple(-fwd),
+        up=tuple(up),
+        material=material_preset("white_diffuser"),
+        temperature=295.65,
+    )
     direction = math.cos(math.radians(30.0)) * fwd + math.sin(math.radians(30.0)) * right
-    lamp = DirectionalLight(name="flat_field_lamp", direction=tuple(direction), irradiance=irradiance,
-                            spectrum=BlackbodySpectrum(temperature=_LAMP_T))
-    return Scene(name=name, world=World(plates=(plate,), lights=(lamp,)), cameras=(camera,),
-                 render=RenderSettings(spp=spp, background_temperature=295.65, max_depth=1), seed=seed)
+    lamp = DirectionalLight(
+        name="flat_field_lamp",
+        direction=tuple(direction),
+        irradiance=irradiance,
+        spectrum=BlackbodySpectrum(temperature=_LAMP_T),
+    )
+    return Scene(
+        name=name,
+        world=World(plates=(plate,), lights=(lamp,)),
+        cameras=(camera,),
+        render=RenderSettings(spp=spp, background_temperature=295.65, max_depth=1, nodes_per_band=nodes_per_band),
+        seed=seed,
+    )
 
 
-def white_session(scene: Scene, *, levels: tuple[float, ...] = (0.35, 0.7), frames: int = 4,
-                  name: str = "white") -> Session:
+def white_session(
+    scene: Scene, *, levels: tuple[float, ...] = (0.35, 0.7), frames: int = 4, name: str = "white"
+) -> Session:
     """White images at the exposures putting the diffuser at ``levels`` of the ADC range, and dark frames at each."""
     cam = scene.cameras[0]
     plate, lamp = scene.world.plates[0], scene.world.lights[0]
@@ -104,32 +144,64 @@ def white_session(scene: Scene, *, levels: tuple[float, ...] = (0.35, 0.7), fram
     shots = []
     for level in levels:
         t = exposure_for_level(cam, L, level)
-        shots += [Shot(label=f"white_t{t:.6e}s", integration_time=t, frames=frames),
-                  Shot(label=f"dark_t{t:.6e}s", integration_time=t, frames=frames, dark=True)]
+        shots += [
+            Shot(label=f"white_t{t:.6e}s", integration_time=t, frames=frames),
+            Shot(label=f"dark_t{t:.6e}s", integration_time=t, frames=frames, dark=True),
+        ]
     return Session(name=name, scene=scene, shots=tuple(shots), surface_truth=False)
 
 
-def board_scene(camera: Any, *, inner_corners: tuple[int, int] = (22, 10), square_size: float = 0.005,
-                distance: float | None = None, lamp_flux: float = 100.0, spp: int = 8, seed: int = 0,
-                name: str = "plenoptic_checkerboard") -> Scene:
+def board_scene(
+    camera: Any,
+    *,
+    inner_corners: tuple[int, int] = (22, 10),
+    square_size: float = 0.005,
+    distance: float | None = None,
+    lamp_flux: float = 100.0,
+    spp: int = 8,
+    seed: int = 0,
+    nodes_per_band: int = 2,
+    name: str = "plenoptic_checkerboard",
+) -> Scene:
     """The printed board square to ``camera`` at ``distance`` [m] (default its focus distance), its centre seen at the
     sensor's centre, a 3000 K point lamp
     of ``lamp_flux`` [W] 0.15 m above, 0.15 m to the right of and 0.2 m in front of the camera (the
-    ``checkerboard_poses`` preset's lamp)."""
+    ``checkerboard_poses`` preset's lamp); ``nodes_per_band`` as :func:`white_scene`."""
     C, fwd, right, up = _frame(camera)
     z = float(distance if distance is not None else camera.optics.focus_distance)
-    board = Checkerboard(name="board", center=tuple(_sensor_centre_point(camera, z)), square_size=square_size,
-                         normal=tuple(-fwd),
-                         up=tuple(up), inner_corners=inner_corners, temperature=295.65)
-    lamp = PointLamp(name="tungsten_lamp", position=tuple(C + 0.15 * up + 0.15 * right + 0.2 * fwd),
-                     radiant_flux=lamp_flux, spectrum=BlackbodySpectrum(temperature=_LAMP_T))
-    return Scene(name=name, world=World(targets=(board,), lights=(lamp,)), cameras=(camera,),
-                 render=RenderSettings(spp=spp, background_temperature=295.65, max_depth=1), seed=seed)
+    board = Checkerboard(
+        name="board",
+        center=tuple(_sensor_centre_point(camera, z)),
+        square_size=square_size,
+        normal=tuple(-fwd),
+        up=tuple(up),
+        inner_corners=inner_corners,
+        temperature=295.65,
+    )
+    lamp = PointLamp(
+        name="tungsten_lamp",
+        position=tuple(C + 0.15 * up + 0.15 * right + 0.2 * fwd),
+        radiant_flux=lamp_flux,
+        spectrum=BlackbodySpectrum(temperature=_LAMP_T),
+    )
+    return Scene(
+        name=name,
+        world=World(targets=(board,), lights=(lamp,)),
+        cameras=(camera,),
+        render=RenderSettings(spp=spp, background_temperature=295.65, max_depth=1, nodes_per_band=nodes_per_band),
+        seed=seed,
+    )
 
 
 def _posed(board: Checkerboard, centre: np.ndarray, normal: np.ndarray, up: np.ndarray) -> Checkerboard:
-    return replace(board, center=tuple(centre), normal=tuple(normal / np.linalg.norm(normal)),
-                   up=tuple(up / np.linalg.norm(up)), facing=None, angle_deg=0.0)
+    return replace(
+        board,
+        center=tuple(centre),
+        normal=tuple(normal / np.linalg.norm(normal)),
+        up=tuple(up / np.linalg.norm(up)),
+        facing=None,
+        angle_deg=0.0,
+    )
 
 
 def _rotate(v: np.ndarray, axis: np.ndarray, deg: float) -> np.ndarray:
@@ -143,10 +215,13 @@ def paper_board_poses(board: Checkerboard, camera: Any) -> tuple[Checkerboard, .
     30° and −25° about the camera's vertical, 35° about its horizontal."""
     C, fwd, right, up = _frame(camera)
     centre = np.asarray(board.center, float)
-    n0 = C - centre
+    n0 = (C - centre) / np.linalg.norm(C - centre)
+    b_up = up - np.dot(up, n0) * n0  # the board's own vertical and horizontal, square to the line of sight
+    b_up /= np.linalg.norm(b_up)
+    b_right = np.cross(b_up, n0)
     out = []
-    for axis, deg in ((up, 0.0), (up, 30.0), (up, -25.0), (right, 35.0)):
-        out.append(_posed(board, centre, _rotate(n0, axis, deg), _rotate(up, axis, deg)))
+    for axis, deg in ((b_up, 0.0), (b_up, 30.0), (b_up, -25.0), (b_right, 35.0)):
+        out.append(_posed(board, centre, _rotate(n0, axis, deg), _rotate(b_up, axis, deg)))
     return tuple(out)
 
 
@@ -176,10 +251,18 @@ def board_visible_plenoptic(camera: Any, board: Checkerboard, *, margin_micro_im
     return bool(np.all((u >= m) & (u <= cols - 1 - m) & (vv >= m) & (vv <= rows - 1 - m)))
 
 
-def random_board_poses_plenoptic(board: Checkerboard, camera: Any, n: int, *, rng: np.random.Generator | int | None = 0,
-                                 tilt_deg: tuple[float, float] = (10.0, 35.0), max_roll_deg: float = 15.0,
-                                 shift_fraction: float = 0.1, depth_fraction: float = 0.06,
-                                 max_tries: int = 2000) -> tuple[Checkerboard, ...]:
+def random_board_poses_plenoptic(
+    board: Checkerboard,
+    camera: Any,
+    n: int,
+    *,
+    rng: np.random.Generator | int | None = 0,
+    tilt_deg: tuple[float, float] = (10.0, 35.0),
+    max_roll_deg: float = 15.0,
+    shift_fraction: float = 0.1,
+    depth_fraction: float = 0.06,
+    max_tries: int = 2000,
+) -> tuple[Checkerboard, ...]:
     """``n`` random poses of ``board`` round its scene pose that the camera sees whole (module docstring); the shift
     is up to ``shift_fraction`` of the board's distance across the view, the depth change up to ``depth_fraction``."""
     gen = np.random.default_rng(rng)
@@ -202,13 +285,22 @@ def random_board_poses_plenoptic(board: Checkerboard, camera: Any, n: int, *, rn
         if board_visible_plenoptic(camera, cand):
             out.append(cand)
     if len(out) < n:
-        raise ValueError(f"random_board_poses_plenoptic: only {len(out)} of {n} poses keep the board on the sensor; "
-                         "a smaller board, a smaller shift or tilt, or a larger sensor window")
+        raise ValueError(
+            f"random_board_poses_plenoptic: only {len(out)} of {n} poses keep the board on the sensor; "
+            "a smaller board, a smaller shift or tilt, or a larger sensor window"
+        )
     return tuple(out)
 
 
-def board_session(scene: Scene, boards: tuple[Checkerboard, ...], *, integration_time: float | None = None,
-                  level: float = 0.6, frames: int = 1, name: str = "checkerboard") -> Session:
+def board_session(
+    scene: Scene,
+    boards: tuple[Checkerboard, ...],
+    *,
+    integration_time: float | None = None,
+    level: float = 0.6,
+    frames: int = 1,
+    name: str = "checkerboard",
+) -> Session:
     """The board in each pose (shots ``pose_000``, …) and a dark shot; the exposure puts white paper lit square-on by
     the lamp at the board's distance at ``level`` of the ADC range unless ``integration_time`` [s] is given."""
     cam = scene.cameras[0]
@@ -220,8 +312,10 @@ def board_session(scene: Scene, boards: tuple[Checkerboard, ...], *, integration
         d = float(np.linalg.norm(np.asarray(lamp.position) - np.asarray(boards[0].center)))
         E = lamp.radiant_flux / (4 * math.pi * d * d)
         integration_time = exposure_for_level(cam, _lit_radiance(cam, 1.0 - boards[0].white.emissivity, E), level)
-    shots = tuple(Shot(label=f"pose_{k:03d}", integration_time=integration_time, frames=frames, targets=(b,))
-                  for k, b in enumerate(boards))
+    shots = tuple(
+        Shot(label=f"pose_{k:03d}", integration_time=integration_time, frames=frames, targets=(b,))
+        for k, b in enumerate(boards)
+    )
     dark = Shot(label="dark", integration_time=integration_time, frames=max(frames, 4), dark=True)
     return Session(name=name, scene=scene, shots=(*shots, dark), surface_truth=False)
 
