@@ -148,7 +148,8 @@ class PlenopticDatasheet:
         missing = sorted({"pixel_pitch", "resolution", "f_main", "f_number", "mla_pitch", "f_MLA"} - set(d))
         if missing:
             raise ValueError(f"data sheet: missing key(s) {missing}")
-        return cls(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items()})
+        fields: dict[str, Any] = {k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items()}
+        return cls(**fields)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -404,7 +405,7 @@ def calibrate_plenoptic_Sun2016(
         eps0 = max(lm_cf / (sv_cf + alpha * dx), 1e-3)
     lm_est = []
     for per, rv, tv in zip(fits, rvecs, tvecs):
-        R = _rotations(rv[None])[0]
+        R = _rotations(np.asarray(rv, float)[None])[0]
         for c, (lam, *_rest) in per.items():
             z = (R @ obj[c] + tv)[2] + f0
             b = f0 * z / (z - f0)
@@ -481,7 +482,7 @@ def calibrate_plenoptic_Sun2016(
         )
         resid.append(e)
         used.append(u)
-    sigma = {"f": sd[0] * 1e-3, "L": sd[1] * 1e-3, "l_m": sd[2] * 1e-3, "u0": sd[3], "v0": sd[4]}
+    param_sigma = {"f": sd[0] * 1e-3, "L": sd[1] * 1e-3, "l_m": sd[2] * 1e-3, "u0": sd[3], "v0": sd[4]}
     notes = [
         f"bundle adjustment: {int(prob.use.sum())} image points of {len(images)} images, RMS "
         f"{float(np.sqrt(np.mean(np.sum((pred - prob.uv)[prob.use] ** 2, axis=1)))):.3g} px, "
@@ -494,7 +495,7 @@ def calibrate_plenoptic_Sun2016(
         )
     return PlenopticCalibration(
         intrinsics=intr,
-        sigma=sigma,
+        sigma=param_sigma,
         rotations=Rs,
         translations=ts,
         images=tuple(im.image for im in images),

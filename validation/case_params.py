@@ -23,36 +23,46 @@ __all__ = ["check_case_params", "param_unit", "PARAMS"]
 Check = Callable[[Any, str], None]
 
 
-def number(unit: str, lo: float | None = None, hi: float | None = None, *, lo_open: bool = True,
-           hi_open: bool = False) -> Check:
+def number(
+    unit: str, lo: float | None = None, hi: float | None = None, *, lo_open: bool = True, hi_open: bool = False
+) -> Check:
     """A finite number in the interval (lo, hi] [``unit``] (ends open or closed as given; None = unbounded)."""
+
     def check(v: Any, where: str) -> None:
         checks.number(v, where, unit, low=lo, high=hi, low_open=lo_open, high_open=hi_open)
+
     check.unit = unit  # type: ignore[attr-defined]  # read by ablation plots (axis labels)
     return check
 
 
-def numbers(unit: str, lo: float | None = None, hi: float | None = None, *, lo_open: bool = True,
-            hi_open: bool = False) -> Check:
+def numbers(
+    unit: str, lo: float | None = None, hi: float | None = None, *, lo_open: bool = True, hi_open: bool = False
+) -> Check:
     """A non-empty list of such numbers."""
+
     def check(v: Any, where: str) -> None:
         checks.vector(v, where, unit, None, low=lo, high=hi, low_open=lo_open, high_open=hi_open)
+
     check.unit = unit  # type: ignore[attr-defined]
     return check
 
 
 def integer(lo: int, hi: int | None = None, unit: str = "-") -> Check:
     """An integer in [lo, hi] [``unit``] (None = unbounded)."""
+
     def check(v: Any, where: str) -> None:
         checks.number(v, where, unit, integer=True, low=lo, high=hi)
+
     check.unit = unit  # type: ignore[attr-defined]
     return check
 
 
 def pair_of_integers(lo: int, unit: str) -> Check:
     """Two integers >= lo [``unit``] (a sensor window, a board's inner-corner count)."""
+
     def check(v: Any, where: str) -> None:
         checks.vector(v, where, unit, 2, integer=True, low=lo)
+
     check.unit = unit  # type: ignore[attr-defined]
     return check
 
@@ -68,6 +78,7 @@ def text(v: Any, where: str) -> None:
 def choice(*options: str) -> Check:
     def check(v: Any, where: str) -> None:
         checks.choice(v, where, options)
+
     return check
 
 
@@ -151,9 +162,14 @@ def pipelines(*, camera_key: bool, soot: bool = False) -> Check:
     def method(v: Any, where: str) -> None:
         checks.choice(v, where, METHODS.names())
 
-    fields: dict[str, Check] = {"calibration": calibration_model, "method": method, "group": text,
-                                "options": lambda v, w: None, "channels": lambda v, w: None,
-                                "check_spread": boolean}
+    fields: dict[str, Check] = {
+        "calibration": calibration_model,
+        "method": method,
+        "group": text,
+        "options": lambda v, w: None,
+        "channels": lambda v, w: None,
+        "check_spread": boolean,
+    }
     if camera_key:
         fields["camera"] = text
 
@@ -167,21 +183,27 @@ def pipelines(*, camera_key: bool, soot: bool = False) -> Check:
                 raise InputTypeError(f"{w}.options must be a table; got {options!r}")
             if options.get("alpha") == "assumed":  # the lab's assumed soot α (validation.knowledge), a number
                 if not soot:
-                    raise ValueError(f"{w}.options.alpha: 'assumed' (the lab's soot α) needs a case with soot; "
-                                     "give a number")
+                    raise ValueError(
+                        f"{w}.options.alpha: 'assumed' (the lab's soot α) needs a case with soot; give a number"
+                    )
                 options = {**options, "alpha": 1.0}
             try:
                 METHODS.check_options(pipe["method"], options)
             except ValueError as exc:
                 raise ValueError(f"{w}.options: {exc}") from None
+
     return check
 
 
 def readouts(v: Any, where: str) -> None:
     _nonempty_list(v, where, "readout tables")
     for i, r in enumerate(v):
-        _table(r, f"{where}[{i}]", {"label": lambda x, w: None, "bayer": choice("none", "RGGB"),
-                                   "informational": boolean}, set())
+        _table(
+            r,
+            f"{where}[{i}]",
+            {"label": lambda x, w: None, "bayer": choice("none", "RGGB"), "informational": boolean},
+            set(),
+        )
 
 
 def knowledge(v: Any, where: str) -> None:
@@ -205,75 +227,169 @@ _CALIBRATOR_EPS = number("-", 0.0, 1.0)
 _LEVEL = number("of the ADC range", 0.0, 1.0, hi_open=True)
 _FRAMES = integer(1, unit="frames")
 #: What pyrosynth.validation.cases.flames.calibrate_on_cavity reads (the cavity set-point series a lab records).
-_CAVITY: dict[str, Check] = {"calibration_scene": scene_ref, "setpoints_degC": numbers("degC", -273.15),
-                             "calibration_frames": _FRAMES}
+_CAVITY: dict[str, Check] = {
+    "calibration_scene": scene_ref,
+    "setpoints_degC": numbers("degC", -273.15),
+    "calibration_frames": _FRAMES,
+}
 
 #: Runner name → the scene its cases build when ``params`` names none (camera files resolve from its folder).
-DEFAULT_SCENES = {"plates_stereo_3d": "preset:plates_stereo_3d",
-                  "blackbody_setpoints": "preset:blackbody_calibration", "plates_angle": "preset:plates_stereo_nir",
-                  "candle_ratio": "preset:candle_lightfield", "lightfield_table1": "preset:blackbody_calibration",
-                  "plenoptic_calibration": "preset:checkerboard_poses"}
+DEFAULT_SCENES = {
+    "plates_stereo_3d": "preset:plates_stereo_3d",
+    "blackbody_setpoints": "preset:blackbody_calibration",
+    "plates_angle": "preset:plates_stereo_nir",
+    "candle_ratio": "preset:candle_lightfield",
+    "lightfield_table1": "preset:blackbody_calibration",
+    "plenoptic_calibration": "preset:checkerboard_poses",
+}
 
 #: Runner name → (parameters it reads → check, required parameters).
 PARAMS: dict[str, tuple[dict[str, Check], set[str]]] = {
-    "blackbody_setpoints": ({
-        "scene": scene_ref, "cameras": cameras, "render": render,
-        "setpoints_degC": numbers("degC", -273.15), "test_degC": numbers("degC", -273.15),
-        "noise": boolean, "frames": _FRAMES, "level": _LEVEL, "target": text,
-        "noise_free_adc_bits": integer(1, 24, "bit"), "pipelines": pipelines(camera_key=True),
-    }, {"cameras", "setpoints_degC", "pipelines"}),
-    "calibration_models": ({
-        "camera": camera, "distance": number("m", 0.0), "size": number("m", 0.0), "spp": integer(1, unit="samples per pixel"),
-        "setpoints_K": numbers("K", 0.0), "frames": _FRAMES, "level": _LEVEL,
-        "levels": numbers("of the ADC range", 0.0, 1.0, hi_open=True), "models": calibration_models,
-        "expect_best": calibration_model, "calibrator_emissivity": _CALIBRATOR_EPS,
-    }, {"camera", "setpoints_K"}),
-    "plates_angle": ({
-        "scene": scene_ref, "camera": camera, "camera_name": text, "render": render,
-        "calibration_K": numbers("K", 0.0), "calibration_model": calibration_model, "calibration_spp": integer(1, unit="samples per pixel"),
-        "frames": _FRAMES, "level": _LEVEL, "emissivity_error": number("(relative)", -1.0, 1.0, hi_open=True),
-        "corrected_max_angle_deg": number("deg", 0.0, 90.0, lo_open=False, hi_open=True),
-        "calibrator_emissivity": _CALIBRATOR_EPS,
-    }, {"calibration_K"}),
-    "grey_plates_ratio": ({
-        "camera": camera, "render": render, "temperature": number("K", 0.0),
-        "emissivities": numbers("-", 0.0, 1.0), "max_spread_pct": number("%", 0.0), "frames": _FRAMES,
-        "pipelines": pipelines(camera_key=False), **_CAVITY,
-    }, {"camera", "temperature", "emissivities", "pipelines"}),
-    "soot_ratio_bias": ({
-        "camera": camera, "render": render, "temperature": number("K", 0.0), "alpha": number("-", 0.0, 4.0, lo_open=False),
-        "soot_volume_fraction": number("-", 0.0, 1e-3), "thickness": number("m", 0.0, 10.0),
-        "pipelines": pipelines(camera_key=False, soot=True), **_CAVITY,
-    }, {"camera", "temperature", "alpha", "soot_volume_fraction", "thickness", "pipelines"}),
-    "candle_ratio": ({
-        "scene": scene_ref, "camera": camera, "render": render, **_CAVITY, "frames": _FRAMES,
-        "level": _LEVEL, "min_emission_fraction": number("-", 0.0, 1.0, lo_open=False, hi_open=True),
-        "probes": points, "readouts": readouts, "pipelines": pipelines(camera_key=False, soot=True),
-    }, {"camera", "pipelines"}),
-    "plates_stereo_3d": ({
-        "scene": scene_ref, "render": render, "angles_deg": numbers("deg", 0.0, 90.0, lo_open=False, hi_open=True),
-        "calibration_poses": integer(3, unit="poses"), "checkerboard_spp": integer(1, unit="spp"),
-        "checkerboard_frames": _FRAMES, "calibration_K": numbers("K", 0.0), "calibration_model": calibration_model,
-        "calibrator_emissivity": number("-", 0.0, 1.0), "level": _LEVEL,
-        "speckle_frames": integer(2, unit="frames"), "thermal_frames": _FRAMES,
-        "speckle_integration_time_s": number("s", 0.0, 10.0), "board_integration_time_s": number("s", 0.0, 10.0),
-        "read_noise_e": number("e-", 0.0, lo_open=False), "match_on": choice("speckle", "thermal"),
-        "matcher": stereo_matcher, "normal_radius_mm": number("mm", 0.0, 100.0),
-        "corrected_max_angle_deg": number("deg", 0.0, 90.0, lo_open=False, hi_open=True),
-        "sparse_check": boolean, "erode_px": integer(0, 10, unit="px"),
-    }, set()),
-    "lightfield_table1": ({
-        "scene": scene_ref, "camera": camera, "render": render, "test_degC": numbers("degC", -273.15),
-        "frames": _FRAMES,
-    }, {"camera"}),
-    "plenoptic_calibration": ({
-        "scene": scene_ref, "camera": camera, "crop": pair_of_integers(1, "px"), "distance": number("m", 0.0, 10.0),
-        "inner_corners": pair_of_integers(2, "-"), "square_size": number("m", 0.0, 0.1),
-        "white_spp": integer(1, unit="spp"), "board_spp": integer(1, unit="spp"), "white_frames": _FRAMES,
-        "board_frames": _FRAMES, "white_levels": numbers("of the ADC range", 0.0, 1.0, hi_open=True),
-        "paper_poses": boolean, "random_poses": integer(0, 50, unit="poses"),
-        "depth_fraction": number("-", 0.0, 0.5, lo_open=False),
-    }, set()),
+    "blackbody_setpoints": (
+        {
+            "scene": scene_ref,
+            "cameras": cameras,
+            "render": render,
+            "setpoints_degC": numbers("degC", -273.15),
+            "test_degC": numbers("degC", -273.15),
+            "noise": boolean,
+            "frames": _FRAMES,
+            "level": _LEVEL,
+            "target": text,
+            "noise_free_adc_bits": integer(1, 24, "bit"),
+            "pipelines": pipelines(camera_key=True),
+        },
+        {"cameras", "setpoints_degC", "pipelines"},
+    ),
+    "calibration_models": (
+        {
+            "camera": camera,
+            "distance": number("m", 0.0),
+            "size": number("m", 0.0),
+            "spp": integer(1, unit="samples per pixel"),
+            "setpoints_K": numbers("K", 0.0),
+            "frames": _FRAMES,
+            "level": _LEVEL,
+            "levels": numbers("of the ADC range", 0.0, 1.0, hi_open=True),
+            "models": calibration_models,
+            "expect_best": calibration_model,
+            "calibrator_emissivity": _CALIBRATOR_EPS,
+        },
+        {"camera", "setpoints_K"},
+    ),
+    "plates_angle": (
+        {
+            "scene": scene_ref,
+            "camera": camera,
+            "camera_name": text,
+            "render": render,
+            "calibration_K": numbers("K", 0.0),
+            "calibration_model": calibration_model,
+            "calibration_spp": integer(1, unit="samples per pixel"),
+            "frames": _FRAMES,
+            "level": _LEVEL,
+            "emissivity_error": number("(relative)", -1.0, 1.0, hi_open=True),
+            "corrected_max_angle_deg": number("deg", 0.0, 90.0, lo_open=False, hi_open=True),
+            "calibrator_emissivity": _CALIBRATOR_EPS,
+        },
+        {"calibration_K"},
+    ),
+    "grey_plates_ratio": (
+        {
+            "camera": camera,
+            "render": render,
+            "temperature": number("K", 0.0),
+            "emissivities": numbers("-", 0.0, 1.0),
+            "max_spread_pct": number("%", 0.0),
+            "frames": _FRAMES,
+            "pipelines": pipelines(camera_key=False),
+            **_CAVITY,
+        },
+        {"camera", "temperature", "emissivities", "pipelines"},
+    ),
+    "soot_ratio_bias": (
+        {
+            "camera": camera,
+            "render": render,
+            "temperature": number("K", 0.0),
+            "alpha": number("-", 0.0, 4.0, lo_open=False),
+            "soot_volume_fraction": number("-", 0.0, 1e-3),
+            "thickness": number("m", 0.0, 10.0),
+            "pipelines": pipelines(camera_key=False, soot=True),
+            **_CAVITY,
+        },
+        {"camera", "temperature", "alpha", "soot_volume_fraction", "thickness", "pipelines"},
+    ),
+    "candle_ratio": (
+        {
+            "scene": scene_ref,
+            "camera": camera,
+            "render": render,
+            **_CAVITY,
+            "frames": _FRAMES,
+            "level": _LEVEL,
+            "min_emission_fraction": number("-", 0.0, 1.0, lo_open=False, hi_open=True),
+            "probes": points,
+            "readouts": readouts,
+            "pipelines": pipelines(camera_key=False, soot=True),
+        },
+        {"camera", "pipelines"},
+    ),
+    "plates_stereo_3d": (
+        {
+            "scene": scene_ref,
+            "render": render,
+            "angles_deg": numbers("deg", 0.0, 90.0, lo_open=False, hi_open=True),
+            "calibration_poses": integer(3, unit="poses"),
+            "checkerboard_spp": integer(1, unit="spp"),
+            "checkerboard_frames": _FRAMES,
+            "calibration_K": numbers("K", 0.0),
+            "calibration_model": calibration_model,
+            "calibrator_emissivity": number("-", 0.0, 1.0),
+            "level": _LEVEL,
+            "speckle_frames": integer(2, unit="frames"),
+            "thermal_frames": _FRAMES,
+            "speckle_integration_time_s": number("s", 0.0, 10.0),
+            "board_integration_time_s": number("s", 0.0, 10.0),
+            "read_noise_e": number("e-", 0.0, lo_open=False),
+            "match_on": choice("speckle", "thermal"),
+            "matcher": stereo_matcher,
+            "normal_radius_mm": number("mm", 0.0, 100.0),
+            "corrected_max_angle_deg": number("deg", 0.0, 90.0, lo_open=False, hi_open=True),
+            "sparse_check": boolean,
+            "erode_px": integer(0, 10, unit="px"),
+        },
+        set(),
+    ),
+    "lightfield_table1": (
+        {
+            "scene": scene_ref,
+            "camera": camera,
+            "render": render,
+            "test_degC": numbers("degC", -273.15),
+            "frames": _FRAMES,
+        },
+        {"camera"},
+    ),
+    "plenoptic_calibration": (
+        {
+            "scene": scene_ref,
+            "camera": camera,
+            "crop": pair_of_integers(1, "px"),
+            "distance": number("m", 0.0, 10.0),
+            "inner_corners": pair_of_integers(2, "-"),
+            "square_size": number("m", 0.0, 0.1),
+            "white_spp": integer(1, unit="spp"),
+            "board_spp": integer(1, unit="spp"),
+            "white_frames": _FRAMES,
+            "board_frames": _FRAMES,
+            "white_levels": numbers("of the ADC range", 0.0, 1.0, hi_open=True),
+            "paper_poses": boolean,
+            "random_poses": integer(0, 50, unit="poses"),
+            "depth_fraction": number("-", 0.0, 0.5, lo_open=False),
+        },
+        set(),
+    ),
 }
 
 

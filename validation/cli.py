@@ -18,6 +18,7 @@ from pathlib import Path
 
 __all__ = ["main", "build_parser"]
 
+
 def _user_errors() -> tuple[type[BaseException], ...]:
     """What a user's input causes: bad values (ValueError), the checks' wrong kinds (InputError), missing files,
     bad TOML.  A plain TypeError or KeyError is a bug and keeps its traceback."""
@@ -76,78 +77,140 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"pyrosynth {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     r = sub.add_parser("render", help="render a scene file to band-radiance EXR images")
-    r.add_argument("scene", type=Path, help="scene file (TOML), or the name of a shipped preset (e.g. blackbody_plate); "
-                   "a file with a [series] table renders every member into DIR/<label>/")
+    r.add_argument(
+        "scene",
+        type=Path,
+        help="scene file (TOML), or the name of a shipped preset (e.g. blackbody_plate); "
+        "a file with a [series] table renders every member into DIR/<label>/",
+    )
     r.add_argument("--out", type=Path, required=True, help="output folder")
     r.add_argument("--spp", type=_positive_int, help="rays per pixel (overrides [render].spp)")
     r.add_argument("--resolution-scale", type=_positive_float, help="scale every camera's resolution, e.g. 0.25")
     r.add_argument("--seed", type=_nonneg_int, help="random seed (same seed, same output)")
     r.add_argument("--variant", help="Mitsuba variant (default llvm_ad_spectral; cuda_ad_spectral on a GPU)")
-    v = sub.add_parser("validate", help="the main job: render, reconstruct and score a validation suite",
-                       description="Render the suite's data, run the reconstruction methods, score them against "
-                                   "ground truth; print the scorecard, write DIR/scorecard.json and DIR/report.html.")
+    v = sub.add_parser(
+        "validate",
+        help="the main job: render, reconstruct and score a validation suite",
+        description="Render the suite's data, run the reconstruction methods, score them against "
+        "ground truth; print the scorecard, write DIR/scorecard.json and DIR/report.html.",
+    )
     v.add_argument("--suite", default="default", help="built-in suite name or suite file (default: default)")
     v.add_argument("--out", type=Path, required=True, help="output folder")
     v.add_argument("--check", action="store_true", help="exit 1 when any case breaks a threshold (for CI)")
     v.add_argument("--case", action="append", help="run only this case (repeatable)")
     v.add_argument("--no-progress", action="store_true", help="no progress line")
-    v.add_argument("--keep", action="store_true",
-                   help="keep each case's inputs and recon outputs under DIR/cases/<case>/ (e.g. the stereo case's "
-                        "lab sessions and surface.npz, surface.ply, stereo.yml per angle)")
+    v.add_argument(
+        "--keep",
+        action="store_true",
+        help="keep each case's inputs and recon outputs under DIR/cases/<case>/ (e.g. the stereo case's "
+        "lab sessions and surface.npz, surface.ply, stereo.yml per angle)",
+    )
     o = v.add_mutually_exclusive_group()
-    o.add_argument("--oracle", dest="oracle", action="store_const", const=True, default=None,
-                   help="also run every case with exact knowledge (the oracle upper bound), whatever the suite says")
-    o.add_argument("--no-oracle", dest="oracle", action="store_const", const=False,
-                   help="skip the oracle runs (faster; the report then shows the lab-knowledge run alone)")
-    a = sub.add_parser("ablate", help="sweep factors of a validation case across seeds; metrics.csv and plots",
-                       description="pyrosynth ablate SPEC.toml --out DIR: every setting x seed of a case")
+    o.add_argument(
+        "--oracle",
+        dest="oracle",
+        action="store_const",
+        const=True,
+        default=None,
+        help="also run every case with exact knowledge (the oracle upper bound), whatever the suite says",
+    )
+    o.add_argument(
+        "--no-oracle",
+        dest="oracle",
+        action="store_const",
+        const=False,
+        help="skip the oracle runs (faster; the report then shows the lab-knowledge run alone)",
+    )
+    a = sub.add_parser(
+        "ablate",
+        help="sweep factors of a validation case across seeds; metrics.csv and plots",
+        description="pyrosynth ablate SPEC.toml --out DIR: every setting x seed of a case",
+    )
     a.add_argument("spec", type=Path, help="ablation spec (TOML), or the name of a shipped one (e.g. nir_read_noise)")
     a.add_argument("--out", type=Path, required=True, help="output folder")
-    a.add_argument("--workers", type=_nonneg_int, default=0,
-                   help="local Dask worker processes (default 0: in this process)")
+    a.add_argument(
+        "--workers", type=_nonneg_int, default=0, help="local Dask worker processes (default 0: in this process)"
+    )
     a.add_argument("--scheduler", help="address of an existing Dask scheduler, e.g. tcp://HOST:8786")
     a.add_argument("--no-progress", action="store_true", help="no progress line")
     rc = sub.add_parser("recon", help="run a reconstruction pipeline on a lab's recordings (session folders)")
     rsub = rc.add_subparsers(dest="pipeline", required=True, parser_class=_Parser)
-    st = rsub.add_parser("stereo", help="stereo NIR 3D thermometry: calibrate, match, triangulate, true temperature",
-                         description="pyrosynth recon stereo --lab LAB MEASUREMENT... --out DIR: the rig calibrated "
-                                     "on LAB/checkerboard, each measurement's speckle matched and triangulated, "
-                                     "OUT/<measurement>/surface.npz, surface.ply, stereo.yml (docs/stereo.md)")
-    st.add_argument("measurements", nargs="+", type=Path,
-                    help="measurement session folders (shots projector_on, projector_off, optionally thermal)")
-    st.add_argument("--lab", type=Path, required=True,
-                    help="folder holding checkerboard/, darks/, intensity_series/ and (for temperatures) blackbody/")
+    st = rsub.add_parser(
+        "stereo",
+        help="stereo NIR 3D thermometry: calibrate, match, triangulate, true temperature",
+        description="pyrosynth recon stereo --lab LAB MEASUREMENT... --out DIR: the rig calibrated "
+        "on LAB/checkerboard, each measurement's speckle matched and triangulated, "
+        "OUT/<measurement>/surface.npz, surface.ply, stereo.yml (docs/stereo.md)",
+    )
+    st.add_argument(
+        "measurements",
+        nargs="+",
+        type=Path,
+        help="measurement session folders (shots projector_on, projector_off, optionally thermal)",
+    )
+    st.add_argument(
+        "--lab",
+        type=Path,
+        required=True,
+        help="folder holding checkerboard/, darks/, intensity_series/ and (for temperatures) blackbody/",
+    )
     st.add_argument("--out", type=Path, required=True, help="output folder")
-    st.add_argument("--emissivity", help="ε(λ, θ) of the surface for true temperatures: a number (grey) or a .npz "
-                    "with wavelength_m, angle_deg, emissivity (n_wavelength x n_angle); without it only T_R")
-    st.add_argument("--blackbody-emissivity", type=float, default=1.0,
-                    help="stated emissivity of the calibration blackbody (default 1.0)")
+    st.add_argument(
+        "--emissivity",
+        help="ε(λ, θ) of the surface for true temperatures: a number (grey) or a .npz "
+        "with wavelength_m, angle_deg, emissivity (n_wavelength x n_angle); without it only T_R",
+    )
+    st.add_argument(
+        "--blackbody-emissivity",
+        type=float,
+        default=1.0,
+        help="stated emissivity of the calibration blackbody (default 1.0)",
+    )
     st.add_argument("--calibration-model", default="ew3", help="radiometric calibration model (default ew3)")
     st.add_argument("--matcher", default="sgbm_refined", help="stereo matcher (sgbm_refined or sift_epipolar)")
-    st.add_argument("--normal-radius-mm", type=_positive_float, default=10.0,
-                    help="radius of the PCA neighbourhood of the normals [mm] (default 10)")
-    st.add_argument("--match-on", choices=("speckle", "thermal"), default="speckle",
-                    help="match the speckle (projector on minus off, default) or the thermal images")
-    pc = rsub.add_parser("plenoptic-calibrate",
-                         help="focused plenoptic calibration: micro-image centres, corners, modified Zhang, 3D corners",
-                         description="pyrosynth recon plenoptic-calibrate --white WHITE --boards BOARDS --datasheet "
-                                     "FILE --out DIR: micro-image centres from the white images, the board's corners "
-                                     "in the micro-images, the calibration paper's modified Zhang method and a bundle "
-                                     "adjustment, 3D corners by the light-field paper's eqs. 5-8; writes "
-                                     "OUT/plenoptic_calibration.json (docs/plenoptic-calibration.md)")
+    st.add_argument(
+        "--normal-radius-mm",
+        type=_positive_float,
+        default=10.0,
+        help="radius of the PCA neighbourhood of the normals [mm] (default 10)",
+    )
+    st.add_argument(
+        "--match-on",
+        choices=("speckle", "thermal"),
+        default="speckle",
+        help="match the speckle (projector on minus off, default) or the thermal images",
+    )
+    pc = rsub.add_parser(
+        "plenoptic-calibrate",
+        help="focused plenoptic calibration: micro-image centres, corners, modified Zhang, 3D corners",
+        description="pyrosynth recon plenoptic-calibrate --white WHITE --boards BOARDS --datasheet "
+        "FILE --out DIR: micro-image centres from the white images, the board's corners "
+        "in the micro-images, the calibration paper's modified Zhang method and a bundle "
+        "adjustment, 3D corners by the light-field paper's eqs. 5-8; writes "
+        "OUT/plenoptic_calibration.json (docs/plenoptic-calibration.md)",
+    )
     pc.add_argument("--white", type=Path, required=True, help="white-image session folder (shots white_*, dark_*)")
     pc.add_argument("--boards", type=Path, required=True, help="checkerboard session folder (shots pose_*, dark)")
-    pc.add_argument("--datasheet", type=Path, required=True,
-                    help="the camera's data sheet (JSON: pixel_pitch, resolution, f_main, f_number, mla_pitch, f_MLA, "
-                         "mla_layout[, mla_pitch_sigma_rel]; SI units)")
+    pc.add_argument(
+        "--datasheet",
+        type=Path,
+        required=True,
+        help="the camera's data sheet (JSON: pixel_pitch, resolution, f_main, f_number, mla_pitch, f_MLA, "
+        "mla_layout[, mla_pitch_sigma_rel]; SI units)",
+    )
     pc.add_argument("--camera", help="the plenoptic camera's name in the sessions (default: their only one)")
     pc.add_argument("--out", type=Path, required=True, help="output folder")
-    d = sub.add_parser("dataset", help="render a dataset spec (resumable, on Dask); 'dataset verify DIR' checks one",
-                       description="pyrosynth dataset SPEC.toml --out DIR  |  pyrosynth dataset verify DIR")
+    d = sub.add_parser(
+        "dataset",
+        help="render a dataset spec (resumable, on Dask); 'dataset verify DIR' checks one",
+        description="pyrosynth dataset SPEC.toml --out DIR  |  pyrosynth dataset verify DIR",
+    )
     d.add_argument("spec", help="dataset spec (TOML), the name of a shipped one (e.g. smoke), or the word 'verify'")
     d.add_argument("folder", nargs="?", type=Path, help="(verify) dataset folder")
     d.add_argument("--out", type=Path, help="dataset folder")
-    d.add_argument("--workers", type=_nonneg_int, help="local Dask worker processes (0 = no Dask; default: one per core)")
+    d.add_argument(
+        "--workers", type=_nonneg_int, help="local Dask worker processes (0 = no Dask; default: one per core)"
+    )
     d.add_argument("--scheduler", help="address of an existing Dask scheduler, e.g. tcp://HOST:8786")
     d.add_argument("--force", action="store_true", help="replace a folder holding a dataset of another spec")
     d.add_argument("--no-progress", action="store_true", help="no progress line")
@@ -161,8 +224,9 @@ def _validate(args: argparse.Namespace) -> int:
 
     output_folder(args.out, "--out")
     suite = load_suite(args.suite)
-    scorecard, _ = run_suite(suite, args.out, progress=not args.no_progress, only=args.case, oracle=args.oracle,
-                             keep=args.keep)
+    scorecard, _ = run_suite(
+        suite, args.out, progress=not args.no_progress, only=args.case, oracle=args.oracle, keep=args.keep
+    )
     print(format_scorecard(scorecard))
     print(f"scorecard: {args.out / 'scorecard.json'}")
     print(f"report:    {args.out / 'report.html'}")
@@ -208,12 +272,20 @@ def _dataset(args: argparse.Namespace) -> int:
 
     spec = load_dataset_spec(_shipped_or_path(Path(args.spec), "datasets", "dataset spec"))  # checks every sample
     try:
-        summary = run_dataset(spec, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force,
-                              progress=not args.no_progress)
+        summary = run_dataset(
+            spec,
+            args.out,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            force=args.force,
+            progress=not args.no_progress,
+        )
     except DatasetFolderInUse as exc:  # the library names its parameter (force=True); here it is the flag
         raise ValueError(f"{exc.problem}; use --force to replace it") from None
-    print(f"{args.out}: {summary['rendered']} rendered, {summary['skipped']} already complete, "
-          f"{summary['failed']} failed in {summary['seconds']:.1f} s")
+    print(
+        f"{args.out}: {summary['rendered']} rendered, {summary['skipped']} already complete, "
+        f"{summary['failed']} failed in {summary['seconds']:.1f} s"
+    )
     return 0 if summary["failed"] == 0 and not summary["failed_sessions"] else 1
 
 
@@ -236,8 +308,8 @@ def _scene_file(arg: Path) -> Path:
 
 
 def _render(args: argparse.Namespace) -> int:
-    from pyrosynth.validation.jobs.render import render_scene, render_series
     from pyrosynth.sim.mitsuba.scene import SceneSeries, load_scene
+    from pyrosynth.validation.jobs.render import render_scene, render_series
 
     scene = load_scene(_scene_file(args.scene)).with_overrides(
         spp=args.spp, seed=args.seed, variant=args.variant, resolution_scale=args.resolution_scale
@@ -261,11 +333,15 @@ def _recon_plenoptic(args: argparse.Namespace) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     path = write_plenoptic_calibration(res, args.out / "plenoptic_calibration.json")
     I, s = res.calibration.intrinsics, res.calibration.sigma
-    print(f"calibration: {path} ({len(res.corners)} board images, mean reprojection "
-          f"{max(r['mean'] for r in res.calibration.reprojection):.3f} px at most)")
-    print(f"f {I.f * 1e3:.4f} ± {s['f'] * 1e3:.4f} mm, L {I.L * 1e3:.4f} ± {s['L'] * 1e3:.4f} mm, "
-          f"l_m {I.l_m * 1e3:.5f} ± {s['l_m'] * 1e3:.5f} mm, (u0, v0) ({I.principal_point_px[0]:.1f}, "
-          f"{I.principal_point_px[1]:.1f}) px")
+    print(
+        f"calibration: {path} ({len(res.corners)} board images, mean reprojection "
+        f"{max(r['mean'] for r in res.calibration.reprojection):.3f} px at most)"
+    )
+    print(
+        f"f {I.f * 1e3:.4f} ± {s['f'] * 1e3:.4f} mm, L {I.L * 1e3:.4f} ± {s['L'] * 1e3:.4f} mm, "
+        f"l_m {I.l_m * 1e3:.5f} ± {s['l_m'] * 1e3:.5f} mm, (u0, v0) ({I.principal_point_px[0]:.1f}, "
+        f"{I.principal_point_px[1]:.1f}) px"
+    )
     for label in res.missed:
         print(f"board not found: {label}")
     return 0
@@ -282,11 +358,21 @@ def _recon(args: argparse.Namespace) -> int:
     pipeline = StereoPipeline(matcher=args.matcher, normal_radius_m=args.normal_radius_mm * 1e-3)
     table = None if args.emissivity is None else read_emissivity_table(args.emissivity)
     say = lambda m: print(f"pyrosynth: {m}", file=sys.stderr)  # noqa: E731
-    rec = reconstruct_lab(args.lab, args.measurements, args.out, pipeline=pipeline, emissivity=table,
-                          calibration_model=args.calibration_model, match_on=args.match_on,
-                          radiometry_options={"calibrator_emissivity": args.blackbody_emissivity}, say=say)
-    print(f"calibration: {args.out / 'stereo.yml'} (RMS {rec.calibration.rms_px:.3f} px, baseline "
-          f"{rec.calibration.baseline_m * 1e3:.2f} mm)")
+    rec = reconstruct_lab(
+        args.lab,
+        args.measurements,
+        args.out,
+        pipeline=pipeline,
+        emissivity=table,
+        calibration_model=args.calibration_model,
+        match_on=args.match_on,
+        radiometry_options={"calibrator_emissivity": args.blackbody_emissivity},
+        say=say,
+    )
+    print(
+        f"calibration: {args.out / 'stereo.yml'} (RMS {rec.calibration.rms_px:.3f} px, baseline "
+        f"{rec.calibration.baseline_m * 1e3:.2f} mm)"
+    )
     for name, files in rec.files.items():
         for kind, path in files.items():
             print(f"{name} {kind}: {path}")

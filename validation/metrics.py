@@ -11,24 +11,55 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["temperature_metrics", "geometry_metrics", "METRIC_UNITS", "TEMPERATURE_METRIC_UNITS",
-           "GEOMETRY_METRIC_UNITS", "check_threshold"]
+__all__ = [
+    "temperature_metrics",
+    "geometry_metrics",
+    "METRIC_UNITS",
+    "TEMPERATURE_METRIC_UNITS",
+    "GEOMETRY_METRIC_UNITS",
+    "check_threshold",
+]
 
 #: Unit of every metric returned by :func:`temperature_metrics`.
 TEMPERATURE_METRIC_UNITS = {
-    "n": "-", "n_invalid": "-",
-    "bias_K": "K", "mae_K": "K", "rmse_K": "K", "max_abs_K": "K",
-    "bias_pct": "%", "mae_pct": "%", "max_rel_pct": "%",
-    "within_1pct": "fraction", "within_3pct": "fraction", "p50_rel_pct": "%",
-    "p50_abs_K": "K", "p90_abs_K": "K", "p95_abs_K": "K", "p99_abs_K": "K",
+    "n": "-",
+    "n_invalid": "-",
+    "bias_K": "K",
+    "mae_K": "K",
+    "rmse_K": "K",
+    "max_abs_K": "K",
+    "bias_pct": "%",
+    "mae_pct": "%",
+    "max_rel_pct": "%",
+    "within_1pct": "fraction",
+    "within_3pct": "fraction",
+    "p50_rel_pct": "%",
+    "p50_abs_K": "K",
+    "p90_abs_K": "K",
+    "p95_abs_K": "K",
+    "p99_abs_K": "K",
 }
 #: Unit of the geometric metrics: :func:`geometry_metrics` (3D point distances [mm]; angles of normals and
 #: observation angles [deg]), the fraction of pixels a reconstruction covers, errors of single calibrated values.
 GEOMETRY_METRIC_UNITS = {
-    "p50_mm": "mm", "p95_mm": "mm", "rms_mm": "mm", "bias_mm": "mm",
-    "p50_deg": "deg", "p95_deg": "deg", "rms_deg": "deg", "bias_deg": "deg",
-    "fraction": "fraction", "abs_err_pct": "%", "abs_err_deg": "deg", "abs_err_px": "px",
-    "p50_px": "px", "p95_px": "px", "rms_px": "px", "bias_px": "px", "mean_px": "px", "max_px": "px",
+    "p50_mm": "mm",
+    "p95_mm": "mm",
+    "rms_mm": "mm",
+    "bias_mm": "mm",
+    "p50_deg": "deg",
+    "p95_deg": "deg",
+    "rms_deg": "deg",
+    "bias_deg": "deg",
+    "fraction": "fraction",
+    "abs_err_pct": "%",
+    "abs_err_deg": "deg",
+    "abs_err_px": "px",
+    "p50_px": "px",
+    "p95_px": "px",
+    "rms_px": "px",
+    "bias_px": "px",
+    "mean_px": "px",
+    "max_px": "px",
 }
 #: Unit of every metric a threshold may name.
 METRIC_UNITS = {**TEMPERATURE_METRIC_UNITS, **GEOMETRY_METRIC_UNITS}
@@ -101,8 +132,14 @@ def geometry_metrics(errors: ArrayLike, unit: str) -> dict[str, float]:
         out.update({f"{k}_{unit}": float("nan") for k in ("p50", "p95", "rms", "bias")})
         return out
     a = np.abs(e[ok])
-    out.update({f"p50_{unit}": float(np.median(a)), f"p95_{unit}": float(np.percentile(a, 95)),
-                f"rms_{unit}": float(np.sqrt(np.mean(a**2))), f"bias_{unit}": float(np.mean(e[ok]))})
+    out.update(
+        {
+            f"p50_{unit}": float(np.median(a)),
+            f"p95_{unit}": float(np.percentile(a, 95)),
+            f"rms_{unit}": float(np.sqrt(np.mean(a**2))),
+            f"bias_{unit}": float(np.mean(e[ok])),
+        }
+    )
     return out
 
 
