@@ -23,18 +23,11 @@ from typing import Any
 
 import numpy as np
 
-from pyrosynth.recon.plenoptic_calibration import (
-    PlenopticCalibration,
-    PlenopticDatasheet,
-    calibrate_plenoptic_Sun2016,
-)
+from pyrosynth.recon.plenoptic_calibration import PlenopticCalibration, PlenopticDatasheet
 from pyrosynth.recon.plenoptic_camera import CalibratedPlenopticCamera, MicrolensArray
-from pyrosynth.recon.plenoptic_centres import (
-    MicroImageCentres,
-    detect_micro_image_centres_Sun2016,
-    equalise_bayer_sites,
-)
-from pyrosynth.recon.plenoptic_corners import BoardCorners, detect_board_corners_plenoptic
+from pyrosynth.recon.plenoptic_centres import MicroImageCentres, equalise_bayer_sites
+from pyrosynth.recon.plenoptic_corners import BoardCorners
+from pyrosynth.recon.plenoptic_steps import PLENOPTIC_STEPS
 from pyrosynth.sim.io.exr import read_exr
 from pyrosynth.sim.io.provenance import provenance
 
@@ -176,11 +169,38 @@ class PlenopticLabResult:
         )
 
 
+#: The steps :func:`calibrate_plenoptic_lab` runs unless told otherwise (names of :data:`PLENOPTIC_STEPS`).
+DEFAULT_STEPS = {
+    "centres": "centres_Sun2016",
+    "corners": "corners_saddle",
+    "calibration": "calibration_Sun2016",
+    "points": "points_eqs5_8",
+}
+
+
 def calibrate_plenoptic_lab(
-    white_dir: str | Path, board_dir: str | Path, datasheet: PlenopticDatasheet, *, camera: str | None = None
+    white_dir: str | Path,
+    board_dir: str | Path,
+    datasheet: PlenopticDatasheet,
+    *,
+    camera: str | None = None,
+    steps: dict[str, str] | None = None,
 ) -> PlenopticLabResult:
-    """Centres → corners and virtual depth → calibration → 3D corners, from the lab's folders (module docstring)."""
+    """Centres → corners and virtual depth → calibration → 3D corners, from the lab's folders (module docstring);
+    each step by its name in :data:`pyrosynth.recon.plenoptic_steps.PLENOPTIC_STEPS` (``steps``: step kind → name,
+    default :data:`DEFAULT_STEPS`)."""
     import time
+
+    chosen = {**DEFAULT_STEPS, **(steps or {})}
+    unknown = sorted(set(chosen) - set(DEFAULT_STEPS))
+    if unknown:
+        raise ValueError(f"steps: unknown step kind(s) {unknown}; kinds are {list(DEFAULT_STEPS)}")
+    run = {}
+    for kind, name in chosen.items():
+        info = PLENOPTIC_STEPS[name]
+        if info.step != kind:
+            raise ValueError(f"steps: {name!r} is a {info.step} step, not a {kind} step")
+        run[kind] = info.function
 
     t0 = time.perf_counter()
     seconds: dict[str, float] = {}
@@ -190,7 +210,7 @@ def calibrate_plenoptic_lab(
             f"the white image is {white.shape[1]} x {white.shape[0]} px, the data sheet's sensor "
             f"{datasheet.resolution[0]} x {datasheet.resolution[1]} px"
         )
-    centres = detect_micro_image_centres_Sun2016(
+    centres = run["centres"](
         equalise_bayer_sites(white, bayer),
         pitch_px=datasheet.mla_pitch / datasheet.pixel_pitch,
         layout=datasheet.mla_layout,
@@ -212,7 +232,7 @@ def calibrate_plenoptic_lab(
     corners, missed = {}, []
     t1 = time.perf_counter()
     for label, frame in frames.items():  # the flat field divides by the white image as recorded (mosaic and all)
-        found = detect_board_corners_plenoptic(frame, white, mla, inner, image=label, bayer=bayer)
+        found = run["corners"](frame, white, mla, inner, image=label, bayer=bayer)
         if found is None or len(found.per_corner) < 6:
             missed.append(label)
         else:
@@ -224,9 +244,9 @@ def calibrate_plenoptic_lab(
             "the calibration needs >= 3"
         )
     t2 = time.perf_counter()
-    cal = calibrate_plenoptic_Sun2016([c.points for c in corners.values()], obj, mla, datasheet)
+    cal = run["calibration"]([c.points for c in corners.values()], obj, mla, datasheet)
     seconds["calibration"] = time.perf_counter() - t2
-    model = CalibratedPlenopticCamera(intrinsics=cal.intrinsics, mla=mla, resolution=datasheet.resolution)
+    lens_centres = cal.intrinsics.lens_centres_px(mla.micro_image_centres_px)
     points: dict[str, dict[int, dict[str, Any]]] = {}
     for label, c in corners.items():
         p = c.points
@@ -234,7 +254,7 @@ def calibrate_plenoptic_lab(
         for k in np.unique(p.corner):
             sel = p.corner == k
             if sel.sum() >= 3:
-                out = model.triangulate(p.lens[sel], p.uv[sel])
+                out = run["points"](cal.intrinsics, lens_centres[p.lens[sel]], p.uv[sel])
                 per[int(k)] = {
                     "point_m": out["point"],
                     "beta_m": out["beta_m"],

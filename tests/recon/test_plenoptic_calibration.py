@@ -76,3 +76,11 @@ def test_too_few_images_are_refused(setup):
     images, _ = image_points(o, obj, poses[:2])
     with pytest.raises(ValueError, match=">= 3 board images"):
         calibrate_plenoptic_Sun2016(images, obj, mla, datasheet(o))
+
+
+def test_every_step_is_registered_once_per_kind():
+    from pyrosynth.recon.plenoptic_steps import PLENOPTIC_STEPS, STEP_KINDS
+
+    assert sorted(PLENOPTIC_STEPS[n].step for n in PLENOPTIC_STEPS) == sorted(STEP_KINDS)
+    with pytest.raises(ValueError, match="unknown plenoptic step"):
+        PLENOPTIC_STEPS["nope"]
