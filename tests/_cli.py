@@ -26,3 +26,24 @@ def start_cli(*args: str, **kw: Any) -> subprocess.Popen:
     """Start ``pyrosynth ARGS`` and return at once (for killing it mid-way); pipes for stdout and stderr."""
     argv, env = _argv_env(args)
     return subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT, env=env, **kw)
+
+
+#: The smallest scene the command-line tests render: one 8 x 6 px NIR camera and a 1000 K grey plate.
+TINY_SCENE = """
+name = "t"
+[render]
+spp = 2
+[[camera]]
+name = "nir"
+bands = "ingaas"
+resolution = [8, 6]
+fov_deg = 20.0
+position = [0.0, -0.5, 0.0]
+look_at = [0.0, 0.0, 0.0]
+[[plate]]
+name = "p"
+center = [0.0, 0.0, 0.0]
+size = [0.4, 0.4]
+temperature = 1000.0
+material = { type = "grey", emissivity = 0.5 }
+"""

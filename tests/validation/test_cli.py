@@ -7,26 +7,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _cli import run_cli
+from _cli import TINY_SCENE, run_cli
 
-GOOD = """
-name = "t"
-[render]
-spp = 2
-[[camera]]
-name = "nir"
-bands = "ingaas"
-resolution = [8, 6]
-fov_deg = 20.0
-position = [0.0, -0.5, 0.0]
-look_at = [0.0, 0.0, 0.0]
-[[plate]]
-name = "p"
-center = [0.0, 0.0, 0.0]
-size = [0.4, 0.4]
-temperature = 1000.0
-material = { type = "grey", emissivity = 0.5 }
-"""
+GOOD = TINY_SCENE
 
 
 def test_render_writes_documented_outputs(tmp_path):

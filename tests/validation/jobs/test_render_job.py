@@ -4,29 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _cli import TINY_SCENE
 
 from pyrosynth.scenes.scene_file import read_toml
 from pyrosynth.sim.mitsuba.scene import parse_scene
 from pyrosynth.validation.jobs.render import render_scene
 
-SCENE = """
-name = "t"
-[render]
-spp = 1
-[[camera]]
-name = "nir"
-bands = "ingaas"
-resolution = [8, 6]
-fov_deg = 20.0
-position = [0.0, -0.5, 0.0]
-look_at = [0.0, 0.0, 0.0]
-[[plate]]
-name = "p"
-center = [0.0, 0.0, 0.0]
-size = [0.4, 0.4]
-temperature = 1000.0
-material = { type = "grey", emissivity = 0.5 }
-"""
+SCENE = TINY_SCENE.replace("spp = 2", "spp = 1")
 
 
 def test_non_finite_pixels_are_never_published(tmp_path, monkeypatch):
