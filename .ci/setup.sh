@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Prepare a fresh Debian machine (as root, or with sudo) for pyrosynth:
 #   1. libLLVM 19 from apt (Dr.Jit 1.5's LLVM backend crashes with Debian's libLLVM 14/15),
-#   2. a virtual environment at $1 (default .venv) with the package (editable) and its test and lint extras.
+#   2. a virtual environment at $1 (default .venv) with the package (editable) and its test, lint and tomo extras.
 # Idempotent: skips what is already there.
 set -euo pipefail
 VENV="${1:-.venv}"
@@ -24,5 +24,5 @@ if [ ! -x "$VENV/bin/python" ]; then
     "$PYTHON" -m venv "$VENV"
 fi
 "$VENV/bin/python" -m pip install -q --upgrade pip >/dev/null
-"$VENV/bin/python" -m pip install -q -e ".[test,lint]"
+"$VENV/bin/python" -m pip install -q -e ".[test,lint,tomo]"
 echo "setup: done ($("$VENV/bin/python" -c 'import mitsuba; print("mitsuba", mitsuba.__version__)'))" >&2

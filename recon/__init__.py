@@ -25,4 +25,7 @@ Modules
 ``stereo_pipeline``        the stereo-NIR 3D thermometry pipeline, its steps in registries
 ``methods``                per-pixel methods with one calling convention
 ``registry``               methods and calibration models by name
+``tomography``             flame tomography: recon grid, ray–voxel system matrix (Siddon), plenoptic rows
+``tomography_solvers``     LSQR, damped LSQR, non-negative LS, total variation, by name
+``tomography_temperature`` voxel temperatures: two-colour ratio, one band and a known κ (eq. 24)
 """
