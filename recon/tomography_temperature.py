@@ -130,13 +130,15 @@ def voxel_temperature_planck(
     a = float(finite_array(alpha, "alpha", "-"))
     lam_ref = channel.effective_wavelength if reference_wavelength is None else float(reference_wavelength)
     shape = (channel.wavelength / lam_ref) ** (-a)
+    peak = float(shape.max())  # band_radiance takes an emissivity in [0, 1]: κ/κ_ref scaled by its peak
+    shape = shape / peak
     # e(T)/κ_ref tabulated uniform in 1/T, inverted by a cubic spline of 1/T against ln e (monotone: Planck)
     lo, hi = TEMPERATURE_RANGE_K
     inv_t = np.linspace(1.0 / hi, 1.0 / lo, 4096)
     ln_e = np.log(band_radiance(1.0 / inv_t, channel.wavelength, channel.response, shape))
     spline = CubicSpline(ln_e[::-1], inv_t[::-1])
     ok = _valid(e, valid, fraction)
-    x = np.log(np.where(ok, e, 1.0) / k)
+    x = np.log(np.where(ok, e, 1.0) / (k * peak))
     ok &= (x >= ln_e[-1]) & (x <= ln_e[0])
     T = np.full(e.shape, np.nan)
     T[ok] = 1.0 / spline(x[ok])
