@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from pyrosynth.recon.camera_data import NominalChannel
 from pyrosynth.recon.lab_data import BlackbodySeries
-from pyrosynth.recon.registry import CALIBRATION_MODELS, Registry, fit_calibration
+from pyrosynth.recon.registry import Registry, fit_calibration
 
 __all__ = ["ResidualStatistics", "CalibrationComparison", "calibration_residuals", "compare_calibration_models"]
 
@@ -117,7 +117,7 @@ def compare_calibration_models(
     models: tuple[str, ...] = ("polynomial", "power", "ew2", "ew3"),
     evaluate_on: BlackbodySeries | None = None,
     title: str = "",
-    registry: Registry = CALIBRATION_MODELS,
+    registry: Registry | None = None,
 ) -> CalibrationComparison:
     """Fit each of ``models`` on ``series`` and tabulate |T_fit − T_BB| [K].
 

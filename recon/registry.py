@@ -12,6 +12,15 @@ A later issue adds a method by adding an entry here (or, without editing this fi
 the harness itself never changes.  Nothing is registered at import time: the registries
 are constants.
 
+Registries in use.  Every look-up by name (:func:`run_method`, :func:`fit_calibration`, the
+stereo and plenoptic pipelines' steps) goes through :func:`active`: inside a
+``with using_registries(extended, ...):`` block a registry of the same kind
+(:attr:`Registry.what`) replaces the built-in one, so a method from outside the package
+runs wherever the built-in ones do (:mod:`pyrosynth.validation.plugins` builds such
+registries from entry points, ``--plugin`` modules and ``run_suite(methods=...)``).
+The choice lives in a :class:`contextvars.ContextVar`: it ends with the block and does
+not leak into other threads.
+
 >>> from pyrosynth.recon.registry import available_methods, run_method
 >>> available_methods()
 ('ratio_Wien', 'ratio_band', 'radiance_temperature', 'true_Wien', 'true_band')
@@ -20,7 +29,10 @@ are constants.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 from pyrosynth.recon import methods as _m
@@ -34,6 +46,8 @@ __all__ = [
     "MethodInfo",
     "CalibrationModelInfo",
     "Registry",
+    "active",
+    "using_registries",
     "METHODS",
     "CALIBRATION_MODELS",
     "available_methods",
@@ -153,6 +167,33 @@ class Registry:
             raise ValueError(f"{self.what} {name!r} has no option(s) {unknown}; its options are {sorted(allowed)}")
 
 
+#: Kind (``Registry.what``) -> the registry that replaces the built-in one of that kind, in this context.
+_IN_USE: ContextVar[Mapping[str, Registry]] = ContextVar("pyrosynth_registries_in_use", default=MappingProxyType({}))
+
+
+def active(registry: Registry) -> Registry:
+    """The registry in use for ``registry``'s kind: the one :func:`using_registries` put in place, else ``registry``."""
+    if not isinstance(registry, Registry):
+        raise TypeError(f"registry must be a pyrosynth.recon.registry.Registry; got {type(registry).__name__}")
+    return _IN_USE.get().get(registry.what, registry)
+
+
+@contextmanager
+def using_registries(*registries: Registry) -> Iterator[None]:
+    """Within the block, look-ups of each registry's kind (``Registry.what``) use that registry.
+
+    Blocks nest; a later registry of the same kind wins; leaving the block restores what was in use.
+    """
+    for r in registries:
+        if not isinstance(r, Registry):
+            raise TypeError(f"using_registries takes Registry objects; got {type(r).__name__}")
+    token = _IN_USE.set(MappingProxyType({**_IN_USE.get(), **{r.what: r for r in registries}}))
+    try:
+        yield
+    finally:
+        _IN_USE.reset(token)
+
+
 _SIGNAL = {"min_signal_fraction": _m.DEFAULT_MIN_SIGNAL_FRACTION}
 
 #: The temperature methods.
@@ -265,22 +306,24 @@ CALIBRATION_MODELS = Registry(
 )
 
 
-def available_methods(registry: Registry = METHODS) -> tuple[str, ...]:
-    """Names of the registered temperature methods."""
-    return registry.names()
+def available_methods(registry: Registry | None = None) -> tuple[str, ...]:
+    """Names of the temperature methods (``registry``, default: the one in use, :func:`active`)."""
+    return (active(METHODS) if registry is None else registry).names()
 
 
-def get_method(name: str, registry: Registry = METHODS) -> MethodInfo:
+def get_method(name: str, registry: Registry | None = None) -> MethodInfo:
     """The :class:`MethodInfo` registered as ``name`` (ValueError listing the available ones)."""
-    return registry[name]
+    return (active(METHODS) if registry is None else registry)[name]
 
 
-def run_method(name: str, inputs: _m.MethodInputs, *, registry: Registry = METHODS, **options: Any):
+def run_method(name: str, inputs: _m.MethodInputs, *, registry: Registry | None = None, **options: Any):
     """Run method ``name`` on ``inputs`` with ``options``; returns a :class:`pyrosynth.recon.methods.TemperatureResult`.
 
-    Raises ValueError for an unknown name or option, and when the inputs lack what the
-    method's metadata says it needs (emissivity table, observation angle).
+    ``registry`` defaults to the methods in use (:func:`active`).  Raises ValueError for an
+    unknown name or option, and when the inputs lack what the method's metadata says it
+    needs (emissivity table, observation angle).
     """
+    registry = active(METHODS) if registry is None else registry
     info = registry[name]
     registry.check_options(name, options)
     if not isinstance(inputs, _m.MethodInputs):
@@ -292,9 +335,9 @@ def run_method(name: str, inputs: _m.MethodInputs, *, registry: Registry = METHO
     return info.function(inputs, **options)
 
 
-def available_calibration_models(registry: Registry = CALIBRATION_MODELS) -> tuple[str, ...]:
-    """Names of the registered calibration models."""
-    return registry.names()
+def available_calibration_models(registry: Registry | None = None) -> tuple[str, ...]:
+    """Names of the calibration models (``registry``, default: the one in use, :func:`active`)."""
+    return (active(CALIBRATION_MODELS) if registry is None else registry).names()
 
 
 def fit_calibration(
@@ -302,10 +345,12 @@ def fit_calibration(
     series: BlackbodySeries,
     channel: NominalChannel,
     *,
-    registry: Registry = CALIBRATION_MODELS,
+    registry: Registry | None = None,
     **options: Any,
 ):
-    """Fit calibration model ``model`` to ``series`` for ``channel`` (ValueError for unknown names/options)."""
+    """Fit calibration model ``model`` to ``series`` for ``channel`` (ValueError for unknown names/options;
+    ``registry`` defaults to the models in use, :func:`active`)."""
+    registry = active(CALIBRATION_MODELS) if registry is None else registry
     info = registry[model]
     registry.check_options(model, options)
     if not isinstance(series, BlackbodySeries):
@@ -321,7 +366,7 @@ def calibrate_camera(
     camera: NominalCamera,
     *,
     channels: tuple[str, ...] | None = None,
-    registry: Registry = CALIBRATION_MODELS,
+    registry: Registry | None = None,
     **options: Any,
 ) -> dict[str, Any]:
     """Fit ``model`` for each channel (default: every camera channel present in the series).

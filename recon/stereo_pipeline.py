@@ -15,7 +15,8 @@ folders):
 
 Each registry entry is a :class:`StepInfo`; :class:`StereoPipeline` names one entry per step with its
 options, so a user swaps a step by naming another entry (or by handing a registry extended with
-``Registry.with_entry``).
+``Registry.with_entry``, or by putting one in use with :func:`pyrosynth.recon.registry.using_registries`:
+every look-up here goes through :func:`pyrosynth.recon.registry.active`).
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from pyrosynth.recon.camera_data import NominalCamera
 from pyrosynth.recon.frame_cleanup import FrameCleanup, fit_frame_cleanup
 from pyrosynth.recon.lab_data import Frame
 from pyrosynth.recon.methods import MethodInputs
-from pyrosynth.recon.registry import METHODS, Registry, run_method
+from pyrosynth.recon.registry import METHODS, Registry, active, run_method
 from pyrosynth.recon.stereo_calibration import (
     StereoCalibration,
     board_object_points,
@@ -218,13 +219,14 @@ class StereoPipeline:
             ("matcher", STEREO_MATCHERS),
             ("normals", NORMAL_ESTIMATORS),
         ):
-            opts = _options(reg, getattr(self, name), getattr(self, f"{name}_options"), f"pipeline {name}")
+            opts = _options(active(reg), getattr(self, name), getattr(self, f"{name}_options"), f"pipeline {name}")
             object.__setattr__(self, f"{name}_options", ReadOnlyMapping(opts))
-        info = METHODS[self.temperature_method]
+        methods = active(METHODS)
+        info = methods[self.temperature_method]
         if not (info.needs_emissivity and info.needs_angle):
             raise ValueError(
                 f"temperature_method must be a method that takes ε(λ, θ) and θ "
-                f"({[m for m in METHODS if METHODS[m].needs_angle]}); got {self.temperature_method!r}"
+                f"({[m for m in methods if methods[m].needs_angle]}); got {self.temperature_method!r}"
             )
         r = positive_scalar(self.normal_radius_m, "normal_radius_m", "m")
         if r > 1.0:
@@ -288,7 +290,7 @@ def calibrate_rig(
     image_size: tuple[int, int],
     pipeline: StereoPipeline | None = None,
     *,
-    registry: Registry = STEREO_CALIBRATIONS,
+    registry: Registry | None = None,
 ) -> StereoCalibration:
     """Detect the board in every cleaned view of both cameras and calibrate the rig.
 
@@ -315,7 +317,7 @@ def calibrate_rig(
                 f"the board ({inner_corners[0]} x {inner_corners[1]} inner corners) was found in only "
                 f"{len(found[side])} of {len(images)} {side}-camera views; most views must show it whole"
             )
-    info = registry[pipeline.calibration]
+    info = (active(STEREO_CALIBRATIONS) if registry is None else registry)[pipeline.calibration]
     cal = info.function(found["left"], found["right"], obj, image_size, **pipeline.calibration_options)
     details = {**cal.details, "detected": {s: sorted(found[s]) for s in found}, "views_recorded": len(images_left)}
     return StereoCalibration(
@@ -339,7 +341,7 @@ def match_speckle(
     *,
     left_noise: ArrayLike = 0.0,
     right_noise: ArrayLike = 0.0,
-    registry: Registry = STEREO_MATCHERS,
+    registry: Registry | None = None,
 ) -> Correspondences:
     """Correspondences of the two speckle images with the pipeline's matcher.
 
@@ -360,7 +362,7 @@ def match_speckle(
         masks.append(speckle_mask(img, n, snr=pipeline.speckle_snr, edge_fraction=None))
         if k == 0:
             pixels = speckle_mask(img, n, snr=pipeline.speckle_snr)
-    info = registry[pipeline.matcher]
+    info = (active(STEREO_MATCHERS) if registry is None else registry)[pipeline.matcher]
     return info.function(
         left_speckle,
         right_speckle,
@@ -380,8 +382,8 @@ def reconstruct_surface(
     *,
     left_noise: ArrayLike = 0.0,
     right_noise: ArrayLike = 0.0,
-    matchers: Registry = STEREO_MATCHERS,
-    normal_estimators: Registry = NORMAL_ESTIMATORS,
+    matchers: Registry | None = None,
+    normal_estimators: Registry | None = None,
 ) -> tuple[SurfaceMap, Correspondences]:
     """Match, triangulate, estimate normals and θ; the surface on the left pixel grid and the correspondences.
 
@@ -403,7 +405,7 @@ def reconstruct_surface(
         registry=matchers,
     )
     X = triangulate_points(calibration, corr.left_px, corr.right_px)
-    info = normal_estimators[pipeline.normals]
+    info = (active(NORMAL_ESTIMATORS) if normal_estimators is None else normal_estimators)[pipeline.normals]
     kw = dict(pipeline.normals_options)
     if info.takes_weights:
         kw["weights"] = np.asarray(corr.support) ** 2  # a window half off the speckle counts a quarter

@@ -36,7 +36,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import lsq_linear
 
 from pyrosynth.recon._checks import ReadOnlyMapping, finite_array
-from pyrosynth.recon.registry import Registry
+from pyrosynth.recon.registry import Registry, active
 
 __all__ = ["SolverInfo", "SOLVERS", "solve", "lsqr_solve", "damped_lsqr_solve", "nnls_solve", "tv_solve"]
 
@@ -226,9 +226,11 @@ SOLVERS = Registry(
 )
 
 
-def solve(A: Any, b: ArrayLike, *, solver: str = "nnls", registry: Registry = SOLVERS, **options: Any):
+def solve(A: Any, b: ArrayLike, *, solver: str = "nnls", registry: Registry | None = None, **options: Any):
     """Band emission x (n_voxels,) [W m⁻³ sr⁻¹] of A x = b by solver ``solver`` (ValueError for an unknown name or
-    option)."""
+    option; ``registry`` defaults to the solvers in use, :func:`pyrosynth.recon.registry.active`, so a solver from
+    outside the package joins through :mod:`pyrosynth.validation.plugins`)."""
+    registry = active(SOLVERS) if registry is None else registry
     info = registry[solver]
     registry.check_options(solver, options)
     return info.function(A, b, **options)

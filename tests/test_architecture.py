@@ -250,7 +250,12 @@ def test_no_private_names_across_modules(mod):
     assert private_imports(ast.parse(MODULES[mod].read_text(encoding="utf-8")), mod) == []
 
 
-@pytest.mark.parametrize("mod", sorted(MODULES), ids=str)
+#: Modules that import by name on purpose: ``--plugin MODULE`` imports the user's own module, named on the command
+#: line (the package's own code never dispatches through a string).
+IMPORTS_BY_NAME = {"pyrosynth.validation.plugins"}
+
+
+@pytest.mark.parametrize("mod", sorted(set(MODULES) - IMPORTS_BY_NAME), ids=str)
 def test_no_string_dispatch(mod):
     tree = ast.parse(MODULES[mod].read_text(encoding="utf-8"))
     calls = [

@@ -115,9 +115,16 @@ def _setting_params(case: Case, setting: dict[str, Any]) -> dict[str, Any]:
     return params
 
 
-def load_ablation(path: str | Path) -> AblationSpec:
-    """Read and validate an ablation spec (every setting's params are built before anything runs)."""
-    path = Path(path)
+def load_ablation(path: str | Path, *, plugins: tuple[str, ...] = ()) -> AblationSpec:
+    """Read and validate an ablation spec (every setting's params are built before anything runs; method names
+    are checked against the registries extended by entry points and ``plugins``, as ``pyrosynth validate``)."""
+    from pyrosynth.validation.plugins import extensions
+
+    with extensions(plugins=plugins).active():
+        return _load_ablation(Path(path))
+
+
+def _load_ablation(path: Path) -> AblationSpec:
     doc = read_toml(path, "ablation spec")
     check_keys(doc, {"ablation", "factor"}, "ablation spec", {"ablation", "factor"})
     a = doc["ablation"]
@@ -165,8 +172,20 @@ def load_ablation(path: str | Path) -> AblationSpec:
 
 
 def _job(
-    item: tuple[int, dict[str, Any], int], *, case: Case, workdir: str, threads: int | None = None
+    item: tuple[int, dict[str, Any], int],
+    *,
+    case: Case,
+    workdir: str,
+    threads: int | None = None,
+    plugins: tuple[str, ...] = (),
 ) -> dict[str, Any]:
+    from pyrosynth.validation.plugins import extensions
+
+    with extensions(plugins=plugins).active():  # in a worker process too: entry points and plugins, again
+        return _run_job(item, case=case, workdir=workdir, threads=threads)
+
+
+def _run_job(item: tuple[int, dict[str, Any], int], *, case: Case, workdir: str, threads: int | None) -> dict[str, Any]:
     index, setting, seed = item
     if threads is not None:
         import drjit as dr
@@ -183,9 +202,20 @@ def _job(
 
 
 def run_ablation(
-    spec: AblationSpec, out: str | Path, *, workers: int | None = 0, scheduler: str | None = None, progress: bool = True
+    spec: AblationSpec,
+    out: str | Path,
+    *,
+    workers: int | None = 0,
+    scheduler: str | None = None,
+    progress: bool = True,
+    plugins: tuple[str, ...] = (),
 ) -> dict[str, Any]:
-    """Run every setting × seed; write ``metrics.csv``, ``ablation.json`` and the plots."""
+    """Run every setting × seed; write ``metrics.csv``, ``ablation.json`` and the plots (``plugins``: modules
+    listing methods from outside, imported in every worker; ``ablation.json`` records each external entry)."""
+    from pyrosynth.validation.plugins import extensions
+
+    plugins = tuple(str(Path(p).resolve()) if str(p).endswith(".py") else str(p) for p in plugins)
+    external = extensions(plugins=plugins).record()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     jobs = [
@@ -195,7 +225,7 @@ def run_ablation(
     rows, failures = [], []
     with Executor(workers=workers, scheduler=scheduler) as ex:
         for (_, setting, seed), record, error in ex.run(
-            _job, jobs, case=spec.case, workdir=str(out / "work"), threads=ex.threads_per_worker
+            _job, jobs, case=spec.case, workdir=str(out / "work"), threads=ex.threads_per_worker, plugins=plugins
         ):
             if record is None:
                 failures.append({"setting": setting, "seed": seed, "error": error})
@@ -237,7 +267,7 @@ def run_ablation(
             "n_jobs": len(jobs),
             "failures": failures,
             "plots": plots,
-            "provenance": provenance(),
+            "provenance": {**provenance(), "external": external},
         },
     )
     return {"rows": len(rows), "failures": failures, "plots": plots}

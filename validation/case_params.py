@@ -137,9 +137,9 @@ def points(v: Any, where: str) -> None:
 
 
 def calibration_model(v: Any, where: str) -> None:
-    from pyrosynth.recon.registry import CALIBRATION_MODELS
+    from pyrosynth.recon.registry import CALIBRATION_MODELS, active
 
-    checks.choice(v, where, CALIBRATION_MODELS.names())
+    checks.choice(v, where, active(CALIBRATION_MODELS).names())
 
 
 def calibration_models(v: Any, where: str) -> None:
@@ -157,10 +157,10 @@ def _table(v: Any, where: str, fields: dict[str, Check], required: set[str]) -> 
 
 def pipelines(*, camera_key: bool, soot: bool = False) -> Check:
     """A non-empty list of ``{calibration, method, group, options, ...}`` tables checked against recon's registries."""
-    from pyrosynth.recon.registry import METHODS
+    from pyrosynth.recon.registry import METHODS, active
 
     def method(v: Any, where: str) -> None:
-        checks.choice(v, where, METHODS.names())
+        checks.choice(v, where, active(METHODS).names())
 
     fields: dict[str, Check] = {
         "calibration": calibration_model,
@@ -188,7 +188,7 @@ def pipelines(*, camera_key: bool, soot: bool = False) -> Check:
                     )
                 options = {**options, "alpha": 1.0}
             try:
-                METHODS.check_options(pipe["method"], options)
+                active(METHODS).check_options(pipe["method"], options)
             except ValueError as exc:
                 raise ValueError(f"{w}.options: {exc}") from None
 
@@ -217,9 +217,10 @@ def knowledge(v: Any, where: str) -> None:
 
 
 def stereo_matcher(v: Any, where: str) -> None:
+    from pyrosynth.recon.registry import active
     from pyrosynth.recon.stereo_pipeline import STEREO_MATCHERS
 
-    checks.choice(v, where, STEREO_MATCHERS.names())
+    checks.choice(v, where, active(STEREO_MATCHERS).names())
 
 
 _COMMON: dict[str, Check] = {"seed": integer(0), "knowledge": knowledge}

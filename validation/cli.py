@@ -98,7 +98,15 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--out", type=Path, required=True, help="output folder")
     v.add_argument("--check", action="store_true", help="exit 1 when any case breaks a threshold (for CI)")
     v.add_argument("--case", action="append", help="run only this case (repeatable)")
-    v.add_argument("--no-progress", action="store_true", help="no progress line")
+    v.add_argument("--no-progress", action="store_true", help="no progress bar")
+    v.add_argument(
+        "--plugin",
+        action="append",
+        default=[],
+        metavar="MODULE",
+        help="import MODULE (a module name or a .py file) that lists methods, calibration models or steps "
+        "the suite may name (repeatable; docs/own-method.md)",
+    )
     v.add_argument(
         "--keep",
         action="store_true",
@@ -132,7 +140,15 @@ def build_parser() -> argparse.ArgumentParser:
         "--workers", type=_nonneg_int, default=0, help="local Dask worker processes (default 0: in this process)"
     )
     a.add_argument("--scheduler", help="address of an existing Dask scheduler, e.g. tcp://HOST:8786")
-    a.add_argument("--no-progress", action="store_true", help="no progress line")
+    a.add_argument("--no-progress", action="store_true", help="no progress bar")
+    a.add_argument(
+        "--plugin",
+        action="append",
+        default=[],
+        metavar="MODULE",
+        help="import MODULE (a module name or a .py file) that lists methods, calibration models or steps "
+        "the case may name (repeatable; docs/own-method.md)",
+    )
     rc = sub.add_parser("recon", help="run a reconstruction pipeline on a lab's recordings (session folders)")
     rsub = rc.add_subparsers(dest="pipeline", required=True, parser_class=_Parser)
     st = rsub.add_parser(
@@ -223,9 +239,16 @@ def _validate(args: argparse.Namespace) -> int:
     from pyrosynth.validation.validate import format_scorecard, run_suite
 
     output_folder(args.out, "--out")
-    suite = load_suite(args.suite)
+    plugins = tuple(args.plugin)
+    suite = load_suite(args.suite, plugins=plugins)
     scorecard, _ = run_suite(
-        suite, args.out, progress=not args.no_progress, only=args.case, oracle=args.oracle, keep=args.keep
+        suite,
+        args.out,
+        progress=not args.no_progress,
+        only=args.case,
+        oracle=args.oracle,
+        keep=args.keep,
+        plugins=plugins,
     )
     print(format_scorecard(scorecard))
     print(f"scorecard: {args.out / 'scorecard.json'}")
@@ -238,8 +261,16 @@ def _ablate(args: argparse.Namespace) -> int:
     from pyrosynth.validation.ablation import load_ablation, run_ablation
 
     output_folder(args.out, "--out")
-    spec = load_ablation(_shipped_or_path(args.spec, "ablations", "ablation spec"))
-    result = run_ablation(spec, args.out, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress)
+    plugins = tuple(args.plugin)
+    spec = load_ablation(_shipped_or_path(args.spec, "ablations", "ablation spec"), plugins=plugins)
+    result = run_ablation(
+        spec,
+        args.out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=not args.no_progress,
+        plugins=plugins,
+    )
     print(f"metrics: {args.out / 'metrics.csv'} ({result['rows']} rows)")
     for plot in result["plots"]:
         print(f"plot:    {args.out / plot}")

@@ -28,6 +28,7 @@ from pyrosynth.recon.plenoptic_camera import CalibratedPlenopticCamera, Microlen
 from pyrosynth.recon.plenoptic_centres import MicroImageCentres, equalise_bayer_sites
 from pyrosynth.recon.plenoptic_corners import BoardCorners
 from pyrosynth.recon.plenoptic_steps import PLENOPTIC_STEPS
+from pyrosynth.recon.registry import active
 from pyrosynth.sim.io.exr import read_exr
 from pyrosynth.sim.io.provenance import provenance
 
@@ -197,7 +198,7 @@ def calibrate_plenoptic_lab(
         raise ValueError(f"steps: unknown step kind(s) {unknown}; kinds are {list(DEFAULT_STEPS)}")
     run = {}
     for kind, name in chosen.items():
-        info = PLENOPTIC_STEPS[name]
+        info = active(PLENOPTIC_STEPS)[name]
         if info.step != kind:
             raise ValueError(f"steps: {name!r} is a {info.step} step, not a {kind} step")
         run[kind] = info.function

@@ -32,7 +32,7 @@ import numpy as np
 from pyrosynth.recon.camera_data import NominalCamera
 from pyrosynth.recon.frame_cleanup import FrameCleanup
 from pyrosynth.recon.lab_data import BlackbodySeries, Frame
-from pyrosynth.recon.registry import calibrate_camera
+from pyrosynth.recon.registry import active, calibrate_camera
 from pyrosynth.recon.stereo_calibration import StereoCalibration, write_stereo_calibration
 from pyrosynth.recon.stereo_pipeline import (
     FRAME_CLEANUPS,
@@ -195,7 +195,7 @@ def lab_cleanups(
 ) -> dict[str, FrameCleanup]:
     """Each camera's defective pixels (intensity series) and dark model (darks), with the pipeline's clean-up."""
     pipeline = pipeline or StereoPipeline()
-    fit = FRAME_CLEANUPS[pipeline.cleanup].function
+    fit = active(FRAME_CLEANUPS)[pipeline.cleanup].function
     lab = Path(lab)
     darks_dir, series_dir = lab / LAB_FOLDERS["darks"], lab / LAB_FOLDERS["intensity_series"]
     darks, series = read_session(darks_dir, "darks"), read_session(series_dir, "intensity_series")

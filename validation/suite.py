@@ -65,8 +65,20 @@ def _thresholds(raw: Any, where: str) -> list[Threshold]:
     return out
 
 
-def load_suite(name_or_path: str | Path) -> Suite:
-    """A built-in suite by name, or a suite file."""
+def load_suite(name_or_path: str | Path, *, plugins: tuple[str, ...] = (), **registries: Any) -> Suite:
+    """A built-in suite by name, or a suite file.
+
+    Its method, calibration-model and step names are checked against the registries in use, extended by the
+    installed packages' entry points, ``plugins`` (modules) and ``registries`` (``methods=``,
+    ``calibration_models=``, ...: :func:`pyrosynth.validation.plugins.extensions`).
+    """
+    from pyrosynth.validation.plugins import extensions
+
+    with extensions(plugins=plugins, **registries).active():
+        return _load_suite(name_or_path)
+
+
+def _load_suite(name_or_path: str | Path) -> Suite:
     p = Path(name_or_path)
     if not p.suffix:
         if str(name_or_path) not in suite_names():

@@ -16,6 +16,7 @@ from pyrosynth.sim.io.provenance import provenance
 from pyrosynth.validation.case import CaseResult
 from pyrosynth.validation.cases.harness import shared_renders
 from pyrosynth.validation.jobs.render import write_json
+from pyrosynth.validation.plugins import Extensions, extensions
 from pyrosynth.validation.progress import Progress
 from pyrosynth.validation.report import write_report
 from pyrosynth.validation.runners import run_case
@@ -36,6 +37,10 @@ def run_suite(
     only: list[str] | None = None,
     oracle: bool | None = None,
     keep: bool = False,
+    methods: Any = None,
+    calibration_models: Any = None,
+    plugins: tuple[str, ...] = (),
+    **steps: Any,
 ) -> tuple[dict[str, Any], dict[str, CaseResult]]:
     """Run every case of ``suite``; write ``out/scorecard.json`` and ``out/report.html``.
 
@@ -52,11 +57,35 @@ def run_suite(
                                not checked). A crashing oracle run fails the case but keeps the lab run's result.
     keep : bool                Keep each case's inputs and recon outputs (its scratch folder) as ``out/cases/<case>/``
                                (and ``<case>.oracle/``) instead of deleting them.
+    methods, calibration_models : MethodInfo / CalibrationModelInfo, a sequence of them, or a Registry
+                               Temperature methods and calibration models from outside the package; the suite
+                               may name them (docs/own-method.md).
+    plugins : tuple of str     Modules listing such entries (as ``--plugin``).
+    **steps                    The same for the 3D steps: ``stereo_matchers=``, ``normal_estimators=``,
+                               ``frame_cleanups=``, ``stereo_calibrations=``, ``plenoptic_steps=``,
+                               ``tomography_solvers=`` (:data:`pyrosynth.validation.plugins.KINDS`).  The installed packages' entry points
+                               are read too; ``scorecard["provenance"]["external"]`` records every external entry.
 
     Returns
     -------
     (dict, dict)  The scorecard and the case results by name.
     """
+    ext = extensions(plugins=plugins, methods=methods, calibration_models=calibration_models, **steps)
+    with ext.active():
+        return _run_suite(suite, out, ext, progress=progress, say=say, only=only, oracle=oracle, keep=keep)
+
+
+def _run_suite(
+    suite: Suite | str,
+    out: str | Path,
+    ext: Extensions,
+    *,
+    progress: bool,
+    say: Callable[[str], None] | None,
+    only: list[str] | None,
+    oracle: bool | None,
+    keep: bool,
+) -> tuple[dict[str, Any], dict[str, CaseResult]]:
     tell = say or (lambda m: print(f"pyrosynth: {m}", file=sys.stderr))
     if not isinstance(suite, Suite):
         suite = load_suite(suite)
@@ -140,7 +169,7 @@ def run_suite(
         "summary": f"{n_pass}/{len(records)} cases pass",
         "cases": records,
         "timings_seconds": {**timings, "cases_total": t_cases},
-        "provenance": provenance(),
+        "provenance": {**provenance(), "external": ext.record()},
     }
     t1 = time.perf_counter()
     write_report(
