@@ -23,6 +23,7 @@ from pyrosynth.sim.physics.light_spectra import blackbody_norm
 __all__ = [
     "planck_radiance",
     "one_minus_exp_neg",
+    "one_minus_exp_neg_series",
     "fresnel_reflectance",
     "interp_uniform",
     "planck_factors",
@@ -57,8 +58,14 @@ def one_minus_exp_neg(x: Any, exp_neg_x: Any = None) -> Any:
     direct form, whose float32 cancellation error is < 1e-6 relative there.  ``exp_neg_x``:
     exp(−x) when the caller has it already.
     """
-    series = x * (1.0 - x * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 24.0 - x * (1.0 / 120.0 - x * (1.0 / 720.0))))))
+    series = one_minus_exp_neg_series(x)
     return dr.select(x < 0.1, series, 1.0 - (dr.exp(-x) if exp_neg_x is None else exp_neg_x))
+
+
+def one_minus_exp_neg_series(x: Any) -> Any:
+    """The sixth-order Taylor series of 1 − exp(−x) [-], for 0 <= x <= 0.1 only: its truncation
+    is < x⁷/5040 <= 2e-11 absolute and 2e-10 relative there."""
+    return x * (1.0 - x * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 24.0 - x * (1.0 / 120.0 - x * (1.0 / 720.0))))))
 
 
 def fresnel_reflectance(cos_theta: Any, n: Any, k: Any) -> Any:

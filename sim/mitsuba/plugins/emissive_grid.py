@@ -14,8 +14,18 @@ midpoint (trilinear), and each step is integrated exactly for constant κ and T:
 
 This is the midpoint rule of the optical-depth integral, with a local error O(Δs³)
 per step and a global relative error O(h²) set by the curvature of κ and B(T)
-along the ray (halving h divides the error by 4; the tests measure it).  Uniform
-volumes (scalar ``temperature`` and ``absorption``) are integrated in closed form,
+along the ray (halving h divides the error by 4; the tests measure it).
+
+Empty space and step control come from macrocells (``macrocell_voxels`` = 8 voxels a side):
+each holds the largest absorption value g_max of the voxels whose trilinear support reaches
+into it (:func:`macrocell_max`), a conservative bound, so a cell with g_max = 0 holds no gas
+and is crossed without a step.  In an occupied cell the step is also short enough that every
+step's optical depth x = κ_λ Δs stays below ``X_SERIES`` = 0.1 at every wavelength
+(Δs <= 0.1 / (g_max · max_λ κ_λ/g)); the step's transmittance and absorptance then come from the
+sixth-order series of 1 − e^(−x) (truncation <= 2e-10 relative), with no exponential per step
+and wavelength (the running τ_λ restarts from the exact e^(−∫κ_λ ds) in every macrocell).
+
+Uniform volumes (scalar ``temperature`` and ``absorption``) are integrated in closed form,
 L = B(T)(1 − e^(−κℓ)), with the exact analytic chord ℓ.
 
 ``estimator = "tracking"`` replaces the quadrature by an unbiased Monte Carlo estimator
@@ -43,7 +53,11 @@ import numpy as np
 from pyrosynth.scenes.checks import choice, finite_array, number, wavelength
 from pyrosynth.sim.mitsuba import drjit_physics as drp
 
-__all__ = ["make_emissive_grid", "soot_spectral_factor", "front_transmittances"]
+__all__ = ["make_emissive_grid", "soot_spectral_factor", "front_transmittances", "macrocell_max", "X_SERIES"]
+
+#: Largest optical depth of one quadrature step at any wavelength [-]: below it the step's
+#: 1 − e^(−x) is the sixth-order series (truncation < x⁷/5040 <= 2e-11 absolute, 2e-10 relative).
+X_SERIES = 0.1
 
 _GEOMETRIES = ("box", "sphere")
 _MODELS = ("grey", "soot")
@@ -77,6 +91,24 @@ def front_transmittances(parts: list, n: int) -> list[list]:
                     front[i] = dr.select(before, front[i] * pb[1][i], front[i])
         fronts.append(front)
     return fronts
+
+
+def macrocell_max(g: np.ndarray, size: int) -> np.ndarray:
+    """Per macrocell of ``size`` voxels a side, the largest value of ``g`` (nz, ny, nx) that trilinear
+    interpolation can return anywhere inside it [unit of g], shape (⌈nz/size⌉, ⌈ny/size⌉, ⌈nx/size⌉).
+
+    With values at voxel centres, a point of macrocell k (voxel coordinates [k·size, (k+1)·size] on
+    each axis) interpolates voxels k·size − 1 … (k+1)·size, clamped to the grid; an interpolated value
+    is a convex combination of its corners, so it never exceeds their maximum and is 0 where they are
+    all 0 (for g >= 0).
+    """
+    from scipy.ndimage import maximum_filter
+
+    grown = maximum_filter(np.asarray(g), size=3, mode="nearest")  # voxel i gets max over i-1 … i+1
+    pad = [(0, -(-n // size) * size - n) for n in grown.shape]
+    grown = np.pad(grown, pad, mode="edge")
+    nz, ny, nx = (n // size for n in grown.shape)
+    return grown.reshape(nz, size, ny, size, nx, size).max(axis=(1, 3, 5))
 
 
 def _as_grid(value: Any, name: str) -> np.ndarray | float:
@@ -208,23 +240,15 @@ def make_emissive_grid() -> type:
             self._to_local = mi.Transform4f(np.linalg.inv(self.to_world_matrix).tolist())
 
         def _build_macrocells(self, g: np.ndarray, size: int) -> None:
-            """Coarse occupancy: a cell is marked when any voxel whose trilinear support touches it has κ > 0."""
+            """Macrocell bounds: the largest absorption value any point of a cell can interpolate
+            (:func:`macrocell_max`); 0 marks a cell without gas."""
             number(size, "emissive_grid: macrocell_voxels", "voxels", integer=True, low=1, high=64)
             nz, ny, nx = g.shape
-            dims = (-(-nx // size), -(-ny // size), -(-nz // size))
-            occ = np.zeros(dims[::-1], bool)
-            nzv = g > 0
-            for k in range(dims[2]):
-                zs = slice(max(k * size - 1, 0), min((k + 1) * size + 1, nz))
-                for j in range(dims[1]):
-                    ys = slice(max(j * size - 1, 0), min((j + 1) * size + 1, ny))
-                    row = nzv[zs, ys, :]
-                    for i in range(dims[0]):
-                        occ[k, j, i] = row[:, :, max(i * size - 1, 0) : min((i + 1) * size + 1, nx)].any()
-            self._cell_dims = dims
+            gmax = macrocell_max(g, size).astype(np.float32)
+            self._cell_dims = (gmax.shape[2], gmax.shape[1], gmax.shape[0])
             self._cells_per_unit = (nx / size, ny / size, nz / size)
-            self._occupancy = mi.Bool(occ.ravel())
-            self.occupied_fraction = float(occ.mean())
+            self._cell_max = mi.Float(gmax.ravel())
+            self.occupied_fraction = float(np.mean(gmax > 0))
 
         # -- spectral absorption -------------------------------------------------------
         def spectral_factor(self, wavelength: Any) -> Any:
@@ -301,6 +325,9 @@ def make_emissive_grid() -> type:
             t0, t1, valid, o, d = self.segment(ray, t_max, active)
             n, factors, planck, L, tau = self._per_wavelength(wavelengths)
             LT = [mi.Float(0.0) for _ in range(n if weighted else 0)]
+            f_max = factors[0]  # largest κ_λ per unit grid value over the wavelengths
+            for f in factors[1:]:
+                f_max = max(f_max, f) if isinstance(f, float) and isinstance(f_max, float) else dr.maximum(f_max, f)
             length = dr.select(valid, t1 - t0, 0.0)
             if self.uniform:
                 for i in range(n):
@@ -337,9 +364,11 @@ def make_emissive_grid() -> type:
                         trans[i] = dr.exp(-factors[i] * depth)
                     t_exit = dr.minimum(dr.minimum(dr.minimum(t_next.x, t_next.y), t_next.z), t1)
                     flat = (cell.z * dims[1] + cell.y) * dims[0] + cell.x
-                    occupied = dr.gather(mi.Bool, self._occupancy, mi.UInt32(flat), alive)
+                    g_max = dr.gather(mi.Float, self._cell_max, mi.UInt32(flat), alive)
                     seg = dr.maximum(t_exit - t, 0.0)
-                    steps = dr.select(alive & occupied & (seg > 0), dr.ceil(seg / self.step_length), 0.0)
+                    # step control: at most step_length, and an optical depth <= X_SERIES per step
+                    need = dr.maximum(seg / self.step_length, seg * g_max * (f_max * (1.0 / X_SERIES)))
+                    steps = dr.select(alive & (g_max > 0) & (seg > 0), dr.ceil(need), 0.0)
                     n_steps = mi.UInt32(steps)
                     ds = seg / dr.maximum(steps, 1.0)
                     j = mi.UInt32(0)
@@ -351,12 +380,12 @@ def make_emissive_grid() -> type:
                         for i in range(n):
                             a, b = planck[i]
                             B = a * dr.rcp(dr.exp(b * inv_T) - 1.0)
-                            # one exponential per wavelength and step: the step's transmittance e gives the
-                            # running τ (τ ← τ e) and the absorptance 1 − e (series where κx is small)
+                            # the step's optical depth xi <= X_SERIES (step control): its absorptance
+                            # 1 − e^(−xi) is the series, its transmittance 1 minus that (no exponential)
                             xi = factors[i] * x
-                            e_step = dr.exp(-xi)
-                            dL = B * trans[i] * drp.one_minus_exp_neg(xi, e_step)
-                            trans[i] *= e_step
+                            absorbed = drp.one_minus_exp_neg_series(xi)
+                            dL = B * trans[i] * absorbed
+                            trans[i] *= 1.0 - absorbed
                             L[i] += dL
                             if weighted:
                                 LT[i] += dL * v[0]
