@@ -39,7 +39,7 @@ def test_registry_names_and_options():
     [
         ("lsqr", {"atol": 1e-14, "btol": 1e-14}),
         ("damped_lsqr", {"damp": 0.0, "atol": 1e-14, "btol": 1e-14}),
-        ("nnls", {}),
+        ("nnls", {"method": "lsq_linear", "tol": 1e-10}),
         ("nnls", {"method": "projected", "max_iter": 20000, "tol": 1e-13}),
     ],
 )
