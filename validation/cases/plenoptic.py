@@ -59,7 +59,13 @@ def record_plenoptic_lab(p: dict[str, Any], lab: Path, timer: StageTimer) -> Any
     distance = float(p.get("distance", cam.optics.focus_distance))
     with timer("render"):
         ws = white_session(
-            white_scene(cam, distance=distance, spp=int(p.get("white_spp", 16)), seed=11 + seed),
+            white_scene(
+                cam,
+                distance=distance,
+                spp=int(p.get("white_spp", 16)),
+                seed=11 + seed,
+                stop_fraction=float(p.get("white_stop_fraction", 1.0)),
+            ),
             levels=tuple(float(x) for x in p.get("white_levels", (0.35, 0.7))),
             frames=int(p.get("white_frames", 2)),
         )
@@ -77,7 +83,12 @@ def record_plenoptic_lab(p: dict[str, Any], lab: Path, timer: StageTimer) -> Any
         n_random = int(p.get("random_poses", 2))
         if n_random:
             boards += random_board_poses_plenoptic(
-                board, cam, n_random, rng=seed, depth_fraction=float(p.get("depth_fraction", 0.15))
+                board,
+                cam,
+                n_random,
+                rng=seed,
+                depth_fraction=float(p.get("depth_fraction", 0.15)),
+                stratified=bool(p.get("depth_strata", False)),
             )
         record_plenoptic_session(
             board_session(scene, boards, frames=int(p.get("board_frames", 1))), lab / "checkerboard"
@@ -88,8 +99,11 @@ def record_plenoptic_lab(p: dict[str, Any], lab: Path, timer: StageTimer) -> Any
 def run_plenoptic_calibration(case: Case, workdir: Path) -> CaseResult:
     """See the module docstring.  Params: ``scene`` / ``camera`` (a plenoptic camera table with a sensor), ``crop``
     [cols, rows], ``distance`` [m], ``inner_corners``, ``square_size`` [m], ``white_spp``, ``board_spp``,
-    ``white_levels``, ``white_frames``, ``board_frames``, ``paper_poses``, ``random_poses``, ``depth_fraction``
-    (the random poses' depth range, ± this fraction of ``distance``: it is what fixes l_m), ``seed``, ``knowledge``."""
+    ``white_levels``, ``white_frames``, ``white_stop_fraction`` (the main lens's stop for the white images, a
+    fraction of its diameter: < 1 where a matched stop's micro-images overlap), ``board_frames``, ``paper_poses``,
+    ``random_poses``, ``depth_fraction`` (the random poses' depth range, ± this fraction of ``distance``: it is what
+    fixes l_m), ``depth_strata`` (draw the random poses' depths from equal parts of that range), ``seed``,
+    ``knowledge``."""
     p = case.params
     timer = StageTimer(int(p.get("seed", 0)))
     knowledge = case_knowledge(case)

@@ -21,6 +21,7 @@ The calibration paper (Sun et al. 2016) detects micro-image centres in white ima
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -96,12 +97,24 @@ def white_scene(
     spp: int = 16,
     seed: int = 0,
     nodes_per_band: int = 2,
+    stop_fraction: float = 1.0,
     name: str = "plenoptic_white",
 ) -> Scene:
     """A diffuser filling the field of ``camera`` at ``distance`` [m] (default its focus distance), lit by a distant
     3000 K source of ``irradiance`` [W m⁻²] arriving 30° off the plate's normal.  ``nodes_per_band``: the
     spectral quadrature (2 by default: a grey surface under one smooth lamp spectrum needs no more for geometry; the
-    render time grows with it)."""
+    render time grows with it).  ``stop_fraction``: the main lens's stop closed to this fraction of its diameter
+    for the white images, as labs do where a matched stop's blurred micro-images overlap (the R8-like camera's
+    pentagon): the micro-image centres, the projections of the main lens's centre, do not depend on the stop's size,
+    and a pixel on a microlens axis still sees the whole microlens aperture (same exposure)."""
+    if not 0.3 <= stop_fraction <= 1.0:
+        raise ValueError(f"stop_fraction must be in [0.3, 1] (of the main lens's stop diameter); got {stop_fraction!r}")
+    if stop_fraction != 1.0:
+        from pyrosynth.sim.plenoptic.optics import FNumberMismatchWarning
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", FNumberMismatchWarning)  # a closed stop leaves gaps: intended
+            camera = replace(camera, optics=replace(camera.optics, D=stop_fraction * camera.optics.D))
     C, fwd, right, up = _frame(camera)
     o = camera.optics
     z = float(distance if distance is not None else o.focus_distance)
@@ -261,24 +274,30 @@ def random_board_poses_plenoptic(
     max_roll_deg: float = 15.0,
     shift_fraction: float = 0.1,
     depth_fraction: float = 0.06,
+    stratified: bool = False,
     max_tries: int = 2000,
 ) -> tuple[Checkerboard, ...]:
     """``n`` random poses of ``board`` round its scene pose that the camera sees whole (module docstring); the shift
-    is up to ``shift_fraction`` of the board's distance across the view, the depth change up to ``depth_fraction``."""
+    is up to ``shift_fraction`` of the board's distance across the view, the depth change up to ``depth_fraction``.
+    ``stratified``: pose k's depth change is drawn from the k-th of n equal parts of ±``depth_fraction`` (nearest
+    first), so that the poses spread over the whole depth range (what fixes a plenoptic camera's l_m), each part
+    n × ``max_tries`` tries in all."""
     gen = np.random.default_rng(rng)
     C, fwd, right, up = _frame(camera)
     centre0 = np.asarray(board.center, float)
     z0 = float(np.dot(centre0 - C, fwd))
     out: list[Checkerboard] = []
-    for _ in range(max_tries):
+    edges = np.linspace(-depth_fraction, depth_fraction, n + 1)
+    for _ in range(max_tries * (n if stratified else 1)):
         if len(out) == n:
             break
+        lo, hi = (edges[len(out)], edges[len(out) + 1]) if stratified else (-depth_fraction, depth_fraction)
         phi = gen.uniform(0, 2 * math.pi)
         axis = math.cos(phi) * right + math.sin(phi) * up
         tilt = gen.uniform(*tilt_deg)
         roll = gen.uniform(-max_roll_deg, max_roll_deg)
         shift = gen.uniform(-shift_fraction, shift_fraction, 2) * z0
-        centre = centre0 + shift[0] * right + shift[1] * up + gen.uniform(-depth_fraction, depth_fraction) * z0 * fwd
+        centre = centre0 + shift[0] * right + shift[1] * up + gen.uniform(lo, hi) * z0 * fwd
         normal = _rotate(-fwd, axis, tilt)
         b_up = _rotate(_rotate(up, fwd, roll), axis, tilt)
         cand = _posed(board, centre, normal, b_up)

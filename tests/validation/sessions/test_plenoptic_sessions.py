@@ -106,3 +106,22 @@ def test_recorded_sessions_hold_frames_and_plenoptic_truth(tmp_path):
     index = json.loads((tmp_path / "boards" / "session.json").read_text())
     assert [s["label"] for s in index["shots"]] == ["pose_000", "pose_001", "dark"]
     assert "ground_truth" not in json.dumps(index["shots"])  # the poses reach the lab only as labels
+
+
+def test_white_images_with_the_stop_closed():
+    """``stop_fraction`` closes the main lens's stop for the white images only: the scene's camera has the smaller
+    D, the same micro-image centres (the projections of the main lens's centre: independent of the stop) and the
+    same exposures (a pixel on a microlens axis still sees the whole microlens aperture); out-of-range refused."""
+    cam = camera((384, 320))
+    full = white_scene(cam, distance=0.5207)
+    closed = white_scene(cam, distance=0.5207, stop_fraction=0.8)
+    o, o8 = full.cameras[0].optics, closed.cameras[0].optics
+    assert o8.D == pytest.approx(0.8 * o.D, rel=1e-15) and o.D == cam.optics.D
+    np.testing.assert_array_equal(
+        closed.cameras[0].microlens_table().micro_image_centre_px,
+        full.cameras[0].microlens_table().micro_image_centre_px,
+    )
+    times = [[s.integration_time for s in white_session(sc, levels=(0.5,)).shots] for sc in (full, closed)]
+    assert times[0] == times[1]
+    with pytest.raises(ValueError, match="stop_fraction"):
+        white_scene(cam, stop_fraction=1.2)
