@@ -216,6 +216,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     pc.add_argument("--camera", help="the plenoptic camera's name in the sessions (default: their only one)")
     pc.add_argument("--out", type=Path, required=True, help="output folder")
+    _tomography_parser(rsub)
     d = sub.add_parser(
         "dataset",
         help="render a dataset spec (resumable, on Dask); 'dataset verify DIR' checks one",
@@ -378,9 +379,139 @@ def _recon_plenoptic(args: argparse.Namespace) -> int:
     return 0
 
 
+def _floats(text: str, n: int, what: str, unit: str) -> tuple[float, ...]:
+    try:
+        v = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{what} must be {n} numbers separated by commas [{unit}]; got {text!r}"
+        ) from None
+    if len(v) != n:
+        raise argparse.ArgumentTypeError(f"{what} must be {n} numbers separated by commas [{unit}]; got {text!r}")
+    return v
+
+
+def _tomography_parser(rsub: argparse._SubParsersAction) -> None:
+    t = rsub.add_parser(
+        "tomography",
+        help="flame tomography from one plenoptic exposure: system matrix, solve, voxel temperatures",
+        description="pyrosynth recon tomography --flame FLAME --blackbody BLACKBODY --calibration "
+        "plenoptic_calibration.json --bounds X0,Y0,Z0,X1,Y1,Z1 --shape NZ,NY,NX --out DIR: each band's "
+        "pixels' principal rays (calibration paper eqs. 21-23) through the grid, one solve per band, the "
+        "two-colour ratio per voxel; writes OUT/tomography.npz (docs/tomography.md)",
+    )
+    t.add_argument("--flame", type=Path, required=True, help="flame session folder (a lit shot 'flame', dark shots)")
+    t.add_argument("--blackbody", type=Path, required=True, help="blackbody session folder (set-points, dark shots)")
+    t.add_argument("--calibration", type=Path, required=True, help="plenoptic_calibration.json of the camera")
+    t.add_argument(
+        "--bounds",
+        type=lambda s: _floats(s, 6, "--bounds", "m"),
+        required=True,
+        help="grid corners xmin,ymin,zmin,xmax,ymax,zmax in the camera frame [m] (OpenCV: x right, y down, z forward)",
+    )
+    t.add_argument("--shape", type=lambda s: _floats(s, 3, "--shape", "voxels"), required=True, help="voxels nz,ny,nx")
+    t.add_argument("--solver", default="nnls", help="lsqr, damped_lsqr, nnls (default) or tv")
+    t.add_argument(
+        "--solver-option", action="append", default=[], metavar="KEY=VALUE", help="a solver option (repeatable)"
+    )
+    t.add_argument("--rays-per-pixel", type=_positive_int, default=1, help="rays across the microlens (default 1)")
+    t.add_argument("--binning", type=_positive_int, default=1, help="rows of b x b sensor pixels (default 1)")
+    t.add_argument("--alpha", type=float, default=1.39, help="soot alpha the lab assumes (default 1.39)")
+    t.add_argument(
+        "--temperature", choices=("ratio", "planck"), default="ratio", help="two-colour ratio or eq. 24 with --kappa"
+    )
+    t.add_argument("--kappa", type=_positive_float, help="soot absorption coefficient at the R band [m^-1] (eq. 24)")
+    t.add_argument(
+        "--bands-file",
+        type=Path,
+        help="the camera's nominal band table (CSV, wavelength_nm + one column per band); default: the band set the "
+        "session names (for rendered data: the rendering bands, exact knowledge)",
+    )
+    t.add_argument(
+        "--emission-fraction", type=_positive_float, default=0.05, help="voxels below it of the peak get NaN"
+    )
+    t.add_argument("--out", type=Path, required=True, help="output folder")
+
+
+def _recon_tomography(args: argparse.Namespace) -> int:
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from pyrosynth.recon.tomography import ReconGrid
+    from pyrosynth.scenes.checks import output_folder
+    from pyrosynth.sim.physics.spectral import load_band_set
+    from pyrosynth.validation.lab import nominal_camera
+    from pyrosynth.validation.tomography_lab import (
+        band_radiance_images,
+        read_lab_session,
+        read_plenoptic_calibration,
+        reconstruct_tomography,
+        write_tomography,
+    )
+
+    output_folder(args.out, "--out")
+    shape = tuple(int(n) for n in args.shape)
+    if any(n != m or n < 1 for n, m in zip(shape, args.shape)):
+        raise ValueError(f"--shape must be three integers >= 1 (nz, ny, nx); got {list(args.shape)}")
+    if max(abs(v) for v in args.bounds) > 10.0:
+        raise ValueError(f"--bounds must be in metres (|value| <= 10 m); got {list(args.bounds)} — millimetres passed?")
+    grid = ReconGrid(bounds_min_m=args.bounds[:3], bounds_max_m=args.bounds[3:], shape=shape, frame="camera")
+    options = {}
+    for item in args.solver_option:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ValueError(f"--solver-option must be KEY=VALUE; got {item!r}")
+        try:
+            options[key] = float(value) if any(c in value for c in ".eE") else int(value)
+        except ValueError:
+            options[key] = value
+    cal = read_plenoptic_calibration(args.calibration)
+    index = read_lab_session(args.flame, "flame")
+    rec = next((c for c in index["cameras"] if c["name"] == cal.camera_name), None)
+    if rec is None:
+        raise ValueError(
+            f"the calibration is of camera {cal.camera_name!r}; the flame session has cameras "
+            f"{[c['name'] for c in index['cameras']]}"
+        )
+    bands = load_band_set(args.bands_file if args.bands_file is not None else rec["band_set"])
+    nominal = nominal_camera(SimpleNamespace(name=cal.camera_name, bands=bands))
+    need = ("R", "G") if args.temperature == "ratio" else ("R",)
+    radiance, info = band_radiance_images(args.flame, args.blackbody, cal, nominal, bands=need)
+    res = reconstruct_tomography(
+        radiance,
+        cal.camera,
+        grid,
+        nominal,
+        alpha=args.alpha,
+        solver=args.solver,
+        solver_options=options,
+        rays_per_pixel=args.rays_per_pixel,
+        binning=args.binning,
+        microlens_focal_lengths_m=cal.microlens_focal_lengths_m,
+        temperature=args.temperature,
+        kappa=args.kappa,
+        fraction=args.emission_fraction,
+    )
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = write_tomography(res, args.out / "tomography.npz")
+    T = res.temperature_K[res.valid]
+    print(
+        f"tomography: {path} ({grid.shape[0]} x {grid.shape[1]} x {grid.shape[2]} voxels, solver {args.solver}, "
+        f"{res.valid.sum()} voxels with a temperature, frame {grid.frame})"
+    )
+    for b in res.rows:
+        print(f"band {b}: {res.rows[b]} rows, {res.nnz[b]} non-zeros, {info['bands'][b]['pixels']} pixels")
+    if T.size:
+        print(f"temperature: median {float(np.median(T)):.1f} K, range {float(T.min()):.1f} .. {float(T.max()):.1f} K")
+    return 0
+
+
 def _recon(args: argparse.Namespace) -> int:
     if args.pipeline == "plenoptic-calibrate":
         return _recon_plenoptic(args)
+    if args.pipeline == "tomography":
+        return _recon_tomography(args)
     from pyrosynth.recon.stereo_pipeline import StereoPipeline
     from pyrosynth.scenes.checks import output_folder
     from pyrosynth.validation.stereo_lab import read_emissivity_table, reconstruct_lab
