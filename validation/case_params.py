@@ -388,6 +388,8 @@ PARAMS: dict[str, tuple[dict[str, Check], set[str]]] = {
             "paper_poses": boolean,
             "random_poses": integer(0, 50, unit="poses"),
             "depth_fraction": number("-", 0.0, 0.5, lo_open=False),
+            "depth_strata": boolean,
+            "white_stop_fraction": number("of the stop's diameter", 0.3, 1.0, lo_open=False),
         },
         set(),
     ),

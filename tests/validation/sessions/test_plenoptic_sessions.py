@@ -125,3 +125,17 @@ def test_white_images_with_the_stop_closed():
     assert times[0] == times[1]
     with pytest.raises(ValueError, match="stop_fraction"):
         white_scene(cam, stop_fraction=1.2)
+
+
+def test_stratified_random_poses_spread_over_the_depth_range():
+    """``stratified``: pose k's depth change lies in the k-th of n equal parts of ±depth_fraction (nearest first)."""
+    cam = camera()
+    scene = board_scene(cam, inner_corners=(6, 4), square_size=0.0025, distance=0.5207)
+    board = scene.world.targets[0]
+    poses = random_board_poses_plenoptic(board, cam, 3, rng=1, depth_fraction=0.12, stratified=True)
+    fwd = np.asarray(cam.to_world())[:3, 2]  # the camera frame's +Z looks into the scene
+    z0 = float(np.dot(np.subtract(board.center, cam.position), fwd))
+    change = [float(np.dot(np.subtract(b.center, cam.position), fwd)) / z0 - 1 for b in poses]
+    edges = np.linspace(-0.12, 0.12, 4)
+    assert all(edges[k] - 1e-12 <= c <= edges[k + 1] + 1e-12 for k, c in enumerate(change))
+    assert all(board_visible_plenoptic(cam, b) for b in poses)
