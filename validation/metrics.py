@@ -17,6 +17,7 @@ __all__ = [
     "METRIC_UNITS",
     "TEMPERATURE_METRIC_UNITS",
     "GEOMETRY_METRIC_UNITS",
+    "TOMOGRAPHY_METRIC_UNITS",
     "check_threshold",
 ]
 
@@ -61,8 +62,22 @@ GEOMETRY_METRIC_UNITS = {
     "mean_px": "px",
     "max_px": "px",
 }
+#: Unit of the tomography metrics (:mod:`pyrosynth.validation.cases.tomography_scoring`): voxel temperature
+#: percentiles and coverage, emission errors, axisymmetry, the point phantom's widths.
+TOMOGRAPHY_METRIC_UNITS = {
+    "p95_rel_pct": "%",
+    "coverage": "fraction",
+    "emission_R_rel_l2_pct": "%",
+    "emission_G_rel_l2_pct": "%",
+    "emission_R_total_bias_pct": "%",
+    "emission_G_total_bias_pct": "%",
+    "axisymmetry_pct": "%",
+    "depth_fwhm_mm": "mm",
+    "lateral_fwhm_mm": "mm",
+    "vertical_fwhm_mm": "mm",
+}
 #: Unit of every metric a threshold may name.
-METRIC_UNITS = {**TEMPERATURE_METRIC_UNITS, **GEOMETRY_METRIC_UNITS}
+METRIC_UNITS = {**TEMPERATURE_METRIC_UNITS, **GEOMETRY_METRIC_UNITS, **TOMOGRAPHY_METRIC_UNITS}
 
 
 def temperature_metrics(estimate: ArrayLike, truth: ArrayLike) -> dict[str, float]:

@@ -12,6 +12,7 @@ from pyrosynth.validation.cases.plates import run_grey_plates_ratio, run_plates_
 from pyrosynth.validation.cases.plenoptic import run_plenoptic_calibration
 from pyrosynth.validation.cases.response import run_lightfield_table1
 from pyrosynth.validation.cases.stereo import run_plates_stereo_3d
+from pyrosynth.validation.cases.tomography import run_flame_tomography
 
 __all__ = ["RUNNERS", "run_case"]
 
@@ -26,6 +27,7 @@ RUNNERS: dict[str, Callable[[Case, Path], CaseResult]] = {
     "plates_stereo_3d": run_plates_stereo_3d,
     "lightfield_table1": run_lightfield_table1,
     "plenoptic_calibration": run_plenoptic_calibration,
+    "flame_tomography": run_flame_tomography,
 }
 
 

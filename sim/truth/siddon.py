@@ -21,7 +21,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-__all__ = ["VoxelGrid", "ray_box_interval", "ray_segments", "siddon_matrix"]
+__all__ = ["VoxelGrid", "ray_box_interval", "ray_segments", "siddon_matrix", "siddon_matrices"]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -221,32 +221,58 @@ def siddon_matrix(
     -------
     scipy.sparse.csr_matrix of shape (n_rows, n_voxels)  Σ weight × path length [m] (× the weights' unit).
     """
+    return siddon_matrices(
+        origins, directions, grid, weights=weights, rows=rows, n_rows=n_rows, kappas=(kappa,), chunk=chunk
+    )[0]
+
+
+def siddon_matrices(
+    origins: Any,
+    directions: Any,
+    grid: Any,
+    *,
+    weights: Any = None,
+    rows: Any = None,
+    n_rows: int | None = None,
+    kappas: Any = (None,),
+    chunk: int = 65536,
+) -> list[sp.csr_matrix]:
+    """:func:`siddon_matrix` for several absorption fields at once (``kappas``: a sequence of None or
+    (n_voxels,) [m⁻¹], e.g. None and one κ per band): the rays are traced once; one matrix per entry."""
     g = VoxelGrid.like(grid)
     O, D, w, r, m = _check_rays(origins, directions, weights, rows, n_rows)
-    kap = None
-    if kappa is not None:
+    kaps = []
+    for kappa in kappas:
+        if kappa is None:
+            kaps.append(None)
+            continue
         kap = np.asarray(kappa, float).ravel()
         if kap.size != g.n_voxels or not np.all(kap >= 0):
             raise ValueError(f"kappa must hold one value >= 0 m^-1 per voxel ({g.n_voxels}); got {kap.size} values")
-    out_r, out_c, out_v = [], [], []
+        kaps.append(kap)
+    out_r, out_c = [], []
+    out_v: list[list[NDArray]] = [[] for _ in kaps]
     for s in range(0, len(O), chunk):
         hit, seg, voxel, keep = ray_segments(O[s : s + chunk], D[s : s + chunk], g)
         if not hit.size:
             continue
-        val = seg
-        if kap is not None:
-            kl = np.where(keep, kap[voxel] * seg, 0.0)
-            before = np.cumsum(kl, axis=1) - kl
-            safe = np.where(kl > 1e-9, kap[voxel], 1.0)
-            val = np.where(kl > 1e-9, -np.expm1(-kl) / safe, seg * (1.0 - 0.5 * kl)) * np.exp(-before)
         ridx = np.broadcast_to(hit[:, None], seg.shape)[keep] + s
         out_c.append(voxel[keep])
         out_r.append(r[ridx])
-        out_v.append(val[keep] * w[ridx])
+        for vals, kap in zip(out_v, kaps):
+            val = seg
+            if kap is not None:
+                kl = np.where(keep, kap[voxel] * seg, 0.0)
+                before = np.cumsum(kl, axis=1) - kl
+                safe = np.where(kl > 1e-9, kap[voxel], 1.0)
+                val = np.where(kl > 1e-9, -np.expm1(-kl) / safe, seg * (1.0 - 0.5 * kl)) * np.exp(-before)
+            vals.append(val[keep] * w[ridx])
     if not out_r:
-        return sp.csr_matrix((m, g.n_voxels))
-    A = sp.coo_matrix(
-        (np.concatenate(out_v), (np.concatenate(out_r), np.concatenate(out_c))), shape=(m, g.n_voxels)
-    ).tocsr()
-    A.sum_duplicates()
-    return A
+        return [sp.csr_matrix((m, g.n_voxels)) for _ in kaps]
+    rr, cc = np.concatenate(out_r), np.concatenate(out_c)
+    mats = []
+    for vals in out_v:
+        A = sp.coo_matrix((np.concatenate(vals), (rr, cc)), shape=(m, g.n_voxels)).tocsr()
+        A.sum_duplicates()
+        mats.append(A)
+    return mats

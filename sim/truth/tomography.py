@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 from pyrosynth.scenes.atomic_write import atomic_path
 from pyrosynth.sim.physics.radiometry import planck_radiance
 from pyrosynth.sim.plenoptic.geometry import Lattice, candidate_offsets, inside_main_aperture, sensor_xy
-from pyrosynth.sim.truth.siddon import VoxelGrid, siddon_matrix
+from pyrosynth.sim.truth.siddon import VoxelGrid, siddon_matrices
 
 __all__ = [
     "VoxelGrid",
@@ -169,9 +169,9 @@ def plenoptic_system_matrix_true(
     *,
     pixel_samples: int = 2,
     lens_samples: int = 3,
-    kappa: NDArray | None = None,
+    kappas: Any = (None,),
     pixel_chunk: int = 4096,
-) -> tuple[sp.csr_matrix, NDArray[np.int64], NDArray[np.float64]]:
+) -> tuple[list[sp.csr_matrix], NDArray[np.int64], NDArray[np.float64]]:
     """The true system matrix of ``camera`` (a :class:`~pyrosynth.sim.plenoptic.camera.PlenopticCamera`) on ``grid``.
 
     Parameters
@@ -181,18 +181,21 @@ def plenoptic_system_matrix_true(
     grid : VoxelGrid (or alike)       Bounds [m], shape (nz, ny, nx).
     pixels : (rows, cols) bool mask or (m, 2) int [u, v]  The rows of the matrix, in this order.
     pixel_samples, lens_samples : int Stratification (see :func:`cone_rays`).
-    kappa : ndarray (n_voxels,) or None  Absorption coefficient per voxel [m⁻¹] (one band): the self-absorbing
-                                      matrix of the module docstring; None: optically thin (eq. 23).
+    kappas : sequence of None or ndarray (n_voxels,)  One matrix per entry: None the optically thin one (eq. 23),
+                                      an absorption coefficient per voxel [m⁻¹] (one band) the self-absorbing one
+                                      of the module docstring.  The rays are traced once for all.
     pixel_chunk : int                 Pixels per batch (bounds the memory of the rays).
 
     Returns
     -------
-    (csr_matrix (m, n_voxels) [m], ndarray (m, 2) row pixels [u, v] [px], ndarray (m,) white-image value [-])
+    (list of csr_matrix (m, n_voxels) [m], ndarray (m, 2) row pixels [u, v] [px], ndarray (m,) white value [-])
     """
     g = VoxelGrid.like(grid)
     pix = pixels_of(pixels, camera.optics.resolution)
     M = camera.to_world()
-    blocks, white = [], np.zeros(len(pix))
+    kappas = tuple(kappas)
+    blocks: list[list[sp.csr_matrix]] = [[] for _ in kappas]
+    white = np.zeros(len(pix))
     for s in range(0, len(pix), pixel_chunk):
         rays = cone_rays(
             camera.optics, pix[s : s + pixel_chunk], pixel_samples=pixel_samples, lens_samples=lens_samples
@@ -201,10 +204,12 @@ def plenoptic_system_matrix_true(
         if g.frame == "world":
             o, d = o @ M[:3, :3].T + M[:3, 3], d @ M[:3, :3].T
         n = min(pixel_chunk, len(pix) - s)
-        blocks.append(siddon_matrix(o, d, g, weights=rays["weight"], rows=rays["row"], n_rows=n, kappa=kappa))
+        mats = siddon_matrices(o, d, g, weights=rays["weight"], rows=rays["row"], n_rows=n, kappas=kappas)
+        for b, A in zip(blocks, mats):
+            b.append(A)
         white[s : s + n] = rays["white"]
-    A = sp.vstack(blocks, format="csr") if blocks else sp.csr_matrix((0, g.n_voxels))
-    return A, pix, white
+    out = [sp.vstack(b, format="csr") if b else sp.csr_matrix((0, g.n_voxels)) for b in blocks]
+    return out, pix, white
 
 
 def emission_truth(

@@ -8,6 +8,8 @@ absorbing slab; a uniform field's emission κ_λ B_λ(T) integrated by the band 
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -15,7 +17,7 @@ from pyrosynth.scenes.fields import GridField, SootOptics
 from pyrosynth.sim.physics.radiometry import planck_radiance
 from pyrosynth.sim.physics.spectral import SpectralQuadrature, load_band_set
 from pyrosynth.sim.plenoptic.camera import PlenopticCamera
-from pyrosynth.sim.plenoptic.optics import PlenopticOptics, preset_parameters
+from pyrosynth.sim.plenoptic.optics import FNumberMismatchWarning, PlenopticOptics, preset_parameters
 from pyrosynth.sim.truth.siddon import VoxelGrid, ray_box_interval, siddon_matrix
 from pyrosynth.sim.truth.tomography import (
     cone_rays,
@@ -116,7 +118,7 @@ def test_true_matrix_of_a_slab_is_chord_times_white() -> None:
     # a slab 2 mm thick across the view, filling the field: every ray crosses it for t / cos(angle to y)
     grid = VoxelGrid(bounds_min_m=(-0.05, -0.001, -0.05), bounds_max_m=(0.05, 0.001, 0.05), shape=(4, 4, 4))
     pix = np.array([[60, 40], [10, 5], [100, 70]])
-    A, rows, white = plenoptic_system_matrix_true(cam, grid, pix, pixel_samples=2, lens_samples=4)
+    (A,), rows, white = plenoptic_system_matrix_true(cam, grid, pix, pixel_samples=2, lens_samples=4)
     rays = cone_rays(cam.optics, pix, pixel_samples=2, lens_samples=4)
     d = rays["direction"] @ cam.to_world()[:3, :3].T
     expect = np.bincount(rays["row"], weights=rays["weight"] * 0.002 / np.abs(d[:, 1]), minlength=3)
@@ -159,3 +161,48 @@ def test_emission_truth_of_a_uniform_soot_field() -> None:
             tr[f"kappa_{name}"][:, :, 1:], exact / float(quad.weights[k] @ planck_radiance(lam, T))
         )
     np.testing.assert_allclose(tr["temperature_K"], T, rtol=1e-12)
+
+
+@pytest.mark.parametrize("over", [{"main_aperture_sides": 5}, {"main_aperture_sides": 0, "D": 0.02}])
+def test_cone_white_values_equal_the_sensor_plugins_white_image(mi, over) -> None:
+    """The cone's Σ weight per pixel against the ``plenoptic`` sensor's Monte Carlo white image (an independent
+    implementation of the same ray model in Dr.Jit: proposal sampling of the lenses, not stratification): the R8's
+    pentagonal matched stop, and a 20 mm circular stop whose micro-images overlap (crosstalk)."""
+    from pyrosynth.sim.mitsuba.plugins.plenoptic_sensor import optics_properties
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FNumberMismatchWarning)  # the mismatch is the point of the second case
+        cam = _camera(resolution=(64, 48), **over)
+    o = cam.optics
+    sensor = mi.load_dict(
+        {
+            "type": "plenoptic",
+            **optics_properties(o),
+            "to_world": mi.ScalarTransform4f(),
+            "film": {"type": "hdrfilm", "width": 64, "height": 48, "rfilter": {"type": "box"}},
+        }
+    )
+    spp = 1024
+    white_mc = sensor.render_white(spp, 5)
+    v, u = np.mgrid[0:48, 0:64]
+    pix = np.stack([u.ravel(), v.ravel()], axis=1)
+    white = cone_rays(o, pix, pixel_samples=4, lens_samples=8)["white"].reshape(48, 64)
+    lit = white_mc > 0.05
+    # per pixel: Monte Carlo σ ≲ 0.5/√spp of the plateau ≈ 0.016 (4σ), plus the stratified quadrature's edge error
+    # where a pixel straddles a micro-image rim; over the image the mean must agree to the MC error of the mean
+    assert np.median(np.abs(white - white_mc)[lit]) < 0.02
+    assert abs(white[lit].mean() - white_mc[lit].mean()) < 4 * 0.5 / np.sqrt(spp * lit.sum()) + 2e-3
+
+
+def test_siddon_equals_recons_independent_implementation() -> None:
+    """The simulator's Siddon (all crossings per ray, sorted) against recon's ``ray_voxel_matrix`` (Amanatides–Woo
+    parametric form, written separately): same rays, same matrix to 1e-9 of the largest entry (float64 both)."""
+    from pyrosynth.recon.tomography import ReconGrid, ray_voxel_matrix
+
+    o, d = _rays(4000, rng=7)
+    rg = ReconGrid(bounds_min_m=GRID.bounds_min_m, bounds_max_m=GRID.bounds_max_m, shape=GRID.shape, frame="world")
+    ours = siddon_matrix(o, d, GRID)
+    theirs = ray_voxel_matrix(o, d, rg, dtype=np.float64)
+    diff = abs(ours - theirs)
+    assert diff.max() <= 1e-9 * abs(ours).max()
+    assert ours.nnz > 10_000

@@ -1,0 +1,489 @@
+"""Flame tomography from the plenoptic camera, scored voxel by voxel (issue 15; calibration paper eqs. 21–24).
+
+``candle_tomography`` (default suite) and ``ethylene_tomography`` (slow suite ``tomography_full``) run one
+runner, :func:`run_flame_tomography`: a flame scene seen by a plenoptic camera (a sensor window round the flame),
+its true emission on the recon grid (:func:`pyrosynth.sim.truth.tomography.emission_truth`) and the true system
+matrix of the camera's full ray cones (:func:`pyrosynth.sim.truth.tomography.plenoptic_system_matrix_true`), then
+three runs, each scored inside the flame (voxels >= ``min_emission_fraction`` of the peak G-band emission):
+
+1. **true matrix, exact data** (oracle): b = A_true e, solved with A_true — what the view itself allows (its null
+   space: one camera sees the flame over ~3° of aperture, so depth is barely resolved).  With self-absorbing data
+   b = A_abs e (κ of each band, :func:`~pyrosynth.sim.truth.siddon.siddon_matrices`) it gives the bias of eq. 23's
+   neglect of absorption.  With ``second_view`` a second plenoptic camera at 90° adds its true matrix: what a
+   second view buys.  A point phantom (one voxel at ``phantom_m``) solved the same way gives the depth and lateral
+   resolution (FWHM of the response).
+2. **recon's matrix, true camera** (oracle): :func:`pyrosynth.recon.tomography.plenoptic_system_matrix` of the true
+   camera parameters (a :class:`~pyrosynth.recon.plenoptic_camera.CalibratedPlenopticCamera` in the world frame),
+   on the rendered band radiance (noise-free) flat-fielded by the exact white image.
+3. **recon's matrix, calibrated camera, lab**: the raw frames (sensor noise, dark frames), converted to band
+   radiance by the band-response calibration on the cavity blackbody (as ``candle_ratio``), flat-fielded by a
+   rendered white image; the camera model is the calibration's: ``calibration = "standin"`` draws f, L, l_m and the
+   principal point from the truth with the errors measured by the plenoptic calibration case
+   (docs/plenoptic-calibration.md: σ 0.16 %, 0.16 %, 0.54 %, 3.3 px of 5.5 µm) and keeps the true micro-image
+   centres (their 0.003 px is negligible) and the true pose (the burner frame as a board placed at the burner
+   would give it; not simulated): the pipeline's own calibration is too slow for the default suite.  The ratio
+   temperature uses the lab's nominal bands and soot α (:mod:`pyrosynth.validation.knowledge`).
+
+Temperatures: the two-colour ratio of the solved R and G emission per voxel
+(:func:`pyrosynth.recon.tomography.voxel_temperature_ratio`); truth: the emission-weighted voxel temperature
+(mean of R and G).  Probes: the light-field paper's thermocouple positions, the reconstruction's trilinear value
+against the local gas temperature.  Files kept (``validate --keep``): ``system_matrix.npz``, ``emission_truth.npz``,
+``tomography_<run>.npz`` and the rendered radiance under the case's folder.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+
+from pyrosynth.recon.plenoptic_camera import CalibratedPlenopticCamera, MicrolensArray, PlenopticIntrinsics
+from pyrosynth.recon.tomography import ReconGrid, solve, voxel_temperature_ratio
+from pyrosynth.validation.case import Case, CaseResult
+from pyrosynth.validation.cases.harness import (
+    StageTimer,
+    build,
+    expose,
+    lab_frame,
+    load_doc,
+    radiance_of_blackbody,
+    render,
+    with_cameras,
+)
+from pyrosynth.validation.cases.tomography_scoring import (
+    axisymmetry_pct,
+    emission_metrics,
+    flame_mask,
+    sample_volume,
+    spread_widths,
+    voxel_temperature_metrics,
+)
+from pyrosynth.validation.knowledge import case_knowledge
+from pyrosynth.validation.tomography_lab import reconstruct_tomography, write_tomography
+
+__all__ = ["run_flame_tomography", "recon_camera_of", "STANDIN_SIGMA"]
+
+#: 1σ of the plenoptic calibration (case plenoptic_calibration, docs/plenoptic-calibration.md) used by the
+#: ``standin`` calibrated camera: relative f, L, l_m [-]; principal point [m on the sensor] (3.3 px of 5.5 µm).
+STANDIN_SIGMA = {"f": 0.0016, "L": 0.0016, "l_m": 0.0054, "principal_point_m": 3.3 * 5.5e-6}
+
+#: Flip between the simulator's camera frame (X along columns) and recon's OpenCV frame (x = −X, y = −Y).
+_FLIP = np.diag([-1.0, -1.0, 1.0])
+
+
+def recon_camera_of(cam: Any, *, errors: dict[str, float] | None = None) -> CalibratedPlenopticCamera:
+    """recon's model of the simulator's plenoptic camera ``cam`` with its true parameters (``errors``: relative
+    errors on ``f``, ``L``, ``l_m`` [-] and a principal-point shift ``pp_du``, ``pp_dv`` [px]), posed in the
+    world frame (x_cam = R X + t in recon's OpenCV frame)."""
+    o = cam.optics
+    e = errors or {}
+    table = cam.microlens_table()
+    intr = PlenopticIntrinsics(
+        pixel_pitch=o.pixel_pitch,
+        f=o.f_main * (1 + e.get("f", 0.0)),
+        L=o.L * (1 + e.get("L", 0.0)),
+        l_m=o.l_m * (1 + e.get("l_m", 0.0)),
+        principal_point_px=(
+            o.principal_point_px[0] + e.get("pp_du", 0.0),
+            o.principal_point_px[1] + e.get("pp_dv", 0.0),
+        ),
+    )
+    mla = MicrolensArray(
+        micro_image_centres_px=table.micro_image_centre_px,
+        micro_image_radius_px=o.D * o.l_m / o.L / 2 / o.pixel_pitch,
+        pitch_px=o.p * (1 + o.l_m / o.L) / o.pixel_pitch,
+        layout=o.mla_layout,
+        lens_type=table.lens_type if o.n_types == 3 else None,
+    )
+    M = cam.to_world()
+    R = _FLIP @ M[:3, :3].T
+    return CalibratedPlenopticCamera(
+        intrinsics=intr, mla=mla, resolution=o.resolution, rotation=R, translation=-R @ M[:3, 3]
+    )
+
+
+def _standin_errors(cam: Any, seed: int) -> dict[str, float]:
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(15,)))
+    s = STANDIN_SIGMA
+    pp = rng.normal(0.0, s["principal_point_m"] / cam.optics.pixel_pitch, 2)
+    return {
+        "f": rng.normal(0, s["f"]),
+        "L": rng.normal(0, s["L"]),
+        "l_m": rng.normal(0, s["l_m"]),
+        "pp_du": float(pp[0]),
+        "pp_dv": float(pp[1]),
+    }
+
+
+def _white_image(mscene: Any, spp: int, seed: int) -> np.ndarray:
+    """The white image of the scene's first (plenoptic) sensor (a diffuser's flat field) [-]."""
+    return mscene.sensors()[0].render_white(spp, seed=seed)
+
+
+def _solve_bands(
+    A: sp.csr_matrix, bs: dict[str, np.ndarray], solver: str, options: dict[str, Any]
+) -> dict[str, np.ndarray]:
+    return {k: np.asarray(solve(A, b, solver=solver, **options), float) for k, b in bs.items()}
+
+
+def _nonempty(A: sp.csr_matrix) -> np.ndarray:
+    return np.diff(A.indptr) > 0
+
+
+class _Scorer:
+    """Scores one run's solved emissions (module docstring) into ``result``."""
+
+    def __init__(
+        self,
+        result: CaseResult,
+        truth: dict[str, Any],
+        grid: ReconGrid,
+        mask: np.ndarray,
+        probes: np.ndarray,
+        probe_T: np.ndarray,
+        recon_fraction: float,
+    ) -> None:
+        self.result, self.truth, self.grid, self.mask = result, truth, grid, mask
+        self.probes, self.probe_T, self.recon_fraction = probes, probe_T, recon_fraction
+        self.volumes: dict[str, dict[str, np.ndarray]] = {}
+
+    def score(
+        self,
+        group: str,
+        x: dict[str, np.ndarray],
+        channels: tuple[Any, Any] | None,
+        alpha: float,
+        temperature: np.ndarray | None = None,
+    ) -> dict[str, float]:
+        """Score solved emissions ``x`` (band → (n_voxels,) or [z, y, x]); their ratio temperature with ``channels``
+        and ``alpha`` unless ``temperature`` [K] is given (recon's own)."""
+        shape = self.grid.shape
+        eR, eG = x["R"].reshape(shape), x["G"].reshape(shape)
+        if temperature is None:
+            T = voxel_temperature_ratio(eR, eG, channels[0], channels[1], alpha, fraction=self.recon_fraction)
+        else:
+            T = np.asarray(temperature, float)
+        m = voxel_temperature_metrics(T, self.truth["temperature_K"], self.mask)
+        for band, e in (("R", eR), ("G", eG)):
+            em = emission_metrics(e, self.truth[f"emission_{band}"], self.mask)
+            m[f"emission_{band}_rel_l2_pct"] = em["rel_l2_pct"]
+            m[f"emission_{band}_total_bias_pct"] = em["total_bias_pct"]
+        lo, hi = self.grid.bounds_min_m, self.grid.bounds_max_m
+        m["axisymmetry_pct"] = axisymmetry_pct(eG, lo, hi, self.mask)
+        self.result.metrics[group] = m
+        self.volumes[group] = {"temperature_K": T, "emission_R": eR, "emission_G": eG}
+        return m
+
+    def probe_rows(self, groups: list[str]) -> list[dict[str, Any]]:
+        rows = []
+        lo, hi = self.grid.bounds_min_m, self.grid.bounds_max_m
+        true_voxel = sample_volume(self.truth["temperature_K"], lo, hi, self.probes)
+        est = {g: sample_volume(self.volumes[g]["temperature_K"], lo, hi, self.probes) for g in groups}
+        for k, q in enumerate(self.probes):
+            row = {
+                "probe": k + 1,
+                "x [mm]": 1e3 * q[0],
+                "y [mm]": 1e3 * q[1],
+                "z [mm]": 1e3 * q[2],
+                "local gas T [K]": float(self.probe_T[k]),
+                "voxel truth T [K]": float(true_voxel[k]),
+            }
+            for g in groups:
+                row[f"{g} [K]"] = float(est[g][k])
+                row[f"{g} error [%]"] = float((est[g][k] - self.probe_T[k]) / self.probe_T[k] * 100.0)
+            rows.append(row)
+        return rows
+
+
+def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
+    """See the module docstring.  Params: ``scene``, ``camera`` (plenoptic table with a sensor; its
+    ``resolution`` is the sensor window), ``grid`` ({bounds_min, bounds_max [m], shape [nz, ny, nx]}),
+    ``render``, ``truth_supersample``, ``true_matrix`` ({pixel_samples, lens_samples}), ``solver``,
+    ``solver_options``, ``rays_per_pixel``, ``white_spp``, ``min_white_fraction``, ``min_emission_fraction``,
+    ``probes`` ([x, y, z] m), ``recon_emission_fraction`` (recon's own threshold: voxels below it of
+    the solved peak get no temperature; default ``min_emission_fraction``), ``phantom_m``, ``second_view`` (a camera table, or absent), ``calibration``
+    (``"standin"``), ``setpoints_degC``, ``frames``, ``level``, ``seed``."""
+    from pyrosynth.scenes.fields import GridField
+    from pyrosynth.sim.cameras.factory import camera_from_dict
+    from pyrosynth.sim.truth.tomography import (
+        emission_truth,
+        plenoptic_system_matrix_true,
+        write_emission_truth,
+        write_system_matrix,
+    )
+    from pyrosynth.validation.cases.flames import calibrate_on_cavity
+    from pyrosynth.validation.jobs.render import band_quadrature
+    from pyrosynth.validation.sessions.recipes import integration_time_for_level
+
+    p = case.params
+    timer = StageTimer(int(p.get("seed", 0)))
+    knowledge = case_knowledge(case)
+    oracle_knowledge = case_knowledge(dataclasses.replace(case, exact_knowledge=True))
+    fraction = float(p.get("min_emission_fraction", 0.05))
+    solver = str(p.get("solver", "nnls"))
+    options = dict(p.get("solver_options", {"method": "projected", "max_iter": 200}))
+    doc, base = load_doc(p.get("scene", "preset:candle_lightfield"))
+    cam_table = dict(p["camera"])
+    scene = build(with_cameras(doc, [cam_table], p.get("render")), base)
+    cam = scene.cameras[0]
+    if getattr(cam, "model", None) != "plenoptic":
+        raise ValueError(
+            f"{case.name}: the camera must be a plenoptic camera; got model {getattr(cam, 'model', None)!r}"
+        )
+    field = next((v for v in scene.world.volumes if isinstance(v, GridField)), None)
+    if field is None:
+        raise ValueError(f"{case.name}: the scene has no gridded flame to reconstruct")
+    g = p["grid"]
+    grid = ReconGrid(
+        bounds_min_m=tuple(g["bounds_min"]), bounds_max_m=tuple(g["bounds_max"]), shape=tuple(g["shape"]), frame="world"
+    )
+    workdir.mkdir(parents=True, exist_ok=True)
+    mscene, rad = render(scene, timer)
+    image = rad[cam.name]
+    np.save(workdir / "radiance.npy", image.astype(np.float32))
+    result = CaseResult(timings=timer.seconds)
+    names = list(cam.bands.names)
+
+    # ---- truth on the recon grid
+    with timer("truth"):
+        quad = band_quadrature(cam.bands, scene.render.nodes_per_band, mscene.integrator().temperature_range(mscene))
+        truth = emission_truth(
+            field, quad, grid, supersample=int(p.get("truth_supersample", 2)), temperature_bands=("R", "G")
+        )
+        mask = flame_mask(truth["emission_G"], fraction)
+        tm = p.get("true_matrix", {})
+        kappas = (None, truth["kappa_R"].ravel(), truth["kappa_G"].ravel())
+        (A_true, A_abs_R, A_abs_G), row_pixels, white_true = plenoptic_system_matrix_true(
+            cam,
+            grid,
+            np.ones(image.shape[:2], bool),
+            pixel_samples=int(tm.get("pixel_samples", 2)),
+            lens_samples=int(tm.get("lens_samples", 2)),
+            kappas=kappas,
+        )
+        write_system_matrix(
+            workdir / "system_matrix.npz",
+            A_true,
+            grid,
+            row_pixels,
+            white=white_true,
+            meta={
+                "camera": cam.name,
+                "pixel_samples": int(tm.get("pixel_samples", 2)),
+                "lens_samples": int(tm.get("lens_samples", 2)),
+            },
+        )
+        write_emission_truth(workdir / "emission_truth.npz", truth, meta={"field": field.name, "camera": cam.name})
+    keep = _nonempty(A_true)
+    At = A_true[keep]
+    e_true = {b: truth[f"emission_{b}"].ravel() for b in ("R", "G")}
+    probes = np.array(p.get("probes", []), float).reshape(-1, 3)
+    probe_T = field.sample(probes)[0] if len(probes) else np.zeros(0)
+    scorer = _Scorer(result, truth, grid, mask, probes, probe_T, float(p.get("recon_emission_fraction", fraction)))
+    flame_alpha = float(field.soot.alpha) if field.absorption_model == "soot" else 0.0
+    true_ch = oracle_knowledge.nominal_camera(cam)
+    true_pair = (true_ch["R"], true_ch["G"])
+
+    # ---- 1. true matrix, exact data (oracle); self-absorbing data (eq. 23 bias)
+    g1 = "true matrix, exact data (oracle)"
+    with timer("recon"):
+        x1 = _solve_bands(At, {b: At @ e_true[b] for b in e_true}, solver, options)
+    scorer.score(g1, x1, true_pair, flame_alpha)
+    g1a = "true matrix, self-absorbing data (eq. 23 bias, oracle)"
+    with timer("recon"):
+        x1a = _solve_bands(At, {"R": A_abs_R[keep] @ e_true["R"], "G": A_abs_G[keep] @ e_true["G"]}, solver, options)
+    scorer.score(g1a, x1a, true_pair, flame_alpha)
+    thin = np.asarray(At @ e_true["G"]).ravel()
+    absd = np.asarray(A_abs_G[keep] @ e_true["G"]).ravel()
+    lit = thin > 0.05 * thin.max()
+    result.metrics["self-absorption, G-band pixel radiance"] = {
+        "bias_pct": float(np.mean((absd[lit] - thin[lit]) / thin[lit]) * 100.0),
+        "max_rel_pct": float(np.max(np.abs(absd[lit] - thin[lit]) / thin[lit]) * 100.0),
+    }
+    view = np.asarray(cam.look_at, float) - np.asarray(cam.position, float)
+    phantom = np.asarray(p.get("phantom_m", [0.0, 0.0, 0.5 * (grid.bounds_min_m[2] + grid.bounds_max_m[2])]), float)
+    delta = np.zeros(grid.n_voxels)
+    idx = np.floor((phantom - np.array(grid.bounds_min_m)) / grid.voxel_size_m).astype(int)
+    nz, ny, nx = grid.shape
+    delta[(idx[2] * ny + idx[1]) * nx + idx[0]] = 1.0
+    with timer("recon"):
+        psf = solve(At, At @ delta, solver=solver, **options).reshape(grid.shape)
+    w = spread_widths(psf, grid.bounds_min_m, grid.bounds_max_m, view)
+    result.metrics["point phantom, one view (true matrix)"] = {
+        "depth_fwhm_mm": 1e3 * w["depth_fwhm_m"],
+        "lateral_fwhm_mm": 1e3 * w["lateral_fwhm_m"],
+        "vertical_fwhm_mm": 1e3 * w["vertical_fwhm_m"],
+    }
+    if p.get("second_view"):
+        cam2 = camera_from_dict(dict(p["second_view"]), "second_view", base)
+        with timer("truth"):
+            (A2,), _, _ = plenoptic_system_matrix_true(
+                cam2,
+                grid,
+                np.ones(cam2.optics.resolution[::-1], bool),
+                pixel_samples=int(tm.get("pixel_samples", 2)),
+                lens_samples=int(tm.get("lens_samples", 2)),
+            )
+        A12 = sp.vstack([At, A2[_nonempty(A2)]], format="csr")
+        with timer("recon"):
+            x12 = _solve_bands(A12, {b: A12 @ e_true[b] for b in e_true}, solver, options)
+            psf2 = solve(A12, A12 @ delta, solver=solver, **options).reshape(grid.shape)
+        scorer.score("two views at 90°, true matrices, exact data (oracle)", x12, true_pair, flame_alpha)
+        w2 = spread_widths(psf2, grid.bounds_min_m, grid.bounds_max_m, view)
+        result.metrics["point phantom, two views at 90° (true matrices)"] = {
+            "depth_fwhm_mm": 1e3 * w2["depth_fwhm_m"],
+            "lateral_fwhm_mm": 1e3 * w2["lateral_fwhm_m"],
+            "vertical_fwhm_mm": 1e3 * w2["vertical_fwhm_m"],
+        }
+
+    # ---- 2. recon's matrix, true camera, rendered radiance (oracle); 3. calibrated camera, lab frames
+    min_white = float(p.get("min_white_fraction", 0.5))
+    rpp = int(p.get("rays_per_pixel", 1))
+    f_mla = tuple(cam.optics.f_MLA)
+    plateau = float(np.percentile(white_true[white_true > 0], 90))
+    w_rel = np.zeros(image.shape[:2])
+    w_rel[row_pixels[:, 1], row_pixels[:, 0]] = white_true / plateau
+    recon_kw = {
+        "solver": solver,
+        "solver_options": options,
+        "rays_per_pixel": rpp,
+        "microlens_focal_lengths_m": f_mla,
+        "fraction": float(p.get("recon_emission_fraction", fraction)),
+    }
+
+    def flat(values: np.ndarray, rel_white: np.ndarray) -> np.ndarray:
+        """Band radiance: pixel value / relative white image, NaN (no measurement) below ``min_white_fraction``."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(rel_white >= min_white, values / rel_white, np.nan)
+
+    g2 = "recon matrix, true camera, rendered radiance (oracle)"
+    with timer("recon"):
+        res2 = reconstruct_tomography(
+            {b: flat(image[..., names.index(b)], w_rel) for b in ("R", "G")},
+            recon_camera_of(cam),
+            grid,
+            true_ch,
+            alpha=flame_alpha,
+            **recon_kw,
+        )
+    scorer.score(g2, res2.emission, None, flame_alpha, temperature=res2.temperature_K)
+    write_tomography(res2, workdir / "tomography_recon_true_camera.npz")
+
+    g3 = "recon matrix, calibrated camera, lab frames"
+    frames = int(p.get("frames", 4))
+    level = float(p.get("level", 0.8))
+    setpoints = [float(t) for t in p.get("setpoints_degC", (800.0, 850.0, 900.0, 950.0, 1000.0))]
+    t_int = min(
+        integration_time_for_level(cam, float(np.percentile(image[..., 0], 99.9)), level),
+        integration_time_for_level(cam, radiance_of_blackbody(cam, max(setpoints) + 273.15), 0.95),
+    )
+    # the lab aims the same camera at the cavity's centre (the calibration scene's origin) so that it fills the window
+    aim = np.asarray(cam_table["look_at"], float)
+    cal_table = {
+        **cam_table,
+        "position": list(np.asarray(cam_table["position"], float) - aim),
+        "look_at": [0.0, 0.0, 0.0],
+    }
+    cal_p = {**p, "camera": cal_table, "pipelines": [{"calibration": "band_response"}], "setpoints_degC": setpoints}
+    models, nominal = calibrate_on_cavity(cam, cal_p, timer, t_int, knowledge=knowledge)
+    dark = lab_frame(
+        cam, expose(cam, np.zeros_like(image), timer, integration_time=t_int, seed=5, frames=max(frames, 4)), t_int
+    )
+    frame = lab_frame(
+        cam, expose(cam, image, timer, integration_time=t_int, seed=6, frames=frames), t_int, dark=dict(dark.signals)
+    )
+    with timer("render"):
+        white = _white_image(mscene, int(p.get("white_spp", 16)), seed=17 + timer.seed)
+    alpha_lab = knowledge.soot_alpha_assumed(flame_alpha, flame=field.name)
+    with timer("recon"):
+        wl = white / float(np.percentile(white[white > 0], 90))
+        errors = _standin_errors(cam, timer.seed) if p.get("calibration", "standin") == "standin" else {}
+        radiance = {
+            b: flat(models["band_response"][b].band_radiance(frame.signals[b] - frame.dark[b], t_int), wl)
+            for b in ("R", "G")
+        }
+        res3 = reconstruct_tomography(
+            radiance, recon_camera_of(cam, errors=errors), grid, nominal, alpha=alpha_lab, **recon_kw
+        )
+    m3 = scorer.score(g3, res3.emission, None, alpha_lab, temperature=res3.temperature_K)
+    write_tomography(res3, workdir / "tomography.npz")
+
+    # ---- probes, figures, files
+    with timer("scoring"):
+        groups = [g1, g2, g3]
+        rows = scorer.probe_rows(groups)
+        result.tables["probe points (thermocouple positions): reconstruction vs local gas temperature"] = rows
+        if len(rows):
+            errs = np.array([r[f"{g3} error [%]"] for r in rows])
+            result.extra_checks.append(
+                {
+                    "threshold": f"{g3}: every probe within 3.31 % of the local gas temperature (light-field paper)",
+                    "group": g3,
+                    "value": float(np.nanmax(np.abs(errs))) if np.isfinite(errs).all() else math.nan,
+                    "passed": bool(np.isfinite(errs).all() and np.all(np.abs(errs) <= 3.31)),
+                    "informational": True,
+                }
+            )
+        for name, vol in scorer.volumes.items():
+            if name in (g2, g3):
+                continue  # written by recon (write_tomography)
+            slug = "".join(ch if ch.isalnum() else "_" for ch in name).strip("_")[:60]
+            np.savez_compressed(
+                workdir / f"tomography_{slug}.npz",
+                valid=np.isfinite(vol["temperature_K"]),
+                bounds_min_m=np.array(grid.bounds_min_m),
+                bounds_max_m=np.array(grid.bounds_max_m),
+                frame=np.array("world"),
+                shape=np.array(grid.shape),
+                solver=np.array(solver),
+                **vol,
+            )
+        T_true = np.where(mask, truth["temperature_K"], np.nan)
+        iy = grid.shape[1] // 2
+        iz = int(np.argmax(mask.sum(axis=(1, 2))))
+        for g in (g3, g1):
+            T_est = np.where(mask, scorer.volumes[g]["temperature_K"], np.nan)
+            key = "lab" if g == g3 else "oracle"
+            # along the axis: the x-z plane through the axis (z up); across: the x-y plane of the widest layer
+            result.figures[f"slice along the flame axis, {key}"] = {
+                "kind": "maps",
+                "title": f"voxel temperature in the x-z plane through the axis (z up): {g}",
+                "truth": np.flipud(T_true[:, iy, :]),
+                "estimate": np.flipud(T_est[:, iy, :]),
+                "unit": "K",
+            }
+            result.figures[f"slice across the flame axis, {key}"] = {
+                "kind": "maps",
+                "title": f"voxel temperature across the axis at z = "
+                f"{1e3 * (grid.bounds_min_m[2] + (iz + 0.5) * grid.voxel_size_m[2]):.1f} mm (camera looks along +y): {g}",
+                "truth": T_true[iz],
+                "estimate": T_est[iz],
+                "unit": "K",
+            }
+    result.knowledge = knowledge.record()
+    o = cam.optics
+    result.notes.append(
+        f"camera {cam.name}: {o.resolution[0]} x {o.resolution[1]} px window of {o.pixel_pitch * 1e6:.3g} um; grid "
+        f"{grid.shape[2]} x {grid.shape[1]} x {grid.shape[0]} voxels of "
+        f"{' x '.join(f'{v * 1e3:.3g}' for v in grid.voxel_size_m)} mm (x, y, z), {int(mask.sum())} flame voxels "
+        f"(G emission >= {100 * fraction:.0f} % of its peak); true matrix {A_true.shape[0]} x {A_true.shape[1]}, "
+        f"nnz {A_true.nnz}; recon matrix (calibrated) {res3.rows['G']} rows, nnz {res3.nnz['G']}; solver {solver} "
+        f"{options}; "
+        f"exposure {t_int * 1e3:.4g} ms, {frames} frame(s); calibrated camera: "
+        + (
+            "stand-in (truth + the calibration case's 1 sigma errors: "
+            + ", ".join(f"{k} {v:+.3g}" for k, v in errors.items())
+            + ")"
+            if errors
+            else "true parameters"
+        )
+    )
+    result.notes.append(
+        f"lab run: median {m3['p50_rel_pct']:.3g} %, p95 {m3['p95_rel_pct']:.3g} % inside the flame "
+        "(issue targets 3 % and 8 %)"
+    )
+    return result
