@@ -544,6 +544,7 @@ class SensorModel:
         t = np.float32(self.integration_time)
         step = max(1, _CHUNK_PIXELS // cols)
         scratch = np.empty((min(step, rows), cols), np.float32)
+        noise = np.empty((min(step, rows), cols), np.float32)  # normal draws land here (no allocation per chunk)
         for r0 in range(0, rows, step):
             sl = slice(r0, min(rows, r0 + step))
             mu = mu_of_rows(sl)
@@ -551,11 +552,12 @@ class SensorModel:
             dark = np.multiply(fp.dark_current[sl], t, out=scratch[: mu.shape[0]])
             mu += dark
             np.minimum(mu, np.float32(cap), out=mu)
-            v = self._shot(mu, shot_rng) if self.temporal_noise else mu.astype(np.float32)
+            z = noise[: mu.shape[0]]
+            v = self._shot(mu, shot_rng, z) if self.temporal_noise else mu.astype(np.float32)
             np.minimum(v, fw, out=v)
             v += stripes
             if self.read_noise > 0 and self.temporal_noise:
-                z = read_rng.standard_normal(v.shape, dtype=np.float32)
+                read_rng.standard_normal(dtype=np.float32, out=z)
                 z *= np.float32(self.read_noise)
                 v += z
             v *= gain
@@ -575,25 +577,26 @@ class SensorModel:
             out[fp.dead_px] = np.uint32(round(self.offset * float(rescale)))
             out[fp.stuck_px] = np.rint(fp.stuck_level[fp.stuck_px] * float(rescale)).astype(np.uint32)
 
-    def _shot(self, mu: NDArray[np.float32], rng: np.random.Generator) -> NDArray[np.float32]:
+    def _shot(self, mu: NDArray[np.float32], rng: np.random.Generator, z: NDArray[np.float32]) -> NDArray[np.float32]:
         """Charge [e⁻] with shot noise: Poisson(μ), or N(μ, μ) rounded where μ >= poisson_threshold
-        (``mu`` float32, overwritten)."""
+        (``mu`` float32, overwritten; ``z`` a C-contiguous float32 scratch array of its shape)."""
         if self.poisson_threshold == math.inf:
             return rng.poisson(mu).astype(np.float32)
         high = mu >= self.poisson_threshold
         n_high = int(np.count_nonzero(high))
         if n_high == mu.size:  # the common case on bright frames: no masking
-            m = mu
-            z = rng.standard_normal(m.shape, dtype=np.float32)
-            z *= np.sqrt(m)
-            m += z
-            return np.rint(m, out=m)
-        v = np.empty(mu.shape, np.float32)
-        if n_high:
-            m = mu[high]
-            v[high] = np.rint(m + np.sqrt(m) * rng.standard_normal(m.size, dtype=np.float32))
-        low = ~high
-        v[low] = rng.poisson(mu[low])
+            rng.standard_normal(dtype=np.float32, out=z)
+        else:  # the same draws, in the same order, as N(0, 1) at the high pixels only; 0 elsewhere
+            z.fill(0.0)
+            if n_high:
+                z[high] = rng.standard_normal(n_high, dtype=np.float32)
+        v = np.sqrt(mu)
+        v *= z
+        v += mu  # μ + √μ z, rounded to whole electrons
+        np.rint(v, out=v)
+        if n_high < mu.size:
+            low = np.logical_not(high, out=high)
+            v[low] = rng.poisson(mu[low])
         return v
 
     def _response(self, x: NDArray[np.float32]) -> NDArray[np.float32]:
