@@ -52,10 +52,30 @@ def bench_sensor(shape: tuple[int, int], repeats: int) -> None:
             times.append(time.perf_counter() - t0)
         mpx = rows * cols / 1e6
         print(
-            f"sensor {label:13s} {cols}x{rows}: {min(times):.2f} s/frame best, {np.median(times):.2f} s median "
-            f"of {repeats} ({mpx / min(times):.1f} Mpx/s), fixed pattern once {t_fp:.2f} s; "
+            f"sensor {label:13s} {cols}x{rows}: {min(times):.2f} s/frame best, {np.median(times):.2f} s median, "
+            f"{max(times):.2f} s max of {repeats} ({mpx / min(times):.1f} Mpx/s), fixed pattern once {t_fp:.2f} s; "
             f"DN range {int(dn.min())}..{int(dn.max())}"
         )
+    # time against pixels: quarter, half and full frame (the preset), best of the repeats
+    sensor = sensor_preset("cmos_rgb_plenoptic")
+    points = []
+    for f in (0.25, 0.5, 1.0):
+        r = max(2, int(round(rows * f / 2)) * 2)
+        sensor.fixed_pattern((r, cols))
+        best = min(_timed(lambda: sensor.expose(L[:r], rgb, rng=k)) for k in range(repeats))
+        points.append((r * cols, best))
+    slope = np.polyfit(np.log([p for p, _ in points]), np.log([t for _, t in points]), 1)[0]
+    print(
+        "sensor scaling (Bayer, preset): "
+        + ", ".join(f"{p / 1e6:.1f} Mpx {t:.2f} s ({t / p * 1e9:.0f} ns/px)" for p, t in points)
+        + f"; log-log slope {slope:.2f} (1 = linear)"
+    )
+
+
+def _timed(f) -> float:
+    t0 = time.perf_counter()
+    f()
+    return time.perf_counter() - t0
 
 
 def bench_stereo(spp: int, member: str = "angle_60") -> None:
@@ -81,10 +101,13 @@ def bench_stereo(spp: int, member: str = "angle_60") -> None:
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--quick", action="store_true", help="a quarter-size sensor frame and 8 spp, for a smoke run")
+    p.add_argument("--repeat", type=int, default=5, help="frames timed per sensor configuration")
+    p.add_argument("--no-stereo", action="store_true", help="leave out the stereo-NIR render")
     args = p.parse_args()
     print(f"load average (1, 5, 15 min): {' '.join(f'{v:.2f}' for v in os.getloadavg())} on {os.cpu_count()} cores")
-    bench_sensor((1096, 1644) if args.quick else (4384, 6576), repeats=3)
-    bench_stereo(8 if args.quick else 64)
+    bench_sensor((1096, 1644) if args.quick else (4384, 6576), repeats=args.repeat)
+    if not args.no_stereo:
+        bench_stereo(8 if args.quick else 64)
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 

@@ -9,14 +9,21 @@ mean's deviation from the quadrature image are printed);
 ``volpath`` renders the same grid as an absorbing-only heterogeneous medium (σ_t = κ at
 650 nm, albedo 0) in front of a uniform environment, through a ``specfilm`` with the same
 three responses (4 sampled wavelengths per ray).  Same resolution, same spp, one run.
-Each renderer is run once to compile its kernels, then timed on a second run.
+Each renderer is run once to compile its kernels, then timed ``--repeat`` times (default 3), ours and
+``volpath`` alternating so that both see the same load; it prints min/median/max of each and the median of
+the per-round ratios (the machine is shared: the load average is printed before and after).
 
-Usage: python benchmarks/bench_volume.py [--res 512] [--grid 128] [--spp 16] [--step-study]
+``--step-study`` adds the quadrature's error against a 0.125-voxel image at 0.25–2 voxel steps (O(h²)),
+``--scaling`` the quadrature's time against its work: grid 64³–256³ (fixed image and spp), spp 4–64 and
+image 128²–512², each with the log-log slope (1 = linear).
+
+Usage: python benchmarks/bench_volume.py [--res 512] [--grid 128] [--spp 16] [--repeat 3] [--variant V] [--step-study] [--scaling]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -28,16 +35,25 @@ def main() -> None:
     ap.add_argument("--grid", type=int, default=128)
     ap.add_argument("--spp", type=int, default=16)
     ap.add_argument("--nodes", type=int, default=8)
+    ap.add_argument("--repeat", type=int, default=3, help="timed rounds (ours and volpath alternate)")
+    ap.add_argument("--variant", default="llvm_ad_spectral", help="Mitsuba variant (cuda_ad_spectral on a GPU)")
+    ap.add_argument(
+        "--scaling",
+        action="store_true",
+        help="also time the quadrature against grid size (64-256^3), spp (4-64) and image size (128-512^2)",
+    )
     ap.add_argument(
         "--step-study",
         action="store_true",
         help="also time the quadrature at step_voxels 0.25, 1 and 2 against a 0.125-voxel reference",
     )
     args = ap.parse_args()
+    print(f"load average (1, 5, 15 min): {' '.join(f'{v:.2f}' for v in os.getloadavg())} on {os.cpu_count()} cores")
 
     from pyrosynth.sim.mitsuba.variant import use_variant
 
-    mi = use_variant("llvm_ad_spectral")
+    mi = use_variant(args.variant)
+    print(f"variant {args.variant}")
     import drjit as dr
 
     from pyrosynth.scenes.fields import gaussian_flame
@@ -63,32 +79,39 @@ def main() -> None:
 
     # ---- ours, both estimators
     quad = SpectralQuadrature(bands=bands, nodes_per_band=args.nodes)
-    timings, images = {}, {}
+    images = {}
 
-    def ours(estimator: str, step_voxels: float) -> tuple[float, np.ndarray]:
+    def ours_scene(estimator: str, step_voxels: float, field=f, res: int = args.res):
+        flo, fhi = np.array(field.bounds_min), np.array(field.bounds_max)
+        Mf = np.eye(4)
+        Mf[:3, :3] = np.diag(fhi - flo)
+        Mf[:3, 3] = flo
         grid = {
             "type": "emissive_grid",
-            "temperature": mi.TensorXf(f.temperature.astype(np.float32)[..., None]),
-            "absorption": mi.TensorXf(f.absorption.astype(np.float32)[..., None]),
+            "temperature": mi.TensorXf(field.temperature.astype(np.float32)[..., None]),
+            "absorption": mi.TensorXf(field.absorption.astype(np.float32)[..., None]),
             "absorption_model": "soot",
             "step_voxels": step_voxels,
             "estimator": estimator,
-            "to_world": mi.ScalarTransform4f(M.tolist()),
+            "to_world": mi.ScalarTransform4f(Mf.tolist()),
         }
         scene = mi.load_dict(
             {
                 "type": "scene",
                 "integrator": {"type": "thermal_transfer", "max_depth": 1, "flame": grid},
-                "sensor": sensor,
+                "sensor": dict(sensor, film={"type": "hdrfilm", "width": res, "height": res}),
             }
         )
         render_bands(scene, quad, spp=1, seed=0)  # compile
+        return scene
+
+    def timed(scene, spp: int = args.spp) -> tuple[float, np.ndarray]:
         t0 = time.perf_counter()
-        image = render_bands(scene, quad, spp=args.spp, seed=1)
+        image = render_bands(scene, quad, spp=spp, seed=1)
         return time.perf_counter() - t0, image
 
-    for estimator in ("quadrature", "tracking"):
-        timings[estimator], images[estimator] = ours(estimator, 0.5)
+    def ours(estimator: str, step_voxels: float) -> tuple[float, np.ndarray]:
+        return timed(ours_scene(estimator, step_voxels))
 
     # ---- volpath, absorbing-only heterogeneous medium on the same grid
     kappa650 = f.soot.absorption_coefficient(650e-9, f.absorption).astype(np.float32)
@@ -129,21 +152,49 @@ def main() -> None:
     )
     np.asarray(mi.render(vol, spp=1, seed=0))
     dr.sync_thread()
-    t0 = time.perf_counter()
-    np.asarray(mi.render(vol, spp=args.spp, seed=1))  # the copy waits for the asynchronous kernels
-    t_vol = time.perf_counter() - t0
+
+    def t_volpath() -> float:
+        t0 = time.perf_counter()
+        np.asarray(mi.render(vol, spp=args.spp, seed=1))  # the copy waits for the asynchronous kernels
+        return time.perf_counter() - t0
+
+    scenes = {e: ours_scene(e, 0.5) for e in ("quadrature", "tracking")}
+    runs: dict[str, list[float]] = {"quadrature": [], "tracking": [], "volpath": []}
+    cpu: dict[str, list[float]] = {k: [] for k in runs}  # CPU time of all threads: less sensitive to the load
+    for _ in range(max(1, args.repeat)):  # alternate, so that all three see the same load
+        for estimator, scene in scenes.items():
+            c0 = time.process_time()
+            t, images[estimator] = timed(scene)
+            runs[estimator].append(t)
+            cpu[estimator].append(time.process_time() - c0)
+        c0 = time.process_time()
+        runs["volpath"].append(t_volpath())
+        cpu["volpath"].append(time.process_time() - c0)
+    t_vol = float(np.median(runs["volpath"]))
+    timings = {e: float(np.median(runs[e])) for e in scenes}
+
+    def spread(ts: list[float]) -> str:
+        return f"{min(ts):6.2f} / {np.median(ts):6.2f} / {max(ts):6.2f} s"
 
     rays = args.res * args.res * args.spp
-    print(f"image {args.res}x{args.res}, grid {n}^3, {args.spp} spp, {rays / 1e6:.1f} M camera rays")
-    for estimator, t in timings.items():
-        print(
-            f"thermal_transfer, {estimator:10s} ({quad.n_nodes} wavelengths, emission+absorption): {t:7.2f} s  "
-            f"({rays / t / 1e6:.2f} Mrays/s)   ratio to volpath {t / t_vol:.2f}"
-        )
     print(
-        f"volpath (4 sampled wavelengths, absorption only):                   {t_vol:7.2f} s  "
+        f"image {args.res}x{args.res}, grid {n}^3, {args.spp} spp, {rays / 1e6:.1f} M camera rays; "
+        f"min / median / max of {len(runs['volpath'])} alternating rounds"
+    )
+    for estimator in scenes:
+        ratio = np.median(np.array(runs[estimator]) / np.array(runs["volpath"]))
+        print(
+            f"thermal_transfer, {estimator:10s} ({quad.n_nodes} wavelengths, emission+absorption): "
+            f"{spread(runs[estimator])}  ({rays / timings[estimator] / 1e6:.2f} Mrays/s)   "
+            f"ratio to volpath (median of rounds) {ratio:.2f}"
+        )
+        cratio = np.median(np.array(cpu[estimator]) / np.array(cpu["volpath"]))
+        print(f"    CPU time {spread(cpu[estimator])}, ratio to volpath's CPU time (median of rounds) {cratio:.2f}")
+    print(
+        f"volpath (4 sampled wavelengths, absorption only):                   {spread(runs['volpath'])}  "
         f"({rays / t_vol / 1e6:.2f} Mrays/s)   (target: ratio <= 1)"
     )
+    print(f"    CPU time {spread(cpu['volpath'])}")
     exact, mc = images["quadrature"][..., 0], images["tracking"][..., 0]
     bright = exact > 0.1 * exact.max()
     print(
@@ -161,6 +212,40 @@ def main() -> None:
                 f"quadrature step {h:5.3g} voxel: {t:6.2f} s (ratio to volpath {t / t_vol:.2f}); max relative "
                 f"difference to the 0.125-voxel image {err:.2e} (pixels > 10 % of peak), total R {img[..., 0].sum() / R.sum() - 1:+.2e}"
             )
+    if args.scaling:
+        scaling(args, ours_scene, timed, f)
+    print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
+
+
+def slope(work: list[float], seconds: list[float]) -> float:
+    """Log-log slope of time against work: 1 = linear."""
+    return float(np.polyfit(np.log(work), np.log(seconds), 1)[0])
+
+
+def scaling(args: argparse.Namespace, ours_scene, timed, flame) -> None:
+    """The quadrature's time against its work; each point the best of two runs."""
+    from pyrosynth.scenes.fields import gaussian_flame
+
+    def best(scene, spp: int) -> float:
+        return min(timed(scene, spp)[0] for _ in range(2))
+
+    res, spp = 256, 4
+    rows = []
+    for g in (64, 128, 256):
+        fg = gaussian_flame(shape=(g, g, g), radius=0.006, height=0.05, peak_soot_volume_fraction=4e-6)
+        rows.append((g, best(ours_scene("quadrature", 0.5, fg, res), spp)))
+    print(f"scaling, grid (image {res}^2, {spp} spp): " + ", ".join(f"{g}^3 {t:.2f} s" for g, t in rows))
+    print(
+        f"  log-log slope against voxels along a ray (n): {slope([g for g, _ in rows], [t for _, t in rows]):.2f} "
+        "(1 = linear in the steps per ray)"
+    )
+    scene = ours_scene("quadrature", 0.5, flame, res)
+    rows = [(s, best(scene, s)) for s in (4, 16, 64)]
+    print(f"scaling, spp (image {res}^2, grid {args.grid}^3): " + ", ".join(f"{s} spp {t:.2f} s" for s, t in rows))
+    print(f"  log-log slope against spp: {slope([s for s, _ in rows], [t for _, t in rows]):.2f} (1 = linear)")
+    rows = [(r, best(ours_scene("quadrature", 0.5, flame, r), spp)) for r in (128, 256, 512)]
+    print(f"scaling, pixels ({spp} spp, grid {args.grid}^3): " + ", ".join(f"{r}^2 {t:.2f} s" for r, t in rows))
+    print(f"  log-log slope against pixels: {slope([r * r for r, _ in rows], [t for _, t in rows]):.2f} (1 = linear)")
 
 
 if __name__ == "__main__":
