@@ -38,7 +38,16 @@ from scipy.optimize import lsq_linear
 from pyrosynth.recon._checks import ReadOnlyMapping, finite_array
 from pyrosynth.recon.registry import Registry, active
 
-__all__ = ["SolverInfo", "SOLVERS", "solve", "lsqr_solve", "damped_lsqr_solve", "nnls_solve", "tv_solve"]
+__all__ = [
+    "SolverInfo",
+    "SOLVERS",
+    "solve",
+    "lsqr_solve",
+    "damped_lsqr_solve",
+    "nnls_solve",
+    "tv_solve",
+    "lipschitz_constant",
+]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -69,7 +78,7 @@ class SolverInfo:
 def _system(A: Any, b: ArrayLike) -> tuple[sp.csr_matrix, NDArray[np.float64], float]:
     if not sp.issparse(A):
         raise TypeError(f"A must be a scipy.sparse matrix; got {type(A).__name__}")
-    A = sp.csr_matrix(A)
+    A = sp.csr_matrix(A, dtype=np.float64)  # once: a float32 matrix would be upcast in every product
     y = finite_array(b, "b (band radiance per row)", "W m^-2 sr^-1").reshape(-1)
     if y.shape != (A.shape[0],):
         raise ValueError(f"b must have one entry per row of A ({A.shape[0]}); got shape {y.shape}")
@@ -100,14 +109,31 @@ def damped_lsqr_solve(
     return np.asarray(x, float) * s
 
 
-def _fista_nonnegative(A: sp.csr_matrix, y: NDArray, *, max_iter: int, tol: float) -> NDArray[np.float64]:
+def lipschitz_constant(A: Any, iterations: int = 30) -> float:
+    """‖A‖₂² [m²] estimated for a gradient step: power iteration on AᵀA from the vector of ones (deterministic;
+    for a non-negative A it starts near the Perron vector, so it converges in a few steps) × 1.05, capped by the
+    upper bound ‖A‖₁‖A‖_∞ (largest column sum × largest row sum of |A|)."""
+    A = sp.csr_matrix(A, dtype=np.float64)
+    absA = abs(A)
+    col, row = np.asarray(absA.sum(axis=0)).ravel(), np.asarray(absA.sum(axis=1)).ravel()
+    bound = float(col.max(initial=0.0)) * float(row.max(initial=0.0))
+    v = np.ones(A.shape[1]) / np.sqrt(max(A.shape[1], 1))
+    est = 0.0
+    for _ in range(int(iterations)):
+        w = A.T @ (A @ v)
+        est = float(np.linalg.norm(w))
+        if est == 0.0:
+            return 1.0 if bound == 0.0 else bound
+        v = w / est
+    return min(1.05 * est, bound) if bound > 0 else 1.05 * est
+
+
+def _fista_nonnegative(
+    A: sp.csr_matrix, y: NDArray, *, max_iter: int, tol: float, lipschitz: float | None
+) -> NDArray[np.float64]:
     """min ‖A x − y‖², x >= 0 by accelerated projected gradient (Beck & Teboulle 2009), step 1/‖A‖₂²."""
     At = A.T.tocsr()
-    if min(A.shape) > 1:  # ‖A‖₂² (ARPACK from a fixed start: deterministic), 1 % margin on the step
-        v0 = np.full(min(A.shape), 1.0 / np.sqrt(min(A.shape)))
-        L = 1.01 * float(spla.svds(A, k=1, v0=v0, return_singular_vectors=False)[0]) ** 2
-    else:
-        L = float((A.multiply(A)).sum())
+    L = lipschitz_constant(A) if lipschitz is None else float(lipschitz)
     x = np.zeros(A.shape[1])
     z, t = x.copy(), 1.0
     for _ in range(max_iter):
@@ -122,7 +148,15 @@ def _fista_nonnegative(A: sp.csr_matrix, y: NDArray, *, max_iter: int, tol: floa
     return x
 
 
-def nnls_solve(A: Any, b: ArrayLike, *, method: str = "projected", tol: float = 1e-6, max_iter: int | None = None):
+def nnls_solve(
+    A: Any,
+    b: ArrayLike,
+    *,
+    method: str = "projected",
+    tol: float = 1e-6,
+    max_iter: int | None = None,
+    lipschitz: float | None = None,
+):
     """Non-negative least squares min ‖A x − b‖², x >= 0.
 
     ``method="projected"`` (default): FISTA with the projection on x >= 0, stopped when a step changes x by less
@@ -130,13 +164,15 @@ def nnls_solve(A: Any, b: ArrayLike, *, method: str = "projected", tol: float = 
     reaches a lower residual in 0.5 s than ``lsq_linear`` does in 55 s;
     ``method="lsq_linear"``: ``scipy.optimize.lsq_linear(bounds=(0, inf), method="trf", lsq_solver="lsmr")`` with
     ``tol`` (exact on small systems, slow on large ones: each of its iterations runs LSMR to convergence).
+    ``lipschitz``: ‖A‖₂² [m²] for the projected step (default :func:`lipschitz_constant`; pass it to reuse one
+    estimate over several solves with the same A and b scaled alike — note b is scaled by 1/‖b‖, A is not).
     """
     A, y, s = _system(A, b)
     if method == "lsq_linear":
         res = lsq_linear(A, y, bounds=(0.0, np.inf), method="trf", lsq_solver="lsmr", tol=tol, max_iter=max_iter)
         x = np.maximum(res.x, 0.0)
     elif method == "projected":
-        x = _fista_nonnegative(A, y, max_iter=2000 if max_iter is None else int(max_iter), tol=tol)
+        x = _fista_nonnegative(A, y, max_iter=2000 if max_iter is None else int(max_iter), tol=tol, lipschitz=lipschitz)
     else:
         raise ValueError(f"nnls method must be 'lsq_linear' or 'projected'; got {method!r}")
     return np.asarray(x, float) * s
@@ -216,7 +252,7 @@ SOLVERS = Registry(
             summary="non-negative least squares (projected FISTA, or lsq_linear trf+lsmr)",
             reference="scipy.optimize.lsq_linear; Beck & Teboulle 2009",
             nonnegative=True,
-            options={"method": "projected", "tol": 1e-6, "max_iter": None},
+            options={"method": "projected", "tol": 1e-6, "max_iter": None, "lipschitz": None},
         ),
         "tv": SolverInfo(
             name="tv",

@@ -104,3 +104,17 @@ def test_tv_denoises_a_step_as_the_closed_form(shape):
     ref = np.r_[np.full(n1, high - lam_abs / n1), np.full(n2, low + lam_abs / n2)]
     ref = ref if shape is None else np.repeat(ref, 6)
     np.testing.assert_allclose(got, ref, atol=1e-5 * (high - low))  # split Bregman after 150 outer iterations
+
+
+def test_lipschitz_constant_bounds_the_largest_singular_value():
+    from pyrosynth.recon.tomography_solvers import lipschitz_constant
+
+    for rng in range(3):
+        A, _ = _system(rows=120, cols=50, rng=rng)
+        true = np.linalg.norm(A.toarray(), 2) ** 2  # dense SVD (LAPACK)
+        L = lipschitz_constant(A)
+        assert true <= L <= 1.05 * true * (1 + 1e-9)  # a step 1/L never exceeds 1/‖A‖², at most 5 % shorter
+    A, g = _system()
+    x = g.uniform(1e5, 1e6, 30)
+    got = solve(A, A @ x, solver="nnls", lipschitz=lipschitz_constant(A), max_iter=20000, tol=1e-13)
+    np.testing.assert_allclose(got, x, rtol=1e-7)
