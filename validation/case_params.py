@@ -234,6 +234,32 @@ _CAVITY: dict[str, Check] = {
     "calibration_frames": _FRAMES,
 }
 
+
+def _tomography_grid(v: Any, where: str) -> None:
+    if not isinstance(v, dict):
+        raise InputTypeError(f"{where} must be a table {{bounds_min, bounds_max [m], shape [nz, ny, nx]}}; got {v!r}")
+    check_keys(v, {"bounds_min", "bounds_max", "shape"}, where, {"bounds_min", "bounds_max", "shape"})
+    lo = checks.vector(v["bounds_min"], f"{where}.bounds_min", "m", 3)
+    hi = checks.vector(v["bounds_max"], f"{where}.bounds_max", "m", 3)
+    if not all(b > a for a, b in zip(lo, hi)):
+        raise ValueError(f"{where}.bounds_max must exceed bounds_min on every axis [m]; got {list(lo)}, {list(hi)}")
+    checks.vector(v["shape"], f"{where}.shape (nz, ny, nx)", "voxels", 3, integer=True, low=1, high=512)
+
+
+def _true_matrix(v: Any, where: str) -> None:
+    if not isinstance(v, dict):
+        raise InputTypeError(f"{where} must be a table {{pixel_samples, lens_samples}}; got {v!r}")
+    check_keys(v, {"pixel_samples", "lens_samples"}, where, set())
+    for k, hi in (("pixel_samples", 8), ("lens_samples", 16)):
+        if k in v:
+            checks.number(v[k], f"{where}.{k}", "points per edge", integer=True, low=1, high=hi)
+
+
+def _solver_options(v: Any, where: str) -> None:
+    if not isinstance(v, dict):
+        raise InputTypeError(f"{where} must be a table of the solver's options; got {v!r}")
+
+
 #: Runner name → the scene its cases build when ``params`` names none (camera files resolve from its folder).
 DEFAULT_SCENES = {
     "plates_stereo_3d": "preset:plates_stereo_3d",
@@ -242,6 +268,7 @@ DEFAULT_SCENES = {
     "candle_ratio": "preset:candle_lightfield",
     "lightfield_table1": "preset:blackbody_calibration",
     "plenoptic_calibration": "preset:checkerboard_poses",
+    "flame_tomography": "preset:candle_lightfield",
 }
 
 #: Runner name → (parameters it reads → check, required parameters).
@@ -392,6 +419,31 @@ PARAMS: dict[str, tuple[dict[str, Check], set[str]]] = {
             "white_stop_fraction": number("of the stop's diameter", 0.3, 1.0, lo_open=False),
         },
         set(),
+    ),
+    "flame_tomography": (
+        {
+            "scene": scene_ref,
+            "camera": camera,
+            "second_view": camera,
+            "render": render,
+            "grid": _tomography_grid,
+            "truth_supersample": integer(1, 8, unit="points per voxel edge"),
+            "true_matrix": _true_matrix,
+            "solver": choice("lsqr", "damped_lsqr", "nnls", "tv"),
+            "solver_options": _solver_options,
+            "rays_per_pixel": integer(1, 64, unit="rays"),
+            "white_spp": integer(1, unit="spp"),
+            "min_white_fraction": number("of the white plateau", 0.0, 1.0, hi_open=True),
+            "min_emission_fraction": number("of the peak emission", 0.0, 1.0, hi_open=True),
+            "recon_emission_fraction": number("of the peak emission", 0.0, 1.0, hi_open=True),
+            "probes": points,
+            "phantom_m": lambda v, where: checks.vector(v, where, "m", 3),
+            "calibration": choice("standin", "true"),
+            "frames": _FRAMES,
+            "level": _LEVEL,
+            **_CAVITY,
+        },
+        {"camera", "grid"},
     ),
 }
 
