@@ -3,12 +3,15 @@
 Written with the ``OpenEXR`` package (``mi.Bitmap.write`` can hang with one Dr.Jit
 thread).  Metadata goes into one string attribute, ``pyrosynth``, holding JSON, since
 EXR float attributes are 32-bit.  Files are written to a temporary name and renamed,
-so a reader never sees half a file.
+so a reader never sees half a file.  OpenEXR compresses (and decompresses) the blocks of
+a file on its global thread pool, one thread per core this process may use
+(:func:`exr_threads`; the files are byte-identical to a one-threaded write).
 """
 
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 from typing import Any
 
@@ -16,10 +19,21 @@ import numpy as np
 
 from pyrosynth.scenes.atomic_write import atomic_path
 
-__all__ = ["write_exr", "read_exr", "METADATA_ATTRIBUTE"]
+__all__ = ["write_exr", "read_exr", "exr_threads", "METADATA_ATTRIBUTE"]
 
 #: Name of the EXR header attribute holding the JSON metadata.
 METADATA_ATTRIBUTE = "pyrosynth"
+
+
+def exr_threads() -> int:
+    """Give OpenEXR's global thread pool one thread per usable core unless it has threads already
+    (the pool is per process; OpenEXR's default is none); returns the thread count [-]."""
+    import OpenEXR
+
+    if OpenEXR.global_thread_count() == 0:
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        OpenEXR.set_global_thread_count(max(1, cores))
+    return int(OpenEXR.global_thread_count())
 
 
 def write_exr(path: str | Path, channels: dict[str, np.ndarray], metadata: dict[str, Any] | None = None) -> Path:
@@ -58,6 +72,7 @@ def write_exr(path: str | Path, channels: dict[str, np.ndarray], metadata: dict[
         "type": OpenEXR.scanlineimage,
         METADATA_ATTRIBUTE: json.dumps(metadata or {}, sort_keys=True),
     }
+    exr_threads()
     with atomic_path(path) as tmp:
         with OpenEXR.File(header, data) as f:
             f.write(str(tmp))
@@ -72,6 +87,8 @@ def read_exr(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     FileNotFoundError  Missing file.
     """
     import OpenEXR
+
+    exr_threads()
 
     path = Path(path)
     if not path.exists():
