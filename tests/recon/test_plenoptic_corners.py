@@ -48,6 +48,54 @@ def test_saddle_fit_finds_a_closed_form_corner():
     assert len(errs_noisy) > 0.9 * n and np.sqrt(np.mean(np.square(errs_noisy))) < 0.1
 
 
+def _disc_blurred_saddle(corner, a1, a2, blur_px, size=15, ss=16):
+    """A sharp saddle sign(n1·(x − c)) sign(n2·(x − c)) convolved with a uniform disc of diameter ``blur_px`` (a
+    defocused microlens's blur) and integrated over each pixel's area (``ss`` × ``ss`` sub-samples)."""
+    from scipy import ndimage
+
+    g = (np.arange(size * ss) + 0.5) / ss - 0.5
+    X, Y = np.meshgrid(g, g)
+    d1 = np.cos(a1) * (X - corner[0]) + np.sin(a1) * (Y - corner[1])
+    d2 = np.cos(a2) * (X - corner[0]) + np.sin(a2) * (Y - corner[1])
+    img = np.sign(d1) * np.sign(d2)
+    if blur_px > 0:
+        R = blur_px / 2 * ss
+        k = int(math.ceil(R))
+        yy, xx = np.mgrid[-k : k + 1, -k : k + 1]
+        K = (np.hypot(xx, yy) <= R).astype(float)
+        img = ndimage.convolve(img, K / K.sum(), mode="nearest")
+    return 0.5 + 0.35 * img.reshape(size, ss, size, ss).mean(axis=(1, 3))
+
+
+@pytest.mark.parametrize("blur_px", [0.0, 0.8])
+def test_saddle_fit_has_no_radial_scale_bias(blur_px):
+    """The detector's fit (its 0.85 × 4.48 px window in a 4.48 px micro-image) on pixel-integrated saddles, sharp or
+    blurred by a 0.8 px disc (a board ~600 mm away through the r29-like camera), the corner anywhere up to 0.75 of
+    the radius from the micro-image centre: the errors' radial component scales with the corner's distance from the
+    centre by less than 0.0015 (it would change β_m by as much; the case's frames show −0.003 on its random-pose
+    boards against their true image points, docs/plenoptic-calibration.md).  Without noise: RMS error < 0.05 px."""
+    rng = np.random.default_rng(1)
+    rho_err = []
+    v, u = np.mgrid[0:15, 0:15]
+    for _ in range(300):
+        C = np.array([7.0, 7.0]) + rng.uniform(-0.5, 0.5, 2)
+        rho, phi = 3.36 * math.sqrt(rng.uniform()), rng.uniform(0, 2 * math.pi)
+        e_r = np.array([math.cos(phi), math.sin(phi)])
+        c = C + rho * e_r
+        a1 = rng.uniform(0, math.pi)
+        a2 = a1 + rng.uniform(1.2, 1.9)
+        img = _disc_blurred_saddle(c, a1, a2, blur_px)
+        img = np.where(np.hypot(u - C[0], v - C[1]) <= 4.48, img, np.nan)
+        start = (c + rng.normal(0, 0.3, 2))[None]
+        out = fit_saddles(img, C[None], start, np.array([[a1, a2]]) + rng.normal(0, 0.05, 2), 0.85 * 4.48)
+        assert out["ok"][0]
+        err = out["uv"][0] - c
+        rho_err.append((rho, float(err @ e_r), float(np.hypot(*err))))
+    r, radial, dist = np.array(rho_err).T
+    assert np.percentile(dist, 95) < 0.1 and np.sqrt(np.mean(dist**2)) < 0.06  # the erf product's mismatch, pixel phase
+    assert abs(np.sum(radial * r) / np.sum(r * r)) < 0.0015
+
+
 @pytest.fixture(scope="module")
 def rendered_board(mi):
     """A 10 x 6 board of 2.5 mm squares square to the r29-like camera (a 1024 x 768 window) at 520.7 mm, 16 spp,
