@@ -151,7 +151,9 @@ class PlenopticCamera:
         from pyrosynth.sim.plenoptic.products import write_products
         from pyrosynth.sim.truth.camera_products import write_camera_products
 
-        return write_products(self, context) + write_camera_products(context, sensor=self.sensor, ground_truth=False)
+        return write_products(self, context) + write_camera_products(
+            context, sensor=self.sensor, ground_truth=False, preview=False
+        )
 
     @property
     def geometry_files(self) -> tuple[str, ...]:

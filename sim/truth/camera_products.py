@@ -12,6 +12,12 @@
     ``striping`` [e⁻] (column offset at this integration time, repeated down the rows).
 ``ground_truth.exr``
     :mod:`pyrosynth.sim.truth.surface`.
+``los_truth.exr``
+    Every camera of a scene with volumes (pinhole, OpenCV, plenoptic): per band the emission-weighted
+    line-of-sight temperature and depth and the volumes' band radiance (:func:`pyrosynth.sim.truth.volume.write_los_truth`).
+``preview.png``
+    8-bit sRGB tone-mapped radiance (bands R, G, B as colour, else the first band as grey), 99.5th percentile =
+    white (:func:`write_preview`; a plenoptic camera writes its own, with its other products).
 
 Noise seed: the temporal noise of camera number i (in scene order) of a scene with seed s is
 ``numpy.random.SeedSequence(s, spawn_key=(i, RAW_STREAM))`` — independent of the render's
@@ -27,7 +33,15 @@ import numpy as np
 from pyrosynth.sim.io.exr import write_exr
 from pyrosynth.sim.sensor.model import SensorModel
 
-__all__ = ["write_camera_products", "write_raw", "raw_record", "sensor_truth_record", "raw_seed", "RAW_STREAM"]
+__all__ = [
+    "write_camera_products",
+    "write_preview",
+    "write_raw",
+    "raw_record",
+    "sensor_truth_record",
+    "raw_seed",
+    "RAW_STREAM",
+]
 
 #: spawn_key word of the raw-frame noise stream (the render's streams use block numbers) [-].
 RAW_STREAM = 0x72617700
@@ -122,8 +136,22 @@ def _write_sensor_truth(context: Any, sensor: SensorModel) -> str:
     return "sensor_truth.exr"
 
 
-def write_camera_products(context: Any, *, sensor: SensorModel | None, ground_truth: bool) -> list[str]:
-    """Write ``raw.exr`` and ``sensor_truth.exr`` (with a sensor) and ``ground_truth.exr`` (when asked)."""
+def write_preview(context: Any) -> str:
+    """Write ``preview.png`` of ``context.radiance``; returns its name."""
+    from pyrosynth.sim.io.png import tone_map, write_png
+
+    img = np.asarray(context.radiance)
+    names = list(context.camera.bands.names)
+    rgb = np.stack([img[..., names.index(c)] for c in "RGB"], axis=-1) if set("RGB") <= set(names) else img[..., 0]
+    write_png(context.folder / "preview.png", tone_map(rgb))
+    return "preview.png"
+
+
+def write_camera_products(
+    context: Any, *, sensor: SensorModel | None, ground_truth: bool, preview: bool = True
+) -> list[str]:
+    """Write ``raw.exr`` and ``sensor_truth.exr`` (with a sensor), ``ground_truth.exr`` (when asked),
+    ``los_truth.exr`` (a scene with volumes) and ``preview.png`` (``preview``)."""
     files = []
     if sensor is not None:
         files += [write_raw(context, sensor), _write_sensor_truth(context, sensor)]
@@ -131,4 +159,10 @@ def write_camera_products(context: Any, *, sensor: SensorModel | None, ground_tr
         from pyrosynth.sim.truth.surface import write_ground_truth
 
         files.append(write_ground_truth(context))
+    if context.scene.world.volumes:
+        from pyrosynth.sim.truth.volume import write_los_truth
+
+        files.append(write_los_truth(context))
+    if preview:
+        files.append(write_preview(context))
     return files

@@ -9,6 +9,13 @@ camera it emits.  It is what a single-line-of-sight pyrometer would call "the"
 temperature of the ray, and what pixel-wise reconstructions are scored against.
 Pixels whose ray meets no emitting gas are NaN.  Surfaces are ignored (they have
 their own ground truth).
+
+The emission-weighted depth of band k is the same average of the emitting point's depth along the camera's
+optical axis a from its centre C, z(s) = (o − C)·a + s (d·a) for the ray o + s d.  It is computed from the
+radiance F_i(t) a volume emits between its entry t₀ and distance t (its own march, cut at t):
+∫ s dF = t₁ F(t₁) − ∫ F dt over its segment [t₀, t₁], the integral by Gauss–Legendre on :data:`DEPTH_NODES`
+cuts (F rises smoothly from 0), and the volumes are combined with the transmittance of those in front.
+``los_truth.exr`` (:func:`write_los_truth`) holds both maps of every camera of a scene with volumes.
 """
 
 from __future__ import annotations
@@ -19,7 +26,25 @@ import numpy as np
 
 from pyrosynth.sim.physics.spectral import SpectralQuadrature
 
-__all__ = ["los_temperature", "render_los_temperature"]
+__all__ = [
+    "los_temperature",
+    "render_los_temperature",
+    "los_depth",
+    "render_los_truth",
+    "write_los_truth",
+    "DEPTH_NODES",
+]
+
+#: Band radiance below which a pixel counts as seeing no gas, relative to the band's brightest pixel [-]: fainter
+#: values come from gas near ambient temperature whose Planck terms are float32 subnormals, and those depend on the
+#: CPU's denormal mode (a Dask worker's differs from the main process's): below it, files would not be
+#: byte-identical across workers, and the values mean nothing anyway.
+LOS_FLOOR = 1e-9
+
+#: Gauss–Legendre cuts of each volume's segment for the emission-weighted depth [-]: a uniform slab's
+#: 1 − e^(−κ s) to float32; the smoke scene's plume within 10 µm of 64 cuts wherever the band radiance is
+#: > 1e-3 of its peak (fainter pixels, whose emission is a thin ambient fringe, within ~1 mm).
+DEPTH_NODES = 16
 
 
 def los_temperature(mscene: Any, quadrature: SpectralQuadrature, rays: Any) -> tuple[list, list]:
@@ -57,6 +82,177 @@ def los_temperature(mscene: Any, quadrature: SpectralQuadrature, rays: Any) -> t
         temps.append(dr.select(den > 0, num / dr.select(den > 0, den, 1.0), dr.nan))
         bands.append(den)
     return temps, bands
+
+
+def los_depth(mscene: Any, quadrature: SpectralQuadrature, rays: Any, nodes: int = DEPTH_NODES) -> list:
+    """Emission-weighted distance s̄ [m] along ``rays`` of the band radiance the volumes send to the origin, per
+    band (NaN where no gas emits): the module docstring's ∫ F dt form, volume by volume, by Gauss–Legendre with
+    ``nodes`` points on each volume's segment."""
+    import drjit as dr
+    import mitsuba as mi
+
+    from pyrosynth.sim.mitsuba.plugins.emissive_grid import front_transmittances
+
+    volumes = getattr(mscene.integrator(), "volumes", [])
+    lams = [float(x) for x in quadrature.wavelengths]
+    n = len(lams)
+    si = mscene.ray_intersect(rays)
+    t_hit = dr.select(si.is_valid(), si.t, dr.inf)
+    xi, wi = np.polynomial.legendre.leggauss(int(nodes))
+    full = [v.march(rays, t_hit, lams, True) for v in volumes]
+    S = [mi.Float(0.0) for _ in range(n)]  # Σ_v front_v ∫ s j_v e^-τ_v ds per wavelength
+    L = [mi.Float(0.0) for _ in range(n)]
+    for v, part, front in zip(volumes, full, front_transmittances(full, n)):
+        t0, t1, valid = v.segment(rays, t_hit, True)[:3]
+        t0, t1 = dr.select(valid, t0, 0.0), dr.select(valid, dr.maximum(t1, t0), 0.0)
+        half, mid = 0.5 * (t1 - t0), 0.5 * (t1 + t0)
+        integral = [mi.Float(0.0) for _ in range(n)]
+        for x, w in zip(xi, wi):
+            cut = dr.fma(half, dr.opaque(mi.Float, float(x)), mid)  # opaque: one kernel for every node
+            F = v.march(rays, cut, lams, True)[0]
+            for i in range(n):
+                integral[i] = dr.fma(F[i], half * dr.opaque(mi.Float, float(w)), integral[i])
+            dr.eval(integral)
+        for i in range(n):
+            own = part[0][i]  # F_v(t1): the volume's own emission reaching its entry
+            # t0 F + ((t1 - t0) F - ∫ F dt): the cancellation only within the segment, not against t0 (float32)
+            S[i] += front[i] * (t0 * own + ((t1 - t0) * own - integral[i]))
+            L[i] += front[i] * own
+    out = []
+    for k in range(quadrature.weights.shape[0]):
+        num, den = mi.Float(0.0), mi.Float(0.0)
+        for i in np.nonzero(quadrature.weights[k])[0]:
+            w = float(quadrature.weights[k, i])
+            num = dr.fma(S[int(i)], w, num)
+            den = dr.fma(L[int(i)], w, den)
+        out.append(dr.select(den > 0, num / dr.select(den > 0, den, 1.0), dr.nan))
+    return out
+
+
+def render_los_truth(
+    mscene: Any,
+    quadrature: SpectralQuadrature,
+    sensor_index: int = 0,
+    *,
+    centre: Any = None,
+    axis: Any = None,
+    nodes: int = DEPTH_NODES,
+) -> dict[str, np.ndarray]:
+    """Per-pixel line-of-sight truth of one sensor, on the rays of :func:`render_los_temperature`.
+
+    Parameters
+    ----------
+    centre, axis : (3,) array_like   The camera's centre C [m] and optical axis a (unit, world frame); default
+                                     the sensor's ``to_world`` (local origin, local +z).
+
+    Returns
+    -------
+    dict  ``temperature`` (rows, cols, n_bands) [K], ``depth`` (rows, cols, n_bands) [m] (the emission-weighted
+          (p − C)·a), ``band_radiance`` (rows, cols, n_bands) [W m⁻² sr⁻¹] of the volumes; NaN (radiance 0) where
+          no gas emits, the ray is invalid or the band radiance is below :data:`LOS_FLOOR` of the band's peak.
+    """
+    import mitsuba as mi
+
+    sensor = mscene.sensors()[sensor_index]
+    if centre is None or axis is None:
+        M = np.array(sensor.world_transform().matrix, dtype=np.float64).reshape(4, 4)
+        centre = M[:3, 3] if centre is None else centre
+        axis = M[:3, 2] if axis is None else axis
+    C = np.asarray(centre, dtype=np.float64)
+    a = np.asarray(axis, dtype=np.float64)
+    a = a / np.linalg.norm(a)
+    out = _render_rays(
+        mscene,
+        sensor,
+        lambda ray: _truth_on_rays(mscene, quadrature, ray, C, a, nodes),
+        quadrature.weights.shape[0],
+        mi,
+    )
+    L = out["band_radiance"]
+    peak = np.max(L, axis=(0, 1), initial=0.0)
+    faint = L < LOS_FLOOR * peak  # broadcast over the bands
+    out["band_radiance"] = np.where(faint, 0.0, L)
+    for key in ("temperature", "depth"):
+        out[key] = np.where(faint, np.nan, out[key])
+    return out
+
+
+def _truth_on_rays(mscene: Any, quadrature: SpectralQuadrature, ray: Any, C: np.ndarray, a: np.ndarray, nodes: int):
+    import drjit as dr
+
+    t, b = los_temperature(mscene, quadrature, ray)
+    s_bar = los_depth(mscene, quadrature, ray, nodes)
+    offset = (ray.o.x - float(C[0])) * float(a[0]) + (ray.o.y - float(C[1])) * float(a[1])
+    offset = offset + (ray.o.z - float(C[2])) * float(a[2])
+    cos = ray.d.x * float(a[0]) + ray.d.y * float(a[1]) + ray.d.z * float(a[2])
+    z = [dr.fma(s, cos, offset) for s in s_bar]
+    return {"temperature": t, "band_radiance": b, "depth": z}
+
+
+def _render_rays(mscene: Any, sensor: Any, trace: Any, n_bands: int, mi: Any) -> dict[str, np.ndarray]:
+    """``trace(rays) -> {name: [per-band Float]}`` on each pixel's ray (principal ray, or the pixel centre's)."""
+    import drjit as dr
+
+    cols, rows = (int(v) for v in sensor.film().size())
+    out: dict[str, np.ndarray] = {}
+    rows_per_block = max(1, (1 << 18) // cols)
+    principal = getattr(sensor, "principal_ray", None)
+    geometric = getattr(sensor, "sample_ray_geometric", None)
+    for r0 in range(0, rows, rows_per_block):
+        nr = min(rows_per_block, rows - r0)
+        idx = dr.arange(mi.UInt32, nr * cols)
+        x = mi.Float(idx % cols) + 0.5
+        y = mi.Float(idx // cols) + dr.opaque(mi.Float, r0) + 0.5
+        pos = mi.Point2f(x / cols, y / rows)
+        centre = mi.Point2f(0.5, 0.5)
+        valid = None
+        if principal is not None:
+            ray, valid = principal(pos)
+        elif geometric is not None:
+            ray = geometric(pos, centre)[0]
+        else:
+            ray = sensor.sample_ray(0.0, 0.5, pos, centre)[0]
+        res = trace(ray)
+        invalid = None if valid is None else ~np.asarray(valid, dtype=bool).reshape(nr, cols)
+        for name, per_band in res.items():
+            arr = out.setdefault(name, np.full((rows, cols, n_bands), 0.0 if name == "band_radiance" else np.nan))
+            for k in range(n_bands):
+                arr[r0 : r0 + nr, :, k] = np.asarray(per_band[k], dtype=np.float64).reshape(nr, cols)
+            if invalid is not None:
+                arr[r0 : r0 + nr][invalid] = 0.0 if name == "band_radiance" else np.nan
+    return out
+
+
+def write_los_truth(context: Any) -> str:
+    """Write ``los_truth.exr`` for the camera of a :class:`pyrosynth.validation.jobs.render.ProductContext` (a
+    scene with volumes); returns its name.  Channels per band b: ``temperature_<b>`` [K], ``depth_<b>`` [m],
+    ``band_radiance_<b>`` [W m⁻² sr⁻¹] (float32; NaN / 0 where the pixel's ray meets no emitting gas)."""
+    from pyrosynth.sim.io.exr import write_exr
+
+    truth = render_los_truth(context.mitsuba_scene, context.quadrature, context.sensor_index)
+    names = list(context.camera.bands.names)
+    channels: dict[str, np.ndarray] = {}
+    units: dict[str, str] = {}
+    for key, unit in (("temperature", "K"), ("depth", "m"), ("band_radiance", "W m^-2 sr^-1")):
+        for k, b in enumerate(names):
+            channels[f"{key}_{b}"] = truth[key][..., k].astype(np.float32)
+            units[f"{key}_{b}"] = unit
+    principal = hasattr(context.mitsuba_scene.sensors()[context.sensor_index], "principal_ray")
+    header = {
+        "camera": context.camera.name,
+        "scene": context.scene.name,
+        "quantity": "emission-weighted line-of-sight truth of the volumes, per band",
+        "units": units,
+        "rays": "each pixel's principal ray (NaN where it misses the stop)" if principal else "pixel-centre rays",
+        "definition": "temperature_<b>: sum_i W_bi int j_i e^-tau_i T ds / sum_i W_bi int j_i e^-tau_i ds "
+        "(j_i = kappa_i B_i(T)); depth_<b>: the same average of (p - C).a, the emitting point's depth along the "
+        "optical axis a from the camera centre C [m]; band_radiance_<b>: the volumes' band radiance reaching the "
+        "camera along the ray (surfaces excluded); NaN (0) where no gas emits",
+        "depth_nodes": DEPTH_NODES,
+        "floor": f"pixels below {LOS_FLOOR:g} of the band's peak band radiance count as no gas",
+    }
+    write_exr(context.folder / "los_truth.exr", channels, header)
+    return "los_truth.exr"
 
 
 def render_los_temperature(

@@ -18,9 +18,10 @@ __all__ = ["CARD_HASH_KEY", "NOT_LISTED", "card_sha256", "card_problems", "sessi
 
 #: Key of every index record holding the SHA-256 of ``dataset.json`` as it was when the sample was made.
 CARD_HASH_KEY = "dataset_sha256"
-#: Files of a dataset folder that no index or manifest lists, by design: the card and the index themselves, the
-#: run log (timings, not part of the dataset's identity) and the lock.
-NOT_LISTED = frozenset({"dataset.json", "index.jsonl", "run_log.jsonl", ".lock"})
+#: Files of a dataset folder that no index or manifest lists, by design: the card, its README.md (the dataset card
+#: a hub shows, checked against the card instead) and the index themselves, the run log (timings, not part of the
+#: dataset's identity) and the lock.
+NOT_LISTED = frozenset({"dataset.json", "README.md", "index.jsonl", "run_log.jsonl", ".lock"})
 
 
 def card_sha256(root: Path) -> str:
@@ -41,6 +42,13 @@ def card_problems(root: Path, card: dict[str, Any], index: dict[int, dict[str, A
     for key, spec_key in (("name", "name"), ("root_seed", "root_seed"), ("n_samples", "n_samples")):
         if card.get(key) != spec.get(spec_key):
             problems.append(f"dataset.json: {key} {card.get(key)!r} differs from the spec's {spec.get(spec_key)!r}")
+    from pyrosynth.validation.datasets.card import CARD_FILE, dataset_card
+
+    readme = root / CARD_FILE
+    if not readme.is_file():
+        problems.append(f"{CARD_FILE}: missing (the dataset card pyrosynth writes beside dataset.json)")
+    elif readme.read_text(encoding="utf-8") != dataset_card(card):
+        problems.append(f"{CARD_FILE}: differs from the dataset card dataset.json gives (edited or stale)")
     digest = card_sha256(root)
     n = spec.get("n_samples") if isinstance(spec.get("n_samples"), int) else card.get("n_samples")
     channels = set(card.get("channels", {}))

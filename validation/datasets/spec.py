@@ -11,6 +11,8 @@
     cameras = ["rgb", "nir"]              # optional subset of the scene's cameras
     sessions = ["darks", "blackbody"]     # calibration sessions rendered once per dataset (pyrosynth.validation.datasets.sessions)
     samples_per_point = 1                 # seeded random draws per grid point
+    license = "cc-by-4.0"                 # optional: the dataset card's licence (SPDX-style id; default cc-by-4.0)
+    splits = { train = 0.8, test = 0.2 }  # optional: fractions of the samples, drawn once from the root seed
 
     [[sweep]]                             # grid axis: every value
     key = "plate.back_plate.temperature"  # path to a value set in the base scene; array tables by name
@@ -45,7 +47,43 @@ from pyrosynth.scenes.resources import preset_path
 from pyrosynth.scenes.scene_file import read_toml
 from pyrosynth.sim.mitsuba.scene import Scene, parse_scene
 
-__all__ = ["DatasetSpec", "Sweep", "SampleSpec", "load_dataset_spec", "sample_seed"]
+__all__ = ["DatasetSpec", "Sweep", "SampleSpec", "load_dataset_spec", "sample_seed", "split_samples", "SPLIT_STREAM"]
+
+#: spawn_key word of the splits' permutation (samples use (i, 0) and (i, 1)) [-].
+SPLIT_STREAM = 0x73706C74
+
+
+def split_samples(root_seed: int, sample_ids: list[str], fractions: dict[str, float]) -> dict[str, list[str]]:
+    """Split name -> sample ids, in index order within each split (see :meth:`DatasetSpec.split_of`)."""
+    if not fractions:
+        return {}
+    order = np.random.default_rng(np.random.SeedSequence(root_seed, spawn_key=(SPLIT_STREAM,))).permutation(
+        len(sample_ids)
+    )
+    out, start = {}, 0
+    names = list(fractions)
+    for k, name in enumerate(names):
+        stop = len(sample_ids) if k == len(names) - 1 else start + int(round(fractions[name] * len(sample_ids)))
+        out[name] = [sample_ids[i] for i in sorted(order[start:stop])]
+        start = stop
+    return out
+
+
+def _splits(raw: Any) -> tuple[tuple[str, float], ...]:
+    """``dataset.splits``: a table of split name -> fraction in (0, 1], summing to 1."""
+    if not isinstance(raw, dict) or not raw:
+        raise InputTypeError(
+            f"dataset.splits must be a table of split name = fraction, e.g. {{ train = 0.8, test = 0.2 }}; got {raw!r}"
+        )
+    out = []
+    for name, v in raw.items():
+        f = number(v, f"dataset.splits.{name}", "of the samples", low=0.0, high=1.0, low_open=True)
+        out.append((text(name, "dataset.splits name"), float(f)))
+    total = sum(f for _, f in out)
+    if abs(total - 1.0) > 1e-9:
+        raise ValueError(f"dataset.splits fractions must sum to 1; got {total!r} ({dict(out)})")
+    return tuple(out)
+
 
 _DATASET_KEYS = {
     "name",
@@ -57,6 +95,8 @@ _DATASET_KEYS = {
     "sessions",
     "samples_per_point",
     "description",
+    "license",
+    "splits",
 }
 _SWEEP_KEYS = {"key", "values", "uniform", "normal", "choice"}
 
@@ -128,6 +168,8 @@ class DatasetSpec:
     samples_per_point: int
     sweeps: tuple[Sweep, ...]
     description: str = ""
+    license: str | None = None
+    splits: tuple[tuple[str, float], ...] = ()
     samples: tuple[SampleSpec, ...] = field(default=())
 
     def to_dict(self) -> dict[str, Any]:
@@ -145,7 +187,16 @@ class DatasetSpec:
             "samples_per_point": self.samples_per_point,
             "sweeps": [s.to_dict() for s in self.sweeps],
             "n_samples": len(self.samples),
+            # only when declared: the hash of a spec without them stays as it was
+            **({"license": self.license} if self.license is not None else {}),
+            **({"splits": dict(self.splits)} if self.splits else {}),
         }
+
+    def split_of(self) -> dict[str, list[str]]:
+        """Split name -> sample ids (empty without ``splits``): a permutation of the samples drawn from
+        ``SeedSequence(root_seed, spawn_key=(SPLIT_STREAM,))``, cut in the declared fractions (rounded; the last
+        split takes the rest)."""
+        return split_samples(self.root_seed, [s.sample_id for s in self.samples], dict(self.splits))
 
     @property
     def spec_hash(self) -> str:
@@ -289,6 +340,8 @@ def load_dataset_spec(path: str | Path) -> DatasetSpec:
         sessions=tuple(sessions),
         samples_per_point=spp_point,
         sweeps=sweeps,
+        license=text(d["license"], "dataset.license") if "license" in d else None,
+        splits=_splits(d["splits"]) if "splits" in d else (),
     )
     return _expand(spec, base_path.parent)
 

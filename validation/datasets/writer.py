@@ -33,6 +33,7 @@ from typing import Any
 from pyrosynth.scenes.atomic_write import atomic_path, set_published_modes
 from pyrosynth.scenes.checks import output_folder
 from pyrosynth.sim.io.provenance import provenance
+from pyrosynth.validation.datasets.card import CARD_FILE, write_dataset_card
 from pyrosynth.validation.datasets.spec import DatasetSpec, SampleSpec
 from pyrosynth.validation.jobs.render import sha256_file, write_json
 
@@ -86,16 +87,11 @@ def sample_folder(root: Path, sample_id: str) -> Path:
 
 
 def _channel_dictionary(spec: DatasetSpec) -> dict[str, Any]:
-    cams = {}
-    scene = spec.samples[0].scene if spec.samples else None
-    for cam in scene.cameras if scene else ():
-        cams[cam.name] = {
-            "model": getattr(cam, "model", "pinhole"),
-            "radiance.exr": {
-                b: f"{getattr(cam, 'pixel_quantity', 'band radiance')} [W m^-2 sr^-1], float32" for b in cam.bands.names
-            },
-        }
-    return cams
+    """Camera -> every file kind it writes -> channel -> quantity, unit and storage type
+    (:func:`pyrosynth.validation.datasets.card.channel_dictionary`)."""
+    from pyrosynth.validation.datasets.card import channel_dictionary
+
+    return channel_dictionary(spec.samples[0].scene) if spec.samples else {}
 
 
 class DatasetFolderInUse(ValueError):
@@ -167,7 +163,7 @@ def prepare_dataset_folder(spec: DatasetSpec, root: str | Path, *, force: bool =
                     f"dataset folder {str(root)!r} holds dataset {old.get('name')!r} made from a different spec "
                     f"(hash {str(old.get('spec_hash'))[:12]} vs {spec.spec_hash[:12]})"
                 )
-            for name in ("index.jsonl", "samples", "calibration", CAMERAS_DIR, "dataset.json"):
+            for name in ("index.jsonl", "samples", "calibration", CAMERAS_DIR, "dataset.json", CARD_FILE):
                 p = root / name
                 if p.is_dir():
                     shutil.rmtree(p)
@@ -196,9 +192,12 @@ def prepare_dataset_folder(spec: DatasetSpec, root: str | Path, *, force: bool =
                     name: {"folder": f"{CAMERAS_DIR}/{name}", "files": files}
                     for name, files in shared_cameras(spec).items()
                 },
+                **({"splits": spec.split_of()} if spec.splits else {}),
                 "provenance": provenance(),
             },
         )
+    if not (root / CARD_FILE).exists():  # the dataset card a hub shows, from dataset.json alone
+        write_dataset_card(root, json.loads(card.read_text(encoding="utf-8")))
     return root
 
 

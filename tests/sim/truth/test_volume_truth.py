@@ -148,3 +148,128 @@ def test_plenoptic_sensor_uses_principal_rays(mi):
     chord = (y1 - y0) / rays["direction"][..., 1]  # the slab is normal to world y
     expected = bands.band_radiance(T)[None, None, :] * -np.expm1(-kappa * chord)[..., None]
     np.testing.assert_allclose(L[valid], expected[valid], rtol=2e-5)  # float32 march of a uniform box
+
+
+def _slab_depth(kappa: float, chord: float) -> float:
+    """Emission-weighted distance from the entry into a uniform slab along a chord [m]: ∫ s e^(−κs) ds / ∫ e^(−κs) ds."""
+    return 1.0 / kappa - chord * np.exp(-kappa * chord) / -np.expm1(-kappa * chord)
+
+
+def test_emission_weighted_depth_of_a_uniform_slab(mi):
+    """Closed form: the camera at y = −1 looks along +y at a slab y ∈ [−0.01, 0.01] of κ = 30 m⁻¹."""
+    from pyrosynth.sim.truth.volume import render_los_truth
+
+    y0, y1, kappa = -0.01, 0.01, 30.0
+    scene = mi.load_dict(
+        {
+            "type": "scene",
+            "integrator": {"type": "thermal_transfer", "gas": slab(mi, y0, y1, 1450.0, kappa)},
+            "sensor": ortho(mi),
+        }
+    )
+    truth = render_los_truth(scene, SpectralQuadrature(bands=load_band_set("rgb_raytrix")))
+    expected = (y0 + 1.0) + _slab_depth(kappa, y1 - y0)
+    # Gauss-Legendre on 1 - exp(-kappa s) is exact to ~1e-9; float32 distances and sums: 2e-5 relative
+    np.testing.assert_allclose(truth["depth"], expected, rtol=2e-5)
+    np.testing.assert_allclose(truth["temperature"], 1450.0, rtol=1e-6)
+
+
+def test_emission_weighted_depth_of_two_slabs(mi):
+    """Front slab 1, back slab 2: each slab's own depth, weighted per wavelength by what reaches the camera."""
+    from pyrosynth.sim.truth.volume import render_los_truth
+
+    T1, k1, T2, k2, d = 1200.0, 40.0, 1900.0, 25.0, 0.01
+    scene = mi.load_dict(
+        {
+            "type": "scene",
+            "integrator": {
+                "type": "thermal_transfer",
+                "back": slab(mi, 0.0, d, T2, k2),
+                "front": slab(mi, -0.02, -0.02 + d, T1, k1),
+            },
+            "sensor": ortho(mi),
+        }
+    )
+    q = SpectralQuadrature(bands=load_band_set("ingaas"))
+    truth = render_los_truth(scene, q)
+    lam = q.wavelengths
+    Lf = rad.planck_radiance(lam, T1) * -np.expm1(-k1 * d)
+    Lb = np.exp(-k1 * d) * rad.planck_radiance(lam, T2) * -np.expm1(-k2 * d)
+    zf, zb = (-0.02 + 1.0) + _slab_depth(k1, d), (0.0 + 1.0) + _slab_depth(k2, d)
+    w = q.weights[0]
+    expected = np.sum(w * (Lf * zf + Lb * zb)) / np.sum(w * (Lf + Lb))
+    # volume by volume, Gauss-Legendre: float32 sums, 2e-5 relative
+    np.testing.assert_allclose(truth["depth"], expected, rtol=2e-5)
+
+
+def test_plenoptic_depth_along_the_optical_axis(mi):
+    """Principal rays of the plenoptic camera: depth = (o − C)·a + s̄ (d·a), the convention of depth.exr."""
+    from pyrosynth.sim.plenoptic.camera import PlenopticCamera
+    from pyrosynth.sim.plenoptic.optics import PlenopticOptics, preset_parameters
+    from pyrosynth.sim.truth.volume import render_los_truth
+
+    bands = load_band_set("rgb_raytrix")
+    o = PlenopticOptics(**preset_parameters("raytrix_r8_like")).cropped((96, 64))
+    cam = PlenopticCamera(name="lf", bands=bands, optics=o, position=(0.0, -0.3, 0.0), look_at=(0.0, 0.0, 0.0))
+    kappa, y0, y1 = 30.0, -0.01, 0.01
+    scene = mi.load_dict(
+        {
+            "type": "scene",
+            "integrator": {"type": "thermal_transfer", "gas": slab(mi, y0, y1, 1450.0, kappa)},
+            "sensor": cam.mitsuba_dict(),
+        }
+    )
+    truth = render_los_truth(scene, SpectralQuadrature(bands=bands))
+    rays = cam.principal_rays()
+    valid = rays["valid"].astype(bool)
+    dy = rays["direction"][..., 1]
+    entry = (y0 - rays["origin"][..., 1]) / dy  # distance along the ray to the slab
+    s_bar = entry + _slab_depth(kappa, (y1 - y0) / dy)
+    expected = (rays["origin"][..., 1] + 0.3) + s_bar * dy  # camera centre at y = -0.3, axis +y
+    for k in range(len(bands)):
+        np.testing.assert_allclose(truth["depth"][..., k][valid], expected[valid], rtol=2e-5)
+    assert np.all(np.isnan(truth["depth"][~valid]))
+
+
+def test_gridded_flame_depth_matches_independent_ray_integration(mi):
+    """One ray through a soot plume: los_depth (16 Gauss-Legendre cuts) vs a NumPy midpoint integration of
+    ∫ s dL / ∫ dL with 20001 steps."""
+    from pyrosynth.sim.truth.volume import los_depth
+
+    f = gaussian_flame(shape=(24, 16, 16), peak_soot_volume_fraction=5e-6)
+    lo, hi = np.array(f.bounds_min), np.array(f.bounds_max)
+    M = np.eye(4)
+    M[:3, :3] = np.diag(hi - lo)
+    M[:3, 3] = lo
+    grid = {
+        "type": "emissive_grid",
+        "absorption_model": "soot",
+        "step_voxels": 0.25,
+        "temperature": mi.TensorXf(f.temperature.astype(np.float32)[..., None]),
+        "absorption": mi.TensorXf(f.absorption.astype(np.float32)[..., None]),
+        "to_world": mi.ScalarTransform4f(M.tolist()),
+    }
+    scene = mi.load_dict(
+        {"type": "scene", "integrator": {"type": "thermal_transfer", "flame": grid}, "sensor": ortho(mi)}
+    )
+    bands = load_band_set("rgb_raytrix")
+    q = SpectralQuadrature(bands=bands)
+    z = lo[2] + 0.4 * (hi[2] - lo[2])
+    o, dvec = np.array([0.0005, lo[1] - 0.01, z]), np.array([0.0, 1.0, 0.0])
+    s_ours = los_depth(scene, q, mi.Ray3f(mi.Point3f(*map(float, o)), mi.Vector3f(*map(float, dvec))))
+    s = np.linspace(0, hi[1] - lo[1] + 0.02, 20001)
+    mid = 0.5 * (s[1:] + s[:-1])
+    ds = np.diff(s)
+    T_s, fv = f.sample(o[None, :] + mid[:, None] * dvec[None, :])
+    kappa = f.soot.absorption_coefficient(q.wavelengths[None, :], fv[:, None])
+    tau_before = np.vstack([np.zeros((1, q.n_nodes)), np.cumsum(kappa * ds[:, None], axis=0)[:-1]])
+    dL = (
+        np.exp(-tau_before)
+        * -np.expm1(-kappa * ds[:, None])
+        * rad.planck_radiance(q.wavelengths[None, :], T_s[:, None])
+    )
+    for k in range(len(bands)):
+        expected = np.sum(q.weights[k] * np.sum(dL * mid[:, None], axis=0)) / np.sum(q.weights[k] * np.sum(dL, axis=0))
+        # the kernel's 0.25-voxel steps (as the temperature above, ~1e-4 of the emission), the quadrature's 16 cuts
+        # of a C1 trilinear field: 10 um on a 40 mm ray (the plume's emission spans ~10 mm)
+        assert float(np.array(s_ours[k])[0]) == pytest.approx(expected, abs=1e-5)
