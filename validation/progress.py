@@ -1,55 +1,63 @@
-"""A terminal progress line: items done, rate, ETA (no dependency, works without a TTY)."""
+"""Progress bars of the long stages (a suite's cases, an ablation's jobs, a dataset's sessions and samples): tqdm.
+
+One bar per stage, drawn in place on a terminal; nothing at all when the stream is not a terminal (logs, CI,
+pipes: no line per update) or when the command got ``--no-progress`` (the caller then makes no bar).
+"""
 
 from __future__ import annotations
 
 import sys
-import time
 from typing import TextIO
+
+from tqdm import tqdm
 
 __all__ = ["Progress"]
 
 
 class Progress:
-    """``label 3/6 [#####     ] 0.52/s ETA 6s`` on one updating line (one line per update off a TTY).
+    """``label:  50%|#####     | 3/6 [00:04<00:04, 0.52 it/s, failed=1]`` on one updating line.
 
     Parameters
     ----------
     total : int       Number of items.
-    label : str       Prefix.
-    stream : file     Where to write (default stderr).
+    label : str       What is counted.
+    stream : file     Where to draw (default stderr); not a terminal: no output.
     done : int        Items already done before this run (counted, not timed).
     """
 
     def __init__(self, total: int, label: str = "", stream: TextIO | None = None, done: int = 0) -> None:
-        self.total = total
-        self.label = label
         self.stream = stream or sys.stderr
-        self.done = done
-        self._start_done = done
-        self._t0 = time.perf_counter()
-        self._tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.total = int(total)
+        self.done = int(done)
         self.failed = 0
+        tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self._bar = tqdm(
+            total=self.total,
+            initial=self.done,
+            desc=label,
+            file=self.stream,
+            disable=not tty,
+            leave=True,
+            dynamic_ncols=True,
+            unit="item",
+        )
 
     def advance(self, n: int = 1, failed: bool = False) -> None:
-        """Count ``n`` more items (``failed`` ones are counted as done and reported)."""
+        """Count ``n`` more items (``failed`` ones are counted as done and shown); the bar closes at the total."""
         self.done += n
-        self.failed += n if failed else 0
-        self._draw()
+        if failed:
+            self.failed += n
+            self._bar.set_postfix(failed=self.failed, refresh=False)
+        self._bar.update(n)
+        if self.done >= self.total:
+            self.close()
 
-    def _draw(self) -> None:
-        elapsed = max(time.perf_counter() - self._t0, 1e-9)
-        rate = (self.done - self._start_done) / elapsed
-        left = self.total - self.done
-        eta = f"{left / rate:.0f}s" if rate > 0 else "?"
-        width = 24
-        filled = int(width * self.done / max(self.total, 1))
-        bar = "#" * filled + " " * (width - filled)
-        fail = f" {self.failed} failed" if self.failed else ""
-        text = f"{self.label} {self.done}/{self.total} [{bar}] {rate:.2f}/s ETA {eta}{fail}"
-        if self._tty:
-            self.stream.write("\r" + text)
-            if self.done >= self.total:
-                self.stream.write("\n")
-        else:
-            self.stream.write(text + "\n")
-        self.stream.flush()
+    def close(self) -> None:
+        """End the bar (idempotent)."""
+        self._bar.close()
+
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -135,6 +135,7 @@ def _run(
             if sessions and spec.samples:
                 tell(f"calibration sessions to record: {[s['name'] for s in sessions]}")
                 cameras = spec.samples[0].scene.cameras
+                sbar = Progress(len(sessions), f"dataset {spec.name}: calibration sessions") if progress else None
                 for sess, record, error in ex.run(
                     render_dataset_session,
                     sessions,
@@ -146,7 +147,13 @@ def _run(
                     if record is None:  # recorded as failed; the samples still render
                         tell(f"calibration session {sess['name']!r} failed twice: {error}")
                         summary["failed_sessions"].append({"session": sess["name"], "error": error})
-            bar = Progress(len(spec.samples), f"dataset {spec.name}", done=skipped) if progress and todo else None
+                    if sbar:
+                        sbar.advance(failed=record is None)
+            bar = (
+                Progress(len(spec.samples), f"dataset {spec.name}: samples", done=skipped)
+                if progress and todo
+                else None
+            )
             for sample, record, error in ex.run(render_sample, todo, root=str(root), threads=threads, omit=omit):
                 if record is None:
                     record = {
