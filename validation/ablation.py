@@ -46,7 +46,7 @@ from pyrosynth.validation.jobs.executor import Executor
 from pyrosynth.validation.jobs.render import write_json
 from pyrosynth.validation.metrics import METRIC_UNITS
 from pyrosynth.validation.progress import Progress
-from pyrosynth.validation.runners import run_case
+from pyrosynth.validation.runners import check_runner_params, run_case
 from pyrosynth.validation.suite import load_suite
 
 __all__ = ["AblationSpec", "load_ablation", "run_ablation", "set_param"]
@@ -168,6 +168,7 @@ def _load_ablation(path: Path) -> AblationSpec:
         params = _setting_params(spec.case, setting)
         where = f"ablation setting {', '.join(f'{k} = {v!r}' for k, v in setting.items())}: case {spec.case.name!r}"
         check_case_params(spec.case.runner, params, where)
+        check_runner_params(spec.case.runner, params, where)
     return spec
 
 

@@ -8,13 +8,13 @@ from pathlib import Path
 from pyrosynth.validation.case import Case, CaseResult
 from pyrosynth.validation.cases.blackbody import run_blackbody_setpoints, run_calibration_models
 from pyrosynth.validation.cases.flames import run_candle_ratio, run_soot_ratio_bias
-from pyrosynth.validation.cases.plates import run_grey_plates_ratio, run_plates_angle
+from pyrosynth.validation.cases.plates import check_emissivity_error, run_grey_plates_ratio, run_plates_angle
 from pyrosynth.validation.cases.plenoptic import run_plenoptic_calibration
 from pyrosynth.validation.cases.response import run_lightfield_table1
 from pyrosynth.validation.cases.stereo import run_plates_stereo_3d
 from pyrosynth.validation.cases.tomography import run_flame_tomography
 
-__all__ = ["RUNNERS", "run_case"]
+__all__ = ["RUNNERS", "PARAM_CHECKS", "run_case", "check_runner_params"]
 
 #: Runner name -> ``function(case, workdir) -> CaseResult``.
 RUNNERS: dict[str, Callable[[Case, Path], CaseResult]] = {
@@ -29,6 +29,20 @@ RUNNERS: dict[str, Callable[[Case, Path], CaseResult]] = {
     "plenoptic_calibration": run_plenoptic_calibration,
     "flame_tomography": run_flame_tomography,
 }
+
+
+#: Runner name -> a check of a case's params as a whole, run when a suite or an ablation setting loads, after the
+#: per-key checks of :mod:`pyrosynth.validation.case_params`: what needs the case's scene built.
+PARAM_CHECKS: dict[str, Callable[[dict, str], None]] = {
+    "plates_angle": check_emissivity_error,  # ε(1 + emissivity_error) <= 1 for every plate
+}
+
+
+def check_runner_params(runner: str, params: dict, where: str) -> None:
+    """ValueError (one line) when ``params`` fail their runner's whole-case check (:data:`PARAM_CHECKS`)."""
+    check = PARAM_CHECKS.get(runner)
+    if check is not None:
+        check(params, where)
 
 
 def run_case(case: Case, workdir: Path) -> CaseResult:

@@ -31,7 +31,7 @@ from pyrosynth.scenes.scene_file import check_keys, read_toml
 from pyrosynth.validation.case import Case, Threshold
 from pyrosynth.validation.case_params import check_case_params
 from pyrosynth.validation.metrics import METRIC_UNITS
-from pyrosynth.validation.runners import RUNNERS
+from pyrosynth.validation.runners import RUNNERS, check_runner_params
 
 __all__ = ["Suite", "load_suite", "suite_names"]
 
@@ -104,6 +104,7 @@ def _load_suite(name_or_path: str | Path) -> Suite:
         ths = _thresholds(c.get("thresholds", []), where)
         params = c.get("params", {})
         check_case_params(c["runner"], params, where)  # a bad key or value fails here, before any rendering
+        check_runner_params(c["runner"], params, where)
         cases.append(
             Case(
                 name=c["name"],

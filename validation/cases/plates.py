@@ -50,8 +50,12 @@ def emissivity_table(
 ) -> EmissivityTable:
     """The ε(λ, θ) table a lab has for ``material`` over ``wavelength`` [m]: the lab's own
     (:meth:`LabKnowledge.emissivity_table`) when ``knowledge`` is given, else the material's exact ε(λ, θ)
-    (an oracle table); optionally with a further relative error ``error`` [-] (ablations: ε·(1 + error),
-    clipped at 1)."""
+    (an oracle table); optionally with a further relative error ``error`` [-] (ablations: ε·(1 + error)).
+
+    An emissivity above 1 does not exist: :func:`check_emissivity_error` refuses, when the suite or ablation
+    loads, an error that pushes the material's true ε above 1.  The lab's own table may read up to its stated
+    uncertainty above the true ε; where that table times (1 + error) passes 1 it saturates at 1, and the table's
+    provenance says where (``saturated at 1 in N % of the table``), never silently."""
     if knowledge is not None:
         base = knowledge.emissivity_table(material, wavelength, name=name)
         theta, eps = base.angle, np.asarray(base.emissivity, float)
@@ -60,8 +64,39 @@ def emissivity_table(
         theta = np.deg2rad(np.arange(0.0, 89.51, 0.5))
         eps = directional_emissivity(material, wavelength[:, None], np.cos(theta)[None, :])
         src = f"exact ε(λ, θ) of {name or material.name} ({type(material).__name__}; oracle)"
-    eps = np.clip(eps * (1.0 + error), 0.0, 1.0)
-    return EmissivityTable(wavelength=wavelength, angle=theta, emissivity=eps, provenance=f"{src}, error {error:+.3g}")
+    scaled = eps * (1.0 + error)
+    over = scaled > 1.0
+    note = f", error {error:+.3g}"
+    if np.any(over):
+        note += f", saturated at 1 in {100 * over.mean():.3g} % of the table (max ε(1 + error) {scaled.max():.4f})"
+    return EmissivityTable(
+        wavelength=wavelength, angle=theta, emissivity=np.clip(scaled, 0.0, 1.0), provenance=f"{src}{note}"
+    )
+
+
+def check_emissivity_error(params: dict[str, Any], where: str) -> None:
+    """ValueError (one line) when ``params['emissivity_error']`` pushes ε(λ, θ)·(1 + error) of a plate of the case's
+    scene above 1 at any wavelength of the camera's band and any angle (checked when a suite or an ablation loads,
+    before anything renders; an emissivity above 1 does not exist, and clipping it would bend the error curve)."""
+    error = float(params.get("emissivity_error", 0.0))
+    if error <= 0.0:
+        return
+    from pyrosynth.sim.physics.spectral import load_band_set
+
+    doc, base = load_doc(params.get("scene", "preset:plates_stereo_nir"))
+    scene = build_series(doc, base).members[0][2]
+    bands = params["camera"].get("bands") if isinstance(params.get("camera"), dict) else None
+    channel = load_band_set(bands).channels[0] if bands else scene.cameras[0].bands.channels[0]
+    lam = np.linspace(channel.wavelength[0], channel.wavelength[-1], 181)
+    cos = np.cos(np.deg2rad(np.arange(0.0, 89.51, 0.5)))
+    for plate in scene.world.plates:
+        top = float(np.max(directional_emissivity(plate.material, lam[:, None], cos[None, :])))
+        if top * (1.0 + error) > 1.0:
+            raise ValueError(
+                f"{where}.params.emissivity_error = {error!r} (relative) pushes the emissivity of plate "
+                f"{plate.name!r} (max ε {top:.4g}) to {top * (1.0 + error):.4g} > 1; the largest error it admits "
+                f"is {1.0 / top - 1.0:+.4g}"
+            )
 
 
 def _crop(frame: Any, mask: np.ndarray) -> tuple[tuple[slice, slice], Any]:
