@@ -75,10 +75,12 @@ class SolverInfo:
         object.__setattr__(self, "options", ReadOnlyMapping(dict(self.options)))
 
 
-def _system(A: Any, b: ArrayLike) -> tuple[sp.csr_matrix, NDArray[np.float64], float]:
+def _system(A: Any, b: ArrayLike, keep_float32: bool = False) -> tuple[sp.csr_matrix, NDArray[np.float64], float]:
     if not sp.issparse(A):
         raise TypeError(f"A must be a scipy.sparse matrix; got {type(A).__name__}")
-    A = sp.csr_matrix(A, dtype=np.float64)  # once: a float32 matrix would be upcast in every product
+    # one cast up front: a float32 matrix would be upcast in every product with a float64 vector
+    keep = keep_float32 and A.dtype == np.float32
+    A = sp.csr_matrix(A, dtype=np.float32 if keep else np.float64)
     y = finite_array(b, "b (band radiance per row)", "W m^-2 sr^-1").reshape(-1)
     if y.shape != (A.shape[0],):
         raise ValueError(f"b must have one entry per row of A ({A.shape[0]}); got shape {y.shape}")
@@ -113,11 +115,13 @@ def lipschitz_constant(A: Any, iterations: int = 30) -> float:
     """‖A‖₂² [m²] estimated for a gradient step: power iteration on AᵀA from the vector of ones (deterministic;
     for a non-negative A it starts near the Perron vector, so it converges in a few steps) × 1.05, capped by the
     upper bound ‖A‖₁‖A‖_∞ (largest column sum × largest row sum of |A|)."""
-    A = sp.csr_matrix(A, dtype=np.float64)
+    A = sp.csr_matrix(A)
+    if A.dtype not in (np.float32, np.float64):
+        A = A.astype(np.float64)
     absA = abs(A)
     col, row = np.asarray(absA.sum(axis=0)).ravel(), np.asarray(absA.sum(axis=1)).ravel()
     bound = float(col.max(initial=0.0)) * float(row.max(initial=0.0))
-    v = np.ones(A.shape[1]) / np.sqrt(max(A.shape[1], 1))
+    v = np.full(A.shape[1], 1.0 / np.sqrt(max(A.shape[1], 1)), A.dtype)
     est = 0.0
     for _ in range(int(iterations)):
         w = A.T @ (A @ v)
@@ -134,7 +138,8 @@ def _fista_nonnegative(
     """min ‖A x − y‖², x >= 0 by accelerated projected gradient (Beck & Teboulle 2009), step 1/‖A‖₂²."""
     At = A.T.tocsr()
     L = lipschitz_constant(A) if lipschitz is None else float(lipschitz)
-    x = np.zeros(A.shape[1])
+    y = y.astype(A.dtype)  # a float32 A iterates in float32 (half the memory traffic; 6e-8 relative per product)
+    x = np.zeros(A.shape[1], A.dtype)
     z, t = x.copy(), 1.0
     for _ in range(max_iter):
         g = At @ (A @ z - y)
@@ -145,7 +150,7 @@ def _fista_nonnegative(
         x, t = x_new, t_new
         if step <= tol * max(float(np.linalg.norm(x)), 1e-300):
             break
-    return x
+    return x.astype(np.float64)
 
 
 def nnls_solve(
@@ -167,7 +172,7 @@ def nnls_solve(
     ``lipschitz``: ‖A‖₂² [m²] for the projected step (default :func:`lipschitz_constant`; pass it to reuse one
     estimate over several solves with the same A and b scaled alike — note b is scaled by 1/‖b‖, A is not).
     """
-    A, y, s = _system(A, b)
+    A, y, s = _system(A, b, keep_float32=method == "projected")
     if method == "lsq_linear":
         res = lsq_linear(A, y, bounds=(0.0, np.inf), method="trf", lsq_solver="lsmr", tol=tol, max_iter=max_iter)
         x = np.maximum(res.x, 0.0)

@@ -118,3 +118,15 @@ def test_lipschitz_constant_bounds_the_largest_singular_value():
     x = g.uniform(1e5, 1e6, 30)
     got = solve(A, A @ x, solver="nnls", lipschitz=lipschitz_constant(A), max_iter=20000, tol=1e-13)
     np.testing.assert_allclose(got, x, rtol=1e-7)
+
+
+def test_projected_nnls_iterates_a_float32_matrix_in_float32():
+    A, g = _system(rows=120, cols=50, rng=5)
+    x = g.uniform(1e5, 1e6, 50)
+    b = A @ x
+    opts = {"max_iter": 20000, "tol": 1e-12}
+    got32 = solve(A.astype(np.float32), b, solver="nnls", **opts)
+    got64 = solve(A, b, solver="nnls", **opts)
+    assert got32.dtype == np.float64
+    np.testing.assert_allclose(got64, x, rtol=1e-7)
+    np.testing.assert_allclose(got32, x, rtol=1e-4)  # float32 products (6e-8) amplified by the conditioning
