@@ -13,7 +13,12 @@ CPU time is compared.  The plenoptic process also times the products written wit
 white image, preview, and the preset sensor's raw frame).  The load average before and after is printed: the
 development machine is shared.
 
-Usage: python benchmarks/bench_plenoptic.py [--scale 1.0] [--spp 16] [--repeat 1] [--variant llvm_ad_spectral]
+``--r29`` instead runs the whole ``pyrosynth render ethylene_lightfield --spp 16`` (the R29-like 28.8 Mpx raw with
+all its products, issue 18's target: < 2 min wall on 2 cores at >= 180 % CPU, < 4 GB) in a child process and
+prints its wall time, CPU use (user + system over wall), peak resident memory and camera rays per wall second;
+``--scale`` applies as ``--resolution-scale`` (a quick check at 0.25).
+
+Usage: python benchmarks/bench_plenoptic.py [--scale 1.0] [--spp 16] [--repeat 1] [--variant llvm_ad_spectral] [--r29]
 """
 
 from __future__ import annotations
@@ -120,9 +125,13 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--variant", default="llvm_ad_spectral")
     ap.add_argument("--child", choices=["plenoptic", "perspective"], help=argparse.SUPPRESS)
+    ap.add_argument("--r29", action="store_true", help="time the whole R29-like raw render of ethylene_lightfield")
     args = ap.parse_args()
     if args.child:
         print(json.dumps(child(args.child, args.scale, args.spp, args.variant)))
+        return
+    if args.r29:
+        r29(args.scale, args.spp, args.variant)
         return
 
     load = os.getloadavg()
@@ -182,6 +191,43 @@ def main() -> None:
         f"  plenoptic products (microlenses, principal rays, depth, white, preview, raw, sensor truth): "
         f"{p['products_seconds']:.1f} s, "
         f"{p['products_bytes'] / 2**20:.0f} MiB"
+    )
+
+
+def r29(scale: float, spp: int, variant: str) -> None:
+    """``pyrosynth render ethylene_lightfield`` in a child process: wall, CPU use, peak memory, rays per second."""
+    exe = Path(sys.executable).with_name("pyrosynth")
+    load = os.getloadavg()
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [
+            str(exe),
+            "render",
+            "ethylene_lightfield",
+            "--spp",
+            str(spp),
+            "--variant",
+            variant,
+            "--out",
+            f"{tmp}/out",
+        ]
+        if scale != 1.0:
+            cmd += ["--resolution-scale", str(scale)]
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        if r.returncode != 0:
+            sys.exit(f"render failed:\n{r.stderr}")
+        size = sum(f.stat().st_size for f in Path(tmp, "out").rglob("*") if f.is_file())
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    rows, cols = round(4384 * scale), round(6576 * scale)
+    rays = rows * cols * spp
+    print(
+        f"ethylene_lightfield (r29_like, ~{cols}x{rows} px, {spp} spp, {variant}): wall {wall:.1f} s, CPU {cpu:.1f} s "
+        f"= {100 * cpu / wall:.0f} % of one core (target >= 180 %, < 120 s), peak RSS {after.ru_maxrss / 2**20:.2f} GiB "
+        f"(target < 4), {rays / wall / 1e6:.2f} M camera rays/s wall, {size / 2**20:.0f} MiB written; load average "
+        f"before {load[0]:.2f}, after {os.getloadavg()[0]:.2f}"
     )
 
 
