@@ -223,28 +223,39 @@ def slope(work: list[float], seconds: list[float]) -> float:
 
 
 def scaling(args: argparse.Namespace, ours_scene, timed, flame) -> None:
-    """The quadrature's time against its work; each point the best of two runs."""
+    """The quadrature's CPU time (all threads; on a shared machine it follows our work, wall time the load)
+    against its work; each point the best of two runs."""
     from pyrosynth.scenes.fields import gaussian_flame
 
+    def cpu(scene, spp: int) -> float:
+        c0 = time.process_time()
+        timed(scene, spp)
+        return time.process_time() - c0
+
     def best(scene, spp: int) -> float:
-        return min(timed(scene, spp)[0] for _ in range(2))
+        return min(cpu(scene, spp) for _ in range(2))
 
     res, spp = 256, 4
     rows = []
     for g in (64, 128, 256):
         fg = gaussian_flame(shape=(g, g, g), radius=0.006, height=0.05, peak_soot_volume_fraction=4e-6)
         rows.append((g, best(ours_scene("quadrature", 0.5, fg, res), spp)))
-    print(f"scaling, grid (image {res}^2, {spp} spp): " + ", ".join(f"{g}^3 {t:.2f} s" for g, t in rows))
+    print(f"scaling (CPU time), grid (image {res}^2, {spp} spp): " + ", ".join(f"{g}^3 {t:.2f} s" for g, t in rows))
     print(
         f"  log-log slope against voxels along a ray (n): {slope([g for g, _ in rows], [t for _, t in rows]):.2f} "
         "(1 = linear in the steps per ray)"
     )
     scene = ours_scene("quadrature", 0.5, flame, res)
     rows = [(s, best(scene, s)) for s in (4, 16, 64)]
-    print(f"scaling, spp (image {res}^2, grid {args.grid}^3): " + ", ".join(f"{s} spp {t:.2f} s" for s, t in rows))
+    print(
+        f"scaling (CPU time), spp (image {res}^2, grid {args.grid}^3): "
+        + ", ".join(f"{s} spp {t:.2f} s" for s, t in rows)
+    )
     print(f"  log-log slope against spp: {slope([s for s, _ in rows], [t for _, t in rows]):.2f} (1 = linear)")
     rows = [(r, best(ours_scene("quadrature", 0.5, flame, r), spp)) for r in (128, 256, 512)]
-    print(f"scaling, pixels ({spp} spp, grid {args.grid}^3): " + ", ".join(f"{r}^2 {t:.2f} s" for r, t in rows))
+    print(
+        f"scaling (CPU time), pixels ({spp} spp, grid {args.grid}^3): " + ", ".join(f"{r}^2 {t:.2f} s" for r, t in rows)
+    )
     print(f"  log-log slope against pixels: {slope([r * r for r, _ in rows], [t for _, t in rows]):.2f} (1 = linear)")
 
 
