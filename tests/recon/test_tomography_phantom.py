@@ -45,7 +45,7 @@ def _emission(T, kappa, ch):
 
 @pytest.mark.slow
 def test_clipped_lsqr_and_nnls_inside_the_flame():
-    from test_tomography import _camera
+    from test_tomography_matrix import _camera
 
     from pyrosynth.sim.physics.spectral import load_band_set
 
