@@ -493,6 +493,14 @@ def _recon_tomography(args: argparse.Namespace) -> int:
         kappa=args.kappa,
         fraction=args.emission_fraction,
     )
+    res.info.update(
+        {
+            "flame": str(args.flame),
+            "blackbody": str(args.blackbody),
+            "calibration": str(args.calibration),
+            "radiometry": info,
+        }
+    )
     args.out.mkdir(parents=True, exist_ok=True)
     path = write_tomography(res, args.out / "tomography.npz")
     T = res.temperature_K[res.valid]

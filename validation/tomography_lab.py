@@ -66,6 +66,7 @@ __all__ = [
     "TomographyResult",
     "reconstruct_tomography",
     "write_tomography",
+    "tomography_record",
     "TOMOGRAPHY_KEYS",
 ]
 
@@ -457,6 +458,13 @@ def reconstruct_tomography(
         )
     valid = valid & np.isfinite(T)
     seconds["total"] = time.perf_counter() - t0
+    info = {
+        "solver_options": {k: v for k, v in opts.items() if k != "shape"},
+        "rays_per_pixel": int(rays_per_pixel),
+        "binning": int(binning),
+        "bands": list(need),
+        "kappa_m-1": kappa,
+    }
     return TomographyResult(
         grid=grid,
         solver=solver,
@@ -469,15 +477,37 @@ def reconstruct_tomography(
         rows=n_rows,
         nnz=nnz,
         seconds=seconds,
+        info=info,
     )
 
 
+def tomography_record(result: TomographyResult) -> dict[str, Any]:
+    """What made a reconstruction (the ``record`` entry of ``tomography.npz``, JSON): grid, solver and its
+    options, temperature method, α, κ, rows and non-zeros per band, seconds, the caller's ``info`` and provenance
+    (versions, git commit)."""
+    from pyrosynth.sim.io.provenance import provenance
+
+    return {
+        "grid": result.grid.to_dict(),
+        "solver": result.solver,
+        "temperature_method": result.method,
+        "alpha": result.alpha,
+        "emission_fraction": result.fraction,
+        "rows": result.rows,
+        "nnz": result.nnz,
+        "seconds": result.seconds,
+        **result.info,
+        "provenance": provenance(),
+    }
+
+
 def write_tomography(result: TomographyResult, path: str | Path) -> Path:
-    """Write ``tomography.npz`` atomically (a temporary file renamed into place)."""
+    """Write ``tomography.npz`` atomically (a temporary file renamed into place), with its ``record`` (JSON)."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp.npz")
+    record = json.dumps(tomography_record(result), default=lambda o: o.tolist() if hasattr(o, "tolist") else str(o))
     try:
-        np.savez_compressed(tmp, **result.arrays())
+        np.savez_compressed(tmp, **result.arrays(), record=np.array(record))
         os.replace(tmp, path)
     finally:
         if tmp.exists():

@@ -108,6 +108,9 @@ def test_writes_the_tomography_file(lab, tmp_path):
     assert np.all(z["emission_R"] >= 0)  # the non-negative solve
     # emission inside the flame only where it was solved above 5 % of the peak
     assert np.all(z["emission_R"][valid] >= 0.05 * z["emission_R"].max())
+    rec = json.loads(str(z["record"]))
+    assert rec["grid"]["shape"] == [6, 4, 6] and rec["solver"] == "nnls" and rec["rows"]["R"] > 1000
+    assert rec["radiometry"]["bands"]["G"]["pixels"] > 0 and "git" in rec["provenance"]
 
 
 def test_dn_to_radiance_matches_the_flat_fielded_rendered_radiance(lab):
