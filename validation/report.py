@@ -181,6 +181,7 @@ table { border-collapse: collapse; margin: 0.6em 0 1.2em; font-size: 0.9em; }
 th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: right; }
 th { background: #f3f3f3; }
 td:first-child, th:first-child { text-align: left; }
+.tbl td:first-child { white-space: nowrap; }
 .pass { color: #126b12; font-weight: 600; } .fail { color: #b00020; font-weight: 600; }
 img { max-width: 100%; height: auto; }
 .tbl { overflow-x: auto; max-width: 100%; }
