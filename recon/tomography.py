@@ -253,7 +253,7 @@ def ray_voxel_matrix(
     r = np.concatenate(parts_r).astype(idx) if parts_r else np.zeros(0, idx)
     c = np.concatenate(parts_c).astype(idx) if parts_c else np.zeros(0, idx)
     v = np.concatenate(parts_v) if parts_v else np.zeros(0, dtype)
-    if rows is None:  # one ray per row, rows in order, no voxel twice in a row: CSR directly
+    if rows is None or n_rays < 2 or np.all(np.diff(r_of) > 0):  # one ray per row, rows in order: CSR directly
         indptr = np.zeros(n_out + 1, idx)
         np.cumsum(np.bincount(r, minlength=n_out), out=indptr[1:])
         A = sp.csr_matrix((v, c, indptr), shape=(n_out, grid.n_voxels))

@@ -124,6 +124,11 @@ def test_float32_weights_and_row_grouping():
     ref = sp.csr_matrix((w, (rows, np.arange(50))), shape=(12, 50)) @ A64
     assert G.shape == (12, 64)
     np.testing.assert_allclose(G.toarray(), ref.toarray(), rtol=1e-12, atol=1e-15)
+    gaps = 2 * np.arange(50) + 1  # one ray per row, rows increasing with empty rows between (the direct CSR path)
+    H = ray_voxel_matrix(o, d, g, weights=w, rows=gaps, n_rows=102, dtype=np.float64)
+    ref = sp.csr_matrix((w, (gaps, np.arange(50))), shape=(102, 50)) @ A64
+    np.testing.assert_allclose(H.toarray(), ref.toarray(), rtol=1e-12, atol=1e-15)
+    assert H.has_sorted_indices
 
 
 def test_bad_rays_are_refused():
