@@ -438,6 +438,7 @@ PARAMS: dict[str, tuple[dict[str, Check], set[str]]] = {
             "recon_emission_fraction": number("of the peak emission", 0.0, 1.0, hi_open=True),
             "probes": points,
             "phantom_m": lambda v, where: checks.vector(v, where, "m", 3),
+            "phantom_solver_options": _solver_options,
             "calibration": choice("standin", "true"),
             "frames": _FRAMES,
             "level": _LEVEL,

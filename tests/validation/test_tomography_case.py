@@ -33,6 +33,7 @@ TINY = {
     "truth_supersample": 1,
     "true_matrix": {"pixel_samples": 1, "lens_samples": 1},
     "solver_options": {"max_iter": 20},
+    "phantom_solver_options": {"max_iter": 30},
     "setpoints_degC": [800.0, 1000.0],
     "frames": 1,
     "white_spp": 2,
@@ -57,7 +58,7 @@ def test_flame_tomography_case_runs_and_keeps_its_files(tmp_path) -> None:
     res = RUNNERS["flame_tomography"](case, tmp_path)
     lab = res.metrics["recon matrix, calibrated camera, lab frames"]
     assert {"p50_rel_pct", "p95_rel_pct", "bias_pct", "coverage", "axisymmetry_pct"} <= set(lab)
-    assert "point phantom, two views at 90° (true matrices)" in res.metrics
+    assert "point phantom, two views at 90° (true matrices), case solver" in res.metrics
     for name in ("system_matrix.npz", "emission_truth.npz", "tomography.npz", "radiance.npy"):
         assert (tmp_path / name).is_file()
     with np.load(tmp_path / "tomography.npz") as z:

@@ -75,8 +75,14 @@ def test_spread_widths_of_a_gaussian() -> None:
     sx, sy, sz = 0.0008, 0.002, 0.0015
     g = np.exp(-0.5 * ((X / sx) ** 2 + (Y / sy) ** 2 + ((Z - 0.02) / sz) ** 2))
     w = spread_widths(g, LO, HI, view_direction=(0.0, 1.0, 0.0))
-    # voxels of 0.3125 x 0.3125 x 1 mm: the sampled second moment adds h²/12 per axis (midpoint rule)
-    assert w["depth_fwhm_m"] == pytest.approx(FWHM_PER_SIGMA * math.hypot(sy, 0.0), rel=0.01)
-    assert w["lateral_fwhm_m"] == pytest.approx(FWHM_PER_SIGMA * sx, rel=0.02)
-    assert w["vertical_fwhm_m"] == pytest.approx(FWHM_PER_SIGMA * sz, rel=0.02)
+    # voxels of 0.3125 x 0.3125 x 1 mm: the box of each voxel adds h²/12 to the sampled centres' σ², which the
+    # midpoint rule already holds for a smooth profile, so the widths sit above σ by h²/(24 σ²) relative
+    hx, hy, hz = 0.02 / 64, 0.02 / 64, 0.001
+    for key, s, h in (("depth_fwhm_m", sy, hy), ("lateral_fwhm_m", sx, hx), ("vertical_fwhm_m", sz, hz)):
+        assert w[key] == pytest.approx(FWHM_PER_SIGMA * math.sqrt(s * s + h * h / 12), rel=0.01)
+    # a single voxel: its box, FWHM = 2.355 h/√12
+    one = np.zeros(SHAPE)
+    one[20, 32, 32] = 1.0
+    w1 = spread_widths(one, LO, HI, view_direction=(0.0, 1.0, 0.0))
+    assert w1["lateral_fwhm_m"] == pytest.approx(FWHM_PER_SIGMA * hx / math.sqrt(12), rel=1e-9)
     np.testing.assert_allclose(w["centroid_m"], [0.0, 0.0, 0.02], atol=1e-9)

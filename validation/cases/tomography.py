@@ -34,7 +34,6 @@ against the local gas temperature.  Files kept (``validate --keep``): ``system_m
 from __future__ import annotations
 
 import dataclasses
-import math
 from pathlib import Path
 from typing import Any
 
@@ -204,7 +203,8 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
     ``resolution`` is the sensor window), ``grid`` ({bounds_min, bounds_max [m], shape [nz, ny, nx]}),
     ``render``, ``truth_supersample``, ``true_matrix`` ({pixel_samples, lens_samples}), ``solver``,
     ``solver_options``, ``rays_per_pixel``, ``white_spp``, ``min_white_fraction``, ``min_emission_fraction``,
-    ``probes`` ([x, y, z] m), ``recon_emission_fraction`` (recon's own threshold: voxels below it of
+    ``probes`` ([x, y, z] m), ``phantom_solver_options`` (the point phantom solved further, default
+    ``{max_iter = 200}``), ``recon_emission_fraction`` (recon's own threshold: voxels below it of
     the solved peak get no temperature; default ``min_emission_fraction``), ``phantom_m``, ``second_view`` (a camera table, or absent), ``calibration``
     (``"standin"``), ``setpoints_degC``, ``frames``, ``level``, ``seed``."""
     from pyrosynth.scenes.fields import GridField
@@ -310,14 +310,22 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
     idx = np.floor((phantom - np.array(grid.bounds_min_m)) / grid.voxel_size_m).astype(int)
     nz, ny, nx = grid.shape
     delta[(idx[2] * ny + idx[1]) * nx + idx[0]] = 1.0
-    with timer("recon"):
-        psf = solve(At, At @ delta, solver=solver, **options).reshape(grid.shape)
-    w = spread_widths(psf, grid.bounds_min_m, grid.bounds_max_m, view)
-    result.metrics["point phantom, one view (true matrix)"] = {
-        "depth_fwhm_mm": 1e3 * w["depth_fwhm_m"],
-        "lateral_fwhm_mm": 1e3 * w["lateral_fwhm_m"],
-        "vertical_fwhm_mm": 1e3 * w["vertical_fwhm_m"],
-    }
+    converged = {**options, **dict(p.get("phantom_solver_options", {"max_iter": 200}))}
+
+    def phantom_widths(A: sp.csr_matrix, label: str) -> None:
+        """FWHM of the point phantom's response with the case's solver settings and solved further (the view's
+        own resolution, not the early stop's smoothing)."""
+        for opts, tag in ((options, "case solver"), (converged, f"{converged.get('max_iter')} iterations")):
+            with timer("recon"):
+                psf = solve(A, A @ delta, solver=solver, **opts).reshape(grid.shape)
+            w = spread_widths(psf, grid.bounds_min_m, grid.bounds_max_m, view)
+            result.metrics[f"point phantom, {label}, {tag}"] = {
+                "depth_fwhm_mm": 1e3 * w["depth_fwhm_m"],
+                "lateral_fwhm_mm": 1e3 * w["lateral_fwhm_m"],
+                "vertical_fwhm_mm": 1e3 * w["vertical_fwhm_m"],
+            }
+
+    phantom_widths(At, "one view (true matrix)")
     if p.get("second_view"):
         cam2 = camera_from_dict(dict(p["second_view"]), "second_view", base)
         with timer("truth"):
@@ -331,14 +339,8 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
         A12 = sp.vstack([At, A2[_nonempty(A2)]], format="csr")
         with timer("recon"):
             x12 = _solve_bands(A12, {b: A12 @ e_true[b] for b in e_true}, solver, options)
-            psf2 = solve(A12, A12 @ delta, solver=solver, **options).reshape(grid.shape)
         scorer.score("two views at 90°, true matrices, exact data (oracle)", x12, true_pair, flame_alpha)
-        w2 = spread_widths(psf2, grid.bounds_min_m, grid.bounds_max_m, view)
-        result.metrics["point phantom, two views at 90° (true matrices)"] = {
-            "depth_fwhm_mm": 1e3 * w2["depth_fwhm_m"],
-            "lateral_fwhm_mm": 1e3 * w2["lateral_fwhm_m"],
-            "vertical_fwhm_mm": 1e3 * w2["vertical_fwhm_m"],
-        }
+        phantom_widths(A12, "two views at 90° (true matrices)")
 
     # ---- 2. recon's matrix, true camera, rendered radiance (oracle); 3. calibrated camera, lab frames
     min_white = float(p.get("min_white_fraction", 0.5))
@@ -418,16 +420,28 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
         rows = scorer.probe_rows(groups)
         result.tables["probe points (thermocouple positions): reconstruction vs local gas temperature"] = rows
         if len(rows):
+            lo, hi = grid.bounds_min_m, grid.bounds_max_m
+            inside = sample_volume(mask.astype(float), lo, hi, probes) >= 0.5
+            for row, ok in zip(rows, inside):
+                row["in the flame"] = bool(ok)
             errs = np.array([r[f"{g3} error [%]"] for r in rows])
-            result.extra_checks.append(
-                {
-                    "threshold": f"{g3}: every probe within 3.31 % of the local gas temperature (light-field paper)",
-                    "group": g3,
-                    "value": float(np.nanmax(np.abs(errs))) if np.isfinite(errs).all() else math.nan,
-                    "passed": bool(np.isfinite(errs).all() and np.all(np.abs(errs) <= 3.31)),
-                    "informational": True,
-                }
-            )
+            for sel, what, informational in (
+                (inside, "inside the flame", False),
+                (~inside, "outside the flame (no emission to measure: finding)", True),
+            ):
+                if not sel.any():
+                    continue
+                e = errs[sel]
+                result.extra_checks.append(
+                    {
+                        "threshold": f"{g3}: every probe {what} within 3.31 % of the local gas temperature "
+                        "(the light-field paper's agreement with its thermocouples)",
+                        "group": g3,
+                        "value": float(np.max(np.abs(e))) if np.isfinite(e).all() else None,
+                        "passed": None if informational else bool(np.isfinite(e).all() and np.all(np.abs(e) <= 3.31)),
+                        **({"informational": True} if informational else {}),
+                    }
+                )
         for name, vol in scorer.volumes.items():
             if name in (g2, g3):
                 continue  # written by recon (write_tomography)

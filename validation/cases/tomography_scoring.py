@@ -10,8 +10,8 @@ emission holds at least ``fraction`` (5 %) of its peak (:func:`flame_mask`).
 * :func:`axisymmetry_pct` — 100·‖V − V̄(r, z)‖/‖V̄(r, z)‖ inside the mask, V̄ the azimuthal mean in rings of one
   voxel width about the flame axis (interpolated in r): 0 for an axisymmetric volume; ε/√2·100 for V = f(r, z)(1 + ε cos θ).
 * :func:`spread_widths` — FWHM = 2√(2 ln 2)·σ of a non-negative response (a reconstructed point phantom) along a
-  viewing direction (depth) and across it (two lateral axes), σ from its second moments about its centroid
-  (exact for a Gaussian).
+  viewing direction (depth) and across it (two lateral axes), σ from the second moments of the piecewise-constant
+  response about its centroid (exact for a Gaussian; a single voxel gives its box, σ² = h²/12).
 """
 
 from __future__ import annotations
@@ -177,8 +177,10 @@ def spread_widths(response: NDArray, bounds_min: Any, bounds_max: Any, view_dire
     lat /= np.linalg.norm(lat)
     ver = np.cross(lat, d)
     Q = P - c
+    h = (np.asarray(bounds_max, float) - np.asarray(bounds_min, float)) / np.array(R.shape[::-1], float)
     out = {"centroid_m": c}
     for name, a in (("depth_fwhm_m", d), ("lateral_fwhm_m", lat), ("vertical_fwhm_m", ver)):
-        s2 = float(np.sum(w * (Q @ a) ** 2))
+        # the second moment of the piecewise-constant response: centres' spread + each voxel's own box, Σ (a_k h_k)²/12
+        s2 = float(np.sum(w * (Q @ a) ** 2)) + float(np.sum((a * h) ** 2)) / 12.0
         out[name] = FWHM_PER_SIGMA * math.sqrt(max(s2, 0.0))
     return out
