@@ -186,3 +186,19 @@ def test_an_exposure_without_the_bands(lab, tmp_path):
 def test_a_matrix_above_the_memory(lab, tmp_path):
     out = tmp_path / "out"
     _one_error_line(run_cli(*_args(lab, out, "--rays-per-pixel", "100000000")), out, "GiB available")
+
+
+def test_cone_rays_binning_and_solver_options(lab, tmp_path):
+    out = tmp_path / "out"
+    r = run_cli(
+        *_args(lab, out, "--rays-per-pixel", "4", "--binning", "4", "--solver", "damped_lsqr"),
+        "--solver-option",
+        "damp=0.05",
+    )
+    assert r.returncode == 0, r.stderr
+    z = np.load(out / "tomography.npz")
+    rec = json.loads(str(z["record"]))
+    assert rec["rays_per_pixel"] == 4 and rec["binning"] == 4 and rec["solver_options"] == {"damp": 0.05}
+    assert str(z["solver"]) == "damped_lsqr"
+    # 4 x 4 bins hold 4 R sites (RGGB): about a quarter of the pixels' rows
+    assert rec["rows"]["R"] < 0.3 * rec["radiometry"]["bands"]["R"]["pixels"]
