@@ -41,7 +41,7 @@ __all__ = [
     "pixel_bins",
     "average_by_row",
     "plenoptic_system_matrix",
-    "estimate_nnz",
+    "nnz_upper_bound",
     "SOLVERS",
     "SolverInfo",
     "solve",
@@ -263,10 +263,23 @@ def ray_voxel_matrix(
     return A
 
 
-def estimate_nnz(camera: CalibratedPlenopticCamera, grid: ReconGrid, n_rows: int, rays_per_pixel: int = 1) -> int:
-    """An upper estimate of a system matrix's non-zeros [-]: each row's rays crossing the grid's longest
-    chain of voxels (nx + ny + nz); its bytes are ~12 per non-zero (float32 value, int32 index, COO row)."""
-    return int(n_rows) * int(rays_per_pixel) * int(sum(grid.shape))
+def nnz_upper_bound(origins: ArrayLike, directions: ArrayLike, grid: ReconGrid) -> tuple[int, int]:
+    """(rays that cross the grid, an upper bound of their non-zeros in :func:`ray_voxel_matrix`) [-], cheaply, before
+    building: a chord spanning Δ_a along axis a crosses at most Δ_a/h_a + 1 planes of that axis, so it has at most
+    1 + Σ_a (Δ_a/h_a + 1) pieces.  The matrix then needs ~12 B per non-zero while it is built."""
+    o, d = _rays(origins, directions)
+    lo, hi = np.array(grid.bounds_min_m), np.array(grid.bounds_max_m)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t0, t1 = (lo - o) / d, (hi - o) / d
+    par = d == 0.0
+    inside = (o >= lo) & (o <= hi)
+    t0 = np.where(par, np.where(inside, -np.inf, np.inf), t0)
+    t1 = np.where(par, np.inf, t1)
+    t_in = np.maximum(np.max(np.minimum(t0, t1), axis=1), 0.0)
+    t_out = np.min(np.maximum(t0, t1), axis=1)
+    hit = t_out > t_in
+    span = np.abs(d[hit]) * (t_out - t_in)[hit, None] / grid.voxel_size_m
+    return int(hit.sum()), int(np.sum(1 + np.sum(np.floor(span) + 1, axis=1)))
 
 
 def _disc_samples(n: int) -> NDArray[np.float64]:

@@ -48,6 +48,7 @@ from pyrosynth.recon.registry import calibrate_camera
 from pyrosynth.recon.tomography import (
     ReconGrid,
     average_by_row,
+    nnz_upper_bound,
     pixel_rays,
     plenoptic_system_matrix,
     solve,
@@ -62,7 +63,6 @@ __all__ = [
     "read_plenoptic_calibration",
     "read_lab_session",
     "band_radiance_images",
-    "matrix_nnz_bound",
     "TomographyResult",
     "reconstruct_tomography",
     "write_tomography",
@@ -302,21 +302,6 @@ def _available_memory_bytes() -> int:
         return 2**62
 
 
-def matrix_nnz_bound(origins: np.ndarray, directions: np.ndarray, grid: ReconGrid) -> tuple[int, int]:
-    """(rays that cross the grid, an upper bound of their non-zeros): a chord spanning Δ_a along axis a crosses
-    at most Δ_a/h_a + 1 planes of that axis, so it has at most 1 + Σ_a (Δ_a/h_a + 1) pieces."""
-    lo, hi = np.array(grid.bounds_min_m), np.array(grid.bounds_max_m)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t0, t1 = (lo - origins) / directions, (hi - origins) / directions
-    t0 = np.where(np.isnan(t0), -np.inf, t0)
-    t1 = np.where(np.isnan(t1), np.inf, t1)
-    t_in = np.maximum(np.max(np.minimum(t0, t1), axis=1), 0.0)
-    t_out = np.min(np.maximum(t0, t1), axis=1)
-    hit = t_out > t_in
-    span = np.abs(directions[hit]) * (t_out - t_in)[hit, None] / grid.voxel_size_m
-    return int(hit.sum()), int(np.sum(1 + np.sum(np.floor(span) + 1, axis=1)))
-
-
 @dataclass(slots=True, kw_only=True)
 class TomographyResult:
     """What :func:`reconstruct_tomography` produces."""
@@ -416,7 +401,7 @@ def reconstruct_tomography(
         v, u = np.nonzero(mask)
         # the estimate from the principal rays (a pixel's cone crosses about as many voxels as its axis)
         rays = pixel_rays(camera, np.column_stack([u, v]).astype(float), frame=grid.frame)
-        hits, bound = matrix_nnz_bound(rays["origin"], rays["direction"], grid)
+        hits, bound = nnz_upper_bound(rays["origin"], rays["direction"], grid)
         bound *= int(rays_per_pixel)
         if hits == 0:
             raise ValueError(

@@ -16,6 +16,7 @@ from pyrosynth.recon.plenoptic_camera import CalibratedPlenopticCamera, Microlen
 from pyrosynth.recon.tomography import (
     ReconGrid,
     average_by_row,
+    nnz_upper_bound,
     pixel_bins,
     pixel_rays,
     plenoptic_system_matrix,
@@ -106,6 +107,8 @@ def test_path_lengths_equal_an_incremental_voxel_walk():
         hits += bool(ref)
     assert hits > 200
     np.testing.assert_allclose(np.asarray(A.sum(axis=1)).ravel(), _chord(o, d, lo, hi), rtol=1e-12, atol=1e-15)
+    n_hit, bound = nnz_upper_bound(o, d, g)
+    assert n_hit == np.sum(np.diff(A.indptr) > 0) and A.nnz <= bound <= 3 * A.nnz  # an upper bound, not a loose one
 
 
 def test_float32_weights_and_row_grouping():
