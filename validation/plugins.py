@@ -211,13 +211,17 @@ def _entries(obj: Any, kind: Kind, where: str) -> list[Any]:
     return items
 
 
+class _PluginError(ValueError):
+    """A ``--plugin`` argument that names no importable module (the message names it)."""
+
+
 def _import_plugin(spec: str) -> Any:
     """A ``--plugin`` module: a dotted name (the current folder is searched too) or a ``.py`` file."""
     try:
         if spec.endswith(".py"):
             path = Path(spec).resolve()
             if not path.is_file():
-                raise ValueError(f"--plugin {spec!r}: no such file")
+                raise _PluginError(f"--plugin {spec!r}: no such file")
             package = path.name == "__init__.py"  # a package's folder: imported under the folder's name
             name = path.parent.name if package else path.stem
             if name in sys.modules and getattr(sys.modules[name], "__file__", None) == str(path):
@@ -226,7 +230,7 @@ def _import_plugin(spec: str) -> Any:
                 name, path, submodule_search_locations=[str(path.parent)] if package else None
             )
             if mspec is None or mspec.loader is None:
-                raise ValueError(f"--plugin {spec!r}: not an importable Python file")
+                raise _PluginError(f"--plugin {spec!r}: not an importable Python file")
             mod = importlib.util.module_from_spec(mspec)
             sys.modules[name] = mod
             try:
@@ -236,14 +240,18 @@ def _import_plugin(spec: str) -> Any:
                 raise
             return mod
         if not spec or not all(part.isidentifier() for part in spec.split(".")):
-            raise ValueError(f"--plugin {spec!r}: not a module name (a.b.c) or a .py file")
+            raise _PluginError(f"--plugin {spec!r}: not a module name (a.b.c) or a .py file")
         cwd = str(Path.cwd())
         if cwd not in sys.path and "" not in sys.path:
             sys.path.append(cwd)  # as `python -m` would: a module beside the user finds its way in
         return importlib.import_module(spec)
     except ModuleNotFoundError as exc:
+        if exc.name is not None and (spec.endswith(".py") or not (spec + ".").startswith(exc.name + ".")):
+            raise ValueError(f"--plugin {spec!r}: cannot import it (it imports {exc.name!r}: no such module)") from None
         raise ValueError(f"--plugin {spec!r}: no module named {exc.name!r}") from None
-    except (ImportError, SyntaxError) as exc:
+    except _PluginError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - the module's own code failed (ImportError, SyntaxError, a raise): one line
         raise ValueError(f"--plugin {spec!r}: cannot import it ({type(exc).__name__}: {exc})") from None
 
 
@@ -308,12 +316,17 @@ def extensions(
             continue
         kind = table[k]
         reg = active(kind.registry)
+        came_from: dict[str, str] = {}
         for info, origin, dist, provider in items:
             have = reg.entries.get(info.name)
             if have is info or kind.registry.entries.get(info.name) is info:
                 continue  # arrived twice (entry point and --plugin), or a built-in entry of a handed registry
             if have is not None:
-                raise ValueError(f"{origin}: {kind.registry.what} {info.name!r} is already registered")
+                by = came_from.get(info.name) or ("pyrosynth" if info.name in kind.registry else "the registry in use")
+                raise ValueError(
+                    f"{origin}: {kind.registry.what} {info.name!r} is already registered by {by} ({_qualname(have)})"
+                )
+            came_from[info.name] = origin
             reg = reg.with_entry(info)
             module = provider or getattr(_function(info), "__module__", None) or "unknown"
             external.append(

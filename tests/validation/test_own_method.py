@@ -88,6 +88,30 @@ def test_bad_plugins_exit_2_in_one_line(tmp_path, plugin, message):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.parametrize(
+    "source, message",
+    [
+        ("raise RuntimeError('boom at import')\n", "cannot import it (RuntimeError: boom at import)"),
+        ("import no_such_dependency_t16\nMETHODS = ()\n", "it imports 'no_such_dependency_t16': no such module"),
+        (
+            "import dataclasses\nfrom pyrosynth.recon.registry import METHODS as B\n"
+            "METHODS = (dataclasses.replace(B['ratio_band'], summary='mine'),)\n",
+            "method 'ratio_band' is already registered by pyrosynth (pyrosynth.recon.methods.ratio_band)",
+        ),
+    ],
+    ids=["raises", "missing dependency", "clashes with a built-in"],
+)
+def test_plugin_modules_that_fail_exit_2_in_one_line(tmp_path, source, message):
+    """A module whose own code fails at import, or that registers a built-in's name: one line, no traceback."""
+    (tmp_path / "bad_plugin_t16.py").write_text(source)
+    for plugin in ("bad_plugin_t16", "bad_plugin_t16.py"):
+        r = cli("validate", "--suite", str(SUITE), "--plugin", plugin, "--out", str(tmp_path / "o"), cwd=tmp_path)
+        assert r.returncode == 2, r.stderr
+        assert r.stderr.count("\n") == 1 and f"--plugin {plugin}" in r.stderr.replace("'", ""), r.stderr
+        assert message in r.stderr, r.stderr
+        assert not (tmp_path / "o").exists()
+
+
 def test_bad_plugin_on_ablate_exits_2(tmp_path):
     spec = tmp_path / "abl.toml"
     spec.write_text(
