@@ -499,10 +499,16 @@ def _recon_tomography(args: argparse.Namespace) -> int:
             "blackbody": str(args.blackbody),
             "calibration": str(args.calibration),
             "radiometry": info,
+            "bands": str(args.bands_file) if args.bands_file is not None else f"session band set {rec['band_set']!r}",
         }
     )
     args.out.mkdir(parents=True, exist_ok=True)
     path = write_tomography(res, args.out / "tomography.npz")
+    if args.bands_file is None:
+        print(
+            f"note: bands from the session's band set {rec['band_set']!r} (for rendered data the rendering bands "
+            "themselves, exact knowledge); pass --bands-file with the data sheet's curves for a lab run"
+        )
     T = res.temperature_K[res.valid]
     print(
         f"tomography: {path} ({grid.shape[0]} x {grid.shape[1]} x {grid.shape[2]} voxels, solver {args.solver}, "
