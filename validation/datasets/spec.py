@@ -36,6 +36,7 @@ import copy
 import hashlib
 import itertools
 import json
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -69,6 +70,23 @@ def split_samples(root_seed: int, sample_ids: list[str], fractions: dict[str, fl
     return out
 
 
+#: A split's name as dataset hubs accept it (and as the card's YAML writes it unquoted).
+_SPLIT_NAME = re.compile(r"[A-Za-z0-9_]+(\.[A-Za-z0-9_]+)*")
+#: A licence id as dataset hubs and SPDX write them (cc-by-4.0, mit, apache-2.0, other).
+_LICENSE_ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9.+-]*")
+
+
+def _license(raw: Any) -> str:
+    """``dataset.license``: a licence id (the card's front matter writes it as it is)."""
+    value = text(raw, "dataset.license")
+    if not _LICENSE_ID.fullmatch(value):
+        raise ValueError(
+            f"dataset.license must be a licence id (letters, digits, '.', '-', '+'; e.g. cc-by-4.0, mit, other); "
+            f"got {value!r}"
+        )
+    return value
+
+
 def _splits(raw: Any) -> tuple[tuple[str, float], ...]:
     """``dataset.splits``: a table of split name -> fraction in (0, 1], summing to 1."""
     if not isinstance(raw, dict) or not raw:
@@ -77,6 +95,11 @@ def _splits(raw: Any) -> tuple[tuple[str, float], ...]:
         )
     out = []
     for name, v in raw.items():
+        if not isinstance(name, str) or not _SPLIT_NAME.fullmatch(name):
+            raise ValueError(
+                f"dataset.splits name {name!r} must be letters, digits and underscores (dots between them), "
+                "as dataset hubs name splits, e.g. train, test, validation"
+            )
         f = number(v, f"dataset.splits.{name}", "of the samples", low=0.0, high=1.0, low_open=True)
         out.append((text(name, "dataset.splits name"), float(f)))
     total = sum(f for _, f in out)
@@ -340,10 +363,18 @@ def load_dataset_spec(path: str | Path) -> DatasetSpec:
         sessions=tuple(sessions),
         samples_per_point=spp_point,
         sweeps=sweeps,
-        license=text(d["license"], "dataset.license") if "license" in d else None,
+        license=_license(d["license"]) if "license" in d else None,
         splits=_splits(d["splits"]) if "splits" in d else (),
     )
-    return _expand(spec, base_path.parent)
+    spec = _expand(spec, base_path.parent)
+    fractions = dict(spec.splits)
+    for name, ids in spec.split_of().items():
+        if not ids:
+            raise ValueError(
+                f"dataset.splits.{name} = {fractions[name]!r} of the {len(spec.samples)} samples gives the split "
+                "no sample (a larger fraction, fewer splits or more samples)"
+            )
+    return spec
 
 
 def _check_random_ranges(spec: DatasetSpec, base_dir: Path) -> None:

@@ -164,6 +164,8 @@ def test_splits_are_seeded_and_cover_every_sample():
         ("{ train = 0.5, test = 0.4 }", "must sum to 1"),
         ("{ train = 1.5 }", "dataset.splits.train"),
         ("0.5", "must be a table"),
+        ('{ "a b" = 0.5, test = 0.5 }', "dataset.splits name 'a b' must be letters"),  # hubs: \w+ names
+        ("{ train = 0.9, test = 0.05, val = 0.05 }", r"dataset.splits.test = 0.05 of the 2 samples gives"),
     ],
 )
 def test_bad_splits_are_refused(tmp_path, splits, match):
@@ -171,3 +173,15 @@ def test_bad_splits_are_refused(tmp_path, splits, match):
     (tmp_path / "spec.toml").write_text(SPEC.replace("{ train = 0.5, test = 0.5 }", splits))
     with pytest.raises(Exception, match=match):
         load_dataset_spec(tmp_path / "spec.toml")
+
+
+@pytest.mark.parametrize("license_", ['"cc by 4.0"', '"mit\\nfoo: bar"', '"x: y"', '""', "4"])
+def test_bad_licence_is_refused_on_the_command_line(tmp_path, license_):
+    """The card's front matter writes the licence as it is: anything but an id would break its YAML."""
+    from _cli import run_cli
+
+    (tmp_path / "scene.toml").write_text(SCENE)
+    (tmp_path / "spec.toml").write_text(SPEC.replace('"cc0-1.0"', license_))
+    r = run_cli("dataset", str(tmp_path / "spec.toml"), "--out", str(tmp_path / "ds"), "--workers", "0")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "dataset.license must be" in r.stderr, r.stderr
+    assert not (tmp_path / "ds").exists()
