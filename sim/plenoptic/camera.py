@@ -69,6 +69,10 @@ class PlenopticCamera:
                                   be ``optics.equivalent_f_number`` and its ``optics_transmittance`` 1
                                   (:func:`plenoptic_sensor_model` sets them, and its pixel pitch to the
                                   optics'). Default None.
+    tomography_truth : TomographyTruthSpec | None
+                                  A recon grid on which every render also writes the true system matrix and
+                                  emission (``system_matrix.npz``, ``emission_truth.npz``:
+                                  :mod:`pyrosynth.sim.truth.tomography`). Default None.
     """
 
     name: str
@@ -79,6 +83,7 @@ class PlenopticCamera:
     up: tuple[float, float, float] = (0.0, 0.0, 1.0)
     preset: str | None = None
     sensor: Any = None
+    tomography_truth: Any = None
 
     model = "plenoptic"
     #: What the pixel values of ``radiance.exr`` are.
@@ -151,9 +156,14 @@ class PlenopticCamera:
         from pyrosynth.sim.plenoptic.products import write_products
         from pyrosynth.sim.truth.camera_products import write_camera_products
 
-        return write_products(self, context) + write_camera_products(
+        out = write_products(self, context) + write_camera_products(
             context, sensor=self.sensor, ground_truth=False, preview=False
         )
+        if self.tomography_truth is not None:
+            from pyrosynth.sim.truth.tomography import write_tomography_truth
+
+            out += write_tomography_truth(self, context)
+        return out
 
     @property
     def geometry_files(self) -> tuple[str, ...]:
@@ -216,6 +226,8 @@ class PlenopticCamera:
             "bands": self.bands.to_dict(),
             "sensor": None if self.sensor is None else self.sensor.to_dict(),
         }
+        if self.tomography_truth is not None:
+            out["tomography_truth"] = self.tomography_truth.to_dict()
         if self.sensor is not None:
             out["sensor_optics"] = (
                 f"sensor f_number = 1/(2 sin theta_m) = {o.equivalent_f_number:.6g} and "
@@ -342,6 +354,7 @@ def plenoptic_from_dict(t: dict[str, Any], where: str, base_dir: str | Path = ".
         "preset",
         "main_f_number",
         "sensor",
+        "tomography_truth",
         *OPTICS_KEYS,
     }
     check_keys(t, allowed, where, {"name", "position", "look_at"})
@@ -368,6 +381,11 @@ def plenoptic_from_dict(t: dict[str, Any], where: str, base_dir: str | Path = ".
         optics = PlenopticOptics(**kw)
         bands = bands_from_table({"bands": "rgb_raytrix", **t}, base_dir)  # RGB unless told otherwise
         sensor = plenoptic_sensor_model(t["sensor"], optics, where) if "sensor" in t else None
+        tomo = None
+        if "tomography_truth" in t:
+            from pyrosynth.sim.truth.tomography import TomographyTruthSpec
+
+            tomo = TomographyTruthSpec.from_table(t["tomography_truth"], f"{where}.tomography_truth")
         return PlenopticCamera(
             name=t["name"],
             bands=bands,
@@ -377,4 +395,5 @@ def plenoptic_from_dict(t: dict[str, Any], where: str, base_dir: str | Path = ".
             up=t.get("up", (0.0, 0.0, 1.0)),
             preset=preset,
             sensor=sensor,
+            tomography_truth=tomo,
         )

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +46,8 @@ from pyrosynth.sim.plenoptic.geometry import Lattice, candidate_offsets, inside_
 from pyrosynth.sim.truth.siddon import VoxelGrid, siddon_matrices
 
 __all__ = [
+    "TomographyTruthSpec",
+    "write_tomography_truth",
     "VoxelGrid",
     "cone_rays",
     "plenoptic_system_matrix_true",
@@ -360,3 +363,90 @@ _TRUTH_UNITS = {
     "kappa_<band>": "m^-1 (emission_<band> / band blackbody radiance, voxel means)",
     "layout": "arrays [z, y, x]; voxel centres bounds_min_m + (index + 0.5) * voxel size; world frame",
 }
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TomographyTruthSpec:
+    """What a plenoptic camera's ``tomography_truth`` table asks every render to write (docs/ground-truth.md).
+
+    Parameters
+    ----------
+    grid : VoxelGrid        The recon grid (world frame) [m].
+    pixel_samples : int     Stratified points per pixel edge (1–8).
+    lens_samples : int      Stratified points per microlens-disk edge (1–16).
+    supersample : int       Emission-truth points per voxel edge (1–8).
+    """
+
+    grid: VoxelGrid
+    pixel_samples: int = 2
+    lens_samples: int = 3
+    supersample: int = 2
+
+    @classmethod
+    def from_table(cls, t: Any, where: str) -> TomographyTruthSpec:
+        """From ``{bounds_min = [x, y, z], bounds_max = [...], shape = [nz, ny, nx], pixel_samples?,
+        lens_samples?, supersample?}`` (metres, voxels)."""
+        from pyrosynth.scenes.checks import InputTypeError, check_keys, number, vector
+
+        if not isinstance(t, dict):
+            raise InputTypeError(
+                f"{where} must be a table {{bounds_min, bounds_max [m], shape [nz, ny, nx]}}; got {t!r}"
+            )
+        keys = {"bounds_min", "bounds_max", "shape", "pixel_samples", "lens_samples", "supersample"}
+        check_keys(t, keys, where, {"bounds_min", "bounds_max", "shape"})
+        grid = VoxelGrid(
+            bounds_min_m=vector(t["bounds_min"], f"{where}.bounds_min", "m"),
+            bounds_max_m=vector(t["bounds_max"], f"{where}.bounds_max", "m"),
+            shape=vector(t["shape"], f"{where}.shape (nz, ny, nx)", "voxels", integer=True, low=1, high=1024),
+            frame="world",
+        )
+        kw = {
+            k: number(t[k], f"{where}.{k}", "points per edge", integer=True, low=1, high=hi)
+            for k, hi in (("pixel_samples", 8), ("lens_samples", 16), ("supersample", 8))
+            if k in t
+        }
+        return cls(grid=grid, **kw)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready record."""
+        return {
+            "grid": self.grid.to_dict(),
+            "pixel_samples": self.pixel_samples,
+            "lens_samples": self.lens_samples,
+            "supersample": self.supersample,
+        }
+
+
+def write_tomography_truth(camera: Any, context: Any) -> list[str]:
+    """Write ``system_matrix.npz`` (every pixel of ``camera``, optically thin) and, when the scene has gridded volumes,
+    ``emission_truth.npz`` (their emissions summed; temperatures of the first) on ``camera.tomography_truth``'s grid
+    into ``context.folder``; returns the names written."""
+    from pyrosynth.scenes.fields import GridField
+
+    spec = camera.tomography_truth
+    cols, rows = camera.optics.resolution
+    (A,), pix, white = plenoptic_system_matrix_true(
+        camera, spec.grid, np.ones((rows, cols), bool), pixel_samples=spec.pixel_samples, lens_samples=spec.lens_samples
+    )
+    meta = {
+        "camera": camera.name,
+        **spec.to_dict(),
+        "definition": "A @ emission [W m^-3 sr^-1] = pixel value [W m^-2 sr^-1] of an optically thin medium "
+        "(calibration paper eq. 23) from each pixel's full ray cone; rows: row_pixels [u, v]; white: row weight sums",
+    }
+    write_system_matrix(context.folder / "system_matrix.npz", A, spec.grid, pix, meta=meta, white=white)
+    names = ["system_matrix.npz"]
+    fields = [v for v in context.scene.world.volumes if isinstance(v, GridField)]
+    if fields:
+        parts = [emission_truth(f, context.quadrature, spec.grid, supersample=spec.supersample) for f in fields]
+        truth = parts[0]
+        for extra in parts[1:]:  # several gridded volumes (they do not overlap): emissions and kappas add
+            for key in [k for k in truth if k.startswith(("emission_", "kappa_"))]:
+                truth[key] = truth[key] + extra[key]
+        write_emission_truth(
+            context.folder / "emission_truth.npz",
+            truth,
+            meta={"fields": [f.name for f in fields], "camera": camera.name},
+        )
+        names.append("emission_truth.npz")
+    return names

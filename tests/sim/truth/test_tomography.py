@@ -206,3 +206,74 @@ def test_siddon_equals_recons_independent_implementation() -> None:
     diff = abs(ours - theirs)
     assert diff.max() <= 1e-9 * abs(ours).max()
     assert ours.nnz > 10_000
+
+
+def test_rendered_thin_volume_equals_the_true_matrix_times_its_emission(tmp_path) -> None:
+    """End to end against the renderer (an independent implementation: Mitsuba's plenoptic sensor, Monte Carlo over
+    the cone, and the emissive-grid quadrature): a uniform grey box (κ = 0.5 m⁻¹, 1500 K; optical depth ≤ 0.01) seen
+    by a plenoptic camera whose ``tomography_truth`` grid is the box itself; per pixel, rendered ≈ A @ j with
+    j = Σᵢ W_bi κ Bᵢ(T) exact on that grid, short of the absorption 1 − κℓ/2 ≈ 0.5 %."""
+    from pyrosynth.sim.io.exr import read_exr
+    from pyrosynth.sim.mitsuba.scene import parse_scene
+    from pyrosynth.validation.jobs.render import render_scene
+
+    lo, hi = [-0.01, -0.01, -0.01], [0.01, 0.01, 0.01]
+    doc = {
+        "name": "tomo",
+        "seed": 1,
+        "render": {"spp": 64, "max_depth": 1, "nodes_per_band": 6},
+        "camera": [
+            {
+                "name": "lf",
+                "model": "plenoptic",
+                "preset": "raytrix_r8_like",
+                "resolution": [64, 48],
+                "pixel_pitch": 8.96e-6,
+                "position": [0.0, -0.3, 0.0],
+                "look_at": [0.0, 0.0, 0.0],
+                "up": [0.0, 0.0, 1.0],
+                "tomography_truth": {"bounds_min": lo, "bounds_max": hi, "shape": [4, 4, 4], "lens_samples": 4},
+            }
+        ],
+        "volume": [
+            {
+                "name": "box",
+                "bounds_min": lo,
+                "bounds_max": hi,
+                "geometry": "box",
+                "temperature": 1500.0,
+                "absorption": 0.5,
+                "absorption_model": "grey",
+            }
+        ],
+    }
+    scene = parse_scene(doc)
+    render_scene(scene, tmp_path / "o")
+    folder = tmp_path / "o" / "lf"
+    A, grid, pix = read_system_matrix(folder / "system_matrix.npz")
+    assert not (folder / "emission_truth.npz").exists()  # a uniform volume is not a gridded field
+    cam = scene.cameras[0]
+    bands = cam.bands
+    channels, _ = read_exr(folder / "radiance.exr")
+    quad = SpectralQuadrature(bands=bands, nodes_per_band=6)
+    lam = quad.wavelengths
+    for k, name in enumerate(bands.names[:2]):
+        j = float(quad.weights[k] @ (0.5 * planck_radiance(lam, 1500.0)))
+        pred = np.asarray(A @ np.full(grid.n_voxels, j)).ravel()
+        rendered = np.asarray(channels[name], float)[pix[:, 1], pix[:, 0]]
+        lit = pred > 0.5 * pred.max()
+        # MC: 64 spp over the cone, ~2 % per pixel; the median ratio over ~1000 lit pixels to < 0.5 %; absorption -0.5 %
+        assert np.median(rendered[lit] / pred[lit]) == pytest.approx(1.0 - 0.005, abs=0.006)
+
+
+def test_tomography_truth_table_is_checked() -> None:
+    from pyrosynth.sim.truth.tomography import TomographyTruthSpec
+
+    spec = TomographyTruthSpec.from_table({"bounds_min": [0, 0, 0], "bounds_max": [1, 1, 1], "shape": [2, 3, 4]}, "t")
+    assert spec.grid.shape == (2, 3, 4) and spec.lens_samples == 3
+    with pytest.raises(ValueError, match="t"):
+        TomographyTruthSpec.from_table(
+            {"bounds_min": [0, 0, 0], "bounds_max": [1, 1, 1], "shape": [2, 3, 4], "spp": 1}, "t"
+        )
+    with pytest.raises(ValueError, match="bounds_max"):
+        TomographyTruthSpec.from_table({"bounds_min": [0, 0, 0], "bounds_max": [1, 0, 1], "shape": [2, 3, 4]}, "t")
