@@ -7,11 +7,23 @@ pipes: no line per update) or when the command got ``--no-progress`` (the caller
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from typing import TextIO
 
 from tqdm import tqdm
 
-__all__ = ["Progress"]
+__all__ = ["Progress", "beside_bars"]
+
+
+def beside_bars(say: Callable[[str], None]) -> Callable[[str], None]:
+    """``say`` (a function that prints a line on stderr) made to print beside the bars: each open bar on stderr is
+    cleared first and drawn again below the line, so that a message never lands on the bar's own line."""
+
+    def said(message: str) -> None:
+        with tqdm.external_write_mode(file=sys.stderr):
+            say(message)
+
+    return said
 
 
 class Progress:

@@ -17,7 +17,7 @@ from pyrosynth.validation.case import CaseResult
 from pyrosynth.validation.cases.harness import shared_renders
 from pyrosynth.validation.jobs.render import write_json
 from pyrosynth.validation.plugins import Extensions, extensions
-from pyrosynth.validation.progress import Progress
+from pyrosynth.validation.progress import Progress, beside_bars
 from pyrosynth.validation.report import write_report
 from pyrosynth.validation.runners import run_case
 from pyrosynth.validation.suite import Suite, load_suite
@@ -86,7 +86,7 @@ def _run_suite(
     oracle: bool | None,
     keep: bool,
 ) -> tuple[dict[str, Any], dict[str, CaseResult]]:
-    tell = say or (lambda m: print(f"pyrosynth: {m}", file=sys.stderr))
+    tell = beside_bars(say or (lambda m: print(f"pyrosynth: {m}", file=sys.stderr)))
     if not isinstance(suite, Suite):
         suite = load_suite(suite)
     cases = [c for c in suite.cases if only is None or c.name in only]

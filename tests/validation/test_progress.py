@@ -52,3 +52,21 @@ def test_validate_writes_no_bar_into_a_log(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "%|" not in r.stderr and "1/1" not in r.stderr
     assert all(line.startswith("pyrosynth: ") for line in r.stderr.splitlines())
+
+
+def test_a_message_during_a_bar_gets_a_line_of_its_own(monkeypatch):
+    """``pyrosynth: case ...`` while the suite's bar is drawn: the bar is cleared, the line printed, the bar drawn
+    again below it (without beside_bars the message began right after the bar's text, on its line)."""
+    import sys
+
+    from pyrosynth.validation.progress import beside_bars
+
+    out = _Terminal()
+    monkeypatch.setattr(sys, "stderr", out)
+    bar = Progress(3, "suite demo")
+    beside_bars(lambda m: print(f"pyrosynth: {m}", file=sys.stderr))("case one")
+    text = out.getvalue()
+    at = text.index("pyrosynth: case one\n")
+    assert "0/3" in text[:at] and "0/3" in text[at:], text  # drawn before, drawn again after
+    assert text[at - 1] == "\r" and text[:at].rstrip("\r").endswith(" " * 10), text  # the bar's line blanked first
+    bar.close()

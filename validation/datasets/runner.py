@@ -28,7 +28,7 @@ from pyrosynth.validation.datasets.writer import (
     write_shared_cameras,
 )
 from pyrosynth.validation.jobs.executor import Executor, check_scheduler
-from pyrosynth.validation.progress import Progress
+from pyrosynth.validation.progress import Progress, beside_bars
 
 __all__ = ["run_dataset"]
 
@@ -67,7 +67,7 @@ def run_dataset(
     dict  ``{"rendered", "skipped", "failed", "seconds", "setup_seconds", "render_seconds", "write_seconds",
           "hash_seconds"}`` (the last four summed over samples).
     """
-    tell = say or (lambda m: print(f"pyrosynth: {m}", file=sys.stderr))
+    tell = beside_bars(say or (lambda m: print(f"pyrosynth: {m}", file=sys.stderr)))
     if not isinstance(spec, DatasetSpec):
         spec = load_dataset_spec(spec)
     check_scheduler(scheduler)  # an unreachable cluster is refused before the folder is made
