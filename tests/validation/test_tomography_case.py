@@ -59,7 +59,7 @@ def test_flame_tomography_case_runs_and_keeps_its_files(tmp_path) -> None:
     lab = res.metrics["recon matrix, calibrated camera, lab frames"]
     assert {"p50_rel_pct", "p95_rel_pct", "bias_pct", "coverage", "axisymmetry_pct"} <= set(lab)
     assert "point phantom, two views at 90° (true matrices), case solver" in res.metrics
-    for name in ("system_matrix.npz", "emission_truth.npz", "tomography.npz", "radiance.npy"):
+    for name in ("system_matrix.npz", "emission_truth.npz", "tomography.npz", "radiance.npy", "lab_inputs.npz"):
         assert (tmp_path / name).is_file()
     with np.load(tmp_path / "tomography.npz") as z:
         assert z["temperature_K"].shape == (8, 8, 8) and str(z["frame"]) == "world"

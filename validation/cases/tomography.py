@@ -28,7 +28,7 @@ Temperatures: the two-colour ratio of the solved R and G emission per voxel
 (:func:`pyrosynth.recon.tomography.voxel_temperature_ratio`); truth: the emission-weighted voxel temperature
 (mean of R and G).  Probes: the light-field paper's thermocouple positions, the reconstruction's trilinear value
 against the local gas temperature.  Files kept (``validate --keep``): ``system_matrix.npz``, ``emission_truth.npz``,
-``tomography_<run>.npz`` and the rendered radiance under the case's folder.
+``tomography_<run>.npz``, the rendered radiance and the lab's frames (``lab_inputs.npz``) under the case's folder.
 """
 
 from __future__ import annotations
@@ -400,6 +400,13 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
     )
     with timer("render"):
         white = _white_image(mscene, int(p.get("white_spp", 16)), seed=17 + timer.seed)
+    np.savez_compressed(  # what the lab recorded (kept with --keep): mean frames and darks [DN], the white image [-]
+        workdir / "lab_inputs.npz",
+        integration_time_s=np.array(t_int),
+        white=white.astype(np.float32),
+        **{f"frame_{b}": np.asarray(frame.signals[b], np.float32) for b in names},
+        **{f"dark_{b}": np.asarray(frame.dark[b], np.float32) for b in names},
+    )
     alpha_lab = knowledge.soot_alpha_assumed(flame_alpha, flame=field.name)
     with timer("recon"):
         wl = white / float(np.percentile(white[white > 0], 90))
