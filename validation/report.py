@@ -225,11 +225,13 @@ def write_report(path: str | Path, *, title: str, scorecard: dict[str, Any], res
             f"<p>{html.escape(case['description'])}</p>"
         )
         oracle = {(c["threshold"], str(c["group"])): c for c in case.get("oracle", {}).get("checks", [])}
+        # a case whose one run had exact knowledge (knowledge = { oracle = true }) is an oracle run: labelled so
+        run_label = "exact knowledge (oracle)" if case.get("knowledge", {}).get("oracle") else "lab knowledge"
         check_rows = []
         for c in case["checks"]:
             value = c["value"] if c["value"] is not None else float("nan")
             own = c.get("run") == "oracle"  # an oracle threshold: its value is the oracle run's
-            row = {"check": c["threshold"], "group": c["group"], "lab knowledge": float("nan") if own else value}
+            row = {"check": c["threshold"], "group": c["group"], run_label: float("nan") if own else value}
             if oracle:
                 o = value if own else oracle.get((c["threshold"], str(c["group"])), {}).get("value")
                 row["oracle (exact knowledge)"] = o if o is not None else float("nan")

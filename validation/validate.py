@@ -248,9 +248,10 @@ def format_scorecard(scorecard: dict[str, Any]) -> str:
     rows = []
     for case in scorecard["cases"]:
         oracle = {(c["threshold"], str(c["group"])): c for c in case.get("oracle", {}).get("checks", [])}
+        exact = bool(case.get("knowledge", {}).get("oracle"))  # its one run had exact knowledge: an oracle run
         for c in case["checks"]:
             verdict = "info" if c.get("informational") else ("pass" if c["passed"] else "FAIL")
-            if c.get("run") == "oracle":  # an oracle threshold: its value is the oracle run's
+            if c.get("run") == "oracle" or exact:  # an oracle threshold (or run): its value is the oracle run's
                 rows.append((case["name"], c["threshold"], str(c["group"]), "", _value(c["value"]), verdict))
                 continue
             o = oracle.get((c["threshold"], str(c["group"])))

@@ -53,6 +53,15 @@ def test_plugin_on_the_command_line(tmp_path):
     assert "ratio_band_median3, grey" in r.stdout and "1/1 cases pass" in r.stdout
     card = json.loads((out / "scorecard.json").read_text())
     _passes(card)
+    # the example's one run has exact knowledge (knowledge = { oracle = true }): labelled an oracle run, its values
+    # in the terminal table's oracle column (the value column blank) and under "exact knowledge (oracle)" in the report
+    assert card["cases"][0]["knowledge"]["oracle"] is True
+    head, *lines = r.stdout.splitlines()
+    value_end, oracle_end = head.index("value") + len("value"), head.index("oracle") + len("oracle")
+    rows = [ln for ln in lines if ln.startswith("soot_median3")]
+    assert len(rows) == 4 and all(ln[value_end - 1] == " " and ln[oracle_end - 1] != " " for ln in rows), r.stdout
+    report = (out / "report.html").read_text()
+    assert "exact knowledge (oracle)" in report and ">lab knowledge<" not in report
     (ext,) = card["provenance"]["external"]
     assert ext == {
         "kind": "methods",
