@@ -282,3 +282,30 @@ def test_tomography_solver_from_outside():
     assert np.allclose(np.asarray(getattr(x, "emission", x)), b)
     with pytest.raises(ValueError, match="my_lsqr"):
         solve(A, b, solver="my_lsqr")
+
+
+def test_a_calibration_model_from_outside(tmp_path):
+    """``run_suite(calibration_models=[...])``: a suite's pipeline names an outside calibration model (here the
+    built-in band_response under another name, so it must score as band_response does); without it, refused."""
+    import dataclasses
+
+    from pyrosynth.recon.registry import CALIBRATION_MODELS
+    from pyrosynth.validation.validate import run_suite
+
+    mine = dataclasses.replace(CALIBRATION_MODELS["band_response"], name="my_band_response")
+    suite = tmp_path / "suite.toml"
+    text = SUITE.read_text()
+    text = text[: text.index("pipelines = [")] + (
+        'pipelines = [\n    { calibration = "band_response", method = "ratio_band", group = "ratio_band, grey" },\n'
+        '    { calibration = "my_band_response", method = "ratio_band", group = "mine" },\n]\n'
+    )
+    text = text.replace('{ group = "ratio_band_median3, grey"', '{ group = "mine"')
+    suite.write_text("\n".join(ln for ln in text.splitlines() if "ratio_band_median3, alpha known" not in ln))
+    with pytest.raises(ValueError, match="my_band_response"):
+        run_suite(suite, tmp_path / "refused", progress=False, say=lambda m: None)
+    card, _ = run_suite(suite, tmp_path / "o", calibration_models=[mine], progress=False, say=lambda m: None)
+    assert card["passed"], card["cases"][0]["checks"]
+    m = card["cases"][0]["metrics"]
+    assert m["mine"]["bias_K"] == pytest.approx(m["ratio_band, grey"]["bias_K"], abs=1e-9)
+    (ext,) = card["provenance"]["external"]
+    assert ext["kind"] == "calibration_models" and ext["name"] == "my_band_response" and ext["origin"] == "python"
