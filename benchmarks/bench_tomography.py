@@ -8,10 +8,10 @@ full-resolution sensor, scaled with ``--scale``).  recon's matrix: every pixel i
 (:func:`pyrosynth.recon.tomography.plenoptic_system_matrix`).  The right-hand side is that matrix times the candle's
 true emission on the grid (:func:`pyrosynth.sim.truth.tomography.emission_truth`, not timed): the solve's cost does
 not depend on where b came from.  Solve: ``nnls`` (``--method projected``: FISTA, ``--iters`` iterations; or
-``lsq_linear``).  Prints the matrix's shape and nnz, the seconds of each stage, and the peak resident memory
+``lsq_linear``; 10 iterations by default, the setting of the tomography cases, whose early stop regularises).  Prints the matrix's shape and nnz, the seconds of each stage, and the peak resident memory
 (``resource.getrusage``: ``ru_maxrss``), and the load average (the machine is shared).
 
-Usage: python benchmarks/bench_tomography.py [--scale 1.0] [--window 2500 760] [--binning 1] [--iters 200]
+Usage: python benchmarks/bench_tomography.py [--scale 1.0] [--window 2500 760] [--binning 1] [--iters 10]
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--binning", type=int, default=1)
     ap.add_argument("--rays-per-pixel", type=int, default=1)
     ap.add_argument("--method", default="projected", choices=("projected", "lsq_linear"))
-    ap.add_argument("--iters", type=int, default=200)
+    ap.add_argument("--iters", type=int, default=10, help="projected NNLS iterations (the cases use 10)")
     a = ap.parse_args(argv)
 
     import tomllib
