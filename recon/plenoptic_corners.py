@@ -331,7 +331,7 @@ def detect_board_corners_plenoptic(
     *,
     image: str = "",
     bayer: str | None = None,
-    max_offset: float = 0.75,
+    max_offset: float = 0.65,
     fit_fraction: float = 0.85,
     render_step: float = 2.0,
 ) -> BoardCorners | None:
@@ -345,7 +345,11 @@ def detect_board_corners_plenoptic(
     inner_corners : (cols, rows) The board's inner-corner count [-].
     image : str                  Label of the frame.
     max_offset : float           Look for a corner in lenses where it should lie within this fraction of the
-                                 micro-image radius from the centre [-] (further out the micro-image clips it).
+                                 micro-image radius from the centre [-]: further out the fit's window cuts the
+                                 saddle on one side, and on the rendered boards the image points there are
+                                 pushed outwards when sharp and inwards when defocused (+0.019 and −0.007 px at
+                                 0.67–0.75 of the radius), which scales β_m by ~0.3 % per board and moved l_m
+                                 by 1 % at 0.75 (docs/plenoptic-calibration.md).
     fit_fraction : float         The saddle fit uses the pixels within this fraction of the radius [-].
     render_step : float          Virtual-image pixel [px] (only for finding and ordering the corners: their
                                  image points are then measured in the micro-images).
