@@ -277,4 +277,44 @@ def solve(A: Any, b: ArrayLike, *, solver: str = "nnls", registry: Registry | No
     registry = active(SOLVERS) if registry is None else registry
     info = registry[solver]
     registry.check_options(solver, options)
+    if info.function in _BUILTIN:
+        _check_values(solver, options)
     return info.function(A, b, **options)
+
+
+#: The built-in solvers' numeric options: (kind, unit); "count" = an integer >= 1 (or None: the default),
+#: "positive" = a finite number > 0, "nonnegative" = a finite number >= 0.
+_NUMERIC_OPTIONS: dict[str, tuple[str, str]] = {
+    "max_iter": ("count", "iterations"),
+    "iter_lim": ("count", "iterations"),
+    "niter_outer": ("count", "iterations"),
+    "niter_inner": ("count", "iterations"),
+    "lsqr_iter": ("count", "iterations"),
+    "tol": ("positive", "-"),
+    "atol": ("nonnegative", "-"),
+    "btol": ("nonnegative", "-"),
+    "lipschitz": ("positive", "m^2"),
+    "damp": ("nonnegative", "-"),
+    "lam": ("nonnegative", "-"),
+    "split": ("positive", "-"),
+}
+
+_BUILTIN = (lsqr_solve, damped_lsqr_solve, nnls_solve, tv_solve)
+
+
+def _check_values(solver: str, options: Mapping[str, Any]) -> None:
+    """ValueError (one line: solver, option, value, unit) for a built-in solver's numeric option out of range
+    (e.g. ``max_iter=-5`` would return x = 0 silently)."""
+    for key, value in options.items():
+        if key not in _NUMERIC_OPTIONS or value is None:
+            continue
+        kind, unit = _NUMERIC_OPTIONS[key]
+        if kind == "count":
+            ok = isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value >= 1
+            need = "an integer >= 1"
+        else:
+            ok = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+            ok = ok and bool(np.isfinite(value)) and (value > 0 if kind == "positive" else value >= 0)
+            need = "a finite number > 0" if kind == "positive" else "a finite number >= 0"
+        if not ok:
+            raise ValueError(f"tomography solver {solver!r}: option {key} must be {need} [{unit}]; got {value!r}")

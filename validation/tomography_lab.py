@@ -46,6 +46,7 @@ from pyrosynth.recon.lab_data import BlackbodySeries
 from pyrosynth.recon.plenoptic_camera import CalibratedPlenopticCamera, MicrolensArray, PlenopticIntrinsics
 from pyrosynth.recon.registry import calibrate_camera
 from pyrosynth.recon.tomography import (
+    RAY_CHUNK,
     ReconGrid,
     average_by_row,
     nnz_upper_bound,
@@ -72,6 +73,14 @@ __all__ = [
 
 #: Bytes per non-zero of a CSR system matrix while it is built (float32 value, int32 column, COO row) [B].
 BYTES_PER_NNZ = 12
+
+#: Bytes per voxel a band's solve holds besides the matrix [B]: the transpose's row pointers (int64), the built-in
+#: solvers' iterates, gradient and temporaries (<= 8 float64 vectors), the emission and temperature arrays.
+BYTES_PER_VOXEL = 96
+
+#: Bytes per (ray, plane crossing) of :func:`ray_voxel_matrix`'s padded temporaries over one chunk of rays [B]
+#: (crossing times, their sorted copy, pieces, midpoints, voxel indices: ~7 arrays of 8 B).
+BYTES_PER_CROSSING = 64
 
 #: The keys of ``tomography.npz`` besides the per-band ``emission_<band>``.
 TOMOGRAPHY_KEYS = ("temperature_K", "valid", "bounds_min_m", "bounds_max_m", "frame", "solver", "shape")
@@ -408,10 +417,15 @@ def reconstruct_tomography(
                 f"no ray of band {b!r}'s {int(mask.sum())} pixels crosses the grid {list(grid.bounds_min_m)} .. "
                 f"{list(grid.bounds_max_m)} m ({grid.frame} frame)"
             )
-        if bound * BYTES_PER_NNZ > budget:
+        # the matrix, the solve's per-voxel vectors and the tracer's padded (ray, crossing) temporaries of a chunk
+        crossings = 1 + int(np.sum(grid.counts_xyz + 1))  # a ray's most pieces: every plane of every axis
+        chunk = min(hits * int(rays_per_pixel), RAY_CHUNK) * crossings * BYTES_PER_CROSSING
+        need_bytes = bound * BYTES_PER_NNZ + grid.n_voxels * BYTES_PER_VOXEL + chunk
+        if need_bytes > budget:
             raise ValueError(
-                f"the system matrix of band {b!r} is estimated at {bound * BYTES_PER_NNZ / 2**30:.2f} GiB "
-                f"({bound} non-zeros x {BYTES_PER_NNZ} B, {hits} pixels x {int(rays_per_pixel)} rays), above the "
+                f"the system matrix and solve of band {b!r} are estimated at {need_bytes / 2**30:.2f} GiB "
+                f"({bound} non-zeros x {BYTES_PER_NNZ} B, {hits} pixels x {int(rays_per_pixel)} rays; "
+                f"{grid.n_voxels} voxels x {BYTES_PER_VOXEL} B; ray temporaries {chunk / 2**30:.2f} GiB), above the "
                 f"{budget / 2**30:.2f} GiB available; "
                 "use a coarser grid, --binning or fewer --rays-per-pixel"
             )

@@ -8,6 +8,8 @@ closed form (each level moves towards the other by λ/n of its length n).
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -32,6 +34,27 @@ def test_registry_names_and_options():
         solve(A, np.ones(80), solver="lsqr", damp=1.0)
     with pytest.raises(ValueError, match="one entry per row"):
         solve(A, np.ones(79), solver="lsqr")
+
+
+@pytest.mark.parametrize(
+    ("solver", "option", "value"),
+    [
+        ("nnls", "max_iter", -5),  # range(-5) is empty: x = 0 silently
+        ("nnls", "max_iter", 2.5),
+        ("nnls", "max_iter", "abc"),
+        ("nnls", "tol", 0.0),
+        ("nnls", "lipschitz", -1.0),
+        ("lsqr", "iter_lim", 0),
+        ("damped_lsqr", "damp", -0.1),
+        ("damped_lsqr", "atol", float("nan")),
+        ("tv", "lam", -1e-3),
+        ("tv", "niter_outer", 0),
+    ],
+)
+def test_numeric_options_out_of_range_are_refused_naming_option_and_value(solver, option, value):
+    A, _ = _system()
+    with pytest.raises(ValueError, match=rf"option {option} must be .*; got {re.escape(repr(value))}$"):
+        solve(A, np.ones(80), solver=solver, **{option: value})
 
 
 @pytest.mark.parametrize(

@@ -188,6 +188,21 @@ def test_a_matrix_above_the_memory(lab, tmp_path):
     _one_error_line(run_cli(*_args(lab, out, "--rays-per-pixel", "100000000")), out, "GiB available")
 
 
+def test_a_grid_too_fine_for_the_memory(lab, tmp_path):
+    """4000^3 voxels: the solve's per-voxel vectors (~6 TB), not the matrix (a few M non-zeros), exceed the memory;
+    it used to end in numpy's MemoryError (exit 1) inside the solver."""
+    out = tmp_path / "out"
+    args = _args(lab, out)
+    args[args.index("6,4,6")] = "4000,4000,4000"
+    _one_error_line(run_cli(*args), out, "64000000000 voxels x 96 B")
+
+
+def test_a_solver_option_out_of_range(lab, tmp_path):
+    out = tmp_path / "out"
+    r = run_cli(*_args(lab, out, "--solver-option", "max_iter=-5"))
+    _one_error_line(r, out, "option max_iter must be an integer >= 1 [iterations]; got -5")
+
+
 def test_cone_rays_binning_and_solver_options(lab, tmp_path):
     out = tmp_path / "out"
     r = run_cli(
