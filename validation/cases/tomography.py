@@ -42,6 +42,7 @@ import scipy.sparse as sp
 
 from pyrosynth.recon.plenoptic_camera import CalibratedPlenopticCamera, MicrolensArray, PlenopticIntrinsics
 from pyrosynth.recon.tomography import ReconGrid, solve, voxel_temperature_ratio
+from pyrosynth.recon.tomography_solvers import lipschitz_constant
 from pyrosynth.validation.case import Case, CaseResult
 from pyrosynth.validation.cases.harness import (
     StageTimer,
@@ -121,6 +122,13 @@ def _standin_errors(cam: Any, seed: int) -> dict[str, float]:
 def _white_image(mscene: Any, spp: int, seed: int) -> np.ndarray:
     """The white image of the scene's first (plenoptic) sensor (a diffuser's flat field) [-]."""
     return mscene.sensors()[0].render_white(spp, seed=seed)
+
+
+def _with_step(A: sp.csr_matrix, solver: str, options: dict[str, Any]) -> dict[str, Any]:
+    """``options`` with the projected NNLS step's ‖A‖₂² estimated once for ``A`` (reused over its solves)."""
+    if solver != "nnls" or options.get("method", "projected") != "projected" or "lipschitz" in options:
+        return options
+    return {**options, "lipschitz": lipschitz_constant(A)}
 
 
 def _solve_bands(
@@ -291,11 +299,12 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
     # ---- 1. true matrix, exact data (oracle); self-absorbing data (eq. 23 bias)
     g1 = "true matrix, exact data (oracle)"
     with timer("recon"):
-        x1 = _solve_bands(At, {b: At @ e_true[b] for b in e_true}, solver, options)
+        opts_t = _with_step(At, solver, options)
+        x1 = _solve_bands(At, {b: At @ e_true[b] for b in e_true}, solver, opts_t)
     scorer.score(g1, x1, true_pair, flame_alpha)
     g1a = "true matrix, self-absorbing data (eq. 23 bias, oracle)"
     with timer("recon"):
-        x1a = _solve_bands(At, {"R": A_abs_R[keep] @ e_true["R"], "G": A_abs_G[keep] @ e_true["G"]}, solver, options)
+        x1a = _solve_bands(At, {"R": A_abs_R[keep] @ e_true["R"], "G": A_abs_G[keep] @ e_true["G"]}, solver, opts_t)
     scorer.score(g1a, x1a, true_pair, flame_alpha)
     thin = np.asarray(At @ e_true["G"]).ravel()
     absd = np.asarray(A_abs_G[keep] @ e_true["G"]).ravel()
@@ -315,7 +324,12 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
     def phantom_widths(A: sp.csr_matrix, label: str) -> None:
         """FWHM of the point phantom's response with the case's solver settings and solved further (the view's
         own resolution, not the early stop's smoothing)."""
-        for opts, tag in ((options, "case solver"), (converged, f"{converged.get('max_iter')} iterations")):
+        with timer("recon"):
+            step = _with_step(A, solver, options)
+        for opts, tag in (
+            (step, "case solver"),
+            ({**step, **converged}, f"{converged.get('max_iter')} iterations"),
+        ):
             with timer("recon"):
                 psf = solve(A, A @ delta, solver=solver, **opts).reshape(grid.shape)
             w = spread_widths(psf, grid.bounds_min_m, grid.bounds_max_m, view)
@@ -338,7 +352,7 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
             )
         A12 = sp.vstack([At, A2[_nonempty(A2)]], format="csr")
         with timer("recon"):
-            x12 = _solve_bands(A12, {b: A12 @ e_true[b] for b in e_true}, solver, options)
+            x12 = _solve_bands(A12, {b: A12 @ e_true[b] for b in e_true}, solver, _with_step(A12, solver, options))
         scorer.score("two views at 90°, true matrices, exact data (oracle)", x12, true_pair, flame_alpha)
         phantom_widths(A12, "two views at 90° (true matrices)")
 
