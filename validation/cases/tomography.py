@@ -9,7 +9,7 @@ three runs, each scored inside the flame (voxels >= ``min_emission_fraction`` of
 1. **true matrix, exact data** (oracle): b = A_true e, solved with A_true — what the view itself allows (its null
    space: one camera sees the flame over ~3° of aperture, so depth is barely resolved).  With self-absorbing data
    b = A_abs e (κ of each band, :func:`~pyrosynth.sim.truth.siddon.siddon_matrices`) it gives the bias of eq. 23's
-   neglect of absorption.  With ``second_view`` a second plenoptic camera at 90° adds its true matrix: what a
+   neglect of absorption, and solved with A_abs itself what a correction given κ recovers.  With ``second_view`` a second plenoptic camera at 90° adds its true matrix: what a
    second view buys.  A point phantom (one voxel at ``phantom_m``) solved the same way gives the depth and lateral
    resolution (FWHM of the response).
 2. **recon's matrix, true camera** (oracle): :func:`pyrosynth.recon.tomography.plenoptic_system_matrix` of the true
@@ -306,6 +306,17 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
     with timer("recon"):
         x1a = _solve_bands(At, {"R": A_abs_R[keep] @ e_true["R"], "G": A_abs_G[keep] @ e_true["G"]}, solver, opts_t)
     scorer.score(g1a, x1a, true_pair, flame_alpha)
+    # the correction when κ is known: each band's self-absorbing matrix inverts its own data (an oracle: the true κ)
+    with timer("recon"):
+        x1k = {}
+        for b, Ab in (("R", A_abs_R[keep]), ("G", A_abs_G[keep])):
+            x1k[b] = np.asarray(solve(Ab, Ab @ e_true[b], solver=solver, **_with_step(Ab, solver, options)), float)
+    scorer.score(
+        "absorbing matrix with the true κ, self-absorbing data (absorption corrected, oracle)",
+        x1k,
+        true_pair,
+        flame_alpha,
+    )
     thin = np.asarray(At @ e_true["G"]).ravel()
     absd = np.asarray(A_abs_G[keep] @ e_true["G"]).ravel()
     lit = thin > 0.05 * thin.max()
