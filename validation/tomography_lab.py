@@ -179,9 +179,18 @@ def _shot_frames(folder: Path, index: dict[str, Any], camera: str, shot: str) ->
         path = folder / name
         if not path.is_file():
             raise FileNotFoundError(f"frame file missing: {str(path)!r}")
-        channels, meta = read_exr(path)
+        try:
+            channels, meta = read_exr(path)
+        except RuntimeError as exc:  # OpenEXR's "Unable to open ... for read" for a truncated or foreign file
+            raise ValueError(f"frame file {str(path)!r} is not a readable OpenEXR image ({exc})") from None
         for k, v in channels.items():
-            total[k] = total.get(k, 0.0) + np.asarray(v, np.float64)
+            v = np.asarray(v, np.float64)
+            if k in total and np.shape(total[k]) != v.shape:
+                raise ValueError(
+                    f"frame file {str(path)!r}: channel {k!r} is {v.shape[1]} x {v.shape[0]} px, the shot's other "
+                    f"frames {np.shape(total[k])[1]} x {np.shape(total[k])[0]} px"
+                )
+            total[k] = total.get(k, 0.0) + v
     return {k: v / len(files) for k, v in total.items()}, meta
 
 

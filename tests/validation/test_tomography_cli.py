@@ -197,6 +197,17 @@ def test_a_grid_too_fine_for_the_memory(lab, tmp_path):
     _one_error_line(run_cli(*args), out, "64000000000 voxels x 96 B")
 
 
+def test_a_truncated_frame_file(lab, tmp_path):
+    broken = tmp_path / "lab"
+    shutil.copytree(lab, broken)
+    frame = sorted((broken / "flame").rglob("flame/*.exr"))[0]
+    frame.write_bytes(frame.read_bytes()[:1000])
+    out = tmp_path / "out"
+    args = _args(lab, out)
+    args[args.index(str(lab / "flame"))] = str(broken / "flame")
+    _one_error_line(run_cli(*args), out, "is not a readable OpenEXR image")
+
+
 def test_a_solver_option_out_of_range(lab, tmp_path):
     out = tmp_path / "out"
     r = run_cli(*_args(lab, out, "--solver-option", "max_iter=-5"))
