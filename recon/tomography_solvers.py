@@ -42,6 +42,7 @@ __all__ = [
     "SolverInfo",
     "SOLVERS",
     "solve",
+    "check_solver",
     "lsqr_solve",
     "damped_lsqr_solve",
     "nnls_solve",
@@ -274,12 +275,19 @@ def solve(A: Any, b: ArrayLike, *, solver: str = "nnls", registry: Registry | No
     """Band emission x (n_voxels,) [W m⁻³ sr⁻¹] of A x = b by solver ``solver`` (ValueError for an unknown name or
     option; ``registry`` defaults to the solvers in use, :func:`pyrosynth.recon.registry.active`, so a solver from
     outside the package joins through :mod:`pyrosynth.validation.plugins`)."""
+    info = check_solver(solver, options, registry=registry)
+    return info.function(A, b, **options)
+
+
+def check_solver(solver: str, options: Mapping[str, Any], *, registry: Registry | None = None) -> SolverInfo:
+    """The :class:`SolverInfo` of ``solver`` after checking its options (ValueError, one line, for an unknown name
+    or option or a built-in solver's numeric option out of range) — cheap, so a caller can check before building A."""
     registry = active(SOLVERS) if registry is None else registry
     info = registry[solver]
-    registry.check_options(solver, options)
+    registry.check_options(solver, dict(options))
     if info.function in _BUILTIN:
         _check_values(solver, options)
-    return info.function(A, b, **options)
+    return info
 
 
 #: The built-in solvers' numeric options: (kind, unit); "count" = an integer >= 1 (or None: the default),

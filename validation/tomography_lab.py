@@ -57,6 +57,7 @@ from pyrosynth.recon.tomography import (
     voxel_temperature_planck,
     voxel_temperature_ratio,
 )
+from pyrosynth.recon.tomography_solvers import check_solver
 from pyrosynth.sim.io.exr import read_exr
 
 __all__ = [
@@ -408,6 +409,7 @@ def reconstruct_tomography(
     opts = dict(solver_options or {})
     if solver == "tv":
         opts.setdefault("shape", grid.shape)
+    check_solver(solver, opts)  # an unknown solver or a bad option fails before the matrix is built
     emission, n_rows, nnz, seconds = {}, {}, {}, {}
     for b in need:
         img = np.asarray(radiance[b], float)

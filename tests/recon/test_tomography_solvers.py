@@ -153,3 +153,15 @@ def test_projected_nnls_iterates_a_float32_matrix_in_float32():
     assert got32.dtype == np.float64
     np.testing.assert_allclose(got64, x, rtol=1e-7)
     np.testing.assert_allclose(got32, x, rtol=1e-4)  # float32 products (6e-8) amplified by the conditioning
+
+
+def test_check_solver_refuses_before_any_matrix_exists():
+    from pyrosynth.recon.tomography_solvers import check_solver
+
+    assert check_solver("nnls", {"max_iter": 10}).name == "nnls"
+    with pytest.raises(ValueError, match="no option"):
+        check_solver("nnls", {"max_iterr": 10})
+    with pytest.raises(ValueError, match=r"option lam must be a finite number >= 0 \[-\]; got -1"):
+        check_solver("tv", {"lam": -1})
+    with pytest.raises(ValueError, match="unknown tomography solver"):
+        check_solver("art", {})
