@@ -314,6 +314,16 @@ def _check_values(solver: str, options: Mapping[str, Any]) -> None:
     """ValueError (one line: solver, option, value, unit) for a built-in solver's numeric option out of range
     (e.g. ``max_iter=-5`` would return x = 0 silently)."""
     for key, value in options.items():
+        if key == "shape" and value is not None:  # tv's grid shape (nz, ny, nx): the caller's grid, never a number
+            dims = list(value) if isinstance(value, (tuple, list, np.ndarray)) else None
+            if not dims or not all(
+                isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n >= 1 for n in dims
+            ):
+                raise ValueError(
+                    f"tomography solver {solver!r}: option shape must be a sequence of integers >= 1 (nz, ny, nx) "
+                    f"[voxels]; got {value!r}"
+                )
+            continue
         if key not in _NUMERIC_OPTIONS or value is None:
             continue
         kind, unit = _NUMERIC_OPTIONS[key]

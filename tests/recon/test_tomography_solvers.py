@@ -165,3 +165,8 @@ def test_check_solver_refuses_before_any_matrix_exists():
         check_solver("tv", {"lam": -1})
     with pytest.raises(ValueError, match="unknown tomography solver"):
         check_solver("art", {})
+    with pytest.raises(
+        ValueError, match=r"option shape must be a sequence of integers >= 1 \(nz, ny, nx\) \[voxels\]; got 1"
+    ):
+        check_solver("tv", {"shape": 1})  # from the command line: an int, not the grid's (nz, ny, nx)
+    assert check_solver("tv", {"shape": (4, 3, 2)}).name == "tv"
