@@ -255,6 +255,14 @@ def _true_matrix(v: Any, where: str) -> None:
             checks.number(v[k], f"{where}.{k}", "points per edge", integer=True, low=1, high=hi)
 
 
+def _tomography_solver(v: Any, where: str) -> None:
+    """A tomography solver's name: a built-in one or one a plugin registered (the registry in use)."""
+    from pyrosynth.recon.registry import active
+    from pyrosynth.recon.tomography_solvers import SOLVERS
+
+    checks.choice(v, where, active(SOLVERS).names())
+
+
 def _solver_options(v: Any, where: str) -> None:
     if not isinstance(v, dict):
         raise InputTypeError(f"{where} must be a table of the solver's options; got {v!r}")
@@ -429,7 +437,7 @@ PARAMS: dict[str, tuple[dict[str, Check], set[str]]] = {
             "grid": _tomography_grid,
             "truth_supersample": integer(1, 8, unit="points per voxel edge"),
             "true_matrix": _true_matrix,
-            "solver": choice("lsqr", "damped_lsqr", "nnls", "tv"),
+            "solver": _tomography_solver,
             "solver_options": _solver_options,
             "rays_per_pixel": integer(1, 64, unit="rays"),
             "white_spp": integer(1, unit="spp"),

@@ -282,6 +282,13 @@ def test_tomography_solver_from_outside():
     assert np.allclose(np.asarray(getattr(x, "emission", x)), b)
     with pytest.raises(ValueError, match="my_lsqr"):
         solve(A, b, solver="my_lsqr")
+    # the flame_tomography case's `solver` parameter accepts it only while it is registered
+    from pyrosynth.validation.case_params import _tomography_solver
+
+    with extensions(entry_points=False, tomography_solvers=[mine]).active():
+        _tomography_solver("my_lsqr", "case.params.solver")
+    with pytest.raises(ValueError, match=r"case\.params\.solver must be one of .*got 'my_lsqr'"):
+        _tomography_solver("my_lsqr", "case.params.solver")
 
 
 def test_a_calibration_model_from_outside(tmp_path):

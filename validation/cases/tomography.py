@@ -521,9 +521,9 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
         f"{options}; "
         f"exposure {t_int * 1e3:.4g} ms, {frames} frame(s); calibrated camera: "
         + (
-            "stand-in (truth + the calibration case's 1 sigma errors: "
+            "stand-in (the true camera with the calibration case's 1 sigma errors on "
             + ", ".join(f"{k} {v:+.3g}" for k, v in errors.items())
-            + ")"
+            + "; the true pose and micro-image centres: docs/tomography.md)"
             if errors
             else "true parameters"
         )
