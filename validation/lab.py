@@ -23,6 +23,7 @@ __all__ = [
     "nominal_camera",
     "calibrator_radiance_temperature",
     "read_frame",
+    "session_record",
     "session_frames",
     "blackbody_series",
     "dark_levels",
@@ -63,6 +64,24 @@ def calibrator_radiance_temperature(setpoints_K: np.ndarray, emissivity: float, 
     if emissivity == 1.0:
         return T
     return np.asarray(channel.band_temperature(emissivity * channel.band_radiance(T)), float)
+
+
+def session_record(folder: str | Path, kind: str, keys: tuple[str, ...] = ("shots", "frames", "cameras")) -> dict:
+    """``session.json`` of a session folder (the lab layout, docs/validation.md), holding ``keys``.
+
+    FileNotFoundError when the folder has none; ValueError when it is not a session record.  Each lab reader then
+    checks that the session is of its ``kind`` (the word its messages use).
+    """
+    path = Path(folder) / "session.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"{kind} session not found: no {str(path)!r}")
+    try:
+        index = json.loads(path.read_text(encoding="utf-8"))
+        for key in keys:
+            index[key]  # noqa: B018 - keys every session record of this kind has
+    except (json.JSONDecodeError, KeyError, TypeError):
+        raise ValueError(f"{str(path)!r} is not a session record ({', '.join(keys)})") from None
+    return index
 
 
 def read_frame(path: str | Path, *, dark: dict[str, np.ndarray] | None = None) -> Frame:

@@ -31,6 +31,7 @@ from pyrosynth.recon.plenoptic_steps import PLENOPTIC_STEPS
 from pyrosynth.recon.registry import active
 from pyrosynth.sim.io.exr import read_exr
 from pyrosynth.sim.io.provenance import provenance
+from pyrosynth.validation.lab import session_record
 
 __all__ = [
     "read_plenoptic_session",
@@ -48,15 +49,8 @@ __all__ = [
 def read_plenoptic_session(folder: str | Path, kind: str) -> dict[str, Any]:
     """``session.json`` of a ``white`` or ``checkerboard`` session (ValueError naming what is wrong)."""
     folder = Path(folder)
-    path = folder / "session.json"
-    if not path.is_file():
-        raise FileNotFoundError(f"{kind} session not found: no {str(path)!r}")
-    try:
-        index = json.loads(path.read_text(encoding="utf-8"))
-        shots = index["shots"]
-        index["frames"], index["cameras"]  # noqa: B018 - keys every session record has
-    except (json.JSONDecodeError, KeyError, TypeError):
-        raise ValueError(f"{str(path)!r} is not a session record (shots, frames, cameras)") from None
+    index = session_record(folder, kind)
+    shots = index["shots"]
     wrong = f"{str(folder)!r} is not a {kind} session"
     lit = [s for s in shots if not s["dark"]]
     if kind == "white":

@@ -19,7 +19,6 @@ Only ``session.json`` and the raw frames are read (never ``ground_truth/``, ``ra
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
@@ -47,7 +46,7 @@ from pyrosynth.recon.true_temperature import EmissivityTable
 from pyrosynth.sim.io.exr import read_exr
 from pyrosynth.sim.io.provenance import provenance
 from pyrosynth.sim.physics.spectral import load_band_set
-from pyrosynth.validation.lab import calibrator_radiance_temperature, centre_roi, nominal_camera
+from pyrosynth.validation.lab import calibrator_radiance_temperature, centre_roi, nominal_camera, session_record
 
 __all__ = [
     "LAB_FOLDERS",
@@ -114,15 +113,8 @@ def read_session(folder: str | Path, kind: str) -> dict[str, Any]:
     ``measurement`` (shots ``projector_on`` and ``projector_off``).
     """
     folder = Path(folder)
-    path = folder / "session.json"
-    if not path.is_file():
-        raise FileNotFoundError(f"{kind} session not found: no {str(path)!r}")
-    try:
-        index = json.loads(path.read_text(encoding="utf-8"))
-        shots = index["shots"]
-        frames = index["frames"]
-    except (json.JSONDecodeError, KeyError, TypeError):
-        raise ValueError(f"{str(path)!r} is not a session record (shots and frames)") from None
+    index = session_record(folder, kind, ("shots", "frames"))
+    shots, frames = index["shots"], index["frames"]
     labels = {s["label"] for s in shots}
     wrong = f"{str(folder)!r} is not a {kind} session"
     if kind == "checkerboard":

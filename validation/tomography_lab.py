@@ -59,6 +59,7 @@ from pyrosynth.recon.tomography import (
 )
 from pyrosynth.recon.tomography_solvers import check_solver
 from pyrosynth.sim.io.exr import read_exr
+from pyrosynth.validation.lab import session_record
 
 __all__ = [
     "PlenopticCalibrationFile",
@@ -135,15 +136,8 @@ def read_plenoptic_calibration(path: str | Path) -> PlenopticCalibrationFile:
 def read_lab_session(folder: str | Path, kind: str) -> dict[str, Any]:
     """``session.json`` of a ``flame`` or ``blackbody`` session (ValueError naming what is wrong)."""
     folder = Path(folder)
-    path = folder / "session.json"
-    if not path.is_file():
-        raise FileNotFoundError(f"{kind} session not found: no {str(path)!r}")
-    try:
-        index = json.loads(path.read_text(encoding="utf-8"))
-        shots = index["shots"]
-        index["frames"], index["cameras"]  # noqa: B018 - keys every session record has
-    except (json.JSONDecodeError, KeyError, TypeError):
-        raise ValueError(f"{str(path)!r} is not a session record (shots, frames, cameras)") from None
+    index = session_record(folder, kind)
+    shots = index["shots"]
     lit = [s for s in shots if not s["dark"]]
     if kind == "flame" and not lit:
         raise ValueError(f"{str(folder)!r} is not a flame session: it has no lit shot")
