@@ -20,6 +20,7 @@ cuts (F rises smoothly from 0), and the volumes are combined with the transmitta
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -189,13 +190,15 @@ def _truth_on_rays(mscene: Any, quadrature: SpectralQuadrature, ray: Any, C: np.
     return {"temperature": t, "band_radiance": b, "depth": z}
 
 
-def _render_rays(mscene: Any, sensor: Any, trace: Any, n_bands: int, mi: Any) -> dict[str, np.ndarray]:
-    """``trace(rays) -> {name: [per-band Float]}`` on each pixel's ray (principal ray, or the pixel centre's)."""
+def _pixel_ray_blocks(sensor: Any, block_pixels: int, mi: Any) -> Iterator[tuple[int, int, Any, Any]]:
+    """Each pixel's ray, in blocks of whole rows of about ``block_pixels``: ``(first row, rows, ray, valid)``.
+
+    The plenoptic sensor's ``principal_ray(film_pos)`` (``valid``: the ray passes the stop), else the ray through the
+    pixel centre and the centre of the sensor's aperture domain (``valid`` None)."""
     import drjit as dr
 
     cols, rows = (int(v) for v in sensor.film().size())
-    out: dict[str, np.ndarray] = {}
-    rows_per_block = max(1, (1 << 18) // cols)
+    rows_per_block = max(1, block_pixels // cols)
     principal = getattr(sensor, "principal_ray", None)
     geometric = getattr(sensor, "sample_ray_geometric", None)
     for r0 in range(0, rows, rows_per_block):
@@ -212,6 +215,15 @@ def _render_rays(mscene: Any, sensor: Any, trace: Any, n_bands: int, mi: Any) ->
             ray = geometric(pos, centre)[0]
         else:
             ray = sensor.sample_ray(0.0, 0.5, pos, centre)[0]
+        yield r0, nr, ray, valid
+
+
+def _render_rays(mscene: Any, sensor: Any, trace: Any, n_bands: int, mi: Any) -> dict[str, np.ndarray]:
+    """``trace(rays) -> {name: [per-band Float]}`` on each pixel's ray (principal ray, or the pixel centre's)."""
+
+    cols, rows = (int(v) for v in sensor.film().size())
+    out: dict[str, np.ndarray] = {}
+    for r0, nr, ray, valid in _pixel_ray_blocks(sensor, 1 << 18, mi):
         res = trace(ray)
         invalid = None if valid is None else ~np.asarray(valid, dtype=bool).reshape(nr, cols)
         for name, per_band in res.items():
@@ -272,7 +284,6 @@ def render_los_temperature(
         Emission-weighted temperature [K] (NaN where no gas emits or the ray is invalid) and
         the volumes' band radiance [W m⁻² sr⁻¹] along the same rays.
     """
-    import drjit as dr
     import mitsuba as mi
 
     sensor = mscene.sensors()[sensor_index]
@@ -280,23 +291,7 @@ def render_los_temperature(
     n_bands = quadrature.weights.shape[0]
     temps = np.full((rows, cols, n_bands), np.nan)
     rad = np.zeros((rows, cols, n_bands))
-    rows_per_block = max(1, (1 << 20) // cols)
-    principal = getattr(sensor, "principal_ray", None)
-    geometric = getattr(sensor, "sample_ray_geometric", None)
-    for r0 in range(0, rows, rows_per_block):
-        nr = min(rows_per_block, rows - r0)
-        idx = dr.arange(mi.UInt32, nr * cols)
-        x = mi.Float(idx % cols) + 0.5
-        y = mi.Float(idx // cols) + dr.opaque(mi.Float, r0) + 0.5
-        pos = mi.Point2f(x / cols, y / rows)
-        centre = mi.Point2f(0.5, 0.5)
-        valid = None
-        if principal is not None:
-            ray, valid = principal(pos)
-        elif geometric is not None:
-            ray = geometric(pos, centre)[0]
-        else:
-            ray = sensor.sample_ray(0.0, 0.5, pos, centre)[0]
+    for r0, nr, ray, valid in _pixel_ray_blocks(sensor, 1 << 20, mi):
         t, b = los_temperature(mscene, quadrature, ray)
         for k in range(n_bands):
             temps[r0 : r0 + nr, :, k] = np.asarray(t[k], dtype=np.float64).reshape(nr, cols)
