@@ -159,19 +159,6 @@ def _volume(t: dict, where: str, base_dir: Path) -> GridField | UniformVolume:
         kind = p.pop("type", None)
         if kind != "gaussian_flame":
             raise ValueError(f"{w}.type must be 'gaussian_flame'; got {kind!r}")
-        check_keys(
-            p,
-            {
-                "base",
-                "radius",
-                "height",
-                "peak_temperature",
-                "ambient_temperature",
-                "peak_soot_volume_fraction",
-                "shape",
-            },
-            w,
-        )
         kw: dict[str, Any] = {}
         for key, unit, lo in (
             ("radius", "m", 0.0),
