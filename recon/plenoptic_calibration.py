@@ -419,29 +419,12 @@ def calibrate_plenoptic_Sun2016(
         ]
     )
     prob = _Problem(images, obj, C, dx, mla.pitch_px, datasheet)
-    sol = least_squares(
-        prob.residuals,
-        x0,
-        jac=prob.jacobian,
-        x_scale="jac",
-        method="trf",
-        tr_solver="exact",
-        xtol=1e-10,
-        ftol=1e-12,
-        gtol=1e-10,
-        max_nfev=100,
-    )
-    for _ in range(2):  # drop mis-detections, adjust again (with the prior weighted by the points' scatter)
-        res = np.hypot(*(prob.predict(sol.x) - prob.uv).T)
-        sigma = float(np.sqrt(np.mean(res[prob.use] ** 2)))
-        keep = res <= min(max_residual_px, max(4 * sigma, 0.05))
-        scatter = max(sigma / math.sqrt(2.0), 1e-6)  # per coordinate
-        if np.array_equal(keep, prob.use) and abs(scatter / prob.sigma_px - 1) < 0.1:
-            break
-        prob.use, prob.sigma_px = keep, scatter
-        sol = least_squares(
+
+    def adjust(x: np.ndarray) -> Any:
+        """The bundle adjustment from ``x`` on the points ``prob`` uses now."""
+        return least_squares(
             prob.residuals,
-            sol.x,
+            x,
             jac=prob.jacobian,
             x_scale="jac",
             method="trf",
@@ -451,6 +434,17 @@ def calibrate_plenoptic_Sun2016(
             gtol=1e-10,
             max_nfev=100,
         )
+
+    sol = adjust(x0)
+    for _ in range(2):  # drop mis-detections, adjust again (with the prior weighted by the points' scatter)
+        res = np.hypot(*(prob.predict(sol.x) - prob.uv).T)
+        sigma = float(np.sqrt(np.mean(res[prob.use] ** 2)))
+        keep = res <= min(max_residual_px, max(4 * sigma, 0.05))
+        scatter = max(sigma / math.sqrt(2.0), 1e-6)  # per coordinate
+        if np.array_equal(keep, prob.use) and abs(scatter / prob.sigma_px - 1) < 0.1:
+            break
+        prob.use, prob.sigma_px = keep, scatter
+        sol = adjust(sol.x)
     x = sol.x
     J = np.asarray(sol.jac)
     r = sol.fun
