@@ -49,6 +49,7 @@ __all__ = [
     "CorrespondingPoints",
     "CalibratedPlenopticCamera",
     "triangulate_corresponding_points",
+    "world_pose_from_board",
 ]
 
 
@@ -337,6 +338,46 @@ class CalibratedPlenopticCamera:
         """The same camera with another world frame (e.g. one board's: the calibration paper's burner frame)."""
         return replace(self, rotation=np.asarray(rotation, float), translation=np.asarray(translation, float))
 
+    def read_out(
+        self, *, offset_px: tuple[int, int] = (0, 0), resolution: tuple[int, int] | None = None, binning: int = 1
+    ) -> CalibratedPlenopticCamera:
+        """The same camera read out through a sensor window and with pixel binning, as a lab reads out a camera
+        calibrated at full resolution: the window's top-left native pixel is ``offset_px`` (u, v), it is
+        ``resolution`` (cols, rows) native pixels large (default: the rest of the sensor) and each output pixel sums
+        ``binning`` × ``binning`` native ones.  Native pixel u becomes (u − u_off + ½)/b − ½ (pixel centres at
+        integers); the pixel pitch grows b times, the optics and the pose stay; every lens is kept."""
+        b = int(binning)
+        if b != binning or b < 1:
+            raise ValueError(f"read_out: binning must be an integer >= 1; got {binning!r}")
+        off = np.asarray(offset_px)
+        if off.shape != (2,) or not np.issubdtype(off.dtype, np.integer) or np.any(off < 0):
+            raise ValueError(f"read_out: offset_px must be two integers >= 0 [px]; got {offset_px!r}")
+        cols, rows = self.resolution
+        size = (cols - int(off[0]), rows - int(off[1])) if resolution is None else tuple(int(n) for n in resolution)
+        if size[0] < b or size[1] < b or off[0] + size[0] > cols or off[1] + size[1] > rows:
+            raise ValueError(
+                f"read_out: a window of {size[0]} x {size[1]} px at offset ({off[0]}, {off[1]}) px does not fit the "
+                f"{cols} x {rows} px sensor (or holds no {b} x {b} bin)"
+            )
+        if size[0] % b or size[1] % b:
+            raise ValueError(f"read_out: the window {size[0]} x {size[1]} px is not a multiple of the binning {b}")
+
+        def to_new(uv: NDArray[np.float64]) -> NDArray[np.float64]:
+            return (np.asarray(uv, float) - off + 0.5) / b - 0.5
+
+        intr = self.intrinsics
+        u0, v0 = (float(x) for x in to_new(intr.pp))
+        new_intr = replace(intr, pixel_pitch=intr.pixel_pitch * b, principal_point_px=(u0, v0))
+        mla = self.mla
+        new_mla = MicrolensArray(
+            micro_image_centres_px=to_new(mla.micro_image_centres_px),
+            micro_image_radius_px=mla.micro_image_radius_px / b,
+            pitch_px=mla.pitch_px / b,
+            layout=mla.layout,
+            lens_type=mla.lens_type,
+        )
+        return replace(self, intrinsics=new_intr, mla=new_mla, resolution=(size[0] // b, size[1] // b))
+
     def _pose(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(R, t) of the world → camera transform [-], [m]; the camera frame itself when no pose is set."""
         R = np.eye(3) if self.rotation is None else self.rotation
@@ -396,3 +437,47 @@ class CalibratedPlenopticCamera:
             "valid": (dist <= self.mla.micro_image_radius_px).reshape(shape),
             "lens_index": k.reshape(shape),
         }
+
+
+def world_pose_from_board(
+    rotation: ArrayLike,
+    translation: ArrayLike,
+    board_to_world: ArrayLike,
+    *,
+    inner_corners: tuple[int, int],
+    square_size: float,
+    image_up_world: ArrayLike,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The world → camera pose (R, t) (x_cam = R X + t) from one calibrated board image whose placement in the world
+    the lab knows (the calibration paper's burner frame: a board placed at the burner).
+
+    ``rotation``, ``translation``: the calibration's board → camera pose of that image (x_cam = R_b p + t_b for
+    board points p = (i s, j s, 0), corners counted row by row as detected); ``board_to_world``: the 4×4 matrix taking
+    the board's own corner coordinates (the same grid, counted from the corner the lab calls the first) to the world
+    [m].  A checkerboard's detected corner order is fixed only up to a turn of 180° about its normal (the grid maps
+    onto itself), so both readings are formed and the one whose image "up" (−y of the camera) lies nearer
+    ``image_up_world`` (how the lab mounted the camera, roughly) is kept."""
+    Rb = np.asarray(rotation, float)
+    tb = np.asarray(translation, float)
+    B = np.asarray(board_to_world, float)
+    if Rb.shape != (3, 3) or tb.shape != (3,) or B.shape != (4, 4):
+        raise ValueError(
+            f"world_pose_from_board: rotation (3, 3), translation (3,) and board_to_world (4, 4) expected; got "
+            f"{Rb.shape}, {tb.shape}, {B.shape}"
+        )
+    cols, rows = (int(n) for n in inner_corners)
+    s = positive_scalar(square_size, "world_pose_from_board: square_size", "m")
+    up = np.asarray(image_up_world, float)
+    turn = np.eye(4)
+    turn[:3, :3] = np.diag([-1.0, -1.0, 1.0])
+    turn[:3, 3] = [(cols - 1) * s, (rows - 1) * s, 0.0]
+    best: tuple[float, NDArray[np.float64], NDArray[np.float64]] | None = None
+    for T in (np.eye(4), turn):  # detected p → the lab's board coordinates T p → world B T p
+        M = B @ T
+        R = Rb @ M[:3, :3].T
+        t = tb - R @ M[:3, 3]
+        score = float(np.dot(R.T @ np.array([0.0, -1.0, 0.0]), up))
+        if best is None or score > best[0]:
+            best = (score, R, t)
+    assert best is not None
+    return best[1], best[2]

@@ -151,3 +151,90 @@ def test_intrinsics_reject_millimetres_and_bad_order():
         PlenopticIntrinsics(pixel_pitch=5.5e-6, f=46.6, L=0.0486, l_m=0.00059, principal_point_px=(0, 0))
     with pytest.raises(ValueError, match="l_m"):
         PlenopticIntrinsics(pixel_pitch=5.5e-6, f=0.0466, L=0.0005, l_m=0.00059, principal_point_px=(0, 0))
+
+
+def test_read_out_window_and_binning_equal_the_simulators_camera_at_that_pitch():
+    """A camera calibrated at full resolution, read out through a window and binned 4 x 4, is the simulator's camera
+    with 4x the pixel pitch and that window's principal point: same micro-image centres, radius and pitch, and the
+    same principal rays of every pixel (oracle: the simulator's own microlens table at the other pitch)."""
+    b, off = 4, (8, 12)
+    native = optics("raytrix_r8_like", resolution=(256, 192), main_aperture_sides=0)
+    u0, v0 = native.principal_point_px
+    size = (224, 160)
+    binned = PlenopticOptics(
+        **{
+            **preset_parameters("raytrix_r8_like"),
+            "main_aperture_sides": 0,
+            "resolution": (size[0] // b, size[1] // b),
+            "pixel_pitch": native.pixel_pitch * b,
+            "principal_point_px": ((u0 - off[0] + 0.5) / b - 0.5, (v0 - off[1] + 0.5) / b - 0.5),
+        }
+    )
+    intr, mla, _ = true_model(native)
+    got = CalibratedPlenopticCamera(intrinsics=intr, mla=mla, resolution=native.resolution).read_out(
+        offset_px=off, resolution=size, binning=b
+    )
+    intr_b, mla_b, table_b = true_model(binned)
+    assert got.resolution == binned.resolution
+    np.testing.assert_allclose(got.intrinsics.pixel_pitch, intr_b.pixel_pitch, rtol=1e-15)
+    np.testing.assert_allclose(got.intrinsics.pp, intr_b.pp, atol=1e-12)
+    np.testing.assert_allclose(got.mla.micro_image_radius_px, mla_b.micro_image_radius_px, rtol=1e-12)
+    np.testing.assert_allclose(got.mla.pitch_px, mla_b.pitch_px, rtol=1e-12)
+    d, k = got.mla.nearest(mla_b.micro_image_centres_px)
+    inside = np.all((mla_b.micro_image_centres_px >= 0) & (mla_b.micro_image_centres_px < binned.resolution), axis=1)
+    assert inside.sum() > 20
+    assert d[inside].max() < 1e-9
+    np.testing.assert_array_equal(got.mla.lens_type[k[inside]], table_b.lens_type[inside])
+    ours = got.principal_rays()
+    sim = principal_rays_camera(binned, table_b)
+    np.testing.assert_allclose(ours["direction"], sim["direction"] * FLIP, atol=1e-12)
+    np.testing.assert_allclose(ours["origin"], sim["origin"] * FLIP, atol=1e-12)
+
+
+def test_read_out_refuses_a_window_off_the_sensor_or_a_bad_binning():
+    intr, mla, _ = true_model(optics("r29_like", resolution=(96, 64)))
+    cam = CalibratedPlenopticCamera(intrinsics=intr, mla=mla, resolution=(96, 64))
+    with pytest.raises(ValueError, match="does not fit"):
+        cam.read_out(offset_px=(8, 0), resolution=(96, 64))
+    with pytest.raises(ValueError, match="multiple of the binning 5"):
+        cam.read_out(binning=5)
+    with pytest.raises(ValueError, match="binning must be an integer"):
+        cam.read_out(binning=0)
+    with pytest.raises(ValueError, match="offset_px"):
+        cam.read_out(offset_px=(-1, 0))
+
+
+def _rot(axis, deg):
+    a = np.asarray(axis, float) / np.linalg.norm(axis)
+    t = np.radians(deg)
+    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    return np.eye(3) + np.sin(t) * K + (1 - np.cos(t)) * K @ K
+
+
+@pytest.mark.parametrize("turned", [False, True])
+def test_world_pose_from_a_board_of_known_placement(turned):
+    """The board → camera pose of one image and the board's world placement give the camera's world pose, whichever
+    of the two corner orders (as is, or turned by 180°) the detector used; oracle: the pose the data were made from,
+    and the corners' world positions mapped through it."""
+    from pyrosynth.recon.plenoptic_camera import world_pose_from_board
+
+    cols, rows, s = 12, 4, 0.002
+    R_c = _rot([0.3, 1.0, 0.2], 95.0)  # world -> camera
+    t_c = np.array([0.004, -0.002, 0.31])
+    B = np.eye(4)
+    B[:3, :3] = _rot([1.0, 0.0, 0.4], 80.0)
+    B[:3, 3] = [0.01, -0.003, 0.02]
+    Rb, tb = R_c @ B[:3, :3], R_c @ B[:3, 3] + t_c  # board -> camera
+    p = np.stack(np.meshgrid(np.arange(cols) * s, np.arange(rows) * s), -1).reshape(-1, 2)
+    p = np.c_[p, np.zeros(len(p))]
+    if turned:  # the detector counted from the far corner: detected p_k is the lab's corner n-1-k
+        Rb, tb = Rb @ np.diag([-1.0, -1.0, 1.0]), Rb @ [(cols - 1) * s, (rows - 1) * s, 0.0] + tb
+        p_lab = p[::-1]
+    else:
+        p_lab = p
+    up = R_c.T @ np.array([0.0, -1.0, 0.0]) + 0.2 * np.array([1.0, 0.0, 0.0])  # the mounting, roughly
+    R, t = world_pose_from_board(Rb, tb, B, inner_corners=(cols, rows), square_size=s, image_up_world=up)
+    np.testing.assert_allclose(R, R_c, atol=1e-12)
+    np.testing.assert_allclose(t, t_c, atol=1e-12)
+    X = p_lab @ B[:3, :3].T + B[:3, 3]  # the world corners detected as p
+    np.testing.assert_allclose(X @ R.T + t, p @ Rb.T + tb, atol=1e-12)
