@@ -334,6 +334,7 @@ def detect_board_corners_plenoptic(
     max_offset: float = 0.65,
     fit_fraction: float = 0.85,
     render_step: float = 2.0,
+    min_white_fraction: float = 0.3,
 ) -> BoardCorners | None:
     """The board's image points in one raw plenoptic frame (module docstring); None when the board is not found.
 
@@ -350,12 +351,17 @@ def detect_board_corners_plenoptic(
                                  pushed outwards when sharp and inwards when defocused (+0.019 and −0.007 px at
                                  0.67–0.75 of the radius), which scales β_m by ~0.3 % per board and moved l_m
                                  by 1 % at 0.75 (docs/plenoptic-calibration.md).
-    fit_fraction : float         The saddle fit uses the pixels within this fraction of the radius [-].
+    fit_fraction : float         The saddle fit uses the pixels within this fraction of the radius [-].  The
+                                 radius is the circle round the main-lens stop's image: with an n-sided stop
+                                 (the R8's pentagon) keep it below the inscribed circle's cos(π/n) (0.81), or the
+                                 fit reaches pixels the stop darkens.
     render_step : float          Virtual-image pixel [px] (only for finding and ordering the corners: their
                                  image points are then measured in the micro-images).
+    min_white_fraction : float   Pixels whose white image is below this fraction of its 99th percentile are not
+                                 measured (:func:`flat_field`) [-].
     """
 
-    R = flat_field(frame, white, bayer=bayer)
+    R = flat_field(frame, white, bayer=bayer, min_fraction=min_white_fraction)
     cols_b, rows_b = (int(x) for x in inner_corners)
     disp = estimate_disparity(R, mla)
     lam = disp["lambda"]

@@ -78,7 +78,7 @@ PLENOPTIC_STEPS = Registry(
             function=detect_board_corners_plenoptic,
             summary="board corners in the micro-images: disparity, virtual image, blurred-saddle fits",
             reference="calibration paper eq. 16; light-field paper eq. 5",
-            options={"max_offset": 0.75, "fit_fraction": 0.85, "render_step": 2.0},
+            options={"max_offset": 0.65, "fit_fraction": 0.85, "render_step": 2.0, "min_white_fraction": 0.3},
         ),
         "calibration_Sun2016": PlenopticStepInfo(
             name="calibration_Sun2016",

@@ -84,3 +84,18 @@ def test_every_step_is_registered_once_per_kind():
     assert sorted(PLENOPTIC_STEPS[n].step for n in PLENOPTIC_STEPS) == sorted(STEP_KINDS)
     with pytest.raises(ValueError, match="unknown plenoptic step"):
         PLENOPTIC_STEPS["nope"]
+
+
+def test_step_registry_options_are_the_functions_own_defaults():
+    """The registry lists each step's options with their defaults (what `step_options` may change): they must be the
+    function's keyword defaults, or the listing misinforms (it said max_offset 0.75 after the default became 0.65)."""
+    import inspect
+
+    from pyrosynth.recon.plenoptic_steps import PLENOPTIC_STEPS
+
+    for name in PLENOPTIC_STEPS:
+        info = PLENOPTIC_STEPS[name]
+        params = inspect.signature(info.function).parameters
+        for key, value in info.options.items():
+            assert key in params, (name, key)
+            assert params[key].default == value, (name, key, params[key].default, value)
