@@ -14,7 +14,8 @@ both, on one board frame:
    virtual-image pixel V takes the flat field at x = C_k + (λ − 1)(C_k − V) in the lens k whose centre is
    nearest V (the calibration paper's eq. 10 read backwards, lens centres taken for micro-image centres: a
    uniformly scaled copy of the true virtual image).  OpenCV's ``findChessboardCornersSB`` finds and orders the
-   board's inner corners in it (its sector-based detector, else the classic one).
+   board's inner corners in it (its sector-based detector, else the classic one, then both on the image averaged
+   down; a grid counts only where the squares between its corners alternate dark and bright).
 4. **Image points**: for every corner and every lens whose micro-image should show it (x_k within
    ``max_offset`` of a micro-image radius of C_k), the corner is located in the micro-image itself by a
    least-squares fit of a blurred checkerboard saddle, I = m + A erf(n₁·(x − c)/√2σ) erf(n₂·(x − c)/√2σ),
@@ -45,6 +46,7 @@ __all__ = [
     "fit_saddles",
     "BoardCorners",
     "detect_board_corners_plenoptic",
+    "board_cells_alternate",
 ]
 
 
@@ -292,25 +294,113 @@ class BoardCorners:
     per_corner: dict[int, tuple[float, float, int]]
 
 
+def board_cells_alternate(
+    img: NDArray,
+    corners_px: ArrayLike,
+    pattern: tuple[int, int],
+    *,
+    min_contrast: float = 0.1,
+    max_grid_error: float = 0.1,
+) -> bool:
+    """Whether ``corners_px`` (row by row, ``pattern`` = (cols, rows) inner corners) [px] sit on a checkerboard in
+    ``img``: they are a view of a plane (a homography of the regular grid, by the DLT, fits them within
+    ``max_grid_error`` of a square), and the board's squares (the cells between the corners, and the outer ring
+    extrapolated one square out) alternate dark and bright, each differing from the two colours' mid-level by ``min_contrast``
+    of the image's 1-99 % range or more.  OpenCV's detectors can report a grid in noise (seen with
+    ``findChessboardCornersSB``'s exhaustive search on the dark surround of a rendered virtual image); this
+    rejects it."""
+    cols, rows = (int(x) for x in pattern)
+    G = np.asarray(corners_px, float).reshape(rows, cols, 2)
+    if cols < 2 or rows < 2:
+        return False
+    G = np.concatenate([2 * G[:1] - G[1:2], G, 2 * G[-1:] - G[-2:-1]], axis=0)
+    G = np.concatenate([2 * G[:, :1] - G[:, 1:2], G, 2 * G[:, -1:] - G[:, -2:-1]], axis=1)
+    c = 0.25 * (G[:-1, :-1] + G[1:, :-1] + G[:-1, 1:] + G[1:, 1:])  # the squares' centres (rows + 1, cols + 1, 2)
+    sign = (-1.0) ** np.add.outer(np.arange(rows + 1), np.arange(cols + 1))
+    # a view of a plane: the corners a homography of the regular grid (within a tenth of a square)
+    i, j = np.meshgrid(np.arange(cols, dtype=float), np.arange(rows, dtype=float))
+    ideal = np.stack([i.ravel(), j.ravel(), np.ones(i.size)], 1)
+    spacing = float(np.median(np.hypot(*np.diff(G, axis=1).reshape(-1, 2).T)))
+    if not spacing > 0:
+        return False
+    flat = (G[1:-1, 1:-1].reshape(-1, 2) - G.reshape(-1, 2).mean(axis=0)) / spacing  # conditioned [squares]
+    M = np.zeros((2 * len(flat), 9))  # DLT: [x y 1 0 0 0 −u x −u y −u] h = 0, and for v
+    M[0::2, 0:3], M[1::2, 3:6] = ideal, ideal
+    M[0::2, 6:9], M[1::2, 6:9] = -flat[:, :1] * ideal, -flat[:, 1:] * ideal
+    H = np.linalg.svd(M)[2][-1].reshape(3, 3)
+    proj = ideal @ H.T
+    if not np.all(np.abs(proj[:, 2]) > 1e-12) or (
+        np.max(np.hypot(*(proj[:, :2] / proj[:, 2:] - flat).T)) > max_grid_error
+    ):
+        return False
+    h, w = img.shape
+    inside = (c[..., 0] >= 0) & (c[..., 0] <= w - 1) & (c[..., 1] >= 0) & (c[..., 1] <= h - 1)
+    if (inside & (sign > 0)).sum() < 2 or (inside & (sign < 0)).sum() < 2:
+        return False
+    s = max(1, int(0.15 * spacing))
+    x = np.clip(np.rint(c[..., 0]).astype(np.int64), 0, w - 1)
+    y = np.clip(np.rint(c[..., 1]).astype(np.int64), 0, h - 1)
+    vals = np.array(
+        [
+            [float(np.median(img[max(0, yy - s) : yy + s + 1, max(0, xx - s) : xx + s + 1])) for xx, yy in zip(xr, yr)]
+            for xr, yr in zip(x, y)
+        ]
+    )
+    # the two colours' mid-level (a median of all would be one colour's when their counts differ)
+    mid = 0.5 * (np.median(vals[inside & (sign > 0)]) + np.median(vals[inside & (sign < 0)]))
+    d = (vals - mid) * sign
+    d = d * (1.0 if d[inside].sum() >= 0 else -1.0)
+    span = float(np.percentile(img, 99) - np.percentile(img, 1))
+    return bool(span > 0 and np.all(d[inside] >= min_contrast * span))
+
+
 def _find_chessboard(img8: NDArray[np.uint8], pattern: tuple[int, int]) -> NDArray[np.float64] | None:
-    """Inner corners (row by row) [px] of the board in an 8-bit image: OpenCV's sector-based detector at full and
-    half size, then the classic one refined by ``cornerSubPix``; None when none finds the whole board."""
+    """Inner corners (row by row) [px] of the board in an 8-bit image, or None.  Tried in turn until one gives a
+    grid that :func:`board_cells_alternate` accepts: OpenCV's sector-based detector at full size and every second
+    pixel, the classic one refined by ``cornerSubPix``, then both on the image averaged down 2x and 4x (which
+    averages the noise away; those corners refined by ``cornerSubPix`` at full size).  OpenCV's random generator
+    is seeded before each sector-based search (its exhaustive search draws from it), so a frame's corners do not
+    depend on the frames searched before it."""
     import cv2
 
-    flags = cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_EXHAUSTIVE
-    for scale in (1, 2):
-        found, corners = cv2.findChessboardCornersSB(img8[::scale, ::scale], pattern, flags=flags)
-        if found:
-            return corners.reshape(-1, 2).astype(float) * scale  # pixel i of the subsampled image is 2i
-    found, corners = cv2.findChessboardCorners(
-        img8, pattern, flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
-    )
-    if not found:
-        return None
-    corners = cv2.cornerSubPix(
-        img8, corners, (5, 5), (-1, -1), (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 50, 0.01)
-    )
-    return corners.reshape(-1, 2).astype(float)
+    cols, rows = pattern
+    sb_flags = cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_EXHAUSTIVE
+    classic_flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
+    term = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 50, 0.01)
+
+    def sb(img: NDArray[np.uint8]) -> NDArray | None:
+        cv2.setRNGSeed(0)  # OpenCV's initial state (0 stands for 0xffffffff)
+        found, corners = cv2.findChessboardCornersSB(img, pattern, flags=sb_flags)
+        return corners.reshape(-1, 2).astype(float) if found else None
+
+    def classic(img: NDArray[np.uint8]) -> NDArray | None:
+        found, corners = cv2.findChessboardCorners(img, pattern, flags=classic_flags)
+        return corners.reshape(-1, 2).astype(float) if found else None
+
+    def refine(V: NDArray, win: int) -> NDArray:
+        c = cv2.cornerSubPix(img8, V.reshape(-1, 1, 2).astype(np.float32), (win, win), (-1, -1), term)
+        return c.reshape(-1, 2).astype(float)
+
+    def tries() -> Any:
+        yield lambda: sb(img8)
+        yield lambda: None if (V := sb(img8[::2, ::2])) is None else V * 2  # pixel i of the subsampled image is 2i
+        yield lambda: None if (V := classic(img8)) is None else refine(V, 5)
+        h, w = img8.shape
+        for k in (2, 4):
+            small = cv2.resize(img8, (w // k, h // k), interpolation=cv2.INTER_AREA)
+            for find in (sb, classic):
+                # pixel i of the averaged image covers k i ... k i + k − 1: its centre is k i + (k − 1)/2
+                yield (
+                    lambda find=find, small=small, k=k: (
+                        None if (V := find(small)) is None else refine(V * k + (k - 1) / 2, 2 * k + 1)
+                    )
+                )
+
+    for attempt in tries():
+        V = attempt()
+        if V is not None and len(V) == cols * rows and board_cells_alternate(img8, V, pattern):
+            return V
+    return None
 
 
 def _grid_angles(V: NDArray, cols: int, rows: int) -> NDArray[np.float64]:

@@ -176,3 +176,55 @@ def test_board_corners_in_a_rendered_frame(rendered_board):
     # the scatter at 16 spp in 9 px micro-images: ~0.14 px per coordinate as measured here (Monte Carlo noise and
     # the erf-product model of a non-orthogonal blurred corner)
     assert np.all(best.std(axis=0) < 0.18)
+
+
+def _synthetic_board(noise: float, rng: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """An 8-bit image of a 8 x 4-square board (40 px squares, a white margin, turned by 10 deg) on a dark noisy
+    surround, and its 7 x 3 inner corners (row by row) [px], from the closed form."""
+    h, w, sq, a = 360, 520, 40.0, math.radians(10.0)
+    o = np.array([90.0, 70.0])
+    R = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+    yy, xx = np.mgrid[0:h, 0:w] + 0.0
+    uv = (np.stack([xx - o[0], yy - o[1]], -1) @ R) / sq  # board coordinates [squares]
+    u, v = uv[..., 0], uv[..., 1]
+    on_board = (u > -0.3) & (u < 8.3) & (v > -0.3) & (v < 4.3)
+    squares = (u >= 0) & (u < 8) & (v >= 0) & (v < 4)
+    dark = squares & ((np.floor(u) + np.floor(v)) % 2 == 0)
+    img = np.where(on_board, np.where(dark, 30.0, 220.0), 10.0)
+    img += np.random.default_rng(rng).normal(0.0, noise, img.shape)
+    i, j = np.meshgrid(np.arange(1, 8), np.arange(1, 4))
+    corners = o + (np.stack([i.ravel(), j.ravel()], 1) * sq) @ R.T
+    return np.clip(img, 0, 255).astype(np.uint8), corners
+
+
+def test_board_cells_alternate_accepts_a_board_and_rejects_grids_off_it():
+    """The check on OpenCV's grids: the true corners of a closed-form board pass; the same grid moved by half a
+    square (cell centres on the corners: no contrast) or onto the dark surround, or with its rows swapped (the
+    squares no longer alternate), fails."""
+    from pyrosynth.recon.plenoptic_corners import board_cells_alternate
+
+    img, V = _synthetic_board(noise=8.0)
+    assert board_cells_alternate(img, V, (7, 3))
+    assert board_cells_alternate(img, V[::-1], (7, 3))  # the 180-degree order is the same board
+    d = (V[1] - V[0]) / 2 + (V[7] - V[0]) / 2
+    assert not board_cells_alternate(img, V + d, (7, 3))
+    assert not board_cells_alternate(img, V - V.min(axis=0) + 2.0, (7, 3))  # top-left, mostly off the board
+    G = V.reshape(3, 7, 2)
+    assert not board_cells_alternate(img, G[[1, 0, 2]].reshape(-1, 2), (7, 3))
+
+
+def test_find_chessboard_finds_the_board_whatever_came_before():
+    """The corner finder on a noisy closed-form board: the corners within 1 px of the truth, in either order (they
+    only start the saddle fits, which reach 1.5 px, at |β| ≤ 0.6 of a 2 px virtual pixel); None on noise alone;
+    and the same corners to the bit after a search in noise (OpenCV's random generator is seeded per search)."""
+    from pyrosynth.recon.plenoptic_corners import _find_chessboard
+
+    img, V = _synthetic_board(noise=25.0)
+    first = _find_chessboard(img, (7, 3))
+    assert first is not None
+    err = min(np.abs(first - V).max(), np.abs(first[::-1] - V).max())
+    assert err < 1.0, err
+    noise = np.random.default_rng(3).integers(0, 256, img.shape).astype(np.uint8)
+    assert _find_chessboard(noise, (7, 3)) is None
+    again = _find_chessboard(img, (7, 3))
+    assert again is not None and np.array_equal(again, first)
