@@ -93,6 +93,8 @@ KNOWLEDGE_KEYS = {
     "soot_alpha": "-",
     "setpoint_accuracy_pct": "%",
     "setpoint_repeatability_K": "K",
+    "registration_position_sigma_mm": "mm",
+    "registration_angle_sigma_deg": "deg",
 }
 #: Fixed deviations that replace a random draw (for ablations that sweep one error on its own), any sign.
 FIXED_KEYS = {
@@ -128,6 +130,15 @@ def _summary(a: Any) -> Any:
     }
 
 
+def _axis_rotation(axis: int, angle: float) -> np.ndarray:
+    """Rotation by ``angle`` [rad] about world axis ``axis`` (0, 1, 2 = x, y, z)."""
+    c, s = np.cos(angle), np.sin(angle)
+    i, j = [k for k in range(3) if k != axis]
+    R = np.eye(3)
+    R[i, i], R[i, j], R[j, i], R[j, j] = c, -s, s, c
+    return R
+
+
 def _centroid(lam: np.ndarray, S: np.ndarray) -> float:
     return float(np.sum(lam * S) / np.sum(S))
 
@@ -157,6 +168,9 @@ class LabKnowledge:
     soot_alpha : float                  The α the lab assumes [-].
     setpoint_accuracy_pct : float       Half-width of the controller's systematic set-point error [% of reading in K].
     setpoint_repeatability_K : float    Per-set-point repeatability of the controller [K].
+    registration_position_sigma_mm, registration_angle_sigma_deg : float
+                                        Placement of the board that defines the burner frame (a jig on the
+                                        burner), per axis [mm], [deg] (assumed: a machined seat).
     band_shift_nm, band_width_change, emissivity_grey_error, reflectance_error, mounting_error_deg,
     setpoint_error_pct : float or None
                                         A fixed deviation instead of the random draw (unit as named; the
@@ -177,6 +191,8 @@ class LabKnowledge:
     soot_alpha: float = HOTTEL_BROUGHTON_ALPHA
     setpoint_accuracy_pct: float = 0.25
     setpoint_repeatability_K: float = 0.1
+    registration_position_sigma_mm: float = 0.1
+    registration_angle_sigma_deg: float = 0.1
     band_shift_nm: float | None = None
     band_width_change: float | None = None
     emissivity_grey_error: float | None = None
@@ -410,6 +426,38 @@ class LabKnowledge:
             "lab's plus both",
         )
         return reading
+
+    # -- registration ---------------------------------------------------------------------------------
+    def registration_board_to_world(self, true_board_to_world: Any, *, board: str = "board") -> np.ndarray:
+        """Where the lab believes it placed the board that defines its world (burner) frame: the 4×4 board → world
+        matrix [m] (:meth:`pyrosynth.scenes.targets.Checkerboard.board_to_world`) with a placement error, a small
+        rotation about each world axis (σ ``registration_angle_sigma_deg``) about the board's origin and a shift
+        per axis (σ ``registration_position_sigma_mm``)."""
+        M = np.array(true_board_to_world, float)
+        name = f"registration {board}"
+        if self.oracle:
+            self._note(name, "the true placement", "the true placement", 0.0, "the rendered pose")
+            return M
+        rng = self._rng(name)
+        ang = np.radians(rng.normal(0.0, self.registration_angle_sigma_deg, 3))
+        shift = rng.normal(0.0, self.registration_position_sigma_mm, 3) * 1e-3
+        Rx, Ry, Rz = (_axis_rotation(k, a) for k, a in enumerate(ang))
+        dR = Rz @ Ry @ Rx
+        out = M.copy()
+        out[:3, :3] = dR @ M[:3, :3]
+        out[:3, 3] = M[:3, 3] + shift
+        self._note(
+            name,
+            {"angles_deg": np.degrees(ang).tolist(), "shift_mm": (shift * 1e3).tolist()},
+            "the true placement",
+            {
+                "angle_deg": float(np.degrees(np.arccos(np.clip((np.trace(dR) - 1) / 2, -1.0, 1.0)))),
+                "shift_mm": float(np.linalg.norm(shift) * 1e3),
+            },
+            f"the board's seat on the burner: σ {self.registration_angle_sigma_deg:g}° per axis, "
+            f"{self.registration_position_sigma_mm:g} mm per axis (assumed)",
+        )
+        return out
 
     # -- soot -----------------------------------------------------------------------------------------
     def soot_alpha_assumed(self, true_alpha: float, *, flame: str = "flame") -> float:

@@ -140,3 +140,27 @@ def test_grey_maker_value_and_bad_settings():
         LabKnowledge.from_params({"mounting_sigma_deg": "0.5"})
     with pytest.raises(ValueError, match="angle_resolution_deg must be > 0"):
         LabKnowledge.from_params({"angle_resolution_deg": 0.0})
+
+
+def test_registration_board_placement_error_is_a_small_rigid_motion_and_the_oracle_is_exact():
+    M = np.eye(4)
+    M[:3, :3] = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
+    M[:3, 3] = [0.01, -0.02, 0.03]
+    np.testing.assert_array_equal(LabKnowledge(oracle=True).registration_board_to_world(M), M)
+    k = LabKnowledge(seed=3, registration_angle_sigma_deg=0.2, registration_position_sigma_mm=0.3)
+    B = k.registration_board_to_world(M, board="jig")
+    np.testing.assert_array_equal(
+        B,
+        LabKnowledge(
+            seed=3, registration_angle_sigma_deg=0.2, registration_position_sigma_mm=0.3
+        ).registration_board_to_world(M, board="jig"),
+    )
+    R = B[:3, :3]
+    np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
+    assert np.linalg.det(R) > 0
+    angle = np.degrees(np.arccos((np.trace(R @ M[:3, :3].T) - 1) / 2))
+    shift = np.linalg.norm(B[:3, 3] - M[:3, 3]) * 1e3
+    rec = k.record()["inputs"]["registration jig"]
+    assert 0 < angle < 5 * 0.2 * np.sqrt(3) and 0 < shift < 5 * 0.3 * np.sqrt(3)
+    assert abs(rec["deviation"]["angle_deg"] - angle) < 1e-9 and abs(rec["deviation"]["shift_mm"] - shift) < 1e-9
+    assert not np.array_equal(B, LabKnowledge(seed=4).registration_board_to_world(M, board="jig"))
