@@ -15,6 +15,7 @@ virtual depth, the calibration, 3D corners by eqs. 5–8 — and :func:`write_pl
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from dataclasses import dataclass, field
@@ -180,22 +181,34 @@ def calibrate_plenoptic_lab(
     *,
     camera: str | None = None,
     steps: dict[str, str] | None = None,
+    step_options: dict[str, dict[str, Any]] | None = None,
 ) -> PlenopticLabResult:
     """Centres → corners and virtual depth → calibration → 3D corners, from the lab's folders (module docstring);
     each step by its name in :data:`pyrosynth.recon.plenoptic_steps.PLENOPTIC_STEPS` (``steps``: step kind → name,
-    default :data:`DEFAULT_STEPS`)."""
+    default :data:`DEFAULT_STEPS`), with ``step_options`` (step kind → options of that step, among its registry
+    entry's ``options``) instead of their defaults."""
     import time
 
     chosen = {**DEFAULT_STEPS, **(steps or {})}
     unknown = sorted(set(chosen) - set(DEFAULT_STEPS))
     if unknown:
         raise ValueError(f"steps: unknown step kind(s) {unknown}; kinds are {list(DEFAULT_STEPS)}")
+    given = dict(step_options or {})
+    unknown = sorted(set(given) - set(DEFAULT_STEPS))
+    if unknown:
+        raise ValueError(f"step_options: unknown step kind(s) {unknown}; kinds are {list(DEFAULT_STEPS)}")
     run = {}
     for kind, name in chosen.items():
         info = active(PLENOPTIC_STEPS)[name]
         if info.step != kind:
             raise ValueError(f"steps: {name!r} is a {info.step} step, not a {kind} step")
-        run[kind] = info.function
+        opts = dict(given.get(kind, {}))
+        bad = sorted(set(opts) - set(info.options))
+        if bad:
+            raise ValueError(
+                f"step_options.{kind}: {name!r} has no option(s) {bad}; its options: {sorted(info.options)}"
+            )
+        run[kind] = functools.partial(info.function, **opts) if opts else info.function
 
     t0 = time.perf_counter()
     seconds: dict[str, float] = {}

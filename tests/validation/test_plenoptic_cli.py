@@ -98,3 +98,18 @@ def test_calibrates_rendered_sessions(tmp_path):
     assert max(r["mean"] for r in rec["reprojection_px"]) < 0.3
     assert len(rec["micro_image_centres_px"]) > 8000 and len(rec["micro_image_centres_px"][0]) == 2
     assert [set(r) >= {"image", "mean", "max", "rms"} for r in rec["reprojection_px"]] == [True] * 4
+
+
+def test_step_options_are_checked_before_anything_is_read(tmp_path):
+    from pyrosynth.recon.plenoptic_calibration import PlenopticDatasheet
+    from pyrosynth.validation.plenoptic_lab import calibrate_plenoptic_lab
+
+    sheet = PlenopticDatasheet(
+        pixel_pitch=5.5e-6, resolution=(64, 48), f_main=0.0466, f_number=11.0, mla_pitch=1.2e-4, f_MLA=(0.0006,)
+    )
+    with pytest.raises(
+        ValueError, match=r"step_options.corners: 'corners_saddle' has no option\(s\) \['fit_fractoin'\]"
+    ):
+        calibrate_plenoptic_lab(tmp_path, tmp_path, sheet, step_options={"corners": {"fit_fractoin": 0.7}})
+    with pytest.raises(ValueError, match=r"unknown step kind\(s\) \['corner'\]"):
+        calibrate_plenoptic_lab(tmp_path, tmp_path, sheet, step_options={"corner": {}})
