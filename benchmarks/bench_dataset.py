@@ -70,7 +70,9 @@ uniform = [1600.0, 2000.0]
         )
         scaling = results[1]["seconds"] / results[2]["seconds"]
         per_sample = {w: r["render_seconds"] / r["rendered"] for w, r in results.items()}
-        print(f"scaling 1 -> 2 workers (wall time, cluster start-up included): {scaling:.2f}x (target >= 1.7x)")
+        print(
+            f"scaling 1 -> 2 workers (wall time, cluster start-up included): {scaling:.2f}x (target >= 1.8x, issue 18)"
+        )
         print(
             f"renderer time per sample: {per_sample[1]:.2f} s alone, {per_sample[2]:.2f} s with two workers side by "
             f"side -> ideal-scheduling bound {2 * per_sample[1] / per_sample[2]:.2f}x; overhead target < 5 %"
