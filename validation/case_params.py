@@ -268,6 +268,24 @@ def _solver_options(v: Any, where: str) -> None:
         raise InputTypeError(f"{where} must be a table of the solver's options; got {v!r}")
 
 
+def _paper_poses(v: Any, where: str) -> None:
+    """true, false, or a list of indices into the preset's four poses."""
+    if isinstance(v, bool):
+        return
+    checks.vector(v, where, "pose index", None, integer=True, low=0, high=3)
+
+
+def _step_options(v: Any, where: str) -> None:
+    """Step kind → that step's options (checked against the step when it runs)."""
+    if not isinstance(v, dict) or not all(isinstance(o, dict) for o in v.values()):
+        raise InputTypeError(f"{where} must be a table of step kind → table of options; got {v!r}")
+
+
+def _sensor_overrides(v: Any, where: str) -> None:
+    if not isinstance(v, dict):
+        raise InputTypeError(f"{where} must be a table of sensor fields; got {v!r}")
+
+
 #: Runner name → the scene its cases build when ``params`` names none (camera files resolve from its folder).
 DEFAULT_SCENES = {
     "plates_stereo_3d": "preset:plates_stereo_3d",
@@ -278,6 +296,46 @@ DEFAULT_SCENES = {
     "plenoptic_calibration": "preset:checkerboard_poses",
     "flame_tomography": "preset:candle_lightfield",
 }
+
+#: The plenoptic calibration sessions' parameters (``plenoptic_calibration``; ``calibration_session`` of a
+#: tomography case).
+_BOARD_SESSION: dict[str, Check] = {
+    "distance": number("m", 0.0, 10.0),
+    "inner_corners": pair_of_integers(2, "-"),
+    "square_size": number("m", 0.0, 0.1),
+    "board_margin": number("m", 0.0, 0.1, lo_open=False),
+    "white_spp": integer(1, unit="spp"),
+    "board_spp": integer(1, unit="spp"),
+    "white_frames": _FRAMES,
+    "board_frames": _FRAMES,
+    "white_levels": numbers("of the ADC range", 0.0, 1.0, hi_open=True),
+    "paper_poses": _paper_poses,
+    "random_poses": integer(0, 50, unit="poses"),
+    "depth_fraction": number("-", 0.0, 0.5, lo_open=False),
+    "shift_fraction": number("-", 0.0, 0.5, lo_open=False),
+    "tilt_deg": lambda v, where: checks.vector(v, where, "deg", 2, low=0.0, high=80.0),
+    "depth_strata": boolean,
+    "white_stop_fraction": number("of the stop's diameter", 0.3, 1.0, lo_open=False),
+    "step_options": _step_options,
+    "registration_distance": number("m", 0.0, 10.0),
+}
+
+
+def _calibration_session(v: Any, where: str) -> None:
+    if not isinstance(v, dict):
+        raise InputTypeError(f"{where} must be a table of the calibration sessions' parameters; got {v!r}")
+    _table(
+        v,
+        where,
+        {
+            **_BOARD_SESSION,
+            "binning": integer(1, 64, unit="native px per read-out px"),
+            "window": pair_of_integers(1, "px"),
+            "sensor": _sensor_overrides,
+        },
+        set(),
+    )
+
 
 #: Runner name → (parameters it reads → check, required parameters).
 PARAMS: dict[str, tuple[dict[str, Check], set[str]]] = {
@@ -412,19 +470,7 @@ PARAMS: dict[str, tuple[dict[str, Check], set[str]]] = {
             "scene": scene_ref,
             "camera": camera,
             "crop": pair_of_integers(1, "px"),
-            "distance": number("m", 0.0, 10.0),
-            "inner_corners": pair_of_integers(2, "-"),
-            "square_size": number("m", 0.0, 0.1),
-            "white_spp": integer(1, unit="spp"),
-            "board_spp": integer(1, unit="spp"),
-            "white_frames": _FRAMES,
-            "board_frames": _FRAMES,
-            "white_levels": numbers("of the ADC range", 0.0, 1.0, hi_open=True),
-            "paper_poses": boolean,
-            "random_poses": integer(0, 50, unit="poses"),
-            "depth_fraction": number("-", 0.0, 0.5, lo_open=False),
-            "depth_strata": boolean,
-            "white_stop_fraction": number("of the stop's diameter", 0.3, 1.0, lo_open=False),
+            **_BOARD_SESSION,
         },
         set(),
     ),
@@ -447,7 +493,8 @@ PARAMS: dict[str, tuple[dict[str, Check], set[str]]] = {
             "probes": points,
             "phantom_m": lambda v, where: checks.vector(v, where, "m", 3),
             "phantom_solver_options": _solver_options,
-            "calibration": choice("standin", "true"),
+            "calibration": choice("standin", "recon", "true"),
+            "calibration_session": _calibration_session,
             "frames": _FRAMES,
             "level": _LEVEL,
             **_CAVITY,

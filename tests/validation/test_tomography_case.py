@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from pyrosynth.validation.case import Case
 from pyrosynth.validation.runners import RUNNERS
@@ -65,3 +66,70 @@ def test_flame_tomography_case_runs_and_keeps_its_files(tmp_path) -> None:
         assert z["temperature_K"].shape == (8, 8, 8) and str(z["frame"]) == "world"
     (rows,) = [v for k, v in res.tables.items() if k.startswith("probe points")]
     assert len(rows) == 1 and "local gas T [K]" in rows[0]
+
+
+def test_calibration_session_parameters_are_checked() -> None:
+    from pyrosynth.validation.case_params import check_case_params
+
+    base = {"camera": TINY["camera"], "grid": TINY["grid"], "calibration": "recon"}
+    check_case_params("flame_tomography", {**base, "calibration_session": {"binning": 4, "paper_poses": [0, 1]}}, "c")
+    for bad, match in (
+        ({"binning": 0}, r"calibration_session.binning"),
+        ({"paper_poses": [4]}, r"calibration_session.paper_poses"),
+        ({"tilt_deg": [10.0]}, r"calibration_session.tilt_deg"),
+        ({"boards": 3}, r"boards"),
+        ({"step_options": {"corners": 0.7}}, r"calibration_session.step_options"),
+    ):
+        with pytest.raises((ValueError, TypeError), match=match):
+            check_case_params("flame_tomography", {**base, "calibration_session": bad}, "c")
+    with pytest.raises(ValueError, match="calibration"):
+        check_case_params("flame_tomography", {**base, "calibration": "exact"}, "c")
+
+
+@pytest.mark.slow
+def test_candle_tomography_with_recons_own_calibration(tmp_path) -> None:
+    """The slow suite's case end to end (~3.5 min): recon's own calibration at the native pitch, read out binned and
+    posed by the jig's board.  Its principal rays cross the grid within one voxel (0.4 mm across the view) of the
+    true camera's at the grid's centre and at its near and far ends (a 0.5 mm shift already costs coverage:
+    docs/tomography.md); the calibrated f and l_m lie within 3σ of the calibration's own stated uncertainty; the lab
+    folders and the calibration file are kept."""
+    from pyrosynth.validation.suite import load_suite
+
+    (case,) = [c for c in load_suite("tomography_full").cases if c.name == "candle_tomography_calibrated"]
+    res = RUNNERS["flame_tomography"](case, tmp_path)
+    cal = res.metrics["calibrated camera (lab run)"]
+    assert max(cal[f"ray_err_{where}_p95_mm"] for where in ("near", "centre", "far")) < 0.4
+    assert abs(cal["f_err_pct"]) < 3 * cal["f_sigma_pct"] and abs(cal["l_m_err_pct"]) < 3 * cal["l_m_sigma_pct"]
+    for name in (
+        "lab/white/session.json",
+        "lab/checkerboard/session.json",
+        "lab/datasheet.json",
+        "recon/plenoptic_calibration.json",
+    ):
+        assert (tmp_path / "calibration" / name).is_file(), name
+    assert res.metrics["recon matrix, calibrated camera, lab frames"]["coverage"] > 0.9
+
+
+def test_auto_exposure_puts_the_bright_end_at_the_level() -> None:
+    """The lab's auto-exposure on a sensor of known response: a frame at the time it picks has its 99.9th percentile
+    at the asked fraction of the ADC range (within the noise of one preview), whether the set time under-exposes
+    or clips the preview (1000x the radiance: shortened until it does not); the time scales as 1/radiance."""
+    from pyrosynth.sim.cameras.factory import camera_from_dict
+    from pyrosynth.validation.cases.harness import StageTimer, expose, lab_frame
+    from pyrosynth.validation.cases.tomography import _auto_exposure
+
+    cam = camera_from_dict(TINY["camera"], "camera")
+    w, h = cam.optics.resolution
+    L = np.array([ch.band_radiance(1800.0, 1.0) for ch in cam.bands.channels])
+    ramp = np.linspace(0.05, 1.0, w)[None, :, None]  # a flame-like spread of levels across the window
+    image = np.broadcast_to(ramp * L, (h, w, len(L))).copy()
+    s = cam.sensor
+    full = float(s.adc_max - s.offset)
+    times = []
+    for scale in (1.0, 1000.0):
+        t = _auto_exposure(cam, image * scale, StageTimer(0), 0.8)
+        frame = lab_frame(cam, expose(cam, image * scale, StageTimer(0), integration_time=t, seed=9), t)
+        level = np.percentile(frame.signals[cam.bands.names[0]] - s.offset, 99.9) / full
+        assert level == pytest.approx(0.8, abs=0.02), (scale, level)
+        times.append(t)
+    assert times[1] * 1000.0 == pytest.approx(times[0], rel=0.02)

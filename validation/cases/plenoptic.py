@@ -52,8 +52,9 @@ def _camera(p: dict[str, Any]) -> Any:
     return cam.cropped(tuple(p["crop"])) if "crop" in p else cam
 
 
-def record_plenoptic_lab(p: dict[str, Any], lab: Path, timer: StageTimer) -> Any:
-    """Record the white-image and checkerboard sessions of the module docstring into ``lab``; returns the camera."""
+def record_plenoptic_lab(p: dict[str, Any], lab: Path, timer: StageTimer) -> tuple[Any, tuple[Any, ...]]:
+    """Record the white-image and checkerboard sessions of the module docstring into ``lab``; returns the camera and
+    the boards as posed (shots ``pose_000``, … in this order)."""
     cam = _camera(p)
     seed = timer.seed
     distance = float(p.get("distance", cam.optics.focus_distance))
@@ -74,12 +75,25 @@ def record_plenoptic_lab(p: dict[str, Any], lab: Path, timer: StageTimer) -> Any
             cam,
             inner_corners=tuple(p.get("inner_corners", (22, 10))),
             square_size=float(p.get("square_size", 0.005)),
+            margin=None if p.get("board_margin") is None else float(p["board_margin"]),
             distance=distance,
             spp=int(p.get("board_spp", 8)),
             seed=3 + seed,
         )
         board = scene.world.targets[0]
-        boards = paper_board_poses(board, cam) if p.get("paper_poses", True) else ()
+        paper = p.get("paper_poses", True)
+        boards = paper_board_poses(board, cam) if paper else ()
+        if isinstance(paper, list):  # some of them: indices into the four
+            boards = tuple(boards[int(k)] for k in paper)
+        if p.get("registration_distance") is not None:  # a board square-on at that distance first (pose_000)
+            reg = board_scene(
+                cam,
+                inner_corners=tuple(p.get("inner_corners", (22, 10))),
+                square_size=float(p.get("square_size", 0.005)),
+                margin=None if p.get("board_margin") is None else float(p["board_margin"]),
+                distance=float(p["registration_distance"]),
+            ).world.targets[0]
+            boards = (reg, *boards)
         n_random = int(p.get("random_poses", 2))
         if n_random:
             boards += random_board_poses_plenoptic(
@@ -88,33 +102,42 @@ def record_plenoptic_lab(p: dict[str, Any], lab: Path, timer: StageTimer) -> Any
                 n_random,
                 rng=seed,
                 depth_fraction=float(p.get("depth_fraction", 0.15)),
+                shift_fraction=float(p.get("shift_fraction", 0.1)),
+                tilt_deg=tuple(float(x) for x in p.get("tilt_deg", (10.0, 35.0))),
                 stratified=bool(p.get("depth_strata", False)),
             )
         record_plenoptic_session(
             board_session(scene, boards, frames=int(p.get("board_frames", 1))), lab / "checkerboard"
         )
-    return cam
+    return cam, boards
 
 
 def run_plenoptic_calibration(case: Case, workdir: Path) -> CaseResult:
     """See the module docstring.  Params: ``scene`` / ``camera`` (a plenoptic camera table with a sensor), ``crop``
-    [cols, rows], ``distance`` [m], ``inner_corners``, ``square_size`` [m], ``white_spp``, ``board_spp``,
+    [cols, rows], ``distance`` [m], ``inner_corners``, ``square_size`` [m], ``board_margin`` [m] (default one square), ``white_spp``, ``board_spp``,
     ``white_levels``, ``white_frames``, ``white_stop_fraction`` (the main lens's stop for the white images, a
-    fraction of its diameter: < 1 where a matched stop's micro-images overlap), ``board_frames``, ``paper_poses``,
+    fraction of its diameter: < 1 where a matched stop's micro-images overlap), ``board_frames``, ``paper_poses`` (true, false or a list of
+    indices into the four), ``tilt_deg`` (the random poses' tilt range [deg]),
+    ``registration_distance`` [m] (a board square-on at this distance as the first image: a registration board), ``step_options`` (recon's step kind →
+    options, :func:`~pyrosynth.validation.plenoptic_lab.calibrate_plenoptic_lab`),
     ``random_poses``, ``depth_fraction`` (the random poses' depth range, ± this fraction of ``distance``: it is what
-    fixes l_m), ``depth_strata`` (draw the random poses' depths from equal parts of that range), ``seed``,
+    fixes l_m), ``shift_fraction`` (their lateral shift, up to this fraction of ``distance``), ``depth_strata`` (draw the random poses' depths from equal parts of that range), ``seed``,
     ``knowledge``."""
     p = case.params
     timer = StageTimer(int(p.get("seed", 0)))
     knowledge = case_knowledge(case)
     lab, out = workdir / "lab", workdir / "recon"
-    cam = record_plenoptic_lab(p, lab, timer)
+    cam, _ = record_plenoptic_lab(p, lab, timer)
     sheet = knowledge.plenoptic_datasheet(cam.optics, camera=cam.name)
     lab.mkdir(parents=True, exist_ok=True)
     (lab / "datasheet.json").write_text(json.dumps(sheet, indent=2) + "\n", encoding="utf-8")
     with timer("recon"):
         res = calibrate_plenoptic_lab(
-            lab / "white", lab / "checkerboard", PlenopticDatasheet.from_dict(sheet), camera=cam.name
+            lab / "white",
+            lab / "checkerboard",
+            PlenopticDatasheet.from_dict(sheet),
+            camera=cam.name,
+            step_options=p.get("step_options"),
         )
         out.mkdir(parents=True, exist_ok=True)
         write_plenoptic_calibration(res, out / "plenoptic_calibration.json")

@@ -16,12 +16,17 @@ three runs, each scored inside the flame (voxels >= ``min_emission_fraction`` of
    camera parameters (a :class:`~pyrosynth.recon.plenoptic_camera.CalibratedPlenopticCamera` in the world frame),
    on the rendered band radiance (noise-free) flat-fielded by the exact white image.
 3. **recon's matrix, calibrated camera, lab**: the raw frames (sensor noise, dark frames), converted to band
-   radiance by the band-response calibration on the cavity blackbody (as ``candle_ratio``), flat-fielded by a
-   rendered white image; the camera model is the calibration's: ``calibration = "standin"`` draws f, L, l_m and the
+   radiance by the band-response calibration on the cavity blackbody (as ``candle_ratio``), exposed by the lab's
+   auto-exposure on a noisy preview frame (:func:`_auto_exposure`), flat-fielded by a rendered white image; the
+   camera model is the calibration's: ``calibration = "standin"`` draws f, L, l_m and the
    principal point from the truth with the errors measured by the plenoptic calibration case
    (docs/plenoptic-calibration.md: σ 0.16 %, 0.16 %, 0.54 %, 3.3 px of 5.5 µm) and keeps the true micro-image
    centres (their 0.003 px is negligible) and the true pose (the burner frame as a board placed at the burner
-   would give it; not simulated): the pipeline's own calibration is too slow for the default suite.  The ratio
+   would give it): the pipeline's own calibration is too slow for the default suite.
+   ``calibration = "recon"`` (case ``candle_tomography_calibrated``, suite ``tomography_full``) runs recon's own
+   calibration instead (:func:`_calibrated_camera`): white-image and checkerboard sessions at the native pixel pitch,
+   :func:`~pyrosynth.validation.plenoptic_lab.calibrate_plenoptic_lab` on their folders, the read-out's window and
+   binning, and the burner frame from a board placed in a jig at the burner.  The ratio
    temperature uses the lab's nominal bands and soot α (:mod:`pyrosynth.validation.knowledge`).
 
 Temperatures: the two-colour ratio of the solved R and G emission per voxel
@@ -34,6 +39,7 @@ against the local gas temperature.  Files kept (``validate --keep``): ``system_m
 from __future__ import annotations
 
 import dataclasses
+import json
 from pathlib import Path
 from typing import Any
 
@@ -117,6 +123,160 @@ def _standin_errors(cam: Any, seed: int) -> dict[str, float]:
         "pp_du": float(pp[0]),
         "pp_dv": float(pp[1]),
     }
+
+
+#: What ``calibration_session`` holds unless the case says otherwise (``calibration = "recon"``).
+CALIBRATION_SESSION_DEFAULTS: dict[str, Any] = {
+    "binning": 8,
+    "window": None,  # native [cols, rows] round the principal point; default the binned window's native size
+    "sensor": {},
+    "white_spp": 8,
+    "board_spp": 8,
+    "board_frames": 2,
+    "paper_poses": True,
+    "random_poses": 3,
+}
+
+
+def _calibrated_camera(
+    p: dict[str, Any], cam: Any, cam_table: dict[str, Any], knowledge: Any, workdir: Path, timer: StageTimer
+) -> tuple[CalibratedPlenopticCamera, dict[str, Any]]:
+    """recon's own plenoptic calibration of the case's camera, then the read-out and the burner frame.
+
+    The lab calibrates the camera at its native pixel pitch (the case's camera bins ``binning`` × ``binning``
+    native pixels): a white-image and a checkerboard session (:func:`~pyrosynth.validation.cases.plenoptic.
+    record_plenoptic_lab`, parameters from ``calibration_session``) of a ``window`` round the principal point,
+    calibrated by :func:`~pyrosynth.validation.plenoptic_lab.calibrate_plenoptic_lab` from its folders alone.  The
+    result is read out as the flame exposure is (:meth:`CalibratedPlenopticCamera.read_out`: the window and the
+    binning) and posed in the burner frame by the first board image (square to the camera, placed in a jig on the
+    burner whose placement the lab knows to :meth:`~pyrosynth.validation.knowledge.LabKnowledge.
+    registration_board_to_world`'s tolerance; :func:`~pyrosynth.recon.plenoptic_camera.world_pose_from_board`)."""
+    from pyrosynth.recon.plenoptic_calibration import PlenopticDatasheet
+    from pyrosynth.recon.plenoptic_camera import world_pose_from_board
+    from pyrosynth.validation.cases.plenoptic import record_plenoptic_lab
+    from pyrosynth.validation.plenoptic_lab import calibrate_plenoptic_lab, write_plenoptic_calibration
+
+    cs = {**CALIBRATION_SESSION_DEFAULTS, **dict(p.get("calibration_session", {}))}
+    b = int(cs["binning"])
+    o = cam.optics
+    out_native = (o.resolution[0] * b, o.resolution[1] * b)
+    window = tuple(int(n) for n in (cs["window"] or out_native))
+    if (
+        window[0] < out_native[0]
+        or window[1] < out_native[1]
+        or (window[0] - out_native[0]) % 2
+        or (window[1] - out_native[1]) % 2
+    ):
+        raise ValueError(
+            f"calibration_session.window {list(window)} px must hold the read-out's {list(out_native)} native px, "
+            "centred (even margins)"
+        )
+    # the read-out window is centred on the calibration window (both round the principal point)
+    pp = np.asarray(o.principal_point_px, float)
+    if not np.allclose(pp, (np.asarray(o.resolution) - 1) / 2):
+        raise ValueError(
+            f"calibration = 'recon' needs the camera's principal point at its window's centre; got {pp.tolist()} px"
+        )
+    native_table = {
+        **cam_table,
+        "resolution": list(window),
+        "principal_point_px": [(window[0] - 1) / 2, (window[1] - 1) / 2],
+        "pixel_pitch": o.pixel_pitch / b,
+        "sensor": {**dict(cam_table.get("sensor", {})), **dict(cs["sensor"])},
+    }
+    cal_p = {k: v for k, v in cs.items() if k not in ("binning", "window", "sensor")} | {
+        "camera": native_table,
+        "scene": p.get("scene", "preset:candle_lightfield"),
+        "seed": timer.seed,
+    }
+    lab, rec = workdir / "calibration" / "lab", workdir / "calibration" / "recon"
+    native, boards = record_plenoptic_lab(cal_p, lab, timer)
+    sheet = knowledge.plenoptic_datasheet(native.optics, camera=native.name)
+    (lab / "datasheet.json").write_text(json.dumps(sheet, indent=2) + "\n", encoding="utf-8")
+    with timer("recon"):
+        res = calibrate_plenoptic_lab(
+            lab / "white",
+            lab / "checkerboard",
+            PlenopticDatasheet.from_dict(sheet),
+            camera=native.name,
+            step_options=cs.get("step_options"),
+        )
+        rec.mkdir(parents=True, exist_ok=True)
+        write_plenoptic_calibration(res, rec / "plenoptic_calibration.json")
+    cal = res.calibration
+    if "pose_000" not in cal.images:
+        raise ValueError(
+            f"{p.get('name', 'tomography')}: the registration board (pose_000) was not found in its image; "
+            f"calibrated on {list(cal.images)}"
+        )
+    k = cal.images.index("pose_000")
+    reg = boards[0]
+    B_lab = knowledge.registration_board_to_world(reg.board_to_world(), board="burner jig")
+    R, t = world_pose_from_board(
+        cal.rotations[k],
+        cal.translations[k],
+        B_lab,
+        inner_corners=tuple(reg.inner_corners),
+        square_size=reg.square_size,
+        image_up_world=np.asarray(cam_table.get("up", (0.0, 0.0, 1.0)), float),
+    )
+    off = ((window[0] - out_native[0]) // 2, (window[1] - out_native[1]) // 2)
+    camera = res.camera_model().read_out(offset_px=off, resolution=out_native, binning=b).with_pose(R, t)
+    I, no = cal.intrinsics, native.optics
+    info = {
+        "f_err_pct": 100 * (I.f / no.f_main - 1),
+        "f_sigma_pct": 100 * cal.sigma["f"] / I.f,
+        "l_m_sigma_pct": 100 * cal.sigma["l_m"] / I.l_m,
+        "L_err_pct": 100 * (I.L / no.L - 1),
+        "l_m_err_pct": 100 * (I.l_m / no.l_m - 1),
+        "principal_point_err_px": float(np.hypot(*(I.pp - np.asarray(no.principal_point_px)))),
+        "mean_reprojection_px": float(np.mean([r["mean"] for r in cal.reprojection])),
+        "board_images": len(cal.images),
+        "window": list(window),
+        "binning": b,
+        "seconds": dict(res.seconds),
+    }
+    return camera, info
+
+
+def _ray_errors_mm(cal_cam: CalibratedPlenopticCamera, true_cam: CalibratedPlenopticCamera, grid: ReconGrid) -> dict:
+    """Where each pixel's principal ray of the calibrated camera crosses a plane square to the view, against the true
+    camera's ray of that pixel [mm] (pixels valid in both), at the grid's centre and at its near and far ends along
+    the view: what the reconstruction sees of the calibration's errors (errors of f, L or the principal point that
+    the pose compensates where the rays cross the grid cost nothing)."""
+    lo, hi = np.asarray(grid.bounds_min_m), np.asarray(grid.bounds_max_m)
+    centre = 0.5 * (lo + hi)
+    a, b = cal_cam.principal_rays(), true_cam.principal_rays()
+    n = b["direction"][b["valid"]].mean(axis=0)
+    n /= np.linalg.norm(n)
+    half = 0.5 * float(np.abs(n) @ (hi - lo))  # the grid's half depth along the view
+    ok = (a["valid"] & b["valid"]).ravel()
+    out = {}
+    for tag, q in (("centre", centre), ("near", centre - half * n), ("far", centre + half * n)):
+        hit = []
+        for r in (a, b):
+            o, d = r["origin"].reshape(-1, 3), r["direction"].reshape(-1, 3)
+            hit.append(o + (((q - o) @ n) / (d @ n))[:, None] * d)
+        e = 1e3 * np.linalg.norm(hit[0][ok] - hit[1][ok], axis=1)
+        out[f"ray_err_{tag}_p50_mm"] = float(np.median(e))
+        out[f"ray_err_{tag}_p95_mm"] = float(np.percentile(e, 95))
+    return out
+
+
+def _auto_exposure(cam: Any, image: np.ndarray, timer: StageTimer, level: float) -> float:
+    """The lab's auto-exposure [s]: a noisy preview frame at the camera's set integration time, the 99.9th percentile
+    of its first band above the offset scaled to ``level`` of the ADC range (the preview shortened 4x while it
+    clips), never longer than 10 s."""
+    s = cam.sensor
+    full = float(s.adc_max - s.offset)
+    t = float(s.integration_time)
+    for _ in range(12):
+        prev = lab_frame(cam, expose(cam, image, timer, integration_time=t, seed=4, frames=1), t)
+        net = float(np.percentile(prev.signals[cam.bands.names[0]] - s.offset, 99.9))
+        if net < 0.95 * full:
+            return float(min(10.0, t * level * full / max(net, 1.0)))
+        t /= 4.0
+    raise ValueError(f"auto-exposure: the preview still clips at {t:.3g} s")
 
 
 def _white_image(mscene: Any, spp: int, seed: int) -> np.ndarray:
@@ -214,7 +374,8 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
     ``probes`` ([x, y, z] m), ``phantom_solver_options`` (the point phantom solved further, default
     ``{max_iter = 200}``), ``recon_emission_fraction`` (recon's own threshold: voxels below it of
     the solved peak get no temperature; default ``min_emission_fraction``), ``phantom_m``, ``second_view`` (a camera table, or absent), ``calibration``
-    (``"standin"``), ``setpoints_degC``, ``frames``, ``level``, ``seed``."""
+    (``"standin"``; ``"recon"``: recon's own calibration, :func:`_calibrated_camera`, its sessions set by
+    ``calibration_session``; ``"true"``: the true parameters, an oracle), ``setpoints_degC``, ``frames``, ``level``, ``seed``."""
     from pyrosynth.scenes.fields import GridField
     from pyrosynth.sim.cameras.factory import camera_from_dict
     from pyrosynth.sim.truth.tomography import (
@@ -405,7 +566,7 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
     level = float(p.get("level", 0.8))
     setpoints = [float(t) for t in p.get("setpoints_degC", (800.0, 850.0, 900.0, 950.0, 1000.0))]
     t_int = min(
-        integration_time_for_level(cam, float(np.percentile(image[..., 0], 99.9)), level),
+        _auto_exposure(cam, image, timer, level),
         integration_time_for_level(cam, radiance_of_blackbody(cam, max(setpoints) + 273.15), 0.95),
     )
     # the lab aims the same camera at the cavity's centre (the calibration scene's origin) so that it fills the window
@@ -433,16 +594,29 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
         **{f"dark_{b}": np.asarray(frame.dark[b], np.float32) for b in names},
     )
     alpha_lab = knowledge.soot_alpha_assumed(flame_alpha, flame=field.name)
+    mode = p.get("calibration", "standin")
+    errors: dict[str, float] = {}
+    cal_info: dict[str, Any] = {}
+    if mode == "recon":
+        cal_cam, cal_info = _calibrated_camera(p, cam, cam_table, knowledge, workdir, timer)
+    elif mode == "standin":
+        errors = _standin_errors(cam, timer.seed)
+        cal_cam = recon_camera_of(cam, errors=errors)
+    elif mode == "true":  # the true parameters (an oracle of the calibration)
+        cal_cam = recon_camera_of(cam)
+    else:
+        raise ValueError(f"{case.name}: calibration must be 'standin', 'recon' or 'true'; got {mode!r}")
+    result.metrics["calibrated camera (lab run)"] = {
+        **{k: float(v) for k, v in cal_info.items() if isinstance(v, (int, float))},
+        **_ray_errors_mm(cal_cam, recon_camera_of(cam), grid),
+    }
     with timer("recon"):
         wl = white / float(np.percentile(white[white > 0], 90))
-        errors = _standin_errors(cam, timer.seed) if p.get("calibration", "standin") == "standin" else {}
         radiance = {
             b: flat(models["band_response"][b].band_radiance(frame.signals[b] - frame.dark[b], t_int), wl)
             for b in ("R", "G")
         }
-        res3 = reconstruct_tomography(
-            radiance, recon_camera_of(cam, errors=errors), grid, nominal, alpha=alpha_lab, **recon_kw
-        )
+        res3 = reconstruct_tomography(radiance, cal_cam, grid, nominal, alpha=alpha_lab, **recon_kw)
     m3 = scorer.score(g3, res3.emission, None, alpha_lab, temperature=res3.temperature_K)
     write_tomography(res3, workdir / "tomography.npz")
 
@@ -524,8 +698,13 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
             "stand-in (the true camera with the calibration case's 1 sigma errors on "
             + ", ".join(f"{k} {v:+.3g}" for k, v in errors.items())
             + "; the true pose and micro-image centres: docs/tomography.md)"
-            if errors
-            else "true parameters"
+            if mode == "standin"
+            else "true parameters (oracle)"
+            if mode == "true"
+            else f"recon's own calibration at the native pitch ({cal_info['window'][0]} x {cal_info['window'][1]} px, "
+            f"{cal_info['board_images']} board images, f {cal_info['f_err_pct']:+.3g} %, L {cal_info['L_err_pct']:+.3g} %, "
+            f"l_m {cal_info['l_m_err_pct']:+.3g} %), read out binned {cal_info['binning']} x {cal_info['binning']}, "
+            "posed by the board in the burner jig (calibration/ under the case's folder)"
         )
     )
     result.notes.append(

@@ -169,6 +169,7 @@ def board_scene(
     *,
     inner_corners: tuple[int, int] = (22, 10),
     square_size: float = 0.005,
+    margin: float | None = None,
     distance: float | None = None,
     lamp_flux: float = 100.0,
     spp: int = 8,
@@ -176,8 +177,8 @@ def board_scene(
     nodes_per_band: int = 2,
     name: str = "plenoptic_checkerboard",
 ) -> Scene:
-    """The printed board square to ``camera`` at ``distance`` [m] (default its focus distance), its centre seen at the
-    sensor's centre, a 3000 K point lamp
+    """The printed board (white ``margin`` [m] round the squares, default one square) square to ``camera`` at ``distance`` [m] (default
+    its focus distance), its centre seen at the sensor's centre, a 3000 K point lamp
     of ``lamp_flux`` [W] 0.15 m above, 0.15 m to the right of and 0.2 m in front of the camera (the
     ``checkerboard_poses`` preset's lamp); ``nodes_per_band`` as :func:`white_scene`."""
     C, fwd, right, up = _frame(camera)
@@ -189,6 +190,7 @@ def board_scene(
         normal=tuple(-fwd),
         up=tuple(up),
         inner_corners=inner_corners,
+        margin=margin,
         temperature=295.65,
     )
     lamp = PointLamp(
