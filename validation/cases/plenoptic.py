@@ -112,6 +112,30 @@ def record_plenoptic_lab(p: dict[str, Any], lab: Path, timer: StageTimer) -> tup
     return cam, boards
 
 
+def record_and_calibrate(
+    p: dict[str, Any], lab: Path, out: Path, knowledge: Any, timer: StageTimer
+) -> tuple[Any, tuple[Any, ...], Any]:
+    """Record the sessions of ``p`` into ``lab`` (:func:`record_plenoptic_lab`), write the data sheet the lab has
+    (``lab/datasheet.json``, from ``knowledge``) and calibrate from those folders alone
+    (:func:`~pyrosynth.validation.plenoptic_lab.calibrate_plenoptic_lab` with ``p``'s ``step_options``), writing
+    ``out/plenoptic_calibration.json``.  Returns the camera, the boards as posed and the calibration result."""
+    cam, boards = record_plenoptic_lab(p, lab, timer)
+    sheet = knowledge.plenoptic_datasheet(cam.optics, camera=cam.name)
+    lab.mkdir(parents=True, exist_ok=True)
+    (lab / "datasheet.json").write_text(json.dumps(sheet, indent=2) + "\n", encoding="utf-8")
+    with timer("recon"):
+        res = calibrate_plenoptic_lab(
+            lab / "white",
+            lab / "checkerboard",
+            PlenopticDatasheet.from_dict(sheet),
+            camera=cam.name,
+            step_options=p.get("step_options"),
+        )
+        out.mkdir(parents=True, exist_ok=True)
+        write_plenoptic_calibration(res, out / "plenoptic_calibration.json")
+    return cam, boards, res
+
+
 def run_plenoptic_calibration(case: Case, workdir: Path) -> CaseResult:
     """See the module docstring.  Params: ``scene`` / ``camera`` (a plenoptic camera table with a sensor), ``crop``
     [cols, rows], ``distance`` [m], ``inner_corners``, ``square_size`` [m], ``board_margin`` [m] (default one square), ``white_spp``, ``board_spp``,
@@ -126,21 +150,8 @@ def run_plenoptic_calibration(case: Case, workdir: Path) -> CaseResult:
     p = case.params
     timer = StageTimer(int(p.get("seed", 0)))
     knowledge = case_knowledge(case)
-    lab, out = workdir / "lab", workdir / "recon"
-    cam, _ = record_plenoptic_lab(p, lab, timer)
-    sheet = knowledge.plenoptic_datasheet(cam.optics, camera=cam.name)
-    lab.mkdir(parents=True, exist_ok=True)
-    (lab / "datasheet.json").write_text(json.dumps(sheet, indent=2) + "\n", encoding="utf-8")
-    with timer("recon"):
-        res = calibrate_plenoptic_lab(
-            lab / "white",
-            lab / "checkerboard",
-            PlenopticDatasheet.from_dict(sheet),
-            camera=cam.name,
-            step_options=p.get("step_options"),
-        )
-        out.mkdir(parents=True, exist_ok=True)
-        write_plenoptic_calibration(res, out / "plenoptic_calibration.json")
+    lab = workdir / "lab"
+    cam, _, res = record_and_calibrate(p, lab, workdir / "recon", knowledge, timer)
     with timer("scoring"):
         result = score_plenoptic(res, lab / "checkerboard", inner_corners=tuple(p.get("inner_corners", (22, 10))))
     result.timings = timer.seconds

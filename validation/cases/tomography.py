@@ -39,7 +39,6 @@ against the local gas temperature.  Files kept (``validate --keep``): ``system_m
 from __future__ import annotations
 
 import dataclasses
-import json
 from pathlib import Path
 from typing import Any
 
@@ -151,10 +150,8 @@ def _calibrated_camera(
     binning) and posed in the burner frame by the first board image (square to the camera, placed in a jig on the
     burner whose placement the lab knows to :meth:`~pyrosynth.validation.knowledge.LabKnowledge.
     registration_board_to_world`'s tolerance; :func:`~pyrosynth.recon.plenoptic_camera.world_pose_from_board`)."""
-    from pyrosynth.recon.plenoptic_calibration import PlenopticDatasheet
     from pyrosynth.recon.plenoptic_camera import world_pose_from_board
-    from pyrosynth.validation.cases.plenoptic import record_plenoptic_lab
-    from pyrosynth.validation.plenoptic_lab import calibrate_plenoptic_lab, write_plenoptic_calibration
+    from pyrosynth.validation.cases.plenoptic import record_and_calibrate
 
     cs = {**CALIBRATION_SESSION_DEFAULTS, **dict(p.get("calibration_session", {}))}
     b = int(cs["binning"])
@@ -189,20 +186,9 @@ def _calibrated_camera(
         "scene": p.get("scene", "preset:candle_lightfield"),
         "seed": timer.seed,
     }
-    lab, rec = workdir / "calibration" / "lab", workdir / "calibration" / "recon"
-    native, boards = record_plenoptic_lab(cal_p, lab, timer)
-    sheet = knowledge.plenoptic_datasheet(native.optics, camera=native.name)
-    (lab / "datasheet.json").write_text(json.dumps(sheet, indent=2) + "\n", encoding="utf-8")
-    with timer("recon"):
-        res = calibrate_plenoptic_lab(
-            lab / "white",
-            lab / "checkerboard",
-            PlenopticDatasheet.from_dict(sheet),
-            camera=native.name,
-            step_options=cs.get("step_options"),
-        )
-        rec.mkdir(parents=True, exist_ok=True)
-        write_plenoptic_calibration(res, rec / "plenoptic_calibration.json")
+    native, boards, res = record_and_calibrate(
+        cal_p, workdir / "calibration" / "lab", workdir / "calibration" / "recon", knowledge, timer
+    )
     cal = res.calibration
     if "pose_000" not in cal.images:
         raise ValueError(
