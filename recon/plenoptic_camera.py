@@ -465,6 +465,9 @@ def world_pose_from_board(
             f"world_pose_from_board: rotation (3, 3), translation (3,) and board_to_world (4, 4) expected; got "
             f"{Rb.shape}, {tb.shape}, {B.shape}"
         )
+    for name, Q in (("rotation", Rb), ("board_to_world's rotation", B[:3, :3])):
+        if not (np.allclose(Q.T @ Q, np.eye(3), atol=1e-6) and np.linalg.det(Q) > 0):
+            raise ValueError(f"world_pose_from_board: {name} must be a proper rotation (orthonormal, det +1)")
     cols, rows = (int(n) for n in inner_corners)
     s = positive_scalar(square_size, "world_pose_from_board: square_size", "m")
     up = np.asarray(image_up_world, float)
@@ -480,4 +483,9 @@ def world_pose_from_board(
         if best is None or score > best[0]:
             best = (score, R, t)
     assert best is not None
+    if abs(best[0]) < 0.1 * float(np.linalg.norm(up)):
+        raise ValueError(
+            "world_pose_from_board: image_up_world lies almost along the board's normal or the view's axis: it cannot "
+            "tell the board's two corner orders apart"
+        )
     return best[1], best[2]

@@ -387,7 +387,8 @@ def _find_chessboard(img8: NDArray[np.uint8], pattern: tuple[int, int]) -> NDArr
         yield lambda: None if (V := classic(img8)) is None else refine(V, 5)
         h, w = img8.shape
         for k in (2, 4):
-            small = cv2.resize(img8, (w // k, h // k), interpolation=cv2.INTER_AREA)
+            # cropped to whole k x k blocks, so that the averaged image's scale is exactly k
+            small = cv2.resize(img8[: h // k * k, : w // k * k], (w // k, h // k), interpolation=cv2.INTER_AREA)
             for find in (sb, classic):
                 # pixel i of the averaged image covers k i ... k i + k − 1: its centre is k i + (k − 1)/2
                 yield (
@@ -451,6 +452,14 @@ def detect_board_corners_plenoptic(
                                  measured (:func:`flat_field`) [-].
     """
 
+    for name, value, in_range, span in (
+        ("max_offset", max_offset, 0.0 < max_offset <= 1.0, "in (0, 1] of the micro-image radius"),
+        ("fit_fraction", fit_fraction, 0.0 < fit_fraction <= 1.0, "in (0, 1] of the micro-image radius"),
+        ("min_white_fraction", min_white_fraction, 0.0 <= min_white_fraction < 1.0, "in [0, 1) of the white level"),
+        ("render_step", render_step, 0.0 < render_step <= 16.0, "in (0, 16] px"),
+    ):
+        if not in_range:
+            raise ValueError(f"{name} must be {span} [{'px' if name == 'render_step' else '-'}]; got {value!r}")
     R = flat_field(frame, white, bayer=bayer, min_fraction=min_white_fraction)
     cols_b, rows_b = (int(x) for x in inner_corners)
     disp = estimate_disparity(R, mla)

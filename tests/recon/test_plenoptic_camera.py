@@ -238,3 +238,25 @@ def test_world_pose_from_a_board_of_known_placement(turned):
     np.testing.assert_allclose(t, t_c, atol=1e-12)
     X = p_lab @ B[:3, :3].T + B[:3, 3]  # the world corners detected as p
     np.testing.assert_allclose(X @ R.T + t, p @ Rb.T + tb, atol=1e-12)
+
+
+def test_world_pose_from_board_refuses_what_it_cannot_settle():
+    """A placement that is not a rigid motion, and a mounting "up" along the view's axis (it cannot tell the two
+    corner orders apart), are refused in one line."""
+    from pyrosynth.recon.plenoptic_camera import world_pose_from_board
+
+    Rb, tb = _rot([0.0, 1.0, 0.0], 10.0), np.array([0.0, 0.0, 0.3])
+    B = np.eye(4)
+    kw = {"inner_corners": (7, 3), "square_size": 0.003}
+    world_pose_from_board(Rb, tb, B, image_up_world=[0.0, -1.0, 0.0], **kw)
+    B2 = B.copy()
+    B2[:3, :3] *= 1.01  # a scale, not a rotation
+    with pytest.raises(ValueError, match="proper rotation"):
+        world_pose_from_board(Rb, tb, B2, image_up_world=[0.0, -1.0, 0.0], **kw)
+    B3 = B.copy()
+    B3[0, 0] = -1.0  # a mirror
+    with pytest.raises(ValueError, match="proper rotation"):
+        world_pose_from_board(Rb, tb, B3, image_up_world=[0.0, -1.0, 0.0], **kw)
+    axis = Rb.T @ np.array([0.0, 0.0, 1.0])  # the camera's optical axis in the board's (= world's) frame
+    with pytest.raises(ValueError, match="corner orders"):
+        world_pose_from_board(Rb, tb, B, image_up_world=axis, **kw)

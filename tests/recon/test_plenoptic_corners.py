@@ -228,3 +228,24 @@ def test_find_chessboard_finds_the_board_whatever_came_before():
     assert _find_chessboard(noise, (7, 3)) is None
     again = _find_chessboard(img, (7, 3))
     assert again is not None and np.array_equal(again, first)
+
+
+@pytest.mark.parametrize(
+    "option, value",
+    [
+        ("min_white_fraction", 50.0),
+        ("max_offset", 0.0),
+        ("fit_fraction", 1.5),
+        ("render_step", -1.0),
+        ("max_offset", math.nan),
+    ],
+)
+def test_corner_step_options_out_of_range_are_refused(option, value):
+    """Fractions outside their range (a percentage given for a fraction, say) are refused in one line naming the
+    option, its range and unit, before the frame is read."""
+    mla = MicrolensArray(
+        micro_image_centres_px=np.array([[5.0, 5.0], [15.0, 5.0]]), micro_image_radius_px=4.0, pitch_px=10.0
+    )
+    frame = np.ones((20, 20))
+    with pytest.raises(ValueError, match=rf"{option} must be in .* \[(-|px)\]; got"):
+        detect_board_corners_plenoptic(frame, frame, mla, (3, 2), **{option: value})

@@ -137,6 +137,44 @@ CALIBRATION_SESSION_DEFAULTS: dict[str, Any] = {
 }
 
 
+def _calibration_session(p: dict[str, Any], cam: Any) -> tuple[dict[str, Any], tuple[int, int], int]:
+    """``calibration_session`` with its defaults, the calibration window [native px] and the binning, checked
+    against the case's camera before anything is rendered (:func:`_calibrated_camera` reads them)."""
+    mode = p.get("calibration", "standin")
+    if mode != "recon":
+        if "calibration_session" in p:
+            raise ValueError(f"calibration_session is read only with calibration = 'recon'; got calibration = {mode!r}")
+        return {}, (0, 0), 1
+    cs = {**CALIBRATION_SESSION_DEFAULTS, **dict(p.get("calibration_session", {}))}
+    if cs.get("registration_distance") is None:
+        raise ValueError(
+            "calibration = 'recon' needs calibration_session.registration_distance [m]: the board in the burner jig "
+            "(pose_000) that poses the camera in the burner frame"
+        )
+    b = int(cs["binning"])
+    o = cam.optics
+    out_native = (o.resolution[0] * b, o.resolution[1] * b)
+    window = (int(cs["window"][0]), int(cs["window"][1])) if cs["window"] else out_native
+    if (
+        window[0] < out_native[0]
+        or window[1] < out_native[1]
+        or (window[0] - out_native[0]) % 2
+        or (window[1] - out_native[1]) % 2
+    ):
+        raise ValueError(
+            f"calibration_session.window {list(window)} px must hold the read-out's {list(out_native)} native px, "
+            "centred (even margins)"
+        )
+    # the read-out window is centred on the calibration window (both round the principal point)
+    pp = np.asarray(o.principal_point_px, float)
+    if not np.allclose(pp, (np.asarray(o.resolution) - 1) / 2):
+        raise ValueError(
+            f"calibration = 'recon' needs camera.principal_point_px at the window's centre "
+            f"{((np.asarray(o.resolution) - 1) / 2).tolist()} px; got {pp.tolist()} px"
+        )
+    return cs, window, b
+
+
 def _calibrated_camera(
     p: dict[str, Any], cam: Any, cam_table: dict[str, Any], knowledge: Any, workdir: Path, timer: StageTimer
 ) -> tuple[CalibratedPlenopticCamera, dict[str, Any]]:
@@ -153,27 +191,9 @@ def _calibrated_camera(
     from pyrosynth.recon.plenoptic_camera import world_pose_from_board
     from pyrosynth.validation.cases.plenoptic import record_and_calibrate
 
-    cs = {**CALIBRATION_SESSION_DEFAULTS, **dict(p.get("calibration_session", {}))}
-    b = int(cs["binning"])
+    cs, window, b = _calibration_session(p, cam)
     o = cam.optics
     out_native = (o.resolution[0] * b, o.resolution[1] * b)
-    window = tuple(int(n) for n in (cs["window"] or out_native))
-    if (
-        window[0] < out_native[0]
-        or window[1] < out_native[1]
-        or (window[0] - out_native[0]) % 2
-        or (window[1] - out_native[1]) % 2
-    ):
-        raise ValueError(
-            f"calibration_session.window {list(window)} px must hold the read-out's {list(out_native)} native px, "
-            "centred (even margins)"
-        )
-    # the read-out window is centred on the calibration window (both round the principal point)
-    pp = np.asarray(o.principal_point_px, float)
-    if not np.allclose(pp, (np.asarray(o.resolution) - 1) / 2):
-        raise ValueError(
-            f"calibration = 'recon' needs the camera's principal point at its window's centre; got {pp.tolist()} px"
-        )
     native_table = {
         **cam_table,
         "resolution": list(window),
@@ -252,13 +272,21 @@ def _ray_errors_mm(cal_cam: CalibratedPlenopticCamera, true_cam: CalibratedPleno
 def _auto_exposure(cam: Any, image: np.ndarray, timer: StageTimer, level: float) -> float:
     """The lab's auto-exposure [s]: a noisy preview frame at the camera's set integration time, the 99.9th percentile
     of its first band above the offset scaled to ``level`` of the ADC range (the preview shortened 4x while it
-    clips), never longer than 10 s."""
+    clips), never longer than 10 s.  In the delivered frame's digital numbers (an 8-bit output mode rescales the
+    ADC's range and black level); the rescale assumes a linear response."""
     s = cam.sensor
-    full = float(s.adc_max - s.offset)
+    if s.response != "linear":
+        raise ValueError(
+            f"auto-exposure: camera {cam.name!r} has a {s.response!r} response; it scales the time linearly "
+            "(give the camera a linear sensor response)"
+        )
+    scale = s.output_max / s.adc_max
+    black = float(s.offset) * scale
+    full = float(s.output_max) - black
     t = float(s.integration_time)
     for _ in range(12):
         prev = lab_frame(cam, expose(cam, image, timer, integration_time=t, seed=4, frames=1), t)
-        net = float(np.percentile(prev.signals[cam.bands.names[0]] - s.offset, 99.9))
+        net = float(np.percentile(prev.signals[cam.bands.names[0]] - black, 99.9))
         if net < 0.95 * full:
             return float(min(10.0, t * level * full / max(net, 1.0)))
         t /= 4.0
@@ -392,6 +420,7 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
     field = next((v for v in scene.world.volumes if isinstance(v, GridField)), None)
     if field is None:
         raise ValueError(f"{case.name}: the scene has no gridded flame to reconstruct")
+    _calibration_session(p, cam)  # before anything is rendered
     g = p["grid"]
     grid = ReconGrid(
         bounds_min_m=tuple(g["bounds_min"]), bounds_max_m=tuple(g["bounds_max"]), shape=tuple(g["shape"]), frame="world"
