@@ -25,7 +25,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pyrosynth.recon._checks import frozen_array, positive_scalar, temperature_array, wavelength_scalar
+from pyrosynth.recon._checks import (
+    finite_array,
+    frozen_array,
+    positive_scalar,
+    temperature_array,
+    wavelength_scalar,
+)
 from pyrosynth.sim.physics.constants import C2
 from pyrosynth.sim.physics.radiometry import BandInverter, band_radiance, validate_wavelength
 
@@ -98,6 +104,16 @@ class NominalChannel:
             self,
             "effective_wavelength",
             wavelength_scalar(self.effective_wavelength, f"effective_wavelength of channel {self.name!r}"),
+        )
+
+    def shifted(self, shift: float) -> NominalChannel:
+        """The same response moved along the wavelength axis by ``shift`` [m] (its effective wavelength too)."""
+        d = float(finite_array(shift, "shift", "m"))
+        return NominalChannel(
+            name=self.name,
+            wavelength=self.wavelength + d,
+            response=self.response,
+            effective_wavelength=self.effective_wavelength + d,
         )
 
     @property

@@ -199,6 +199,8 @@ class BandResponseModel:
     gain : float              k [DN per (W m⁻² sr⁻¹ · s)], > 0.
     offset : float            Residual offset after dark subtraction [DN].
     rate_range : (float, float)  Calibrated net signal / t [DN s⁻¹].
+    band_shift_nm : float     How far the fit moved the data sheet's band (``band`` is the moved one) [nm];
+                              0 when the band is the data sheet's.
     """
 
     kind: ClassVar[str] = "band_response"
@@ -207,6 +209,7 @@ class BandResponseModel:
     gain: float
     offset: float
     rate_range: tuple[float, float]
+    band_shift_nm: float = 0.0
 
     def __post_init__(self) -> None:
         if self.band.name != self.channel:
@@ -247,23 +250,14 @@ class BandResponseModel:
             "channel": self.channel,
             "gain_DN_W-1_m2_sr_s-1": self.gain,
             "offset_dn": self.offset,
+            "band_shift_nm": self.band_shift_nm,
         }
 
 
-def fit_band_response(
-    series: BlackbodySeries, channel: NominalChannel, *, fit_offset: bool = True
-) -> BandResponseModel:
-    """Fit gain k (and offset) of :class:`BandResponseModel` by linear least squares.
-
-    Parameters
-    ----------
-    series : BlackbodySeries   Set-points (>= 2 with an offset, >= 1 without), any integration times.
-    channel : NominalChannel   The channel; its nominal response gives ∫ S B_λ dλ.
-    fit_offset : bool          Fit a constant offset [DN]; otherwise it is 0 (darks subtracted exactly).
-    """
-    need = 2 if fit_offset else 1
-    if series.size < need:
-        raise ValueError(f"the band-response fit needs >= {need} set-points; got {series.size}")
+def _band_response_lstsq(
+    series: BlackbodySeries, channel: NominalChannel, fit_offset: bool
+) -> tuple[float, float, NDArray[np.float64]]:
+    """Gain, offset and the residuals relative to the signals of the linear fit on ``channel``'s response."""
     x = series.integration_time * channel.band_radiance(series.temperature)
     y = series.net(channel.name)
     if fit_offset:
@@ -272,6 +266,45 @@ def fit_band_response(
         k = k / xs
     else:
         k, off = float(x @ y / (x @ x)), 0.0
+    return float(k), float(off), (k * x + off - y) / np.abs(y)
+
+
+def fit_band_response(
+    series: BlackbodySeries,
+    channel: NominalChannel,
+    *,
+    fit_offset: bool = True,
+    fit_shift_nm: float | None = None,
+) -> BandResponseModel:
+    """Fit gain k (and offset) of :class:`BandResponseModel` by linear least squares.
+
+    Parameters
+    ----------
+    series : BlackbodySeries   Set-points (>= 2 with an offset, >= 1 without), any integration times.
+    channel : NominalChannel   The channel; its nominal response gives ∫ S B_λ dλ.
+    fit_offset : bool          Fit a constant offset [DN]; otherwise it is 0 (darks subtracted exactly).
+    fit_shift_nm : float or None  Also move the data sheet's band along λ, by up to this many nm either way, to
+                               the shift whose linear fit leaves the least relative residual: the signals' growth
+                               over the set-points tells where the unit's band sits (a band 1 nm redder grows
+                               ~0.6 % less between 1073 and 1273 K at 610 nm).  Needs >= 3 set-points (>= 4 with an
+                               offset) spread in temperature.  None: the data sheet's band as it is.
+    """
+    need = 2 if fit_offset else 1
+    if fit_shift_nm is not None:
+        w = positive_scalar(fit_shift_nm, "fit_shift_nm", "nm")
+        need += 2
+    if series.size < need:
+        raise ValueError(f"the band-response fit needs >= {need} set-points; got {series.size}")
+    shift = 0.0
+    if fit_shift_nm is not None:
+        from scipy.optimize import minimize_scalar
+
+        def cost(d_nm: float) -> float:
+            return float(np.sum(_band_response_lstsq(series, channel.shifted(d_nm * 1e-9), fit_offset)[2] ** 2))
+
+        shift = float(minimize_scalar(cost, bounds=(-w, w), method="bounded", options={"xatol": 1e-3}).x)
+        channel = channel.shifted(shift * 1e-9)
+    k, off, _ = _band_response_lstsq(series, channel, fit_offset)
     if not k > 0:
         raise ValueError(
             f"band-response fit of channel {channel.name!r} gave gain {k!r} <= 0; signals do not rise with T"
@@ -282,4 +315,5 @@ def fit_band_response(
         gain=float(k),
         offset=float(off),
         rate_range=rate_range(series, channel.name),
+        band_shift_nm=shift,
     )

@@ -271,7 +271,7 @@ CALIBRATION_MODELS = Registry(
             summary="DN = k t ∫ S B dλ + offset on the nominal band response",
             reference="light-field paper eqs. 12-14 (H = A ∫ L Y dλ)",
             provides=("temperature", "spectral_radiance", "band_radiance"),
-            options={"fit_offset": True},
+            options={"fit_offset": True, "fit_shift_nm": None},
         ),
         "polynomial": CalibrationModelInfo(
             name="polynomial",

@@ -213,3 +213,39 @@ def test_band_radiance_of_model_matches_sim():
     L = model.band_radiance(nir_camera().body("NIR", 1200.0, 1e-4), 1e-4)
     c = NIR_CAMERA["NIR"]
     assert L == pytest.approx(band_radiance(1200.0, c.wavelength, c.response), rel=1e-12)
+
+
+@pytest.mark.parametrize("shift_nm", [-3.0, 2.5])
+def test_band_response_fit_finds_the_units_band_shift(shift_nm):
+    """A unit whose R band sits ``shift_nm`` off the data sheet's: exact signals (gain, offset) of the moved band at
+    the set-points; with ``fit_shift_nm`` the fit moves the data sheet's band back onto it (to 0.01 nm; the signals'
+    growth with T is what tells) and then reads a 1600 K blackbody, outside the calibrated range, to 0.01 %; the
+    data sheet's band as it is reads it ten times further off."""
+    nominal = RGB_CAMERA["R"]
+    unit = nominal.shifted(shift_nm * 1e-9)
+    gain, offset, t = 3.0e4, 50.0, 1e-3
+    T = np.array([800.0, 850.0, 900.0, 950.0, 1000.0]) + 273.15
+    series = BlackbodySeries(
+        temperature=T, integration_time=t, signals={"R": gain * t * unit.band_radiance(T) + offset}
+    )
+    fitted = fit_calibration("band_response", series, nominal, fit_shift_nm=8.0)
+    assert fitted.band_shift_nm == pytest.approx(shift_nm, abs=0.01)
+    assert fitted.gain == pytest.approx(gain, rel=1e-4)
+    hot = gain * t * unit.band_radiance(np.array([1600.0])) + offset
+    assert fitted.temperature(hot, t)[0] == pytest.approx(1600.0, rel=1e-4)
+    plain = fit_calibration("band_response", series, nominal)
+    assert plain.band_shift_nm == 0.0
+    # the shift's cost without the fit: the gain and offset absorb most of it over the set-points, the rest shows
+    # when the fit is extrapolated to 1600 K (~0.04 % per nm here), ten times what the fitted band leaves
+    e_plain = abs(plain.temperature(hot, t)[0] / 1600.0 - 1)
+    e_fit = abs(fitted.temperature(hot, t)[0] / 1600.0 - 1)
+    assert e_plain > 2e-4 * abs(shift_nm) and e_plain > 10 * e_fit, (e_plain, e_fit)
+    with pytest.raises(ValueError, match="fit_shift_nm must be"):
+        fit_calibration("band_response", series, nominal, fit_shift_nm=-1.0)
+    with pytest.raises(ValueError, match="needs >= 4 set-points"):
+        fit_calibration(
+            "band_response",
+            BlackbodySeries(temperature=T[:3], integration_time=t, signals={"R": series.signals["R"][:3]}),
+            nominal,
+            fit_shift_nm=8.0,
+        )
