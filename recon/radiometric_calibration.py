@@ -287,7 +287,9 @@ def fit_band_response(
                                the shift whose linear fit leaves the least relative residual: the signals' growth
                                over the set-points tells where the unit's band sits (a band 1 nm redder grows
                                ~0.6 % less between 1073 and 1273 K at 610 nm).  Needs >= 3 set-points (>= 4 with an
-                               offset) spread in temperature.  None: the data sheet's band as it is.
+                               offset) spread in temperature; a best shift at the search's edge is refused (the
+                               growth follows no moved band: saturated or non-linear set-points).  None: the data
+                               sheet's band as it is.
     """
     need = 2 if fit_offset else 1
     if fit_shift_nm is not None:
@@ -303,6 +305,12 @@ def fit_band_response(
             return float(np.sum(_band_response_lstsq(series, channel.shifted(d_nm * 1e-9), fit_offset)[2] ** 2))
 
         shift = float(minimize_scalar(cost, bounds=(-w, w), method="bounded", options={"xatol": 1e-3}).x)
+        if abs(shift) > 0.98 * w:
+            raise ValueError(
+                f"band-response fit of channel {channel.name!r}: the best band shift lies at the search's edge "
+                f"({shift:+.2f} nm of fit_shift_nm = {w:g} nm): the signals' growth with T follows no moved band "
+                "(saturated or non-linear set-points?)"
+            )
         channel = channel.shifted(shift * 1e-9)
     k, off, _ = _band_response_lstsq(series, channel, fit_offset)
     if not k > 0:

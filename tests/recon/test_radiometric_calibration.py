@@ -240,6 +240,14 @@ def test_band_response_fit_finds_the_units_band_shift(shift_nm):
     e_plain = abs(plain.temperature(hot, t)[0] / 1600.0 - 1)
     e_fit = abs(fitted.temperature(hot, t)[0] / 1600.0 - 1)
     assert e_plain > 2e-4 * abs(shift_nm) and e_plain > 10 * e_fit, (e_plain, e_fit)
+    # a band 12 nm off, searched within 8 nm: the best shift sits at the edge, refused
+    far = BlackbodySeries(
+        temperature=T,
+        integration_time=t,
+        signals={"R": gain * t * nominal.shifted(12e-9).band_radiance(T) + offset},
+    )
+    with pytest.raises(ValueError, match="search's edge"):
+        fit_calibration("band_response", far, nominal, fit_shift_nm=8.0)
     with pytest.raises(ValueError, match="fit_shift_nm must be"):
         fit_calibration("band_response", series, nominal, fit_shift_nm=-1.0)
     with pytest.raises(ValueError, match="needs >= 4 set-points"):

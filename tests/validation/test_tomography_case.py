@@ -165,3 +165,17 @@ def test_calibration_session_refused_before_anything_is_rendered(tmp_path, param
     with pytest.raises(ValueError, match=match):
         RUNNERS["flame_tomography"](case, tmp_path / "case")
     assert not (tmp_path / "case").exists()
+
+
+def test_lab_run_with_fitted_band_shifts(tmp_path) -> None:
+    """``band_shift_nm``: the lab fits its unit's R and G band shifts on the cavity series (within ±10 nm) and the
+    lab run's temperatures come from the fitted bands; the shifts are reported with the calibrated camera, inside
+    the search range and of the size the unit's deviation (2 nm σ) and the controller's set-point error give."""
+    params = {**TINY, "band_shift_nm": 10.0, "setpoints_degC": [800.0, 850.0, 900.0, 950.0, 1000.0]}
+    res = RUNNERS["flame_tomography"](
+        Case(name="candle_tomography", runner="flame_tomography", params=params), tmp_path
+    )
+    cal = res.metrics["calibrated camera (lab run)"]
+    for b in ("R", "G"):
+        assert 0.0 < abs(cal[f"band_shift_{b}_nm"]) < 9.0, cal
+    assert res.metrics["recon matrix, calibrated camera, lab frames"]["coverage"] > 0

@@ -72,10 +72,11 @@ def calibrate_on_cavity(
     images: dict[float, np.ndarray] | None = None,
     *,
     knowledge: LabKnowledge,
+    options: dict[str, Any] | None = None,
 ) -> tuple[dict, Any]:
     """Calibrate ``cam`` on the cavity blackbody series at exposure ``t_int``: returns
     {calibration name: per-channel models} and the nominal camera (the lab's data sheet, from ``knowledge``,
-    which also gives the controller's set-points and the maker's ε_eff)."""
+    which also gives the controller's set-points and the maker's ε_eff); ``options`` go to every model's fit."""
     images = images if images is not None else _cavity_images(cam, p, timer)
     setpoints = sorted(images)
     frames = int(p.get("calibration_frames", 4))
@@ -102,7 +103,7 @@ def calibrate_on_cavity(
     nominal = knowledge.nominal_camera(cam)
     with timer("recon"):
         models = {
-            name: calibrate_camera(name, series, nominal, channels=("R", "G"))
+            name: calibrate_camera(name, series, nominal, channels=("R", "G"), **(options or {}))
             for name in {pipe["calibration"] for pipe in p["pipelines"]}
         }
     return models, nominal

@@ -389,7 +389,9 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
     ``{max_iter = 200}``), ``recon_emission_fraction`` (recon's own threshold: voxels below it of
     the solved peak get no temperature; default ``min_emission_fraction``), ``phantom_m``, ``second_view`` (a camera table, or absent), ``calibration``
     (``"standin"``; ``"recon"``: recon's own calibration, :func:`_calibrated_camera`, its sessions set by
-    ``calibration_session``; ``"true"``: the true parameters, an oracle), ``setpoints_degC``, ``frames``, ``level``, ``seed``."""
+    ``calibration_session``; ``"true"``: the true parameters, an oracle), ``band_shift_nm`` (the lab fits its
+    unit's R and G band shifts, within this many nm, on the cavity series and takes temperatures from the fitted
+    bands; absent: the data sheet's bands), ``setpoints_degC``, ``frames``, ``level``, ``seed``."""
     from pyrosynth.scenes.fields import GridField
     from pyrosynth.sim.cameras.factory import camera_from_dict
     from pyrosynth.sim.truth.tomography import (
@@ -592,7 +594,13 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
         "look_at": [0.0, 0.0, 0.0],
     }
     cal_p = {**p, "camera": cal_table, "pipelines": [{"calibration": "band_response"}], "setpoints_degC": setpoints}
-    models, nominal = calibrate_on_cavity(cam, cal_p, timer, t_int, knowledge=knowledge)
+    shift = p.get("band_shift_nm")  # the lab fits its unit's band shifts on the cavity series (None: the data sheet's)
+    models, nominal = calibrate_on_cavity(
+        cam, cal_p, timer, t_int, knowledge=knowledge, options=None if shift is None else {"fit_shift_nm": shift}
+    )
+    if shift is not None:  # the temperatures then come from the fitted bands
+        fitted = {b: models["band_response"][b].band for b in ("R", "G")}
+        nominal = dataclasses.replace(nominal, channels=tuple(fitted.get(c.name, c) for c in nominal.channels))
     dark = lab_frame(
         cam, expose(cam, np.zeros_like(image), timer, integration_time=t_int, seed=5, frames=max(frames, 4)), t_int
     )
@@ -623,6 +631,11 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
         raise ValueError(f"{case.name}: calibration must be 'standin', 'recon' or 'true'; got {mode!r}")
     result.metrics["calibrated camera (lab run)"] = {
         **{k: float(v) for k, v in cal_info.items() if isinstance(v, (int, float))},
+        **(
+            {f"band_shift_{b}_nm": models["band_response"][b].band_shift_nm for b in ("R", "G")}
+            if shift is not None
+            else {}
+        ),
         **_ray_errors_mm(cal_cam, recon_camera_of(cam), grid),
     }
     with timer("recon"):
