@@ -23,6 +23,7 @@ Signals are net signals (dark subtracted, :meth:`pyrosynth.recon.lab_data.Blackb
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -287,9 +288,10 @@ def fit_band_response(
                                the shift whose linear fit leaves the least relative residual: the signals' growth
                                over the set-points tells where the unit's band sits (a band 1 nm redder grows
                                ~0.6 % less between 1073 and 1273 K at 610 nm).  Needs >= 3 set-points (>= 4 with an
-                               offset) spread in temperature; a best shift at the search's edge is refused (the
-                               growth follows no moved band: saturated or non-linear set-points).  None: the data
-                               sheet's band as it is.
+                               offset) at distinct temperatures and net signals > 0; refused when the best shift
+                               lies at the search's edge (the growth follows no moved band: saturated or
+                               non-linear set-points) or the set-points pin it only to more than w/3 (1σ, from the
+                               cost's curvature and the residual variance).  None: the data sheet's band as it is.
     """
     need = 2 if fit_offset else 1
     if fit_shift_nm is not None:
@@ -301,6 +303,18 @@ def fit_band_response(
     if fit_shift_nm is not None:
         from scipy.optimize import minimize_scalar
 
+        distinct = np.unique(np.round(series.temperature, 6)).size
+        if distinct < need:
+            raise ValueError(
+                f"band-response fit of channel {channel.name!r}: fit_shift_nm needs >= {need} distinct set-point "
+                f"temperatures; got {distinct}"
+            )
+        if not np.all(series.net(channel.name) > 0):
+            raise ValueError(
+                f"band-response fit of channel {channel.name!r}: fit_shift_nm needs net signals > 0 [DN] at every "
+                f"set-point; got {series.net(channel.name).tolist()}"
+            )
+
         def cost(d_nm: float) -> float:
             return float(np.sum(_band_response_lstsq(series, channel.shifted(d_nm * 1e-9), fit_offset)[2] ** 2))
 
@@ -310,6 +324,19 @@ def fit_band_response(
                 f"band-response fit of channel {channel.name!r}: the best band shift lies at the search's edge "
                 f"({shift:+.2f} nm of fit_shift_nm = {w:g} nm): the signals' growth with T follows no moved band "
                 "(saturated or non-linear set-points?)"
+            )
+        # the shift's own uncertainty from the cost's curvature and the residual variance (Gauss-Newton: σ² ≈
+        # 2 s² / C''); a shift the set-points do not pin down to a third of the search is refused
+        h = 0.05
+        curv = (cost(shift + h) - 2 * cost(shift) + cost(shift - h)) / h**2
+        dof = series.size - (3 if fit_offset else 2)  # gain, offset, shift
+        s2 = cost(shift) / dof if dof > 0 else 0.0
+        sigma = math.sqrt(2 * s2 / curv) if curv > 0 else math.inf
+        if not sigma <= w / 3:
+            raise ValueError(
+                f"band-response fit of channel {channel.name!r}: the set-points pin the band shift only to "
+                f"±{sigma:.3g} nm (1σ), more than a third of fit_shift_nm = {w:g} nm (too little growth with T, "
+                "or too noisy)"
             )
         channel = channel.shifted(shift * 1e-9)
     k, off, _ = _band_response_lstsq(series, channel, fit_offset)

@@ -507,7 +507,7 @@ PARAMS: dict[str, tuple[dict[str, Check], set[str]]] = {
             "phantom_solver_options": _solver_options,
             "calibration": choice("standin", "recon", "true"),
             "calibration_session": _calibration_session,
-            "band_shift_nm": number("nm", 0.0, 50.0),
+            "fit_band_shift_nm": number("nm", 0.0, 50.0),
             "frames": _FRAMES,
             "level": _LEVEL,
             **_CAVITY,

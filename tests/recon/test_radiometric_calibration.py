@@ -257,3 +257,27 @@ def test_band_response_fit_finds_the_units_band_shift(shift_nm):
             nominal,
             fit_shift_nm=8.0,
         )
+
+
+def test_band_shift_fit_refuses_set_points_that_cannot_pin_it():
+    """One temperature at several exposures, a net signal of 0, and signals of a few DN with noise (growth the noise
+    hides) are refused in one line, never turned into a shift."""
+    nominal = RGB_CAMERA["R"]
+    gain, t = 3.0e4, 1e-3
+    one_T = np.full(5, 1173.15)
+    same = BlackbodySeries(
+        temperature=one_T,
+        integration_time=np.array([1, 2, 3, 4, 5]) * 1e-4,
+        signals={"R": gain * np.array([1, 2, 3, 4, 5]) * 1e-4 * nominal.band_radiance(one_T)},
+    )
+    with pytest.raises(ValueError, match="distinct set-point"):
+        fit_calibration("band_response", same, nominal, fit_shift_nm=8.0)
+    T = np.array([800.0, 850.0, 900.0, 950.0, 1000.0]) + 273.15
+    zero = BlackbodySeries(temperature=T, integration_time=t, signals={"R": np.array([0.0, 1.0, 2.0, 3.0, 4.0])})
+    with pytest.raises(ValueError, match="net signals > 0"):
+        fit_calibration("band_response", zero, nominal, fit_shift_nm=8.0)
+    L = nominal.band_radiance(T)
+    faint = 24.0 * L / L.max() + np.random.default_rng(1).normal(0.0, 0.5, T.size)  # <= 24 DN, 0.5 DN noise
+    noisy = BlackbodySeries(temperature=T, integration_time=t, signals={"R": faint})
+    with pytest.raises(ValueError, match="pin the band shift only|search's edge"):
+        fit_calibration("band_response", noisy, nominal, fit_shift_nm=8.0)

@@ -168,14 +168,24 @@ def test_calibration_session_refused_before_anything_is_rendered(tmp_path, param
 
 
 def test_lab_run_with_fitted_band_shifts(tmp_path) -> None:
-    """``band_shift_nm``: the lab fits its unit's R and G band shifts on the cavity series (within ±10 nm) and the
-    lab run's temperatures come from the fitted bands; the shifts are reported with the calibrated camera, inside
-    the search range and of the size the unit's deviation (2 nm σ) and the controller's set-point error give."""
-    params = {**TINY, "band_shift_nm": 10.0, "setpoints_degC": [800.0, 850.0, 900.0, 950.0, 1000.0]}
-    res = RUNNERS["flame_tomography"](
-        Case(name="candle_tomography", runner="flame_tomography", params=params), tmp_path
-    )
-    cal = res.metrics["calibrated camera (lab run)"]
+    """``fit_band_shift_nm``: the lab fits its unit's R and G band shifts on the cavity series (within ±10 nm) and
+    the lab run's temperatures come from the fitted bands: the shifts are reported with the calibrated camera,
+    inside the search range, and the lab run's voxel temperatures differ from those with the data sheet's bands
+    (the same frames otherwise), by what the shifts' R-G difference moves a two-colour reading (~0.7 % per nm)."""
+    base = {**TINY, "setpoints_degC": [800.0, 850.0, 900.0, 950.0, 1000.0]}
+    runs = {}
+    for name, extra in (("sheet", {}), ("fitted", {"fit_band_shift_nm": 10.0})):
+        case = Case(name="candle_tomography", runner="flame_tomography", params={**base, **extra})
+        res = RUNNERS["flame_tomography"](case, tmp_path / name)
+        with np.load(tmp_path / name / "tomography.npz") as z:
+            runs[name] = (res, z["temperature_K"].copy())
+    cal = runs["fitted"][0].metrics["calibrated camera (lab run)"]
     for b in ("R", "G"):
         assert 0.0 < abs(cal[f"band_shift_{b}_nm"]) < 9.0, cal
-    assert res.metrics["recon matrix, calibrated camera, lab frames"]["coverage"] > 0
+    assert "band_shift_R_nm" not in runs["sheet"][0].metrics["calibrated camera (lab run)"]
+    a, b = runs["sheet"][1], runs["fitted"][1]
+    both = np.isfinite(a) & np.isfinite(b)
+    assert both.sum() > 10
+    moved = float(np.median(b[both] / a[both] - 1))
+    dk = cal["band_shift_R_nm"] - cal["band_shift_G_nm"]
+    assert abs(moved) > 1e-4 and abs(moved) < 0.02 * max(abs(dk), 0.5), (moved, dk)

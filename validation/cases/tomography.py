@@ -389,7 +389,7 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
     ``{max_iter = 200}``), ``recon_emission_fraction`` (recon's own threshold: voxels below it of
     the solved peak get no temperature; default ``min_emission_fraction``), ``phantom_m``, ``second_view`` (a camera table, or absent), ``calibration``
     (``"standin"``; ``"recon"``: recon's own calibration, :func:`_calibrated_camera`, its sessions set by
-    ``calibration_session``; ``"true"``: the true parameters, an oracle), ``band_shift_nm`` (the lab fits its
+    ``calibration_session``; ``"true"``: the true parameters, an oracle), ``fit_band_shift_nm`` (the lab fits its
     unit's R and G band shifts, within this many nm, on the cavity series and takes temperatures from the fitted
     bands; absent: the data sheet's bands), ``setpoints_degC``, ``frames``, ``level``, ``seed``."""
     from pyrosynth.scenes.fields import GridField
@@ -594,7 +594,7 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
         "look_at": [0.0, 0.0, 0.0],
     }
     cal_p = {**p, "camera": cal_table, "pipelines": [{"calibration": "band_response"}], "setpoints_degC": setpoints}
-    shift = p.get("band_shift_nm")  # the lab fits its unit's band shifts on the cavity series (None: the data sheet's)
+    shift = p.get("fit_band_shift_nm")  # the lab fits its unit's band shifts on the cavity series (None: the data sheet's)
     models, nominal = calibrate_on_cavity(
         cam, cal_p, timer, t_int, knowledge=knowledge, options=None if shift is None else {"fit_shift_nm": shift}
     )
