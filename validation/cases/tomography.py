@@ -594,7 +594,9 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
         "look_at": [0.0, 0.0, 0.0],
     }
     cal_p = {**p, "camera": cal_table, "pipelines": [{"calibration": "band_response"}], "setpoints_degC": setpoints}
-    shift = p.get("fit_band_shift_nm")  # the lab fits its unit's band shifts on the cavity series (None: the data sheet's)
+    shift = p.get(
+        "fit_band_shift_nm"
+    )  # the lab fits its unit's band shifts on the cavity series (None: the data sheet's)
     models, nominal = calibrate_on_cavity(
         cam, cal_p, timer, t_int, knowledge=knowledge, options=None if shift is None else {"fit_shift_nm": shift}
     )
