@@ -305,8 +305,8 @@ def board_cells_alternate(
     """Whether ``corners_px`` (row by row, ``pattern`` = (cols, rows) inner corners) [px] sit on a checkerboard in
     ``img``: they are a view of a plane (a homography of the regular grid, by the DLT, fits them within
     ``max_grid_error`` of a square), and the board's squares (the cells between the corners, and the outer ring
-    extrapolated one square out) alternate dark and bright, each differing from the two colours' mid-level by ``min_contrast``
-    of the image's 1-99 % range or more.  OpenCV's detectors can report a grid in noise (seen with
+    extrapolated one square out) alternate dark and bright, each differing from the two colours' mid-level by
+    ``min_contrast`` of the image's 1-99 % range or more.  OpenCV's detectors can report a grid in noise (seen with
     ``findChessboardCornersSB``'s exhaustive search on the dark surround of a rendered virtual image); this
     rejects it."""
     cols, rows = (int(x) for x in pattern)
@@ -452,14 +452,20 @@ def detect_board_corners_plenoptic(
                                  measured (:func:`flat_field`) [-].
     """
 
-    for name, value, in_range, span in (
-        ("max_offset", max_offset, 0.0 < max_offset <= 1.0, "in (0, 1] of the micro-image radius"),
-        ("fit_fraction", fit_fraction, 0.0 < fit_fraction <= 1.0, "in (0, 1] of the micro-image radius"),
-        ("min_white_fraction", min_white_fraction, 0.0 <= min_white_fraction < 1.0, "in [0, 1) of the white level"),
-        ("render_step", render_step, 0.0 < render_step <= 16.0, "in (0, 16] px"),
+    for name, value, in_range, span, unit in (
+        ("max_offset", max_offset, 0.0 < max_offset <= 1.0, "in (0, 1] of the micro-image radius", "-"),
+        ("fit_fraction", fit_fraction, 0.0 < fit_fraction <= 1.0, "in (0, 1] of the micro-image radius", "-"),
+        (
+            "min_white_fraction",
+            min_white_fraction,
+            0.0 <= min_white_fraction < 1.0,
+            "in [0, 1) of the white level",
+            "-",
+        ),
+        ("render_step", render_step, 0.0 < render_step <= 16.0, "in (0, 16] px", "px"),
     ):
         if not in_range:
-            raise ValueError(f"{name} must be {span} [{'px' if name == 'render_step' else '-'}]; got {value!r}")
+            raise ValueError(f"{name} must be {span} [{unit}]; got {value!r}")
     R = flat_field(frame, white, bayer=bayer, min_fraction=min_white_fraction)
     cols_b, rows_b = (int(x) for x in inner_corners)
     disp = estimate_disparity(R, mla)

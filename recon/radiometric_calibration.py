@@ -327,10 +327,10 @@ def fit_band_response(
             )
         # the shift's own uncertainty from the cost's curvature and the residual variance (Gauss-Newton: σ² ≈
         # 2 s² / C''); a shift the set-points do not pin down to a third of the search is refused
-        h = 0.05
-        curv = (cost(shift + h) - 2 * cost(shift) + cost(shift - h)) / h**2
+        h, c0 = 0.05, cost(shift)
+        curv = (cost(shift + h) - 2 * c0 + cost(shift - h)) / h**2
         dof = series.size - (3 if fit_offset else 2)  # gain, offset, shift
-        s2 = cost(shift) / dof if dof > 0 else 0.0
+        s2 = c0 / dof if dof > 0 else 0.0
         sigma = math.sqrt(2 * s2 / curv) if curv > 0 else math.inf
         if not sigma <= w / 3:
             raise ValueError(

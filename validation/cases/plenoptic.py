@@ -71,28 +71,19 @@ def record_plenoptic_lab(p: dict[str, Any], lab: Path, timer: StageTimer) -> tup
             frames=int(p.get("white_frames", 2)),
         )
         record_plenoptic_session(ws, lab / "white")
-        scene = board_scene(
-            cam,
-            inner_corners=tuple(p.get("inner_corners", (22, 10))),
-            square_size=float(p.get("square_size", 0.005)),
-            margin=None if p.get("board_margin") is None else float(p["board_margin"]),
-            distance=distance,
-            spp=int(p.get("board_spp", 8)),
-            seed=3 + seed,
-        )
+        board_kw = {  # the board itself: the same for every pose and the registration board
+            "inner_corners": tuple(p.get("inner_corners", (22, 10))),
+            "square_size": float(p.get("square_size", 0.005)),
+            "margin": None if p.get("board_margin") is None else float(p["board_margin"]),
+        }
+        scene = board_scene(cam, **board_kw, distance=distance, spp=int(p.get("board_spp", 8)), seed=3 + seed)
         board = scene.world.targets[0]
         paper = p.get("paper_poses", True)
         boards = paper_board_poses(board, cam) if paper else ()
         if isinstance(paper, list):  # some of them: indices into the four
             boards = tuple(boards[int(k)] for k in paper)
         if p.get("registration_distance") is not None:  # a board square-on at that distance first (pose_000)
-            reg = board_scene(
-                cam,
-                inner_corners=tuple(p.get("inner_corners", (22, 10))),
-                square_size=float(p.get("square_size", 0.005)),
-                margin=None if p.get("board_margin") is None else float(p["board_margin"]),
-                distance=float(p["registration_distance"]),
-            ).world.targets[0]
+            reg = board_scene(cam, **board_kw, distance=float(p["registration_distance"])).world.targets[0]
             boards = (reg, *boards)
         n_random = int(p.get("random_poses", 2))
         if n_random:
@@ -138,14 +129,15 @@ def record_and_calibrate(
 
 def run_plenoptic_calibration(case: Case, workdir: Path) -> CaseResult:
     """See the module docstring.  Params: ``scene`` / ``camera`` (a plenoptic camera table with a sensor), ``crop``
-    [cols, rows], ``distance`` [m], ``inner_corners``, ``square_size`` [m], ``board_margin`` [m] (default one square), ``white_spp``, ``board_spp``,
-    ``white_levels``, ``white_frames``, ``white_stop_fraction`` (the main lens's stop for the white images, a
-    fraction of its diameter: < 1 where a matched stop's micro-images overlap), ``board_frames``, ``paper_poses`` (true, false or a list of
-    indices into the four), ``tilt_deg`` (the random poses' tilt range [deg]),
-    ``registration_distance`` [m] (a board square-on at this distance as the first image: a registration board), ``step_options`` (recon's step kind →
-    options, :func:`~pyrosynth.validation.plenoptic_lab.calibrate_plenoptic_lab`),
-    ``random_poses``, ``depth_fraction`` (the random poses' depth range, ± this fraction of ``distance``: it is what
-    fixes l_m), ``shift_fraction`` (their lateral shift, up to this fraction of ``distance``), ``depth_strata`` (draw the random poses' depths from equal parts of that range), ``seed``,
+    [cols, rows], ``distance`` [m], ``inner_corners``, ``square_size`` [m], ``board_margin`` [m] (default one
+    square), ``white_spp``, ``board_spp``, ``white_levels``, ``white_frames``, ``white_stop_fraction`` (the main
+    lens's stop for the white images, a fraction of its diameter: < 1 where a matched stop's micro-images overlap),
+    ``board_frames``, ``paper_poses`` (true, false or a list of indices into the four), ``registration_distance``
+    [m] (a board square-on at this distance as the first image: a registration board), ``random_poses``,
+    ``depth_fraction`` (the random poses' depth range, ± this fraction of ``distance``: it is what fixes l_m),
+    ``shift_fraction`` (their lateral shift, up to this fraction of ``distance``), ``tilt_deg`` (their tilt range
+    [deg]), ``depth_strata`` (draw the random poses' depths from equal parts of that range), ``step_options``
+    (recon's step kind → options, :func:`~pyrosynth.validation.plenoptic_lab.calibrate_plenoptic_lab`), ``seed``,
     ``knowledge``."""
     p = case.params
     timer = StageTimer(int(p.get("seed", 0)))

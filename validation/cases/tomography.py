@@ -137,14 +137,17 @@ CALIBRATION_SESSION_DEFAULTS: dict[str, Any] = {
 }
 
 
-def _calibration_session(p: dict[str, Any], cam: Any) -> tuple[dict[str, Any], tuple[int, int], int]:
-    """``calibration_session`` with its defaults, the calibration window [native px] and the binning, checked
-    against the case's camera before anything is rendered (:func:`_calibrated_camera` reads them)."""
+def _calibration_session(
+    p: dict[str, Any], cam: Any
+) -> tuple[dict[str, Any], tuple[int, int], tuple[int, int], int] | None:
+    """``calibration_session`` with its defaults, the calibration window and the read-out's size [native px] and the
+    binning, checked against the case's camera before anything is rendered (for :func:`_calibrated_camera`); None
+    unless ``calibration = "recon"``."""
     mode = p.get("calibration", "standin")
     if mode != "recon":
         if "calibration_session" in p:
             raise ValueError(f"calibration_session is read only with calibration = 'recon'; got calibration = {mode!r}")
-        return {}, (0, 0), 1
+        return None
     cs = {**CALIBRATION_SESSION_DEFAULTS, **dict(p.get("calibration_session", {}))}
     if cs.get("registration_distance") is None:
         raise ValueError(
@@ -172,11 +175,17 @@ def _calibration_session(p: dict[str, Any], cam: Any) -> tuple[dict[str, Any], t
             f"calibration = 'recon' needs camera.principal_point_px at the window's centre "
             f"{((np.asarray(o.resolution) - 1) / 2).tolist()} px; got {pp.tolist()} px"
         )
-    return cs, window, b
+    return cs, window, out_native, b
 
 
 def _calibrated_camera(
-    p: dict[str, Any], cam: Any, cam_table: dict[str, Any], knowledge: Any, workdir: Path, timer: StageTimer
+    p: dict[str, Any],
+    cam: Any,
+    cam_table: dict[str, Any],
+    session: tuple[dict[str, Any], tuple[int, int], tuple[int, int], int],
+    knowledge: Any,
+    workdir: Path,
+    timer: StageTimer,
 ) -> tuple[CalibratedPlenopticCamera, dict[str, Any]]:
     """recon's own plenoptic calibration of the case's camera, then the read-out and the burner frame.
 
@@ -191,9 +200,8 @@ def _calibrated_camera(
     from pyrosynth.recon.plenoptic_camera import world_pose_from_board
     from pyrosynth.validation.cases.plenoptic import record_and_calibrate
 
-    cs, window, b = _calibration_session(p, cam)
+    cs, window, out_native, b = session
     o = cam.optics
-    out_native = (o.resolution[0] * b, o.resolution[1] * b)
     native_table = {
         **cam_table,
         "resolution": list(window),
@@ -422,7 +430,7 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
     field = next((v for v in scene.world.volumes if isinstance(v, GridField)), None)
     if field is None:
         raise ValueError(f"{case.name}: the scene has no gridded flame to reconstruct")
-    _calibration_session(p, cam)  # before anything is rendered
+    session = _calibration_session(p, cam)  # checked before anything is rendered
     g = p["grid"]
     grid = ReconGrid(
         bounds_min_m=tuple(g["bounds_min"]), bounds_max_m=tuple(g["bounds_max"]), shape=tuple(g["shape"]), frame="world"
@@ -594,9 +602,8 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
         "look_at": [0.0, 0.0, 0.0],
     }
     cal_p = {**p, "camera": cal_table, "pipelines": [{"calibration": "band_response"}], "setpoints_degC": setpoints}
-    shift = p.get(
-        "fit_band_shift_nm"
-    )  # the lab fits its unit's band shifts on the cavity series (None: the data sheet's)
+    # the lab fits its unit's band shifts on the cavity series (None: the data sheet's bands)
+    shift = p.get("fit_band_shift_nm")
     models, nominal = calibrate_on_cavity(
         cam, cal_p, timer, t_int, knowledge=knowledge, options=None if shift is None else {"fit_shift_nm": shift}
     )
@@ -623,7 +630,8 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
     errors: dict[str, float] = {}
     cal_info: dict[str, Any] = {}
     if mode == "recon":
-        cal_cam, cal_info = _calibrated_camera(p, cam, cam_table, knowledge, workdir, timer)
+        assert session is not None  # calibration = 'recon'
+        cal_cam, cal_info = _calibrated_camera(p, cam, cam_table, session, knowledge, workdir, timer)
     elif mode == "standin":
         errors = _standin_errors(cam, timer.seed)
         cal_cam = recon_camera_of(cam, errors=errors)
