@@ -468,7 +468,8 @@ class SensorModel:
         L = np.asarray(radiance)
         if L.ndim != 3 or L.shape[2] != len(bands):
             raise ValueError(f"radiance must have shape (rows, cols, {len(bands)}) [W m^-2 sr^-1]; got {L.shape}")
-        if L.size and not (np.all(np.isfinite(L)) and L.min() >= 0):
+        # two reductions instead of a frame of booleans: a NaN makes the minimum NaN (not >= 0), inf the maximum inf
+        if L.size and not (L.min() >= 0 and L.max() < np.inf):
             raise ValueError("radiance must be finite and >= 0 W m^-2 sr^-1")
         rows, cols, nb = L.shape
         if self.channel_gains and len(self.channel_gains) != nb:

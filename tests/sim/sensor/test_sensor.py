@@ -279,6 +279,17 @@ def test_bad_parameters_name_the_parameter(bad, message):
     assert message in str(info.value)
 
 
+@pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf, -1e-3], ids=["nan", "inf", "-inf", "negative"])
+def test_expose_refuses_radiance_that_is_not_finite_and_non_negative(value):
+    s, bands = sensor_preset("ingaas_xeva_like"), NIR
+    L = np.ones((4, 6, len(bands)), np.float32)
+    L[2, 3, -1] = value  # one bad value anywhere is enough
+    with pytest.raises(ValueError, match=r"radiance must be finite and >= 0 W m\^-2 sr\^-1"):
+        s.expose(L, bands, rng=0)
+    L[2, 3, -1] = 0.0  # zero radiance is a valid (dark) pixel
+    assert s.expose(L, bands, rng=0).shape == L.shape
+
+
 def test_sensor_table_forms():
     assert sensor_from_table("ingaas_xeva_like", "camera 'x'").gain == SENSOR_PRESETS["ingaas_xeva_like"]["gain"]
     s = sensor_from_table({"preset": "cmos_rgb_plenoptic", "integration_time": 1e-3}, "camera 'x'")
