@@ -24,6 +24,7 @@ __all__ = [
     "planck_radiance",
     "one_minus_exp_neg",
     "one_minus_exp_neg_series",
+    "slab_moment_fraction",
     "fresnel_reflectance",
     "interp_uniform",
     "planck_factors",
@@ -66,6 +67,24 @@ def one_minus_exp_neg_series(x: Any) -> Any:
     """The sixth-order Taylor series of 1 − exp(−x) [-], for 0 <= x <= 0.1 only: its truncation
     is < x⁷/5040 <= 2e-11 absolute and 2e-10 relative there."""
     return x * (1.0 - x * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 24.0 - x * (1.0 / 120.0 - x * (1.0 / 720.0))))))
+
+
+def slab_moment_fraction(x: Any) -> Any:
+    """h(x) = (1 − e^(−x)(1 + x)) / x [-] for an optical depth x >= 0: a uniform slab of thickness ℓ emits
+    ∫₀^ℓ u κB e^(−κu) du = B ℓ h(κℓ) (its first moment about the entry).  Below x = 0.5 the series
+    Σ_{n>=2} (−1)ⁿ (n−1)/n! x^(n−1) to n = 9 (truncation < 3e-8 relative there), which the closed form's
+    cancellation would spoil in float32; above it the closed form (float32 rounding < 2e-6 relative)."""
+    series = x * (
+        1.0 / 2.0
+        - x
+        * (
+            1.0 / 3.0
+            - x
+            * (1.0 / 8.0 - x * (1.0 / 30.0 - x * (1.0 / 144.0 - x * (1.0 / 840.0 - x * (1.0 / 5760.0 - x / 45360.0)))))
+        )
+    )
+    closed = (1.0 - dr.exp(-x) * (1.0 + x)) / dr.select(x > 0, x, 1.0)
+    return dr.select(x < 0.5, series, closed)
 
 
 def fresnel_reflectance(cos_theta: Any, n: Any, k: Any) -> Any:

@@ -11,10 +11,10 @@ Pixels whose ray meets no emitting gas are NaN.  Surfaces are ignored (they have
 their own ground truth).
 
 The emission-weighted depth of band k is the same average of the emitting point's depth along the camera's
-optical axis a from its centre C, z(s) = (o − C)·a + s (d·a) for the ray o + s d.  It is computed from the
-radiance F_i(t) a volume emits between its entry t₀ and distance t (its own march, cut at t):
-∫ s dF = t₁ F(t₁) − ∫ F dt over its segment [t₀, t₁], the integral by Gauss–Legendre on :data:`DEPTH_NODES`
-cuts (F rises smoothly from 0), and the volumes are combined with the transmittance of those in front.
+optical axis a from its centre C, z(s) = (o − C)·a + s (d·a) for the ray o + s d.  Its weight, the first
+moment ∫ s j_i e^(−τ_i) ds, is accumulated in the same march as the radiance and the temperature weight (each
+step's emission placed at its attenuated mean distance; a uniform volume in closed form), and the volumes are
+combined with the transmittance of those in front.
 ``los_truth.exr`` (:func:`write_los_truth`) holds both maps of every camera of a scene with volumes.
 """
 
@@ -33,7 +33,7 @@ __all__ = [
     "los_depth",
     "render_los_truth",
     "write_los_truth",
-    "DEPTH_NODES",
+    "los_truth",
 ]
 
 #: Band radiance below which a pixel counts as seeing no gas, relative to the band's brightest pixel [-]: fainter
@@ -45,7 +45,6 @@ LOS_FLOOR = 1e-9
 #: Gauss–Legendre cuts of each volume's segment for the emission-weighted depth [-]: a uniform slab's
 #: 1 − e^(−κ s) to float32; the smoke scene's plume within 10 µm of 64 cuts wherever the band radiance is
 #: > 1e-3 of its peak (fainter pixels, whose emission is a thin ambient fringe, within ~1 mm).
-DEPTH_NODES = 16
 
 
 def los_temperature(mscene: Any, quadrature: SpectralQuadrature, rays: Any) -> tuple[list, list]:
@@ -85,10 +84,10 @@ def los_temperature(mscene: Any, quadrature: SpectralQuadrature, rays: Any) -> t
     return temps, bands
 
 
-def los_depth(mscene: Any, quadrature: SpectralQuadrature, rays: Any, nodes: int = DEPTH_NODES) -> list:
-    """Emission-weighted distance s̄ [m] along ``rays`` of the band radiance the volumes send to the origin, per
-    band (NaN where no gas emits): the module docstring's ∫ F dt form, volume by volume, by Gauss–Legendre with
-    ``nodes`` points on each volume's segment."""
+def los_truth(mscene: Any, quadrature: SpectralQuadrature, rays: Any) -> tuple[list, list, list]:
+    """Emission-weighted temperature [K], volume band radiance [W m⁻² sr⁻¹] and emission-weighted distance s̄ [m]
+    along ``rays`` (unit directions), per band, from one march of each volume (:meth:`march_moments`): NaN
+    temperature and distance where no gas emits.  Volumes combine as in :func:`los_temperature`."""
     import drjit as dr
     import mitsuba as mi
 
@@ -99,35 +98,34 @@ def los_depth(mscene: Any, quadrature: SpectralQuadrature, rays: Any, nodes: int
     n = len(lams)
     si = mscene.ray_intersect(rays)
     t_hit = dr.select(si.is_valid(), si.t, dr.inf)
-    xi, wi = np.polynomial.legendre.leggauss(int(nodes))
-    full = [v.march(rays, t_hit, lams, True) for v in volumes]
-    S = [mi.Float(0.0) for _ in range(n)]  # Σ_v front_v ∫ s j_v e^-τ_v ds per wavelength
+    parts = [v.march_moments(rays, t_hit, lams, True) for v in volumes]
     L = [mi.Float(0.0) for _ in range(n)]
-    for v, part, front in zip(volumes, full, front_transmittances(full, n)):
-        t0, t1, valid = v.segment(rays, t_hit, True)[:3]
-        t0, t1 = dr.select(valid, t0, 0.0), dr.select(valid, dr.maximum(t1, t0), 0.0)
-        half, mid = 0.5 * (t1 - t0), 0.5 * (t1 + t0)
-        integral = [mi.Float(0.0) for _ in range(n)]
-        for x, w in zip(xi, wi):
-            cut = dr.fma(half, dr.opaque(mi.Float, float(x)), mid)  # opaque: one kernel for every node
-            F = v.march(rays, cut, lams, True)[0]
-            for i in range(n):
-                integral[i] = dr.fma(F[i], half * dr.opaque(mi.Float, float(w)), integral[i])
-            dr.eval(integral)
+    LT = [mi.Float(0.0) for _ in range(n)]
+    LS = [mi.Float(0.0) for _ in range(n)]
+    for (La, _, _, LTa, LSa), front in zip(parts, front_transmittances(parts, n)):
         for i in range(n):
-            own = part[0][i]  # F_v(t1): the volume's own emission reaching its entry
-            # t0 F + ((t1 - t0) F - ∫ F dt): the cancellation only within the segment, not against t0 (float32)
-            S[i] += front[i] * (t0 * own + ((t1 - t0) * own - integral[i]))
-            L[i] += front[i] * own
-    out = []
+            L[i] += front[i] * La[i]
+            LT[i] += front[i] * LTa[i]
+            LS[i] += front[i] * LSa[i]
+    temps, bands, dists = [], [], []
     for k in range(quadrature.weights.shape[0]):
-        num, den = mi.Float(0.0), mi.Float(0.0)
+        num_t, num_s, den = mi.Float(0.0), mi.Float(0.0), mi.Float(0.0)
         for i in np.nonzero(quadrature.weights[k])[0]:
             w = float(quadrature.weights[k, i])
-            num = dr.fma(S[int(i)], w, num)
+            num_t = dr.fma(LT[int(i)], w, num_t)
+            num_s = dr.fma(LS[int(i)], w, num_s)
             den = dr.fma(L[int(i)], w, den)
-        out.append(dr.select(den > 0, num / dr.select(den > 0, den, 1.0), dr.nan))
-    return out
+        safe = dr.select(den > 0, den, 1.0)
+        temps.append(dr.select(den > 0, num_t / safe, dr.nan))
+        dists.append(dr.select(den > 0, num_s / safe, dr.nan))
+        bands.append(den)
+    return temps, bands, dists
+
+
+def los_depth(mscene: Any, quadrature: SpectralQuadrature, rays: Any) -> list:
+    """Emission-weighted distance s̄ [m] along ``rays`` of the band radiance the volumes send to the origin, per
+    band (NaN where no gas emits): the third list of :func:`los_truth`."""
+    return los_truth(mscene, quadrature, rays)[2]
 
 
 def render_los_truth(
@@ -137,7 +135,6 @@ def render_los_truth(
     *,
     centre: Any = None,
     axis: Any = None,
-    nodes: int = DEPTH_NODES,
 ) -> dict[str, np.ndarray]:
     """Per-pixel line-of-sight truth of one sensor, on the rays of :func:`render_los_temperature`.
 
@@ -148,9 +145,10 @@ def render_los_truth(
 
     Returns
     -------
-    dict  ``temperature`` (rows, cols, n_bands) [K], ``depth`` (rows, cols, n_bands) [m] (the emission-weighted
-          (p − C)·a), ``band_radiance`` (rows, cols, n_bands) [W m⁻² sr⁻¹] of the volumes; NaN (radiance 0) where
-          no gas emits, the ray is invalid or the band radiance is below :data:`LOS_FLOOR` of the band's peak.
+    dict  float32 arrays: ``temperature`` (rows, cols, n_bands) [K], ``depth`` (rows, cols, n_bands) [m] (the
+          emission-weighted (p − C)·a), ``band_radiance`` (rows, cols, n_bands) [W m⁻² sr⁻¹] of the volumes; NaN
+          (radiance 0) where no gas emits, the ray is invalid or the band radiance is below :data:`LOS_FLOOR` of the
+          band's peak.
     """
     import mitsuba as mi
 
@@ -165,24 +163,23 @@ def render_los_truth(
     out = _render_rays(
         mscene,
         sensor,
-        lambda ray: _truth_on_rays(mscene, quadrature, ray, C, a, nodes),
+        lambda ray: _truth_on_rays(mscene, quadrature, ray, C, a),
         quadrature.weights.shape[0],
         mi,
     )
     L = out["band_radiance"]
-    peak = np.max(L, axis=(0, 1), initial=0.0)
-    faint = L < LOS_FLOOR * peak  # broadcast over the bands
-    out["band_radiance"] = np.where(faint, 0.0, L)
+    peak = np.max(L, axis=(0, 1), initial=0.0).astype(np.float64)
+    faint = L < LOS_FLOOR * peak  # broadcast over the bands (compared in float64)
+    L[faint] = 0.0
     for key in ("temperature", "depth"):
-        out[key] = np.where(faint, np.nan, out[key])
+        out[key][faint] = np.nan
     return out
 
 
-def _truth_on_rays(mscene: Any, quadrature: SpectralQuadrature, ray: Any, C: np.ndarray, a: np.ndarray, nodes: int):
+def _truth_on_rays(mscene: Any, quadrature: SpectralQuadrature, ray: Any, C: np.ndarray, a: np.ndarray):
     import drjit as dr
 
-    t, b = los_temperature(mscene, quadrature, ray)
-    s_bar = los_depth(mscene, quadrature, ray, nodes)
+    t, b, s_bar = los_truth(mscene, quadrature, ray)
     offset = (ray.o.x - float(C[0])) * float(a[0]) + (ray.o.y - float(C[1])) * float(a[1])
     offset = offset + (ray.o.z - float(C[2])) * float(a[2])
     cos = ray.d.x * float(a[0]) + ray.d.y * float(a[1]) + ray.d.z * float(a[2])
@@ -227,9 +224,12 @@ def _render_rays(mscene: Any, sensor: Any, trace: Any, n_bands: int, mi: Any) ->
         res = trace(ray)
         invalid = None if valid is None else ~np.asarray(valid, dtype=bool).reshape(nr, cols)
         for name, per_band in res.items():
-            arr = out.setdefault(name, np.full((rows, cols, n_bands), 0.0 if name == "band_radiance" else np.nan))
+            if name not in out:  # allocated once, float32 (what the renderer computes), each band's plane contiguous
+                planes = np.full((n_bands, rows, cols), 0.0 if name == "band_radiance" else np.nan, np.float32)
+                out[name] = np.moveaxis(planes, 0, -1)  # a (rows, cols, n_bands) view: [..., k] needs no copy
+            arr = out[name]
             for k in range(n_bands):
-                arr[r0 : r0 + nr, :, k] = np.asarray(per_band[k], dtype=np.float64).reshape(nr, cols)
+                arr[r0 : r0 + nr, :, k] = np.asarray(per_band[k], dtype=np.float32).reshape(nr, cols)
             if invalid is not None:
                 arr[r0 : r0 + nr][invalid] = 0.0 if name == "band_radiance" else np.nan
     return out
@@ -247,7 +247,7 @@ def write_los_truth(context: Any) -> str:
     units: dict[str, str] = {}
     for key, unit in (("temperature", "K"), ("depth", "m"), ("band_radiance", "W m^-2 sr^-1")):
         for k, b in enumerate(names):
-            channels[f"{key}_{b}"] = truth[key][..., k].astype(np.float32)
+            channels[f"{key}_{b}"] = truth[key][..., k]  # float32, contiguous: written without a copy
             units[f"{key}_{b}"] = unit
     principal = hasattr(context.mitsuba_scene.sensors()[context.sensor_index], "principal_ray")
     header = {
@@ -260,7 +260,7 @@ def write_los_truth(context: Any) -> str:
         "(j_i = kappa_i B_i(T)); depth_<b>: the same average of (p - C).a, the emitting point's depth along the "
         "optical axis a from the camera centre C [m]; band_radiance_<b>: the volumes' band radiance reaching the "
         "camera along the ray (surfaces excluded); NaN (0) where no gas emits",
-        "depth_nodes": DEPTH_NODES,
+        "depth_method": "first moment int s j_i e^-tau_i ds accumulated in the radiance's own march",
         "floor": f"pixels below {LOS_FLOOR:g} of the band's peak band radiance count as no gas",
     }
     write_exr(context.folder / "los_truth.exr", channels, header)

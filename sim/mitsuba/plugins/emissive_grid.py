@@ -311,20 +311,34 @@ def make_emissive_grid() -> type:
             if self.estimator == "tracking" and sampler is not None and not self.uniform:
                 L, tau, t0 = self._track(ray, t_max, wavelengths, active, sampler)
                 return L, tau, t0
-            L, tau, t0, _ = self._march(ray, t_max, wavelengths, active, False)
+            L, tau, t0 = self._march(ray, t_max, wavelengths, active, False)[:3]
             return L, tau, t0
 
         def march_weighted(self, ray: Any, t_max: Any, wavelengths: list, active: Any) -> tuple[list, list, Any, list]:
             """As :meth:`march`, plus ∫ j_λ e^(−τ_λ) T ds per wavelength [W m⁻² sr⁻¹ m⁻¹ K]
             (j_λ = κ_λ B_λ(T)): divided by L it is the emission-weighted line-of-sight temperature.
             """
-            return self._march(ray, t_max, wavelengths, active, True)
+            return self._march(ray, t_max, wavelengths, active, True)[:4]
+
+        def march_moments(
+            self, ray: Any, t_max: Any, wavelengths: list, active: Any
+        ) -> tuple[list, list, Any, list, list]:
+            """As :meth:`march_weighted`, plus the first moment ∫ s j_λ e^(−τ_λ) ds per wavelength
+            [W m⁻² sr⁻¹ m⁻¹ m] (s the distance along the ray from its origin, for a unit direction): divided by
+            L it is the emission-weighted distance.  Each quadrature step contributes its emission at the
+            mean distance of an exponentially attenuated step, s_mid − ds·ξ/12 (ξ its optical depth; the
+            next term is ds·ξ³/720 <= 1.4e-6 ds); a uniform volume, the closed form t₀L + Bℓ h(κℓ)
+            (:func:`pyrosynth.sim.mitsuba.drjit_physics.slab_moment_fraction`)."""
+            return self._march(ray, t_max, wavelengths, active, True, True)
 
         @dr.syntax
-        def _march(self, ray: Any, t_max: Any, wavelengths: list, active: Any, weighted: bool) -> tuple:
+        def _march(
+            self, ray: Any, t_max: Any, wavelengths: list, active: Any, weighted: bool, moment: bool = False
+        ) -> tuple:
             t0, t1, valid, o, d = self.segment(ray, t_max, active)
             n, factors, planck, L, tau = self._per_wavelength(wavelengths)
             LT = [mi.Float(0.0) for _ in range(n if weighted else 0)]
+            LS = [mi.Float(0.0) for _ in range(n if moment else 0)]
             f_max = factors[0]  # largest κ_λ per unit grid value over the wavelengths
             for f in factors[1:]:
                 f_max = max(f_max, f) if isinstance(f, float) and isinstance(f_max, float) else dr.maximum(f_max, f)
@@ -337,6 +351,10 @@ def make_emissive_grid() -> type:
                     tau[i] = dr.exp(-x)
                 for i in range(len(LT)):
                     LT[i] = L[i] * self.T_value
+                for i in range(len(LS)):
+                    B = drp.planck_radiance(wavelengths[i], self.T_value)
+                    x = (self.g_value * factors[i]) * length
+                    LS[i] = dr.select(valid, t0, 0.0) * L[i] + B * length * drp.slab_moment_fraction(x)
             else:
                 # DDA over macrocells; march only through cells that hold absorbing gas
                 scale = mi.Vector3f(self._cells_per_unit)
@@ -389,6 +407,9 @@ def make_emissive_grid() -> type:
                             L[i] += dL
                             if weighted:
                                 LT[i] += dL * v[0]
+                            if moment:  # the step's emission at its attenuated mean distance
+                                s_mean = t + (mi.Float(j) + 0.5) * ds - ds * xi * (1.0 / 12.0)
+                                LS[i] += dL * s_mean
                         depth += x
                         j += 1
                     # advance to the next macrocell along the axis whose boundary comes first
@@ -402,7 +423,7 @@ def make_emissive_grid() -> type:
                     inside &= (cell.x < dims[0]) & (cell.y < dims[1]) & (cell.z < dims[2])
                     alive &= (t < t1) & inside
                 tau = [dr.exp(-f * depth) for f in factors]
-            return L, tau, dr.select(valid, t0, dr.inf), LT
+            return L, tau, dr.select(valid, t0, dr.inf), LT, LS
 
         @dr.syntax
         def _track(self, ray: Any, t_max: Any, wavelengths: list, active: Any, sampler: Any) -> tuple:

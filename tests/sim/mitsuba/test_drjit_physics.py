@@ -35,6 +35,20 @@ def test_one_minus_exp_neg(mi):
     np.testing.assert_allclose(got, -np.expm1(-x), rtol=1e-6)  # float32: < 1e-6 relative everywhere
 
 
+def test_slab_moment_fraction_against_quadrature(mi):
+    """h(x) = x ∫₀¹ v e^(−xv) dv (the first moment of a uniform slab's emission over its thickness) by scipy's
+    adaptive quadrature, on both sides of the series/closed-form switch at x = 0.5."""
+    from scipy import integrate
+
+    from pyrosynth.sim.mitsuba import drjit_physics as drp
+
+    x = np.concatenate([np.geomspace(1e-7, 0.5, 40), [0.4999, 0.5, 0.5001], np.geomspace(0.5, 80.0, 40)])
+    expected = np.array([xi * integrate.quad(lambda v, a=xi: v * np.exp(-a * v), 0.0, 1.0)[0] for xi in x])
+    got = np.array(drp.slab_moment_fraction(mi.Float(x)))
+    np.testing.assert_allclose(got, expected, rtol=2e-6)  # float32 closed form above 0.5: < 2e-6 relative
+    assert float(np.array(drp.slab_moment_fraction(mi.Float([0.0])))[0]) == 0.0
+
+
 def test_fresnel(mi):
     from pyrosynth.sim.mitsuba import drjit_physics as drp
 

@@ -174,6 +174,24 @@ def test_emission_weighted_depth_of_a_uniform_slab(mi):
     np.testing.assert_allclose(truth["temperature"], 1450.0, rtol=1e-6)
 
 
+@pytest.mark.parametrize("kappa", [0.5, 3000.0], ids=["thin-series", "opaque"])
+def test_emission_weighted_depth_of_thin_and_opaque_slabs(mi, kappa):
+    """κℓ = 0.01 (the moment's series branch: the depth is the slab's middle less κℓ²/12) and 60 (the emission
+    comes from within 1/κ of the entry): the closed form of a uniform slab."""
+    from pyrosynth.sim.truth.volume import render_los_truth
+
+    y0, y1 = -0.01, 0.01
+    scene = mi.load_dict(
+        {
+            "type": "scene",
+            "integrator": {"type": "thermal_transfer", "gas": slab(mi, y0, y1, 1450.0, kappa)},
+            "sensor": ortho(mi),
+        }
+    )
+    truth = render_los_truth(scene, SpectralQuadrature(bands=load_band_set("rgb_raytrix")))
+    np.testing.assert_allclose(truth["depth"], (y0 + 1.0) + _slab_depth(kappa, y1 - y0), rtol=2e-6)
+
+
 def test_emission_weighted_depth_of_two_slabs(mi):
     """Front slab 1, back slab 2: each slab's own depth, weighted per wavelength by what reaches the camera."""
     from pyrosynth.sim.truth.volume import render_los_truth
@@ -232,8 +250,8 @@ def test_plenoptic_depth_along_the_optical_axis(mi):
 
 
 def test_gridded_flame_depth_matches_independent_ray_integration(mi):
-    """One ray through a soot plume: los_depth (16 Gauss-Legendre cuts) vs a NumPy midpoint integration of
-    ∫ s dL / ∫ dL with 20001 steps."""
+    """One ray through a soot plume: los_depth (the first moment accumulated in the march) vs a NumPy midpoint
+    integration of ∫ s dL / ∫ dL with 20001 steps."""
     from pyrosynth.sim.truth.volume import los_depth
 
     f = gaussian_flame(shape=(24, 16, 16), peak_soot_volume_fraction=5e-6)
@@ -270,6 +288,6 @@ def test_gridded_flame_depth_matches_independent_ray_integration(mi):
     )
     for k in range(len(bands)):
         expected = np.sum(q.weights[k] * np.sum(dL * mid[:, None], axis=0)) / np.sum(q.weights[k] * np.sum(dL, axis=0))
-        # the kernel's 0.25-voxel steps (as the temperature above, ~1e-4 of the emission), the quadrature's 16 cuts
-        # of a C1 trilinear field: 10 um on a 40 mm ray (the plume's emission spans ~10 mm)
-        assert float(np.array(s_ours[k])[0]) == pytest.approx(expected, abs=1e-5)
+        # the kernel's 0.25-voxel (0.25 mm) midpoint steps, O(h^2): 0.05-0.15 um measured at three heights on this
+        # 16 mm plume (0.2-0.6 um at 0.5 voxel, 0.6-3 um at 1 voxel); 1 um bounds it with the float32 sums
+        assert float(np.array(s_ours[k])[0]) == pytest.approx(expected, abs=1e-6)
