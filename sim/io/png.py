@@ -44,14 +44,15 @@ def write_png(path: str | Path, image: ArrayLike) -> Path:
     return path
 
 
-def tone_map(image: ArrayLike, *, percentile: float = 99.5) -> np.ndarray:
+def tone_map(image: ArrayLike, *, percentile: float = 99.5, overwrite: bool = False) -> np.ndarray:
     """uint8 sRGB-encoded image of a linear image (rows, cols[, 3]) scaled so that ``percentile`` of
     its positive values maps to white (one scale for all channels, so colours keep their ratios).
-    Works in float32, in place, so that 28.8-megapixel previews stay small in memory."""
-    x = np.array(image, dtype=np.float32)
+    Works in float32, in place, so that 28.8-megapixel previews stay small in memory: on a copy of
+    ``image``, or with ``overwrite`` on ``image`` itself when it is a float32 array (then left changed)."""
+    x = np.asarray(image, dtype=np.float32) if overwrite else np.array(image, dtype=np.float32)
     np.nan_to_num(x, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
     pos = x[x > 0]
-    scale = float(np.percentile(pos, percentile)) if pos.size else 1.0
+    scale = float(np.percentile(pos, percentile, overwrite_input=True)) if pos.size else 1.0
     del pos
     x *= np.float32(1.0 / scale if scale > 0 else 1.0)
     np.clip(x, 0.0, 1.0, out=x)

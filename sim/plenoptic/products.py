@@ -31,6 +31,10 @@ file                   content
 
 from __future__ import annotations
 
+import os
+from collections import deque
+from collections.abc import Callable, Iterator
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -96,6 +100,23 @@ def _write_rays(camera: Any, rays: dict[str, np.ndarray], folder: Path) -> None:
     )
 
 
+def _in_order_ahead(f: Callable[[Any], Any], items: list) -> Iterator[Any]:
+    """``f(item)`` of each item, in order, computed by one worker thread per usable core with at most that many
+    results waiting (NumPy releases the interpreter lock in its array loops, so the principal rays of the next
+    blocks are computed while the caller traces the current one through the Mitsuba scene).  One core: inline."""
+    workers = min(len(items), len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
+    if workers <= 1:
+        yield from map(f, items)
+        return
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        pending = deque(pool.submit(f, item) for item in items[:workers])
+        for item in items[workers:]:
+            yield pending.popleft().result()
+            pending.append(pool.submit(f, item))
+        while pending:
+            yield pending.popleft().result()
+
+
 def _trace(camera: Any, table: Any, mitsuba_scene: Any | None) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     """Principal-ray channels of every pixel and, with a Mitsuba scene, their depth channels (else empty)."""
     o = camera.optics
@@ -110,9 +131,8 @@ def _trace(camera: Any, table: Any, mitsuba_scene: Any | None) -> tuple[dict[str
         else {}
     )
     step = max(1, (1 << 20) // cols)
-    for r0 in range(0, rows, step):
-        sl = slice(r0, min(rows, r0 + step))
-        r = camera.principal_rays(table, sl)
+    slices = [slice(r0, min(rows, r0 + step)) for r0 in range(0, rows, step)]
+    for sl, r in zip(slices, _in_order_ahead(lambda sl: camera.principal_rays(table, sl), slices)):
         for k in range(3):
             rays[_RAY_NAMES[k]][sl] = r["origin"][..., k]
             rays[_RAY_NAMES[3 + k]][sl] = r["direction"][..., k]
@@ -158,12 +178,30 @@ def write_products(camera: Any, context: Any) -> list[str]:
     (a dataset storing the camera geometry once); returns the names written."""
     folder = context.folder
     omit = set(getattr(context, "omit", ()))
+    with ThreadPoolExecutor(max_workers=1) as background:  # the preview needs the radiance only: one core of NumPy
+        preview = background.submit(_write_preview, camera, np.asarray(context.radiance), folder)
+        _write_geometry_products(camera, context, folder, omit)
+        preview.result()
+    return [f for f in PRODUCT_FILES if f not in omit]
+
+
+def _write_preview(camera: Any, img: np.ndarray, folder: Path) -> None:
+    names_b = list(camera.bands.names)
+    if all(c in names_b for c in "RGB"):
+        rgb = np.stack([img[..., names_b.index(c)] for c in "RGB"], axis=-1).astype(np.float32, copy=False)
+        write_png(folder / "preview.png", tone_map(rgb, overwrite=True))  # the stack is ours to overwrite
+    else:
+        write_png(folder / "preview.png", tone_map(img[..., 0]))
+
+
+def _write_geometry_products(camera: Any, context: Any, folder: Path, omit: set) -> None:
     table = camera.microlens_table()
     if "microlenses.npz" not in omit:
         _write_microlenses(camera, table, folder)
     rays, depth = _trace(camera, table, context.mitsuba_scene)
     if "principal_rays.exr" not in omit:
         _write_rays(camera, rays, folder)
+    del rays  # 8 full-sensor channels (0.9 GB for 28.8 Mpx): gone before the white image and the preview
     write_exr(
         folder / "depth.exr",
         depth,
@@ -176,6 +214,7 @@ def write_products(camera: Any, context: Any) -> list[str]:
             "along the ray [m]; virtual_depth: S_v/l_m of the hit's main-lens image [-]; inf: no hit",
         },
     )
+    del depth
 
     sensor = context.mitsuba_scene.sensors()[context.sensor_index]
     white = sensor.render_white(context.scene.render.spp, context.scene.seed)
@@ -190,12 +229,3 @@ def write_products(camera: Any, context: Any) -> list[str]:
             "seed": context.scene.seed,
         },
     )
-
-    img = np.asarray(context.radiance)
-    names_b = list(camera.bands.names)
-    if all(c in names_b for c in "RGB"):
-        rgb = np.stack([img[..., names_b.index(c)] for c in "RGB"], axis=-1)
-    else:
-        rgb = img[..., 0]
-    write_png(folder / "preview.png", tone_map(rgb))
-    return [f for f in PRODUCT_FILES if f not in omit]

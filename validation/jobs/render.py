@@ -26,6 +26,7 @@ import shutil
 import tempfile
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -222,9 +223,11 @@ def render_scene(
     umask = os.umask(0)
     os.umask(umask)
     stage.chmod(0o777 & ~umask)
+    writer = ThreadPoolExecutor(max_workers=1)  # radiance files are written while the products are computed
     try:
         outputs: dict[str, Path] = {}
         files = []
+        writes = []
         for index, cam in enumerate(scene.cameras):
             say(
                 f"rendering camera {cam.name!r}: {cam.resolution[0]}x{cam.resolution[1]} px, {scene.render.spp} spp, "
@@ -254,7 +257,8 @@ def render_scene(
                 "variant": scene.render.variant,
                 "scene": scene.name,
             }
-            write_exr(cdir / "radiance.exr", {b: image[..., k] for k, b in enumerate(cam.bands.names)}, meta)
+            planes = {b: image[..., k] for k, b in enumerate(cam.bands.names)}
+            writes.append(writer.submit(write_exr, cdir / "radiance.exr", planes, meta))  # OpenEXR frees the GIL
             cam_record = cam.to_dict()
             cam_record["radiance_unit"] = "W m^-2 sr^-1"
             cam_record["spectral_quadrature"] = {
@@ -287,6 +291,8 @@ def render_scene(
                 omit=frozenset((omit_products or {}).get(cam.name, ())),
             )
             files += [f"{cam.name}/{name}" for name in cam.extra_products(context)]
+        for w in writes:
+            w.result()  # a failed write raises here
         lams, extra = ground_truth_extras(scene)
         gt_files = write_ground_truth(scene.world, stage / GROUND_TRUTH_DIR, wavelengths=lams, extra=extra)
         files += [f"{GROUND_TRUTH_DIR}/{name}" for name in gt_files]
@@ -308,6 +314,7 @@ def render_scene(
     except OSError as exc:  # name the file as it would have been published (the staging folder is removed)
         raise _published_name(exc, stage, out_dir) from None
     finally:
+        writer.shutdown(wait=True)  # nothing is written into the staging folder after it is removed
         if stage.exists():
             shutil.rmtree(stage, ignore_errors=True)
     outputs["manifest"] = out_dir / manifest_name

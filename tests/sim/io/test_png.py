@@ -42,3 +42,14 @@ def test_tone_map_maps_percentile_to_white_and_zero_to_black():
     t = tone_map(a, percentile=50)
     assert t[0] == 0 and t[-1] == 255 and t.dtype == np.uint8
     assert np.all(np.diff(t.astype(int)) >= 0)
+
+
+def test_tone_map_overwrite_gives_the_same_image_and_leaves_the_input_alone_by_default():
+    rng = np.random.default_rng(3)
+    a = rng.lognormal(size=(40, 30, 3)).astype(np.float32)
+    a[0, 0, 0], a[1, 1, 1] = np.nan, np.inf
+    before = a.copy()
+    t = tone_map(a)
+    np.testing.assert_array_equal(a, before)  # a copy by default
+    np.testing.assert_array_equal(tone_map(a, overwrite=True), t)  # same bytes when working in place
+    assert not np.array_equal(a, before, equal_nan=True)  # ... and the input was used as the scratch array
