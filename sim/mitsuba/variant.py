@@ -14,12 +14,24 @@ import os
 import sys
 from typing import Any
 
-__all__ = ["use_variant", "find_libllvm", "DEFAULT_VARIANT", "SUPPORTED_VARIANTS"]
+__all__ = ["use_variant", "find_libllvm", "cpu_threads", "DEFAULT_VARIANT", "SUPPORTED_VARIANTS"]
 
 DEFAULT_VARIANT = "llvm_ad_spectral"
 SUPPORTED_VARIANTS = ("llvm_ad_spectral", "cuda_ad_spectral", "scalar_spectral")
 
 _registered: set[str] = set()
+
+
+def cpu_threads() -> int:
+    """Threads this process may keep busy [-]: Dr.Jit's thread count once it is imported (a dataset or ablation
+    worker sets it to its share of the cores), else the usable cores.  The render's NumPy side (products computed
+    beside the kernels, files written in the background) stays within it, so one worker of one thread stays one
+    thread."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    dr = sys.modules.get("drjit")
+    if dr is not None and hasattr(dr, "thread_count"):
+        return max(1, min(cores, int(dr.thread_count())))
+    return max(1, cores)
 
 
 def find_libllvm() -> str | None:

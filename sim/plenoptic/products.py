@@ -31,7 +31,6 @@ file                   content
 
 from __future__ import annotations
 
-import os
 from collections import deque
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
@@ -43,9 +42,13 @@ import numpy as np
 from pyrosynth.scenes.atomic_write import atomic_path
 from pyrosynth.sim.io.exr import write_exr
 from pyrosynth.sim.io.png import tone_map, write_png
+from pyrosynth.sim.mitsuba.variant import cpu_threads
 from pyrosynth.sim.plenoptic.geometry import NO_LENS
 
 __all__ = ["write_products", "write_camera_geometry", "write_microlenses", "PRODUCT_FILES", "CAMERA_GEOMETRY_FILES"]
+
+#: Pixels whose principal rays are computed and traced at once (whole rows) [-].
+_TRACE_BLOCK_PIXELS = 1 << 20
 
 PRODUCT_FILES = ("microlenses.npz", "principal_rays.exr", "depth.exr", "white.exr", "preview.png")
 
@@ -104,7 +107,7 @@ def _in_order_ahead(f: Callable[[Any], Any], items: list) -> Iterator[Any]:
     """``f(item)`` of each item, in order, computed by one worker thread per usable core with at most that many
     results waiting (NumPy releases the interpreter lock in its array loops, so the principal rays of the next
     blocks are computed while the caller traces the current one through the Mitsuba scene).  One core: inline."""
-    workers = min(len(items), len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
+    workers = min(len(items), cpu_threads())
     if workers <= 1:
         yield from map(f, items)
         return
@@ -130,7 +133,7 @@ def _trace(camera: Any, table: Any, mitsuba_scene: Any | None) -> tuple[dict[str
         if mitsuba_scene is not None
         else {}
     )
-    step = max(1, (1 << 20) // cols)
+    step = max(1, _TRACE_BLOCK_PIXELS // cols)
     slices = [slice(r0, min(rows, r0 + step)) for r0 in range(0, rows, step)]
     for sl, r in zip(slices, _in_order_ahead(lambda sl: camera.principal_rays(table, sl), slices)):
         for k in range(3):
@@ -178,10 +181,15 @@ def write_products(camera: Any, context: Any) -> list[str]:
     (a dataset storing the camera geometry once); returns the names written."""
     folder = context.folder
     omit = set(getattr(context, "omit", ()))
-    with ThreadPoolExecutor(max_workers=1) as background:  # the preview needs the radiance only: one core of NumPy
-        preview = background.submit(_write_preview, camera, np.asarray(context.radiance), folder)
+    img = np.asarray(context.radiance)
+    if cpu_threads() <= 1:
         _write_geometry_products(camera, context, folder, omit)
-        preview.result()
+        _write_preview(camera, img, folder)
+    else:
+        with ThreadPoolExecutor(max_workers=1) as background:  # the preview needs the radiance only: NumPy, 1 core
+            preview = background.submit(_write_preview, camera, img, folder)
+            _write_geometry_products(camera, context, folder, omit)
+            preview.result()
     return [f for f in PRODUCT_FILES if f not in omit]
 
 

@@ -202,7 +202,7 @@ def render_scene(
     dict  Camera name → path of its ``radiance.exr``, plus ``"manifest"``.
     """
     from pyrosynth.sim.mitsuba.render import render_bands
-    from pyrosynth.sim.mitsuba.variant import use_variant
+    from pyrosynth.sim.mitsuba.variant import cpu_threads, use_variant
 
     say = progress or (lambda _msg: None)
     t_start = time.perf_counter()
@@ -223,7 +223,8 @@ def render_scene(
     umask = os.umask(0)
     os.umask(umask)
     stage.chmod(0o777 & ~umask)
-    writer = ThreadPoolExecutor(max_workers=1)  # radiance files are written while the products are computed
+    # radiance files are written while the products are computed, where the process has a second thread
+    writer = ThreadPoolExecutor(max_workers=1) if cpu_threads() > 1 else None
     try:
         outputs: dict[str, Path] = {}
         files = []
@@ -258,7 +259,10 @@ def render_scene(
                 "scene": scene.name,
             }
             planes = {b: image[..., k] for k, b in enumerate(cam.bands.names)}
-            writes.append(writer.submit(write_exr, cdir / "radiance.exr", planes, meta))  # OpenEXR frees the GIL
+            if writer is None:
+                write_exr(cdir / "radiance.exr", planes, meta)
+            else:
+                writes.append(writer.submit(write_exr, cdir / "radiance.exr", planes, meta))  # OpenEXR frees the GIL
             cam_record = cam.to_dict()
             cam_record["radiance_unit"] = "W m^-2 sr^-1"
             cam_record["spectral_quadrature"] = {
@@ -314,7 +318,8 @@ def render_scene(
     except OSError as exc:  # name the file as it would have been published (the staging folder is removed)
         raise _published_name(exc, stage, out_dir) from None
     finally:
-        writer.shutdown(wait=True)  # nothing is written into the staging folder after it is removed
+        if writer is not None:
+            writer.shutdown(wait=True)  # nothing is written into the staging folder after it is removed
         if stage.exists():
             shutil.rmtree(stage, ignore_errors=True)
     outputs["manifest"] = out_dir / manifest_name
