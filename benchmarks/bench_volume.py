@@ -17,7 +17,11 @@ the per-round ratios (the machine is shared: the load average is printed before 
 ``--scaling`` the quadrature's time against its work: grid 64³–256³ (fixed image and spp), spp 4–64 and
 image 128²–512², each with the log-log slope (1 = linear).
 
+``--flame ethylene`` renders the ``ethylene_lightfield`` preset's flame instead of the plume (its camera
+placed so that the box fills ~90 % of the field).
+
 Usage: python benchmarks/bench_volume.py [--res 512] [--grid 128] [--spp 16] [--repeat 3] [--variant V] [--step-study] [--scaling]
+       [--flame gaussian|ethylene]
 """
 
 from __future__ import annotations
@@ -35,6 +39,13 @@ def main() -> None:
     ap.add_argument("--grid", type=int, default=128)
     ap.add_argument("--spp", type=int, default=16)
     ap.add_argument("--nodes", type=int, default=8)
+    ap.add_argument(
+        "--flame",
+        choices=("gaussian", "ethylene"),
+        default="gaussian",
+        help="gaussian: the --grid^3 soot plume (default); ethylene: the ethylene_lightfield preset's flame "
+        "(160 x 48 x 48 voxels, its thin soot annulus), --grid ignored",
+    )
     ap.add_argument("--repeat", type=int, default=3, help="timed rounds (ours and volpath alternate)")
     ap.add_argument("--variant", default="llvm_ad_spectral", help="Mitsuba variant (cuda_ad_spectral on a GPU)")
     ap.add_argument(
@@ -56,22 +67,28 @@ def main() -> None:
     print(f"variant {args.variant}")
     import drjit as dr
 
-    from pyrosynth.scenes.fields import gaussian_flame
+    from pyrosynth.scenes.fields import SootOptics, gaussian_flame
+    from pyrosynth.scenes.flames import ethylene_coflow_flame
     from pyrosynth.sim.mitsuba.render import render_bands
     from pyrosynth.sim.physics.spectral import SpectralQuadrature, load_band_set
 
     n = args.grid
-    f = gaussian_flame(shape=(n, n, n), radius=0.006, height=0.05, peak_soot_volume_fraction=4e-6)
+    if args.flame == "ethylene":  # as scenes/presets/ethylene_lightfield.toml
+        f = ethylene_coflow_flame(shape=(160, 48, 48), oversample=2, soot=SootOptics(e_m=0.26, alpha=1.0))
+    else:
+        f = gaussian_flame(shape=(n, n, n), radius=0.006, height=0.05, peak_soot_volume_fraction=4e-6)
     lo, hi = np.array(f.bounds_min), np.array(f.bounds_max)
     M = np.eye(4)
     M[:3, :3] = np.diag(hi - lo)
     M[:3, 3] = lo
     centre = (lo + hi) / 2
+    # the plume 0.2 m away (as before); a taller flame's box filling ~90 % of the 16° field
+    distance = 0.2 if args.flame == "gaussian" else 0.55 * float(np.max(hi - lo)) / np.tan(np.radians(8.0))
     sensor = {
         "type": "perspective",
         "fov": 16.0,
         "to_world": mi.ScalarTransform4f().look_at(
-            origin=[centre[0], -0.2, centre[2]], target=list(centre), up=[0, 0, 1]
+            origin=[centre[0], -distance, centre[2]], target=list(centre), up=[0, 0, 1]
         ),
         "film": {"type": "hdrfilm", "width": args.res, "height": args.res},
     }
@@ -178,7 +195,8 @@ def main() -> None:
 
     rays = args.res * args.res * args.spp
     print(
-        f"image {args.res}x{args.res}, grid {n}^3, {args.spp} spp, {rays / 1e6:.1f} M camera rays; "
+        f"image {args.res}x{args.res}, {args.flame} flame on {'x'.join(map(str, f.temperature.shape))} voxels, "
+        f"{args.spp} spp, {rays / 1e6:.1f} M camera rays; "
         f"min / median / max of {len(runs['volpath'])} alternating rounds"
     )
     for estimator in scenes:
