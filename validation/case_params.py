@@ -277,20 +277,11 @@ def _paper_poses(v: Any, where: str) -> None:
 
 def _step_options(v: Any, where: str) -> None:
     """Step kind → options of that kind's default step (their values are checked by the step when it runs)."""
-    from pyrosynth.recon.plenoptic_steps import PLENOPTIC_STEPS
-    from pyrosynth.validation.plenoptic_lab import DEFAULT_STEPS
+    from pyrosynth.validation.plenoptic_lab import DEFAULT_STEPS, check_step_options
 
     if not isinstance(v, dict) or not all(isinstance(o, dict) for o in v.values()):
         raise InputTypeError(f"{where} must be a table of step kind → table of options; got {v!r}")
-    for kind, opts in v.items():
-        if kind not in DEFAULT_STEPS:
-            raise ValueError(f"{where}: unknown step kind {kind!r}; kinds are {list(DEFAULT_STEPS)}")
-        known = PLENOPTIC_STEPS[DEFAULT_STEPS[kind]].options
-        bad = sorted(set(opts) - set(known))
-        if bad:
-            raise ValueError(
-                f"{where}.{kind}: {DEFAULT_STEPS[kind]!r} has no option(s) {bad}; its options: {sorted(known)}"
-            )
+    check_step_options(v, DEFAULT_STEPS, where)
 
 
 def _sensor_overrides(v: Any, where: str) -> None:

@@ -41,6 +41,7 @@ __all__ = [
     "board_frames",
     "PlenopticLabResult",
     "calibrate_plenoptic_lab",
+    "check_step_options",
     "calibration_record",
     "write_plenoptic_calibration",
     "read_datasheet",
@@ -174,6 +175,25 @@ DEFAULT_STEPS = {
 }
 
 
+def check_step_options(
+    step_options: dict[str, dict[str, Any]] | None, steps: dict[str, str], where: str
+) -> dict[str, dict[str, Any]]:
+    """``step_options`` (step kind → options) checked against the kinds of :data:`DEFAULT_STEPS` and the options
+    of the step each kind runs (``steps``: kind → name in :data:`PLENOPTIC_STEPS`); the one check of both the
+    library call and a validation case's ``calibration_session.step_options`` (``where`` names it)."""
+    given = dict(step_options or {})
+    unknown = sorted(set(given) - set(DEFAULT_STEPS))
+    if unknown:
+        raise ValueError(f"{where}: unknown step kind(s) {unknown}; kinds are {list(DEFAULT_STEPS)}")
+    for kind, opts in given.items():
+        name = steps[kind]
+        known = PLENOPTIC_STEPS[name].options
+        bad = sorted(set(opts) - set(known))
+        if bad:
+            raise ValueError(f"{where}.{kind}: {name!r} has no option(s) {bad}; its options: {sorted(known)}")
+    return given
+
+
 def calibrate_plenoptic_lab(
     white_dir: str | Path,
     board_dir: str | Path,
@@ -193,21 +213,15 @@ def calibrate_plenoptic_lab(
     unknown = sorted(set(chosen) - set(DEFAULT_STEPS))
     if unknown:
         raise ValueError(f"steps: unknown step kind(s) {unknown}; kinds are {list(DEFAULT_STEPS)}")
-    given = dict(step_options or {})
-    unknown = sorted(set(given) - set(DEFAULT_STEPS))
-    if unknown:
-        raise ValueError(f"step_options: unknown step kind(s) {unknown}; kinds are {list(DEFAULT_STEPS)}")
     run = {}
     for kind, name in chosen.items():
         info = active(PLENOPTIC_STEPS)[name]
         if info.step != kind:
             raise ValueError(f"steps: {name!r} is a {info.step} step, not a {kind} step")
+    given = check_step_options(step_options, chosen, "step_options")
+    for kind, name in chosen.items():
+        info = active(PLENOPTIC_STEPS)[name]
         opts = dict(given.get(kind, {}))
-        bad = sorted(set(opts) - set(info.options))
-        if bad:
-            raise ValueError(
-                f"step_options.{kind}: {name!r} has no option(s) {bad}; its options: {sorted(info.options)}"
-            )
         run[kind] = functools.partial(info.function, **opts) if opts else info.function
 
     t0 = time.perf_counter()

@@ -80,7 +80,7 @@ def test_calibration_session_parameters_are_checked() -> None:
         ({"boards": 3}, r"boards"),
         ({"step_options": {"corners": 0.7}}, r"calibration_session.step_options"),
         ({"step_options": {"corners": {"fit_fraktion": 0.7}}}, r"step_options.corners: 'corners_saddle' has no"),
-        ({"step_options": {"corner": {"fit_fraction": 0.7}}}, r"unknown step kind 'corner'"),
+        ({"step_options": {"corner": {"fit_fraction": 0.7}}}, r"unknown step kind\(s\) \['corner'\]"),
     ):
         with pytest.raises((ValueError, TypeError), match=match):
             check_case_params("flame_tomography", {**base, "calibration_session": bad}, "c")
