@@ -51,6 +51,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from pyrosynth.recon.camera_data import NominalCamera, NominalChannel
 from pyrosynth.recon.true_temperature import EmissivityTable
@@ -128,15 +129,6 @@ def _summary(a: Any) -> Any:
         "max": float(np.nanmax(arr)),
         "mean": float(np.nanmean(arr)),
     }
-
-
-def _axis_rotation(axis: int, angle: float) -> np.ndarray:
-    """Rotation by ``angle`` [rad] about world axis ``axis`` (0, 1, 2 = x, y, z)."""
-    c, s = np.cos(angle), np.sin(angle)
-    i, j = [k for k in range(3) if k != axis]
-    R = np.eye(3)
-    R[i, i], R[i, j], R[j, i], R[j, j] = c, -s, s, c
-    return R
 
 
 def _centroid(lam: np.ndarray, S: np.ndarray) -> float:
@@ -441,8 +433,8 @@ class LabKnowledge:
         rng = self._rng(name)
         ang = np.radians(rng.normal(0.0, self.registration_angle_sigma_deg, 3))
         shift = rng.normal(0.0, self.registration_position_sigma_mm, 3) * 1e-3
-        Rx, Ry, Rz = (_axis_rotation(k, a) for k, a in enumerate(ang))
-        dR = Rz @ Ry @ Rx
+        turn = Rotation.from_euler("xyz", ang)  # about the world's x, then y, then z: Rz Ry Rx
+        dR = turn.as_matrix()
         out = M.copy()
         out[:3, :3] = dR @ M[:3, :3]
         out[:3, 3] = M[:3, 3] + shift
@@ -451,7 +443,7 @@ class LabKnowledge:
             {"angles_deg": np.degrees(ang).tolist(), "shift_mm": (shift * 1e3).tolist()},
             "the true placement",
             {
-                "angle_deg": float(np.degrees(np.arccos(np.clip((np.trace(dR) - 1) / 2, -1.0, 1.0)))),
+                "angle_deg": float(np.degrees(turn.magnitude())),
                 "shift_mm": float(np.linalg.norm(shift) * 1e3),
             },
             f"the board's seat on the burner: σ {self.registration_angle_sigma_deg:g}° per axis, "

@@ -164,3 +164,9 @@ def test_registration_board_placement_error_is_a_small_rigid_motion_and_the_orac
     assert 0 < angle < 5 * 0.2 * np.sqrt(3) and 0 < shift < 5 * 0.3 * np.sqrt(3)
     assert abs(rec["deviation"]["angle_deg"] - angle) < 1e-9 and abs(rec["deviation"]["shift_mm"] - shift) < 1e-9
     assert not np.array_equal(B, LabKnowledge(seed=4).registration_board_to_world(M, board="jig"))
+    # the turn is Rz Ry Rx of the recorded angles (about the world's x, then y, then z), built here by hand
+    ax, ay, az = np.radians(rec["given"]["angles_deg"])  # recorded to 12 digits
+    Rx = np.array([[1, 0, 0], [0, np.cos(ax), -np.sin(ax)], [0, np.sin(ax), np.cos(ax)]])
+    Ry = np.array([[np.cos(ay), 0, np.sin(ay)], [0, 1, 0], [-np.sin(ay), 0, np.cos(ay)]])
+    Rz = np.array([[np.cos(az), -np.sin(az), 0], [np.sin(az), np.cos(az), 0], [0, 0, 1]])
+    np.testing.assert_allclose(R, Rz @ Ry @ Rx @ M[:3, :3], atol=1e-11)
