@@ -298,7 +298,8 @@ def fit_band_response(
         w = positive_scalar(fit_shift_nm, "fit_shift_nm", "nm")
         need += 2
     if series.size < need:
-        raise ValueError(f"the band-response fit needs >= {need} set-points; got {series.size}")
+        with_shift = " with fit_shift_nm" if fit_shift_nm is not None else ""
+        raise ValueError(f"the band-response fit{with_shift} needs >= {need} set-points; got {series.size}")
     shift = 0.0
     if fit_shift_nm is not None:
         from scipy.optimize import minimize_scalar

@@ -428,6 +428,13 @@ def _tomography_parser(rsub: argparse._SubParsersAction) -> None:
         "session names (for rendered data: the rendering bands, exact knowledge)",
     )
     t.add_argument(
+        "--fit-band-shift",
+        type=_positive_float,
+        metavar="NM",
+        help="also move each band by up to NM nm to the shift the blackbody set-points' growth with T asks for "
+        "(>= 3 set-points at distinct temperatures; the temperatures then use the moved bands)",
+    )
+    t.add_argument(
         "--emission-fraction", type=_positive_float, default=0.05, help="voxels below it of the peak get NaN"
     )
     t.add_argument("--out", type=Path, required=True, help="output folder")
@@ -444,6 +451,7 @@ def _recon_tomography(args: argparse.Namespace) -> int:
     from pyrosynth.validation.lab import nominal_camera
     from pyrosynth.validation.tomography_lab import (
         band_radiance_images,
+        fitted_nominal,
         read_lab_session,
         read_plenoptic_calibration,
         reconstruct_tomography,
@@ -477,7 +485,10 @@ def _recon_tomography(args: argparse.Namespace) -> int:
     bands = load_band_set(args.bands_file if args.bands_file is not None else rec["band_set"])
     nominal = nominal_camera(SimpleNamespace(name=cal.camera_name, bands=bands))
     need = ("R", "G") if args.temperature == "ratio" else ("R",)
-    radiance, info = band_radiance_images(args.flame, args.blackbody, cal, nominal, bands=need)
+    radiance, info = band_radiance_images(
+        args.flame, args.blackbody, cal, nominal, bands=need, fit_shift_nm=args.fit_band_shift
+    )
+    nominal = fitted_nominal(nominal, info)  # the moved bands, where --fit-band-shift moved them
     res = reconstruct_tomography(
         radiance,
         cal.camera,
@@ -515,7 +526,9 @@ def _recon_tomography(args: argparse.Namespace) -> int:
         f"{res.valid.sum()} voxels with a temperature, frame {grid.frame})"
     )
     for b in res.rows:
-        print(f"band {b}: {res.rows[b]} rows, {res.nnz[b]} non-zeros, {info['bands'][b]['pixels']} pixels")
+        moved = info["bands"][b].get("band_shift_nm")
+        shift = "" if moved is None else f", band moved {moved:+.2f} nm"
+        print(f"band {b}: {res.rows[b]} rows, {res.nnz[b]} non-zeros, {info['bands'][b]['pixels']} pixels{shift}")
     if T.size:
         print(f"temperature: median {float(np.median(T)):.1f} K, range {float(T.min()):.1f} .. {float(T.max()):.1f} K")
     return 0

@@ -31,6 +31,7 @@ Reconstruction (:func:`reconstruct_tomography`)
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -66,6 +67,7 @@ __all__ = [
     "read_plenoptic_calibration",
     "read_lab_session",
     "band_radiance_images",
+    "fitted_nominal",
     "TomographyResult",
     "reconstruct_tomography",
     "write_tomography",
@@ -231,13 +233,20 @@ def band_radiance_images(
     *,
     bands: tuple[str, ...] = ("R", "G"),
     min_flat: float = 0.5,
+    fit_shift_nm: float | None = None,
 ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """Band radiance [W m⁻² sr⁻¹] of every measured pixel of the flame exposure, per band (module docstring).
+
+    ``fit_shift_nm``: the band-response fit also moves each band of ``nominal`` along λ by up to this many nm,
+    to the shift the set-points' growth with T asks for (``band_response``'s ``fit_shift_nm``: >= 3 set-points
+    at distinct temperatures); the radiance is then of the moved band, and :func:`fitted_nominal` gives the
+    camera with those bands for the temperature inversion.  None: the bands of ``nominal`` as they are.
 
     Returns
     -------
     (radiance, info)  radiance: band → (rows, cols) array, NaN where the band has no usable pixel; info: the
-                      calibration per band (gain, set-points, pixels used, saturated) for the record.
+                      calibration per band (gain, set-points, pixels used, saturated, the band shift [nm] when
+                      fitted) for the record.
     """
     flame_dir, blackbody_dir = Path(flame_dir), Path(blackbody_dir)
     fl_index = read_lab_session(flame_dir, "flame")
@@ -294,7 +303,8 @@ def band_radiance_images(
             },
             dark={b: np.zeros(len(temps))},
         )
-        model = calibrate_camera("band_response", series, nominal, channels=(b,), fit_offset=False)[b]
+        options: dict[str, Any] = {} if fit_shift_nm is None else {"fit_shift_nm": fit_shift_nm}
+        model = calibrate_camera("band_response", series, nominal, channels=(b,), fit_offset=False, **options)[b]
         L = np.full((rows, cols), np.nan)
         L[good] = model.band_radiance(net[ch][good] / flat[good], float(shot["integration_time_s"]))
         radiance[b] = L
@@ -305,7 +315,19 @@ def band_radiance_images(
             "saturated": int(saturated.sum()),
             "min_flat": float(min_flat),
         }
+        if fit_shift_nm is not None:
+            info["bands"][b]["band_shift_nm"] = float(model.band_shift_nm)
     return radiance, info
+
+
+def fitted_nominal(nominal: NominalCamera, info: dict[str, Any]) -> NominalCamera:
+    """``nominal`` with each band that :func:`band_radiance_images` moved (``info["bands"][b]["band_shift_nm"]``)
+    moved by that shift: the bands its radiance is of."""
+    shifts = {b: rec["band_shift_nm"] for b, rec in info["bands"].items() if "band_shift_nm" in rec}
+    return dataclasses.replace(
+        nominal,
+        channels=tuple(c.shifted(shifts[c.name] * 1e-9) if c.name in shifts else c for c in nominal.channels),
+    )
 
 
 def _available_memory_bytes() -> int:

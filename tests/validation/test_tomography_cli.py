@@ -49,6 +49,18 @@ def lab(tmp_path_factory) -> Path:
     hot = Shot(label="T1273K", integration_time=t_bb, frames=4, plate_temperatures=(("blackbody", 1273.15),))
     dark_bb = Shot(label="dark", integration_time=t_bb, frames=4, dark=True)
     record_session(Session(name="blackbody", scene=bb, shots=(hot, dark_bb), surface_truth=False), out / "blackbody")
+    # a set-point series for the band-shift fit: four temperatures, each exposed near full scale (as a lab does;
+    # at one exposure the coolest G set-point would hold ~2 % of the hottest's signal), a dark per exposure
+    series = []
+    for T in (1073.15, 1143.15, 1208.15, 1273.15):
+        t_T = exposure_for_level(cam, [c.band_radiance(T) for c in cam.bands.channels], 0.7)
+        series += [
+            Shot(label=f"T{T:.0f}K", integration_time=t_T, frames=4, plate_temperatures=(("blackbody", T),)),
+            Shot(label=f"dark{T:.0f}K", integration_time=t_T, frames=4, dark=True),
+        ]
+    record_session(
+        Session(name="blackbody", scene=bb, shots=tuple(series), surface_truth=False), out / "blackbody_series"
+    )
     o = cam.optics
     table = microlens_table(o)
     rec = {
@@ -228,3 +240,46 @@ def test_cone_rays_binning_and_solver_options(lab, tmp_path):
     assert str(z["solver"]) == "damped_lsqr"
     # 4 x 4 bins hold 4 R sites (RGGB): about a quarter of the pixels' rows
     assert rec["rows"]["R"] < 0.3 * rec["radiometry"]["bands"]["R"]["pixels"]
+
+
+def test_band_shift_fit_finds_a_data_sheet_off_by_3_nm(lab, tmp_path):
+    """``--fit-band-shift 10`` on a four-set-point series: with the camera's own bands the fitted shift is ~0; with a
+    data sheet whose curves sit 3 nm to the blue (``--bands-file``), the fit moves them back by ~+3 nm, and the
+    temperatures follow the moved bands (closer to the own-bands run than without the fit)."""
+    from pyrosynth.sim.physics.spectral import load_band_set
+
+    bands = load_band_set("rgb_raytrix")
+    sheet = tmp_path / "sheet.csv"
+    lam = bands.channels[0].wavelength
+    rows = ["wavelength_nm," + ",".join(c.name for c in bands.channels)]
+    for k, x in enumerate(lam):
+        rows.append(f"{(x - 3e-9) * 1e9:.6f}," + ",".join(f"{c.response[k]:.9g}" for c in bands.channels))
+    sheet.write_text("\n".join(rows) + "\n")
+
+    def run(out, *more):
+        args = _args(lab, out, *more)
+        args[args.index(str(lab / "blackbody"))] = str(lab / "blackbody_series")
+        r = run_cli(*args)
+        assert r.returncode == 0, r.stderr
+        z = np.load(out / "tomography.npz")
+        return z["temperature_K"], json.loads(str(z["record"]))["radiometry"]["bands"]
+
+    T_own, own = run(tmp_path / "own", "--fit-band-shift", "10")
+    T_off, _ = run(tmp_path / "off", "--bands-file", str(sheet))
+    T_fit, fit = run(tmp_path / "fit", "--bands-file", str(sheet), "--fit-band-shift", "10")
+    for b in ("R", "G"):
+        # measured: 0.025 nm with the own bands, 3.025 nm with the data sheet (four set-points x ~5000 pixels)
+        assert abs(own[b]["band_shift_nm"]) < 0.2, own[b]  # the camera's own bands: no shift wanted
+        assert abs(fit[b]["band_shift_nm"] - 3.0) < 0.2, fit[b]  # the data sheet's 3 nm put back
+    both = np.isfinite(T_own) & np.isfinite(T_off) & np.isfinite(T_fit)
+    assert both.sum() > 5
+    off = np.median(np.abs(T_off[both] / T_own[both] - 1))
+    fitted = np.median(np.abs(T_fit[both] / T_own[both] - 1))
+    assert fitted < 0.2 * off, (fitted, off)  # measured: 6.7e-5 against 1.6e-3
+
+
+def test_band_shift_fit_needs_a_set_point_series(lab, tmp_path):
+    out = tmp_path / "out"
+    _one_error_line(
+        run_cli(*_args(lab, out, "--fit-band-shift", "10")), out, "fit with fit_shift_nm needs >= 3 set-points"
+    )
