@@ -11,7 +11,6 @@ a file on its global thread pool, one thread per core this process may use
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 from typing import Any
 
@@ -26,13 +25,15 @@ METADATA_ATTRIBUTE = "pyrosynth"
 
 
 def exr_threads() -> int:
-    """Give OpenEXR's global thread pool one thread per usable core unless it has threads already
-    (the pool is per process; OpenEXR's default is none); returns the thread count [-]."""
+    """Give OpenEXR's global thread pool one thread per thread this process may use
+    (:func:`pyrosynth.sim.mitsuba.variant.cpu_threads`: a one-thread dataset worker compresses on one) unless it
+    has threads already (the pool is per process; OpenEXR's default is none); returns the thread count [-]."""
     import OpenEXR
 
+    from pyrosynth.sim.mitsuba.variant import cpu_threads
+
     if OpenEXR.global_thread_count() == 0:
-        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-        OpenEXR.set_global_thread_count(max(1, cores))
+        OpenEXR.set_global_thread_count(cpu_threads())
     return int(OpenEXR.global_thread_count())
 
 

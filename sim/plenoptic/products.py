@@ -103,11 +103,16 @@ def _write_rays(camera: Any, rays: dict[str, np.ndarray], folder: Path) -> None:
     )
 
 
+#: Most blocks :func:`_in_order_ahead` computes at once (each ~0.2 GB at its peak for 1 Mpx of principal rays) [-].
+_AHEAD = 4
+
+
 def _in_order_ahead(f: Callable[[Any], Any], items: list) -> Iterator[Any]:
-    """``f(item)`` of each item, in order, computed by one worker thread per usable core with at most that many
-    results waiting (NumPy releases the interpreter lock in its array loops, so the principal rays of the next
-    blocks are computed while the caller traces the current one through the Mitsuba scene).  One core: inline."""
-    workers = min(len(items), cpu_threads())
+    """``f(item)`` of each item, in order, computed by one worker thread per thread of :func:`cpu_threads` (at most
+    :data:`_AHEAD`), with at most that many results computed or waiting (NumPy releases the interpreter lock in its
+    array loops, so the principal rays of the next blocks are computed while the caller traces the current one
+    through the Mitsuba scene).  One thread: inline."""
+    workers = min(len(items), cpu_threads(), _AHEAD)
     if workers <= 1:
         yield from map(f, items)
         return

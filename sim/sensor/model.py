@@ -468,6 +468,8 @@ class SensorModel:
         L = np.asarray(radiance)
         if L.ndim != 3 or L.shape[2] != len(bands):
             raise ValueError(f"radiance must have shape (rows, cols, {len(bands)}) [W m^-2 sr^-1]; got {L.shape}")
+        if L.dtype.kind not in "biuf":
+            raise InputTypeError(f"radiance must be a numeric array [W m^-2 sr^-1]; got dtype {L.dtype}")
         # two reductions instead of a frame of booleans: a NaN makes the minimum NaN (not >= 0), inf the maximum inf
         if L.size and not (L.min() >= 0 and L.max() < np.inf):
             raise ValueError("radiance must be finite and >= 0 W m^-2 sr^-1")

@@ -42,10 +42,6 @@ __all__ = [
 #: byte-identical across workers, and the values mean nothing anyway.
 LOS_FLOOR = 1e-9
 
-#: Gauss–Legendre cuts of each volume's segment for the emission-weighted depth [-]: a uniform slab's
-#: 1 − e^(−κ s) to float32; the smoke scene's plume within 10 µm of 64 cuts wherever the band radiance is
-#: > 1e-3 of its peak (fainter pixels, whose emission is a thin ambient fringe, within ~1 mm).
-
 
 def los_temperature(mscene: Any, quadrature: SpectralQuadrature, rays: Any) -> tuple[list, list]:
     """Emission-weighted temperature [K] and volume band radiance [W m⁻² sr⁻¹] along ``rays``, per band.

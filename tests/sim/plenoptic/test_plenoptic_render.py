@@ -478,19 +478,30 @@ def test_in_order_ahead_keeps_the_order_and_bounds_what_waits(monkeypatch):
     from pyrosynth.sim.plenoptic import products
 
     monkeypatch.setattr(products, "cpu_threads", lambda: 3)
-    lock, running, peak = threading.Lock(), [0], [0]
+    lock, running, peak, started = threading.Lock(), [0], [0], [0]
 
     def f(k):
         with lock:
             running[0] += 1
+            started[0] += 1
             peak[0] = max(peak[0], running[0])
         time.sleep(0.002 * ((7 * k) % 5))  # later items often finish first
         with lock:
             running[0] -= 1
         return k * k
 
-    assert list(products._in_order_ahead(f, list(range(20)))) == [k * k for k in range(20)]
-    assert 1 < peak[0] <= 3
+    got, ahead = [], 0
+    for r in products._in_order_ahead(f, list(range(20))):
+        time.sleep(0.003)  # a slow consumer: the workers must not run further ahead than 3
+        with lock:
+            ahead = max(ahead, started[0] - len(got))
+        got.append(r)
+    assert got == [k * k for k in range(20)]
+    assert 1 < peak[0] <= 3 and ahead <= 3, (peak, ahead)
+    monkeypatch.setattr(products, "cpu_threads", lambda: 64)  # many cores: still at most _AHEAD blocks at once
+    started[0], peak[0] = 0, 0
+    assert list(products._in_order_ahead(f, list(range(12)))) == [k * k for k in range(12)]
+    assert peak[0] <= products._AHEAD
     monkeypatch.setattr(products, "cpu_threads", lambda: 1)
     assert list(products._in_order_ahead(f, [2, 1])) == [4, 1]  # one thread: inline
 
@@ -499,23 +510,19 @@ def test_render_products_are_the_same_bytes_with_one_thread_and_two(tmp_path, mi
     """The overlapped products (principal rays ahead in worker threads, the preview and the radiance file in the
     background) write the same files as the one-thread path: a flame, a plenoptic camera with a sensor, blocks of
     a few rows."""
-    import drjit as dr
-
     from pyrosynth.scenes.resources import preset_path
+    from pyrosynth.sim.mitsuba import variant
     from pyrosynth.sim.mitsuba.scene import load_scene
     from pyrosynth.sim.plenoptic import products
     from pyrosynth.validation.jobs.render import render_scene
 
     monkeypatch.setattr(products, "_TRACE_BLOCK_PIXELS", 4096)  # ~20 blocks of rows
     scene = load_scene(preset_path("ethylene_lightfield")).with_overrides(spp=1, resolution_scale=0.05)
-    before = dr.thread_count()
     digests = {}
-    try:
-        for threads in (1, 2):
-            dr.set_thread_count(threads)
-            out = render_scene(scene, tmp_path / f"t{threads}", timestamp=False)
-            digests[threads] = json.loads(out["manifest"].read_text())["files"]
-    finally:
-        dr.set_thread_count(before)
+    for threads in (1, 2):  # the threads the products may use, whatever the machine has
+        monkeypatch.setattr(products, "cpu_threads", lambda n=threads: n)
+        monkeypatch.setattr(variant, "cpu_threads", lambda n=threads: n)  # render_scene's background writer
+        out = render_scene(scene, tmp_path / f"t{threads}", timestamp=False)
+        digests[threads] = json.loads(out["manifest"].read_text())["files"]
     assert "lightfield_rgb/los_truth.exr" in digests[1] and "lightfield_rgb/preview.png" in digests[1]
     assert digests[1] == digests[2]

@@ -290,6 +290,14 @@ def test_expose_refuses_radiance_that_is_not_finite_and_non_negative(value):
     assert s.expose(L, bands, rng=0).shape == L.shape
 
 
+def test_expose_refuses_a_non_numeric_radiance_array():
+    s, bands = sensor_preset("ingaas_xeva_like"), NIR
+    L = np.ones((4, 6, len(bands)), object)
+    L[0, 0, 0] = np.nan  # an object array's minimum depends on the order: it must not reach the checks at all
+    with pytest.raises(TypeError, match="radiance must be a numeric array"):
+        s.expose(L, bands, rng=0)
+
+
 def test_sensor_table_forms():
     assert sensor_from_table("ingaas_xeva_like", "camera 'x'").gain == SENSOR_PRESETS["ingaas_xeva_like"]["gain"]
     s = sensor_from_table({"preset": "cmos_rgb_plenoptic", "integration_time": 1e-3}, "camera 'x'")

@@ -169,8 +169,8 @@ def test_emission_weighted_depth_of_a_uniform_slab(mi):
     )
     truth = render_los_truth(scene, SpectralQuadrature(bands=load_band_set("rgb_raytrix")))
     expected = (y0 + 1.0) + _slab_depth(kappa, y1 - y0)
-    # Gauss-Legendre on 1 - exp(-kappa s) is exact to ~1e-9; float32 distances and sums: 2e-5 relative
-    np.testing.assert_allclose(truth["depth"], expected, rtol=2e-5)
+    # the uniform slab's closed-form moment; float32 distances and sums: 2e-6 relative
+    np.testing.assert_allclose(truth["depth"], expected, rtol=2e-6)
     np.testing.assert_allclose(truth["temperature"], 1450.0, rtol=1e-6)
 
 
@@ -190,6 +190,32 @@ def test_emission_weighted_depth_of_thin_and_opaque_slabs(mi, kappa):
     )
     truth = render_los_truth(scene, SpectralQuadrature(bands=load_band_set("rgb_raytrix")))
     np.testing.assert_allclose(truth["depth"], (y0 + 1.0) + _slab_depth(kappa, y1 - y0), rtol=2e-6)
+
+
+def test_marched_slab_places_each_steps_emission_at_its_attenuated_mean(mi):
+    """A gridded (marched, not closed-form) uniform slab with steps of optical depth ξ = 0.1 (κ = 100 m⁻¹, 1 mm
+    voxels, one voxel a step): each step's emission sits ds·ξ/12 = 8.3 µm before its midpoint, so the midpoint
+    alone would be 8.3 µm off the closed form; with the term, within 1 µm (the next term is ds·ξ³/720 ≈ 1.4e-3 µm
+    a step; float32 distances 2 cm from the origin)."""
+    from pyrosynth.sim.truth.volume import render_los_truth
+
+    y0, y1, kappa, shape = -0.01, 0.01, 100.0, (4, 20, 4)
+    grid = {
+        "type": "emissive_grid",
+        "step_voxels": 1.0,
+        "temperature": mi.TensorXf(np.full((*shape, 1), 1450.0, np.float32)),
+        "absorption": mi.TensorXf(np.full((*shape, 1), kappa, np.float32)),
+        "to_world": mi.ScalarTransform4f().translate([-0.05, y0, -0.05]).scale([0.1, y1 - y0, 0.1]),
+    }
+    scene = mi.load_dict(
+        {
+            "type": "scene",
+            "integrator": {"type": "thermal_transfer", "gas": grid},
+            "sensor": ortho(mi, origin=(0, -0.03, 0)),
+        }
+    )
+    truth = render_los_truth(scene, SpectralQuadrature(bands=load_band_set("rgb_raytrix")))
+    np.testing.assert_allclose(truth["depth"], (y0 + 0.03) + _slab_depth(kappa, y1 - y0), rtol=0, atol=1e-6)
 
 
 def test_emission_weighted_depth_of_two_slabs(mi):
@@ -216,8 +242,8 @@ def test_emission_weighted_depth_of_two_slabs(mi):
     zf, zb = (-0.02 + 1.0) + _slab_depth(k1, d), (0.0 + 1.0) + _slab_depth(k2, d)
     w = q.weights[0]
     expected = np.sum(w * (Lf * zf + Lb * zb)) / np.sum(w * (Lf + Lb))
-    # volume by volume, Gauss-Legendre: float32 sums, 2e-5 relative
-    np.testing.assert_allclose(truth["depth"], expected, rtol=2e-5)
+    # volume by volume, closed-form moments: float32 sums, 2e-6 relative
+    np.testing.assert_allclose(truth["depth"], expected, rtol=2e-6)
 
 
 def test_plenoptic_depth_along_the_optical_axis(mi):
