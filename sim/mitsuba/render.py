@@ -6,7 +6,11 @@ blocks of bounded memory, and results are bit-reproducible for a seed on CPU.
 Each pixel receives ``spp`` rays through uniformly jittered positions inside its
 area (a box-filtered pixel, i.e. the pixel integrates irradiance over its area);
 the sum over a pixel's samples is a sequential ``dr.block_sum``, so the order of
-floating-point additions never depends on threads.
+floating-point additions never depends on threads.  The random numbers come in sampling
+blocks of rows (:data:`BLOCK_LANES` rays, each block's own seed); :data:`LAUNCH_BLOCKS` of
+them are traced in one kernel launch by :class:`BlockSampler`, which draws each block's
+numbers as Mitsuba's ``independent`` sampler seeded for that block would, so the image does
+not depend on how many blocks share a launch.
 """
 
 from __future__ import annotations
@@ -18,10 +22,50 @@ import numpy as np
 from pyrosynth.scenes.checks import number
 from pyrosynth.sim.physics.spectral import SpectralQuadrature
 
-__all__ = ["render_bands", "BLOCK_LANES"]
+__all__ = ["render_bands", "BLOCK_LANES", "LAUNCH_BLOCKS", "BlockSampler"]
 
-#: Rays traced per kernel launch; bounds memory for any sensor size [-].
+#: Rays of one sampling block [-]: each block's random numbers are Mitsuba's independent sampler seeded with the
+#: block's own seed (so the same seed gives the same image whatever :data:`LAUNCH_BLOCKS` is).
 BLOCK_LANES = 1 << 20
+#: Sampling blocks traced in one kernel launch [-]: bounds memory for any sensor size, and spreads the
+#: interpreter's tracing of each launch (~20 ms, one core) over more rays.
+LAUNCH_BLOCKS = 8
+
+
+class BlockSampler:
+    """``next_1d`` / ``next_2d`` giving, lane by lane, the numbers of Mitsuba's ``independent`` sampler seeded per
+    sampling block (``seed(block_seed, block_lanes)``: PCG32 with state and stream from the Tiny Encryption
+    Algorithm of (seed, lane index within the block)), for several blocks in one launch."""
+
+    DRJIT_STRUCT = {"rng": None}  # a PyTree: symbolic loops carry the generator's state
+
+    def __init__(self, rng: Any = None) -> None:  # Dr.Jit makes copies with no arguments
+        self.rng = rng
+
+    @classmethod
+    def for_blocks(cls, seeds: list[int], block_lanes: int, lanes: int) -> BlockSampler:
+        """``seeds``: one per block of ``block_lanes`` consecutive lanes (the last may be shorter), ``lanes`` in all."""
+        import drjit as dr
+        import mitsuba as mi
+
+        idx = dr.arange(mi.UInt32, int(lanes))
+        size = dr.opaque(mi.UInt32, int(block_lanes))
+        block = idx // size
+        local = idx - block * size
+        seed = dr.gather(mi.UInt32, mi.UInt32(np.asarray(seeds, np.uint32)), block)
+        v0, v1 = mi.sample_tea_32(seed, local)
+        rng = mi.PCG32()
+        rng.seed(initstate=v0, initseq=v1)
+        return cls(rng)
+
+    def next_1d(self, active: Any = True) -> Any:
+        return self.rng.next_float32(active)
+
+    def next_2d(self, active: Any = True) -> Any:
+        import mitsuba as mi
+
+        u = self.next_1d(active)
+        return mi.Point2f(u, self.next_1d(active))
 
 
 def _seed32(seed: int, *words: int) -> int:
@@ -77,11 +121,15 @@ def render_bands(
 
     rows_per_block = max(1, min(rows, block_lanes // (cols * spp)))
     image = np.zeros((rows, cols, n_bands), dtype=np.float64)
-    sampler = mi.load_dict({"type": "independent"})
-    for block, r0 in enumerate(range(0, rows, rows_per_block)):
-        nr = min(rows_per_block, rows - r0)
+    starts = list(range(0, rows, rows_per_block))
+    for first in range(0, len(starts), LAUNCH_BLOCKS):  # LAUNCH_BLOCKS sampling blocks of rows per launch
+        blocks = range(first, min(first + LAUNCH_BLOCKS, len(starts)))
+        r0 = starts[first]
+        nr = min(rows, starts[blocks[-1]] + rows_per_block) - r0
         lanes = nr * cols * spp
-        sampler.seed(dr.opaque(mi.UInt32, _seed32(seed, sensor_index, block)), lanes)
+        sampler = BlockSampler.for_blocks(
+            [_seed32(seed, sensor_index, b) for b in blocks], rows_per_block * cols * spp, lanes
+        )
         idx = dr.arange(mi.UInt32, lanes)
         pix = idx // spp
         x = mi.Float(pix % cols)

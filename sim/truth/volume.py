@@ -216,7 +216,7 @@ def _render_rays(mscene: Any, sensor: Any, trace: Any, n_bands: int, mi: Any) ->
 
     cols, rows = (int(v) for v in sensor.film().size())
     out: dict[str, np.ndarray] = {}
-    for r0, nr, ray, valid in _pixel_ray_blocks(sensor, 1 << 18, mi):
+    for r0, nr, ray, valid in _pixel_ray_blocks(sensor, 1 << 20, mi):
         res = trace(ray)
         invalid = None if valid is None else ~np.asarray(valid, dtype=bool).reshape(nr, cols)
         for name, per_band in res.items():

@@ -353,15 +353,22 @@ def make_plenoptic_sensor() -> type:
 
         def render_white(self, spp: int, seed: int = 0, block_lanes: int = 1 << 20) -> np.ndarray:
             """White image: pixel values for a uniform Lambertian field of unit radiance, (rows, cols) [-]."""
+            from pyrosynth.sim.mitsuba.render import LAUNCH_BLOCKS, BlockSampler
+
             cols, rows = self.optics.resolution
             rows_per_block = max(1, min(rows, block_lanes // (cols * spp)))
             image = np.zeros((rows, cols))
-            sampler = mi.load_dict({"type": "independent"})
-            for block, r0 in enumerate(range(0, rows, rows_per_block)):
-                nr = min(rows_per_block, rows - r0)
+            starts = list(range(0, rows, rows_per_block))
+            for first in range(0, len(starts), LAUNCH_BLOCKS):  # sampling blocks seeded one by one, launched together
+                blocks = range(first, min(first + LAUNCH_BLOCKS, len(starts)))
+                r0 = starts[first]
+                nr = min(rows, starts[blocks[-1]] + rows_per_block) - r0
                 lanes = nr * cols * spp
-                s = int(np.random.SeedSequence(seed, spawn_key=(0x77, block)).generate_state(1, np.uint32)[0])
-                sampler.seed(dr.opaque(mi.UInt32, s), lanes)
+                seeds = [
+                    int(np.random.SeedSequence(seed, spawn_key=(0x77, b)).generate_state(1, np.uint32)[0])
+                    for b in blocks
+                ]
+                sampler = BlockSampler.for_blocks(seeds, rows_per_block * cols * spp, lanes)
                 pix = dr.arange(mi.UInt32, lanes) // spp
                 x = mi.Float(pix % cols)
                 y = mi.Float(pix // cols) + dr.opaque(mi.Float, r0)

@@ -270,6 +270,44 @@ def test_same_seed_same_image_different_seed_different(mi):
     assert not np.array_equal(a, c)
 
 
+def test_block_sampler_gives_the_independent_samplers_numbers_block_by_block(mi):
+    """Several sampling blocks in one launch (the last shorter) draw, lane by lane, what Mitsuba's ``independent``
+    sampler seeded per block draws, masked draws included (a masked lane keeps its state)."""
+    import drjit as dr
+
+    from pyrosynth.sim.mitsuba.render import BlockSampler
+
+    seeds, size, total = [11, 2**31 + 5, 7], 1000, 2500
+    ours = BlockSampler.for_blocks(seeds, size, total)
+    mask = mi.Bool(np.arange(total) % 3 != 0)
+    got = [np.array(ours.next_1d()), np.array(ours.next_1d(mask)), np.array(ours.next_2d().y)]
+    for b, seed in enumerate(seeds):
+        n = min(size, total - b * size)
+        ref = mi.load_dict({"type": "independent"})
+        ref.seed(dr.opaque(mi.UInt32, seed), n)
+        sl = slice(b * size, b * size + n)
+        want = [np.array(ref.next_1d()), np.array(ref.next_1d(mi.Bool(np.asarray(mask)[sl]))), None]
+        want[2] = np.array(ref.next_2d().y)
+        for g, w in zip(got, want):
+            np.testing.assert_array_equal(g[sl], w)
+
+
+@pytest.mark.parametrize("estimator", ["quadrature", "tracking"])
+def test_launching_blocks_together_changes_no_pixel(mi, monkeypatch, estimator):
+    """The same image, bit for bit, with one sampling block per launch and with eight (the flame's volume loop
+    draws from the sampler with the tracking estimator; 14 blocks of 3 rows, the last of 1: two launches)."""
+    from pyrosynth.sim.mitsuba import render as render_module
+
+    scene = mi.load_dict(small_flame_scene(mi, estimator=estimator))
+    quad = SpectralQuadrature(bands=load_band_set("rgb_raytrix"), nodes_per_band=2)
+    images = []
+    for k in (1, 8):
+        monkeypatch.setattr(render_module, "LAUNCH_BLOCKS", k)
+        images.append(render_module.render_bands(scene, quad, spp=4, seed=3, block_lanes=288))
+    assert images[0].max() > 0
+    np.testing.assert_array_equal(images[0], images[1])
+
+
 def small_flame_scene(mi, **grid_props):
     """A 40×20×20 Gaussian soot flame seen by a 24×40 perspective camera, 0.3 m away."""
     from pyrosynth.scenes.fields import gaussian_flame
