@@ -187,7 +187,7 @@ def check_step_options(
         raise ValueError(f"{where}: unknown step kind(s) {unknown}; kinds are {list(DEFAULT_STEPS)}")
     for kind, opts in given.items():
         name = steps[kind]
-        known = PLENOPTIC_STEPS[name].options
+        known = active(PLENOPTIC_STEPS)[name].options  # the registry in force: a plugin's steps too
         bad = sorted(set(opts) - set(known))
         if bad:
             raise ValueError(f"{where}.{kind}: {name!r} has no option(s) {bad}; its options: {sorted(known)}")

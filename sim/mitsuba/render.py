@@ -8,7 +8,7 @@ area (a box-filtered pixel, i.e. the pixel integrates irradiance over its area);
 the sum over a pixel's samples is a sequential ``dr.block_sum``, so the order of
 floating-point additions never depends on threads.  The random numbers come in sampling
 blocks of rows (:data:`BLOCK_LANES` rays, each block's own seed); :data:`LAUNCH_BLOCKS` of
-them are traced in one kernel launch by :class:`BlockSampler`, which draws each block's
+them are traced in one kernel launch by :class:`~pyrosynth.sim.mitsuba.sampling.BlockSampler`, which draws each block's
 numbers as Mitsuba's ``independent`` sampler seeded for that block would, so the image does
 not depend on how many blocks share a launch.
 """
@@ -20,52 +20,15 @@ from typing import Any
 import numpy as np
 
 from pyrosynth.scenes.checks import number
+from pyrosynth.sim.mitsuba import sampling
 from pyrosynth.sim.physics.spectral import SpectralQuadrature
 
-__all__ = ["render_bands", "BLOCK_LANES", "LAUNCH_BLOCKS", "BlockSampler"]
+__all__ = ["render_bands", "BLOCK_LANES"]
 
 #: Rays of one sampling block [-]: each block's random numbers are Mitsuba's independent sampler seeded with the
-#: block's own seed (so the same seed gives the same image whatever :data:`LAUNCH_BLOCKS` is).
+#: block's own seed (so the same seed gives the same image whatever
+#: :data:`pyrosynth.sim.mitsuba.sampling.LAUNCH_BLOCKS` is).
 BLOCK_LANES = 1 << 20
-#: Sampling blocks traced in one kernel launch [-]: bounds memory for any sensor size, and spreads the
-#: interpreter's tracing of each launch (~20 ms, one core) over more rays.
-LAUNCH_BLOCKS = 8
-
-
-class BlockSampler:
-    """``next_1d`` / ``next_2d`` giving, lane by lane, the numbers of Mitsuba's ``independent`` sampler seeded per
-    sampling block (``seed(block_seed, block_lanes)``: PCG32 with state and stream from the Tiny Encryption
-    Algorithm of (seed, lane index within the block)), for several blocks in one launch."""
-
-    DRJIT_STRUCT = {"rng": None}  # a PyTree: symbolic loops carry the generator's state
-
-    def __init__(self, rng: Any = None) -> None:  # Dr.Jit makes copies with no arguments
-        self.rng = rng
-
-    @classmethod
-    def for_blocks(cls, seeds: list[int], block_lanes: int, lanes: int) -> BlockSampler:
-        """``seeds``: one per block of ``block_lanes`` consecutive lanes (the last may be shorter), ``lanes`` in all."""
-        import drjit as dr
-        import mitsuba as mi
-
-        idx = dr.arange(mi.UInt32, int(lanes))
-        size = dr.opaque(mi.UInt32, int(block_lanes))
-        block = idx // size
-        local = idx - block * size
-        seed = dr.gather(mi.UInt32, mi.UInt32(np.asarray(seeds, np.uint32)), block)
-        v0, v1 = mi.sample_tea_32(seed, local)
-        rng = mi.PCG32()
-        rng.seed(initstate=v0, initseq=v1)
-        return cls(rng)
-
-    def next_1d(self, active: Any = True) -> Any:
-        return self.rng.next_float32(active)
-
-    def next_2d(self, active: Any = True) -> Any:
-        import mitsuba as mi
-
-        u = self.next_1d(active)
-        return mi.Point2f(u, self.next_1d(active))
 
 
 def _seed32(seed: int, *words: int) -> int:
@@ -91,7 +54,8 @@ def render_bands(
     spp : int                      Rays per pixel [-], >= 1.
     seed : int                     Seed; the same seed gives the same image on CPU variants.
     sensor_index : int             Which of ``scene.sensors()`` to render.
-    block_lanes : int              Rays per kernel launch [-].
+    block_lanes : int              Rays of one sampling block [-] (whole rows, at least one); a kernel launch traces
+                                   up to :data:`~pyrosynth.sim.mitsuba.sampling.LAUNCH_BLOCKS` blocks.
     jitter : bool                  Jitter sample positions over the pixel area (box filter, default);
                                    False puts every sample at the pixel centre (point sampling).
 
@@ -122,12 +86,13 @@ def render_bands(
     rows_per_block = max(1, min(rows, block_lanes // (cols * spp)))
     image = np.zeros((rows, cols, n_bands), dtype=np.float64)
     starts = list(range(0, rows, rows_per_block))
-    for first in range(0, len(starts), LAUNCH_BLOCKS):  # LAUNCH_BLOCKS sampling blocks of rows per launch
-        blocks = range(first, min(first + LAUNCH_BLOCKS, len(starts)))
+    per_launch = sampling.LAUNCH_BLOCKS
+    for first in range(0, len(starts), per_launch):  # that many sampling blocks of rows per launch
+        blocks = range(first, min(first + per_launch, len(starts)))
         r0 = starts[first]
         nr = min(rows, starts[blocks[-1]] + rows_per_block) - r0
         lanes = nr * cols * spp
-        sampler = BlockSampler.for_blocks(
+        sampler = sampling.BlockSampler.for_blocks(
             [_seed32(seed, sensor_index, b) for b in blocks], rows_per_block * cols * spp, lanes
         )
         idx = dr.arange(mi.UInt32, lanes)

@@ -113,3 +113,32 @@ def test_step_options_are_checked_before_anything_is_read(tmp_path):
         calibrate_plenoptic_lab(tmp_path, tmp_path, sheet, step_options={"corners": {"fit_fractoin": 0.7}})
     with pytest.raises(ValueError, match=r"unknown step kind\(s\) \['corner'\]"):
         calibrate_plenoptic_lab(tmp_path, tmp_path, sheet, step_options={"corner": {}})
+
+
+def test_a_plugin_steps_options_are_checked_against_its_own_entry(tmp_path):
+    """A step added by a plugin registry (``using_registries``) takes its own options: they pass the check and the
+    call gets as far as reading the (empty) folders; an option it lacks is refused naming it."""
+    import dataclasses
+
+    from pyrosynth.recon.plenoptic_calibration import PlenopticDatasheet
+    from pyrosynth.recon.plenoptic_steps import PLENOPTIC_STEPS
+    from pyrosynth.recon.registry import using_registries
+    from pyrosynth.validation.plenoptic_lab import calibrate_plenoptic_lab
+
+    mine = dataclasses.replace(PLENOPTIC_STEPS["corners_saddle"], name="corners_mine", options={"window": 5})
+    sheet = PlenopticDatasheet(
+        pixel_pitch=5.5e-6, resolution=(64, 48), f_main=0.0466, f_number=11.0, mla_pitch=1.2e-4, f_MLA=(0.0006,)
+    )
+    with using_registries(PLENOPTIC_STEPS.with_entry(mine)):
+        with pytest.raises(FileNotFoundError):  # past the checks: the folders hold no session
+            calibrate_plenoptic_lab(
+                tmp_path, tmp_path, sheet, steps={"corners": "corners_mine"}, step_options={"corners": {"window": 3}}
+            )
+        with pytest.raises(ValueError, match=r"'corners_mine' has no option\(s\) \['fit_fraction'\]"):
+            calibrate_plenoptic_lab(
+                tmp_path,
+                tmp_path,
+                sheet,
+                steps={"corners": "corners_mine"},
+                step_options={"corners": {"fit_fraction": 0.7}},
+            )

@@ -353,14 +353,15 @@ def make_plenoptic_sensor() -> type:
 
         def render_white(self, spp: int, seed: int = 0, block_lanes: int = 1 << 20) -> np.ndarray:
             """White image: pixel values for a uniform Lambertian field of unit radiance, (rows, cols) [-]."""
-            from pyrosynth.sim.mitsuba.render import LAUNCH_BLOCKS, BlockSampler
+            from pyrosynth.sim.mitsuba import sampling
 
             cols, rows = self.optics.resolution
             rows_per_block = max(1, min(rows, block_lanes // (cols * spp)))
             image = np.zeros((rows, cols))
             starts = list(range(0, rows, rows_per_block))
-            for first in range(0, len(starts), LAUNCH_BLOCKS):  # sampling blocks seeded one by one, launched together
-                blocks = range(first, min(first + LAUNCH_BLOCKS, len(starts)))
+            per_launch = sampling.LAUNCH_BLOCKS
+            for first in range(0, len(starts), per_launch):  # sampling blocks seeded one by one, launched together
+                blocks = range(first, min(first + per_launch, len(starts)))
                 r0 = starts[first]
                 nr = min(rows, starts[blocks[-1]] + rows_per_block) - r0
                 lanes = nr * cols * spp
@@ -368,7 +369,7 @@ def make_plenoptic_sensor() -> type:
                     int(np.random.SeedSequence(seed, spawn_key=(0x77, b)).generate_state(1, np.uint32)[0])
                     for b in blocks
                 ]
-                sampler = BlockSampler.for_blocks(seeds, rows_per_block * cols * spp, lanes)
+                sampler = sampling.BlockSampler.for_blocks(seeds, rows_per_block * cols * spp, lanes)
                 pix = dr.arange(mi.UInt32, lanes) // spp
                 x = mi.Float(pix % cols)
                 y = mi.Float(pix // cols) + dr.opaque(mi.Float, r0)

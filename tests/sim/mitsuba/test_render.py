@@ -275,7 +275,7 @@ def test_block_sampler_gives_the_independent_samplers_numbers_block_by_block(mi)
     sampler seeded per block draws, masked draws included (a masked lane keeps its state)."""
     import drjit as dr
 
-    from pyrosynth.sim.mitsuba.render import BlockSampler
+    from pyrosynth.sim.mitsuba.sampling import BlockSampler
 
     seeds, size, total = [11, 2**31 + 5, 7], 1000, 2500
     ours = BlockSampler.for_blocks(seeds, size, total)
@@ -297,12 +297,13 @@ def test_launching_blocks_together_changes_no_pixel(mi, monkeypatch, estimator):
     """The same image, bit for bit, with one sampling block per launch and with eight (the flame's volume loop
     draws from the sampler with the tracking estimator; 14 blocks of 3 rows, the last of 1: two launches)."""
     from pyrosynth.sim.mitsuba import render as render_module
+    from pyrosynth.sim.mitsuba import sampling
 
     scene = mi.load_dict(small_flame_scene(mi, estimator=estimator))
     quad = SpectralQuadrature(bands=load_band_set("rgb_raytrix"), nodes_per_band=2)
     images = []
     for k in (1, 8):
-        monkeypatch.setattr(render_module, "LAUNCH_BLOCKS", k)
+        monkeypatch.setattr(sampling, "LAUNCH_BLOCKS", k)
         images.append(render_module.render_bands(scene, quad, spp=4, seed=3, block_lanes=288))
     assert images[0].max() > 0
     np.testing.assert_array_equal(images[0], images[1])

@@ -300,13 +300,13 @@ def white_centroids(w, o, table):
 def test_white_image_is_the_same_with_blocks_launched_together(mi, monkeypatch):
     """render_white's sampling blocks (seeded one by one) launched one at a time or eight together: the same
     image bit for bit (11 blocks of 7 rows at block_lanes = 7 x 160 x 4, the last of 2)."""
-    from pyrosynth.sim.mitsuba import render as render_module
+    from pyrosynth.sim.mitsuba import sampling
 
     o = PlenopticOptics(**dict(HEX_PENTAGON, resolution=(160, 72)))
     sensor = mi.load_dict(sensor_dict(mi, o))
     images = []
     for k in (1, 8):
-        monkeypatch.setattr(render_module, "LAUNCH_BLOCKS", k)
+        monkeypatch.setattr(sampling, "LAUNCH_BLOCKS", k)
         images.append(sensor.render_white(4, 3, block_lanes=7 * 160 * 4))
     assert images[0].max() > 0
     np.testing.assert_array_equal(images[0], images[1])
