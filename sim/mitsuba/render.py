@@ -83,19 +83,9 @@ def render_bands(
     n_bands = quadrature.weights.shape[0]
     geometric = getattr(sensor, "sample_ray_geometric", None)
 
-    rows_per_block = max(1, min(rows, block_lanes // (cols * spp)))
     image = np.zeros((rows, cols, n_bands), dtype=np.float64)
-    starts = list(range(0, rows, rows_per_block))
-    per_launch = sampling.LAUNCH_BLOCKS
-    for first in range(0, len(starts), per_launch):  # that many sampling blocks of rows per launch
-        blocks = range(first, min(first + per_launch, len(starts)))
-        r0 = starts[first]
-        nr = min(rows, starts[blocks[-1]] + rows_per_block) - r0
-        lanes = nr * cols * spp
-        sampler = sampling.BlockSampler.for_blocks(
-            [_seed32(seed, sensor_index, b) for b in blocks], rows_per_block * cols * spp, lanes
-        )
-        idx = dr.arange(mi.UInt32, lanes)
+    for r0, nr, sampler in sampling.launches(rows, cols, spp, block_lanes, lambda b: _seed32(seed, sensor_index, b)):
+        idx = dr.arange(mi.UInt32, nr * cols * spp)
         pix = idx // spp
         x = mi.Float(pix % cols)
         y = mi.Float(pix // cols) + dr.opaque(mi.Float, r0)

@@ -8,11 +8,12 @@ for its own block.  (Its own module: the render loop and the plenoptic sensor pl
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
 
-__all__ = ["BlockSampler", "LAUNCH_BLOCKS"]
+__all__ = ["BlockSampler", "LAUNCH_BLOCKS", "launches"]
 
 #: Sampling blocks traced in one kernel launch [-]: bounds memory for any sensor size, and spreads the
 #: interpreter's tracing of each launch (~20 ms, one core) over more rays.
@@ -54,3 +55,21 @@ class BlockSampler:
 
         u = self.next_1d(active)
         return mi.Point2f(u, self.next_1d(active))
+
+
+def launches(
+    rows: int, cols: int, spp: int, block_lanes: int, block_seed: Callable[[int], int]
+) -> Iterator[tuple[int, int, BlockSampler]]:
+    """The kernel launches of a ``rows`` × ``cols`` image at ``spp`` rays per pixel: sampling blocks of whole rows
+    (as many as fit ``block_lanes`` rays, at least one), block ``b`` seeded with ``block_seed(b)``,
+    :data:`LAUNCH_BLOCKS` of them per launch.  Yields ``(first row, rows, sampler)``; the launch's lanes are its
+    rows' pixels in order, ``spp`` consecutive lanes per pixel."""
+    rows_per_block = max(1, min(rows, block_lanes // (cols * spp)))
+    starts = list(range(0, rows, rows_per_block))
+    per_launch = LAUNCH_BLOCKS
+    for first in range(0, len(starts), per_launch):
+        blocks = range(first, min(first + per_launch, len(starts)))
+        r0 = starts[first]
+        nr = min(rows, starts[blocks[-1]] + rows_per_block) - r0
+        seeds = [block_seed(b) for b in blocks]
+        yield r0, nr, BlockSampler.for_blocks(seeds, rows_per_block * cols * spp, nr * cols * spp)

@@ -356,21 +356,13 @@ def make_plenoptic_sensor() -> type:
             from pyrosynth.sim.mitsuba import sampling
 
             cols, rows = self.optics.resolution
-            rows_per_block = max(1, min(rows, block_lanes // (cols * spp)))
             image = np.zeros((rows, cols))
-            starts = list(range(0, rows, rows_per_block))
-            per_launch = sampling.LAUNCH_BLOCKS
-            for first in range(0, len(starts), per_launch):  # sampling blocks seeded one by one, launched together
-                blocks = range(first, min(first + per_launch, len(starts)))
-                r0 = starts[first]
-                nr = min(rows, starts[blocks[-1]] + rows_per_block) - r0
-                lanes = nr * cols * spp
-                seeds = [
-                    int(np.random.SeedSequence(seed, spawn_key=(0x77, b)).generate_state(1, np.uint32)[0])
-                    for b in blocks
-                ]
-                sampler = sampling.BlockSampler.for_blocks(seeds, rows_per_block * cols * spp, lanes)
-                pix = dr.arange(mi.UInt32, lanes) // spp
+
+            def block_seed(b: int) -> int:
+                return int(np.random.SeedSequence(seed, spawn_key=(0x77, b)).generate_state(1, np.uint32)[0])
+
+            for r0, nr, sampler in sampling.launches(rows, cols, spp, block_lanes, block_seed):
+                pix = dr.arange(mi.UInt32, nr * cols * spp) // spp
                 x = mi.Float(pix % cols)
                 y = mi.Float(pix // cols) + dr.opaque(mi.Float, r0)
                 jitter = sampler.next_2d()
