@@ -49,34 +49,7 @@ def los_temperature(mscene: Any, quadrature: SpectralQuadrature, rays: Any) -> t
     Volumes are composed in the order the ray enters them (they must not overlap), and
     the first opaque surface hit ends the ray.
     """
-    import drjit as dr
-    import mitsuba as mi
-
-    from pyrosynth.sim.mitsuba.plugins.emissive_grid import front_transmittances
-
-    integrator = mscene.integrator()
-    volumes = getattr(integrator, "volumes", [])
-    lams = [float(x) for x in quadrature.wavelengths]
-    n = len(lams)
-    si = mscene.ray_intersect(rays)
-    t_hit = dr.select(si.is_valid(), si.t, dr.inf)
-    parts = [v.march_weighted(rays, t_hit, lams, True) for v in volumes]
-    L = [mi.Float(0.0) for _ in range(n)]
-    LT = [mi.Float(0.0) for _ in range(n)]
-    for (La, _, _, LTa), front in zip(parts, front_transmittances(parts, n)):
-        for i in range(n):
-            L[i] += front[i] * La[i]
-            LT[i] += front[i] * LTa[i]
-    temps, bands = [], []
-    for k in range(quadrature.weights.shape[0]):
-        num = mi.Float(0.0)
-        den = mi.Float(0.0)
-        for i in np.nonzero(quadrature.weights[k])[0]:
-            w = float(quadrature.weights[k, i])
-            num = dr.fma(LT[int(i)], w, num)
-            den = dr.fma(L[int(i)], w, den)
-        temps.append(dr.select(den > 0, num / dr.select(den > 0, den, 1.0), dr.nan))
-        bands.append(den)
+    temps, bands, _ = _los(mscene, quadrature, rays, moments=False)
     return temps, bands
 
 
@@ -84,6 +57,12 @@ def los_truth(mscene: Any, quadrature: SpectralQuadrature, rays: Any) -> tuple[l
     """Emission-weighted temperature [K], volume band radiance [W m⁻² sr⁻¹] and emission-weighted distance s̄ [m]
     along ``rays`` (unit directions), per band, from one march of each volume (:meth:`march_moments`): NaN
     temperature and distance where no gas emits.  Volumes combine as in :func:`los_temperature`."""
+    return _los(mscene, quadrature, rays, moments=True)
+
+
+def _los(mscene: Any, quadrature: SpectralQuadrature, rays: Any, moments: bool) -> tuple[list, list, list]:
+    """(temperatures, band radiances, distances) per band: one march of each volume (with the first moment where
+    ``moments``; else the distances are an empty list), composed front to back, weighted by the quadrature."""
     import drjit as dr
     import mitsuba as mi
 
@@ -94,26 +73,25 @@ def los_truth(mscene: Any, quadrature: SpectralQuadrature, rays: Any) -> tuple[l
     n = len(lams)
     si = mscene.ray_intersect(rays)
     t_hit = dr.select(si.is_valid(), si.t, dr.inf)
-    parts = [v.march_moments(rays, t_hit, lams, True) for v in volumes]
-    L = [mi.Float(0.0) for _ in range(n)]
-    LT = [mi.Float(0.0) for _ in range(n)]
-    LS = [mi.Float(0.0) for _ in range(n)]
-    for (La, _, _, LTa, LSa), front in zip(parts, front_transmittances(parts, n)):
-        for i in range(n):
-            L[i] += front[i] * La[i]
-            LT[i] += front[i] * LTa[i]
-            LS[i] += front[i] * LSa[i]
+    march = "march_moments" if moments else "march_weighted"
+    parts = [getattr(v, march)(rays, t_hit, lams, True) for v in volumes]
+    sums = [[mi.Float(0.0) for _ in range(n)] for _ in range(3 if moments else 2)]  # L, LT (, LS)
+    for part, front in zip(parts, front_transmittances(parts, n)):
+        for acc, own in zip(sums, (part[0], *part[3:])):
+            for i in range(n):
+                acc[i] += front[i] * own[i]
     temps, bands, dists = [], [], []
     for k in range(quadrature.weights.shape[0]):
-        num_t, num_s, den = mi.Float(0.0), mi.Float(0.0), mi.Float(0.0)
+        num = [mi.Float(0.0) for _ in sums[1:]]
+        den = mi.Float(0.0)
         for i in np.nonzero(quadrature.weights[k])[0]:
             w = float(quadrature.weights[k, i])
-            num_t = dr.fma(LT[int(i)], w, num_t)
-            num_s = dr.fma(LS[int(i)], w, num_s)
-            den = dr.fma(L[int(i)], w, den)
+            num = [dr.fma(acc[int(i)], w, x) for acc, x in zip(sums[1:], num)]
+            den = dr.fma(sums[0][int(i)], w, den)
         safe = dr.select(den > 0, den, 1.0)
-        temps.append(dr.select(den > 0, num_t / safe, dr.nan))
-        dists.append(dr.select(den > 0, num_s / safe, dr.nan))
+        temps.append(dr.select(den > 0, num[0] / safe, dr.nan))
+        if moments:
+            dists.append(dr.select(den > 0, num[1] / safe, dr.nan))
         bands.append(den)
     return temps, bands, dists
 
