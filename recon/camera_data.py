@@ -20,6 +20,8 @@ paper instead quotes the R, G, B "response wavelengths" 610, 530 and 460 nm (pea
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -193,3 +195,12 @@ class NominalCamera:
             if c.name == name:
                 return c
         raise ValueError(f"camera {self.name!r} has no channel {name!r}; channels are {list(self.names)}")
+
+    def with_channels(self, replacements: Mapping[str, NominalChannel]) -> NominalCamera:
+        """The same camera with the channels named in ``replacements`` (name → channel of that name) replaced, e.g.
+        by bands a calibration moved; the others and their order kept."""
+        for name, c in replacements.items():
+            self[name]  # a channel the camera has
+            if c.name != name:
+                raise ValueError(f"camera {self.name!r}: replacement for channel {name!r} is named {c.name!r}")
+        return dataclasses.replace(self, channels=tuple(replacements.get(c.name, c) for c in self.channels))

@@ -31,7 +31,6 @@ Reconstruction (:func:`reconstruct_tomography`)
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import os
@@ -323,10 +322,12 @@ def band_radiance_images(
 def fitted_nominal(nominal: NominalCamera, info: dict[str, Any]) -> NominalCamera:
     """``nominal`` with each band that :func:`band_radiance_images` moved (``info["bands"][b]["band_shift_nm"]``)
     moved by that shift: the bands its radiance is of."""
-    shifts = {b: rec["band_shift_nm"] for b, rec in info["bands"].items() if "band_shift_nm" in rec}
-    return dataclasses.replace(
-        nominal,
-        channels=tuple(c.shifted(shifts[c.name] * 1e-9) if c.name in shifts else c for c in nominal.channels),
+    return nominal.with_channels(
+        {
+            b: nominal[b].shifted(rec["band_shift_nm"] * 1e-9)
+            for b, rec in info["bands"].items()
+            if "band_shift_nm" in rec
+        }
     )
 
 

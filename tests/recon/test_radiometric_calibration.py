@@ -215,6 +215,17 @@ def test_band_radiance_of_model_matches_sim():
     assert L == pytest.approx(band_radiance(1200.0, c.wavelength, c.response), rel=1e-12)
 
 
+def test_nominal_camera_with_channels_replaces_only_the_named_ones():
+    moved = RGB_CAMERA["G"].shifted(2e-9)
+    cam = RGB_CAMERA.with_channels({"G": moved})
+    assert cam.names == RGB_CAMERA.names and cam["G"] is moved
+    assert all(cam[c] is RGB_CAMERA[c] for c in RGB_CAMERA.names if c != "G")
+    with pytest.raises(ValueError, match="has no channel 'NIR'"):
+        RGB_CAMERA.with_channels({"NIR": moved})
+    with pytest.raises(ValueError, match="replacement for channel 'R' is named 'G'"):
+        RGB_CAMERA.with_channels({"R": moved})
+
+
 @pytest.mark.parametrize("shift_nm", [-3.0, 2.5])
 def test_band_response_fit_finds_the_units_band_shift(shift_nm):
     """A unit whose R band sits ``shift_nm`` off the data sheet's: exact signals (gain, offset) of the moved band at

@@ -608,8 +608,7 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
         cam, cal_p, timer, t_int, knowledge=knowledge, options=None if shift is None else {"fit_shift_nm": shift}
     )
     if shift is not None:  # the temperatures then come from the fitted bands
-        fitted = {b: models["band_response"][b].band for b in ("R", "G")}
-        nominal = dataclasses.replace(nominal, channels=tuple(fitted.get(c.name, c) for c in nominal.channels))
+        nominal = nominal.with_channels({b: models["band_response"][b].band for b in ("R", "G")})
     dark = lab_frame(
         cam, expose(cam, np.zeros_like(image), timer, integration_time=t_int, seed=5, frames=max(frames, 4)), t_int
     )
