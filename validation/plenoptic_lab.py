@@ -213,16 +213,15 @@ def calibrate_plenoptic_lab(
     unknown = sorted(set(chosen) - set(DEFAULT_STEPS))
     if unknown:
         raise ValueError(f"steps: unknown step kind(s) {unknown}; kinds are {list(DEFAULT_STEPS)}")
-    run = {}
-    for kind, name in chosen.items():
-        info = active(PLENOPTIC_STEPS)[name]
+    infos = {kind: active(PLENOPTIC_STEPS)[name] for kind, name in chosen.items()}
+    for kind, info in infos.items():
         if info.step != kind:
-            raise ValueError(f"steps: {name!r} is a {info.step} step, not a {kind} step")
+            raise ValueError(f"steps: {info.name!r} is a {info.step} step, not a {kind} step")
     given = check_step_options(step_options, chosen, "step_options")
-    for kind, name in chosen.items():
-        info = active(PLENOPTIC_STEPS)[name]
-        opts = dict(given.get(kind, {}))
-        run[kind] = functools.partial(info.function, **opts) if opts else info.function
+    run = {
+        kind: functools.partial(info.function, **given[kind]) if given.get(kind) else info.function
+        for kind, info in infos.items()
+    }
 
     t0 = time.perf_counter()
     seconds: dict[str, float] = {}
