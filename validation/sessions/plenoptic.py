@@ -177,9 +177,9 @@ def board_scene(
     nodes_per_band: int = 2,
     name: str = "plenoptic_checkerboard",
 ) -> Scene:
-    """The printed board (white ``margin`` [m] round the squares, default one square) square to ``camera`` at ``distance`` [m] (default
-    its focus distance), its centre seen at the sensor's centre, a 3000 K point lamp
-    of ``lamp_flux`` [W] 0.15 m above, 0.15 m to the right of and 0.2 m in front of the camera (the
+    """The printed board (white ``margin`` [m] round the squares, default one square) square to ``camera`` at
+    ``distance`` [m] (default its focus distance), its centre seen at the sensor's centre, a 3000 K point lamp of
+    ``lamp_flux`` [W] 0.15 m above, 0.15 m to the right of and 0.2 m in front of the camera (the
     ``checkerboard_poses`` preset's lamp); ``nodes_per_band`` as :func:`white_scene`."""
     C, fwd, right, up = _frame(camera)
     z = float(distance if distance is not None else camera.optics.focus_distance)
