@@ -44,7 +44,12 @@ class RenderSettings:
     nodes_per_band : int or "auto"  Gauss wavelength nodes per band [-], 1–40; ``"auto"`` (default) takes the
                                     fewest (≥ 6) that keep blackbody band radiance within 1e-6 of exact over
                                     the scene's emitting temperatures (relative to the hottest).
-    step_voxels : float             Volume ray-marching step in voxel edges [-]. Default 0.5.
+    step_voxels : float             Volume ray-marching step in voxel edges [-], for ``midpoint``. Default 0.5.
+    volume_quadrature : str         ``midpoint`` (default: equal steps of ``step_voxels``, O(h²)) or ``cells``
+                                    (the ray cut at the trilinear cells' faces, exact optical depth and
+                                    three-point Gauss–Legendre emission on each piece: ~1e-6 where the
+                                    midpoint rule errs by ~1e-2 on a sharp flame, at ~1.5× its time).
+                                    Images and ground truth both use it.
     volume_estimator : str          ``quadrature`` (deterministic midpoint rule along each ray; default) or
                                     ``tracking`` (unbiased Monte Carlo collision estimator: ~σ̄ℓ look-ups per
                                     ray instead of ℓ/h, noise falling as 1/√(spp · q)).  Ground truth always
@@ -59,6 +64,7 @@ class RenderSettings:
     background_temperature: float = 0.0
     nodes_per_band: int | str = "auto"
     step_voxels: float = 0.5
+    volume_quadrature: str = "midpoint"
     volume_estimator: str = "quadrature"
     tracking_density: float = 1.0
     variant: str = DEFAULT_VARIANT
@@ -75,6 +81,7 @@ class RenderSettings:
         if self.nodes_per_band != "auto":
             check("nodes_per_band", 'nodes (or "auto")', integer=True, low=1, high=40)
         check("step_voxels", "voxel edges", low=0.0, high=4.0, low_open=True)
+        choice(self.volume_quadrature, "render.volume_quadrature", ("midpoint", "cells"))
         choice(self.volume_estimator, "render.volume_estimator", ("quadrature", "tracking"))
         check("tracking_density", "collisions per unit majorant optical depth", low=1.0, high=1e4)
         choice(self.variant, "render.variant", SUPPORTED_VARIANTS)
@@ -139,6 +146,7 @@ def render_settings(t: dict[str, Any]) -> RenderSettings:
         "background_temperature",
         "nodes_per_band",
         "step_voxels",
+        "volume_quadrature",
         "volume_estimator",
         "tracking_density",
         "variant",
@@ -284,6 +292,7 @@ def _volume_dict(mi: Any, vol: GridField | UniformVolume, r: RenderSettings) -> 
         "soot_alpha": soot.alpha,
         "reference_wavelength_nm": soot.reference_wavelength * 1e9,
         "step_voxels": r.step_voxels,
+        "quadrature": r.volume_quadrature,
         "estimator": r.volume_estimator,
         "tracking_density": r.tracking_density,
     }

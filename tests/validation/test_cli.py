@@ -57,6 +57,11 @@ BAD = [
         "render.volume_estimator must be one of ['quadrature', 'tracking']; got 'delta'",
     ),
     (
+        "unknown volume quadrature",
+        GOOD.replace("spp = 2", 'spp = 2\nvolume_quadrature = "simpson"'),
+        "render.volume_quadrature must be one of ['midpoint', 'cells']; got 'simpson'",
+    ),
+    (
         "tracking density < 1",
         GOOD.replace("spp = 2", "spp = 2\ntracking_density = 0.5"),
         "render.tracking_density must be within [1, 10000] collisions per unit majorant optical depth; got 0.5",

@@ -25,6 +25,18 @@ step's optical depth x = κ_λ Δs stays below ``X_SERIES`` = 0.1 at every wavel
 sixth-order series of 1 − e^(−x) (truncation <= 2e-10 relative), with no exponential per step
 and wavelength (the running τ_λ restarts from the exact e^(−∫κ_λ ds) in every macrocell).
 
+``quadrature = "cells"`` removes the midpoint rule's O(h²) error, which on a trilinear grid comes mostly from
+the kinks of the interpolated field at the planes of voxel centres that every equal step straddles.  The ray is
+cut exactly where it crosses those planes (a DDA over the trilinear cells inside each occupied macrocell), so on
+each piece κ and T are the cubics of one cell, p(s) = Σ p_i s^i, built from the cell's eight corners.  On a piece,
+the optical depth ∫ g ds is the cubic's antiderivative (exact), and the emission ∫ κ_λ B_λ(T) e^(−τ_λ) ds is
+three-point Gauss–Legendre (exact to degree 5), the transmittance to each node from that antiderivative.  A piece
+is cut into equal sub-pieces so that each holds at most ``X_SERIES`` of optical depth (the series again) and a
+change of ln B_λ of at most ``CELL_LOG_PLANCK`` (Wien: (c₂/λ) ΔT/(T_low T_hot), ΔT bounded from the cubic),
+and into at least ``cell_subdivisions``.  The first moment needs no correction: each node carries its own
+distance.  Its error is float32's (~1e-6 relative) on smooth flames; tests compare it with an independent
+float64 integration on rough random fields.
+
 Uniform volumes (scalar ``temperature`` and ``absorption``) are integrated in closed form,
 L = B(T)(1 − e^(−κℓ)), with the exact analytic chord ℓ.
 
@@ -59,9 +71,15 @@ __all__ = ["make_emissive_grid", "soot_spectral_factor", "front_transmittances",
 #: 1 − e^(−x) is the sixth-order series (truncation < x⁷/5040 <= 2e-11 absolute, 2e-10 relative).
 X_SERIES = 0.1
 
+#: Largest change of ln B_λ(T) over one sub-piece with ``quadrature = "cells"`` [-], bounded by
+#: (c₂/λ_min) max|T(s) − T(0)| / T_hot² (T_hot the hotter end of the piece): three-point Gauss–Legendre
+#: integrates e^(δs) on [0, 1] within 2.8e-5 relative at δ = 2 (4.8e-7 at 1).
+CELL_LOG_PLANCK = 2.0
+
 _GEOMETRIES = ("box", "sphere")
 _MODELS = ("grey", "soot")
 _ESTIMATORS = ("quadrature", "tracking")
+_QUADRATURES = ("midpoint", "cells")
 
 
 def soot_spectral_factor(wavelength: Any, e_m: float, alpha: float, reference_wavelength: float) -> Any:
@@ -111,6 +129,39 @@ def macrocell_max(g: np.ndarray, size: int) -> np.ndarray:
     return grown.reshape(nz, size, ny, size, nx, size).max(axis=(1, 3, 5))
 
 
+#: Three-point Gauss–Legendre (node, weight) pairs on [0, 1]: exact for polynomials of degree <= 5.
+_GAUSS3 = tuple(
+    zip(
+        ((np.polynomial.legendre.leggauss(3)[0] + 1) / 2).tolist(),
+        (np.polynomial.legendre.leggauss(3)[1] / 2).tolist(),
+    )
+)
+
+
+def _trilinear_cubic(c: list, a: Any, b: Any) -> list:
+    """Coefficients [p0, p1, p2, p3] of the trilinear interpolation along a line, p(s) = Σ p_i s^i: the
+    corners ``c`` ordered x fastest (c[(z·2 + y)·2 + x]), the cell weights w(s) = a + b s per axis."""
+    # along x: four lines, then along y: two quadratics, then along z: one cubic
+    lines = []
+    for yz in range(4):
+        c0, c1 = c[2 * yz], c[2 * yz + 1]
+        dc = c1 - c0
+        lines.append([dr.fma(a.x, dc, c0), b.x * dc])
+    quads = []
+    for z in range(2):
+        p, q = lines[2 * z], lines[2 * z + 1]
+        e = [q[0] - p[0], q[1] - p[1]]
+        quads.append([dr.fma(a.y, e[0], p[0]), dr.fma(a.y, e[1], dr.fma(b.y, e[0], p[1])), b.y * e[1]])
+    p, q = quads
+    e = [q[i] - p[i] for i in range(3)]
+    return [
+        dr.fma(a.z, e[0], p[0]),
+        dr.fma(a.z, e[1], dr.fma(b.z, e[0], p[1])),
+        dr.fma(a.z, e[2], dr.fma(b.z, e[1], p[2])),
+        b.z * e[2],
+    ]
+
+
 def _as_grid(value: Any, name: str) -> np.ndarray | float:
     if isinstance(value, (int, float)):
         return float(value)
@@ -146,12 +197,16 @@ def make_emissive_grid() -> type:
         soot_alpha : float        Dispersion exponent α in κ_λ ∝ λ^(−α) [-]. Default 1 (constant E(m)).
         reference_wavelength_nm : float
                                   λ_ref where the dispersion law equals 6πE(m)f_v/λ [nm]. Default 650.
-        step_voxels : float       Ray-marching step as a fraction of the smallest voxel edge [-]. Default 0.5.
+        step_voxels : float       Midpoint-rule step as a fraction of the smallest voxel edge [-]. Default 0.5.
         crop : bool               Shrink the grid to the voxels with κ > 0 (plus a one-voxel margin),
                                   which changes nothing in the result and skips empty space. Default true.
         macrocell_voxels : int    Edge of the occupancy cells used to skip empty space inside the grid
                                   [voxels]. Default 8.
-        estimator : str           ``quadrature`` (deterministic midpoint rule, default) or ``tracking``
+        quadrature : str          The deterministic rule: ``midpoint`` (equal steps of ``step_voxels``, default)
+                                  or ``cells`` (pieces cut at the trilinear cells' faces; see the module).
+        cell_subdivisions : int   With ``cells``: at least this many equal sub-pieces per piece [-], 1–64.
+                                  Default 1 (convergence studies raise it).
+        estimator : str           ``quadrature`` (deterministic rule above, default) or ``tracking``
                                   (unbiased collision estimator with ratio tracking; see the module).
         tracking_density : float  q >= 1: tentative collisions per unit majorant optical depth [-].
                                   Default 1.
@@ -192,6 +247,17 @@ def make_emissive_grid() -> type:
                 low=1.0,
                 high=1e4,
             )
+            self.quadrature = props.get("quadrature", "midpoint") if "quadrature" in keys else "midpoint"
+            choice(self.quadrature, "emissive_grid: quadrature", _QUADRATURES)
+            self.cell_subdivisions = int(props.get("cell_subdivisions", 1)) if "cell_subdivisions" in keys else 1
+            number(
+                self.cell_subdivisions,
+                "emissive_grid: cell_subdivisions",
+                "pieces per cell",
+                integer=True,
+                low=1,
+                high=64,
+            )
             crop = bool(props.get("crop", True)) if "crop" in keys else True
             to_world = props.get("to_world", mi.ScalarTransform4f()) if "to_world" in keys else mi.ScalarTransform4f()
             self.to_world_matrix = np.array(to_world.matrix, dtype=np.float64)
@@ -227,6 +293,8 @@ def make_emissive_grid() -> type:
                     filter_mode=dr.FilterMode.Linear,
                     wrap_mode=dr.WrapMode.Clamp,
                 )
+                if self.quadrature == "cells":  # (T, g) pairs for the cells' corner gathers
+                    self._voxels = mi.Float(np.ascontiguousarray(data).ravel())
                 self._build_macrocells(g, int(props.get("macrocell_voxels", 8)) if "macrocell_voxels" in keys else 8)
                 edges = np.linalg.norm(self.to_world_matrix[:3, :3], axis=0) / np.array(self.grid_shape[::-1], float)
                 self.step_length = self.step_voxels * float(edges.min())
@@ -331,9 +399,17 @@ def make_emissive_grid() -> type:
             (:func:`pyrosynth.sim.mitsuba.drjit_physics.slab_moment_fraction`)."""
             return self._march(ray, t_max, wavelengths, active, True, True)
 
-        @dr.syntax
         def _march(
             self, ray: Any, t_max: Any, wavelengths: list, active: Any, weighted: bool, moment: bool = False
+        ) -> tuple:
+            """(L, tau, t0, LT, LS) by the volume's quadrature rule (``midpoint`` or ``cells``)."""
+            if self.quadrature == "cells" and not self.uniform:
+                return self._march_cells(ray, t_max, wavelengths, active, weighted, moment)
+            return self._march_midpoint(ray, t_max, wavelengths, active, weighted, moment)
+
+        @dr.syntax
+        def _march_midpoint(
+            self, ray: Any, t_max: Any, wavelengths: list, active: Any, weighted: bool, moment: bool
         ) -> tuple:
             t0, t1, valid, o, d = self.segment(ray, t_max, active)
             n, factors, planck, L, tau = self._per_wavelength(wavelengths)
@@ -423,6 +499,147 @@ def make_emissive_grid() -> type:
                     inside &= (cell.x < dims[0]) & (cell.y < dims[1]) & (cell.z < dims[2])
                     alive &= (t < t1) & inside
                 tau = [dr.exp(-f * depth) for f in factors]
+            return L, tau, dr.select(valid, t0, dr.inf), LT, LS
+
+        @dr.syntax
+        def _march_cells(
+            self, ray: Any, t_max: Any, wavelengths: list, active: Any, weighted: bool, moment: bool
+        ) -> tuple:
+            """:meth:`_march` with ``quadrature = "cells"``: the ray is cut where it crosses the planes of voxel
+            centres, so that on each piece κ and T are the cubics of one trilinear cell; the optical depth is
+            integrated exactly (the cubic's antiderivative) and the emission by three-point Gauss–Legendre."""
+            t0, t1, valid, o, d = self.segment(ray, t_max, active)
+            n, factors, planck, L, tau = self._per_wavelength(wavelengths)
+            LT = [mi.Float(0.0) for _ in range(n if weighted else 0)]
+            LS = [mi.Float(0.0) for _ in range(n if moment else 0)]
+            f_max = factors[0]
+            for f in factors[1:]:
+                f_max = max(f_max, f) if isinstance(f, float) and isinstance(f_max, float) else dr.maximum(f_max, f)
+            b_max = planck[0][1]  # the largest c₂/λ
+            for _, b in planck[1:]:
+                b_max = max(b_max, b) if isinstance(b, float) and isinstance(b_max, float) else dr.maximum(b_max, b)
+            big = 1e30
+            # macrocell walk, as in _march
+            scale = mi.Vector3f(self._cells_per_unit)
+            q0 = dr.fma(d, t0, o) * scale
+            dq = d * scale
+            pos = dq > 0
+            tiny = dr.abs(dq) < 1e-12
+            inv_dq = dr.select(tiny, big, dr.rcp(dr.select(tiny, 1.0, dq)))
+            dims = self._cell_dims
+            cell = mi.Vector3i(
+                dr.clip(mi.Vector3i(dr.floor(q0)), 0, mi.Vector3i(dims[0] - 1, dims[1] - 1, dims[2] - 1))
+            )
+            step_i = dr.select(pos, mi.Vector3i(1), mi.Vector3i(-1))
+            t_delta = dr.select(tiny, big, dr.abs(inv_dq))
+            t_next = dr.select(tiny, big, t0 + (mi.Vector3f(cell) + dr.select(pos, 1.0, 0.0) - q0) * inv_dq)
+            # the trilinear cells: grid coordinates u = p n − 1/2, cell k spanning u in [k, k + 1] (k = −1 … n − 1;
+            # the half cells at the faces are clamped, their two corners the same voxel)
+            nx, ny, nz = (int(v) for v in self.grid_shape[::-1])
+            shape = mi.Vector3f(float(nx), float(ny), float(nz))
+            u_o = o * shape - 0.5
+            du = d * shape
+            upos = du > 0
+            utiny = dr.abs(du) < 1e-12
+            inv_du = dr.select(utiny, big, dr.rcp(dr.select(utiny, 1.0, du)))
+            top = mi.Vector3i(nx - 1, ny - 1, nz - 1)
+            t = mi.Float(t0)
+            depth = mi.Float(0.0)  # ∫ g ds so far
+            trans = [mi.Float(1.0) for _ in range(n)]
+            alive = mi.Bool(valid)
+            while alive:
+                for i in range(n):
+                    trans[i] = dr.exp(-factors[i] * depth)
+                t_exit = dr.minimum(dr.minimum(dr.minimum(t_next.x, t_next.y), t_next.z), t1)
+                flat = (cell.z * dims[1] + cell.y) * dims[0] + cell.x
+                g_max = dr.gather(mi.Float, self._cell_max, mi.UInt32(flat), alive)
+                busy = alive & (g_max > 0) & (t_exit > t)
+                # DDA over the trilinear cells of this macrocell's stretch [t, t_exit]: it starts on a face of
+                # voxels (u half-integer) and each piece ends where the ray meets the next plane of voxel centres
+                t_c = mi.Float(t)
+                k = mi.Vector3i(dr.floor(dr.fma(du, t_c, u_o)))
+                t_cell = dr.select(utiny, big, (mi.Vector3f(k) + dr.select(upos, 1.0, 0.0) - u_o) * inv_du)
+                while busy:
+                    t_end = dr.minimum(dr.minimum(dr.minimum(t_cell.x, t_cell.y), t_cell.z), t_exit)
+                    length = dr.maximum(t_end - t_c, 0.0)
+                    lo = dr.clip(k, 0, top)
+                    hi = dr.clip(k + 1, 0, top)
+                    # weights along the piece: w(s) = a + b s, s from the piece's start
+                    a = dr.fma(du, t_c, u_o) - mi.Vector3f(k)
+                    corners = []
+                    for cz in (lo.z, hi.z):
+                        for cy in (lo.y, hi.y):
+                            for cx in (lo.x, hi.x):
+                                idx = mi.UInt32((cz * ny + cy) * nx + cx)
+                                corners.append(dr.gather(mi.Vector2f, self._voxels, idx, busy))
+                    T_poly = _trilinear_cubic([c[0] for c in corners], a, du)
+                    g_poly = _trilinear_cubic([c[1] for c in corners], a, du)
+                    g0, g1, g2, g3 = g_poly
+                    D_end = length * (g0 + length * (g1 * 0.5 + length * (g2 * (1.0 / 3.0) + length * g3 * 0.25)))
+                    # sub-pieces: at most X_SERIES of optical depth each, and a change of ln B(T) at the hot end,
+                    # (c₂/λ) ΔT/T², of at most CELL_LOG_PLANCK over each (ΔT the cell's range: a bound)
+                    T_end = dr.fma(dr.fma(dr.fma(T_poly[3], length, T_poly[2]), length, T_poly[1]), length, T_poly[0])
+                    T_hot = dr.maximum(T_poly[0], T_end)
+                    T_var = length * (
+                        dr.abs(T_poly[1]) + length * (dr.abs(T_poly[2]) + length * dr.abs(T_poly[3]))
+                    )  # >= |T(s) − T(0)| on the piece
+                    # Wien: ln B changes by (c₂/λ)(1/T_low − 1/T_hot) = (c₂/λ) ΔT/(T_low T_hot) over a monotone
+                    # stretch; T_low is kept >= T_hot/2, where B is already e^(−c₂/(λ T_hot)) times smaller
+                    T_low = dr.maximum(dr.minimum(T_poly[0], T_end), 0.5 * T_hot)
+                    spread = T_var * dr.rcp(dr.maximum(T_hot * T_low, 1.0)) * (b_max / CELL_LOG_PLANCK)
+                    need = dr.maximum(D_end * (f_max * (1.0 / X_SERIES)), float(self.cell_subdivisions))
+                    need = dr.maximum(need, spread)
+                    m = dr.select(busy & (length > 0), dr.ceil(need), 0.0)
+                    h = length / dr.maximum(m, 1.0)
+                    j = mi.UInt32(0)
+                    n_sub = mi.UInt32(m)
+                    D_a = mi.Float(0.0)  # ∫ g from the piece's start to the sub-piece's start
+                    while j < n_sub:
+                        s_a = mi.Float(j) * h
+                        s_b = s_a + h
+                        D_b = s_b * (g0 + s_b * (g1 * 0.5 + s_b * (g2 * (1.0 / 3.0) + s_b * g3 * 0.25)))
+                        for node, weight in _GAUSS3:
+                            s = dr.fma(h, node, s_a)
+                            g_s = dr.fma(dr.fma(dr.fma(g3, s, g2), s, g1), s, g0)
+                            T_s = dr.fma(dr.fma(dr.fma(T_poly[3], s, T_poly[2]), s, T_poly[1]), s, T_poly[0])
+                            D_s = s * (g0 + s * (g1 * 0.5 + s * (g2 * (1.0 / 3.0) + s * g3 * 0.25)))
+                            w = (weight * h) * g_s
+                            inv_T = dr.rcp(dr.maximum(T_s, 1e-3))
+                            for i in range(n):
+                                pa, pb = planck[i]
+                                B = pa * dr.rcp(dr.exp(pb * inv_T) - 1.0)
+                                att = 1.0 - drp.one_minus_exp_neg_series(factors[i] * (D_s - D_a))
+                                dL = trans[i] * (factors[i] * w) * B * att
+                                L[i] += dL
+                                if weighted:
+                                    LT[i] += dL * T_s
+                                if moment:
+                                    LS[i] += dL * (t_c + s)
+                        for i in range(n):
+                            trans[i] *= 1.0 - drp.one_minus_exp_neg_series(factors[i] * (D_b - D_a))
+                        D_a = D_b
+                        j += 1
+                    depth += dr.select(busy, D_end, 0.0)
+                    t_c = dr.maximum(t_end, t_c)
+                    ax_c = dr.select(
+                        t_cell.x <= dr.minimum(t_cell.y, t_cell.z), 0, dr.select(t_cell.y <= t_cell.z, 1, 2)
+                    )
+                    for kk in range(3):
+                        hit_k = ax_c == kk
+                        k[kk] = dr.select(hit_k, k[kk] + dr.select(upos[kk], 1, -1), k[kk])
+                        t_cell[kk] = dr.select(hit_k, t_cell[kk] + dr.abs(inv_du[kk]), t_cell[kk])
+                    busy &= t_c < t_exit
+                # advance to the next macrocell
+                ax = dr.select(t_next.x <= dr.minimum(t_next.y, t_next.z), 0, dr.select(t_next.y <= t_next.z, 1, 2))
+                for kk in range(3):
+                    hit_k = ax == kk
+                    cell[kk] = dr.select(hit_k, cell[kk] + step_i[kk], cell[kk])
+                    t_next[kk] = dr.select(hit_k, t_next[kk] + t_delta[kk], t_next[kk])
+                t = t_exit
+                inside = (cell.x >= 0) & (cell.y >= 0) & (cell.z >= 0)
+                inside &= (cell.x < dims[0]) & (cell.y < dims[1]) & (cell.z < dims[2])
+                alive &= (t < t1) & inside
+            tau = [dr.exp(-f * depth) for f in factors]
             return L, tau, dr.select(valid, t0, dr.inf), LT, LS
 
         @dr.syntax

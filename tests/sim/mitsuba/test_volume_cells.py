@@ -1,0 +1,182 @@
+"""The emissive grid's ``quadrature = "cells"`` rule against an independent ray integration.
+
+Oracle: NumPy/SciPy in float64. The ray is cut at every plane of voxel centres (where the trilinear field
+has its kinks), κ and T come from ``scipy.ndimage.map_coordinates`` (order 1, values at voxel centres, clamped),
+and each piece is integrated with 8-point Gauss–Legendre, the optical depth to each node with its own 8-point
+rule: exact for the cubic κ of a trilinear cell, and converged for the smooth B(T(s)) e^(−τ(s)) on each piece.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from numpy.polynomial.legendre import leggauss
+from scipy.ndimage import map_coordinates
+
+from pyrosynth.sim.mitsuba.plugins.emissive_grid import soot_spectral_factor
+from pyrosynth.sim.physics import radiometry as rad
+
+LO = np.array([-0.01, -0.012, -0.008])
+SIZE = np.array([0.02, 0.024, 0.016])
+LAMBDAS = np.array([450e-9, 550e-9, 650e-9, 900e-9])
+
+
+def _trilinear(grid: np.ndarray, p: np.ndarray) -> np.ndarray:
+    nz, ny, nx = grid.shape
+    u = (p - LO) / SIZE * np.array([nx, ny, nz]) - 0.5
+    return map_coordinates(grid, np.stack([u[:, 2], u[:, 1], u[:, 0]]), order=1, mode="nearest")
+
+
+def _oracle(T: np.ndarray, g: np.ndarray, kfac: np.ndarray, o: np.ndarray, d: np.ndarray) -> tuple:
+    """(L, τ, ∫ j e^(−τ) T ds, ∫ s j e^(−τ) ds) per wavelength along o + s d (d a unit vector)."""
+    nz, ny, nx = T.shape
+    n = np.array([nx, ny, nz])
+    hi = LO + SIZE
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ta, tb = (LO - o) / d, (hi - o) / d
+    t0, t1 = max(np.nanmax(np.minimum(ta, tb)), 0.0), np.nanmin(np.maximum(ta, tb))
+    zero = np.zeros(len(kfac))
+    if t1 <= t0:
+        return zero, zero + 1.0, zero, zero
+    cuts = [t0, t1]
+    for ax in range(3):
+        if abs(d[ax]) > 1e-15:
+            planes = LO[ax] + (np.arange(n[ax]) + 0.5) * SIZE[ax] / n[ax]
+            t = (planes - o[ax]) / d[ax]
+            cuts += list(t[(t > t0) & (t < t1)])
+    cuts = np.unique(cuts)
+    x, w = leggauss(8)
+    x, w = (x + 1) / 2, w / 2
+    L, LT, LS, depth = zero.copy(), zero.copy(), zero.copy(), 0.0
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        s = a + x * (b - a)
+        p = o + s[:, None] * d
+        g_s, T_s = _trilinear(g, p), _trilinear(T, p)
+        D = np.array([np.sum(w * (sk - a) * _trilinear(g, o + (a + x * (sk - a))[:, None] * d)) for sk in s])
+        dL = (w * (b - a))[:, None] * np.exp(-kfac * (depth + D[:, None])) * kfac * g_s[:, None]
+        dL *= rad.planck_radiance(LAMBDAS, T_s[:, None])
+        L += dL.sum(0)
+        LT += (dL * T_s[:, None]).sum(0)
+        LS += (dL * s[:, None]).sum(0)
+        depth += np.sum(w * (b - a) * g_s)
+    return L, np.exp(-kfac * depth), LT, LS
+
+
+def _rays(rng: np.random.Generator, count: int) -> tuple[np.ndarray, np.ndarray]:
+    o = np.column_stack([rng.uniform(-0.03, 0.03, count), np.full(count, -0.06), rng.uniform(-0.03, 0.03, count)])
+    d = rng.uniform(-0.35, 0.35, (count, 3)) * SIZE - o
+    return o, d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def _march(mi, T: np.ndarray | float, g: np.ndarray | float, o: np.ndarray, d: np.ndarray, **params) -> list:
+    def grid(a: np.ndarray | float):
+        return a if isinstance(a, float) else mi.TensorXf(a.astype(np.float32)[..., None])
+
+    medium = mi.load_dict(
+        {
+            "type": "emissive_grid",
+            "absorption_model": "soot",
+            "temperature": grid(T),
+            "absorption": grid(g),
+            "to_world": mi.ScalarTransform4f().translate(LO.tolist()).scale(SIZE.tolist()),
+            **params,
+        }
+    )
+    ray = mi.Ray3f(mi.Point3f(*(mi.Float(c) for c in o.T)), mi.Vector3f(*(mi.Float(c) for c in d.T)))
+    lam = [mi.Float(float(v)) for v in LAMBDAS]
+    L, tau, _, LT, LS = medium.march_moments(ray, mi.Float(1.0), lam, mi.Bool(True))
+    return [np.stack([np.array(v, dtype=np.float64) for v in part], axis=1) for part in (L, tau, LT, LS)]
+
+
+def _fields(kind: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    shape = (9, 8, 7)  # (nz, ny, nx)
+    if kind == "rough":  # every voxel its own T in 1200–2000 K: ln B jumps by up to 10 per voxel at 450 nm
+        return 1200.0 + 800.0 * rng.random(shape), 4e-6 * rng.random(shape) * (rng.random(shape) < 0.8)
+    z, y, x = np.meshgrid(*(np.linspace(-1, 1, k) for k in shape), indexing="ij")
+    r2 = x**2 + y**2 + 0.5 * z**2
+    return 300.0 + 1600.0 * np.exp(-2.0 * r2), 5e-6 * np.exp(-3.0 * r2) * (r2 < 1.2)
+
+
+@pytest.mark.parametrize("kind", ["smooth", "rough"])
+def test_cells_rule_matches_an_independent_ray_integration(mi, kind):
+    """L, τ, the T-weighted and the distance-weighted emission within 5e-5 of the oracle at every wavelength
+    (float32 kernel; the midpoint rule at its default half-voxel step is 1e-2–5e-2 off on the rough field)."""
+    rng = np.random.default_rng(7)
+    T, g = _fields(kind, rng)
+    o, d = _rays(rng, 12)
+    kfac = np.array([soot_spectral_factor(float(v), 0.26, 1.0, 650e-9) for v in LAMBDAS])
+    ref = [np.array(part) for part in zip(*(_oracle(T, g, kfac, o[i], d[i]) for i in range(len(o))))]
+    assert np.all(ref[0] > 0) and np.min(ref[1]) < 0.9  # every ray crosses gas, some of it absorbs
+    ours = _march(mi, T, g, o, d, quadrature="cells")
+    for name, a, b in zip(("L", "tau", "LT", "LS"), ours, ref):
+        np.testing.assert_allclose(a, b, rtol=5e-5, atol=0, err_msg=name)
+    if kind == "rough":  # the oracle can tell the rules apart: the midpoint rule is far off here
+        mid = _march(mi, T, g, o, d)[0]
+        assert np.max(np.abs(mid / ref[0] - 1)) > 1e-2
+
+
+def test_cells_rule_converges_with_subdivisions(mi):
+    """On the rough field, forcing 1, 2 and 4 sub-pieces per cell piece: the error against the oracle falls
+    (3.3e-5, 1.1e-5, 3.5e-6 when written) towards float32's floor; a rule that cut the ray in the wrong places
+    (the midpoint's kinks) would stall at O(h²) instead."""
+    rng = np.random.default_rng(7)
+    T, g = _fields("rough", rng)
+    o, d = _rays(rng, 12)
+    kfac = np.array([soot_spectral_factor(float(v), 0.26, 1.0, 650e-9) for v in LAMBDAS])
+    ref = np.array([_oracle(T, g, kfac, o[i], d[i])[0] for i in range(len(o))])
+    errs = [
+        np.max(np.abs(_march(mi, T, g, o, d, quadrature="cells", cell_subdivisions=m)[0] / ref - 1)) for m in (1, 2, 4)
+    ]
+    assert errs[0] > errs[1] > errs[2]
+    assert errs[2] < 6e-6
+
+
+@pytest.mark.parametrize("step_voxels", [0.5, 4.0])
+def test_cells_rule_keeps_beer_lambert_through_a_thick_slab(mi, step_voxels):
+    """τ = 30 across 6 voxels of uniform gas: the pieces are cut to X_SERIES of optical depth, and
+    L = B(T)(1 − e^(−τ)), τ = e^(−30) (closed form), whatever the midpoint step setting."""
+    T = np.full((6, 6, 6), 1500.0)
+    g = np.full((6, 6, 6), 30.0 / SIZE[1] / soot_spectral_factor(650e-9, 0.26, 1.0, 650e-9))
+    o, d = np.array([[0.0, -0.06, 0.0], [0.001, -0.06, -0.002]]), np.array([[0.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
+    L, tau, LT, _ = _march(mi, T, g, o, d, quadrature="cells", step_voxels=step_voxels)
+    B = rad.planck_radiance(LAMBDAS, 1500.0)
+    kfac = np.array([soot_spectral_factor(float(v), 0.26, 1.0, 650e-9) for v in LAMBDAS])
+    x = kfac * g[0, 0, 0] * SIZE[1]
+    np.testing.assert_allclose(L, np.broadcast_to(B * -np.expm1(-x), L.shape), rtol=1e-5)
+    np.testing.assert_allclose(LT / L, 1500.0, rtol=5e-6)  # float32 sums over the pieces
+    np.testing.assert_allclose(tau, np.broadcast_to(np.exp(-x), tau.shape), rtol=1e-3, atol=0)
+
+
+def test_cells_rule_rejects_bad_parameters(mi):
+    """A misspelt rule and a zero subdivision are refused by name."""
+    with pytest.raises(RuntimeError, match="quadrature"):
+        _march(
+            mi,
+            np.full((2, 2, 2), 1500.0),
+            np.full((2, 2, 2), 1e-6),
+            np.zeros((1, 3)),
+            np.ones((1, 3)),
+            quadrature="simpson",
+        )
+    with pytest.raises(RuntimeError, match="cell_subdivisions"):
+        _march(
+            mi,
+            np.full((2, 2, 2), 1500.0),
+            np.full((2, 2, 2), 1e-6),
+            np.zeros((1, 3)),
+            np.ones((1, 3)),
+            quadrature="cells",
+            cell_subdivisions=0,
+        )
+
+
+def test_cells_rule_gives_a_uniform_volumes_closed_form(mi):
+    """A uniform volume keeps its closed form under either rule (the same numbers)."""
+    o, d = np.array([[0.0, -0.06, 0.0]]), np.array([[0.0, 1.0, 0.0]])
+    a = _march(mi, 1500.0, 2e-6, o, d, quadrature="cells")
+    b = _march(mi, 1500.0, 2e-6, o, d)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+    assert math.isfinite(float(a[0][0, 0]))
