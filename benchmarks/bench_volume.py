@@ -6,6 +6,9 @@ twice: with the deterministic midpoint quadrature (``estimator = "quadrature"``,
 default: noise-free, a lookup every half voxel) and with the unbiased collision estimator
 (``estimator = "tracking"``, q = 1: Monte Carlo like ``volpath``; its pixel noise and its
 mean's deviation from the quadrature image are printed);
+and a third time with the ``cells`` rule (``quadrature = "cells"``: pieces cut at the trilinear cells' faces,
+exact optical depth, three-point Gauss–Legendre emission), whose accuracy and the midpoint's are printed against
+the cells image with every piece cut in four;
 ``volpath`` renders the same grid as an absorbing-only heterogeneous medium (σ_t = κ at
 650 nm, albedo 0) in front of a uniform environment, through a ``specfilm`` with the same
 three responses (4 sampled wavelengths per ray).  Same resolution, same spp, one run.
@@ -98,7 +101,9 @@ def main() -> None:
     quad = SpectralQuadrature(bands=bands, nodes_per_band=args.nodes)
     images = {}
 
-    def ours_scene(estimator: str, step_voxels: float, field=f, res: int = args.res):
+    def ours_scene(
+        estimator: str, step_voxels: float, field=f, res: int = args.res, rule: str = "midpoint", sub: int = 1
+    ):
         flo, fhi = np.array(field.bounds_min), np.array(field.bounds_max)
         Mf = np.eye(4)
         Mf[:3, :3] = np.diag(fhi - flo)
@@ -110,6 +115,8 @@ def main() -> None:
             "absorption_model": "soot",
             "step_voxels": step_voxels,
             "estimator": estimator,
+            "quadrature": rule,
+            "cell_subdivisions": sub,
             "to_world": mi.ScalarTransform4f(Mf.tolist()),
         }
         scene = mi.load_dict(
@@ -176,7 +183,8 @@ def main() -> None:
         return time.perf_counter() - t0
 
     scenes = {e: ours_scene(e, 0.5) for e in ("quadrature", "tracking")}
-    runs: dict[str, list[float]] = {"quadrature": [], "tracking": [], "volpath": []}
+    scenes["cells"] = ours_scene("quadrature", 0.5, rule="cells")
+    runs: dict[str, list[float]] = {"quadrature": [], "tracking": [], "cells": [], "volpath": []}
     cpu: dict[str, list[float]] = {k: [] for k in runs}  # CPU time of all threads: less sensitive to the load
     for _ in range(max(1, args.repeat)):  # alternate, so that all three see the same load
         for estimator, scene in scenes.items():
@@ -215,6 +223,16 @@ def main() -> None:
     print(f"    CPU time {spread(cpu['volpath'])}")
     exact, mc = images["quadrature"][..., 0], images["tracking"][..., 0]
     bright = exact > 0.1 * exact.max()
+    # accuracy of both deterministic rules against the cells rule with every piece cut in four (its error
+    # falls as the sub-pieces' sixth power; an independent float64 integration checks it in the tests)
+    _, fine = timed(ours_scene("quadrature", 0.5, rule="cells", sub=4))
+    for name in ("quadrature", "cells"):
+        e = np.abs(images[name][bright] / fine[bright] - 1)
+        print(
+            f"{'midpoint, 0.5 voxel' if name == 'quadrature' else 'cells':20s}: max relative difference to the cells "
+            f"image cut in 4 {e.max():.2e}, 99th percentile {np.percentile(e, 99):.2e} (pixels > 10 % of peak, "
+            "all bands)"
+        )
     print(
         f"flame peak band radiance R: {exact.max():.4g} W m^-2 sr^-1; tracking vs quadrature: "
         f"total R {mc.sum() / exact.sum() - 1:+.2e}, pixel noise (rms rel., pixels > 10 % of peak) "
@@ -223,6 +241,8 @@ def main() -> None:
     if args.step_study:  # the quadrature's step error (O(h²)) against its time
         _, ref = ours("quadrature", 0.125)
         R = ref[..., 0]
+        e = np.abs(fine[..., 0][bright] / R[bright] - 1).max()
+        print(f"the 0.125-voxel midpoint image's own max relative difference to the cells image cut in 4: {e:.2e}")
         for h in (0.25, 0.5, 1.0, 2.0):
             t, img = (timings["quadrature"], images["quadrature"]) if h == 0.5 else ours("quadrature", h)
             err = np.max(np.abs(img[..., 0][bright] / R[bright] - 1))

@@ -24,6 +24,7 @@ __all__ = [
     "planck_radiance",
     "one_minus_exp_neg",
     "one_minus_exp_neg_series",
+    "exp_neg_series",
     "slab_moment_fraction",
     "fresnel_reflectance",
     "interp_uniform",
@@ -67,6 +68,12 @@ def one_minus_exp_neg_series(x: Any) -> Any:
     """The sixth-order Taylor series of 1 − exp(−x) [-], for 0 <= x <= 0.1 only: its truncation
     is < x⁷/5040 <= 2e-11 absolute and 2e-10 relative there."""
     return x * (1.0 - x * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 24.0 - x * (1.0 / 120.0 - x * (1.0 / 720.0))))))
+
+
+def exp_neg_series(x: Any) -> Any:
+    """The fifth-order Taylor series of exp(−x) [-], for 0 <= x <= 0.1 only: its truncation is < x⁶/720
+    <= 1.4e-9 relative there (five fused multiply-adds)."""
+    return dr.fma(x, dr.fma(x, dr.fma(x, dr.fma(x, dr.fma(x, -1.0 / 120.0, 1.0 / 24.0), -1.0 / 6.0), 0.5), -1.0), 1.0)
 
 
 def slab_moment_fraction(x: Any) -> Any:

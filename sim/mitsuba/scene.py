@@ -47,8 +47,8 @@ class RenderSettings:
     step_voxels : float             Volume ray-marching step in voxel edges [-], for ``midpoint``. Default 0.5.
     volume_quadrature : str         ``midpoint`` (default: equal steps of ``step_voxels``, O(h²)) or ``cells``
                                     (the ray cut at the trilinear cells' faces, exact optical depth and
-                                    three-point Gauss–Legendre emission on each piece: ~1e-6 where the
-                                    midpoint rule errs by ~1e-2 on a sharp flame, at ~1.5× its time).
+                                    four-point Gauss–Legendre emission on each piece: ~1e-6 where the
+                                    midpoint rule errs by ~1e-2 on a sharp flame, at 1–1.3× its time).
                                     Images and ground truth both use it.
     volume_estimator : str          ``quadrature`` (deterministic midpoint rule along each ray; default) or
                                     ``tracking`` (unbiased Monte Carlo collision estimator: ~σ̄ℓ look-ups per

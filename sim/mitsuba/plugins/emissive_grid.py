@@ -30,7 +30,7 @@ the kinks of the interpolated field at the planes of voxel centres that every eq
 cut exactly where it crosses those planes (a DDA over the trilinear cells inside each occupied macrocell), so on
 each piece κ and T are the cubics of one cell, p(s) = Σ p_i s^i, built from the cell's eight corners.  On a piece,
 the optical depth ∫ g ds is the cubic's antiderivative (exact), and the emission ∫ κ_λ B_λ(T) e^(−τ_λ) ds is
-three-point Gauss–Legendre (exact to degree 5), the transmittance to each node from that antiderivative.  A piece
+four-point Gauss–Legendre (exact to degree 7), the transmittance to each node from that antiderivative.  A piece
 is cut into equal sub-pieces so that each holds at most ``X_SERIES`` of optical depth (the series again) and a
 change of ln B_λ of at most ``CELL_LOG_PLANCK`` (Wien: (c₂/λ) ΔT/(T_low T_hot), ΔT bounded from the cubic),
 and into at least ``cell_subdivisions``.  The first moment needs no correction: each node carries its own
@@ -65,15 +65,23 @@ import numpy as np
 from pyrosynth.scenes.checks import choice, finite_array, number, wavelength
 from pyrosynth.sim.mitsuba import drjit_physics as drp
 
-__all__ = ["make_emissive_grid", "soot_spectral_factor", "front_transmittances", "macrocell_max", "X_SERIES"]
+__all__ = [
+    "make_emissive_grid",
+    "soot_spectral_factor",
+    "front_transmittances",
+    "macrocell_max",
+    "lattice_macrocell_max",
+    "X_SERIES",
+]
 
 #: Largest optical depth of one quadrature step at any wavelength [-]: below it the step's
 #: 1 − e^(−x) is the sixth-order series (truncation < x⁷/5040 <= 2e-11 absolute, 2e-10 relative).
 X_SERIES = 0.1
 
 #: Largest change of ln B_λ(T) over one sub-piece with ``quadrature = "cells"`` [-], bounded by
-#: (c₂/λ_min) max|T(s) − T(0)| / T_hot² (T_hot the hotter end of the piece): three-point Gauss–Legendre
-#: integrates e^(δs) on [0, 1] within 2.8e-5 relative at δ = 2 (4.8e-7 at 1).
+#: (c₂/λ_min) max|T(s) − T(0)| / (T_low T_hot) (the Wien change between the piece's ends, its range bounded
+#: from the cubic): four-point Gauss–Legendre integrates s^p e^(δs) on [0, 1] within 1.3e-7 (p = 0) and
+#: 2.1e-5 (p = 3, a cubic κ rising from 0) relative at δ = 2.
 CELL_LOG_PLANCK = 2.0
 
 _GEOMETRIES = ("box", "sphere")
@@ -129,11 +137,11 @@ def macrocell_max(g: np.ndarray, size: int) -> np.ndarray:
     return grown.reshape(nz, size, ny, size, nx, size).max(axis=(1, 3, 5))
 
 
-#: Three-point Gauss–Legendre (node, weight) pairs on [0, 1]: exact for polynomials of degree <= 5.
-_GAUSS3 = tuple(
+#: Four-point Gauss–Legendre (node, weight) pairs on [0, 1]: exact for polynomials of degree <= 7.
+_GAUSS4 = tuple(
     zip(
-        ((np.polynomial.legendre.leggauss(3)[0] + 1) / 2).tolist(),
-        (np.polynomial.legendre.leggauss(3)[1] / 2).tolist(),
+        ((np.polynomial.legendre.leggauss(4)[0] + 1) / 2).tolist(),
+        (np.polynomial.legendre.leggauss(4)[1] / 2).tolist(),
     )
 )
 
@@ -160,6 +168,29 @@ def _trilinear_cubic(c: list, a: Any, b: Any) -> list:
         dr.fma(a.z, e[2], dr.fma(b.z, e[1], p[2])),
         b.z * e[2],
     ]
+
+
+def lattice_macrocell_max(g: np.ndarray, size: int) -> np.ndarray:
+    """Per macrocell of ``size`` trilinear cells a side, the largest value of ``g`` (nz, ny, nx) that any of its
+    cells can interpolate [unit of g], shape (nz // size + 1, ny // size + 1, nx // size + 1).
+
+    Cell k spans grid coordinate u in [k, k + 1] (k = −1 … n − 1, values at voxel centres u = 0 … n − 1) and
+    interpolates voxels k and k + 1, clamped.  Macrocell M holds cells M·size − 1 … (M + 1)·size − 2, so it reads
+    voxels M·size − 1 … (M + 1)·size − 1 (clamped): 0 means no gas anywhere inside it.
+    """
+    out = np.asarray(g)
+    for axis in range(3):
+        n = out.shape[axis]
+        count = n // size + 1
+        # ext[j] = g[clamp(j − 1)] for j = 0 … count·size, so macrocell M reads ext[M·size … (M + 1)·size]
+        idx = np.clip(np.arange(count * size + 1) - 1, 0, n - 1)
+        ext = np.take(out, idx, axis=axis)
+        body = np.take(ext, np.arange(count * size), axis=axis)
+        new_shape = out.shape[:axis] + (count, size) + out.shape[axis + 1 :]
+        block = body.reshape(new_shape).max(axis=axis + 1)
+        after = np.take(ext, (np.arange(count) + 1) * size, axis=axis)
+        out = np.maximum(block, after)
+    return out
 
 
 def _as_grid(value: Any, name: str) -> np.ndarray | float:
@@ -293,8 +324,16 @@ def make_emissive_grid() -> type:
                     filter_mode=dr.FilterMode.Linear,
                     wrap_mode=dr.WrapMode.Clamp,
                 )
-                if self.quadrature == "cells":  # (T, g) pairs for the cells' corner gathers
+                if (
+                    self.quadrature == "cells"
+                ):  # (T, g) pairs for the cells' corner gathers, macrocells on their lattice
                     self._voxels = mi.Float(np.ascontiguousarray(data).ravel())
+                    size = int(props.get("macrocell_voxels", 8)) if "macrocell_voxels" in keys else 8
+                    number(size, "emissive_grid: macrocell_voxels", "voxels", integer=True, low=1, high=64)
+                    lattice = lattice_macrocell_max(g, size).astype(np.float32)
+                    self._lattice_size = size
+                    self._lattice_dims = (lattice.shape[2], lattice.shape[1], lattice.shape[0])
+                    self._lattice_max = mi.Float(lattice.ravel())
                 self._build_macrocells(g, int(props.get("macrocell_voxels", 8)) if "macrocell_voxels" in keys else 8)
                 edges = np.linalg.norm(self.to_world_matrix[:3, :3], axis=0) / np.array(self.grid_shape[::-1], float)
                 self.step_length = self.step_voxels * float(edges.min())
@@ -507,7 +546,7 @@ def make_emissive_grid() -> type:
         ) -> tuple:
             """:meth:`_march` with ``quadrature = "cells"``: the ray is cut where it crosses the planes of voxel
             centres, so that on each piece κ and T are the cubics of one trilinear cell; the optical depth is
-            integrated exactly (the cubic's antiderivative) and the emission by three-point Gauss–Legendre."""
+            integrated exactly (the cubic's antiderivative) and the emission by four-point Gauss–Legendre."""
             t0, t1, valid, o, d = self.segment(ray, t_max, active)
             n, factors, planck, L, tau = self._per_wavelength(wavelengths)
             LT = [mi.Float(0.0) for _ in range(n if weighted else 0)]
@@ -519,20 +558,6 @@ def make_emissive_grid() -> type:
             for _, b in planck[1:]:
                 b_max = max(b_max, b) if isinstance(b, float) and isinstance(b_max, float) else dr.maximum(b_max, b)
             big = 1e30
-            # macrocell walk, as in _march
-            scale = mi.Vector3f(self._cells_per_unit)
-            q0 = dr.fma(d, t0, o) * scale
-            dq = d * scale
-            pos = dq > 0
-            tiny = dr.abs(dq) < 1e-12
-            inv_dq = dr.select(tiny, big, dr.rcp(dr.select(tiny, 1.0, dq)))
-            dims = self._cell_dims
-            cell = mi.Vector3i(
-                dr.clip(mi.Vector3i(dr.floor(q0)), 0, mi.Vector3i(dims[0] - 1, dims[1] - 1, dims[2] - 1))
-            )
-            step_i = dr.select(pos, mi.Vector3i(1), mi.Vector3i(-1))
-            t_delta = dr.select(tiny, big, dr.abs(inv_dq))
-            t_next = dr.select(tiny, big, t0 + (mi.Vector3f(cell) + dr.select(pos, 1.0, 0.0) - q0) * inv_dq)
             # the trilinear cells: grid coordinates u = p n − 1/2, cell k spanning u in [k, k + 1] (k = −1 … n − 1;
             # the half cells at the faces are clamped, their two corners the same voxel)
             nx, ny, nz = (int(v) for v in self.grid_shape[::-1])
@@ -542,6 +567,22 @@ def make_emissive_grid() -> type:
             upos = du > 0
             utiny = dr.abs(du) < 1e-12
             inv_du = dr.select(utiny, big, dr.rcp(dr.select(utiny, 1.0, du)))
+            # macrocells on the cells' lattice (:func:`lattice_macrocell_max`): macrocell M spans u in
+            # [M S − 1, (M + 1) S − 1], so its faces are faces of cells and no piece is cut twice
+            size = float(self._lattice_size)
+            q0 = (dr.fma(du, t0, u_o) + 1.0) * (1.0 / size)
+            dq = du * (1.0 / size)
+            pos = upos
+            tiny = utiny
+            inv_dq = dr.select(tiny, big, dr.rcp(dr.select(tiny, 1.0, dq)))
+            dims = self._lattice_dims
+            cell = mi.Vector3i(
+                dr.clip(mi.Vector3i(dr.floor(q0)), 0, mi.Vector3i(dims[0] - 1, dims[1] - 1, dims[2] - 1))
+            )
+            step_i = dr.select(pos, mi.Vector3i(1), mi.Vector3i(-1))
+            t_delta = dr.select(tiny, big, dr.abs(inv_dq))
+            t_next = dr.select(tiny, big, t0 + (mi.Vector3f(cell) + dr.select(pos, 1.0, 0.0) - q0) * inv_dq)
+            entered = mi.Int32(-1)  # the axis whose face the ray last crossed into a macrocell (−1: the box's)
             top = mi.Vector3i(nx - 1, ny - 1, nz - 1)
             t = mi.Float(t0)
             depth = mi.Float(0.0)  # ∫ g ds so far
@@ -552,12 +593,16 @@ def make_emissive_grid() -> type:
                     trans[i] = dr.exp(-factors[i] * depth)
                 t_exit = dr.minimum(dr.minimum(dr.minimum(t_next.x, t_next.y), t_next.z), t1)
                 flat = (cell.z * dims[1] + cell.y) * dims[0] + cell.x
-                g_max = dr.gather(mi.Float, self._cell_max, mi.UInt32(flat), alive)
+                g_max = dr.gather(mi.Float, self._lattice_max, mi.UInt32(flat), alive)
                 busy = alive & (g_max > 0) & (t_exit > t)
                 # DDA over the trilinear cells of this macrocell's stretch [t, t_exit]: it starts on a face of
                 # voxels (u half-integer) and each piece ends where the ray meets the next plane of voxel centres
                 t_c = mi.Float(t)
                 k = mi.Vector3i(dr.floor(dr.fma(du, t_c, u_o)))
+                # on the face just crossed u is an integer: the first cell is known, not rounded
+                first = dr.select(pos, cell * self._lattice_size - 1, (cell + 1) * self._lattice_size - 2)
+                for kk in range(3):
+                    k[kk] = dr.select(entered == kk, first[kk], k[kk])
                 t_cell = dr.select(utiny, big, (mi.Vector3f(k) + dr.select(upos, 1.0, 0.0) - u_o) * inv_du)
                 while busy:
                     t_end = dr.minimum(dr.minimum(dr.minimum(t_cell.x, t_cell.y), t_cell.z), t_exit)
@@ -576,8 +621,8 @@ def make_emissive_grid() -> type:
                     g_poly = _trilinear_cubic([c[1] for c in corners], a, du)
                     g0, g1, g2, g3 = g_poly
                     D_end = length * (g0 + length * (g1 * 0.5 + length * (g2 * (1.0 / 3.0) + length * g3 * 0.25)))
-                    # sub-pieces: at most X_SERIES of optical depth each, and a change of ln B(T) at the hot end,
-                    # (c₂/λ) ΔT/T², of at most CELL_LOG_PLANCK over each (ΔT the cell's range: a bound)
+                    # sub-pieces: at most X_SERIES of optical depth each, and a change of ln B(T) of at most
+                    # CELL_LOG_PLANCK over each
                     T_end = dr.fma(dr.fma(dr.fma(T_poly[3], length, T_poly[2]), length, T_poly[1]), length, T_poly[0])
                     T_hot = dr.maximum(T_poly[0], T_end)
                     T_var = length * (
@@ -589,7 +634,12 @@ def make_emissive_grid() -> type:
                     spread = T_var * dr.rcp(dr.maximum(T_hot * T_low, 1.0)) * (b_max / CELL_LOG_PLANCK)
                     need = dr.maximum(D_end * (f_max * (1.0 / X_SERIES)), float(self.cell_subdivisions))
                     need = dr.maximum(need, spread)
-                    m = dr.select(busy & (length > 0), dr.ceil(need), 0.0)
+                    # a cell whose eight corners hold no gas interpolates none: no sub-piece (exact, and most
+                    # of an occupied macrocell around a thin flame sheet)
+                    g_top = corners[0][1]
+                    for c in corners[1:]:
+                        g_top = dr.maximum(g_top, c[1])
+                    m = dr.select(busy & (length > 0) & (g_top > 0), dr.ceil(need), 0.0)
                     h = length / dr.maximum(m, 1.0)
                     j = mi.UInt32(0)
                     n_sub = mi.UInt32(m)
@@ -598,7 +648,7 @@ def make_emissive_grid() -> type:
                         s_a = mi.Float(j) * h
                         s_b = s_a + h
                         D_b = s_b * (g0 + s_b * (g1 * 0.5 + s_b * (g2 * (1.0 / 3.0) + s_b * g3 * 0.25)))
-                        for node, weight in _GAUSS3:
+                        for node, weight in _GAUSS4:
                             s = dr.fma(h, node, s_a)
                             g_s = dr.fma(dr.fma(dr.fma(g3, s, g2), s, g1), s, g0)
                             T_s = dr.fma(dr.fma(dr.fma(T_poly[3], s, T_poly[2]), s, T_poly[1]), s, T_poly[0])
@@ -608,7 +658,7 @@ def make_emissive_grid() -> type:
                             for i in range(n):
                                 pa, pb = planck[i]
                                 B = pa * dr.rcp(dr.exp(pb * inv_T) - 1.0)
-                                att = 1.0 - drp.one_minus_exp_neg_series(factors[i] * (D_s - D_a))
+                                att = drp.exp_neg_series(factors[i] * (D_s - D_a))  # <= X_SERIES
                                 dL = trans[i] * (factors[i] * w) * B * att
                                 L[i] += dL
                                 if weighted:
@@ -631,6 +681,7 @@ def make_emissive_grid() -> type:
                     busy &= t_c < t_exit
                 # advance to the next macrocell
                 ax = dr.select(t_next.x <= dr.minimum(t_next.y, t_next.z), 0, dr.select(t_next.y <= t_next.z, 1, 2))
+                entered = mi.Int32(ax)
                 for kk in range(3):
                     hit_k = ax == kk
                     cell[kk] = dr.select(hit_k, cell[kk] + step_i[kk], cell[kk])

@@ -15,7 +15,7 @@ import pytest
 from numpy.polynomial.legendre import leggauss
 from scipy.ndimage import map_coordinates
 
-from pyrosynth.sim.mitsuba.plugins.emissive_grid import soot_spectral_factor
+from pyrosynth.sim.mitsuba.plugins.emissive_grid import lattice_macrocell_max, soot_spectral_factor
 from pyrosynth.sim.physics import radiometry as rad
 
 LO = np.array([-0.01, -0.012, -0.008])
@@ -94,22 +94,25 @@ def _fields(kind: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray
     shape = (9, 8, 7)  # (nz, ny, nx)
     if kind == "rough":  # every voxel its own T in 1200–2000 K: ln B jumps by up to 10 per voxel at 450 nm
         return 1200.0 + 800.0 * rng.random(shape), 4e-6 * rng.random(shape) * (rng.random(shape) < 0.8)
+    if kind == "sparse":  # gas in a few scattered voxels only, the rest of the box empty
+        return 1200.0 + 800.0 * rng.random(shape), 4e-6 * rng.random(shape) * (rng.random(shape) < 0.12)
     z, y, x = np.meshgrid(*(np.linspace(-1, 1, k) for k in shape), indexing="ij")
     r2 = x**2 + y**2 + 0.5 * z**2
     return 300.0 + 1600.0 * np.exp(-2.0 * r2), 5e-6 * np.exp(-3.0 * r2) * (r2 < 1.2)
 
 
-@pytest.mark.parametrize("kind", ["smooth", "rough"])
-def test_cells_rule_matches_an_independent_ray_integration(mi, kind):
+@pytest.mark.parametrize(("kind", "macrocell"), [("smooth", 8), ("rough", 8), ("sparse", 2), ("sparse", 3)])
+def test_cells_rule_matches_an_independent_ray_integration(mi, kind, macrocell):
     """L, τ, the T-weighted and the distance-weighted emission within 5e-5 of the oracle at every wavelength
-    (float32 kernel; the midpoint rule at its default half-voxel step is 1e-2–5e-2 off on the rough field)."""
+    (float32 kernel; the midpoint rule at its default half-voxel step is 1e-2–5e-2 off on the rough field);
+    on the sparse field, small macrocells make the rays cross many of them, empty and occupied."""
     rng = np.random.default_rng(7)
     T, g = _fields(kind, rng)
     o, d = _rays(rng, 12)
     kfac = np.array([soot_spectral_factor(float(v), 0.26, 1.0, 650e-9) for v in LAMBDAS])
     ref = [np.array(part) for part in zip(*(_oracle(T, g, kfac, o[i], d[i]) for i in range(len(o))))]
     assert np.all(ref[0] > 0) and np.min(ref[1]) < 0.9  # every ray crosses gas, some of it absorbs
-    ours = _march(mi, T, g, o, d, quadrature="cells")
+    ours = _march(mi, T, g, o, d, quadrature="cells", macrocell_voxels=macrocell)
     for name, a, b in zip(("L", "tau", "LT", "LS"), ours, ref):
         np.testing.assert_allclose(a, b, rtol=5e-5, atol=0, err_msg=name)
     if kind == "rough":  # the oracle can tell the rules apart: the midpoint rule is far off here
@@ -117,20 +120,19 @@ def test_cells_rule_matches_an_independent_ray_integration(mi, kind):
         assert np.max(np.abs(mid / ref[0] - 1)) > 1e-2
 
 
-def test_cells_rule_converges_with_subdivisions(mi):
-    """On the rough field, forcing 1, 2 and 4 sub-pieces per cell piece: the error against the oracle falls
-    (3.3e-5, 1.1e-5, 3.5e-6 when written) towards float32's floor; a rule that cut the ray in the wrong places
-    (the midpoint's kinks) would stall at O(h²) instead."""
+def test_cells_rule_is_converged_at_one_sub_piece(mi):
+    """On the rough field, forcing 2 and 4 sub-pieces per cell piece moves L by less than float32's noise
+    (3e-6) and every result stays within 6e-6 of the oracle: the adaptive cut (optical depth, change of ln B)
+    already converges the four-point rule, where the midpoint rule would need steps of ~0.01 voxel."""
     rng = np.random.default_rng(7)
     T, g = _fields("rough", rng)
     o, d = _rays(rng, 12)
     kfac = np.array([soot_spectral_factor(float(v), 0.26, 1.0, 650e-9) for v in LAMBDAS])
     ref = np.array([_oracle(T, g, kfac, o[i], d[i])[0] for i in range(len(o))])
-    errs = [
-        np.max(np.abs(_march(mi, T, g, o, d, quadrature="cells", cell_subdivisions=m)[0] / ref - 1)) for m in (1, 2, 4)
-    ]
-    assert errs[0] > errs[1] > errs[2]
-    assert errs[2] < 6e-6
+    L = [_march(mi, T, g, o, d, quadrature="cells", cell_subdivisions=m)[0] for m in (1, 2, 4)]
+    for Lm in L:
+        assert np.max(np.abs(Lm / ref - 1)) < 6e-6
+        assert np.max(np.abs(Lm / L[0] - 1)) < 3e-6
 
 
 @pytest.mark.parametrize("step_voxels", [0.5, 4.0])
@@ -180,3 +182,23 @@ def test_cells_rule_gives_a_uniform_volumes_closed_form(mi):
     for x, y in zip(a, b):
         np.testing.assert_array_equal(x, y)
     assert math.isfinite(float(a[0][0, 0]))
+
+
+@pytest.mark.parametrize("size", [1, 3, 8])
+def test_lattice_macrocells_bound_every_interpolated_value(size):
+    """No point of a lattice macrocell (u in [M·s − 1, (M + 1)·s − 1] per axis) interpolates more than its bound,
+    and a bound of 0 means every point there interpolates 0 (oracle: ``map_coordinates``, clamped)."""
+    rng = np.random.default_rng(size)
+    shape = (13, 17, 11)
+    g = rng.random(shape) * (rng.random(shape) < 0.03)
+    bound = lattice_macrocell_max(g, size)
+    assert bound.shape == tuple(n // size + 1 for n in shape)
+    n = np.array(shape[::-1])  # (nx, ny, nz)
+    u = rng.random((200_000, 3)) * (n + 0.0) - 0.5  # every point of the box, in grid coordinates
+    u[:1000] = np.clip(np.round((u[:1000] + 1) / size) * size - 1, -0.5, n - 0.5)  # on macrocell faces
+    v = map_coordinates(g, np.stack([u[:, 2], u[:, 1], u[:, 0]]), order=1, mode="nearest")
+    cell = np.minimum(np.floor((u + 1) / size).astype(int), np.array(bound.shape[::-1]) - 1)
+    b = bound[cell[:, 2], cell[:, 1], cell[:, 0]]
+    assert np.all(v <= b + 1e-12)
+    assert np.all(v[b == 0] == 0.0)
+    assert 0.05 < np.mean(bound > 0) < 0.95 or size == 8
