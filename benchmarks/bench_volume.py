@@ -20,11 +20,11 @@ the per-round ratios (the machine is shared: the load average is printed before 
 ``--scaling`` the quadrature's time against its work: grid 64³–256³ (fixed image and spp), spp 4–64 and
 image 128²–512², each with the log-log slope (1 = linear).
 
-``--flame ethylene`` renders the ``ethylene_lightfield`` preset's flame instead of the plume (its camera
-placed so that the box fills ~90 % of the field).
+``--flame ethylene`` renders the ``ethylene_lightfield`` preset's flame instead of the plume, ``--flame candle``
+the ``candle_lightfield`` preset's (the camera placed so that the box fills ~90 % of the field).
 
 Usage: python benchmarks/bench_volume.py [--res 512] [--grid 128] [--spp 16] [--repeat 3] [--variant V] [--step-study] [--scaling]
-       [--flame gaussian|ethylene]
+       [--flame gaussian|ethylene|candle]
 """
 
 from __future__ import annotations
@@ -44,10 +44,11 @@ def main() -> None:
     ap.add_argument("--nodes", type=int, default=8)
     ap.add_argument(
         "--flame",
-        choices=("gaussian", "ethylene"),
+        choices=("gaussian", "ethylene", "candle"),
         default="gaussian",
         help="gaussian: the --grid^3 soot plume (default); ethylene: the ethylene_lightfield preset's flame "
-        "(160 x 48 x 48 voxels, its thin soot annulus), --grid ignored",
+        "(160 x 48 x 48 voxels, its thin soot annulus); candle: the candle_lightfield preset's flame (128 x 48 x 48); "
+        "--grid ignored for both",
     )
     ap.add_argument("--repeat", type=int, default=3, help="timed rounds (ours and volpath alternate)")
     ap.add_argument("--variant", default="llvm_ad_spectral", help="Mitsuba variant (cuda_ad_spectral on a GPU)")
@@ -71,13 +72,15 @@ def main() -> None:
     import drjit as dr
 
     from pyrosynth.scenes.fields import SootOptics, gaussian_flame
-    from pyrosynth.scenes.flames import ethylene_coflow_flame
+    from pyrosynth.scenes.flames import candle_flame, ethylene_coflow_flame
     from pyrosynth.sim.mitsuba.render import render_bands
     from pyrosynth.sim.physics.spectral import SpectralQuadrature, load_band_set
 
     n = args.grid
     if args.flame == "ethylene":  # as scenes/presets/ethylene_lightfield.toml
         f = ethylene_coflow_flame(shape=(160, 48, 48), oversample=2, soot=SootOptics(e_m=0.26, alpha=1.0))
+    elif args.flame == "candle":  # as scenes/presets/candle_lightfield.toml
+        f = candle_flame(shape=(128, 48, 48), oversample=2, soot=SootOptics(e_m=0.26, alpha=1.0))
     else:
         f = gaussian_flame(shape=(n, n, n), radius=0.006, height=0.05, peak_soot_volume_fraction=4e-6)
     lo, hi = np.array(f.bounds_min), np.array(f.bounds_max)

@@ -71,8 +71,8 @@ def one_minus_exp_neg_series(x: Any) -> Any:
 
 
 def exp_neg_series(x: Any) -> Any:
-    """The fifth-order Taylor series of exp(−x) [-], for 0 <= x <= 0.1 only: its truncation is < x⁶/720
-    <= 1.4e-9 relative there (five fused multiply-adds)."""
+    """The fifth-order Taylor series of exp(−x) [-], for 0 <= x <= 0.1 only: its truncation is < x⁶ e^x/720
+    <= 1.6e-9 relative there (five fused multiply-adds)."""
     return dr.fma(x, dr.fma(x, dr.fma(x, dr.fma(x, dr.fma(x, -1.0 / 120.0, 1.0 / 24.0), -1.0 / 6.0), 0.5), -1.0), 1.0)
 
 

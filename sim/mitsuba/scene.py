@@ -45,12 +45,12 @@ class RenderSettings:
                                     fewest (≥ 6) that keep blackbody band radiance within 1e-6 of exact over
                                     the scene's emitting temperatures (relative to the hottest).
     step_voxels : float             Volume ray-marching step in voxel edges [-], for ``midpoint``. Default 0.5.
-    volume_quadrature : str         ``midpoint`` (default: equal steps of ``step_voxels``, O(h²)) or ``cells``
-                                    (the ray cut at the trilinear cells' faces, exact optical depth and
-                                    four-point Gauss–Legendre emission on each piece: ~1e-6 where the
-                                    midpoint rule errs by ~1e-2 on a sharp flame, at 1–1.3× its time).
-                                    Images and ground truth both use it.
-    volume_estimator : str          ``quadrature`` (deterministic midpoint rule along each ray; default) or
+    volume_quadrature : str         ``cells`` (default: the ray cut at the trilinear cells' faces, exact optical
+                                    depth and four-point Gauss–Legendre emission on each piece, ~1e-6) or
+                                    ``midpoint`` (equal steps of ``step_voxels``, O(h²): 1.3e-2 and 1.05e-2 on
+                                    the candle and ethylene presets' flames at 0.5 voxel, at 0.8–0.9× the
+                                    time).  Images and ground truth both use it.
+    volume_estimator : str          ``quadrature`` (the deterministic ``volume_quadrature`` rule; default) or
                                     ``tracking`` (unbiased Monte Carlo collision estimator: ~σ̄ℓ look-ups per
                                     ray instead of ℓ/h, noise falling as 1/√(spp · q)).  Ground truth always
                                     uses the quadrature.
@@ -64,7 +64,7 @@ class RenderSettings:
     background_temperature: float = 0.0
     nodes_per_band: int | str = "auto"
     step_voxels: float = 0.5
-    volume_quadrature: str = "midpoint"
+    volume_quadrature: str = "cells"
     volume_estimator: str = "quadrature"
     tracking_density: float = 1.0
     variant: str = DEFAULT_VARIANT

@@ -648,6 +648,9 @@ def make_emissive_grid() -> type:
                         s_a = mi.Float(j) * h
                         s_b = s_a + h
                         D_b = s_b * (g0 + s_b * (g1 * 0.5 + s_b * (g2 * (1.0 / 3.0) + s_b * g3 * 0.25)))
+                        # τ_λ κ_λ/g c₁/λ⁵ at the sub-piece's start: each node multiplies in g, the Planck
+                        # denominator and its own attenuation
+                        amp = [trans[i] * (factors[i] * planck[i][0]) for i in range(n)]
                         for node, weight in _GAUSS4:
                             s = dr.fma(h, node, s_a)
                             g_s = dr.fma(dr.fma(dr.fma(g3, s, g2), s, g1), s, g0)
@@ -655,11 +658,10 @@ def make_emissive_grid() -> type:
                             D_s = s * (g0 + s * (g1 * 0.5 + s * (g2 * (1.0 / 3.0) + s * g3 * 0.25)))
                             w = (weight * h) * g_s
                             inv_T = dr.rcp(dr.maximum(T_s, 1e-3))
+                            x = D_s - D_a
                             for i in range(n):
-                                pa, pb = planck[i]
-                                B = pa * dr.rcp(dr.exp(pb * inv_T) - 1.0)
-                                att = drp.exp_neg_series(factors[i] * (D_s - D_a))  # <= X_SERIES
-                                dL = trans[i] * (factors[i] * w) * B * att
+                                att = drp.exp_neg_series(factors[i] * x)  # <= X_SERIES
+                                dL = (amp[i] * w) * dr.rcp(dr.exp(planck[i][1] * inv_T) - 1.0) * att
                                 L[i] += dL
                                 if weighted:
                                     LT[i] += dL * T_s

@@ -505,12 +505,12 @@ def test_emissive_grid_rejects_bad_estimator_settings(mi, props, message):
 
 def test_render_settings_choose_the_volume_estimator(mi):
     """``[render] volume_estimator / tracking_density / volume_quadrature`` reach every volume of the Mitsuba
-    scene (the default rule is the midpoint's)."""
+    scene (the default rule is ``cells``)."""
     from pyrosynth.sim.mitsuba.scene import mitsuba_scene_dict, parse_scene
 
     doc = {
         "name": "t",
-        "render": {"volume_estimator": "tracking", "tracking_density": 4.0, "volume_quadrature": "cells"},
+        "render": {"volume_estimator": "tracking", "tracking_density": 4.0, "volume_quadrature": "midpoint"},
         "camera": [
             {
                 "name": "c",
@@ -526,8 +526,8 @@ def test_render_settings_choose_the_volume_estimator(mi):
     d = mitsuba_scene_dict(parse_scene(doc))
     vols = [v for v in d["integrator"].values() if isinstance(v, dict) and v.get("type") == "emissive_grid"]
     assert vols and all(v["estimator"] == "tracking" and v["tracking_density"] == 4.0 for v in vols)
-    assert all(v["quadrature"] == "cells" for v in vols)
+    assert all(v["quadrature"] == "midpoint" for v in vols)
     assert mi.load_dict(d) is not None
     doc["render"] = {}
     vols = [v for v in mitsuba_scene_dict(parse_scene(doc))["integrator"].values() if isinstance(v, dict)]
-    assert all(v["quadrature"] == "midpoint" for v in vols if v.get("type") == "emissive_grid")
+    assert all(v["quadrature"] == "cells" for v in vols if v.get("type") == "emissive_grid")

@@ -64,6 +64,17 @@ def test_series_of_one_minus_exp_is_exact_below_x_series():
     assert max(rel) < 2.1e-10
 
 
+def test_series_of_exp_is_exact_below_x_series():
+    """The fifth-order series of e^(−x) (the cells rule's node attenuation) is within 1.6e-9 relative of
+    ``math.exp`` on [0, X_SERIES] (Python floats), and its error grows as x⁶ (the truncation's order)."""
+    from pyrosynth.sim.mitsuba.drjit_physics import exp_neg_series
+
+    xs = np.concatenate([np.geomspace(1e-12, X_SERIES, 400), [X_SERIES]])
+    rel = np.array([abs(exp_neg_series(float(x)) / math.exp(-float(x)) - 1) for x in xs])
+    assert rel.max() < 1.6e-9
+    assert rel[-1] == pytest.approx(X_SERIES**6 / 720 * math.exp(X_SERIES), rel=0.2)
+
+
 @pytest.mark.parametrize("step_voxels", [0.5, 4.0])
 def test_thick_gridded_slab_keeps_beer_lambert_with_long_steps(mi, step_voxels):
     """τ = 30 through 6 voxels: at 4 voxels a step the optical depth per step would be 20 without step
