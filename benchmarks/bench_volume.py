@@ -7,8 +7,9 @@ default: noise-free, a lookup every half voxel) and with the unbiased collision 
 (``estimator = "tracking"``, q = 1: Monte Carlo like ``volpath``; its pixel noise and its
 mean's deviation from the quadrature image are printed);
 and a third time with the ``cells`` rule (``quadrature = "cells"``: pieces cut at the trilinear cells' faces,
-exact optical depth, three-point Gauss–Legendre emission), whose accuracy and the midpoint's are printed against
-the cells image with every piece cut in four;
+exact optical depth, four-point Gauss–Legendre emission), whose accuracy and the midpoint's are printed against
+the cells image with every piece cut in four (the cells figure is its convergence in sub-pieces; the tests
+compare the rule with an independent float64 integration);
 ``volpath`` renders the same grid as an absorbing-only heterogeneous medium (σ_t = κ at
 650 nm, albedo 0) in front of a uniform environment, through a ``specfilm`` with the same
 three responses (4 sampled wavelengths per ray).  Same resolution, same spp, one run.
@@ -227,7 +228,7 @@ def main() -> None:
     exact, mc = images["quadrature"][..., 0], images["tracking"][..., 0]
     bright = exact > 0.1 * exact.max()
     # accuracy of both deterministic rules against the cells rule with every piece cut in four (its error
-    # falls as the sub-pieces' sixth power; an independent float64 integration checks it in the tests)
+    # falls as the sub-pieces' eighth power; an independent float64 integration checks it in the tests)
     _, fine = timed(ours_scene("quadrature", 0.5, rule="cells", sub=4))
     for name in ("quadrature", "cells"):
         e = np.abs(images[name][bright] / fine[bright] - 1)

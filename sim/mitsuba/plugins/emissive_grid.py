@@ -6,15 +6,18 @@ integrate the radiative transfer equation without scattering along a ray segment
     dL_λ/ds = κ_λ(s) (B_λ(T(s)) − L_λ),
 
 for the ``thermal`` integrator, which finds the segments.  The quadrature is
-deterministic: the segment inside the volume is cut into N = ⌈ℓ/h⌉ equal steps
+deterministic, by one of two rules (``quadrature``; scenes use ``cells``, this plugin's own default is
+``midpoint``, whose images are unchanged from before the ``cells`` rule existed).
+
+``quadrature = "midpoint"``: the segment inside the volume is cut into N = ⌈ℓ/h⌉ equal steps
 (h = ``step_voxels`` × the smallest voxel edge), κ and T are sampled at each step's
 midpoint (trilinear), and each step is integrated exactly for constant κ and T:
 
     L ← L + τ · B(T_mid) · (1 − e^(−κ_mid Δs)),   τ ← τ · e^(−κ_mid Δs).
 
 This is the midpoint rule of the optical-depth integral, with a local error O(Δs³)
-per step and a global relative error O(h²) set by the curvature of κ and B(T)
-along the ray (halving h divides the error by 4; the tests measure it).
+per step and a global relative error O(h²), set mostly by the kinks of the trilinear field that the steps
+straddle (halving h divides the error by 4; the tests measure it).
 
 Empty space and step control come from macrocells (``macrocell_voxels`` = 8 voxels a side):
 each holds the largest absorption value g_max of the voxels whose trilinear support reaches
@@ -31,11 +34,12 @@ cut exactly where it crosses those planes (a DDA over the trilinear cells inside
 each piece κ and T are the cubics of one cell, p(s) = Σ p_i s^i, built from the cell's eight corners.  On a piece,
 the optical depth ∫ g ds is the cubic's antiderivative (exact), and the emission ∫ κ_λ B_λ(T) e^(−τ_λ) ds is
 four-point Gauss–Legendre (exact to degree 7), the transmittance to each node from that antiderivative.  A piece
-is cut into equal sub-pieces so that each holds at most ``X_SERIES`` of optical depth (the series again) and a
-change of ln B_λ of at most ``CELL_LOG_PLANCK`` (Wien: (c₂/λ) ΔT/(T_low T_hot), ΔT bounded from the cubic),
-and into at least ``cell_subdivisions``.  The first moment needs no correction: each node carries its own
-distance.  Its error is float32's (~1e-6 relative) on smooth flames; tests compare it with an independent
-float64 integration on rough random fields.
+is cut into equal sub-pieces so that each holds at most ``X_SERIES`` of optical depth (bounded by the
+piece's length times its corners' largest g; the series again) and a change of ln B_λ of about
+``CELL_LOG_PLANCK`` at most, and into at least ``cell_subdivisions``.  The first moment needs no correction:
+each node carries its own distance.  Its error is float32's: the tests compare L, τ and both weighted integrals
+with an independent float64 integration on smooth, rough and sparse random grids, within 5e-5 (1–2e-5
+measured; rays fainter than 1e-9 of the brightest, through gas near ambient temperature, are coarser).
 
 Uniform volumes (scalar ``temperature`` and ``absorption``) are integrated in closed form,
 L = B(T)(1 − e^(−κℓ)), with the exact analytic chord ℓ.
@@ -78,10 +82,10 @@ __all__ = [
 #: 1 − e^(−x) is the sixth-order series (truncation < x⁷/5040 <= 2e-11 absolute, 2e-10 relative).
 X_SERIES = 0.1
 
-#: Largest change of ln B_λ(T) over one sub-piece with ``quadrature = "cells"`` [-], bounded by
-#: (c₂/λ_min) max|T(s) − T(0)| / (T_low T_hot) (the Wien change between the piece's ends, its range bounded
-#: from the cubic): four-point Gauss–Legendre integrates s^p e^(δs) on [0, 1] within 1.3e-7 (p = 0) and
-#: 2.1e-5 (p = 3, a cubic κ rising from 0) relative at δ = 2.
+#: Largest change of ln B_λ(T) over one sub-piece with ``quadrature = "cells"`` [-], estimated as
+#: (c₂/λ_min) ℓ max|T'| / (T_min T_max) with max|T'| and the range of T bounded from the piece's cubic (exact for a
+#: linear T).  Four-point Gauss–Legendre integrates s^p e^(δs) on [0, 1] within 1.3e-7 (p = 0) and 2.1e-5 (p = 3,
+#: a cubic κ rising from 0) relative at δ = 2; on the tests' random grids the rule then sits at float32's floor.
 CELL_LOG_PLANCK = 2.0
 
 _GEOMETRIES = ("box", "sphere")
@@ -280,14 +284,9 @@ def make_emissive_grid() -> type:
             )
             self.quadrature = props.get("quadrature", "midpoint") if "quadrature" in keys else "midpoint"
             choice(self.quadrature, "emissive_grid: quadrature", _QUADRATURES)
-            self.cell_subdivisions = int(props.get("cell_subdivisions", 1)) if "cell_subdivisions" in keys else 1
-            number(
-                self.cell_subdivisions,
-                "emissive_grid: cell_subdivisions",
-                "pieces per cell",
-                integer=True,
-                low=1,
-                high=64,
+            sub = props.get("cell_subdivisions", 1) if "cell_subdivisions" in keys else 1
+            self.cell_subdivisions = int(
+                number(sub, "emissive_grid: cell_subdivisions", "sub-pieces per piece", integer=True, low=1, high=64)
             )
             crop = bool(props.get("crop", True)) if "crop" in keys else True
             to_world = props.get("to_world", mi.ScalarTransform4f()) if "to_world" in keys else mi.ScalarTransform4f()
@@ -546,7 +545,8 @@ def make_emissive_grid() -> type:
         ) -> tuple:
             """:meth:`_march` with ``quadrature = "cells"``: the ray is cut where it crosses the planes of voxel
             centres, so that on each piece κ and T are the cubics of one trilinear cell; the optical depth is
-            integrated exactly (the cubic's antiderivative) and the emission by four-point Gauss–Legendre."""
+            integrated exactly (the cubic's antiderivative) and the emission by four-point Gauss–Legendre; see the
+            module for the sub-pieces."""
             t0, t1, valid, o, d = self.segment(ray, t_max, active)
             n, factors, planck, L, tau = self._per_wavelength(wavelengths)
             LT = [mi.Float(0.0) for _ in range(n if weighted else 0)]
@@ -623,22 +623,25 @@ def make_emissive_grid() -> type:
                     D_end = length * (g0 + length * (g1 * 0.5 + length * (g2 * (1.0 / 3.0) + length * g3 * 0.25)))
                     # sub-pieces: at most X_SERIES of optical depth each, and a change of ln B(T) of at most
                     # CELL_LOG_PLANCK over each
-                    T_end = dr.fma(dr.fma(dr.fma(T_poly[3], length, T_poly[2]), length, T_poly[1]), length, T_poly[0])
-                    T_hot = dr.maximum(T_poly[0], T_end)
-                    T_var = length * (
-                        dr.abs(T_poly[1]) + length * (dr.abs(T_poly[2]) + length * dr.abs(T_poly[3]))
-                    )  # >= |T(s) − T(0)| on the piece
-                    # Wien: ln B changes by (c₂/λ)(1/T_low − 1/T_hot) = (c₂/λ) ΔT/(T_low T_hot) over a monotone
-                    # stretch; T_low is kept >= T_hot/2, where B is already e^(−c₂/(λ T_hot)) times smaller
-                    T_low = dr.maximum(dr.minimum(T_poly[0], T_end), 0.5 * T_hot)
-                    spread = T_var * dr.rcp(dr.maximum(T_hot * T_low, 1.0)) * (b_max / CELL_LOG_PLANCK)
-                    need = dr.maximum(D_end * (f_max * (1.0 / X_SERIES)), float(self.cell_subdivisions))
-                    need = dr.maximum(need, spread)
-                    # a cell whose eight corners hold no gas interpolates none: no sub-piece (exact, and most
-                    # of an occupied macrocell around a thin flame sheet)
+                    # sub-pieces: each holds at most X_SERIES of optical depth at every wavelength (the corners bound
+                    # g, so length·g_top bounds any sub-piece's ∫g whatever the cubic's shape), and ln B_λ changes by
+                    # at most about CELL_LOG_PLANCK over each: (c₂/λ) ∫|T'|/T² ds, estimated as
+                    # (c₂/λ) ℓ max|T'| / (T_min T_max) with max|T'| and the range bounded from the cubic (exact for
+                    # a linear T); T_min is kept >= T_max/2, where B is already e^(−c₂/(λ T_max)) times smaller
                     g_top = corners[0][1]
                     for c in corners[1:]:
                         g_top = dr.maximum(g_top, c[1])
+                    T_var = length * (
+                        dr.abs(T_poly[1]) + length * (dr.abs(T_poly[2]) + length * dr.abs(T_poly[3]))
+                    )  # >= |T(s) − T(0)| on the piece
+                    T_top = T_poly[0] + T_var
+                    T_bot = dr.maximum(T_poly[0] - T_var, 0.5 * T_top)
+                    slope = dr.abs(T_poly[1]) + length * (2.0 * dr.abs(T_poly[2]) + 3.0 * length * dr.abs(T_poly[3]))
+                    spread = (length * slope) * dr.rcp(dr.maximum(T_bot * T_top, 1.0)) * (b_max / CELL_LOG_PLANCK)
+                    need = dr.maximum(length * g_top * (f_max * (1.0 / X_SERIES)), float(self.cell_subdivisions))
+                    need = dr.maximum(need, spread)
+                    # a cell whose eight corners hold no gas interpolates none: no sub-piece (exact, and most
+                    # of an occupied macrocell around a thin flame sheet)
                     m = dr.select(busy & (length > 0) & (g_top > 0), dr.ceil(need), 0.0)
                     h = length / dr.maximum(m, 1.0)
                     j = mi.UInt32(0)

@@ -101,12 +101,17 @@ def _fields(kind: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray
     return 300.0 + 1600.0 * np.exp(-2.0 * r2), 5e-6 * np.exp(-3.0 * r2) * (r2 < 1.2)
 
 
-@pytest.mark.parametrize(("kind", "macrocell"), [("smooth", 8), ("rough", 8), ("sparse", 2), ("sparse", 3)])
-def test_cells_rule_matches_an_independent_ray_integration(mi, kind, macrocell):
+@pytest.mark.parametrize(
+    ("kind", "macrocell", "seed"),
+    [("smooth", 8, 7), ("rough", 8, 7), ("rough", 8, 4), ("sparse", 2, 7), ("sparse", 3, 4), ("sparse", 8, 4)],
+)
+def test_cells_rule_matches_an_independent_ray_integration(mi, kind, macrocell, seed):
     """L, τ, the T-weighted and the distance-weighted emission within 5e-5 of the oracle at every wavelength
-    (float32 kernel; the midpoint rule at its default half-voxel step is 1e-2–5e-2 off on the rough field);
-    on the sparse field, small macrocells make the rays cross many of them, empty and occupied."""
-    rng = np.random.default_rng(7)
+    (float32 kernel, whose floor here is 1–2e-5; the midpoint rule at its default half-voxel step is 1e-2–5e-2 off
+    on the rough field); on the sparse field, small macrocells make the rays cross many of them, empty and
+    occupied.  Seed 4's sparse field holds a piece where T dips inside a cell: an estimate of the change of ln B
+    from the piece's ends alone missed it (1.3e-4)."""
+    rng = np.random.default_rng(seed)
     T, g = _fields(kind, rng)
     o, d = _rays(rng, 12)
     kfac = np.array([soot_spectral_factor(float(v), 0.26, 1.0, 650e-9) for v in LAMBDAS])
@@ -120,19 +125,57 @@ def test_cells_rule_matches_an_independent_ray_integration(mi, kind, macrocell):
         assert np.max(np.abs(mid / ref[0] - 1)) > 1e-2
 
 
-def test_cells_rule_is_converged_at_one_sub_piece(mi):
+@pytest.mark.parametrize("seed", [7, 4])
+def test_cells_rule_is_converged_at_one_sub_piece(mi, seed):
     """On the rough field, forcing 2 and 4 sub-pieces per cell piece moves L by less than float32's noise
-    (3e-6) and every result stays within 6e-6 of the oracle: the adaptive cut (optical depth, change of ln B)
-    already converges the four-point rule, where the midpoint rule would need steps of ~0.01 voxel."""
-    rng = np.random.default_rng(7)
+    (5e-6) and every result stays within 1e-5 of the oracle: the adaptive cut (optical depth, change of ln B)
+    already converges the four-point rule, where the midpoint rule would need steps of ~0.01 voxel.  The forced
+    cuts do reach the kernel (the results are not bit-identical)."""
+    rng = np.random.default_rng(seed)
     T, g = _fields("rough", rng)
     o, d = _rays(rng, 12)
     kfac = np.array([soot_spectral_factor(float(v), 0.26, 1.0, 650e-9) for v in LAMBDAS])
     ref = np.array([_oracle(T, g, kfac, o[i], d[i])[0] for i in range(len(o))])
     L = [_march(mi, T, g, o, d, quadrature="cells", cell_subdivisions=m)[0] for m in (1, 2, 4)]
     for Lm in L:
-        assert np.max(np.abs(Lm / ref - 1)) < 6e-6
-        assert np.max(np.abs(Lm / L[0] - 1)) < 3e-6
+        assert np.max(np.abs(Lm / ref - 1)) < 1e-5
+        assert np.max(np.abs(Lm / L[0] - 1)) < 5e-6
+    assert not np.array_equal(L[0], L[2])
+
+
+def test_cells_rule_from_inside_and_along_the_axes(mi):
+    """Rays that start inside the volume (any direction) and rays parallel to each axis, both ways, some on
+    planes of voxel centres: within 5e-5 of the oracle, as from outside, wherever the ray's radiance is at least
+    1e-9 of the brightest ray's at that wavelength (the line-of-sight truth's floor, ``LOS_FLOOR``: fainter rays
+    see only gas near ambient temperature, B ~ 1e-25 of the flame's at 450 nm, where float32 Planck terms lose
+    their relative precision)."""
+    rng = np.random.default_rng(11)
+    T, g = _fields("smooth", rng)
+    inside = LO + SIZE * rng.uniform(0.1, 0.9, (8, 3))
+    d_in = rng.normal(size=(8, 3))
+    d_in /= np.linalg.norm(d_in, axis=1, keepdims=True)
+    n = np.array(g.shape[::-1])
+    on_plane = LO + (np.array([3, 4, 4]) + 0.5) * SIZE / n  # a point on voxel-centre planes of all three axes
+    o_ax, d_ax = [], []
+    for ax in range(3):
+        for sign in (1.0, -1.0):
+            for p in (LO + SIZE * np.array([0.43, 0.51, 0.47]), on_plane):
+                d = np.zeros(3)
+                d[ax] = sign
+                o = p.copy()
+                o[ax] = (LO[ax] - 0.01) if sign > 0 else (LO[ax] + SIZE[ax] + 0.01)
+                o_ax.append(o)
+                d_ax.append(d)
+    o, d = np.vstack([inside, o_ax]), np.vstack([d_in, d_ax])
+    kfac = np.array([soot_spectral_factor(float(v), 0.26, 1.0, 650e-9) for v in LAMBDAS])
+    ref = [np.array(part) for part in zip(*(_oracle(T, g, kfac, o[i], d[i]) for i in range(len(o))))]
+    assert np.all(ref[0] > 0)
+    ours = _march(mi, T, g, o, d, quadrature="cells", macrocell_voxels=3)
+    lit = ref[0] >= 1e-9 * ref[0].max(axis=0)
+    assert lit.mean() > 0.8
+    np.testing.assert_allclose(ours[1], ref[1], rtol=5e-5, atol=0, err_msg="tau")
+    for k, name in ((0, "L"), (2, "LT"), (3, "LS")):
+        np.testing.assert_allclose(ours[k][lit], ref[k][lit], rtol=5e-5, atol=0, err_msg=name)
 
 
 @pytest.mark.parametrize("step_voxels", [0.5, 4.0])
@@ -162,6 +205,17 @@ def test_cells_rule_rejects_bad_parameters(mi):
             np.ones((1, 3)),
             quadrature="simpson",
         )
+    for bad in (0, 2.7, "4"):
+        with pytest.raises(RuntimeError, match="cell_subdivisions"):
+            _march(
+                mi,
+                np.full((2, 2, 2), 1500.0),
+                np.full((2, 2, 2), 1e-6),
+                np.zeros((1, 3)),
+                np.ones((1, 3)),
+                quadrature="cells",
+                cell_subdivisions=bad,
+            )
     with pytest.raises(RuntimeError, match="cell_subdivisions"):
         _march(
             mi,
