@@ -46,10 +46,10 @@ class RenderSettings:
                                     the scene's emitting temperatures (relative to the hottest).
     step_voxels : float             Volume ray-marching step in voxel edges [-], for ``midpoint``. Default 0.5.
     volume_quadrature : str         ``cells`` (default: the ray cut at the trilinear cells' faces, exact optical
-                                    depth and four-point Gauss–Legendre emission on each piece, ~1e-6) or
-                                    ``midpoint`` (equal steps of ``step_voxels``, O(h²): 1.3e-2 and 1.05e-2 on
-                                    the candle and ethylene presets' flames at 0.5 voxel, at 0.8–0.9× the
-                                    time).  Images and ground truth both use it.
+                                    depth and four-point Gauss–Legendre emission on each piece, float32's
+                                    floor, 1–2e-5) or ``midpoint`` (equal steps of ``step_voxels``, O(h²):
+                                    1.3e-2 and 1.05e-2 on the candle and ethylene presets' flames at 0.5
+                                    voxel, at 0.8–1.0× the time).  Images and ground truth both use it.
     volume_estimator : str          ``quadrature`` (the deterministic ``volume_quadrature`` rule; default) or
                                     ``tracking`` (unbiased Monte Carlo collision estimator: ~σ̄ℓ look-ups per
                                     ray instead of ℓ/h, noise falling as 1/√(spp · q)).  Ground truth always
