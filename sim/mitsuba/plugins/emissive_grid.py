@@ -174,6 +174,20 @@ def _trilinear_cubic(c: list, a: Any, b: Any) -> list:
     ]
 
 
+def _next_macrocell(cell: Any, t_next: Any, step: Any, t_delta: Any, dims: tuple) -> tuple[Any, Any]:
+    """One step of a 3-D DDA: move ``cell`` (Vector3i, in place) across the face whose crossing ``t_next``
+    (Vector3f, in place) comes first, by ``step`` (±1 per axis), and push that axis's crossing on by
+    ``t_delta``.  Returns (the axis crossed, whether the new cell lies inside ``dims``)."""
+    ax = dr.select(t_next.x <= dr.minimum(t_next.y, t_next.z), 0, dr.select(t_next.y <= t_next.z, 1, 2))
+    for k in range(3):
+        hit_k = ax == k
+        cell[k] = dr.select(hit_k, cell[k] + step[k], cell[k])
+        t_next[k] = dr.select(hit_k, t_next[k] + t_delta[k], t_next[k])
+    inside = (cell.x >= 0) & (cell.y >= 0) & (cell.z >= 0)
+    inside &= (cell.x < dims[0]) & (cell.y < dims[1]) & (cell.z < dims[2])
+    return ax, inside
+
+
 def lattice_macrocell_max(g: np.ndarray, size: int) -> np.ndarray:
     """Per macrocell of ``size`` trilinear cells a side, the largest value of ``g`` (nz, ny, nx) that any of its
     cells can interpolate [unit of g], shape (nz // size + 1, ny // size + 1, nx // size + 1).
@@ -527,14 +541,8 @@ def make_emissive_grid() -> type:
                         depth += x
                         j += 1
                     # advance to the next macrocell along the axis whose boundary comes first
-                    ax = dr.select(t_next.x <= dr.minimum(t_next.y, t_next.z), 0, dr.select(t_next.y <= t_next.z, 1, 2))
-                    for k in range(3):
-                        hit_k = ax == k
-                        cell[k] = dr.select(hit_k, cell[k] + step_i[k], cell[k])
-                        t_next[k] = dr.select(hit_k, t_next[k] + t_delta[k], t_next[k])
+                    _, inside = _next_macrocell(cell, t_next, step_i, t_delta, dims)
                     t = t_exit
-                    inside = (cell.x >= 0) & (cell.y >= 0) & (cell.z >= 0)
-                    inside &= (cell.x < dims[0]) & (cell.y < dims[1]) & (cell.z < dims[2])
                     alive &= (t < t1) & inside
                 tau = [dr.exp(-f * depth) for f in factors]
             return L, tau, dr.select(valid, t0, dr.inf), LT, LS
@@ -685,15 +693,9 @@ def make_emissive_grid() -> type:
                         t_cell[kk] = dr.select(hit_k, t_cell[kk] + dr.abs(inv_du[kk]), t_cell[kk])
                     busy &= t_c < t_exit
                 # advance to the next macrocell
-                ax = dr.select(t_next.x <= dr.minimum(t_next.y, t_next.z), 0, dr.select(t_next.y <= t_next.z, 1, 2))
+                ax, inside = _next_macrocell(cell, t_next, step_i, t_delta, dims)
                 entered = mi.Int32(ax)
-                for kk in range(3):
-                    hit_k = ax == kk
-                    cell[kk] = dr.select(hit_k, cell[kk] + step_i[kk], cell[kk])
-                    t_next[kk] = dr.select(hit_k, t_next[kk] + t_delta[kk], t_next[kk])
                 t = t_exit
-                inside = (cell.x >= 0) & (cell.y >= 0) & (cell.z >= 0)
-                inside &= (cell.x < dims[0]) & (cell.y < dims[1]) & (cell.z < dims[2])
                 alive &= (t < t1) & inside
             tau = [dr.exp(-f * depth) for f in factors]
             return L, tau, dr.select(valid, t0, dr.inf), LT, LS

@@ -195,37 +195,17 @@ def test_cells_rule_keeps_beer_lambert_through_a_thick_slab(mi, step_voxels):
 
 
 def test_cells_rule_rejects_bad_parameters(mi):
-    """A misspelt rule and a zero subdivision are refused by name."""
+    """A misspelt rule and a zero, fractional, string or too large subdivision are refused by name."""
+
+    def load(**params):
+        one = np.full((2, 2, 2), 1500.0)
+        return _march(mi, one, one * 1e-9, np.zeros((1, 3)), np.ones((1, 3)), **params)
+
     with pytest.raises(RuntimeError, match="quadrature"):
-        _march(
-            mi,
-            np.full((2, 2, 2), 1500.0),
-            np.full((2, 2, 2), 1e-6),
-            np.zeros((1, 3)),
-            np.ones((1, 3)),
-            quadrature="simpson",
-        )
-    for bad in (0, 2.7, "4"):
+        load(quadrature="simpson")
+    for bad in (0, 2.7, "4", 65):
         with pytest.raises(RuntimeError, match="cell_subdivisions"):
-            _march(
-                mi,
-                np.full((2, 2, 2), 1500.0),
-                np.full((2, 2, 2), 1e-6),
-                np.zeros((1, 3)),
-                np.ones((1, 3)),
-                quadrature="cells",
-                cell_subdivisions=bad,
-            )
-    with pytest.raises(RuntimeError, match="cell_subdivisions"):
-        _march(
-            mi,
-            np.full((2, 2, 2), 1500.0),
-            np.full((2, 2, 2), 1e-6),
-            np.zeros((1, 3)),
-            np.ones((1, 3)),
-            quadrature="cells",
-            cell_subdivisions=0,
-        )
+            load(quadrature="cells", cell_subdivisions=bad)
 
 
 def test_cells_rule_gives_a_uniform_volumes_closed_form(mi):
