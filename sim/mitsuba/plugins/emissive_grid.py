@@ -174,6 +174,21 @@ def _trilinear_cubic(c: list, a: Any, b: Any) -> list:
     ]
 
 
+def _start_dda(q0: Any, dq: Any, t0: Any, dims: tuple) -> tuple[Any, Any, Any, Any]:
+    """The start of a 3-D DDA over cells of unit size in coordinates q = q0 + (t − t0) dq: (the cell holding q0,
+    clamped to ``dims``; the step ±1 per axis; the distance between crossings per axis; the next crossing per axis),
+    an axis with |dq| < 1e-12 never crossed."""
+    big = 1e30
+    pos = dq > 0
+    tiny = dr.abs(dq) < 1e-12
+    inv_dq = dr.select(tiny, big, dr.rcp(dr.select(tiny, 1.0, dq)))
+    cell = mi.Vector3i(dr.clip(mi.Vector3i(dr.floor(q0)), 0, mi.Vector3i(dims[0] - 1, dims[1] - 1, dims[2] - 1)))
+    step = dr.select(pos, mi.Vector3i(1), mi.Vector3i(-1))
+    t_delta = dr.select(tiny, big, dr.abs(inv_dq))
+    t_next = dr.select(tiny, big, t0 + (mi.Vector3f(cell) + dr.select(pos, 1.0, 0.0) - q0) * inv_dq)
+    return cell, step, t_delta, t_next
+
+
 def _next_macrocell(cell: Any, t_next: Any, step: Any, t_delta: Any, dims: tuple) -> tuple[Any, Any]:
     """One step of a 3-D DDA: move ``cell`` (Vector3i, in place) across the face whose crossing ``t_next``
     (Vector3f, in place) comes first, by ``step`` (±1 per axis), and push that axis's crossing on by
@@ -488,17 +503,8 @@ def make_emissive_grid() -> type:
                 scale = mi.Vector3f(self._cells_per_unit)
                 q0 = dr.fma(d, t0, o) * scale
                 dq = d * scale
-                big = 1e30
-                pos = dq > 0
-                tiny = dr.abs(dq) < 1e-12
-                inv_dq = dr.select(tiny, big, dr.rcp(dr.select(tiny, 1.0, dq)))
                 dims = self._cell_dims
-                cell = mi.Vector3i(
-                    dr.clip(mi.Vector3i(dr.floor(q0)), 0, mi.Vector3i(dims[0] - 1, dims[1] - 1, dims[2] - 1))
-                )
-                step_i = dr.select(pos, mi.Vector3i(1), mi.Vector3i(-1))
-                t_delta = dr.select(tiny, big, dr.abs(inv_dq))
-                t_next = dr.select(tiny, big, t0 + (mi.Vector3f(cell) + dr.select(pos, 1.0, 0.0) - q0) * inv_dq)
+                cell, step_i, t_delta, t_next = _start_dda(q0, dq, t0, dims)
                 t = mi.Float(t0)
                 depth = mi.Float(0.0)  # ∫ g ds so far (the returned τ_λ = exp(−s_λ · depth))
                 trans = [mi.Float(1.0) for _ in range(n)]  # running τ_λ up to the current step
@@ -580,16 +586,8 @@ def make_emissive_grid() -> type:
             size = float(self._lattice_size)
             q0 = (dr.fma(du, t0, u_o) + 1.0) * (1.0 / size)
             dq = du * (1.0 / size)
-            pos = upos
-            tiny = utiny
-            inv_dq = dr.select(tiny, big, dr.rcp(dr.select(tiny, 1.0, dq)))
             dims = self._lattice_dims
-            cell = mi.Vector3i(
-                dr.clip(mi.Vector3i(dr.floor(q0)), 0, mi.Vector3i(dims[0] - 1, dims[1] - 1, dims[2] - 1))
-            )
-            step_i = dr.select(pos, mi.Vector3i(1), mi.Vector3i(-1))
-            t_delta = dr.select(tiny, big, dr.abs(inv_dq))
-            t_next = dr.select(tiny, big, t0 + (mi.Vector3f(cell) + dr.select(pos, 1.0, 0.0) - q0) * inv_dq)
+            cell, step_i, t_delta, t_next = _start_dda(q0, dq, t0, dims)
             entered = mi.Int32(-1)  # the axis whose face the ray last crossed into a macrocell (−1: the box's)
             top = mi.Vector3i(nx - 1, ny - 1, nz - 1)
             t = mi.Float(t0)
@@ -608,7 +606,7 @@ def make_emissive_grid() -> type:
                 t_c = mi.Float(t)
                 k = mi.Vector3i(dr.floor(dr.fma(du, t_c, u_o)))
                 # on the face just crossed u is an integer: the first cell is known, not rounded
-                first = dr.select(pos, cell * self._lattice_size - 1, (cell + 1) * self._lattice_size - 2)
+                first = dr.select(upos, cell * self._lattice_size - 1, (cell + 1) * self._lattice_size - 2)
                 for kk in range(3):
                     k[kk] = dr.select(entered == kk, first[kk], k[kk])
                 t_cell = dr.select(utiny, big, (mi.Vector3f(k) + dr.select(upos, 1.0, 0.0) - u_o) * inv_du)
