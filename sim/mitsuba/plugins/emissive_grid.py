@@ -189,6 +189,14 @@ def _start_dda(q0: Any, dq: Any, t0: Any, dims: tuple) -> tuple[Any, Any, Any, A
     return cell, step, t_delta, t_next
 
 
+def _macrocell_bound(cell: Any, t_next: Any, t1: Any, dims: tuple, bounds: Any, active: Any) -> tuple[Any, Any]:
+    """(where the ray leaves ``cell``, capped at ``t1``; the cell's absorption bound from the flat table
+    ``bounds`` of ``dims`` cells, x fastest)."""
+    t_exit = dr.minimum(dr.minimum(dr.minimum(t_next.x, t_next.y), t_next.z), t1)
+    flat = (cell.z * dims[1] + cell.y) * dims[0] + cell.x
+    return t_exit, dr.gather(mi.Float, bounds, mi.UInt32(flat), active)
+
+
 def _next_macrocell(cell: Any, t_next: Any, step: Any, t_delta: Any, dims: tuple) -> tuple[Any, Any]:
     """One step of a 3-D DDA: move ``cell`` (Vector3i, in place) across the face whose crossing ``t_next``
     (Vector3f, in place) comes first, by ``step`` (±1 per axis), and push that axis's crossing on by
@@ -514,9 +522,7 @@ def make_emissive_grid() -> type:
                     # rounding builds up over one cell's steps (≤ ~30) rather than the whole ray
                     for i in range(n):
                         trans[i] = dr.exp(-factors[i] * depth)
-                    t_exit = dr.minimum(dr.minimum(dr.minimum(t_next.x, t_next.y), t_next.z), t1)
-                    flat = (cell.z * dims[1] + cell.y) * dims[0] + cell.x
-                    g_max = dr.gather(mi.Float, self._cell_max, mi.UInt32(flat), alive)
+                    t_exit, g_max = _macrocell_bound(cell, t_next, t1, dims, self._cell_max, alive)
                     seg = dr.maximum(t_exit - t, 0.0)
                     # step control: at most step_length, and an optical depth <= X_SERIES per step
                     need = dr.maximum(seg / self.step_length, seg * g_max * (f_max * (1.0 / X_SERIES)))
@@ -597,9 +603,7 @@ def make_emissive_grid() -> type:
             while alive:
                 for i in range(n):
                     trans[i] = dr.exp(-factors[i] * depth)
-                t_exit = dr.minimum(dr.minimum(dr.minimum(t_next.x, t_next.y), t_next.z), t1)
-                flat = (cell.z * dims[1] + cell.y) * dims[0] + cell.x
-                g_max = dr.gather(mi.Float, self._lattice_max, mi.UInt32(flat), alive)
+                t_exit, g_max = _macrocell_bound(cell, t_next, t1, dims, self._lattice_max, alive)
                 busy = alive & (g_max > 0) & (t_exit > t)
                 # DDA over the trilinear cells of this macrocell's stretch [t, t_exit]: it starts on a face of
                 # voxels (u half-integer) and each piece ends where the ray meets the next plane of voxel centres
