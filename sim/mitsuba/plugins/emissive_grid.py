@@ -355,14 +355,14 @@ def make_emissive_grid() -> type:
                 self.to_world_matrix = self.to_world_matrix @ sub
                 data = np.stack([T, g], axis=-1).astype(np.float32)
                 self.grid_shape = data.shape[:3]
-                self._texture = mi.Texture3f(
-                    mi.TensorXf(np.ascontiguousarray(data)),
-                    filter_mode=dr.FilterMode.Linear,
-                    wrap_mode=dr.WrapMode.Clamp,
-                )
-                if (
-                    self.quadrature == "cells"
-                ):  # (T, g) pairs for the cells' corner gathers, macrocells on their lattice
+                # the texture serves the midpoint rule and the tracking estimator; the cells rule gathers corners
+                if self.quadrature == "midpoint" or self.estimator == "tracking":
+                    self._texture = mi.Texture3f(
+                        mi.TensorXf(np.ascontiguousarray(data)),
+                        filter_mode=dr.FilterMode.Linear,
+                        wrap_mode=dr.WrapMode.Clamp,
+                    )
+                if self.quadrature == "cells":  # (T, g) pairs for the corner gathers, macrocells on their lattice
                     self._voxels = mi.Float(np.ascontiguousarray(data).ravel())
                     size = int(props.get("macrocell_voxels", 8)) if "macrocell_voxels" in keys else 8
                     number(size, "emissive_grid: macrocell_voxels", "voxels", integer=True, low=1, high=64)
