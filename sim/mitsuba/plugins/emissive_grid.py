@@ -174,6 +174,24 @@ def _trilinear_cubic(c: list, a: Any, b: Any) -> list:
     ]
 
 
+def _cubic(p: list, s: Any) -> Any:
+    """p(s) = Σ p_i s^i for the coefficients [p0, p1, p2, p3] (Horner)."""
+    return dr.fma(dr.fma(dr.fma(p[3], s, p[2]), s, p[1]), s, p[0])
+
+
+def _cubic_integral(p: list, s: Any) -> Any:
+    """∫₀^s p(u) du for the coefficients [p0, p1, p2, p3]."""
+    return s * (p[0] + s * (p[1] * 0.5 + s * (p[2] * (1.0 / 3.0) + s * p[3] * 0.25)))
+
+
+def _largest(values: list) -> Any:
+    """The largest of ``values`` (Python floats or Dr.Jit arrays, lane by lane)."""
+    top = values[0]
+    for v in values[1:]:
+        top = max(top, v) if isinstance(v, float) and isinstance(top, float) else dr.maximum(top, v)
+    return top
+
+
 def _start_dda(q0: Any, dq: Any, t0: Any, dims: tuple) -> tuple[Any, Any, Any, Any]:
     """The start of a 3-D DDA over cells of unit size in coordinates q = q0 + (t − t0) dq: (the cell holding q0,
     clamped to ``dims``; the step ±1 per axis; the distance between crossings per axis; the next crossing per axis),
@@ -197,15 +215,21 @@ def _macrocell_bound(cell: Any, t_next: Any, t1: Any, dims: tuple, bounds: Any, 
     return t_exit, dr.gather(mi.Float, bounds, mi.UInt32(flat), active)
 
 
-def _next_macrocell(cell: Any, t_next: Any, step: Any, t_delta: Any, dims: tuple) -> tuple[Any, Any]:
+def _dda_step(cell: Any, t_next: Any, step: Any, t_delta: Any) -> Any:
     """One step of a 3-D DDA: move ``cell`` (Vector3i, in place) across the face whose crossing ``t_next``
     (Vector3f, in place) comes first, by ``step`` (±1 per axis), and push that axis's crossing on by
-    ``t_delta``.  Returns (the axis crossed, whether the new cell lies inside ``dims``)."""
+    ``t_delta``.  Returns the axis crossed."""
     ax = dr.select(t_next.x <= dr.minimum(t_next.y, t_next.z), 0, dr.select(t_next.y <= t_next.z, 1, 2))
     for k in range(3):
         hit_k = ax == k
         cell[k] = dr.select(hit_k, cell[k] + step[k], cell[k])
         t_next[k] = dr.select(hit_k, t_next[k] + t_delta[k], t_next[k])
+    return ax
+
+
+def _next_macrocell(cell: Any, t_next: Any, step: Any, t_delta: Any, dims: tuple) -> tuple[Any, Any]:
+    """:func:`_dda_step` over macrocells: (the axis crossed, whether the new cell lies inside ``dims``)."""
+    ax = _dda_step(cell, t_next, step, t_delta)
     inside = (cell.x >= 0) & (cell.y >= 0) & (cell.z >= 0)
     inside &= (cell.x < dims[0]) & (cell.y < dims[1]) & (cell.z < dims[2])
     return ax, inside
@@ -362,14 +386,8 @@ def make_emissive_grid() -> type:
                         filter_mode=dr.FilterMode.Linear,
                         wrap_mode=dr.WrapMode.Clamp,
                     )
-                if self.quadrature == "cells":  # (T, g) pairs for the corner gathers, macrocells on their lattice
+                if self.quadrature == "cells":  # (T, g) pairs for the corner gathers
                     self._voxels = mi.Float(np.ascontiguousarray(data).ravel())
-                    size = int(props.get("macrocell_voxels", 8)) if "macrocell_voxels" in keys else 8
-                    number(size, "emissive_grid: macrocell_voxels", "voxels", integer=True, low=1, high=64)
-                    lattice = lattice_macrocell_max(g, size).astype(np.float32)
-                    self._lattice_size = size
-                    self._lattice_dims = (lattice.shape[2], lattice.shape[1], lattice.shape[0])
-                    self._lattice_max = mi.Float(lattice.ravel())
                 self._build_macrocells(g, int(props.get("macrocell_voxels", 8)) if "macrocell_voxels" in keys else 8)
                 edges = np.linalg.norm(self.to_world_matrix[:3, :3], axis=0) / np.array(self.grid_shape[::-1], float)
                 self.step_length = self.step_voxels * float(edges.min())
@@ -383,9 +401,17 @@ def make_emissive_grid() -> type:
             self._to_local = mi.Transform4f(np.linalg.inv(self.to_world_matrix).tolist())
 
         def _build_macrocells(self, g: np.ndarray, size: int) -> None:
-            """Macrocell bounds: the largest absorption value any point of a cell can interpolate
-            (:func:`macrocell_max`); 0 marks a cell without gas."""
+            """Macrocell bounds of the rule's walk: the largest absorption value any point of a cell can interpolate;
+            0 marks a cell without gas.  The midpoint rule's cells have voxel faces (:func:`macrocell_max`), the
+            cells rule's lie on its trilinear cells' lattice (:func:`lattice_macrocell_max`)."""
             number(size, "emissive_grid: macrocell_voxels", "voxels", integer=True, low=1, high=64)
+            if self.quadrature == "cells":
+                lattice = lattice_macrocell_max(g, size).astype(np.float32)
+                self._lattice_size = size
+                self._lattice_dims = (lattice.shape[2], lattice.shape[1], lattice.shape[0])
+                self._lattice_max = mi.Float(lattice.ravel())
+                self.occupied_fraction = float(np.mean(lattice > 0))
+                return
             nz, ny, nx = g.shape
             gmax = macrocell_max(g, size).astype(np.float32)
             self._cell_dims = (gmax.shape[2], gmax.shape[1], gmax.shape[0])
@@ -490,9 +516,7 @@ def make_emissive_grid() -> type:
             n, factors, planck, L, tau = self._per_wavelength(wavelengths)
             LT = [mi.Float(0.0) for _ in range(n if weighted else 0)]
             LS = [mi.Float(0.0) for _ in range(n if moment else 0)]
-            f_max = factors[0]  # largest κ_λ per unit grid value over the wavelengths
-            for f in factors[1:]:
-                f_max = max(f_max, f) if isinstance(f, float) and isinstance(f_max, float) else dr.maximum(f_max, f)
+            f_max = _largest(factors)  # largest κ_λ per unit grid value over the wavelengths
             length = dr.select(valid, t1 - t0, 0.0)
             if self.uniform:
                 for i in range(n):
@@ -571,12 +595,8 @@ def make_emissive_grid() -> type:
             n, factors, planck, L, tau = self._per_wavelength(wavelengths)
             LT = [mi.Float(0.0) for _ in range(n if weighted else 0)]
             LS = [mi.Float(0.0) for _ in range(n if moment else 0)]
-            f_max = factors[0]
-            for f in factors[1:]:
-                f_max = max(f_max, f) if isinstance(f, float) and isinstance(f_max, float) else dr.maximum(f_max, f)
-            b_max = planck[0][1]  # the largest c₂/λ
-            for _, b in planck[1:]:
-                b_max = max(b_max, b) if isinstance(b, float) and isinstance(b_max, float) else dr.maximum(b_max, b)
+            f_max = _largest(factors)  # largest κ_λ per unit grid value over the wavelengths
+            b_max = _largest([pf[1] for pf in planck])  # the largest c₂/λ
             big = 1e30
             # the trilinear cells: grid coordinates u = p n − 1/2, cell k spanning u in [k, k + 1] (k = −1 … n − 1;
             # the half cells at the faces are clamped, their two corners the same voxel)
@@ -587,6 +607,8 @@ def make_emissive_grid() -> type:
             upos = du > 0
             utiny = dr.abs(du) < 1e-12
             inv_du = dr.select(utiny, big, dr.rcp(dr.select(utiny, 1.0, du)))
+            k_step = dr.select(upos, mi.Vector3i(1), mi.Vector3i(-1))
+            t_cell_delta = dr.abs(inv_du)
             # macrocells on the cells' lattice (:func:`lattice_macrocell_max`): macrocell M spans u in
             # [M S − 1, (M + 1) S − 1], so its faces are faces of cells and no piece is cut twice
             size = float(self._lattice_size)
@@ -629,10 +651,7 @@ def make_emissive_grid() -> type:
                                 corners.append(dr.gather(mi.Vector2f, self._voxels, idx, busy))
                     T_poly = _trilinear_cubic([c[0] for c in corners], a, du)
                     g_poly = _trilinear_cubic([c[1] for c in corners], a, du)
-                    g0, g1, g2, g3 = g_poly
-                    D_end = length * (g0 + length * (g1 * 0.5 + length * (g2 * (1.0 / 3.0) + length * g3 * 0.25)))
-                    # sub-pieces: at most X_SERIES of optical depth each, and a change of ln B(T) of at most
-                    # CELL_LOG_PLANCK over each
+                    D_end = _cubic_integral(g_poly, length)
                     # sub-pieces: each holds at most X_SERIES of optical depth at every wavelength (the corners bound
                     # g, so length·g_top bounds any sub-piece's ∫g whatever the cubic's shape), and ln B_λ changes by
                     # at most about CELL_LOG_PLANCK over each: (c₂/λ) ∫|T'|/T² ds, estimated as
@@ -660,15 +679,15 @@ def make_emissive_grid() -> type:
                     while j < n_sub:
                         s_a = mi.Float(j) * h
                         s_b = s_a + h
-                        D_b = s_b * (g0 + s_b * (g1 * 0.5 + s_b * (g2 * (1.0 / 3.0) + s_b * g3 * 0.25)))
+                        D_b = _cubic_integral(g_poly, s_b)
                         # τ_λ κ_λ/g c₁/λ⁵ at the sub-piece's start: each node multiplies in g, the Planck
                         # denominator and its own attenuation
                         amp = [trans[i] * (factors[i] * planck[i][0]) for i in range(n)]
                         for node, weight in _GAUSS4:
                             s = dr.fma(h, node, s_a)
-                            g_s = dr.fma(dr.fma(dr.fma(g3, s, g2), s, g1), s, g0)
-                            T_s = dr.fma(dr.fma(dr.fma(T_poly[3], s, T_poly[2]), s, T_poly[1]), s, T_poly[0])
-                            D_s = s * (g0 + s * (g1 * 0.5 + s * (g2 * (1.0 / 3.0) + s * g3 * 0.25)))
+                            g_s = _cubic(g_poly, s)
+                            T_s = _cubic(T_poly, s)
+                            D_s = _cubic_integral(g_poly, s)
                             w = (weight * h) * g_s
                             inv_T = dr.rcp(dr.maximum(T_s, 1e-3))
                             x = D_s - D_a
@@ -686,13 +705,7 @@ def make_emissive_grid() -> type:
                         j += 1
                     depth += dr.select(busy, D_end, 0.0)
                     t_c = dr.maximum(t_end, t_c)
-                    ax_c = dr.select(
-                        t_cell.x <= dr.minimum(t_cell.y, t_cell.z), 0, dr.select(t_cell.y <= t_cell.z, 1, 2)
-                    )
-                    for kk in range(3):
-                        hit_k = ax_c == kk
-                        k[kk] = dr.select(hit_k, k[kk] + dr.select(upos[kk], 1, -1), k[kk])
-                        t_cell[kk] = dr.select(hit_k, t_cell[kk] + dr.abs(inv_du[kk]), t_cell[kk])
+                    _dda_step(k, t_cell, k_step, t_cell_delta)
                     busy &= t_c < t_exit
                 # advance to the next macrocell
                 ax, inside = _next_macrocell(cell, t_next, step_i, t_delta, dims)
@@ -706,9 +719,7 @@ def make_emissive_grid() -> type:
         def _track(self, ray: Any, t_max: Any, wavelengths: list, active: Any, sampler: Any) -> tuple:
             t0, t1, valid, o, d = self.segment(ray, t_max, active)
             n, factors, planck, L, tau = self._per_wavelength(wavelengths)
-            f_max = factors[0]
-            for f in factors[1:]:
-                f_max = max(f_max, f) if isinstance(f, float) and isinstance(f_max, float) else dr.maximum(f_max, f)
+            f_max = _largest(factors)  # largest κ_λ per unit grid value over the wavelengths
             # majorant [m⁻¹]: trilinear interpolation never exceeds the largest voxel value
             sigma = mi.Float(f_max) * (self.tracking_density * self.absorption_max)
             inv_sigma = dr.rcp(dr.maximum(sigma, 1e-30))
