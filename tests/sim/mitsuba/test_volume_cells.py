@@ -21,6 +21,8 @@ from pyrosynth.sim.physics import radiometry as rad
 LO = np.array([-0.01, -0.012, -0.008])
 SIZE = np.array([0.02, 0.024, 0.016])
 LAMBDAS = np.array([450e-9, 550e-9, 650e-9, 900e-9])
+#: κ_λ per unit soot volume fraction at LAMBDAS [m⁻¹] (E(m) = 0.26, α = 1, the plugin's defaults)
+KFAC = np.array([soot_spectral_factor(float(v), 0.26, 1.0, 650e-9) for v in LAMBDAS])
 
 
 def _trilinear(grid: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -62,6 +64,11 @@ def _oracle(T: np.ndarray, g: np.ndarray, kfac: np.ndarray, o: np.ndarray, d: np
         LS += (dL * s[:, None]).sum(0)
         depth += np.sum(w * (b - a) * g_s)
     return L, np.exp(-kfac * depth), LT, LS
+
+
+def _oracle_rays(T: np.ndarray, g: np.ndarray, o: np.ndarray, d: np.ndarray) -> list[np.ndarray]:
+    """:func:`_oracle` for each ray (o[i], d[i]): [L, τ, LT, LS], each (rays, wavelengths)."""
+    return [np.array(part) for part in zip(*(_oracle(T, g, KFAC, o[i], d[i]) for i in range(len(o))))]
 
 
 def _rays(rng: np.random.Generator, count: int) -> tuple[np.ndarray, np.ndarray]:
@@ -114,8 +121,7 @@ def test_cells_rule_matches_an_independent_ray_integration(mi, kind, macrocell, 
     rng = np.random.default_rng(seed)
     T, g = _fields(kind, rng)
     o, d = _rays(rng, 12)
-    kfac = np.array([soot_spectral_factor(float(v), 0.26, 1.0, 650e-9) for v in LAMBDAS])
-    ref = [np.array(part) for part in zip(*(_oracle(T, g, kfac, o[i], d[i]) for i in range(len(o))))]
+    ref = _oracle_rays(T, g, o, d)
     assert np.all(ref[0] > 0) and np.min(ref[1]) < 0.9  # every ray crosses gas, some of it absorbs
     ours = _march(mi, T, g, o, d, quadrature="cells", macrocell_voxels=macrocell)
     for name, a, b in zip(("L", "tau", "LT", "LS"), ours, ref):
@@ -134,8 +140,7 @@ def test_cells_rule_is_converged_at_one_sub_piece(mi, seed):
     rng = np.random.default_rng(seed)
     T, g = _fields("rough", rng)
     o, d = _rays(rng, 12)
-    kfac = np.array([soot_spectral_factor(float(v), 0.26, 1.0, 650e-9) for v in LAMBDAS])
-    ref = np.array([_oracle(T, g, kfac, o[i], d[i])[0] for i in range(len(o))])
+    ref = _oracle_rays(T, g, o, d)[0]
     L = [_march(mi, T, g, o, d, quadrature="cells", cell_subdivisions=m)[0] for m in (1, 2, 4)]
     for Lm in L:
         assert np.max(np.abs(Lm / ref - 1)) < 1e-5
@@ -167,8 +172,7 @@ def test_cells_rule_from_inside_and_along_the_axes(mi):
                 o_ax.append(o)
                 d_ax.append(d)
     o, d = np.vstack([inside, o_ax]), np.vstack([d_in, d_ax])
-    kfac = np.array([soot_spectral_factor(float(v), 0.26, 1.0, 650e-9) for v in LAMBDAS])
-    ref = [np.array(part) for part in zip(*(_oracle(T, g, kfac, o[i], d[i]) for i in range(len(o))))]
+    ref = _oracle_rays(T, g, o, d)
     assert np.all(ref[0] > 0)
     ours = _march(mi, T, g, o, d, quadrature="cells", macrocell_voxels=3)
     lit = ref[0] >= 1e-9 * ref[0].max(axis=0)
@@ -187,8 +191,7 @@ def test_cells_rule_keeps_beer_lambert_through_a_thick_slab(mi, step_voxels):
     o, d = np.array([[0.0, -0.06, 0.0], [0.001, -0.06, -0.002]]), np.array([[0.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
     L, tau, LT, _ = _march(mi, T, g, o, d, quadrature="cells", step_voxels=step_voxels)
     B = rad.planck_radiance(LAMBDAS, 1500.0)
-    kfac = np.array([soot_spectral_factor(float(v), 0.26, 1.0, 650e-9) for v in LAMBDAS])
-    x = kfac * g[0, 0, 0] * SIZE[1]
+    x = KFAC * g[0, 0, 0] * SIZE[1]
     np.testing.assert_allclose(L, np.broadcast_to(B * -np.expm1(-x), L.shape), rtol=1e-5)
     np.testing.assert_allclose(LT / L, 1500.0, rtol=5e-6)  # float32 sums over the pieces
     np.testing.assert_allclose(tau, np.broadcast_to(np.exp(-x), tau.shape), rtol=1e-3, atol=0)
