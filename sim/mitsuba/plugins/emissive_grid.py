@@ -38,8 +38,10 @@ is cut into equal sub-pieces so that each holds at most ``X_SERIES`` of optical 
 piece's length times its corners' largest g; the series again) and a change of ln B_λ of about
 ``CELL_LOG_PLANCK`` at most, and into at least ``cell_subdivisions``.  The first moment needs no correction:
 each node carries its own distance.  Its error is float32's: the tests compare L, τ and both weighted integrals
-with an independent float64 integration on smooth, rough and sparse random grids, within 5e-5 (1–2e-5
-measured; rays fainter than 1e-9 of the brightest, through gas near ambient temperature, are coarser).
+with an independent float64 integration on smooth, rough and sparse random grids, and from cameras up to 3 m
+away, within 5e-5 (1–2e-5 measured; rays fainter than 1e-9 of the brightest, through gas near ambient temperature,
+are coarser).  The march starts from the ray's entry point, found in world space (a far origin's local transform
+would carry float32 rounding of ~|o|·2⁻²⁴ across the ray into every position).
 
 Uniform volumes (scalar ``temperature`` and ``absorption``) are integrated in closed form,
 L = B(T)(1 − e^(−κℓ)), with the exact analytic chord ℓ.
@@ -591,7 +593,16 @@ def make_emissive_grid() -> type:
             centres, so that on each piece κ and T are the cubics of one trilinear cell; the optical depth is
             integrated exactly (the cubic's antiderivative) and the emission by four-point Gauss–Legendre; see the
             module for the sub-pieces."""
-            t0, t1, valid, o, d = self.segment(ray, t_max, active)
+            t0, _, valid, _, _ = self.segment(ray, t_max, active)
+            # the march starts from the entry point, moved to in world space, and the chord is found again from
+            # there: from a camera far from the grid (in units of the box) the local origin's float32 rounding,
+            # ~|o|·2⁻²⁴ across the ray, would move every position by up to ~1e-4 voxel at the presets' distances (a
+            # first-order error in g and T), and t₁ − t₀ would lose ~ulp(t₁) of the chord; the entry point's own
+            # rounding is relative to the box's scale, and an error along the ray moves nothing
+            t_shift = dr.select(valid, t0, 0.0)
+            entry = mi.Ray3f(ray)
+            entry.o = dr.fma(ray.d, t_shift, ray.o)
+            t0, t1, valid, o, d = self.segment(entry, t_max - t_shift, valid)
             n, factors, planck, L, tau = self._per_wavelength(wavelengths)
             LT = [mi.Float(0.0) for _ in range(n if weighted else 0)]
             LS = [mi.Float(0.0) for _ in range(n if moment else 0)]
@@ -713,7 +724,9 @@ def make_emissive_grid() -> type:
                 t = t_exit
                 alive &= (t < t1) & inside
             tau = [dr.exp(-f * depth) for f in factors]
-            return L, tau, dr.select(valid, t0, dr.inf), LT, LS
+            for i in range(len(LS)):  # the first moment about the ray's own origin
+                LS[i] += t_shift * L[i]
+            return L, tau, dr.select(valid, t0 + t_shift, dr.inf), LT, LS
 
         @dr.syntax
         def _track(self, ray: Any, t_max: Any, wavelengths: list, active: Any, sampler: Any) -> tuple:

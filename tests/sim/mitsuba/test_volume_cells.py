@@ -77,7 +77,9 @@ def _rays(rng: np.random.Generator, count: int) -> tuple[np.ndarray, np.ndarray]
     return o, d / np.linalg.norm(d, axis=1, keepdims=True)
 
 
-def _march(mi, T: np.ndarray | float, g: np.ndarray | float, o: np.ndarray, d: np.ndarray, **params) -> list:
+def _march(
+    mi, T: np.ndarray | float, g: np.ndarray | float, o: np.ndarray, d: np.ndarray, t_max: float = 1.0, **params
+) -> list:
     def grid(a: np.ndarray | float):
         return a if isinstance(a, float) else mi.TensorXf(a.astype(np.float32)[..., None])
 
@@ -93,7 +95,7 @@ def _march(mi, T: np.ndarray | float, g: np.ndarray | float, o: np.ndarray, d: n
     )
     ray = mi.Ray3f(mi.Point3f(*(mi.Float(c) for c in o.T)), mi.Vector3f(*(mi.Float(c) for c in d.T)))
     lam = [mi.Float(float(v)) for v in LAMBDAS]
-    L, tau, _, LT, LS = medium.march_moments(ray, mi.Float(1.0), lam, mi.Bool(True))
+    L, tau, _, LT, LS = medium.march_moments(ray, mi.Float(t_max), lam, mi.Bool(True))
     return [np.stack([np.array(v, dtype=np.float64) for v in part], axis=1) for part in (L, tau, LT, LS)]
 
 
@@ -129,6 +131,27 @@ def test_cells_rule_matches_an_independent_ray_integration(mi, kind, macrocell, 
     if kind == "rough":  # the oracle can tell the rules apart: the midpoint rule is far off here
         mid = _march(mi, T, g, o, d)[0]
         assert np.max(np.abs(mid / ref[0] - 1)) > 1e-2
+
+
+@pytest.mark.parametrize("distance", [0.3, 1.0, 3.0])
+def test_cells_rule_keeps_its_accuracy_from_a_far_camera(mi, distance):
+    """Rays from 0.3–3 m (12–150 box lengths) through a fine rough grid (48 x 48 x 128 voxels of 0.42 x 0.5 x
+    0.125 mm): within 5e-5 of the oracle, fed the same float32 rays.  Marching from the local transform of the far
+    origin instead, float32 rounding moved every position by ~|o|·2⁻²⁴ across the ray (up to ~1e-4 voxel): 1.7e-4
+    at 3 m here (an independent audit measured 1.2e-4 at 1 m and 3.3e-4 at 3 m on a 16 mm box of 0.125 mm voxels)."""
+    rng = np.random.default_rng(11)
+    shape = (128, 48, 48)
+    T, g = 1200.0 + 800.0 * rng.random(shape), 4e-6 * rng.random(shape) * (rng.random(shape) < 0.8)
+    centre = LO + SIZE / 2
+    o = centre + np.column_stack([rng.uniform(-0.01, 0.01, 8), np.full(8, -distance), rng.uniform(-0.01, 0.01, 8)])
+    d = centre + rng.uniform(-0.35, 0.35, (8, 3)) * SIZE - o
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    o, d = o.astype(np.float32).astype(np.float64), d.astype(np.float32).astype(np.float64)  # the rays the kernel gets
+    ref = _oracle_rays(T, g, o, d)
+    assert np.all(ref[0] > 0)
+    ours = _march(mi, T, g, o, d, t_max=10.0, quadrature="cells")
+    for name, a, b in zip(("L", "tau", "LT", "LS"), ours, ref):
+        np.testing.assert_allclose(a, b, rtol=5e-5, atol=0, err_msg=name)
 
 
 @pytest.mark.parametrize("seed", [7, 4])
