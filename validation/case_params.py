@@ -232,6 +232,8 @@ _CAVITY: dict[str, Check] = {
     "calibration_scene": scene_ref,
     "setpoints_degC": numbers("degC", -273.15),
     "calibration_frames": _FRAMES,
+    "calibration_exposure": choice("measurement", "auto"),
+    "calibration_level": _LEVEL,
 }
 
 
@@ -542,6 +544,13 @@ def check_case_params(runner: str, params: dict[str, Any], where: str) -> None:
     for key, check in fields.items():
         if key in params and check in (camera, cameras):
             check(params[key], f"{where}.params.{key}", base)
+    if params.get("calibration_exposure") == "auto" and "pipelines" in params:
+        other = sorted({p["calibration"] for p in params["pipelines"]} - {"band_response"})
+        if other:
+            raise ValueError(
+                f"{where}.params.calibration_exposure = 'auto' calibrates the linear band_response model only (the "
+                f"cavity's exposure is carried to the measurement's by t); the pipelines also ask for {other}"
+            )
     if runner == "calibration_models":
         models = params.get("models", ["polynomial", "power", "ew2", "ew3"])
         best = params.get("expect_best", "ew3")

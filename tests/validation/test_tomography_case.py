@@ -118,10 +118,10 @@ def test_auto_exposure_puts_the_bright_end_at_the_level(output) -> None:
     """The lab's auto-exposure on a sensor of known response: a frame at the time it picks has its 99.9th percentile
     at the asked fraction of the delivered range above black (within the noise of one preview), whether the set time
     under-exposes or clips the preview (1000x the radiance: shortened until it does not), at the ADC's depth and in an
-    8-bit output mode with a black level; the time scales as 1/radiance.  A non-linear response is refused."""
+    8-bit output mode with a black level; the time scales as 1/radiance and is set by the brightest band.  A
+    non-linear response is refused."""
     from pyrosynth.sim.cameras.factory import camera_from_dict
-    from pyrosynth.validation.cases.harness import StageTimer, expose, lab_frame
-    from pyrosynth.validation.cases.tomography import _auto_exposure
+    from pyrosynth.validation.cases.harness import StageTimer, auto_exposure, expose, lab_frame
 
     table = {**TINY["camera"], "sensor": {**TINY["camera"]["sensor"], **output}}
     cam = camera_from_dict(table, "camera")
@@ -133,15 +133,117 @@ def test_auto_exposure_puts_the_bright_end_at_the_level(output) -> None:
     black = s.offset * s.output_max / s.adc_max
     times = []
     for scale in (1.0, 1000.0):
-        t = _auto_exposure(cam, image * scale, StageTimer(0), 0.8)
+        t = auto_exposure(cam, image * scale, StageTimer(0), 0.8)
         frame = lab_frame(cam, expose(cam, image * scale, StageTimer(0), integration_time=t, seed=9), t)
         level = np.percentile(frame.signals[cam.bands.names[0]] - black, 99.9) / (s.output_max - black)
         assert level == pytest.approx(0.8, abs=0.02), (scale, level)
         times.append(t)
     assert times[1] * 1000.0 == pytest.approx(times[0], rel=0.02)
+    # the brightest band sets the time, whichever it is (here G, made 3x the R band's signal)
+    e = s.electrons_per_band_radiance(cam.bands) * L  # electrons per band at the image's brightest pixel
+    green = image.copy()
+    green[..., 1] *= 3.0 * e[0] / e[1]
+    t = auto_exposure(cam, green, StageTimer(0), 0.8)
+    frame = lab_frame(cam, expose(cam, green, StageTimer(0), integration_time=t, seed=9), t)
+    levels = {b: np.percentile(frame.signals[b] - black, 99.9) / (s.output_max - black) for b in ("R", "G")}
+    assert levels["G"] == pytest.approx(0.8, abs=0.02) and levels["R"] < 0.4, levels
     gamma = camera_from_dict({**table, "sensor": {**table["sensor"], "response": "gamma"}}, "camera")
     with pytest.raises(ValueError, match="'gamma' response"):
-        _auto_exposure(gamma, image, StageTimer(0), 0.8)
+        auto_exposure(gamma, image, StageTimer(0), 0.8)
+
+
+def test_cavity_series_at_its_own_exposure() -> None:
+    """``calibration_exposure = "auto"``: the lab exposes the cavity series at its own auto-exposure (two previews:
+    the hottest set-point at ``calibration_level`` of the range, dark charge included), not the measurement's; the
+    linear band-response model carries it to the measurement's exposure by t.  The gain k [DN per W m⁻² sr⁻¹ s] it
+    fits agrees with the one fitted at the measurement's exposure, on the same rendered cavity images, within the
+    noise of the shorter series (the model is exact for this linear sensor), with a dark current large enough
+    (2e6 e⁻/s: ~3 % of the range at the cavity's exposure) that darks at the wrong exposure would move k by
+    percents; no offset is fitted.  Other calibration models, which map grey levels at one exposure, are refused."""
+    from pyrosynth.sim.cameras.factory import camera_from_dict
+    from pyrosynth.validation.cases.flames import _cavity_images, calibrate_on_cavity
+    from pyrosynth.validation.cases.harness import StageTimer, radiance_of_blackbody
+    from pyrosynth.validation.knowledge import LabKnowledge
+    from pyrosynth.validation.sessions.recipes import integration_time_for_level
+
+    aimed = {  # at the cavity's centre
+        **TINY["camera"],
+        "position": [0.0, -0.3, 0.0],
+        "look_at": [0.0, 0.0, 0.0],
+        "sensor": {**TINY["camera"]["sensor"], "dark_current": 2e6},
+    }
+    p = {
+        "camera": aimed,
+        "render": {"spp": 1},
+        "setpoints_degC": [800.0, 900.0, 1000.0],
+        "calibration_frames": 4,
+        "pipelines": [{"calibration": "band_response"}],
+    }
+    cam = camera_from_dict(aimed, "camera")
+    timer = StageTimer(0)
+    images = _cavity_images(cam, p, timer)
+    # a measurement exposure at which the hottest set-point gives ~5 % of the range
+    t_meas = integration_time_for_level(cam, radiance_of_blackbody(cam, 1273.15), 0.05)
+    fits = {}
+    for mode in ("measurement", "auto"):
+        models, _, t = calibrate_on_cavity(
+            cam, {**p, "calibration_exposure": mode}, timer, t_meas, images, knowledge=LabKnowledge(oracle=True)
+        )
+        fits[mode] = (models["band_response"], t)
+    (m_meas, t1), (m_auto, t2) = fits["measurement"], fits["auto"]
+    assert t1 == t_meas and t2 > 10 * t_meas
+    s = cam.sensor
+    hot = float(np.percentile(images[1000.0][..., 0], 99.9))
+    level = (m_auto["R"].gain * t2 * hot + s.dark_current * t2 * s.gain) / (s.adc_max - s.offset)
+    assert level == pytest.approx(0.8, abs=0.03)  # the series' hottest set-point sits at the asked level
+    for b in ("R", "G"):
+        assert m_auto[b].offset == 0.0
+        assert m_auto[b].gain == pytest.approx(m_meas[b].gain, rel=2e-3), b
+    with pytest.raises(ValueError, match="band_response model only"):
+        calibrate_on_cavity(
+            cam,
+            {**p, "calibration_exposure": "auto", "pipelines": [{"calibration": "cubic_greylevel"}]},
+            timer,
+            t_meas,
+            images,
+            knowledge=LabKnowledge(oracle=True),
+        )
+
+
+def test_lab_run_with_the_cavity_at_its_own_exposure(tmp_path) -> None:
+    """The tomography case's lab run with ``calibration_exposure = "auto"``: the cavity series is exposed longer than
+    the flame (its own auto-exposure, reported), and the lab run's temperatures and solved emission agree with
+    those calibrated at the flame's exposure (the same frames; the gain carried by t): a radiance scaled by the
+    ratio of the two exposures would leave the ratio temperatures alone but move the emission's total by it."""
+    runs = {}
+    for mode in ("measurement", "auto"):
+        case = Case(name="tiny", runner="flame_tomography", params={**TINY, "calibration_exposure": mode})
+        runs[mode] = RUNNERS["flame_tomography"](case, tmp_path / mode)
+    lab = "recon matrix, calibrated camera, lab frames"
+    cal = {m: r.metrics["calibrated camera (lab run)"]["cavity_integration_time_ms"] for m, r in runs.items()}
+    assert cal["auto"] > 2 * cal["measurement"], cal
+    a, b = runs["measurement"].metrics[lab], runs["auto"].metrics[lab]
+    assert a["p50_rel_pct"] == pytest.approx(b["p50_rel_pct"], abs=0.3)
+    assert 1 + b["emission_G_total_bias_pct"] / 100 == pytest.approx(1 + a["emission_G_total_bias_pct"] / 100, rel=0.02)
+    assert any("its own auto-exposure" in n for n in runs["auto"].notes)
+
+
+def test_calibration_exposure_is_checked() -> None:
+    from pyrosynth.validation.case_params import check_case_params
+
+    base = {"camera": TINY["camera"], "grid": TINY["grid"]}
+    check_case_params("flame_tomography", {**base, "calibration_exposure": "auto", "calibration_level": 0.7}, "c")
+    with pytest.raises(ValueError, match="calibration_exposure"):
+        check_case_params("flame_tomography", {**base, "calibration_exposure": "flame"}, "c")
+    with pytest.raises(ValueError, match="calibration_level"):
+        check_case_params("flame_tomography", {**base, "calibration_level": 1.0}, "c")
+    # a model that maps grey levels at one exposure is refused with the cavity at its own, before anything runs
+    from pyrosynth.validation.suite import load_suite
+
+    (ratio,) = [c for c in load_suite("default").cases if c.name == "candle_ratio"]
+    check_case_params("candle_ratio", ratio.params, "c")
+    with pytest.raises(ValueError, match=r"c.params.calibration_exposure = 'auto'.*\['cubic_greylevel'\]"):
+        check_case_params("candle_ratio", {**ratio.params, "calibration_exposure": "auto"}, "c")
 
 
 @pytest.mark.parametrize(

@@ -34,6 +34,7 @@ from pyrosynth.sim.physics.spectral import SpectralQuadrature
 from pyrosynth.validation.case import Case, CaseResult
 from pyrosynth.validation.cases.harness import (
     StageTimer,
+    auto_exposure,
     build,
     disc_roi,
     expose,
@@ -73,13 +74,33 @@ def calibrate_on_cavity(
     *,
     knowledge: LabKnowledge,
     options: dict[str, Any] | None = None,
-) -> tuple[dict, Any]:
-    """Calibrate ``cam`` on the cavity blackbody series at exposure ``t_int``: returns
-    {calibration name: per-channel models} and the nominal camera (the lab's data sheet, from ``knowledge``,
-    which also gives the controller's set-points and the maker's ε_eff); ``options`` go to every model's fit."""
+) -> tuple[dict, Any, float]:
+    """Calibrate ``cam`` on the cavity blackbody series: returns {calibration name: per-channel models}, the
+    nominal camera (the lab's data sheet, from ``knowledge``, which also gives the controller's set-points and the
+    maker's ε_eff), and the series' integration time [s]; ``options`` go to every model's fit.
+
+    The series is exposed at the measurement's ``t_int`` (``calibration_exposure = "measurement"``, the default:
+    the light-field paper's 0.3 ms for both), or (``"auto"``) at the lab's own auto-exposure on the hottest
+    set-point (two previews), ``calibration_level`` (default 0.8) of the ADC range: for a flame much brighter than
+    the cavity, whose set-points would give only a few DN at the flame's exposure.  A series at its own exposure
+    calibrates the linear ``band_response`` model only (net DN = k t L_b, carried to ``t_int`` by t; darks at each
+    exposure are subtracted, so no offset is fitted); the other models map grey levels at one exposure and are
+    refused (by the case's parameter check, and here)."""
     images = images if images is not None else _cavity_images(cam, p, timer)
     setpoints = sorted(images)
     frames = int(p.get("calibration_frames", 4))
+    names = {pipe["calibration"] for pipe in p["pipelines"]}
+    options = dict(options or {})
+    if p.get("calibration_exposure", "measurement") == "auto":
+        if names != {"band_response"}:
+            raise ValueError(
+                f"calibration_exposure = 'auto' calibrates the linear band_response model only (the exposure is "
+                f"carried to the measurement's by t); the pipelines ask for {sorted(names)}"
+            )
+        level = float(p.get("calibration_level", 0.8))
+        t_int = auto_exposure(cam, images[setpoints[-1]], timer, level)  # a preview at the camera's set time,
+        t_int = auto_exposure(cam, images[setpoints[-1]], timer, level, preview_time=t_int)  # then at that estimate
+        options["fit_offset"] = False
     zero = np.zeros_like(images[setpoints[0]])
     dark = lab_frame(cam, expose(cam, zero, timer, integration_time=t_int, seed=77, frames=frames), t_int)
     sig: dict[str, list[float]] = {}
@@ -102,11 +123,8 @@ def calibrate_on_cavity(
     )
     nominal = knowledge.nominal_camera(cam)
     with timer("recon"):
-        models = {
-            name: calibrate_camera(name, series, nominal, channels=("R", "G"), **(options or {}))
-            for name in {pipe["calibration"] for pipe in p["pipelines"]}
-        }
-    return models, nominal
+        models = {name: calibrate_camera(name, series, nominal, channels=("R", "G"), **options) for name in names}
+    return models, nominal, t_int
 
 
 def _flame_alpha(scene: Any) -> float:
@@ -202,7 +220,7 @@ def run_candle_ratio(case: Case, workdir: Path) -> CaseResult:
     readouts = p.get("readouts", [{"label": "", "bayer": cam.sensor.bayer}])
     for ro in readouts:
         cam_ro = replace(cam, sensor=cam.sensor.with_overrides(bayer=ro.get("bayer", cam.sensor.bayer)))
-        models, nominal = calibrate_on_cavity(cam_ro, p, timer, t_int, cavity, knowledge=knowledge)
+        models, nominal, _ = calibrate_on_cavity(cam_ro, p, timer, t_int, cavity, knowledge=knowledge)
         zero = np.zeros_like(image)
         dark = lab_frame(
             cam_ro, expose(cam_ro, zero, timer, integration_time=t_int, seed=5, frames=max(frames, 4)), t_int
@@ -328,7 +346,7 @@ def run_soot_ratio_bias(case: Case, workdir: Path) -> CaseResult:
         integration_time_for_level(cam, radiance_of_blackbody(cam, 1273.15), 0.95),
     )
     cal_p = {**p, "camera": cam_table}
-    models, nominal = calibrate_on_cavity(cam, cal_p, timer, t_int, knowledge=knowledge)
+    models, nominal, _ = calibrate_on_cavity(cam, cal_p, timer, t_int, knowledge=knowledge)
     frame = lab_frame(
         cam,
         expose(cam, image, timer, integration_time=t_int, seed=1, frames=1),

@@ -35,6 +35,7 @@ __all__ = [
     "lab_frame",
     "disc_roi",
     "radiance_of_blackbody",
+    "auto_exposure",
 ]
 
 
@@ -240,3 +241,31 @@ def disc_roi(image: np.ndarray, fraction: float = 0.5) -> np.ndarray:
 def radiance_of_blackbody(camera: Any, temperature: float, emissivity: float = 1.0) -> float:
     """Band radiance of the camera's first band for a grey body [W m⁻² sr⁻¹] (sim side, for exposure choice)."""
     return float(camera.bands.channels[0].band_radiance(temperature, emissivity))
+
+
+def auto_exposure(
+    cam: Any, image: np.ndarray, timer: StageTimer, level: float, *, preview_time: float | None = None
+) -> float:
+    """The lab's auto-exposure [s]: a noisy preview frame at the camera's set integration time (or ``preview_time``
+    [s]), the 99.9th percentile of its brightest band above the offset scaled to ``level`` of the ADC range (the
+    preview shortened 4x while it clips), never longer than 10 s.  From a dim preview the read noise lifts the
+    percentile, so the time falls short of the level; a second call with the first's time as ``preview_time``
+    lands on it.  In the delivered frame's digital numbers (an 8-bit output mode rescales the
+    ADC's range and black level); the rescale assumes a linear response."""
+    s = cam.sensor
+    if s.response != "linear":
+        raise ValueError(
+            f"auto-exposure: camera {cam.name!r} has a {s.response!r} response; it scales the time linearly "
+            "(give the camera a linear sensor response)"
+        )
+    scale = s.output_max / s.adc_max
+    black = float(s.offset) * scale
+    full = float(s.output_max) - black
+    t = float(s.integration_time if preview_time is None else preview_time)
+    for _ in range(12):
+        prev = lab_frame(cam, expose(cam, image, timer, integration_time=t, seed=4, frames=1), t)
+        net = max(float(np.percentile(prev.signals[b] - black, 99.9)) for b in cam.bands.names)
+        if net < 0.95 * full:
+            return float(min(10.0, t * level * full / max(net, 1.0)))
+        t /= 4.0
+    raise ValueError(f"auto-exposure: the preview still clips at {t:.3g} s")

@@ -370,7 +370,7 @@ def run_grey_plates_ratio(case: Case, workdir: Path) -> CaseResult:
     t_int = integration_time_for_level(
         cam, max(radiance_of_blackbody(cam, T, max(emissivities)), radiance_of_blackbody(cam, 1273.15)), 0.9
     )
-    models, nominal = calibrate_on_cavity(cam, {**p, "camera": cam_table}, timer, t_int, knowledge=knowledge)
+    models, nominal, _ = calibrate_on_cavity(cam, {**p, "camera": cam_table}, timer, t_int, knowledge=knowledge)
     frames = int(p.get("frames", 1))
     dark = lab_frame(
         cam,

@@ -15,9 +15,12 @@ three runs, each scored inside the flame (voxels >= ``min_emission_fraction`` of
 2. **recon's matrix, true camera** (oracle): :func:`pyrosynth.recon.tomography.plenoptic_system_matrix` of the true
    camera parameters (a :class:`~pyrosynth.recon.plenoptic_camera.CalibratedPlenopticCamera` in the world frame),
    on the rendered band radiance (noise-free) flat-fielded by the exact white image.
-3. **recon's matrix, calibrated camera, lab**: the raw frames (sensor noise, dark frames), converted to band
-   radiance by the band-response calibration on the cavity blackbody (as ``candle_ratio``), exposed by the lab's
-   auto-exposure on a noisy preview frame (:func:`_auto_exposure`), flat-fielded by a rendered white image; the
+3. **recon's matrix, calibrated camera, lab**: the raw frames (sensor noise, dark frames), exposed by the lab's
+   auto-exposure on a noisy preview frame (:func:`~pyrosynth.validation.cases.harness.auto_exposure`), converted to
+   band radiance by the band-response calibration on the cavity blackbody (as ``candle_ratio``; its series at the
+   flame's exposure, or with ``calibration_exposure = "auto"`` at the cavity's own auto-exposure, carried to the
+   flame's by t: :func:`~pyrosynth.validation.cases.flames.calibrate_on_cavity`), flat-fielded by a rendered white
+   image; the
    camera model is the calibration's: ``calibration = "standin"`` draws f, L, l_m and the
    principal point from the truth with the errors measured by the plenoptic calibration case
    (docs/plenoptic-calibration.md: σ 0.16 %, 0.16 %, 0.54 %, 3.3 px of 5.5 µm) and keeps the true micro-image
@@ -51,6 +54,7 @@ from pyrosynth.recon.tomography_solvers import lipschitz_constant
 from pyrosynth.validation.case import Case, CaseResult
 from pyrosynth.validation.cases.harness import (
     StageTimer,
+    auto_exposure,
     build,
     expose,
     lab_frame,
@@ -275,30 +279,6 @@ def _ray_errors_mm(cal_cam: CalibratedPlenopticCamera, true_cam: CalibratedPleno
         out[f"ray_err_{tag}_p50_mm"] = float(np.median(e))
         out[f"ray_err_{tag}_p95_mm"] = float(np.percentile(e, 95))
     return out
-
-
-def _auto_exposure(cam: Any, image: np.ndarray, timer: StageTimer, level: float) -> float:
-    """The lab's auto-exposure [s]: a noisy preview frame at the camera's set integration time, the 99.9th percentile
-    of its first band above the offset scaled to ``level`` of the ADC range (the preview shortened 4x while it
-    clips), never longer than 10 s.  In the delivered frame's digital numbers (an 8-bit output mode rescales the
-    ADC's range and black level); the rescale assumes a linear response."""
-    s = cam.sensor
-    if s.response != "linear":
-        raise ValueError(
-            f"auto-exposure: camera {cam.name!r} has a {s.response!r} response; it scales the time linearly "
-            "(give the camera a linear sensor response)"
-        )
-    scale = s.output_max / s.adc_max
-    black = float(s.offset) * scale
-    full = float(s.output_max) - black
-    t = float(s.integration_time)
-    for _ in range(12):
-        prev = lab_frame(cam, expose(cam, image, timer, integration_time=t, seed=4, frames=1), t)
-        net = float(np.percentile(prev.signals[cam.bands.names[0]] - black, 99.9))
-        if net < 0.95 * full:
-            return float(min(10.0, t * level * full / max(net, 1.0)))
-        t /= 4.0
-    raise ValueError(f"auto-exposure: the preview still clips at {t:.3g} s")
 
 
 def _white_image(mscene: Any, spp: int, seed: int) -> np.ndarray:
@@ -590,10 +570,9 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
     frames = int(p.get("frames", 4))
     level = float(p.get("level", 0.8))
     setpoints = [float(t) for t in p.get("setpoints_degC", (800.0, 850.0, 900.0, 950.0, 1000.0))]
-    t_int = min(
-        _auto_exposure(cam, image, timer, level),
-        integration_time_for_level(cam, radiance_of_blackbody(cam, max(setpoints) + 273.15), 0.95),
-    )
+    t_int = auto_exposure(cam, image, timer, level)
+    if p.get("calibration_exposure", "measurement") == "measurement":  # the cavity must not clip at it either
+        t_int = min(t_int, integration_time_for_level(cam, radiance_of_blackbody(cam, max(setpoints) + 273.15), 0.95))
     # the lab aims the same camera at the cavity's centre (the calibration scene's origin) so that it fills the window
     aim = np.asarray(cam_table["look_at"], float)
     cal_table = {
@@ -604,7 +583,7 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
     cal_p = {**p, "camera": cal_table, "pipelines": [{"calibration": "band_response"}], "setpoints_degC": setpoints}
     # the lab fits its unit's band shifts on the cavity series (None: the data sheet's bands)
     shift = p.get("fit_band_shift_nm")
-    models, nominal = calibrate_on_cavity(
+    models, nominal, t_cal = calibrate_on_cavity(
         cam, cal_p, timer, t_int, knowledge=knowledge, options=None if shift is None else {"fit_shift_nm": shift}
     )
     if shift is not None:  # the temperatures then come from the fitted bands
@@ -646,6 +625,7 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
             else {}
         ),
         **_ray_errors_mm(cal_cam, recon_camera_of(cam), grid),
+        "cavity_integration_time_ms": t_cal * 1e3,
     }
     with timer("recon"):
         wl = white / float(np.percentile(white[white > 0], 90))
@@ -730,7 +710,9 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
         f"(G emission >= {100 * fraction:.0f} % of its peak); true matrix {A_true.shape[0]} x {A_true.shape[1]}, "
         f"nnz {A_true.nnz}; recon matrix (calibrated) {res3.rows['G']} rows, nnz {res3.nnz['G']}; solver {solver} "
         f"{options}; "
-        f"exposure {t_int * 1e3:.4g} ms, {frames} frame(s); calibrated camera: "
+        f"exposure {t_int * 1e3:.4g} ms, {frames} frame(s); cavity series at "
+        + ("the same exposure" if t_cal == t_int else f"its own auto-exposure, {t_cal * 1e3:.4g} ms")
+        + "; calibrated camera: "
         + (
             "stand-in (the true camera with the calibration case's 1 sigma errors on "
             + ", ".join(f"{k} {v:+.3g}" for k, v in errors.items())
