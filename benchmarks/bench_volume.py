@@ -23,14 +23,17 @@ image 128²–512², each with the log-log slope (1 = linear).
 
 ``--flame ethylene`` renders the ``ethylene_lightfield`` preset's flame instead of the plume, ``--flame candle``
 the ``candle_lightfield`` preset's (the camera placed so that the box fills ~90 % of the field).
+``--absorption-scale S`` multiplies the flame's soot by S: an optically thick medium (the cells rule then stops
+placing emission nodes behind the layer that hides the rest, ``CELL_FAINT``).
 
 Usage: python benchmarks/bench_volume.py [--res 512] [--grid 128] [--spp 16] [--repeat 3] [--variant V] [--step-study] [--scaling]
-       [--flame gaussian|ethylene|candle]
+       [--flame gaussian|ethylene|candle] [--absorption-scale S]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import time
 
@@ -63,7 +66,15 @@ def main() -> None:
         action="store_true",
         help="also time the quadrature at step_voxels 0.25, 1 and 2 against a 0.125-voxel reference",
     )
+    ap.add_argument(
+        "--absorption-scale",
+        type=float,
+        default=1.0,
+        help="multiply the flame's soot by this factor (> 0) for an optically thick medium (both renderers)",
+    )
     args = ap.parse_args()
+    if not 0 < args.absorption_scale < float("inf"):
+        ap.error(f"--absorption-scale must be finite and > 0 [-]; got {args.absorption_scale}")
     print(f"load average (1, 5, 15 min): {' '.join(f'{v:.2f}' for v in os.getloadavg())} on {os.cpu_count()} cores")
 
     from pyrosynth.sim.mitsuba.variant import use_variant
@@ -84,6 +95,8 @@ def main() -> None:
         f = candle_flame(shape=(128, 48, 48), oversample=2, soot=SootOptics(e_m=0.26, alpha=1.0))
     else:
         f = gaussian_flame(shape=(n, n, n), radius=0.006, height=0.05, peak_soot_volume_fraction=4e-6)
+    if args.absorption_scale != 1.0:
+        f = dataclasses.replace(f, absorption=f.absorption * args.absorption_scale)
     lo, hi = np.array(f.bounds_min), np.array(f.bounds_max)
     M = np.eye(4)
     M[:3, :3] = np.diag(hi - lo)

@@ -205,6 +205,31 @@ def test_cells_rule_from_inside_and_along_the_axes(mi):
         np.testing.assert_allclose(ours[k][lit], ref[k][lit], rtol=5e-5, atol=0, err_msg=name)
 
 
+def test_cells_rule_keeps_a_hot_layer_behind_an_optically_thick_one(mi):
+    """Behind an optically thick layer the cells rule stops placing emission nodes once what can still arrive,
+    τ_λ B_λ(T_max of the grid), is below CELL_FAINT of what has: a 1000 K layer of optical depth 17–35 (900–450 nm)
+    in front of a 2600 K one still lets the hot layer through (~6e-4 of the radiance at 900 nm, ten times the
+    tolerance); a bound from the local temperature (1000 K) drops it.  Against the float64 oracle (≤ 1.3 of optical
+    depth per voxel, where its 8-point rules are converged)."""
+    shape = (4, 4, 40)  # along x: 20 voxels at 1000 K, then 20 at 2600 K
+    T = np.full(shape, 1000.0)
+    T[..., 20:] = 2600.0
+    g = np.full(shape, 24.0 / (KFAC[2] * SIZE[0] / 2))  # τ ≈ 24 at 650 nm over the front half
+    g[..., 20:] *= 0.1
+    y, z = LO[1] + SIZE[1] * np.array([0.45, 0.5, 0.55]), LO[2] + SIZE[2] * np.array([0.5, 0.45, 0.55])
+    o = np.column_stack([np.full(3, LO[0] - 0.01), y, z])
+    d = np.array([[1.0, 0.01, -0.005], [1.0, 0.0, 0.0], [1.0, -0.01, 0.01]])
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    L, tau, LT = _march(mi, T, g, o, d, quadrature="cells")[:3]
+    L_ref, tau_ref, LT_ref = _oracle_rays(T, g, o, d)[:3]
+    B_front = np.array([rad.planck_radiance(float(v), 1000.0) for v in LAMBDAS])
+    back = 1.0 - B_front[None, :] * (1.0 - tau_ref) / L_ref  # the hot layer's share, roughly
+    assert np.all(back[:, 3] > 3e-4), back
+    np.testing.assert_allclose(L, L_ref, rtol=5e-5)
+    np.testing.assert_allclose(LT, LT_ref, rtol=5e-5)
+    np.testing.assert_allclose(np.log(tau), np.log(tau_ref), rtol=5e-6)  # the optical depth
+
+
 @pytest.mark.parametrize("step_voxels", [0.5, 4.0])
 def test_cells_rule_keeps_beer_lambert_through_a_thick_slab(mi, step_voxels):
     """τ = 30 across 6 voxels of uniform gas: the pieces are cut to X_SERIES of optical depth, and
