@@ -23,8 +23,9 @@ image 128²–512², each with the log-log slope (1 = linear).
 
 ``--flame ethylene`` renders the ``ethylene_lightfield`` preset's flame instead of the plume, ``--flame candle``
 the ``candle_lightfield`` preset's (the camera placed so that the box fills ~90 % of the field).
-``--absorption-scale S`` multiplies the flame's soot by S: an optically thick medium (the cells rule then stops
-placing emission nodes behind the layer that hides the rest, ``CELL_FAINT``).
+``--absorption-scale S`` multiplies the flame's soot by S: an optically thick medium (every renderer's cost then
+grows with the optical depth: ours places a step or sub-piece per 0.1 of it, ``volpath`` draws null collisions
+under the grid's majorant).
 
 Usage: python benchmarks/bench_volume.py [--res 512] [--grid 128] [--spp 16] [--repeat 3] [--variant V] [--step-study] [--scaling]
        [--flame gaussian|ethylene|candle] [--absorption-scale S]
@@ -42,10 +43,11 @@ import numpy as np
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--res", type=int, default=512)
-    ap.add_argument("--grid", type=int, default=128)
-    ap.add_argument("--spp", type=int, default=16)
-    ap.add_argument("--nodes", type=int, default=8)
+    ap.error = lambda message: ap.exit(2, f"{ap.prog}: error: {message}\n")  # type: ignore[method-assign]  # one line
+    ap.add_argument("--res", type=int, default=512, help="image width and height [px] (default 512)")
+    ap.add_argument("--grid", type=int, default=128, help="the plume's grid edge [voxels] (default 128)")
+    ap.add_argument("--spp", type=int, default=16, help="samples per pixel (default 16)")
+    ap.add_argument("--nodes", type=int, default=8, help="spectral quadrature nodes per band (default 8)")
     ap.add_argument(
         "--flame",
         choices=("gaussian", "ethylene", "candle"),
@@ -73,6 +75,11 @@ def main() -> None:
         help="multiply the flame's soot by this factor (> 0) for an optically thick medium (both renderers)",
     )
     args = ap.parse_args()
+    for name, unit in (("res", "px"), ("grid", "voxels"), ("spp", "samples per pixel"), ("nodes", "per band")):
+        if getattr(args, name) < 1:
+            ap.error(f"--{name} must be >= 1 [{unit}]; got {getattr(args, name)}")
+    if args.repeat < 1:
+        ap.error(f"--repeat must be >= 1 [rounds]; got {args.repeat}")
     if not 0 < args.absorption_scale < float("inf"):
         ap.error(f"--absorption-scale must be finite and > 0 [-]; got {args.absorption_scale}")
     print(f"load average (1, 5, 15 min): {' '.join(f'{v:.2f}' for v in os.getloadavg())} on {os.cpu_count()} cores")
@@ -224,10 +231,11 @@ def main() -> None:
         f"{args.spp} spp, {rays / 1e6:.1f} M camera rays; "
         f"min / median / max of {len(runs['volpath'])} alternating rounds"
     )
+    rule = {"quadrature": "midpoint", "tracking": "tracking", "cells": "cells"}  # the rows' names
     for estimator in scenes:
         ratio = np.median(np.array(runs[estimator]) / np.array(runs["volpath"]))
         print(
-            f"thermal_transfer, {estimator:10s} ({quad.n_nodes} wavelengths, emission+absorption): "
+            f"thermal_transfer, {rule[estimator]:10s} ({quad.n_nodes} wavelengths, emission+absorption): "
             f"{spread(runs[estimator])}  ({rays / timings[estimator] / 1e6:.2f} Mrays/s)   "
             f"ratio to volpath (median of rounds) {ratio:.2f}"
         )
@@ -251,7 +259,7 @@ def main() -> None:
             "all bands)"
         )
     print(
-        f"flame peak band radiance R: {exact.max():.4g} W m^-2 sr^-1; tracking vs quadrature: "
+        f"flame peak band radiance R: {exact.max():.4g} W m^-2 sr^-1; tracking vs the midpoint rule: "
         f"total R {mc.sum() / exact.sum() - 1:+.2e}, pixel noise (rms rel., pixels > 10 % of peak) "
         f"{np.sqrt(np.mean((mc[bright] / exact[bright] - 1) ** 2)):.1%}"
     )

@@ -41,10 +41,7 @@ each node carries its own distance.  Its error is float32's: the tests compare L
 with an independent float64 integration on smooth, rough and sparse random grids, and from cameras up to 3 m
 away, within 5e-5 (1–2e-5 measured; rays fainter than 1e-9 of the brightest, through gas near ambient temperature,
 are coarser).  The march starts from the ray's entry point, found in world space (a far origin's local transform
-would carry float32 rounding of ~|o|·2⁻²⁴ across the ray into every position).  Behind an optically thick layer
-the pieces get no emission nodes once what can still arrive, τ_λ B_λ(T_max), is below ``CELL_FAINT`` = 1e-7 of
-what has, at every wavelength (the optical depth stays exact): below float32's resolution of L, and never reached
-while τ_λ > 1e-7.
+would carry float32 rounding of ~|o|·2⁻²⁴ across the ray into every position).
 
 Uniform volumes (scalar ``temperature`` and ``absorption``) are integrated in closed form,
 L = B(T)(1 − e^(−κℓ)), with the exact analytic chord ℓ.
@@ -92,14 +89,6 @@ X_SERIES = 0.1
 #: linear T).  Four-point Gauss–Legendre integrates s^p e^(δs) on [0, 1] within 1.3e-7 (p = 0) and 2.1e-5 (p = 3,
 #: a cubic κ rising from 0) relative at δ = 2; on the tests' random grids the rule then sits at float32's floor.
 CELL_LOG_PLANCK = 2.0
-
-#: With ``quadrature = "cells"``, the emission still to come along a ray is left out once it is bounded below this
-#: fraction of what has arrived, at every wavelength: τ_λ B_λ(T_max) <= CELL_FAINT · L_λ (τ_λ the transmittance so
-#: far, T_max the grid's hottest voxel; the bound holds for the rest of the ray).  The march goes on through the
-#: cells for the exact optical depth, but without emission nodes, so behind an optically thick layer a ray costs
-#: ~one step per cell instead of one per 0.1 of optical depth.  Below float32's resolution of L (6e-8); never
-#: reached while τ_λ > 1e-7 (τ < 16), so optically thin flames render as without it.
-CELL_FAINT = 1e-7
 
 _GEOMETRIES = ("box", "sphere")
 _MODELS = ("grey", "soot")
@@ -619,12 +608,6 @@ def make_emissive_grid() -> type:
             LS = [mi.Float(0.0) for _ in range(n if moment else 0)]
             f_max = _largest(factors)  # largest κ_λ per unit grid value over the wavelengths
             b_max = _largest([pf[1] for pf in planck])  # the largest c₂/λ
-            # the largest B_λ any point of the grid can emit (T_max: its hottest voxel), over CELL_FAINT
-            t_top = max(self.temperature_range[1], 1e-3)
-            faint_cap = [
-                (planck[i][0] * (1.0 / CELL_FAINT)) * dr.rcp(dr.exp(planck[i][1] * (1.0 / t_top)) - 1.0)
-                for i in range(n)
-            ]
             big = 1e30
             # the trilinear cells: grid coordinates u = p n − 1/2, cell k spanning u in [k, k + 1] (k = −1 … n − 1;
             # the half cells at the faces are clamped, their two corners the same voxel)
@@ -698,13 +681,8 @@ def make_emissive_grid() -> type:
                     need = dr.maximum(length * g_top * (f_max * (1.0 / X_SERIES)), float(self.cell_subdivisions))
                     need = dr.maximum(need, spread)
                     # a cell whose eight corners hold no gas interpolates none: no sub-piece (exact, and most
-                    # of an occupied macrocell around a thin flame sheet); nor behind an optically thick layer,
-                    # once what is still to come is below CELL_FAINT of what has arrived (the optical depth below
-                    # stays exact)
-                    faint = mi.Bool(True)
-                    for i in range(n):
-                        faint &= trans[i] * faint_cap[i] <= L[i]
-                    m = dr.select(busy & (length > 0) & (g_top > 0) & ~faint, dr.ceil(need), 0.0)
+                    # of an occupied macrocell around a thin flame sheet)
+                    m = dr.select(busy & (length > 0) & (g_top > 0), dr.ceil(need), 0.0)
                     h = length / dr.maximum(m, 1.0)
                     j = mi.UInt32(0)
                     n_sub = mi.UInt32(m)

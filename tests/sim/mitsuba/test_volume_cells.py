@@ -206,11 +206,11 @@ def test_cells_rule_from_inside_and_along_the_axes(mi):
 
 
 def test_cells_rule_keeps_a_hot_layer_behind_an_optically_thick_one(mi):
-    """Behind an optically thick layer the cells rule stops placing emission nodes once what can still arrive,
-    τ_λ B_λ(T_max of the grid), is below CELL_FAINT of what has: a 1000 K layer of optical depth 17–35 (900–450 nm)
-    in front of a 2600 K one still lets the hot layer through (~6e-4 of the radiance at 900 nm, ten times the
-    tolerance); a bound from the local temperature (1000 K) drops it.  Against the float64 oracle (≤ 1.3 of optical
-    depth per voxel, where its 8-point rules are converged)."""
+    """A 1000 K layer of optical depth 17–35 (900–450 nm) in front of a 2600 K one: the hot layer still shows
+    (~6e-4 of the radiance at 900 nm, ten times the tolerance; a march that stopped integrating emission behind the
+    thick layer on a bound from the local temperature, tried and measured, lost it: 4.6e-4), and L, the T weight and
+    the optical depth match the float64 oracle (≤ 1.3 of optical depth per voxel, where its 8-point rules are
+    converged)."""
     shape = (4, 4, 40)  # along x: 20 voxels at 1000 K, then 20 at 2600 K
     T = np.full(shape, 1000.0)
     T[..., 20:] = 2600.0
