@@ -544,6 +544,11 @@ def check_case_params(runner: str, params: dict[str, Any], where: str) -> None:
     for key, check in fields.items():
         if key in params and check in (camera, cameras):
             check(params[key], f"{where}.params.{key}", base)
+    if "calibration_level" in params and params.get("calibration_exposure") != "auto":
+        raise ValueError(
+            f"{where}.params.calibration_level sets the cavity's own auto-exposure: it needs calibration_exposure = "
+            f"'auto' (the series is at the measurement's exposure); got calibration_level = {params['calibration_level']!r}"
+        )
     if params.get("calibration_exposure") == "auto" and "pipelines" in params:
         other = sorted({p["calibration"] for p in params["pipelines"]} - {"band_response"})
         if other:

@@ -80,10 +80,14 @@ def load_suite(name_or_path: str | Path, *, plugins: tuple[str, ...] = (), **reg
 
 def _load_suite(name_or_path: str | Path) -> Suite:
     p = Path(name_or_path)
-    if not p.suffix:
-        if str(name_or_path) not in suite_names():
-            raise ValueError(f"unknown suite {str(name_or_path)!r}; built-in suites are {list(suite_names())}")
+    if not p.suffix and str(name_or_path) in suite_names():  # a built-in suite's name
         p = shipped_path("pyrosynth.validation", "suites", f"{name_or_path}.toml")
+    elif p.is_dir():
+        raise ValueError(f"suite {str(name_or_path)!r} is a folder; give a suite file (.toml) or a built-in name")
+    elif not p.suffix and not p.is_file():
+        raise ValueError(
+            f"unknown suite {str(name_or_path)!r}: no such file, and not a built-in suite ({list(suite_names())})"
+        )
     doc = read_toml(p, "suite file")
     check_keys(doc, {"name", "description", "case"}, "suite", {"name", "case"})
     cases = []

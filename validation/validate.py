@@ -285,6 +285,7 @@ def format_scorecard(scorecard: dict[str, Any]) -> str:
     lines += [line(r) for r in rows]
     t = scorecard["timings_seconds"]
     lines.append(lines[1])
-    stages = ", ".join(f"{k} {t.get(k, 0.0):.1f} s" for k in (*STAGES, "report"))
+    extra = [k for k in t if k not in (*STAGES, "report", "cases_total")]  # e.g. the tomography's truth
+    stages = ", ".join(f"{k} {t.get(k, 0.0):.1f} s" for k in (*STAGES, *extra, "report"))
     lines.append(f"{scorecard['summary']}; {stages}; total {t['cases_total'] + t.get('report', 0.0):.1f} s")
     return "\n".join(lines)

@@ -236,7 +236,9 @@ def test_calibration_exposure_is_checked() -> None:
     with pytest.raises(ValueError, match="calibration_exposure"):
         check_case_params("flame_tomography", {**base, "calibration_exposure": "flame"}, "c")
     with pytest.raises(ValueError, match="calibration_level"):
-        check_case_params("flame_tomography", {**base, "calibration_level": 1.0}, "c")
+        check_case_params("flame_tomography", {**base, "calibration_exposure": "auto", "calibration_level": 1.0}, "c")
+    with pytest.raises(ValueError, match="calibration_level sets the cavity's own auto-exposure: it needs"):
+        check_case_params("flame_tomography", {**base, "calibration_level": 0.5}, "c")  # ignored otherwise
     # a model that maps grey levels at one exposure is refused with the cavity at its own, before anything runs
     from pyrosynth.validation.suite import load_suite
 

@@ -195,6 +195,18 @@ def test_unknown_suite_and_case_exit_2(tmp_path):
     assert r.returncode == 2 and "unknown case" in r.stderr
 
 
+def test_a_suite_file_without_a_suffix_loads_and_a_folder_is_refused(tmp_path):
+    from pyrosynth.validation.suite import load_suite, shipped_path
+
+    plain = tmp_path / "my_suite"  # a suite file named without .toml
+    plain.write_text(shipped_path("pyrosynth.validation", "suites", "default.toml").read_text())
+    assert load_suite(plain).name == load_suite("default").name
+    with pytest.raises(ValueError, match=r"is a folder; give a suite file \(.toml\) or a built-in name"):
+        load_suite(tmp_path)
+    with pytest.raises(ValueError, match="no such file, and not a built-in suite"):
+        load_suite(tmp_path / "nosuch")
+
+
 def test_default_suite_loads_and_every_case_has_thresholds():
     from pyrosynth.validation.suite import load_suite
 
