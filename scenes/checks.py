@@ -606,11 +606,16 @@ def output_folder(path: Any, name: str = "output folder") -> Path:
     Raises
     ------
     TypeError   Not a str or path.
-    ValueError  ``"{name} 'path' is a file, not a folder"``.
+    ValueError  ``"{name} 'path' is a file, not a folder"``, or ``"... lies under 'parent', which is a file"``.
     """
     p = _path(path, name)
     if p.exists() and not p.is_dir():
         raise ValueError(f"{name} {str(p)!r} is a file, not a folder")
+    for parent in p.parents:  # the nearest existing ancestor must be a folder too
+        if parent.exists():
+            if not parent.is_dir():
+                raise ValueError(f"{name} {str(p)!r} lies under {str(parent)!r}, which is a file, not a folder")
+            break
     return p
 
 

@@ -380,6 +380,8 @@ def test_output_folder(tmp_path: Path):
         output_folder(f)
     with pytest.raises(ValueError, match=r"^dataset folder '.*file' is a file"):
         output_folder(f, "dataset folder")
+    with pytest.raises(ValueError, match=r"^output folder '.*file/sub/dir' lies under '.*file', which is a file"):
+        output_folder(f / "sub" / "dir")
     with pytest.raises(TypeError):
         output_folder(None)
 
