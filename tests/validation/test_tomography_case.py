@@ -170,7 +170,8 @@ def test_cavity_series_at_its_own_exposure() -> None:
         **TINY["camera"],
         "position": [0.0, -0.3, 0.0],
         "look_at": [0.0, 0.0, 0.0],
-        "sensor": {**TINY["camera"]["sensor"], "dark_current": 2e6},
+        # set to 2 µs: the first preview is dim (~0.05 % of the range), the second lands on the level
+        "sensor": {**TINY["camera"]["sensor"], "dark_current": 2e6, "integration_time": 2e-6},
     }
     p = {
         "camera": aimed,

@@ -309,3 +309,20 @@ def test_two_factor_ablation_plots_each_level_and_labels_units(tmp_path):
     for name in ("alpha_bias_pct.png", "thickness_bias_pct.png"):
         img = mpimg.imread(out / name)
         assert img.shape[1] >= 900  # >= 150 dpi at 7 in wide (bbox-tight)
+
+
+def test_the_summary_line_lists_every_stage_timed():
+    """The scorecard's last line: the four stages, then any other stage the cases timed (the tomography's truth),
+    the report, and the total."""
+    from pyrosynth.validation.validate import format_scorecard
+
+    card = {
+        "cases": [{"name": "c", "checks": [{"threshold": "t <= 1", "group": "g", "value": 0.5, "passed": True}]}],
+        "summary": "1/1 cases pass",
+        "timings_seconds": {"cases_total": 10.0, "render": 4.0, "recon": 3.0, "truth": 2.0, "report": 0.5},
+    }
+    last = format_scorecard(card).splitlines()[-1]
+    assert last == (
+        "1/1 cases pass; render 4.0 s, sensor 0.0 s, recon 3.0 s, scoring 0.0 s, truth 2.0 s, report 0.5 s; "
+        "total 10.5 s"
+    )

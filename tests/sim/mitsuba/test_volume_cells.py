@@ -78,7 +78,14 @@ def _rays(rng: np.random.Generator, count: int) -> tuple[np.ndarray, np.ndarray]
 
 
 def _march(
-    mi, T: np.ndarray | float, g: np.ndarray | float, o: np.ndarray, d: np.ndarray, t_max: float = 1.0, **params
+    mi,
+    T: np.ndarray | float,
+    g: np.ndarray | float,
+    o: np.ndarray,
+    d: np.ndarray,
+    t_max: float | np.ndarray = 1.0,
+    with_t0: bool = False,
+    **params,
 ) -> list:
     def grid(a: np.ndarray | float):
         return a if isinstance(a, float) else mi.TensorXf(a.astype(np.float32)[..., None])
@@ -95,8 +102,9 @@ def _march(
     )
     ray = mi.Ray3f(mi.Point3f(*(mi.Float(c) for c in o.T)), mi.Vector3f(*(mi.Float(c) for c in d.T)))
     lam = [mi.Float(float(v)) for v in LAMBDAS]
-    L, tau, _, LT, LS = medium.march_moments(ray, mi.Float(t_max), lam, mi.Bool(True))
-    return [np.stack([np.array(v, dtype=np.float64) for v in part], axis=1) for part in (L, tau, LT, LS)]
+    L, tau, t0, LT, LS = medium.march_moments(ray, mi.Float(t_max), lam, mi.Bool(True))
+    out = [np.stack([np.array(v, dtype=np.float64) for v in part], axis=1) for part in (L, tau, LT, LS)]
+    return out + [np.array(t0, dtype=np.float64)] if with_t0 else out
 
 
 def _fields(kind: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -135,7 +143,7 @@ def test_cells_rule_matches_an_independent_ray_integration(mi, kind, macrocell, 
 
 @pytest.mark.parametrize("distance", [0.3, 1.0, 3.0])
 def test_cells_rule_keeps_its_accuracy_from_a_far_camera(mi, distance):
-    """Rays from 0.3–3 m (12–150 box lengths) through a fine rough grid (48 x 48 x 128 voxels of 0.42 x 0.5 x
+    """Rays from 0.3–3 m (12–125 box lengths) through a fine rough grid (48 x 48 x 128 voxels of 0.42 x 0.5 x
     0.125 mm): within 5e-5 of the oracle, fed the same float32 rays.  Marching from the local transform of the far
     origin instead, float32 rounding moved every position by ~|o|·2⁻²⁴ across the ray (up to ~1e-4 voxel): 1.7e-4
     at 3 m here (an independent audit measured 1.2e-4 at 1 m and 3.3e-4 at 3 m on a 16 mm box of 0.125 mm voxels)."""
@@ -152,6 +160,34 @@ def test_cells_rule_keeps_its_accuracy_from_a_far_camera(mi, distance):
     ours = _march(mi, T, g, o, d, t_max=10.0, quadrature="cells")
     for name, a, b in zip(("L", "tau", "LT", "LS"), ours, ref):
         np.testing.assert_allclose(a, b, rtol=5e-5, atol=0, err_msg=name)
+
+
+@pytest.mark.parametrize("distance", [0.06, 1.0])
+def test_cells_rule_composes_along_the_ray(mi, distance):
+    """A ray cut at a point inside the volume: the march up to it (``t_max``) and the march of a ray from it add up
+    to the whole ray, L = L₁ + τ₁ L₂, τ = τ₁ τ₂, the T weight alike and the first moment LS = LS₁ + τ₁ (LS₂ + s L₂)
+    (s the cut's distance), within 5e-5; the part up to the cut enters where the whole ray does, and the part from
+    inside enters at 0.  This holds the entry shift of the march (distances measured from the entry point, then put
+    back) to the ray's own origin and ``t_max``."""
+    rng = np.random.default_rng(5)
+    T, g = _fields("rough", rng)
+    centre = LO + SIZE / 2
+    o = centre + np.column_stack([rng.uniform(-0.003, 0.003, 6), np.full(6, -distance), rng.uniform(-0.003, 0.003, 6)])
+    d = centre + rng.uniform(-0.2, 0.2, (6, 3)) * SIZE - o
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    o, d = o.astype(np.float32).astype(np.float64), d.astype(np.float32).astype(np.float64)
+    L, tau, LT, LS, t0 = _march(mi, T, g, o, d, t_max=10.0, with_t0=True, quadrature="cells")
+    s = (t0 + 0.45 * SIZE[1]).astype(np.float32).astype(np.float64)  # a cut ~half way through the box
+    L1, tau1, LT1, LS1, t01 = _march(mi, T, g, o, d, t_max=s, with_t0=True, quadrature="cells")
+    inner = (o + s[:, None] * d).astype(np.float32).astype(np.float64)
+    L2, tau2, LT2, LS2, t02 = _march(mi, T, g, inner, d, t_max=10.0, with_t0=True, quadrature="cells")
+    assert np.all(L1 > 0.02 * L) and np.all(tau1 * L2 > 0.02 * L)  # both parts count
+    np.testing.assert_allclose(t01, t0, rtol=1e-6)
+    np.testing.assert_array_equal(t02, 0.0)
+    np.testing.assert_allclose(L1 + tau1 * L2, L, rtol=5e-5)
+    np.testing.assert_allclose(tau1 * tau2, tau, rtol=5e-5)
+    np.testing.assert_allclose(LT1 + tau1 * LT2, LT, rtol=5e-5)
+    np.testing.assert_allclose(LS1 + tau1 * (LS2 + s[:, None] * L2), LS, rtol=5e-5)
 
 
 @pytest.mark.parametrize("seed", [7, 4])
