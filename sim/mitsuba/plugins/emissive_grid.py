@@ -194,18 +194,27 @@ def _largest(values: list) -> Any:
     return top
 
 
+#: The "never" distance of a DDA axis the ray does not move along [m].
+_NEVER = 1e30
+
+
+def _dda_axes(dq: Any) -> tuple[Any, Any, Any, Any, Any]:
+    """Per axis of a 3-D DDA over cells of unit size in coordinates q = q0 + t dq: (moving up; not moving, |dq| <
+    1e-12; 1/dq, _NEVER where not moving; the step ±1; the distance between crossings, _NEVER where not moving)."""
+    pos = dq > 0
+    tiny = dr.abs(dq) < 1e-12
+    inv_dq = dr.select(tiny, _NEVER, dr.rcp(dr.select(tiny, 1.0, dq)))
+    step = dr.select(pos, mi.Vector3i(1), mi.Vector3i(-1))
+    return pos, tiny, inv_dq, step, dr.abs(inv_dq)
+
+
 def _start_dda(q0: Any, dq: Any, t0: Any, dims: tuple) -> tuple[Any, Any, Any, Any]:
     """The start of a 3-D DDA over cells of unit size in coordinates q = q0 + (t − t0) dq: (the cell holding q0,
     clamped to ``dims``; the step ±1 per axis; the distance between crossings per axis; the next crossing per axis),
     an axis with |dq| < 1e-12 never crossed."""
-    big = 1e30
-    pos = dq > 0
-    tiny = dr.abs(dq) < 1e-12
-    inv_dq = dr.select(tiny, big, dr.rcp(dr.select(tiny, 1.0, dq)))
+    pos, tiny, inv_dq, step, t_delta = _dda_axes(dq)
     cell = mi.Vector3i(dr.clip(mi.Vector3i(dr.floor(q0)), 0, mi.Vector3i(dims[0] - 1, dims[1] - 1, dims[2] - 1)))
-    step = dr.select(pos, mi.Vector3i(1), mi.Vector3i(-1))
-    t_delta = dr.select(tiny, big, dr.abs(inv_dq))
-    t_next = dr.select(tiny, big, t0 + (mi.Vector3f(cell) + dr.select(pos, 1.0, 0.0) - q0) * inv_dq)
+    t_next = dr.select(tiny, _NEVER, t0 + (mi.Vector3f(cell) + dr.select(pos, 1.0, 0.0) - q0) * inv_dq)
     return cell, step, t_delta, t_next
 
 
@@ -608,18 +617,13 @@ def make_emissive_grid() -> type:
             LS = [mi.Float(0.0) for _ in range(n if moment else 0)]
             f_max = _largest(factors)  # largest κ_λ per unit grid value over the wavelengths
             b_max = _largest([pf[1] for pf in planck])  # the largest c₂/λ
-            big = 1e30
             # the trilinear cells: grid coordinates u = p n − 1/2, cell k spanning u in [k, k + 1] (k = −1 … n − 1;
             # the half cells at the faces are clamped, their two corners the same voxel)
             nx, ny, nz = (int(v) for v in self.grid_shape[::-1])
             shape = mi.Vector3f(float(nx), float(ny), float(nz))
             u_o = o * shape - 0.5
             du = d * shape
-            upos = du > 0
-            utiny = dr.abs(du) < 1e-12
-            inv_du = dr.select(utiny, big, dr.rcp(dr.select(utiny, 1.0, du)))
-            k_step = dr.select(upos, mi.Vector3i(1), mi.Vector3i(-1))
-            t_cell_delta = dr.abs(inv_du)
+            upos, utiny, inv_du, k_step, t_cell_delta = _dda_axes(du)
             # macrocells on the cells' lattice (:func:`lattice_macrocell_max`): macrocell M spans u in
             # [M S − 1, (M + 1) S − 1], so its faces are faces of cells and no piece is cut twice
             size = float(self._lattice_size)
@@ -646,7 +650,7 @@ def make_emissive_grid() -> type:
                 first = dr.select(upos, cell * self._lattice_size - 1, (cell + 1) * self._lattice_size - 2)
                 for kk in range(3):
                     k[kk] = dr.select(entered == kk, first[kk], k[kk])
-                t_cell = dr.select(utiny, big, (mi.Vector3f(k) + dr.select(upos, 1.0, 0.0) - u_o) * inv_du)
+                t_cell = dr.select(utiny, _NEVER, (mi.Vector3f(k) + dr.select(upos, 1.0, 0.0) - u_o) * inv_du)
                 while busy:
                     t_end = dr.minimum(dr.minimum(dr.minimum(t_cell.x, t_cell.y), t_cell.z), t_exit)
                     length = dr.maximum(t_end - t_c, 0.0)
