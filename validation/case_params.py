@@ -527,6 +527,25 @@ def param_unit(runner: str, key: str) -> str:
     return ""
 
 
+def check_cavity_exposure(params: dict[str, Any], where: str) -> None:
+    """ValueError (one line naming ``where``) unless the cavity series' exposure parameters go together:
+    ``calibration_level`` only with ``calibration_exposure = "auto"``, and "auto" only for pipelines that all
+    calibrate the linear ``band_response`` model (its exposure is carried to the measurement's by t; the other
+    models map grey levels at one exposure).  The case check and the calibration itself both call it."""
+    if "calibration_level" in params and params.get("calibration_exposure") != "auto":
+        raise ValueError(
+            f"{where}.calibration_level sets the cavity's own auto-exposure: it needs calibration_exposure = 'auto' "
+            f"(the series is at the measurement's exposure); got calibration_level = {params['calibration_level']!r}"
+        )
+    if params.get("calibration_exposure") == "auto" and "pipelines" in params:
+        other = sorted({p["calibration"] for p in params["pipelines"]} - {"band_response"})
+        if other:
+            raise ValueError(
+                f"{where}.calibration_exposure = 'auto' calibrates the linear band_response model only (the "
+                f"cavity's exposure is carried to the measurement's by t); the pipelines also ask for {other}"
+            )
+
+
 def check_case_params(runner: str, params: dict[str, Any], where: str) -> None:
     """TypeError or ValueError (one line naming ``where``, the key, value and unit) unless ``params`` suit ``runner``."""
     fields, required = PARAMS[runner]
@@ -544,18 +563,7 @@ def check_case_params(runner: str, params: dict[str, Any], where: str) -> None:
     for key, check in fields.items():
         if key in params and check in (camera, cameras):
             check(params[key], f"{where}.params.{key}", base)
-    if "calibration_level" in params and params.get("calibration_exposure") != "auto":
-        raise ValueError(
-            f"{where}.params.calibration_level sets the cavity's own auto-exposure: it needs calibration_exposure = "
-            f"'auto' (the series is at the measurement's exposure); got calibration_level = {params['calibration_level']!r}"
-        )
-    if params.get("calibration_exposure") == "auto" and "pipelines" in params:
-        other = sorted({p["calibration"] for p in params["pipelines"]} - {"band_response"})
-        if other:
-            raise ValueError(
-                f"{where}.params.calibration_exposure = 'auto' calibrates the linear band_response model only (the "
-                f"cavity's exposure is carried to the measurement's by t); the pipelines also ask for {other}"
-            )
+    check_cavity_exposure(params, f"{where}.params")
     if runner == "calibration_models":
         models = params.get("models", ["polynomial", "power", "ew2", "ew3"])
         best = params.get("expect_best", "ew3")

@@ -32,6 +32,7 @@ from pyrosynth.recon.methods import MethodInputs
 from pyrosynth.recon.registry import calibrate_camera, run_method
 from pyrosynth.sim.physics.spectral import SpectralQuadrature
 from pyrosynth.validation.case import Case, CaseResult
+from pyrosynth.validation.case_params import check_cavity_exposure
 from pyrosynth.validation.cases.harness import (
     StageTimer,
     auto_exposure,
@@ -85,18 +86,14 @@ def calibrate_on_cavity(
     the cavity, whose set-points would give only a few DN at the flame's exposure.  A series at its own exposure
     calibrates the linear ``band_response`` model only (net DN = k t L_b, carried to ``t_int`` by t; darks at each
     exposure are subtracted, so no offset is fitted); the other models map grey levels at one exposure and are
-    refused (by the case's parameter check, and here)."""
+    refused (:func:`~pyrosynth.validation.case_params.check_cavity_exposure`, at the parameter check and here)."""
     images = images if images is not None else _cavity_images(cam, p, timer)
     setpoints = sorted(images)
     frames = int(p.get("calibration_frames", 4))
+    check_cavity_exposure(p, "cavity calibration")
     names = {pipe["calibration"] for pipe in p["pipelines"]}
     options = dict(options or {})
     if p.get("calibration_exposure", "measurement") == "auto":
-        if names != {"band_response"}:
-            raise ValueError(
-                f"calibration_exposure = 'auto' calibrates the linear band_response model only (the exposure is "
-                f"carried to the measurement's by t); the pipelines ask for {sorted(names)}"
-            )
         level = float(p.get("calibration_level", 0.8))
         t_int = auto_exposure(cam, images[setpoints[-1]], timer, level)  # a preview at the camera's set time,
         t_int = auto_exposure(cam, images[setpoints[-1]], timer, level, preview_time=t_int)  # then at that estimate
