@@ -59,7 +59,8 @@ def test_plugin_on_the_command_line(tmp_path):
     head, *lines = r.stdout.splitlines()
     value_end, oracle_end = head.index("value") + len("value"), head.index("oracle") + len("oracle")
     rows = [ln for ln in lines if ln.startswith("soot_median3")]
-    assert len(rows) == 4 and all(ln[value_end - 1] == " " and ln[oracle_end - 1] != " " for ln in rows), r.stdout
+    # three thresholds, the grey assumption's sign check and the self-absorption bias of the slab's own α (info)
+    assert len(rows) == 5 and all(ln[value_end - 1] == " " and ln[oracle_end - 1] != " " for ln in rows), r.stdout
     report = (out / "report.html").read_text()
     assert "exact knowledge (oracle)" in report and ">lab knowledge<" not in report
     (ext,) = card["provenance"]["external"]

@@ -6,6 +6,19 @@
     is fitted on the calibration set-points and asked for the temperature of the cavity at
     every test set-point, calibration points and points in between.  Truth: the set-point.
 
+    A pipeline on the paper's cubic grey-level fit (``cubic_greylevel``, eq. 18) has a model error of
+    its own: the cubic, fitted by absolute least squares to I = B_λ(λ, T) over set-points whose I spans
+    exp(c₂/λ (1/T_min − 1/T_max)) (31x at 610 nm over 800–1000 °C, 62x over 700–900 °C), leaves the
+    cold set-points a relative residual that grows with that span (G: −1.5 % at 800 °C, −3.8 % at
+    700 °C), and eq. 19 turns a ratio error δ into δT/T = T λ_R λ_G δ/(c₂ (λ_R − λ_G)) ≈ 0.3 δ.
+    The reading the method must give is therefore the one eq. 18 + eq. 19 give on the exact signals of
+    a linear camera (:func:`cubic_greylevel_reading_K`: the true bands, the true set-points, no noise,
+    no ADC), and the pipeline's group is scored against it; ``<group> vs set-point`` scores the same
+    readings against the set-points (the method's model error plus the pipeline's), the case's notes
+    give the model error and the run's numerical floor (:func:`reading_floor_K`), and an informational
+    check reports the model error.  The other pipelines' models are exact for a blackbody on a linear
+    camera (band response) or below the floor (EW3), so their groups are scored against the set-point.
+
 ``calibration_models``
     The stereo-NIR paper's comparison of radiometric-calibration models (its Tables 1–2): a
     flat blackbody at set-points across 550–1250 K, each frame exposed so its mean reads a
@@ -15,16 +28,20 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from pyrosynth.recon.calibration_comparison import compare_calibration_models
-from pyrosynth.recon.lab_data import BlackbodySeries
+from pyrosynth.recon.lab_data import BlackbodySeries, Frame
 from pyrosynth.recon.methods import MethodInputs
 from pyrosynth.recon.registry import calibrate_camera, run_method
+from pyrosynth.sim.physics.constants import C2
+from pyrosynth.sim.physics.radiometry import brightness_temperature, planck_radiance
 from pyrosynth.validation.case import Case, CaseResult
 from pyrosynth.validation.cases.harness import (
     StageTimer,
@@ -42,7 +59,18 @@ from pyrosynth.validation.knowledge import case_knowledge
 from pyrosynth.validation.metrics import temperature_metrics
 from pyrosynth.validation.sessions.recipes import integration_time_for_level
 
-__all__ = ["run_blackbody_setpoints", "run_calibration_models"]
+__all__ = [
+    "run_blackbody_setpoints",
+    "run_calibration_models",
+    "cubic_greylevel_intensity",
+    "cubic_greylevel_reading_K",
+    "reading_floor_K",
+    "roi_mean_bound_dn",
+    "shifted_frame",
+]
+
+#: ADC rounding of a frame's ROI mean at its worst [DN]: every pixel of a noise-free ROI may round the same way.
+ROUNDING_DN = 0.5
 
 #: Sensor parameters set to zero for ``noise = false``: what remains is the deterministic chain
 #: (camera equation, QE, gain, offset, ADC rounding and clipping).
@@ -76,6 +104,139 @@ def _cameras(scene: Any, noise: bool, adc_bits: int | None = None) -> dict[str, 
             s = s.with_overrides(bit_depth=int(adc_bits), gain=s.gain * f, offset=s.offset * f)
         out[cam.name] = replace(cam, sensor=s)
     return out
+
+
+def cubic_greylevel_intensity(
+    response: Any,
+    wavelength: float,
+    calibration_K: ArrayLike,
+    temperature_K: ArrayLike,
+    setpoint_K: ArrayLike | None = None,
+) -> NDArray[np.float64]:
+    """What eq. 18 fitted on a linear camera's exact signals gives for a blackbody at ``temperature_K``.
+
+    The cubic I = Σ c_j G^j is fitted by least squares to I = B_λ(``wavelength``, T_set) at the set-points,
+    G being the band signal ∫ S B_λ dλ of ``response`` at the calibrator's temperature (any gain cancels: a
+    cubic in a scaled G is a cubic); written apart from recon's fit (NumPy ``lstsq`` on the Vandermonde
+    matrix) so the two check each other.
+
+    Parameters
+    ----------
+    response : SpectralResponse      The channel's true band (``band_radiance(T)`` [W m⁻² sr⁻¹]).
+    wavelength : float               λ of I [m] (the light-field paper: 610 nm for R, 530 nm for G).
+    calibration_K : array_like (n,)  The calibrator's temperatures [K], n >= 4.
+    temperature_K : array_like       Blackbody temperatures to read [K].
+    setpoint_K : array_like (n,)     The temperatures the lab enters for I [K] (its controller's set-points);
+                                     default ``calibration_K``.
+
+    Returns
+    -------
+    ndarray  I(G(T)) [W m⁻² sr⁻¹ m⁻¹], the shape of ``temperature_K``.
+    """
+    Tc = np.asarray(calibration_K, float)
+    g = np.asarray(response.band_radiance(Tc), float)
+    i = planck_radiance(wavelength, Tc if setpoint_K is None else np.asarray(setpoint_K, float))
+    g_s, i_s = g.max(), i.max()
+    coef, *_ = np.linalg.lstsq(np.vander(g / g_s, 4, increasing=True), i / i_s, rcond=None)
+    G = np.asarray(response.band_radiance(np.asarray(temperature_K, float)), float) / g_s
+    return np.polynomial.polynomial.polyval(G, coef) * i_s
+
+
+def cubic_greylevel_reading_K(
+    method: str,
+    responses: Mapping[str, Any],
+    fit_wavelengths: Mapping[str, float],
+    calibration_K: ArrayLike,
+    temperature_K: ArrayLike,
+    options: Mapping[str, Any],
+    setpoint_K: ArrayLike | None = None,
+) -> NDArray[np.float64]:
+    """The reading [K] a method on eq. 18 gives for a blackbody at ``temperature_K`` on exact signals: the
+    method's own model error, without noise, ADC or lab knowledge (T itself where eq. 18 were exact).
+
+    ``method`` is ``ratio_Wien`` (eq. 19; ``options``: ``channels`` (c₁, c₂), ``wavelengths`` (λ₁, λ₂) [m],
+    ``alpha`` [-], as the method's result records them) or ``radiance_temperature`` (inverse Planck of I at
+    the fit's λ; ``options``: ``channel``); ``responses`` and ``fit_wavelengths`` [m] map channel names to the
+    true bands and to eq. 18's λ; ``calibration_K`` and ``setpoint_K`` as :func:`cubic_greylevel_intensity`.
+    """
+    T = np.asarray(temperature_K, float)
+    if method == "ratio_Wien":
+        c1, c2 = options["channels"]
+        l1, l2 = (float(w) for w in options["wavelengths"])
+        a = float(options.get("alpha", 0.0))
+        I1, I2 = (
+            cubic_greylevel_intensity(responses[c], fit_wavelengths[c], calibration_K, T, setpoint_K) for c in (c1, c2)
+        )
+        # eq. 16: ln(I₁/I₂) = −(5 + α) ln(λ₁/λ₂) + (c₂/T)(1/λ₂ − 1/λ₁)
+        return C2 * (1.0 / l2 - 1.0 / l1) / (np.log(I1 / I2) + (5.0 + a) * np.log(l1 / l2))
+    if method == "radiance_temperature":
+        c = options["channel"]
+        return brightness_temperature(
+            fit_wavelengths[c],
+            cubic_greylevel_intensity(responses[c], fit_wavelengths[c], calibration_K, T, setpoint_K),
+        )
+    raise ValueError(f"no eq. 18 model reading for method {method!r}; known: 'ratio_Wien', 'radiance_temperature'")
+
+
+def roi_mean_bound_dn(values: ArrayLike, sensor: Any) -> float:
+    """Bound on the error of a ROI mean signal [DN]: the ADC's rounding at its worst (:data:`ROUNDING_DN`, all
+    pixels rounding alike) plus, for a sensor with temporal noise or fixed pattern, 3 standard errors of the
+    mean from the ROI's pixel spread (99.73 %; the spread also holds real radiance structure, so it errs large).
+    """
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    noisy = bool(sensor.temporal_noise) or sensor.prnu > 0 or sensor.dark_current_nonuniformity > 0
+    return ROUNDING_DN + (3.0 * float(v.std(ddof=1)) / np.sqrt(v.size) if noisy and v.size > 1 else 0.0)
+
+
+def reading_floor_K(
+    series: BlackbodySeries,
+    series_bound_dn: Mapping[str, ArrayLike],
+    fit: Callable[[BlackbodySeries], Any],
+    read: Callable[[Any, Mapping[str, float]], NDArray[np.float64]],
+    frame_bound_dn: Mapping[str, float],
+) -> NDArray[np.float64]:
+    """The run's numerical floor [K]: how far a pipeline's readings move when every ROI-mean signal it used is
+    off by its bound, each with the sign that hurts: the sum, over the calibration set-points and the measured
+    frames' channels, of the change one signal's bound makes on its own (refit and read again; first order in
+    the bounds, which are a fraction of a DN against hundreds to tens of thousands).
+
+    Parameters
+    ----------
+    series : BlackbodySeries                       The calibration series the pipeline was fitted on.
+    series_bound_dn : mapping str → array (n,)     Bound on each set-point's ROI-mean signal [DN] per channel.
+    fit : callable(series) → models                The pipeline's calibration.
+    read : callable(models, {channel: shift}) → ndarray
+                                                   Its readings [K] with the measured frames' signals shifted
+                                                   [DN] (channels not named unshifted).
+    frame_bound_dn : mapping str → float           Bound on the measured frames' ROI-mean signal [DN].
+
+    Returns
+    -------
+    ndarray  Floor [K], the shape of ``read``'s readings.
+    """
+    models = fit(series)
+    base = np.asarray(read(models, {}), float)
+    total = np.zeros_like(base)
+    for c, bounds in series_bound_dn.items():
+        for k, b in enumerate(np.broadcast_to(np.asarray(bounds, float), series.signals[c].shape)):
+            if b > 0:
+                signals = dict(series.signals)
+                signals[c] = np.array(signals[c], float)
+                signals[c][k] += b
+                total += np.abs(np.asarray(read(fit(replace(series, signals=signals)), {}), float) - base)
+    for c, b in frame_bound_dn.items():
+        if b > 0:
+            total += np.abs(np.asarray(read(models, {c: float(b)}), float) - base)
+    return total
+
+
+def shifted_frame(frame: Frame, shift_dn: Mapping[str, float]) -> Frame:
+    """``frame`` with ``shift_dn`` [DN] added to the named channels' signals (for :func:`reading_floor_K`)."""
+    if not shift_dn:
+        return frame
+    signals = {k: np.asarray(v) + shift_dn.get(k, 0.0) for k, v in frame.signals.items()}
+    return replace(frame, signals=signals)
 
 
 def run_blackbody_setpoints(case: Case, workdir: Path) -> CaseResult:
@@ -114,6 +275,7 @@ def run_blackbody_setpoints(case: Case, workdir: Path) -> CaseResult:
     # a dark frame at it, then the blackbody at each set-point
     results: dict[str, dict[str, Any]] = {}
     metrics, curves, notes = {}, {}, []
+    checks: list[dict[str, Any]] = []
     for pipe in p["pipelines"]:
         cam = cams[pipe["camera"]]
         t_int = integration_time_for_level(cam, radiance_of_blackbody(cam, hottest), level)
@@ -134,32 +296,106 @@ def run_blackbody_setpoints(case: Case, workdir: Path) -> CaseResult:
                 f"range), ROI {int(roi.sum())} px of the cavity image, {'with' if noise else 'no'} noise{adc}"
             )
         r = results[key]
+        roi, frames_T = r["roi"], r["lab"]
         with timer("recon"):
             series = BlackbodySeries(
                 temperature=np.array([lab_K[T] for T in cal_T]),
                 integration_time=r["t"],
-                signals={
-                    n: np.array([np.mean(r["lab"][T].signals[n][r["roi"]]) for T in cal_T]) for n in cam.bands.names
-                },
-                dark={n: np.array([np.mean(r["dark"].signals[n][r["roi"]]) for _ in cal_T]) for n in cam.bands.names},
+                signals={n: np.array([np.mean(frames_T[T].signals[n][roi]) for T in cal_T]) for n in cam.bands.names},
+                dark={n: np.array([np.mean(r["dark"].signals[n][roi]) for _ in cal_T]) for n in cam.bands.names},
             )
             nominal = knowledge.nominal_camera(cam)
             channels = tuple(pipe.get("channels", cam.bands.names if len(cam.bands) == 1 else ("R", "G")))
-            models = calibrate_camera(pipe["calibration"], series, nominal, channels=channels)
-            est, tru, per_T = [], [], []
-            for T in test_T:
-                res = run_method(
-                    pipe["method"],
-                    MethodInputs(frame=r["lab"][T], camera=nominal, calibration=models),
-                    **pipe.get("options", {}),
-                )
-                vals = res.temperature[r["roi"]]
-                est.append(vals)
-                tru.append(np.full(vals.shape, T + 273.15))
-                per_T.append(100 * (np.nanmean(vals) / (T + 273.15) - 1))
+
+            def fit(s: BlackbodySeries, name: str = pipe["calibration"], channels: tuple = channels) -> dict:
+                return calibrate_camera(name, s, nominal, channels=channels)
+
+            def readings(models: dict, shift: Mapping[str, float], pipe: dict = pipe) -> list[Any]:
+                """Each test set-point's result, the frames' signals shifted by ``shift`` [DN]."""
+                return [
+                    run_method(
+                        pipe["method"],
+                        MethodInputs(frame=shifted_frame(frames_T[T], shift), camera=nominal, calibration=models),
+                        **pipe.get("options", {}),
+                    )
+                    for T in test_T
+                ]
+
+            models = fit(series)
+            results_T = readings(models, {})
+        group = pipe["group"]
         with timer("scoring"):
-            metrics[pipe["group"]] = temperature_metrics(np.concatenate(est), np.concatenate(tru))
-        curves[pipe["group"]] = per_T
+            est = [res.temperature[roi] for res in results_T]
+            per_T = [100 * (np.nanmean(v) / (T + 273.15) - 1) for v, T in zip(est, test_T)]
+            curves[group] = per_T
+            truth = np.concatenate([np.full(v.shape, T + 273.15) for v, T in zip(est, test_T)])
+            if pipe["calibration"] != "cubic_greylevel":
+                metrics[group] = temperature_metrics(np.concatenate(est), truth)
+            else:
+                # what eq. 18 + the method read on exact signals (the true bands and set-points): the method's
+                # model error; the pipeline is scored against it, and against the set-point in `vs set-point`
+                model_K = cubic_greylevel_reading_K(
+                    pipe["method"],
+                    {c: cam.bands[c] for c in channels},
+                    {c: models[c].wavelength for c in channels},
+                    np.array(cal_T) + 273.15,
+                    np.array(test_T) + 273.15,
+                    results_T[0].options,
+                )
+                model_pct = 100 * (model_K / (np.array(test_T) + 273.15) - 1)
+                expected = np.concatenate([np.full(v.shape, K) for v, K in zip(est, model_K)])
+                metrics[group] = temperature_metrics(np.concatenate(est), expected)
+                metrics[f"{group} vs set-point"] = temperature_metrics(np.concatenate(est), truth)
+                floor = reading_floor_K(
+                    series,
+                    {c: [roi_mean_bound_dn(frames_T[T].signals[c][roi], cam.sensor) for T in cal_T] for c in channels},
+                    fit,
+                    lambda m, shift: np.array([np.nanmean(res.temperature[roi]) for res in readings(m, shift)]),
+                    {
+                        c: max(roi_mean_bound_dn(frames_T[T].signals[c][roi], cam.sensor) for T in test_T)
+                        for c in channels
+                    },
+                )
+                floor_pct = 100 * floor / (np.array(test_T) + 273.15)
+                # the pipeline, on this run's frames and with the set-points this run's lab typed, against eq. 18
+                # + the method on exact signals with the same set-points: apart only by the numerical floor
+                typed_K = cubic_greylevel_reading_K(
+                    pipe["method"],
+                    {c: cam.bands[c] for c in channels},
+                    {c: models[c].wavelength for c in channels},
+                    np.array(cal_T) + 273.15,
+                    np.array(test_T) + 273.15,
+                    results_T[0].options,
+                    setpoint_K=[lab_K[T] for T in cal_T],
+                )
+                excess = float(np.max(np.abs(np.array([np.nanmean(v) for v in est]) - typed_K) / floor))
+                # (floor > 0: every signal's bound holds the ADC's half step)
+                checks.append(
+                    {
+                        "threshold": f"{group}: ROI mean within the run's numerical floor of its exact-signal reading "
+                        "(set-points as typed) [× floor]",
+                        "group": group,
+                        "value": excess,
+                        "passed": bool(excess <= 1.0),
+                    }
+                )
+                curves[f"{group}: eq. 18 model error"] = list(model_pct)
+                notes.append(
+                    f"{group}: eq. 18's model error on exact signals (set-points {min(cal_T):g}–{max(cal_T):g} °C) up to "
+                    f"{np.max(np.abs(model_pct)):.3g} % (at {test_T[int(np.argmax(np.abs(model_pct)))]:g} °C); the "
+                    f"group is scored against that reading, `{group} vs set-point` against the set-point; numerical "
+                    f"floor (ADC rounding{', noise' if noise else ''} through the fit and the method) up to "
+                    f"{np.max(floor_pct):.3g} %"
+                )
+                checks.append(
+                    {
+                        "threshold": f"{group}: eq. 18 model error for these set-points [%] (finding)",
+                        "group": f"{group} vs set-point",
+                        "value": float(np.max(np.abs(model_pct))),
+                        "passed": None,
+                        "informational": True,
+                    }
+                )
     figures = {
         "errors": {
             "kind": "curves",
@@ -178,6 +414,7 @@ def run_blackbody_setpoints(case: Case, workdir: Path) -> CaseResult:
         notes=notes,
         timings=timer.seconds,
         knowledge=knowledge.record(),
+        extra_checks=checks,
     )
 
 

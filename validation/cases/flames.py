@@ -12,15 +12,22 @@
     whose ray passes closest.
 
 ``soot_ratio_bias``
-    A uniform, optically thin soot slab with dispersion exponent α: a grey-body ratio
-    pyrometer reads high.  Predicted reading: the grey-body temperature whose R/G band ratio
-    equals the slab's, ε_λ = 1 − exp(−κ_λ ℓ) exactly (scipy root finding on the band
-    integrals), and, for the report, the Wien closed form at the effective wavelengths.
+    A uniform soot slab with dispersion exponent α: a grey-body ratio pyrometer reads high.
+    Each pipeline is scored against what an exact band-ratio method with its assumption (ε ∝ λ^−α,
+    α = 0 grey, or the lab's α) reads on the slab's exact R/G band ratio, ε_λ = 1 − exp(−κ_λ ℓ)
+    (:func:`ratio_reading_K`: scipy root finding on the band integrals), and in ``<group> vs gas
+    temperature`` against the gas temperature.  Even the slab's own α reads low where the slab is not
+    optically thin (self-absorption makes ε flatter than λ^−α: −0.12 % at the default's optical depth
+    0.03, −1.1 % at 0.3); that is physics, reported as a finding, not folded into a bound.  The sign
+    check (:func:`grey_bias_check`) asks the grey assumption's predicted bias to exceed the run's
+    numerical floor (:func:`~pyrosynth.validation.cases.blackbody.reading_floor_K`: ADC rounding and
+    noise of the cavity series and the slab's frame through the calibration and the method), or, for
+    grey soot (α = 0), to stay within it.  The report adds the Wien closed form at 610/530 nm.
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +40,7 @@ from pyrosynth.recon.registry import calibrate_camera, run_method
 from pyrosynth.sim.physics.spectral import SpectralQuadrature
 from pyrosynth.validation.case import Case, CaseResult
 from pyrosynth.validation.case_params import check_cavity_exposure
+from pyrosynth.validation.cases.blackbody import reading_floor_K, roi_mean_bound_dn, shifted_frame
 from pyrosynth.validation.cases.harness import (
     StageTimer,
     auto_exposure,
@@ -66,6 +74,20 @@ def _cavity_images(cam: Any, p: dict[str, Any], timer: StageTimer) -> dict[float
     return images
 
 
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class _CavityCalibration:
+    """What :func:`_cavity_calibration` returns: the fitted models per calibration name, the nominal camera, the
+    series' integration time [s], the series, the bound on each set-point's ROI-mean signal per channel [DN]
+    (:func:`~pyrosynth.validation.cases.blackbody.roi_mean_bound_dn`) and the options every fit was given."""
+
+    models: dict[str, Any]
+    nominal: Any
+    integration_time: float
+    series: BlackbodySeries
+    bound_dn: dict[str, np.ndarray]
+    options: dict[str, Any]
+
+
 def calibrate_on_cavity(
     cam: Any,
     p: dict[str, Any],
@@ -87,6 +109,21 @@ def calibrate_on_cavity(
     calibrates the linear ``band_response`` model only (net DN = k t L_b, carried to ``t_int`` by t; darks at each
     exposure are subtracted, so no offset is fitted); the other models map grey levels at one exposure and are
     refused (:func:`~pyrosynth.validation.case_params.check_cavity_exposure`, at the parameter check and here)."""
+    c = _cavity_calibration(cam, p, timer, t_int, images, knowledge=knowledge, options=options)
+    return c.models, c.nominal, c.integration_time
+
+
+def _cavity_calibration(
+    cam: Any,
+    p: dict[str, Any],
+    timer: StageTimer,
+    t_int: float,
+    images: dict[float, np.ndarray] | None = None,
+    *,
+    knowledge: LabKnowledge,
+    options: dict[str, Any] | None = None,
+) -> _CavityCalibration:
+    """:func:`calibrate_on_cavity`, with the series, each set-point's signal bound and the fit options."""
     images = images if images is not None else _cavity_images(cam, p, timer)
     setpoints = sorted(images)
     frames = int(p.get("calibration_frames", 4))
@@ -101,6 +138,9 @@ def calibrate_on_cavity(
     zero = np.zeros_like(images[setpoints[0]])
     dark = lab_frame(cam, expose(cam, zero, timer, integration_time=t_int, seed=77, frames=frames), t_int)
     sig: dict[str, list[float]] = {}
+    bound: dict[str, list[float]] = {}
+    # a dark common to every set-point moves them alike: the fitted offset takes it up, else it counts
+    fit_offset = bool(options.get("fit_offset", True))
     roi = None
     for i, T in enumerate(setpoints):
         fr = lab_frame(cam, expose(cam, images[T], timer, integration_time=t_int, seed=300 + i, frames=frames), t_int)
@@ -108,6 +148,8 @@ def calibrate_on_cavity(
             roi = disc_roi(fr.signals[cam.bands.names[0]] - dark.signals[cam.bands.names[0]])
         for n in cam.bands.names:
             sig.setdefault(n, []).append(float(fr.signals[n][roi].mean()))
+            dark_bound = 0.0 if fit_offset else roi_mean_bound_dn(dark.signals[n][roi], cam.sensor)
+            bound.setdefault(n, []).append(roi_mean_bound_dn(fr.signals[n][roi], cam.sensor) + dark_bound)
     doc, base = load_doc(p.get("calibration_scene", "preset:blackbody_calibration"))
     cavity = build(with_cameras(doc, [dict(p["camera"])], p.get("render")), base).world.targets[0]
     knowledge.calibrator_emissivity_stated(cavity.emissivity, calibrator="cavity")
@@ -121,7 +163,14 @@ def calibrate_on_cavity(
     nominal = knowledge.nominal_camera(cam)
     with timer("recon"):
         models = {name: calibrate_camera(name, series, nominal, channels=("R", "G"), **options) for name in names}
-    return models, nominal, t_int
+    return _CavityCalibration(
+        models=models,
+        nominal=nominal,
+        integration_time=t_int,
+        series=series,
+        bound_dn={n: np.array(v) for n, v in bound.items()},
+        options=options,
+    )
 
 
 def _flame_alpha(scene: Any) -> float:
@@ -298,15 +347,72 @@ def run_candle_ratio(case: Case, workdir: Path) -> CaseResult:
 
 
 def _band_ratio(bands: Any, T: float, eps: Any) -> float:
+    """R/G band-radiance ratio [-] of an emitter at ``T`` [K] with spectral emissivity ``eps(λ [m])`` [-]."""
     R, G = bands["R"], bands["G"]
     return float(R.band_radiance(T, eps(R.wavelength)) / G.band_radiance(T, eps(G.wavelength)))
+
+
+def ratio_reading_K(bands: Any, temperature: float, emissivity: Any, assumed_alpha: float) -> float:
+    """What an exact R/G band-ratio method reads on an emitter when it takes ε ∝ λ^−α (α = ``assumed_alpha``).
+
+    The root T' of ρ_α(T') = ρ(T), ρ(T) = ∫ ε B_λ(T) S_R dλ / ∫ ε B_λ(T) S_G dλ the emitter's band ratio and ρ_α
+    the same with ε = λ^−α (scipy ``brentq`` on 300–20000 K, to 1e-9 K).  With the emitter's own law (a thin
+    soot slab, ε ∝ κ_λ ∝ λ^−α) it is ``temperature``; an optically thick slab's ε = 1 − exp(−κ_λ ℓ) is flatter
+    than λ^−α, so the same α reads low.
+
+    Parameters
+    ----------
+    bands : BandSet            The camera's true bands (channels ``R`` and ``G``).
+    temperature : float        The emitter's temperature T [K].
+    emissivity : callable      ε(λ) [-] of wavelength λ [m] (arrays).
+    assumed_alpha : float      The method's dispersion exponent α [-], 0 = grey.
+
+    Returns
+    -------
+    float  The reading T' [K].
+    """
+    ratio = _band_ratio(bands, temperature, emissivity)
+    lam_min = min(float(ch.wavelength[0]) for ch in bands.channels)  # (λ/λ_min)^-α <= 1: an emissivity
+    return float(
+        brentq(
+            lambda Tg: _band_ratio(bands, Tg, lambda lam: (lam / lam_min) ** -assumed_alpha) - ratio,
+            300.0,
+            20000.0,
+            xtol=1e-9,
+        )
+    )
+
+
+def grey_bias_check(alpha: float, bias_K: float, floor_K: float) -> dict[str, Any]:
+    """The sign check of ``soot_ratio_bias``: what a grey-body reading of soot of exponent ``alpha`` [-] must show.
+
+    ``bias_K`` is the grey assumption's predicted reading minus the gas temperature [K] (exact band ratio,
+    :func:`ratio_reading_K`), ``floor_K`` the run's numerical floor for that reading [K]
+    (:func:`~pyrosynth.validation.cases.blackbody.reading_floor_K`).  Soot of α > 0 emits relatively more at the
+    shorter band, so the grey reading is high: passed when the bias exceeds the floor, failed when it is below
+    −floor (the physics is wrong), informational in between (a slab so thick that ε → 1 in both bands: no bias
+    this run can resolve).  Grey soot (α = 0): the grey assumption is exact, passed when |bias| <= floor.  A NaN
+    floor (the pipeline read no pixel: a slab below the calibration's signal threshold) fails: the run shows nothing.
+    """
+    # the floor rides along as a number, not in the text: the lab and oracle runs' checks pair up by their text
+    value = {"group": "grey", "value": float(bias_K), "floor_K": float(floor_K)}
+    if alpha == 0.0:
+        return {
+            **value,
+            "threshold": "grey soot (α = 0): grey assumption unbiased (|bias| <= the run's numerical floor)",
+            "passed": bool(abs(bias_K) <= floor_K),
+        }
+    out = {**value, "threshold": "grey assumption reads high (bias > the run's numerical floor)"}
+    if not np.isfinite(floor_K):
+        return {**out, "passed": False}
+    if abs(bias_K) <= floor_K:
+        return {**out, "passed": None, "informational": True}
+    return {**out, "passed": bool(bias_K > floor_K)}
 
 
 def run_soot_ratio_bias(case: Case, workdir: Path) -> CaseResult:
     """See the module docstring.  Params: ``temperature`` [K], ``alpha``, ``soot_volume_fraction``,
     ``thickness`` [m], ``camera`` (RGB table with a sensor), ``pipelines``, ``setpoints_degC``, ``render``."""
-    from pyrosynth.scenes.fields import SootOptics
-
     p = case.params
     timer = StageTimer(int(p.get("seed", 0)))
     knowledge = case_knowledge(case)
@@ -342,31 +448,17 @@ def run_soot_ratio_bias(case: Case, workdir: Path) -> CaseResult:
         integration_time_for_level(cam, float(image[..., 0].max()), 0.8),
         integration_time_for_level(cam, radiance_of_blackbody(cam, 1273.15), 0.95),
     )
-    cal_p = {**p, "camera": cam_table}
-    models, nominal, _ = calibrate_on_cavity(cam, cal_p, timer, t_int, knowledge=knowledge)
+    cal = _cavity_calibration(cam, {**p, "camera": cam_table}, timer, t_int, knowledge=knowledge)
+    models, nominal = cal.models, cal.nominal
+    dark = lab_frame(cam, expose(cam, np.zeros_like(image), timer, integration_time=t_int, seed=2), t_int)
     frame = lab_frame(
-        cam,
-        expose(cam, image, timer, integration_time=t_int, seed=1, frames=1),
-        t_int,
-        dark=dict(
-            lab_frame(cam, expose(cam, np.zeros_like(image), timer, integration_time=t_int, seed=2), t_int).signals
-        ),
+        cam, expose(cam, image, timer, integration_time=t_int, seed=1, frames=1), t_int, dark=dict(dark.signals)
     )
-    optics = SootOptics(alpha=alpha)
+    optics = next(v for v in scene.world.volumes if v.absorption_model == "soot").soot
     eps = lambda lam: -np.expm1(-optics.absorption_coefficient(lam, fv) * ell)  # noqa: E731
-    ratio = _band_ratio(cam.bands, T, eps)
-
-    def reading(assumed_alpha: float) -> float:
-        """The ratio temperature of a method that takes ε ∝ λ^-α with α = ``assumed_alpha`` (0: grey) [K]."""
-        lam_min = min(float(ch.wavelength[0]) for ch in cam.bands.channels)  # (λ/λ_min)^-α <= 1: an emissivity
-        return brentq(
-            lambda Tg: _band_ratio(cam.bands, Tg, lambda lam: (lam / lam_min) ** -assumed_alpha) - ratio,
-            300.0,
-            20000.0,
-            xtol=1e-9,
-        )
-
-    predicted = reading(0.0)
+    # what a method assuming ε ∝ λ^-α reads on the slab's exact band ratio (the true bands, no noise, no ADC)
+    predicted = ratio_reading_K(cam.bands, T, eps, 0.0)
+    own_alpha = ratio_reading_K(cam.bands, T, eps, alpha)
     from pyrosynth.sim.physics.constants import C2
 
     l1, l2 = 610e-9, 530e-9
@@ -374,7 +466,30 @@ def run_soot_ratio_bias(case: Case, workdir: Path) -> CaseResult:
     result = CaseResult(timings=timer.seconds)
     roi = np.zeros(frame.shape, bool)
     roi[frame.shape[0] // 4 : 3 * frame.shape[0] // 4, frame.shape[1] // 4 : 3 * frame.shape[1] // 4] = True
+    # the darks of slab and series are the same exposure of a noise-free sensor: they cancel, else they count
+    dark_common = p.get("calibration_exposure", "measurement") != "auto" and not cam.sensor.temporal_noise
+    frame_bound = {
+        c: roi_mean_bound_dn(frame.signals[c][roi], cam.sensor)
+        + (0.0 if dark_common else roi_mean_bound_dn(dark.signals[c][roi], cam.sensor))
+        for c in ("R", "G")
+    }
+
+    def floor_K(pipe: dict[str, Any], options: dict[str, Any]) -> float:
+        """The run's numerical floor of ``pipe``'s ROI-mean reading [K] (ADC rounding and noise of the series
+        and of the slab's frame, through the calibration and the method)."""
+
+        def fit(s: Any) -> dict:
+            return calibrate_camera(pipe["calibration"], s, nominal, channels=("R", "G"), **cal.options)
+
+        def read(m: dict, shift: dict[str, float]) -> np.ndarray:
+            inputs = MethodInputs(frame=shifted_frame(frame, shift), camera=nominal, calibration=m)
+            return np.array([np.nanmean(run_method(pipe["method"], inputs, **options).temperature[roi])])
+
+        bounds = {c: cal.bound_dn[c] for c in ("R", "G")}
+        return float(reading_floor_K(cal.series, bounds, fit, read, frame_bound)[0])
+
     rows = []
+    grey_floor = None
     for pipe in p["pipelines"]:
         options = _options(pipe, knowledge, alpha, "soot slab")
         with timer("recon"):
@@ -384,34 +499,50 @@ def run_soot_ratio_bias(case: Case, workdir: Path) -> CaseResult:
                 **options,
             )
         vals = res.temperature[roi]
-        # what the method must read: the exact band ratio of the slab inverted with the α it assumes (the true gas
-        # temperature when that α is the slab's own)
+        # what the method must read: the slab's exact band ratio inverted with the α it assumes.  With the slab's
+        # own α that is the gas temperature only where the slab is optically thin; `... vs gas temperature`
+        # holds what the assumption and the slab's optical thickness cost together
         assumed = float(options.get("alpha", 0.0))
-        expected = T if assumed == alpha else reading(assumed)
+        expected = ratio_reading_K(cam.bands, T, eps, assumed)
         result.metrics[pipe["group"]] = temperature_metrics(vals, np.full(vals.shape, expected))
         result.metrics[f"{pipe['group']} vs gas temperature"] = temperature_metrics(vals, np.full(vals.shape, T))
+        with timer("scoring"):
+            floor = floor_K(pipe, options)
+        if assumed == 0.0 and grey_floor is None:
+            grey_floor = floor
         rows.append(
             {
                 "pipeline": pipe["group"],
                 "assumed α": assumed,
                 "reading [K]": float(np.nanmean(vals)),
                 "expected [K]": expected,
+                "numerical floor [K]": floor,
                 "true gas T [K]": T,
             }
         )
+    if grey_floor is None:  # no grey pipeline: the floor of the first pipeline's method, taken grey
+        first = p["pipelines"][0]
+        with timer("scoring"):
+            grey_floor = floor_K(first, {**dict(first.get("options", {})), "alpha": 0.0})
     result.tables["ratio readings of a thin soot slab"] = rows
+    tau = {c: float(optics.absorption_coefficient(lam, fv) * ell) for c, lam in (("R", l1), ("G", l2))}
     result.notes.append(
         f"soot slab {T:.0f} K, f_v {fv:.3g}, ℓ {ell * 1e3:.1f} mm, α = {alpha}: optical depth at 650 nm "
         f"{optics.absorption_coefficient(650e-9, fv) * ell:.3g}; grey-body reading predicted "
-        f"{predicted:.2f} K from the exact band ratio (+{predicted - T:.1f} K), {wien:.2f} K from the Wien "
-        "closed form at 610/530 nm"
+        f"{predicted:.2f} K from the exact band ratio ({predicted - T:+.1f} K), {wien:.2f} K from the Wien "
+        f"closed form at 610/530 nm (optically thin); the slab's own α = {alpha} reads {own_alpha:.2f} K "
+        f"({100 * (own_alpha / T - 1):+.3g} %: self-absorption, ε = 1 − exp(−κ_λ ℓ) is flatter than λ^−α); "
+        f"numerical floor of the grey reading {grey_floor:.3g} K"
     )
+    result.extra_checks.append(grey_bias_check(alpha, predicted - T, grey_floor))
     result.extra_checks.append(
         {
-            "threshold": "grey assumption reads high (bias > 0)",
-            "group": "grey",
-            "value": float(predicted - T),
-            "passed": bool(predicted > T),
+            "threshold": "self-absorption: the slab's own α reads off the gas temperature by [%] (finding; "
+            f"optical depth {tau['R']:.3g} at 610 nm, {tau['G']:.3g} at 530 nm)",
+            "group": "self-absorption",
+            "value": float(100 * (own_alpha / T - 1)),
+            "passed": None,
+            "informational": True,
         }
     )
     result.knowledge = knowledge.record()
