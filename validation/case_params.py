@@ -564,8 +564,28 @@ def check_case_params(runner: str, params: dict[str, Any], where: str) -> None:
         if key in params and check in (camera, cameras):
             check(params[key], f"{where}.params.{key}", base)
     check_cavity_exposure(params, f"{where}.params")
+    _check_calibration_and_bands(runner, params, where, scene, base)
     if runner == "calibration_models":
-        models = params.get("models", ["polynomial", "power", "ew2", "ew3"])
+        from pyrosynth.validation.calibration_params import COMPARED_MODELS
+
+        models = list(params.get("models", COMPARED_MODELS))
         best = params.get("expect_best", "ew3")
         if best not in models:
             raise ValueError(f"{where}.params.expect_best must be one of the compared models {models}; got {best!r}")
+
+
+def _check_calibration_and_bands(runner: str, params: dict[str, Any], where: str, scene: str | None, base: Any) -> None:
+    """What needs the case's cameras built: its calibration set-points (enough for every model's fit, each above
+    the camera's noise floor: :mod:`pyrosynth.validation.calibration_params`) and a fixed data-sheet band shift
+    (within each band's FWHM: :func:`pyrosynth.validation.knowledge.check_band_shift`)."""
+    from pyrosynth.validation.calibration_params import calibration_series, case_cameras, check_calibration_setpoints
+    from pyrosynth.validation.knowledge import check_band_shift
+
+    shift = (params.get("knowledge") or {}).get("band_shift_nm")
+    if not calibration_series(runner, params) and shift is None:
+        return
+    cams = case_cameras(params, scene, base)
+    if shift is not None:
+        for cam in cams.values():
+            check_band_shift(shift, cam.bands.channels, f"{where}.params.knowledge.band_shift_nm", cam.name)
+    check_calibration_setpoints(runner, params, where, cams)

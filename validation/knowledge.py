@@ -68,6 +68,9 @@ __all__ = [
     "HOTTEL_BROUGHTON_ALPHA",
     "STATED_CALIBRATOR_EMISSIVITY",
     "PLENOPTIC_DATASHEET_SIGMA",
+    "MIN_BAND_WIDTH_CHANGE",
+    "band_shift_limit_nm",
+    "check_band_shift",
 ]
 
 #: Effective wavelengths a lab types for Wien-form formulas [m]: the light-field paper's 610/530/460 nm for
@@ -106,6 +109,8 @@ FIXED_KEYS = {
     "mounting_error_deg": "deg",
     "setpoint_error_pct": "%",
 }
+#: The smallest relative width change of a data-sheet band [-] (exclusive): at −90 % or less no band is left.
+MIN_BAND_WIDTH_CHANGE = -0.9
 #: The calibrator's effective emissivity as makers state it and recon's calibrations assume [-].
 STATED_CALIBRATOR_EMISSIVITY = 1.0
 #: A plenoptic camera's data sheet against the unit (module docstring): 1σ relative deviations [-].
@@ -129,6 +134,28 @@ def _summary(a: Any) -> Any:
         "max": float(np.nanmax(arr)),
         "mean": float(np.nanmean(arr)),
     }
+
+
+def band_shift_limit_nm(response: Any) -> float:
+    """The largest data-sheet shift of a band that still describes that band [nm]: its full width at half maximum,
+    from its response table (a sheet moved by more than it no longer overlaps the unit's band at half maximum: a
+    different filter, not a unit-to-unit deviation, and its ratio or radiance tables run out of range)."""
+    lam, S = np.asarray(response.wavelength, float), np.asarray(response.response, float)
+    half = lam[S >= 0.5 * S.max()]
+    return float(half[-1] - half[0]) * 1e9
+
+
+def check_band_shift(shift_nm: Any, responses: Any, where: str, camera: str = "") -> None:
+    """ValueError (one line naming ``where``) when ``|shift_nm|`` [nm] reaches the narrowest FWHM of ``responses``
+    (:func:`band_shift_limit_nm`; the unit's bands, :class:`~pyrosynth.sim.physics.spectral.SpectralResponse`)."""
+    limits = {r.name: band_shift_limit_nm(r) for r in responses}
+    name = min(limits, key=limits.__getitem__)
+    if not abs(float(shift_nm)) < limits[name]:
+        of = f"camera {camera!r} band {name!r}" if camera else f"band {name!r}"
+        raise ValueError(
+            f"{where} = {shift_nm!r} nm: a data-sheet shift must be smaller than {limits[name]:.3g} nm, the FWHM of "
+            f"{of} (a sheet moved by its band's whole width describes another filter; units differ by a few nm)"
+        )
 
 
 def _centroid(lam: np.ndarray, S: np.ndarray) -> float:
@@ -193,6 +220,7 @@ class LabKnowledge:
     setpoint_error_pct: float | None = None
     records: dict[str, dict[str, Any]] = field(default_factory=dict)
     _mounting: dict[str, float] = field(default_factory=dict)
+    _exact: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         checks.number(self.seed, "knowledge.seed", "-", low=0, integer=True)
@@ -204,6 +232,11 @@ class LabKnowledge:
         for key, unit in FIXED_KEYS.items():
             if getattr(self, key) is not None:
                 checks.number(getattr(self, key), f"knowledge.{key}", unit)
+        if self.band_width_change is not None and not self.band_width_change > MIN_BAND_WIDTH_CHANGE:
+            raise ValueError(
+                f"knowledge.band_width_change must be > {MIN_BAND_WIDTH_CHANGE} [-] (the data sheet's band "
+                f"{100 * -MIN_BAND_WIDTH_CHANGE:g} % or more narrower is no band); got {self.band_width_change!r}"
+            )
 
     @classmethod
     def from_params(cls, params: dict[str, Any] | None, *, seed: int = 0, oracle: bool = False) -> LabKnowledge:
@@ -236,8 +269,32 @@ class LabKnowledge:
         }
 
     def record(self) -> dict[str, Any]:
-        """The ``knowledge`` object of the scorecard."""
-        return {"oracle": self.oracle, "settings": self.settings(), "inputs": dict(self.records)}
+        """The ``knowledge`` object of the scorecard: ``oracle`` (every input the truth), ``exact_inputs`` (the inputs
+        a run without ``oracle`` was nevertheless given exactly, :meth:`exact_input`), ``settings``, ``inputs``."""
+        return {
+            "oracle": self.oracle,
+            "exact_inputs": list(self._exact),
+            "settings": self.settings(),
+            "inputs": dict(self.records),
+        }
+
+    def record_input(self, name: str, given: Any, truth: Any, deviation: Any, source: str) -> None:
+        """Record an input a case derives itself (a stand-in calibration's camera): what recon was given against the
+        truth, the deviation and where it comes from (arrays summarised)."""
+        self._note(name, given, truth, deviation, source)
+
+    def exact_input(self, name: str, truth: Any, source: str) -> None:
+        """Record an input that a case gives recon as the truth itself in every run (a stand-in's exact pose): in
+        the lab run it is an oracle input, listed in ``exact_inputs`` and its source starting with ``oracle``, so
+        that a reader does not take the run for a lab result in that respect."""
+        self.records[name] = {
+            "given": _summary(truth),
+            "truth": _summary(truth),
+            "deviation": 0.0,
+            "source": f"oracle: the truth itself ({source})",
+        }
+        if not self.oracle and name not in self._exact:
+            self._exact.append(name)
 
     # -- band responses ------------------------------------------------------------------------------
     def datasheet_channel(
@@ -269,11 +326,14 @@ class LabKnowledge:
         # d: the sheet's centre minus the unit's [m]; wc: the sheet's relative width change [-]
         d, wc = float(rng.normal(0.0, sigma_c)), float(rng.normal(0.0, self.band_width_sigma))
         if self.band_shift_nm is not None:  # a fixed deviation instead of the draw
+            check_band_shift(self.band_shift_nm, (response,), "knowledge.band_shift_nm", camera)
             d = 1e-9 * float(self.band_shift_nm)
         if self.band_width_change is not None:
             wc = float(self.band_width_change)
-        if not wc > -0.9:
-            raise ValueError(f"knowledge: a band width change of {wc!r} leaves no band (need > -0.9)")
+        if not wc > MIN_BAND_WIDTH_CHANGE:  # a drawn change this far (σ 3 %: 30 σ) is not drawn
+            raise ValueError(
+                f"knowledge: a band width change of {wc!r} leaves no band (need > {MIN_BAND_WIDTH_CHANGE})"
+            )
         # the data sheet is the typical curve: S_sheet(λ) = S_unit(c0 + (λ − c0 − d)/(1 + wc)) has its centroid at
         # c0 + d and its width × (1 + wc); it is smoothed over one step and sampled every step
         span = (lam[-1] - lam[0]) * (1.0 + abs(wc))

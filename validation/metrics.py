@@ -8,6 +8,8 @@ the truth.
 
 from __future__ import annotations
 
+import difflib
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -19,6 +21,7 @@ __all__ = [
     "GEOMETRY_METRIC_UNITS",
     "TOMOGRAPHY_METRIC_UNITS",
     "check_threshold",
+    "missing_metric",
 ]
 
 #: Unit of every metric returned by :func:`temperature_metrics`.
@@ -162,10 +165,26 @@ _OPS = {"<": np.less, "<=": np.less_equal, ">": np.greater, ">=": np.greater_equ
 
 
 def check_threshold(metrics: dict[str, float], metric: str, op: str, limit: float) -> bool:
-    """True when ``metrics[metric] op limit`` holds (NaN never passes)."""
-    if metric not in metrics:
+    """True when ``metrics[metric] op limit`` holds (NaN never passes, nor a metric the group does not have:
+    :func:`missing_metric` says why).  ValueError for a name that is no metric at all or a bad operator."""
+    if metric not in METRIC_UNITS:
         raise ValueError(f"unknown metric {metric!r}; known: {sorted(METRIC_UNITS)}")
     if op not in _OPS:
         raise ValueError(f"threshold operator must be one of {sorted(_OPS)}; got {op!r}")
+    if metric not in metrics:
+        return False
     v = metrics[metric]
     return bool(np.isfinite(v) and _OPS[op](v, limit))
+
+
+def missing_metric(groups: dict[str, dict[str, float]], group: str, metric: str) -> str | None:
+    """Why a threshold on ``metric`` of ``group`` has no value in a case's metrics (``groups``: group → metrics),
+    naming what exists: ``"no group named 'X'; groups: [...]"`` or ``"group 'X' has no metric 'm'; its metrics:
+    [...]"``; None when the value exists (it may still be NaN)."""
+    if group not in groups:
+        close = difflib.get_close_matches(group, list(groups), n=1, cutoff=0.6)
+        hint = f" (closest: {close[0]!r})" if close else ""
+        return f"no group named {group!r}{hint}; groups: {sorted(groups)}"
+    if metric not in groups[group]:
+        return f"group {group!r} has no metric {metric!r}; its metrics: {sorted(groups[group])}"
+    return None

@@ -228,6 +228,7 @@ def write_report(path: str | Path, *, title: str, scorecard: dict[str, Any], res
         # a case whose one run had exact knowledge (knowledge = { oracle = true }) is an oracle run: labelled so
         run_label = "exact knowledge (oracle)" if case.get("knowledge", {}).get("oracle") else "lab knowledge"
         check_rows = []
+        why = any(c.get("why") for c in case["checks"])  # a threshold without a value: the column that says why
         for c in case["checks"]:
             value = c["value"] if c["value"] is not None else float("nan")
             own = c.get("run") == "oracle"  # an oracle threshold: its value is the oracle run's
@@ -236,8 +237,15 @@ def write_report(path: str | Path, *, title: str, scorecard: dict[str, Any], res
                 o = value if own else oracle.get((c["threshold"], str(c["group"])), {}).get("value")
                 row["oracle (exact knowledge)"] = o if o is not None else float("nan")
             row["result"] = "info" if c.get("informational") else ("pass" if c["passed"] else "FAIL")
+            if why:
+                row["why no value"] = c.get("why", "")
             check_rows.append(row)
         parts.append(_table(check_rows))
+        exact = case.get("knowledge", {}).get("exact_inputs", [])
+        if exact:  # a lab run given some inputs as the truth: not a lab result in those respects
+            parts.append(
+                "<p><b>Given as the truth in this run (oracle inputs):</b> " + html.escape(", ".join(exact)) + "</p>"
+            )
         inputs = case.get("knowledge", {}).get("inputs", {})
         if inputs:
             parts.append(

@@ -29,6 +29,7 @@ from pyrosynth.scenes.checks import InputTypeError, boolean, folder_name, number
 from pyrosynth.scenes.resources import shipped_names, shipped_path
 from pyrosynth.scenes.scene_file import check_keys, read_toml
 from pyrosynth.validation.case import Case, Threshold
+from pyrosynth.validation.case_groups import check_threshold_groups
 from pyrosynth.validation.case_params import check_case_params
 from pyrosynth.validation.metrics import METRIC_UNITS
 from pyrosynth.validation.runners import RUNNERS, check_runner_params
@@ -106,9 +107,12 @@ def _load_suite(name_or_path: str | Path) -> Suite:
         if c["runner"] not in RUNNERS:
             raise ValueError(f"{where}: unknown runner {c['runner']!r}; available: {sorted(RUNNERS)}")
         ths = _thresholds(c.get("thresholds", []), where)
+        oracle_ths = _thresholds(c.get("oracle_thresholds", []), f"{where} oracle")
         params = c.get("params", {})
         check_case_params(c["runner"], params, where)  # a bad key or value fails here, before any rendering
         check_runner_params(c["runner"], params, where)
+        check_threshold_groups(c["runner"], params, ths, where)  # a group or metric the case will not report
+        check_threshold_groups(c["runner"], params, oracle_ths, f"{where} oracle")
         cases.append(
             Case(
                 name=c["name"],
@@ -117,7 +121,7 @@ def _load_suite(name_or_path: str | Path) -> Suite:
                 params=dict(params),
                 thresholds=tuple(ths),
                 oracle=c.get("oracle", True),
-                oracle_thresholds=tuple(_thresholds(c.get("oracle_thresholds", []), f"{where} oracle")),
+                oracle_thresholds=tuple(oracle_ths),
             )
         )
     names = [c.name for c in cases]

@@ -13,9 +13,10 @@ from pathlib import Path
 from typing import Any
 
 from pyrosynth.sim.io.provenance import provenance
-from pyrosynth.validation.case import CaseResult
+from pyrosynth.validation.case import CaseResult, Threshold
 from pyrosynth.validation.cases.harness import shared_renders
 from pyrosynth.validation.jobs.render import write_json
+from pyrosynth.validation.metrics import missing_metric
 from pyrosynth.validation.plugins import Extensions, extensions
 from pyrosynth.validation.progress import Progress, beside_bars
 from pyrosynth.validation.report import write_report
@@ -117,11 +118,11 @@ def _run_suite(
                     case, work, tell, case.oracle if oracle is None else oracle, out / "cases" if keep else None
                 )
             results[case.name] = res
-            checks = res.check(case.thresholds)
+            checks = _scored(res, case.thresholds)
             if exact is not None and case.oracle_thresholds:  # the method itself, given exact knowledge
                 checks += [
                     {**c, "threshold": f"oracle: {c['threshold']}", "run": "oracle"}
-                    for c in exact.check(case.oracle_thresholds, extra=False)
+                    for c in _scored(exact, case.oracle_thresholds, extra=False)
                 ]
             if exact is not None:  # a crashed oracle run fails the case in a check of its own
                 checks += [{**c, "run": "oracle"} for c in exact.extra_checks if c["threshold"] == "oracle run ran"]
@@ -139,7 +140,7 @@ def _run_suite(
                 results[f"{case.name} (oracle)"] = exact
                 rec["oracle"] = {
                     "metrics": exact.metrics,
-                    "checks": exact.check(case.thresholds),
+                    "checks": _scored(exact, case.thresholds),
                     "timings": exact.timings,
                     "knowledge": exact.knowledge,
                 }
@@ -210,6 +211,20 @@ def _run_both(
     return res, exact
 
 
+def _scored(result: CaseResult, thresholds: tuple[Threshold, ...], *, extra: bool = True) -> list[dict[str, Any]]:
+    """``result.check(thresholds, extra=extra)``; a threshold's check without a value says why in ``"why"``: no such
+    group in the case's metrics (their names listed), or no such metric in that group (its metrics listed)."""
+    checks = result.check(thresholds, extra=extra)
+    by_text = {t.describe(): t for t in thresholds}  # a check's text names its threshold's group and metric
+    for c in checks:
+        t = by_text.get(c["threshold"])
+        if t is not None and c["value"] is None:
+            why = missing_metric(result.metrics, str(c["group"]), t.metric)
+            if why is not None:
+                c["why"] = why
+    return checks
+
+
 def _finish(scratch: Path, keep_in: Path | None) -> None:
     """Delete a finished run's scratch folder, or move it into ``keep_in`` (replacing an earlier one)."""
     if keep_in is None:
@@ -244,33 +259,33 @@ def _value(v: Any) -> str:
 
 
 def format_scorecard(scorecard: dict[str, Any]) -> str:
-    """The scorecard as a terminal table: one row per check, the oracle run's value beside the lab run's."""
-    rows = []
+    """The scorecard as a terminal table: one row per check, the oracle run's value beside the lab run's; under a check
+    without a value, a line that says why (not counted in the column widths)."""
+    rows: list[tuple[str, ...] | str] = []
     for case in scorecard["cases"]:
         oracle = {(c["threshold"], str(c["group"])): c for c in case.get("oracle", {}).get("checks", [])}
         exact = bool(case.get("knowledge", {}).get("oracle"))  # its one run had exact knowledge: an oracle run
         for c in case["checks"]:
             verdict = "info" if c.get("informational") else ("pass" if c["passed"] else "FAIL")
             if c.get("run") == "oracle" or exact:  # an oracle threshold (or run): its value is the oracle run's
-                rows.append((case["name"], c["threshold"], str(c["group"]), "", _value(c["value"]), verdict))
-                continue
-            o = oracle.get((c["threshold"], str(c["group"])))
-            rows.append(
-                (
-                    case["name"],
-                    c["threshold"],
-                    str(c["group"]),
-                    _value(c["value"]),
-                    "" if o is None else _value(o["value"]),
-                    verdict,
-                )
-            )
+                lab, other = "", _value(c["value"])
+            else:
+                o = oracle.get((c["threshold"], str(c["group"])))
+                lab, other = _value(c["value"]), "" if o is None else _value(o["value"])
+            rows.append((case["name"], c["threshold"], str(c["group"]), lab, other, verdict))
+            if c.get("why"):  # no value: the group or metric the threshold names, and what there is
+                rows.append(f"no value: {c['why']}")
+        exact_inputs = case.get("knowledge", {}).get("exact_inputs", [])
+        if exact_inputs:  # a lab run given some inputs as the truth
+            rows.append(f"given as the truth (oracle inputs): {', '.join(exact_inputs)}")
         if "error" in case:
             rows.append(("", f"error: {case['error']}", "", "", "", ""))
     head = ("case", "check", "group", "value", "oracle", "result")
-    widths = [max(len(r[i]) for r in (head, *rows)) for i in range(len(head))]
+    widths = [max(len(r[i]) for r in (head, *rows) if isinstance(r, tuple)) for i in range(len(head))]
 
-    def line(r: tuple[str, ...]) -> str:
+    def line(r: tuple[str, ...] | str) -> str:
+        if isinstance(r, str):  # a note under the row above, from its check column on
+            return " " * (widths[0] + 2) + r
         cells = [
             r[0].ljust(widths[0]),
             r[1].ljust(widths[1]),

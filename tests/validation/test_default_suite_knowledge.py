@@ -1,4 +1,5 @@
-"""The default suite gives recon no exact copy of the rendering truth (slow: it runs the whole suite)."""
+"""The default suite gives recon no exact copy of the rendering truth but what it says it gives exactly (slow: it runs
+the whole suite)."""
 
 from __future__ import annotations
 
@@ -32,7 +33,11 @@ EXPECTED = {
         "angle ",
     ),
     "plenoptic_calibration": ("plenoptic data sheet rgb",),
+    "candle_tomography": ("band rgb.", "setpoints cavity", "soot alpha", "camera intrinsics rgb"),
 }
+#: What a default-suite case gives recon as the truth itself, said so in its record (``exact_inputs``): the
+#: tomography's stand-in calibration keeps the true micro-image centres and pose (docs/tomography.md).
+EXACT = {"candle_tomography": ["micro-image centres rgb", "camera pose rgb"]}
 
 
 def _nonzero(dev) -> bool:
@@ -54,6 +59,12 @@ def test_no_recon_input_of_the_default_suite_is_the_truth(tmp_path):
         assert cases[name]["knowledge"]["oracle"] is False
         for p in prefixes:
             assert any(k.startswith(p) for k in inputs), f"{name}: no input {p!r} recorded"
+        exact = cases[name]["knowledge"]["exact_inputs"]
+        assert exact == EXACT.get(name, []), name
+        for key in exact:  # given as the truth, and labelled so
+            assert inputs[key]["given"] == inputs[key]["truth"] and inputs[key]["source"].startswith("oracle")
         for key, rec in inputs.items():
+            if key in exact:
+                continue
             assert rec["given"] != rec["truth"] and _nonzero(rec["deviation"]), f"{name}: {key} is the truth"
             assert rec["source"] and not rec["source"].startswith("oracle")

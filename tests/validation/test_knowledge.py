@@ -14,7 +14,7 @@ import pytest
 from pyrosynth.scenes.material_tables import material_from_dict
 from pyrosynth.sim.physics.emissivity import directional_emissivity
 from pyrosynth.sim.physics.spectral import SpectralResponse, load_band_set
-from pyrosynth.validation.knowledge import HOTTEL_BROUGHTON_ALPHA, LabKnowledge
+from pyrosynth.validation.knowledge import HOTTEL_BROUGHTON_ALPHA, LabKnowledge, band_shift_limit_nm, check_band_shift
 
 
 def gaussian_band(centre: float, sigma: float, name: str = "X") -> SpectralResponse:
@@ -170,3 +170,32 @@ def test_registration_board_placement_error_is_a_small_rigid_motion_and_the_orac
     Ry = np.array([[np.cos(ay), 0, np.sin(ay)], [0, 1, 0], [-np.sin(ay), 0, np.cos(ay)]])
     Rz = np.array([[np.cos(az), -np.sin(az), 0], [np.sin(az), np.cos(az), 0], [0, 0, 1]])
     np.testing.assert_allclose(R, Rz @ Ry @ Rx @ M[:3, :3], atol=1e-11)
+
+
+def test_fixed_deviations_that_leave_no_band_or_another_band_are_refused():
+    """A width change of −90 % or less is refused when the knowledge is built (before any band is drawn); a fixed
+    shift must stay below the band's FWHM (closed form for a Gaussian: 2√(2 ln 2) σ, to the table's 0.5 nm step),
+    at the parameter check (:func:`check_band_shift`) and again when the data sheet is drawn."""
+    with pytest.raises(ValueError, match=r"knowledge.band_width_change must be > -0.9 \[-\].*got -0.95"):
+        LabKnowledge.from_params({"band_width_change": -0.95})
+    LabKnowledge.from_params({"band_width_change": -0.5})
+    band = gaussian_band(600e-9, 25e-9)
+    assert band_shift_limit_nm(band) == pytest.approx(2 * np.sqrt(2 * np.log(2)) * 25.0, abs=1.0)
+    check_band_shift(-50.0, (band,), "knowledge.band_shift_nm")
+    with pytest.raises(ValueError, match=r"knowledge.band_shift_nm = 500.0 nm: a data-sheet shift must be smaller"):
+        check_band_shift(500.0, (band,), "knowledge.band_shift_nm")
+    with pytest.raises(ValueError, match="FWHM of band 'X'"):
+        LabKnowledge(band_shift_nm=-60.0).datasheet_channel(band)
+    assert LabKnowledge(band_shift_nm=500.0, oracle=True).datasheet_channel(band)  # the oracle draws nothing
+
+
+def test_an_input_given_exactly_in_a_lab_run_is_listed_as_an_oracle_input():
+    k = LabKnowledge(seed=0)
+    k.exact_input("camera pose rgb", {"translation_m": [0.0, 0.3, 0.0]}, "a stand-in keeps it exact")
+    rec = k.record()
+    assert rec["oracle"] is False and rec["exact_inputs"] == ["camera pose rgb"]
+    pose = rec["inputs"]["camera pose rgb"]
+    assert pose["given"] == pose["truth"] and pose["source"].startswith("oracle: the truth itself")
+    exact = LabKnowledge(oracle=True)
+    exact.exact_input("camera pose rgb", 1.0, "x")
+    assert exact.record()["exact_inputs"] == []  # an oracle run: every input is exact, none singled out

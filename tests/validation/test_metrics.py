@@ -11,6 +11,7 @@ from pyrosynth.validation.metrics import (
     TEMPERATURE_METRIC_UNITS,
     check_threshold,
     geometry_metrics,
+    missing_metric,
     temperature_metrics,
 )
 
@@ -56,3 +57,21 @@ def test_threshold_checks_and_errors():
         check_threshold(m, "accuracy", "<", 1)
     with pytest.raises(ValueError, match="shape"):
         temperature_metrics([1.0, 2.0], [1.0])
+
+
+def test_a_metric_the_group_lacks_fails_and_missing_metric_names_that_groups_metrics():
+    """A known metric that this group does not hold fails its threshold (no exception: the case keeps its other
+    metrics); the reason lists this group's metrics, not every metric name there is."""
+    m = temperature_metrics([1001.0], [1000.0])
+    assert not check_threshold(m, "p50_mm", "<=", 1e9)
+    groups = {"table1 ew3": m, "table1 power": m}
+    why = missing_metric(groups, "table1 ew3", "p50_mm")
+    assert why == f"group 'table1 ew3' has no metric 'p50_mm'; its metrics: {sorted(m)}"
+    assert "p50_mm" not in why.split("its metrics:")[1]
+    assert missing_metric(groups, "table1 ew4", "mae_K") == (
+        "no group named 'table1 ew4' (closest: 'table1 ew3'); groups: ['table1 ew3', 'table1 power']"
+    )
+    assert (
+        missing_metric(groups, "Table 2", "mae_K") == "no group named 'Table 2'; groups: ['table1 ew3', 'table1 power']"
+    )
+    assert missing_metric(groups, "table1 ew3", "mae_K") is None

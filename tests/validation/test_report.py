@@ -36,3 +36,26 @@ def test_maps_turn_for_display_and_keep_a_scale_on_uniform_fields():
         },
     ):
         assert _image(figure_png(spec)).size > 0
+
+
+def test_inputs_given_as_the_truth_in_a_lab_run_are_named_in_the_report_and_the_table(tmp_path):
+    """A lab run that recon was given some inputs exactly for (the tomography's stand-in pose) says so under its
+    checks in the report and in the terminal scorecard; a run without such inputs says nothing of the kind."""
+    from pyrosynth.validation.report import write_report
+    from pyrosynth.validation.validate import format_scorecard
+
+    check = {"threshold": "[g] p50_rel_pct <= 3 %", "group": "g", "value": 2.5, "passed": True}
+    case = {
+        "name": "c",
+        "description": "d",
+        "passed": True,
+        "checks": [check],
+        "knowledge": {"oracle": False, "exact_inputs": ["camera pose rgb"], "settings": {}, "inputs": {}},
+    }
+    card = {"cases": [case], "summary": "1/1 cases pass", "timings_seconds": {"cases_total": 1.0}}
+    html = write_report(tmp_path / "r.html", title="t", scorecard=card, results={}).read_text()
+    assert "Given as the truth in this run (oracle inputs):</b> camera pose rgb" in html
+    assert "given as the truth (oracle inputs): camera pose rgb" in format_scorecard(card)
+    case["knowledge"]["exact_inputs"] = []
+    html = write_report(tmp_path / "r.html", title="t", scorecard=card, results={}).read_text()
+    assert "oracle inputs" not in html and "oracle inputs" not in format_scorecard(card)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from pyrosynth.validation.case import Case
+from pyrosynth.validation.cases.tomography import metric_groups
 from pyrosynth.validation.runners import RUNNERS
 
 TINY = {
@@ -66,6 +67,43 @@ def test_flame_tomography_case_runs_and_keeps_its_files(tmp_path) -> None:
         assert z["temperature_K"].shape == (8, 8, 8) and str(z["frame"]) == "world"
     (rows,) = [v for k, v in res.tables.items() if k.startswith("probe points")]
     assert len(rows) == 1 and "local gas T [K]" in rows[0]
+    # the groups are the ones the case declares (a threshold on any other is refused when the suite loads)
+    declared = metric_groups(TINY)
+    assert set(res.metrics) == set(declared)
+    for group, metrics in declared.items():
+        assert metrics is None or set(res.metrics[group]) == metrics, group
+    # the stand-in calibration's exact pose and micro-image centres are said plainly: oracle inputs of the lab run
+    assert res.notes[0].startswith("stand-in calibration: exact pose and micro-image centres")
+    assert res.knowledge["oracle"] is False
+    assert res.knowledge["exact_inputs"] == ["micro-image centres rgb", "camera pose rgb"]
+    intr = res.knowledge["inputs"]["camera intrinsics rgb"]
+    assert intr["given"] != intr["truth"] and not intr["source"].startswith("oracle")
+
+
+def test_the_true_camera_run_is_labelled_a_calibration_oracle(tmp_path) -> None:
+    """``calibration = "true"`` gives recon the true camera: the lab frames' group says it is an oracle of the
+    calibration (a threshold written for the calibrated camera's group is refused when the suite loads), the
+    knowledge lists the camera's parts as oracle inputs, and the first note says it is not a lab result."""
+    from pyrosynth.validation.suite import load_suite, shipped_path
+
+    params = {**TINY, "calibration": "true"}
+    res = RUNNERS["flame_tomography"](Case(name="t", runner="flame_tomography", params=params), tmp_path)
+    lab = "recon matrix, true camera, lab frames (calibration oracle)"
+    assert lab in res.metrics and "recon matrix, calibrated camera, lab frames" not in res.metrics
+    assert set(res.metrics) == set(metric_groups(params))
+    assert res.knowledge["exact_inputs"] == ["camera intrinsics rgb", "micro-image centres rgb", "camera pose rgb"]
+    assert all(res.knowledge["inputs"][k]["source"].startswith("oracle") for k in res.knowledge["exact_inputs"])
+    assert res.notes[0].startswith("calibration oracle:") and any(n.startswith(lab) for n in res.notes)
+    suite = tmp_path / "true.toml"
+    text = shipped_path("pyrosynth.validation", "suites", "default.toml").read_text()
+    suite.write_text(text.replace("fit_band_shift_nm = 10.0\n", 'fit_band_shift_nm = 10.0\ncalibration = "true"\n', 1))
+    with pytest.raises(
+        ValueError,
+        match=r"^case 'candle_tomography' threshold '\[recon matrix, calibrated camera, lab frames\] p50_rel_pct <= 3 %'"
+        r": the case has no group named 'recon matrix, calibrated camera, lab frames'; its groups: \[.*'recon matrix, "
+        r"true camera, lab frames \(calibration oracle\)'\]$",
+    ):
+        load_suite(suite)
 
 
 def test_calibration_session_parameters_are_checked() -> None:

@@ -123,6 +123,26 @@ def test_bad_ablation_specs_exit_2(tmp_path, edit, message):
             lambda t: t.replace("value = 0.2", "value = nan"),
             "threshold 'max_rel_pct': value must be a finite number [%]; got nan",
         ),
+        # refused when the suite loads, not after the renders: too few set-points for the model's own fit minimum,
+        # a set-point the camera cannot see, a knowledge deviation that leaves no band or another band
+        (
+            lambda t: t.replace("setpoints_degC = [800.0, 900.0, 1000.0]", "setpoints_degC = [900.0]"),
+            "params.setpoints_degC = [900.0] degC: 1 set-point(s) are too few for calibration model(s) "
+            "'band_response' (the band-response fit needs >= 2 set-points; got 1)",
+        ),
+        (
+            lambda t: t.replace("[800.0, 900.0, 1000.0]", "[-200.0, -100.0, 0.0]"),
+            "params.setpoints_degC = [-200.0, -100.0, 0.0] degC: -200 degC gives camera 'rgb' band 'R'",
+        ),
+        (
+            lambda t: t.replace("knowledge = { oracle = true }", "knowledge = { band_width_change = -0.95 }"),
+            "knowledge.band_width_change must be > -0.9 [-]",
+        ),
+        (
+            lambda t: t.replace("knowledge = { oracle = true }", "knowledge = { band_shift_nm = 500.0 }"),
+            "params.knowledge.band_shift_nm = 500.0 nm: a data-sheet shift must be smaller than 60 nm, the FWHM of "
+            "camera 'rgb' band 'R'",
+        ),
     ],
 )
 def test_bad_suite_params_exit_2_before_rendering(tmp_path, edit, message):
@@ -237,11 +257,10 @@ def test_case_param_checks_accept_what_the_runners_accept():
         "position": [0.0, -0.5, 0.0],
         "look_at": [0.0, 0.0, 0.0],
     }
-    check_case_params("plates_angle", {"calibration_K": [600.0, 700.0], "camera": cam}, "case 'p'")
+    cal_K = [600.0, 633.0, 666.0, 700.0]  # the ew3 fit needs >= 4 set-points
+    check_case_params("plates_angle", {"calibration_K": cal_K, "camera": cam}, "case 'p'")
     with pytest.raises(ValueError, match="case 'p'.params.camera"):
-        check_case_params(
-            "plates_angle", {"calibration_K": [600.0, 700.0], "camera": {**cam, "bands": "nope.csv"}}, "case 'p'"
-        )
+        check_case_params("plates_angle", {"calibration_K": cal_K, "camera": {**cam, "bands": "nope.csv"}}, "case 'p'")
 
 
 def test_lab_knowledge_and_oracle_runs_side_by_side(tmp_path):
@@ -326,3 +345,42 @@ def test_the_summary_line_lists_every_stage_timed():
         "1/1 cases pass; render 4.0 s, sensor 0.0 s, recon 3.0 s, scoring 0.0 s, truth 2.0 s, report 0.5 s; "
         "total 10.5 s"
     )
+
+
+def test_a_threshold_without_a_value_fails_saying_why_and_the_case_keeps_its_metrics(tmp_path, monkeypatch):
+    """A threshold on a group the case did not report, or on a metric its group does not hold (groups known only
+    once the case has run, as plates_angle's), fails as a check of its own: the scorecard, the terminal table and
+    the report say why, naming that group's metrics or the case's groups; the other checks and metrics stay."""
+    from pyrosynth.validation.case import Case, CaseResult, Threshold
+    from pyrosynth.validation.runners import RUNNERS
+    from pyrosynth.validation.suite import Suite
+    from pyrosynth.validation.validate import format_scorecard, run_suite
+
+    groups = {"silver true temperature 0–0°": {"max_rel_pct": 0.5, "mae_K": 1.0}, "blackbody 0°": {"mae_K": 0.2}}
+    monkeypatch.setitem(RUNNERS, "plates_angle", lambda case, workdir: CaseResult(metrics=groups))
+    case = Case(
+        name="plates",
+        runner="plates_angle",
+        oracle=False,
+        thresholds=(
+            Threshold(group="silver true temperature 0–60°", metric="max_rel_pct", op="<=", value=2.0),
+            Threshold(group="blackbody 0°", metric="p50_mm", op="<=", value=0.5),
+            Threshold(group="blackbody 0°", metric="mae_K", op="<=", value=0.5),
+        ),
+    )
+    card, _ = run_suite(Suite(name="s", cases=(case,)), tmp_path / "out", progress=False, say=lambda m: None)
+    rec = card["cases"][0]
+    assert "error" not in rec and rec["metrics"] == groups and not rec["passed"]
+    no_group, no_metric, ok = rec["checks"]
+    assert no_group["value"] is None and not no_group["passed"]
+    assert no_group["why"] == (
+        "no group named 'silver true temperature 0–60°' (closest: 'silver true temperature 0–0°'); groups: "
+        "['blackbody 0°', 'silver true temperature 0–0°']"
+    )
+    assert no_metric["why"] == "group 'blackbody 0°' has no metric 'p50_mm'; its metrics: ['mae_K']"
+    assert ok["passed"] and "why" not in ok
+    table = format_scorecard(card)
+    assert f"no value: {no_metric['why']}" in table
+    assert "no value: no group named 'silver true temperature 0–60°'" in table
+    html = (tmp_path / "out" / "report.html").read_text()
+    assert "why no value" in html and "has no metric &#x27;p50_mm&#x27;; its metrics: [&#x27;mae_K&#x27;]" in html

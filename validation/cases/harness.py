@@ -36,7 +36,11 @@ __all__ = [
     "disc_roi",
     "radiance_of_blackbody",
     "auto_exposure",
+    "LONGEST_EXPOSURE_S",
 ]
+
+#: The longest exposure a case's lab sets [s] (auto-exposure and the exposure for a level stop there).
+LONGEST_EXPOSURE_S = 10.0
 
 
 class StageTimer:
@@ -248,7 +252,7 @@ def auto_exposure(
 ) -> float:
     """The lab's auto-exposure [s]: a noisy preview frame at the camera's set integration time (or ``preview_time``
     [s]), the 99.9th percentile of its brightest band above the offset scaled to ``level`` of the ADC range (the
-    preview shortened 4x while it clips), never longer than 10 s.  From a dim preview the read noise lifts the
+    preview shortened 4x while it clips), never longer than :data:`LONGEST_EXPOSURE_S` (10 s).  From a dim preview the read noise lifts the
     percentile, so the time falls short of the level; a second call with the first's time as ``preview_time``
     lands on it.  In the delivered frame's digital numbers (an 8-bit output mode rescales the
     ADC's range and black level); the rescale assumes a linear response."""
@@ -266,6 +270,6 @@ def auto_exposure(
         prev = lab_frame(cam, expose(cam, image, timer, integration_time=t, seed=4, frames=1), t)
         net = max(float(np.percentile(prev.signals[b] - black, 99.9)) for b in cam.bands.names)
         if net < 0.95 * full:
-            return float(min(10.0, t * level * full / max(net, 1.0)))
+            return float(min(LONGEST_EXPOSURE_S, t * level * full / max(net, 1.0)))
         t /= 4.0
     raise ValueError(f"auto-exposure: the preview still clips at {t:.3g} s")

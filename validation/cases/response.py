@@ -43,9 +43,9 @@ from pyrosynth.validation.cases.harness import (
     with_cameras,
 )
 from pyrosynth.validation.knowledge import case_knowledge
-from pyrosynth.validation.metrics import temperature_metrics
+from pyrosynth.validation.metrics import TEMPERATURE_METRIC_UNITS, temperature_metrics
 
-__all__ = ["run_lightfield_table1", "TABLE1_DEGC", "TABLE1"]
+__all__ = ["run_lightfield_table1", "metric_groups", "TABLE1_DEGC", "TABLE1"]
 
 #: Table 1 of the light-field paper (seed file, "Grayscale values of the central cavity image of blackbody at
 #: different temperatures"): set-points [°C] and grey values R, G, B in [0, 1] [-].
@@ -65,6 +65,23 @@ _PIPELINES = (
     ("cubic_greylevel", "ratio_Wien", "ratio_Wien (cubic eq. 18 + eq. 19)"),
     ("band_response", "ratio_Wien", "ratio_Wien (linear band response)"),
 )
+#: The camera's two read-outs (group-name prefix → sensor overrides): as it is, and its linear twin.
+_READOUTS = {"": {}, "linear twin: ": _LINEAR}
+#: What a ``Table 1 <band>`` group holds: the simulated grey values against the paper's.
+_TABLE1_METRICS = frozenset({"n", "max_rel_pct", "bias_pct"})
+
+
+def metric_groups(p: dict[str, Any]) -> dict[str, frozenset[str] | None]:
+    """The groups a case with params ``p`` reports (``Table 1 <band>`` for each band of its camera, then each
+    pipeline on each read-out), with their metrics; the camera is built, nothing rendered."""
+    from pyrosynth.sim.cameras.factory import camera_from_dict
+
+    base = load_doc(p.get("scene", "preset:blackbody_calibration"))[1]
+    names = camera_from_dict(p["camera"], "camera", base).bands.names
+    out: dict[str, frozenset[str] | None] = {f"Table 1 {n}": _TABLE1_METRICS for n in names}
+    temperature = frozenset(TEMPERATURE_METRIC_UNITS)
+    out.update({label + group: temperature for label in _READOUTS for *_, group in _PIPELINES})
+    return out
 
 
 def run_lightfield_table1(case: Case, workdir: Path) -> CaseResult:
@@ -99,7 +116,9 @@ def run_lightfield_table1(case: Case, workdir: Path) -> CaseResult:
 
     from dataclasses import replace
 
-    cameras = {"": cam, "linear twin: ": replace(cam, sensor=cam.sensor.with_overrides(**_LINEAR))}
+    cameras = {
+        label: replace(cam, sensor=cam.sensor.with_overrides(**o)) if o else cam for label, o in _READOUTS.items()
+    }
     result = CaseResult(knowledge={}, timings=timer.seconds)
     roi = None
     for label, c in cameras.items():

@@ -74,11 +74,72 @@ from pyrosynth.validation.cases.tomography_scoring import (
 from pyrosynth.validation.knowledge import case_knowledge
 from pyrosynth.validation.tomography_lab import reconstruct_tomography, write_tomography
 
-__all__ = ["run_flame_tomography", "recon_camera_of", "STANDIN_SIGMA"]
+__all__ = ["run_flame_tomography", "recon_camera_of", "metric_groups", "lab_group", "STANDIN_SIGMA", "LAB_GROUPS"]
 
 #: 1σ of the plenoptic calibration (case plenoptic_calibration, docs/plenoptic-calibration.md) used by the
 #: ``standin`` calibrated camera: relative f, L, l_m [-]; principal point [m on the sensor] (3.3 px of 5.5 µm).
 STANDIN_SIGMA = {"f": 0.0016, "L": 0.0016, "l_m": 0.0054, "principal_point_m": 3.3 * 5.5e-6}
+
+#: The case's metric groups (module docstring), one per run; :func:`metric_groups` lists those a case reports.
+TRUE_EXACT = "true matrix, exact data (oracle)"
+TRUE_SELF_ABSORBING = "true matrix, self-absorbing data (eq. 23 bias, oracle)"
+ABSORPTION_CORRECTED = "absorbing matrix with the true κ, self-absorbing data (absorption corrected, oracle)"
+SELF_ABSORPTION = "self-absorption, G-band pixel radiance"
+TWO_VIEWS = "two views at 90°, true matrices, exact data (oracle)"
+RECON_TRUE_CAMERA = "recon matrix, true camera, rendered radiance (oracle)"
+CALIBRATED_CAMERA = "calibrated camera (lab run)"
+#: The lab run's group by ``calibration``: with ``"true"`` recon is given the true camera (intrinsics, micro-image
+#: centres, pose), an oracle of the calibration, and the group says so (a threshold written for the lab group then
+#: finds no such group).  The stand-in's exact pose and micro-image centres are listed in the run's knowledge
+#: (``exact_inputs``) and its notes.
+LAB_GROUPS = {
+    "standin": "recon matrix, calibrated camera, lab frames",
+    "recon": "recon matrix, calibrated camera, lab frames",
+    "true": "recon matrix, true camera, lab frames (calibration oracle)",
+}
+#: What :meth:`_Scorer.score` reports for a run (voxel temperatures, each band's emission, axisymmetry).
+SCORED = frozenset(
+    {"p50_rel_pct", "p95_rel_pct", "bias_pct", "max_rel_pct", "coverage", "n", "axisymmetry_pct"}
+    | {f"emission_{b}_{m}" for b in ("R", "G") for m in ("rel_l2_pct", "total_bias_pct")}
+)
+#: What a point phantom's group reports.
+PHANTOM = frozenset({"depth_fwhm_mm", "lateral_fwhm_mm", "vertical_fwhm_mm"})
+
+
+def lab_group(p: dict[str, Any]) -> str:
+    """The lab run's group name for the case's ``calibration`` (:data:`LAB_GROUPS`)."""
+    mode = p.get("calibration", "standin")
+    if mode not in LAB_GROUPS:
+        raise ValueError(f"calibration must be one of {sorted(LAB_GROUPS)}; got {mode!r}")
+    return LAB_GROUPS[mode]
+
+
+def _solver_options(p: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The case's solver options and the point phantom's (solved further: ``phantom_solver_options`` over them)."""
+    options = dict(p.get("solver_options", {"method": "projected", "max_iter": 200}))
+    return options, {**options, **dict(p.get("phantom_solver_options", {"max_iter": 200}))}
+
+
+def _phantom_groups(label: str, p: dict[str, Any]) -> list[str]:
+    converged = _solver_options(p)[1]
+    return [f"point phantom, {label}, {tag}" for tag in ("case solver", f"{converged.get('max_iter')} iterations")]
+
+
+def metric_groups(p: dict[str, Any]) -> dict[str, frozenset[str] | None]:
+    """The groups a case with params ``p`` reports, each with its metrics (None: the calibrated camera's record,
+    whose keys depend on the calibration), in the order the case fills them."""
+    out: dict[str, frozenset[str] | None] = {TRUE_EXACT: SCORED, TRUE_SELF_ABSORBING: SCORED}
+    out[ABSORPTION_CORRECTED] = SCORED
+    out[SELF_ABSORPTION] = frozenset({"bias_pct", "max_rel_pct"})
+    out.update(dict.fromkeys(_phantom_groups("one view (true matrix)", p), PHANTOM))
+    if p.get("second_view"):
+        out[TWO_VIEWS] = SCORED
+        out.update(dict.fromkeys(_phantom_groups("two views at 90° (true matrices)", p), PHANTOM))
+    out[RECON_TRUE_CAMERA] = SCORED
+    out[CALIBRATED_CAMERA] = None
+    out[lab_group(p)] = SCORED
+    return out
+
 
 #: Flip between the simulator's camera frame (X along columns) and recon's OpenCV frame (x = −X, y = −Y).
 _FLIP = np.diag([-1.0, -1.0, 1.0])
@@ -398,7 +459,8 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
     oracle_knowledge = case_knowledge(dataclasses.replace(case, exact_knowledge=True))
     fraction = float(p.get("min_emission_fraction", 0.05))
     solver = str(p.get("solver", "nnls"))
-    options = dict(p.get("solver_options", {"method": "projected", "max_iter": 200}))
+    options, converged = _solver_options(p)
+    g3 = lab_group(p)  # a bad calibration mode is refused before anything renders
     doc, base = load_doc(p.get("scene", "preset:candle_lightfield"))
     cam_table = dict(p["camera"])
     scene = build(with_cameras(doc, [cam_table], p.get("render")), base)
@@ -463,12 +525,12 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
     true_pair = (true_ch["R"], true_ch["G"])
 
     # ---- 1. true matrix, exact data (oracle); self-absorbing data (eq. 23 bias)
-    g1 = "true matrix, exact data (oracle)"
+    g1 = TRUE_EXACT
     with timer("recon"):
         opts_t = _with_step(At, solver, options)
         x1 = _solve_bands(At, {b: At @ e_true[b] for b in e_true}, solver, opts_t)
     scorer.score(g1, x1, true_pair, flame_alpha)
-    g1a = "true matrix, self-absorbing data (eq. 23 bias, oracle)"
+    g1a = TRUE_SELF_ABSORBING
     with timer("recon"):
         x1a = _solve_bands(At, {"R": A_abs_R[keep] @ e_true["R"], "G": A_abs_G[keep] @ e_true["G"]}, solver, opts_t)
     scorer.score(g1a, x1a, true_pair, flame_alpha)
@@ -477,16 +539,11 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
         x1k = {}
         for b, Ab in (("R", A_abs_R[keep]), ("G", A_abs_G[keep])):
             x1k[b] = np.asarray(solve(Ab, Ab @ e_true[b], solver=solver, **_with_step(Ab, solver, options)), float)
-    scorer.score(
-        "absorbing matrix with the true κ, self-absorbing data (absorption corrected, oracle)",
-        x1k,
-        true_pair,
-        flame_alpha,
-    )
+    scorer.score(ABSORPTION_CORRECTED, x1k, true_pair, flame_alpha)
     thin = np.asarray(At @ e_true["G"]).ravel()
     absd = np.asarray(A_abs_G[keep] @ e_true["G"]).ravel()
     lit = thin > 0.05 * thin.max()
-    result.metrics["self-absorption, G-band pixel radiance"] = {
+    result.metrics[SELF_ABSORPTION] = {
         "bias_pct": float(np.mean((absd[lit] - thin[lit]) / thin[lit]) * 100.0),
         "max_rel_pct": float(np.max(np.abs(absd[lit] - thin[lit]) / thin[lit]) * 100.0),
     }
@@ -496,21 +553,17 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
     idx = np.floor((phantom - np.array(grid.bounds_min_m)) / grid.voxel_size_m).astype(int)
     nz, ny, nx = grid.shape
     delta[(idx[2] * ny + idx[1]) * nx + idx[0]] = 1.0
-    converged = {**options, **dict(p.get("phantom_solver_options", {"max_iter": 200}))}
 
     def phantom_widths(A: sp.csr_matrix, label: str) -> None:
         """FWHM of the point phantom's response with the case's solver settings and solved further (the view's
         own resolution, not the early stop's smoothing)."""
         with timer("recon"):
             step = _with_step(A, solver, options)
-        for opts, tag in (
-            (step, "case solver"),
-            ({**step, **converged}, f"{converged.get('max_iter')} iterations"),
-        ):
+        for opts, group in zip((step, {**step, **converged}), _phantom_groups(label, p)):
             with timer("recon"):
                 psf = solve(A, A @ delta, solver=solver, **opts).reshape(grid.shape)
             w = spread_widths(psf, grid.bounds_min_m, grid.bounds_max_m, view)
-            result.metrics[f"point phantom, {label}, {tag}"] = {
+            result.metrics[group] = {
                 "depth_fwhm_mm": 1e3 * w["depth_fwhm_m"],
                 "lateral_fwhm_mm": 1e3 * w["lateral_fwhm_m"],
                 "vertical_fwhm_mm": 1e3 * w["vertical_fwhm_m"],
@@ -530,7 +583,7 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
         A12 = sp.vstack([At, A2[_nonempty(A2)]], format="csr")
         with timer("recon"):
             x12 = _solve_bands(A12, {b: A12 @ e_true[b] for b in e_true}, solver, _with_step(A12, solver, options))
-        scorer.score("two views at 90°, true matrices, exact data (oracle)", x12, true_pair, flame_alpha)
+        scorer.score(TWO_VIEWS, x12, true_pair, flame_alpha)
         phantom_widths(A12, "two views at 90° (true matrices)")
 
     # ---- 2. recon's matrix, true camera, rendered radiance (oracle); 3. calibrated camera, lab frames
@@ -553,7 +606,7 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
         with np.errstate(divide="ignore", invalid="ignore"):
             return np.where(rel_white >= min_white, values / rel_white, np.nan)
 
-    g2 = "recon matrix, true camera, rendered radiance (oracle)"
+    g2 = RECON_TRUE_CAMERA
     with timer("recon"):
         res2 = reconstruct_tomography(
             {b: flat(image[..., names.index(b)], w_rel) for b in ("R", "G")},
@@ -566,7 +619,6 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
     scorer.score(g2, res2.emission, None, flame_alpha, temperature=res2.temperature_K)
     write_tomography(res2, workdir / "tomography_recon_true_camera.npz")
 
-    g3 = "recon matrix, calibrated camera, lab frames"
     frames = int(p.get("frames", 4))
     level = float(p.get("level", 0.8))
     setpoints = [float(t) for t in p.get("setpoints_degC", (800.0, 850.0, 900.0, 950.0, 1000.0))]
@@ -613,11 +665,10 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
     elif mode == "standin":
         errors = _standin_errors(cam, timer.seed)
         cal_cam = recon_camera_of(cam, errors=errors)
-    elif mode == "true":  # the true parameters (an oracle of the calibration)
+    else:  # "true": the true parameters (an oracle of the calibration)
         cal_cam = recon_camera_of(cam)
-    else:
-        raise ValueError(f"{case.name}: calibration must be 'standin', 'recon' or 'true'; got {mode!r}")
-    result.metrics["calibrated camera (lab run)"] = {
+    _record_camera(knowledge, cam, cal_cam, mode, errors)
+    result.metrics[CALIBRATED_CAMERA] = {
         **{k: float(v) for k, v in cal_info.items() if isinstance(v, (int, float))},
         **(
             {f"band_shift_{b}_nm": models["band_response"][b].band_shift_nm for b in ("R", "G")}
@@ -726,8 +777,64 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
             "posed by the board in the burner jig (calibration/ under the case's folder)"
         )
     )
+    result.notes.insert(0, _CAMERA_NOTES[mode])
     result.notes.append(
-        f"lab run: median {m3['p50_rel_pct']:.3g} %, p95 {m3['p95_rel_pct']:.3g} % inside the flame "
+        f"{g3}: median {m3['p50_rel_pct']:.3g} %, p95 {m3['p95_rel_pct']:.3g} % inside the flame "
         "(issue targets 3 % and 8 %)"
     )
     return result
+
+
+#: The first note of a tomography case: what its lab run's camera model is (docs/tomography.md).
+_CAMERA_NOTES = {
+    "standin": "stand-in calibration: exact pose and micro-image centres. The lab run's camera model is the true "
+    "camera with f, L, l_m and the principal point drawn at the plenoptic calibration's 1 sigma, and the true pose "
+    "and micro-image centres (recon's own calibration: calibration = 'recon', suite tomography_full)",
+    "true": "calibration oracle: the lab run's camera model is the true camera (intrinsics, micro-image centres and "
+    "pose exact); its frames, bands and soot alpha are the lab's. Not a lab result: the group says so",
+    "recon": "recon's own plenoptic calibration: the lab run's camera model comes from its white-image and board "
+    "sessions, posed by the board in the burner jig",
+}
+
+
+def _record_camera(knowledge: Any, cam: Any, cal_cam: CalibratedPlenopticCamera, mode: str, errors: dict) -> None:
+    """What the lab run's camera model gave recon, in the knowledge record: the stand-in's drawn intrinsics against
+    the truth, and each part given as the truth itself (``exact_inputs``: the stand-in's pose and micro-image
+    centres; everything with ``calibration = "true"``)."""
+    if mode == "recon":  # recon's own calibration: its data sheet is recorded by the calibration
+        return
+    true_cam = recon_camera_of(cam)
+    truth = {
+        "f_m": true_cam.intrinsics.f,
+        "L_m": true_cam.intrinsics.L,
+        "l_m_m": true_cam.intrinsics.l_m,
+        "principal_point_px": list(true_cam.intrinsics.principal_point_px),
+    }
+    why = "calibration = 'true'" if mode == "true" else "the stand-in calibration keeps it exact"
+    if mode == "standin":
+        given = {
+            "f_m": cal_cam.intrinsics.f,
+            "L_m": cal_cam.intrinsics.L,
+            "l_m_m": cal_cam.intrinsics.l_m,
+            "principal_point_px": list(cal_cam.intrinsics.principal_point_px),
+        }
+        knowledge.record_input(
+            f"camera intrinsics {cam.name}",
+            given,
+            truth,
+            {k: float(v) for k, v in errors.items()},
+            "stand-in for the plenoptic calibration: the truth with relative errors on f, L, l_m and a principal-point "
+            "shift [px] drawn at its 1 sigma (STANDIN_SIGMA)",
+        )
+    else:
+        knowledge.exact_input(f"camera intrinsics {cam.name}", truth, f"the rendered camera's optics; {why}")
+    knowledge.exact_input(
+        f"micro-image centres {cam.name}",
+        np.asarray(true_cam.mla.micro_image_centres_px, float),
+        f"the rendered camera's microlens table [px]; {why}",
+    )
+    knowledge.exact_input(
+        f"camera pose {cam.name}",
+        {"rotation": np.asarray(true_cam.rotation, float).tolist(), "translation_m": true_cam.translation.tolist()},
+        f"the rendered camera's pose in the burner frame; {why}",
+    )

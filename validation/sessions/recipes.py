@@ -379,12 +379,15 @@ def flat_blackbody_scene(
 
 def integration_time_for_level(camera: Any, band_radiance: float, level: float) -> float:
     """Integration time [s] at which a pixel seeing ``band_radiance`` [W m⁻² sr⁻¹] (first band) reads
-    ``level`` × the ADC range above offset on average (dark signal included), clipped to (0, 10] s."""
+    ``level`` × the ADC range above offset on average (dark signal included), clipped to (0, 10] s (the cases'
+    :data:`~pyrosynth.validation.cases.harness.LONGEST_EXPOSURE_S`)."""
+    from pyrosynth.validation.cases.harness import LONGEST_EXPOSURE_S
+
     s = camera.sensor
     number(level, "level", "of the ADC range", low=0.0, high=1.0, low_open=True, high_open=True)
     per_t = s.electrons_per_band_radiance(camera.bands)[0] / s.integration_time * band_radiance + s.dark_current
     target = level * (s.adc_max - s.offset) / s.gain
-    return float(min(10.0, target / per_t))
+    return float(min(LONGEST_EXPOSURE_S, target / per_t))
 
 
 def dark_session(scene: Scene, integration_times: tuple[float, ...], frames: int = 8, name: str = "darks") -> Session:
