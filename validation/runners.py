@@ -8,7 +8,8 @@ from pathlib import Path
 from pyrosynth.validation.case import Case, CaseResult
 from pyrosynth.validation.cases.blackbody import run_blackbody_setpoints, run_calibration_models
 from pyrosynth.validation.cases.flames import run_candle_ratio, run_soot_ratio_bias
-from pyrosynth.validation.cases.plates import check_emissivity_error, run_grey_plates_ratio, run_plates_angle
+from pyrosynth.validation.cases.grey_plates import run_grey_plates_ratio
+from pyrosynth.validation.cases.plates import check_emissivity_error, run_plates_angle
 from pyrosynth.validation.cases.plenoptic import run_plenoptic_calibration
 from pyrosynth.validation.cases.response import run_lightfield_table1
 from pyrosynth.validation.cases.stereo import run_plates_stereo_3d

@@ -1,4 +1,4 @@
-"""validation/cases/plates.py: the plates' checks hold on physics, not on a seed, and can still fail.
+"""validation/cases/plates.py and grey_plates.py: the plates' checks hold on physics, not on a seed, and can still fail.
 
 - ``plates_angle``'s "error without angular correction grows with angle" reads the signed change from the
   normal-incidence reading, which a constant reflectometer error does not move (Wien closed form; the case with
@@ -27,12 +27,8 @@ from pyrosynth.scenes.resources import preset_path
 from pyrosynth.sim.physics.constants import C2
 from pyrosynth.sim.physics.emissivity import directional_emissivity
 from pyrosynth.sim.physics.spectral import load_band_set
-from pyrosynth.validation.cases.plates import (
-    _beside_1,
-    check_emissivity_error,
-    grey_ratio_knowledge_budget,
-    uncorrected_growth_check,
-)
+from pyrosynth.validation.cases.grey_plates import grey_ratio_knowledge_budget
+from pyrosynth.validation.cases.plates import _beside_1, check_emissivity_error, uncorrected_growth_check
 from pyrosynth.validation.knowledge import LabKnowledge
 from pyrosynth.validation.runners import run_case
 from pyrosynth.validation.suite import load_suite
