@@ -334,14 +334,20 @@ def run_blackbody_setpoints(case: Case, workdir: Path) -> CaseResult:
             else:
                 # what eq. 18 + the method read on exact signals (the true bands and set-points): the method's
                 # model error; the pipeline is scored against it, and against the set-point in `vs set-point`
-                model_K = cubic_greylevel_reading_K(
-                    pipe["method"],
-                    {c: cam.bands[c] for c in channels},
-                    {c: models[c].wavelength for c in channels},
-                    np.array(cal_T) + 273.15,
-                    np.array(test_T) + 273.15,
-                    results_T[0].options,
-                )
+                def eq18(setpoint_K: Any = None, channels: tuple = channels, models: dict = models) -> np.ndarray:
+                    """Eq. 18 + the method on exact signals, the cubic fitted to I at ``setpoint_K`` [K] (default
+                    the calibrator's true temperatures)."""
+                    return cubic_greylevel_reading_K(
+                        pipe["method"],
+                        {c: cam.bands[c] for c in channels},
+                        {c: models[c].wavelength for c in channels},
+                        np.array(cal_T) + 273.15,
+                        np.array(test_T) + 273.15,
+                        results_T[0].options,
+                        setpoint_K=setpoint_K,
+                    )
+
+                model_K = eq18()
                 model_pct = 100 * (model_K / (np.array(test_T) + 273.15) - 1)
                 expected = np.concatenate([np.full(v.shape, K) for v, K in zip(est, model_K)])
                 metrics[group] = temperature_metrics(np.concatenate(est), expected)
@@ -359,15 +365,7 @@ def run_blackbody_setpoints(case: Case, workdir: Path) -> CaseResult:
                 floor_pct = 100 * floor / (np.array(test_T) + 273.15)
                 # the pipeline, on this run's frames and with the set-points this run's lab typed, against eq. 18
                 # + the method on exact signals with the same set-points: apart only by the numerical floor
-                typed_K = cubic_greylevel_reading_K(
-                    pipe["method"],
-                    {c: cam.bands[c] for c in channels},
-                    {c: models[c].wavelength for c in channels},
-                    np.array(cal_T) + 273.15,
-                    np.array(test_T) + 273.15,
-                    results_T[0].options,
-                    setpoint_K=[lab_K[T] for T in cal_T],
-                )
+                typed_K = eq18([lab_K[T] for T in cal_T])
                 excess = float(np.max(np.abs(np.array([np.nanmean(v) for v in est]) - typed_K) / floor))
                 # (floor > 0: every signal's bound holds the ADC's half step)
                 checks.append(
