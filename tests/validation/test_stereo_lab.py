@@ -11,12 +11,22 @@ import pytest
 from _cli import run_cli
 from _ply import read_ply_plain
 
+from pyrosynth.recon.stereo_calibration import calibrate_stereo_Zhang2000
+from pyrosynth.recon.surface import triangulate_points
 from pyrosynth.recon.surface_map import SURFACE_NPZ_KEYS
+from pyrosynth.scenes.objects import plate_frame
 from pyrosynth.validation.case import Case
 from pyrosynth.validation.case_params import check_case_params
 from pyrosynth.validation.cases.harness import StageTimer, build_series, load_doc
-from pyrosynth.validation.cases.stereo import record_stereo_lab, run_plates_stereo_3d
+from pyrosynth.validation.cases.stereo import (
+    BOARD_INNER_CORNERS,
+    CALIBRATION_POSES,
+    calibration_board,
+    record_stereo_lab,
+    run_plates_stereo_3d,
+)
 from pyrosynth.validation.cases.stereo_scoring import left_truth
+from pyrosynth.validation.sessions.board_poses import project_to_image
 from pyrosynth.validation.stereo_lab import read_emissivity_table, read_session
 
 #: A small lab: 16 board poses at 16 spp, the plates at 40° only (about 15 s to record on two cores).
@@ -91,6 +101,65 @@ def test_case_params_of_the_stereo_case_are_checked():
         check_case_params("plates_stereo_3d", {"match_on": "laser"}, "case 'x'")
 
 
+#: Error of the corners recon's detector finds on the case's rendered boards, per coordinate [px], against their
+#: exact projections: median 0.048 (0.046–0.054) over the 22 x 16 board's sessions of seeds 0–19 (2 x 80 views at
+#: 32 spp, the two with a mis-linked corner left out); 0.043–0.049 for the former 22 x 10 board.
+CORNER_ERROR_PX = 0.048
+
+
+def _plate_points(members):
+    """World points on both plates at 0–60° (a 13 x 13 grid over each 60 mm plate) [m]."""
+    out = []
+    for _, values, scene in members:
+        if float(values[0]) <= 60.0:
+            for plate in scene.world.plates:
+                F = plate_frame(plate.normal, plate.up)
+                a, b = (g.ravel() for g in np.meshgrid(*(np.linspace(-0.027, 0.027, 13),) * 2))
+                out.append(np.asarray(plate.center) + np.outer(a, F[:, 0]) + np.outer(b, F[:, 1]))
+    return np.concatenate(out)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_lab_board_pins_the_principal_points(seed):
+    """The case's board and poses (calibration_board, CALIBRATION_POSES) through recon's calibration, with the
+    corners at their exact projections (the simulator's distortion model, board_poses.project_to_image) plus the
+    rendered corners' error drawn independently (the oracle: the true rig).
+
+    The points' median target is 0.5 mm at 0.5 m; matching alone costs 0.12 mm (the case's true-rig budget), which
+    leaves the calibration 0.38 mm at its 99.73 % quantile.  A principal point off by δ turns the calibrated frame
+    by δ/f, Z δ/f at depth Z, so 3σ must stay within 0.38 mm: σ <= 0.38 mm · 533 px / (3 · 500 mm) = 0.135 px.  The
+    former 22 x 10 board with 40 poses gave σ = (0.31, 0.17) px (and points off by 0.4 mm in the median seed).
+    Slow: about 10 s a seed (the 80 poses' rejection sampling and OpenCV's fits)."""
+    doc, base = load_doc("preset:plates_stereo_3d")
+    members = build_series(doc, base).members
+    left, right = members[0][2].cameras
+    scene, boards = calibration_board((left, right), CALIBRATION_POSES, spp=1, seed=seed)
+    assert scene.world.targets[0].inner_corners == BOARD_INNER_CORNERS
+    obj = scene.world.targets[0].object_points()
+    gen = np.random.default_rng(seed)
+    corners = {
+        cam.name: {
+            f"pose_{k:03d}": project_to_image(cam, b.corner_positions())
+            + gen.normal(0.0, CORNER_ERROR_PX, obj[:, :2].shape)
+            for k, b in enumerate(boards)
+        }
+        for cam in (left, right)
+    }
+    cal = calibrate_stereo_Zhang2000(corners[left.name], corners[right.name], obj, left.resolution)
+    for side, cam in (("left", left), ("right", right)):
+        sigma = np.asarray(cal.details[side]["std"])[2:4]
+        assert np.all(sigma <= 0.135), (side, sigma)
+        K = cal.K1 if side == "left" else cal.K2
+        # the estimate lies within 4σ of the truth (4σ: two seeds x two cameras x two coordinates tested)
+        assert np.all(np.abs(K[:2, 2] - cam.camera_matrix[:2, 2]) <= 4.0 * sigma), (side, K[:2, 2])
+    # exact correspondences triangulated with the calibrated rig: the calibration's share of the points' error
+    P = _plate_points(members)
+    X = triangulate_points(cal, project_to_image(left, P), project_to_image(right, P))
+    err_mm = np.linalg.norm(X - (P @ left.rotation.T + left.translation), axis=1) * 1e3
+    assert np.median(err_mm) <= 0.38
+
+
 @pytest.fixture(scope="module")
 def small_lab(tmp_path_factory):
     """The case's own recorder (validation.cases.stereo.record_stereo_lab) on the SMALL settings."""
@@ -137,6 +206,8 @@ def test_recon_stereo_runs_on_a_rendered_session_set(small_lab, tmp_path):
     assert np.median(np.linalg.norm(P[on] - truth["points"][on], axis=1)) < 1e-3
     assert np.nanmedian(T[on]) == pytest.approx(633.15, rel=0.01)  # the blackbody plate with its grey 0.97
     assert (out / "stereo.yml").is_file() and (out / "angle_40" / "stereo.yml").is_file()
+    board = read_session(small_lab / "checkerboard", "checkerboard")["checkerboards"][0]
+    assert tuple(board["inner_corners_cols_rows"]) == BOARD_INNER_CORNERS  # the board calibration_board prints
     # a board layout the detector never finds
     bad = tmp_path / "bad"
     shutil.copytree(small_lab, bad, ignore=shutil.ignore_patterns("angle_*"))
@@ -151,8 +222,8 @@ def test_recon_stereo_runs_on_a_rendered_session_set(small_lab, tmp_path):
 @pytest.mark.slow
 def test_the_case_scores_every_stage(tmp_path):
     """plates_stereo_3d on two angles with the SMALL calibration: every metric group the suite names, the figures,
-    and the issue's targets at 0–60° except the points' median (with 16 board poses the principal points are
-    ~0.4 px off: the case's 40 poses halve that)."""
+    and the issue's targets at 0–60° except the points' median (with 16 board poses the principal points' σ is
+    ~0.23 px, 0.10 px with the case's 80; test_the_lab_board_pins_the_principal_points)."""
     params = {**SMALL, "angles_deg": [0.0, 60.0]}
     res = run_plates_stereo_3d(Case(name="s", runner="plates_stereo_3d", params=params), tmp_path / "w")
     m = res.metrics

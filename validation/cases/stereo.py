@@ -6,7 +6,8 @@
     by the stereo rig instead of read from the stage.  The case records, as a lab would, every
     session the pipeline needs into ``WORK/lab/`` (the layout of :mod:`pyrosynth.validation.stereo_lab`):
 
-    ``checkerboard``       the tungsten-lit board in ``calibration_poses`` random poses at 0.5 m;
+    ``checkerboard``       the tungsten-lit board (:func:`calibration_board`: 22 × 16 inner corners) in
+                           ``calibration_poses`` random poses at 0.5 m;
     ``darks``              dark frames at the integration times used (and a few more);
     ``intensity_series``   a flat blackbody at several temperatures (defective pixels);
     ``blackbody``          the flat blackbody at the ``calibration_K`` set-points (radiometric calibration);
@@ -56,10 +57,19 @@ from pyrosynth.validation.sessions.recipes import (
 )
 from pyrosynth.validation.stereo_lab import reconstruct_lab
 
-__all__ = ["run_plates_stereo_3d", "record_stereo_lab", "lab_emissivity_tables"]
+__all__ = ["run_plates_stereo_3d", "record_stereo_lab", "lab_emissivity_tables", "calibration_board"]
 
 #: The checkerboard's distance from the rig [m]: the plates' 0.5 m.
 BOARD_DISTANCE_M = 0.5
+#: The printed board: 22 × 16 inner corners of 9 mm (225 × 171 mm with its one-square margin, an A4 print), about
+#: 3/4 of the 320 × 256 view's width and height at 0.5 m.  The narrow 33° lens pins its principal point only through
+#: the perspective of boards that fill the view: OpenCV's σ of the left principal point is (0.30, 0.17) px with 40
+#: poses of 22 × 10 corners (45 % of the height) and (0.10, 0.08) px with 80 of 22 × 16, on the rendered sessions
+#: (docs/stereo.md, the points' error budget).
+BOARD_INNER_CORNERS = (22, 16)
+BOARD_SQUARE_M = 0.009
+#: Board poses when the case names none: what the point budget needs (docs/stereo.md).
+CALIBRATION_POSES = 80
 
 
 def lab_emissivity_tables(plates: tuple, wavelength: np.ndarray, knowledge: LabKnowledge) -> dict[int, EmissivityTable]:
@@ -69,6 +79,23 @@ def lab_emissivity_tables(plates: tuple, wavelength: np.ndarray, knowledge: LabK
         k + 1: emissivity_table(plate.material, wavelength, name=plate.name, knowledge=knowledge)
         for k, plate in enumerate(plates)
     }
+
+
+def calibration_board(cameras: tuple, poses: int, *, spp: int = 32, seed: int = 0) -> tuple[Any, tuple]:
+    """The lab's checkerboard scene for ``cameras`` (:data:`BOARD_INNER_CORNERS` of :data:`BOARD_SQUARE_M` at
+    :data:`BOARD_DISTANCE_M`, rendered at ``spp``) and ``poses`` random poses of the board that every camera sees
+    whole (:func:`pyrosynth.validation.sessions.board_poses.random_board_poses`, seeded by ``seed``: tilts 10–35°,
+    ±20 % in distance)."""
+    scene = checkerboard_scene(
+        cameras,
+        distance=BOARD_DISTANCE_M,
+        square_size=BOARD_SQUARE_M,
+        inner_corners=BOARD_INNER_CORNERS,
+        spp=int(spp),
+        seed=3 + int(seed),
+    )
+    boards = random_board_poses(scene.world.targets[0], cameras, int(poses), rng=int(seed), depth_fraction=0.2)
+    return scene, boards
 
 
 def _with_sensor(scene: Any, overrides: dict[str, float]) -> Any:
@@ -98,11 +125,8 @@ def record_stereo_lab(
     times = {"thermal_s": t_thermal, "speckle_s": t_speckle, "board_s": t_board}
     with timer("render"):
         tell("recording the checkerboard session")
-        board_scene = checkerboard_scene(
-            cams, distance=BOARD_DISTANCE_M, spp=int(p.get("checkerboard_spp", 32)), seed=3 + seed
-        )
-        boards = random_board_poses(
-            board_scene.world.targets[0], cams, int(p.get("calibration_poses", 40)), rng=seed, depth_fraction=0.2
+        board_scene, boards = calibration_board(
+            cams, int(p.get("calibration_poses", CALIBRATION_POSES)), spp=int(p.get("checkerboard_spp", 32)), seed=seed
         )
         board_session = checkerboard_session(
             board_scene, boards, frames=int(p.get("checkerboard_frames", 2)), integration_time=t_board
@@ -192,7 +216,8 @@ def run_plates_stereo_3d(case: Case, workdir: Path) -> CaseResult:
     result.notes.append(
         f"exposures: thermal {times['thermal_s'] * 1e6:.3g} µs, speckle pair "
         f"{times['speckle_s'] * 1e6:.3g} µs, board {times['board_s'] * 1e6:.3g} µs; "
-        f"{p.get('calibration_poses', 40)} board poses at {p.get('checkerboard_spp', 32)} spp; "
+        f"{p.get('calibration_poses', CALIBRATION_POSES)} poses of a {BOARD_INNER_CORNERS[0]} x "
+        f"{BOARD_INNER_CORNERS[1]} board at {p.get('checkerboard_spp', 32)} spp; "
         f"matcher {pipeline.matcher} on the {p.get('match_on', 'speckle')} images; normals: "
         f"{pipeline.normals}, radius {pipeline.normal_radius_m * 1e3:.3g} mm"
     )
