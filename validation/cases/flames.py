@@ -58,7 +58,10 @@ from pyrosynth.validation.knowledge import LabKnowledge, case_knowledge
 from pyrosynth.validation.metrics import temperature_metrics
 from pyrosynth.validation.sessions.recipes import integration_time_for_level
 
-__all__ = ["run_candle_ratio", "run_soot_ratio_bias"]
+__all__ = ["run_candle_ratio", "run_soot_ratio_bias", "CAVITY_SETPOINTS_DEGC"]
+
+#: The cavity's calibration set-points [°C] when a case gives no ``setpoints_degC``.
+CAVITY_SETPOINTS_DEGC = (800.0, 850.0, 900.0, 950.0, 1000.0)
 
 
 def _cavity_images(cam: Any, p: dict[str, Any], timer: StageTimer) -> dict[float, np.ndarray]:
@@ -66,7 +69,7 @@ def _cavity_images(cam: Any, p: dict[str, Any], timer: StageTimer) -> dict[float
     doc, base = load_doc(p.get("calibration_scene", "preset:blackbody_calibration"))
     doc = with_cameras(doc, [dict(p["camera"])], p.get("render"))
     images = {}
-    for T in [float(t) for t in p.get("setpoints_degC", (800.0, 850.0, 900.0, 950.0, 1000.0))]:
+    for T in [float(t) for t in p.get("setpoints_degC", CAVITY_SETPOINTS_DEGC)]:
         set_path(doc, "target.cavity.setpoint_degC", T)
         scene = build(doc, base)
         _, rad = render(scene, timer)

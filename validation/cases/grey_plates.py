@@ -31,10 +31,6 @@ from pyrosynth.validation.sessions.recipes import integration_time_for_level
 
 __all__ = ["run_grey_plates_ratio", "grey_ratio_knowledge_budget"]
 
-#: The cavity's set-points [°C] when a case gives none (as :func:`~pyrosynth.validation.cases.flames.calibrate_on_cavity`
-#: renders them).
-_CAVITY_SETPOINTS_DEGC = (800.0, 850.0, 900.0, 950.0, 1000.0)
-
 
 def run_grey_plates_ratio(case: Case, workdir: Path) -> CaseResult:
     """Grey plates of several emissivities at one temperature seen by the RGB camera: the ratio
@@ -45,7 +41,7 @@ def run_grey_plates_ratio(case: Case, workdir: Path) -> CaseResult:
     run meets) plus, in a lab-knowledge run, what the lab's stated knowledge allows
     (:func:`grey_ratio_knowledge_budget`): a calibration that fits an offset turns a band-curve error into an
     additive error, which weighs 1/ε more on a dim plate than on a bright one."""
-    from pyrosynth.validation.cases.flames import calibrate_on_cavity
+    from pyrosynth.validation.cases.flames import CAVITY_SETPOINTS_DEGC, calibrate_on_cavity
     from pyrosynth.validation.cases.harness import build
 
     p = case.params
@@ -116,7 +112,7 @@ def run_grey_plates_ratio(case: Case, workdir: Path) -> CaseResult:
                 where = _signal_against_range(fr, models[pipe["calibration"]], _pipe_channels(pipe), roi)
                 empty.setdefault(pipe["group"], {})[e] = where
     base = float(p.get("max_spread_pct", 0.5))
-    setpoints_K = np.array([float(t) for t in p.get("setpoints_degC", _CAVITY_SETPOINTS_DEGC)]) + 273.15
+    setpoints_K = np.array([float(t) for t in p.get("setpoints_degC", CAVITY_SETPOINTS_DEGC)]) + 273.15
     fit_options = {"fit_offset": False} if p.get("calibration_exposure", "measurement") == "auto" else {}
     for pipe in p["pipelines"]:
         g = pipe["group"]

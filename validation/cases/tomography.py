@@ -449,7 +449,7 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
         write_emission_truth,
         write_system_matrix,
     )
-    from pyrosynth.validation.cases.flames import calibrate_on_cavity
+    from pyrosynth.validation.cases.flames import CAVITY_SETPOINTS_DEGC, calibrate_on_cavity
     from pyrosynth.validation.jobs.render import band_quadrature
     from pyrosynth.validation.sessions.recipes import integration_time_for_level
 
@@ -621,7 +621,7 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
 
     frames = int(p.get("frames", 4))
     level = float(p.get("level", 0.8))
-    setpoints = [float(t) for t in p.get("setpoints_degC", (800.0, 850.0, 900.0, 950.0, 1000.0))]
+    setpoints = [float(t) for t in p.get("setpoints_degC", CAVITY_SETPOINTS_DEGC)]
     t_int = auto_exposure(cam, image, timer, level)
     if p.get("calibration_exposure", "measurement") == "measurement":  # the cavity must not clip at it either
         t_int = min(t_int, integration_time_for_level(cam, radiance_of_blackbody(cam, max(setpoints) + 273.15), 0.95))
