@@ -58,7 +58,7 @@ from pyrosynth.validation.knowledge import LabKnowledge, case_knowledge
 from pyrosynth.validation.metrics import temperature_metrics
 from pyrosynth.validation.sessions.recipes import integration_time_for_level
 
-__all__ = ["run_candle_ratio", "run_soot_ratio_bias", "CAVITY_SETPOINTS_DEGC"]
+__all__ = ["run_candle_ratio", "run_soot_ratio_bias", "CAVITY_SETPOINTS_DEGC", "cavity_fit_options"]
 
 #: The cavity's calibration set-points [°C] when a case gives no ``setpoints_degC``.
 CAVITY_SETPOINTS_DEGC = (800.0, 850.0, 900.0, 950.0, 1000.0)
@@ -89,6 +89,15 @@ class _CavityCalibration:
     series: BlackbodySeries
     bound_dn: dict[str, np.ndarray]
     options: dict[str, Any]
+
+
+def cavity_fit_options(p: dict[str, Any], options: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The options of every model's fit on the cavity series of a case with params ``p``: ``options`` plus, with
+    ``calibration_exposure = "auto"``, no fitted offset (darks are taken at the series' own exposure)."""
+    out = dict(options or {})
+    if p.get("calibration_exposure", "measurement") == "auto":
+        out["fit_offset"] = False
+    return out
 
 
 def calibrate_on_cavity(
@@ -132,12 +141,11 @@ def _cavity_calibration(
     frames = int(p.get("calibration_frames", 4))
     check_cavity_exposure(p, "cavity calibration")
     names = {pipe["calibration"] for pipe in p["pipelines"]}
-    options = dict(options or {})
+    options = cavity_fit_options(p, options)
     if p.get("calibration_exposure", "measurement") == "auto":
         level = float(p.get("calibration_level", 0.8))
         t_int = auto_exposure(cam, images[setpoints[-1]], timer, level)  # a preview at the camera's set time,
         t_int = auto_exposure(cam, images[setpoints[-1]], timer, level, preview_time=t_int)  # then at that estimate
-        options["fit_offset"] = False
     zero = np.zeros_like(images[setpoints[0]])
     dark = lab_frame(cam, expose(cam, zero, timer, integration_time=t_int, seed=77, frames=frames), t_int)
     sig: dict[str, list[float]] = {}

@@ -41,7 +41,7 @@ def run_grey_plates_ratio(case: Case, workdir: Path) -> CaseResult:
     run meets) plus, in a lab-knowledge run, what the lab's stated knowledge allows
     (:func:`grey_ratio_knowledge_budget`): a calibration that fits an offset turns a band-curve error into an
     additive error, which weighs 1/ε more on a dim plate than on a bright one."""
-    from pyrosynth.validation.cases.flames import CAVITY_SETPOINTS_DEGC, calibrate_on_cavity
+    from pyrosynth.validation.cases.flames import CAVITY_SETPOINTS_DEGC, calibrate_on_cavity, cavity_fit_options
     from pyrosynth.validation.cases.harness import build
 
     p = case.params
@@ -113,7 +113,7 @@ def run_grey_plates_ratio(case: Case, workdir: Path) -> CaseResult:
                 empty.setdefault(pipe["group"], {})[e] = where
     base = float(p.get("max_spread_pct", 0.5))
     setpoints_K = np.array([float(t) for t in p.get("setpoints_degC", CAVITY_SETPOINTS_DEGC)]) + 273.15
-    fit_options = {"fit_offset": False} if p.get("calibration_exposure", "measurement") == "auto" else {}
+    fit_options = cavity_fit_options(p)
     for pipe in p["pipelines"]:
         g = pipe["group"]
         r = np.array(readings[g])
