@@ -19,8 +19,11 @@ several poses (one image per pose and camera):
    :func:`board_object_points` does.
 2. :func:`calibrate_stereo_Zhang2000`: ``cv2.calibrateCameraExtended`` per camera (k1 k2 p1 p2;
    k3 fixed at 0: a mild 16 mm lens needs no sixth-order term and freeing it lets k2 and k3
-   trade off without bound), then ``cv2.stereoCalibrate`` on the poses both cameras saw with the
-   intrinsics fixed (or, ``refine_intrinsics=True``, refined jointly with R and T: on 40 rendered
+   trade off without bound); a view holding a corner further than 10× the fit's RMS from its reprojection
+   (:data:`CORNER_ERROR_RATIO`) is left out and the camera refitted — findChessboardCorners mis-links a corner
+   by 3–8 px in about one view of 300 on the rendered sessions (45× the RMS or more, against ≤ 4.1× for any
+   corner of a good view), which moved a principal point by up to 0.26 px (σ 0.1 px) when kept; then ``cv2.stereoCalibrate`` on the kept poses both
+   cameras saw with the intrinsics fixed (or, ``refine_intrinsics=True``, refined jointly with R and T: on 40 rendered
    poses this changed no principal point by more than 0.02 px and cost 25× the time).
 
 :class:`StereoCalibration` holds the result in ``cv2.stereoCalibrate``'s convention
@@ -54,6 +57,8 @@ __all__ = [
     "write_stereo_calibration",
     "read_stereo_calibration",
     "STEREO_YAML_KEYS",
+    "CORNER_ERROR_RATIO",
+    "CORNER_ERROR_FLOOR_PX",
 ]
 
 #: Enlargement of the image handed to the corner detector [-].
@@ -62,6 +67,12 @@ DETECTION_UPSCALE = 3
 SUBPIX_HALF_WINDOW = 3
 _SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 100, 1e-6)
 _LM_CRITERIA = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 200, 1e-12)
+#: A view is left out of a camera's fit when one of its corners reprojects further than this multiple of the fit's
+#: RMS [-]: on the rendered 22 × 16 sessions (80 views a camera, seeds 0–19) the worst corner of a good view lies
+#: 4.1× the RMS away, a corner mis-linked by findChessboardCorners (3–8 px) 45× or more (docs/stereo.md).
+CORNER_ERROR_RATIO = 10.0
+#: ... and further than this [px]: exactly placed corners (RMS ~1e-5 px) are not told apart by their ratio.
+CORNER_ERROR_FLOOR_PX = 0.5
 #: The keys of ``stereo.yml`` (the simulator writes the same; sim/cameras/stereo_calibration.py).
 STEREO_YAML_KEYS = ("image_width", "image_height", "K1", "D1", "K2", "D2", "R", "T", "E", "F", "baseline_m")
 
@@ -295,6 +306,61 @@ def _check_corner_sets(corners: Mapping[str, ArrayLike], n: int, name: str) -> d
     return out
 
 
+def _calibrate_camera(
+    obj: NDArray[np.float32],
+    corners: Mapping[str, NDArray[np.float32]],
+    views: list[str],
+    size: tuple[int, int],
+    side: str,
+    max_ratio: float | None,
+    min_views: int,
+) -> dict[str, Any]:
+    """``cv2.calibrateCameraExtended`` on ``views``; while a corner reprojects further than ``max_ratio`` × the
+    fit's RMS and :data:`CORNER_ERROR_FLOOR_PX`, the views holding such corners are left out and the camera
+    refitted."""
+    rejected: dict[str, float] = {}
+    while True:
+        rms, K, D, rvecs, tvecs, std, _, per_view = cv2.calibrateCameraExtended(
+            [obj] * len(views),
+            [corners[v] for v in views],
+            size,
+            np.eye(3),
+            np.zeros(5),
+            flags=cv2.CALIB_FIX_K3,
+            criteria=_LM_CRITERIA,
+        )  # the starting K, D are ignored without CALIB_USE_INTRINSIC_GUESS
+        worst = np.array(
+            [
+                np.linalg.norm(
+                    cv2.projectPoints(obj, r, t, K, D)[0].reshape(-1, 2) - corners[v].reshape(-1, 2), axis=1
+                ).max()
+                for v, r, t in zip(views, rvecs, tvecs)
+            ]
+        )
+        limit = max(float(max_ratio) * float(rms), CORNER_ERROR_FLOOR_PX) if max_ratio is not None else np.inf
+        bad = worst > limit
+        if not bad.any():
+            break
+        if len(views) - int(bad.sum()) < min_views:
+            raise ValueError(
+                f"{int(bad.sum())} of the {side} camera's {len(views)} views hold a corner further than "
+                f"{limit:.3g} px from its reprojection (max_corner_error_ratio = {max_ratio} x the fit's RMS); "
+                f"fewer than min_views = {min_views} would remain"
+            )
+        rejected |= {v: float(e) for v, e, b in zip(views, worst, bad) if b}
+        views = [v for v, b in zip(views, bad) if not b]
+    return {
+        "rms_px": float(rms),
+        "K": np.asarray(K, np.float64),
+        "D": np.asarray(D, np.float64).ravel(),
+        "std": np.asarray(std, np.float64).ravel(),
+        "views": tuple(views),
+        "view_errors_px": {v: float(e) for v, e in zip(views, np.asarray(per_view, np.float64).ravel())},
+        "worst_corner_px": {v: float(e) for v, e in zip(views, worst)},
+        "rejected": rejected,
+    }
+
+
 def calibrate_stereo_Zhang2000(
     corners_left: Mapping[str, ArrayLike],
     corners_right: Mapping[str, ArrayLike],
@@ -303,6 +369,7 @@ def calibrate_stereo_Zhang2000(
     *,
     refine_intrinsics: bool = False,
     min_views: int = 3,
+    max_corner_error_ratio: float | None = CORNER_ERROR_RATIO,
 ) -> StereoCalibration:
     """Calibrate each camera, then the pair (module docstring).
 
@@ -314,12 +381,24 @@ def calibrate_stereo_Zhang2000(
     image_size : (cols, rows)      Image size [px].
     refine_intrinsics : bool       Refine both cameras' intrinsics in the stereo fit (else fixed).
     min_views : int                Fewest views per camera and in common [-].
+    max_corner_error_ratio : float or None
+                                   A view holding a corner further from its reprojection than this multiple of the
+                                   camera fit's RMS (and :data:`CORNER_ERROR_FLOOR_PX`) is left out and the camera
+                                   refitted, until none does; None keeps every view [-].
 
     Returns
     -------
-    StereoCalibration  With ``details``: ``left``/``right`` → {``rms_px``, ``std`` (9,), ``views``} and
-                       ``stereo_views`` (the labels both cameras saw).
+    StereoCalibration  With ``details``: ``left``/``right`` → {``rms_px``, ``std`` (9,), ``views`` (those kept),
+                       ``view_errors_px`` and ``worst_corner_px`` (label → the view's RMS and its worst corner's
+                       distance from its reprojection in the final fit [px]), ``rejected`` (label → the worst
+                       corner's distance [px] in the fit that left the view out)} and ``stereo_views`` (the kept labels both cameras saw).
     """
+    if max_corner_error_ratio is not None and not (
+        isinstance(max_corner_error_ratio, (int, float))
+        and math.isfinite(max_corner_error_ratio)
+        and max_corner_error_ratio > 1
+    ):
+        raise ValueError(f"max_corner_error_ratio must be a number > 1 [-] or None; got {max_corner_error_ratio!r}")
     obj = np.asarray(finite_array(object_points, "object_points", "m"), np.float32).reshape(-1, 3)
     left = _check_corner_sets(corners_left, len(obj), "corners_left")
     right = _check_corner_sets(corners_right, len(obj), "corners_right")
@@ -331,23 +410,8 @@ def calibrate_stereo_Zhang2000(
             raise ValueError(
                 f"the board was found in {len(views)} view(s) of the {side} camera; calibration needs >= {min_views}"
             )
-        rms, K, D, _, _, std, _, _ = cv2.calibrateCameraExtended(
-            [obj] * len(views),
-            [corners[v] for v in views],
-            size,
-            np.eye(3),
-            np.zeros(5),
-            flags=cv2.CALIB_FIX_K3,
-            criteria=_LM_CRITERIA,
-        )  # the starting K, D are ignored without CALIB_USE_INTRINSIC_GUESS
-        cams[side] = {
-            "rms_px": float(rms),
-            "K": np.asarray(K, np.float64),
-            "D": np.asarray(D, np.float64).ravel(),
-            "std": np.asarray(std, np.float64).ravel(),
-            "views": tuple(views),
-        }
-    common = sorted(set(left) & set(right))
+        cams[side] = _calibrate_camera(obj, corners, views, size, side, max_corner_error_ratio, min_views)
+    common = sorted(set(cams["left"]["views"]) & set(cams["right"]["views"]))
     if len(common) < min_views:
         raise ValueError(
             f"both cameras found the board in only {len(common)} view(s); stereo calibration needs >= {min_views}"
@@ -365,9 +429,7 @@ def calibrate_stereo_Zhang2000(
         flags=flags,
         criteria=_LM_CRITERIA,
     )
-    details = {
-        "left": {k: v for k, v in cams["left"].items() if k in ("rms_px", "std", "views")},
-        "right": {k: v for k, v in cams["right"].items() if k in ("rms_px", "std", "views")},
+    details = {side: {k: v for k, v in cams[side].items() if k not in ("K", "D")} for side in ("left", "right")} | {
         "stereo_views": tuple(common),
         "refine_intrinsics": bool(refine_intrinsics),
     }

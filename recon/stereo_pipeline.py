@@ -36,6 +36,7 @@ from pyrosynth.recon.lab_data import Frame
 from pyrosynth.recon.methods import MethodInputs
 from pyrosynth.recon.registry import METHODS, Registry, active, run_method
 from pyrosynth.recon.stereo_calibration import (
+    CORNER_ERROR_RATIO,
     StereoCalibration,
     board_object_points,
     calibrate_stereo_Zhang2000,
@@ -112,9 +113,11 @@ STEREO_CALIBRATIONS = Registry(
         "opencv_Zhang2000": StepInfo(
             name="opencv_Zhang2000",
             function=calibrate_stereo_Zhang2000,
-            summary="calibrateCameraExtended per camera (k3 fixed), then stereoCalibrate (intrinsics fixed)",
+            summary="calibrateCameraExtended per camera (k3 fixed; a view with a corner "
+            "over 10x the RMS off left out), "
+            "then stereoCalibrate (intrinsics fixed)",
             reference="stereo-NIR paper §4; Zhang 2000; OpenCV calib3d",
-            options={"refine_intrinsics": False, "min_views": 3},
+            options={"refine_intrinsics": False, "min_views": 3, "max_corner_error_ratio": CORNER_ERROR_RATIO},
         ),
     },
 )

@@ -435,6 +435,9 @@ def reconstruct_lab(
             "matched_on": match_on,
             "calibration_rms_px": calibration.rms_px,
             "calibration_views": len(calibration.details.get("stereo_views", ())),
+            "calibration_rejected_views": {
+                side: sorted(calibration.details.get(side, {}).get("rejected", {})) for side in ("left", "right")
+            },
             "radiometric_calibration": calibration_model if radiometry else None,
             "seconds": seconds[f.name],
             "provenance": provenance(),

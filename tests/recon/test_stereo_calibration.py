@@ -112,6 +112,66 @@ def test_calibration_refuses_too_few_views_and_wrong_corner_counts():
         calibrate_stereo_Zhang2000({"p": left["pose_000"][:10]}, right, obj, rig.image_size)
 
 
+def test_a_view_with_a_mislinked_corner_is_left_out_and_the_camera_refitted():
+    """Corners projected exactly plus 0.05 px of independent noise per coordinate (the detector's ~0.046 px), 20
+    poses; one right-camera view has one corner 3 px off, the smallest of findChessboardCorners' mis-links on the
+    rendered sessions (3–8 px): ~40x the fit's RMS, where a good view's worst corner stays within ~3x (a Rayleigh
+    distance's maximum over 4400 corners).  The fit leaves that view out of the right camera and of the pair and
+    gives what the same corners without that view give; the noise alone leaves out nothing."""
+    rig = lab_rig()
+    poses = _poses(20, rng=2)
+    gen = np.random.default_rng(5)
+    left, right = (
+        {k: v + gen.normal(0, 0.05, v.shape).astype(np.float32) for k, v in _project(rig, poses, side).items()}
+        for side in ("left", "right")
+    )
+    obj = board_object_points(BOARD, SQUARE)
+    clean = calibrate_stereo_Zhang2000(left, right, obj, rig.image_size)
+    assert clean.details["left"]["rejected"] == {} and clean.details["right"]["rejected"] == {}
+    assert len(clean.details["stereo_views"]) == 20
+    rms = clean.details["right"]["rms_px"]
+    assert 0.06 < rms < 0.08  # 0.05 √2
+    assert max(clean.details["right"]["worst_corner_px"].values()) < 4.0 * rms
+    bad = dict(right)
+    bad["pose_007"] = right["pose_007"].copy()
+    bad["pose_007"][57, 0] += np.float32([3.0, 0.0])
+    cal = calibrate_stereo_Zhang2000(left, bad, obj, rig.image_size)
+    rejected = cal.details["right"]["rejected"]
+    assert list(rejected) == ["pose_007"] and rejected["pose_007"] > 30.0 * rms
+    assert "pose_007" not in cal.details["right"]["views"] and "pose_007" not in cal.details["stereo_views"]
+    assert "pose_007" in cal.details["left"]["views"] and cal.details["left"]["rejected"] == {}
+    without = calibrate_stereo_Zhang2000(left, {k: v for k, v in right.items() if k != "pose_007"}, obj, rig.image_size)
+    for name in ("K1", "D1", "K2", "D2", "R", "T"):
+        np.testing.assert_allclose(
+            getattr(cal, name), getattr(without, name), rtol=1e-6, atol=1e-7
+        )  # LM's stopping point varies by ~1e-6 px from run to run
+    kept = calibrate_stereo_Zhang2000(left, bad, obj, rig.image_size, max_corner_error_ratio=None)
+    assert "pose_007" in kept.details["stereo_views"] and kept.details["right"]["rejected"] == {}
+    assert np.abs(kept.K2[:2, 2] - without.K2[:2, 2]).max() > 0.1  # the kept mis-link moves the principal point
+    for value in (1.0, 0.5, float("nan"), "3"):
+        with pytest.raises(ValueError, match="max_corner_error_ratio must be a number > 1"):
+            calibrate_stereo_Zhang2000(left, right, obj, rig.image_size, max_corner_error_ratio=value)
+
+
+def test_leaving_out_views_refuses_to_go_below_min_views():
+    """Two of six right-camera views spoilt, min_views = 5: leaving them out would leave four."""
+    rig = lab_rig()
+    poses = _poses(6, rng=3)
+    gen = np.random.default_rng(1)
+    left, right = (
+        {k: v + gen.normal(0, 0.05, v.shape).astype(np.float32) for k, v in _project(rig, poses, side).items()}
+        for side in ("left", "right")
+    )
+    for n, k in enumerate(("pose_001", "pose_004")):
+        right[k] = right[k].copy()
+        right[k][11 + 90 * n, 0] += np.float32([0.0, 9.0])
+    obj = board_object_points(BOARD, SQUARE)
+    with pytest.raises(ValueError, match="2 of the right camera's 6 views hold a corner further than"):
+        calibrate_stereo_Zhang2000(left, right, obj, rig.image_size, min_views=5)
+    cal = calibrate_stereo_Zhang2000(left, right, obj, rig.image_size, min_views=3)
+    assert sorted(cal.details["right"]["rejected"]) == ["pose_001", "pose_004"]
+
+
 @pytest.mark.parametrize(
     "rv, tv",
     [

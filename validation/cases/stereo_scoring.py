@@ -368,8 +368,15 @@ def score_lab(
         f"with the true rig the same matches give {metrics[f'points {span}, true rig (matching alone)']['p50_mm']:.3f} mm "
         f"median over {span}"
     )
+    left_out = [
+        f"{side} {v} ({e:.2f} px; fit RMS {fit['rms_px']:.3f} px)"
+        for side in ("left", "right")
+        for fit in (rec.calibration.details.get(side, {}),)
+        for v, e in sorted(fit.get("rejected", {}).items())
+    ]
     result.notes.append(
         f"{len(budget)} angles within {span}; calibration: {len(rec.calibration.details.get('stereo_views', ()))} "
         f"stereo views, RMS {rec.calibration.rms_px:.3f} px"
+        + (f"; views left out (a corner far from its reprojection): {', '.join(left_out)}" if left_out else "")
     )
     return result
