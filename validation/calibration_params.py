@@ -1,7 +1,9 @@
 """Checks of a case's calibration set-points before anything renders.
 
 A case calibrates its cameras on a blackbody at a list of set-points (``setpoints_degC``, ``setpoints_K``,
-``calibration_K``) with one or more calibration models.  Two things make such a list unusable whatever the
+``calibration_K``) with one or more calibration models; its runner declares which lists and which models (with
+their fit options) as :class:`SetpointList` s, beside the code that fits them
+(:data:`pyrosynth.validation.runners.CALIBRATION_SETPOINTS`).  Two things make such a list unusable whatever the
 renders show, and both are refused here, when the suite or ablation loads (one line naming the case, the key, the
 values and the unit; exit status 2 on the command line):
 
@@ -19,21 +21,35 @@ values and the unit; exit status 2 on the command line):
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 __all__ = [
-    "COMPARED_MODELS",
+    "SetpointList",
     "check_calibration_setpoints",
     "fit_refusal",
     "check_setpoint_signal",
-    "calibration_series",
     "case_cameras",
 ]
 
-#: The models ``calibration_models`` compares unless its ``models`` say otherwise.
-COMPARED_MODELS = ("polynomial", "power", "ew2", "ew3")
+
+class SetpointList(NamedTuple):
+    """One list of blackbody set-points a case calibrates on, as its runner declares it
+    (:data:`pyrosynth.validation.runners.CALIBRATION_SETPOINTS`, beside the code that fits them)."""
+
+    key: str  #: the params key that gives the list
+    unit: str  #: the unit the values are written in ("K", "degC")
+    offset_K: float  #: written value + offset_K = K
+    values: list[Any]  #: the set-points as written (one per distinct image)
+    models: frozenset[tuple[str, tuple]]  #: (calibration model, its fit options as sorted (key, value) pairs)
+
+    @staticmethod
+    def fits(fits: dict[str, dict[str, Any]]) -> frozenset[tuple[str, tuple]]:
+        """``models`` from {model: fit options}."""
+        return frozenset((m, tuple(sorted(o.items()))) for m, o in fits.items())
+
+
 #: Set-points a denser series takes instead (:func:`fit_refusal`) [-].
 _DENSE = 16
 
@@ -122,42 +138,11 @@ def check_setpoint_signal(camera: Any, temperatures_K: Any, where: str, unit: st
     )
 
 
-def calibration_series(runner: str, params: dict[str, Any]) -> list[tuple[str, str, float, list[Any], set]]:
-    """The set-point lists a case of ``runner`` calibrates on, each as (parameter key, unit, offset [K] from the
-    written value to K, the values as written, {(model, frozen options)}) ; only lists the case's params give."""
-    p = params
-    out: list[tuple[str, str, float, list[Any], set]] = []
-    if runner == "blackbody_setpoints" and "setpoints_degC" in p:
-        models = {(pipe["calibration"], ()) for pipe in p["pipelines"]}
-        out.append(("setpoints_degC", "degC", 273.15, list(p["setpoints_degC"]), models))
-    elif runner == "calibration_models":
-        models = {(m, ()) for m in p.get("models", COMPARED_MODELS)}
-        out.append(("setpoints_K", "K", 0.0, list(p["setpoints_K"]), models))
-    elif runner in ("plates_angle", "plates_stereo_3d") and "calibration_K" in p:
-        out.append(("calibration_K", "K", 0.0, list(p["calibration_K"]), {(p.get("calibration_model", "ew3"), ())}))
-    elif runner in ("grey_plates_ratio", "soot_ratio_bias", "candle_ratio", "flame_tomography"):
-        if "setpoints_degC" in p:  # the cavity series: one image per distinct set-point
-            options: dict[str, Any] = {}
-            if p.get("calibration_exposure") == "auto":
-                options["fit_offset"] = False  # flames.calibrate_on_cavity: darks at each exposure, no offset
-            if runner == "flame_tomography":
-                pipes = [{"calibration": "band_response"}]
-                if p.get("fit_band_shift_nm") is not None:
-                    options["fit_shift_nm"] = float(p["fit_band_shift_nm"])
-            else:
-                pipes = p["pipelines"]
-            models = {(pipe["calibration"], tuple(sorted(options.items()))) for pipe in pipes}
-            out.append(("setpoints_degC", "degC", 273.15, sorted(set(p["setpoints_degC"])), models))
-    return out
-
-
-def check_calibration_setpoints(
-    runner: str, params: dict[str, Any], where: str, cameras: dict[str, Any] | None = None
-) -> None:
-    """ValueError (one line) when a case's calibration set-points are too few for one of its models (recon's own
-    minimum, :func:`fit_refusal`) or one lies below a camera's noise floor (:func:`check_setpoint_signal`);
+def check_calibration_setpoints(lists: list[SetpointList], where: str, cameras: dict[str, Any] | None = None) -> None:
+    """ValueError (one line) when one of a case's set-point ``lists`` is too short for one of its models (recon's
+    own minimum, :func:`fit_refusal`) or a set-point lies below a camera's noise floor (:func:`check_setpoint_signal`);
     ``cameras``: the built cameras each list is seen by (name → camera), checked for the signal."""
-    for key, unit, offset, values, models in calibration_series(runner, params):
+    for key, unit, offset, values, models in lists:
         w = f"{where}.params.{key}"
         T = np.asarray(values, float) + offset
         for cam in (cameras or {}).values():

@@ -17,7 +17,7 @@ from typing import Any
 from pyrosynth.scenes import checks
 from pyrosynth.scenes.checks import InputTypeError, check_keys, prefixed
 
-__all__ = ["check_case_params", "param_unit", "PARAMS"]
+__all__ = ["check_case_params", "case_scene", "param_unit", "PARAMS", "DEFAULT_SCENES"]
 
 #: A parameter check: ``check(value, where)`` raises TypeError or ValueError naming ``where``.
 Check = Callable[[Any, str], None]
@@ -554,38 +554,33 @@ def check_case_params(runner: str, params: dict[str, Any], where: str) -> None:
     for key, check in fields.items():
         if key in params and check not in (camera, cameras):
             check(params[key], f"{where}.params.{key}")
-    scene = params.get("scene", DEFAULT_SCENES.get(runner))
-    base: str | Path = "."
-    if scene is not None:
-        from pyrosynth.validation.cases.harness import load_doc
-
-        base = load_doc(scene)[1]
+    scene, base = case_scene(runner, params)
     for key, check in fields.items():
         if key in params and check in (camera, cameras):
             check(params[key], f"{where}.params.{key}", base)
     check_cavity_exposure(params, f"{where}.params")
-    _check_calibration_and_bands(runner, params, where, scene, base)
-    if runner == "calibration_models":
-        from pyrosynth.validation.calibration_params import COMPARED_MODELS
-
-        models = list(params.get("models", COMPARED_MODELS))
-        best = params.get("expect_best", "ew3")
-        if best not in models:
-            raise ValueError(f"{where}.params.expect_best must be one of the compared models {models}; got {best!r}")
+    _check_band_shift(params, where, scene, base)
 
 
-def _check_calibration_and_bands(runner: str, params: dict[str, Any], where: str, scene: str | None, base: Any) -> None:
-    """What needs the case's cameras built: its calibration set-points (enough for every model's fit, each above
-    the camera's noise floor: :mod:`pyrosynth.validation.calibration_params`) and a fixed data-sheet band shift
-    (within each band's FWHM: :func:`pyrosynth.validation.knowledge.check_band_shift`)."""
-    from pyrosynth.validation.calibration_params import calibration_series, case_cameras, check_calibration_setpoints
+def case_scene(runner: str, params: dict[str, Any]) -> tuple[str | None, str | Path]:
+    """The scene a case of ``runner`` builds (its ``scene``, else :data:`DEFAULT_SCENES`; None: no scene) and the
+    folder its camera files resolve from."""
+    scene = params.get("scene", DEFAULT_SCENES.get(runner))
+    if scene is None:
+        return None, "."
+    from pyrosynth.validation.cases.harness import load_doc
+
+    return scene, load_doc(scene)[1]
+
+
+def _check_band_shift(params: dict[str, Any], where: str, scene: str | None, base: Any) -> None:
+    """A fixed data-sheet band shift within each band's FWHM of every camera the case calibrates
+    (:func:`pyrosynth.validation.knowledge.check_band_shift`): needs the cameras built."""
+    shift = (params.get("knowledge") or {}).get("band_shift_nm")
+    if shift is None:
+        return
+    from pyrosynth.validation.calibration_params import case_cameras
     from pyrosynth.validation.knowledge import check_band_shift
 
-    shift = (params.get("knowledge") or {}).get("band_shift_nm")
-    if not calibration_series(runner, params) and shift is None:
-        return
-    cams = case_cameras(params, scene, base)
-    if shift is not None:
-        for cam in cams.values():
-            check_band_shift(shift, cam.bands.channels, f"{where}.params.knowledge.band_shift_nm", cam.name)
-    check_calibration_setpoints(runner, params, where, cams)
+    for cam in case_cameras(params, scene, base).values():
+        check_band_shift(shift, cam.bands.channels, f"{where}.params.knowledge.band_shift_nm", cam.name)

@@ -122,13 +122,49 @@ def _default(name: str) -> dict:
     ],
 )
 def test_default_cases_with_unusable_set_points_are_refused_by_the_parameter_check(runner, case, key, values, message):
-    from pyrosynth.validation.case_params import check_case_params
-
+    """The suite's load checks (check_case_params, then check_runner_params with the runner's declared set-point
+    lists) refuse each in one line naming the key; the case's own values pass."""
     params = _default(case)
-    check_case_params(runner, params, f"case {case!r}")
+    _load_check(runner, params, f"case {case!r}")
     with pytest.raises(ValueError, match="^" + re.escape(f"case {case!r}.params.")) as info:
-        check_case_params(runner, {**params, key: values}, f"case {case!r}")
+        _load_check(runner, {**params, key: values}, f"case {case!r}")
     assert message in str(info.value) and "\n" not in str(info.value)
+
+
+def _load_check(runner, params, where):
+    """What the suite runs on a case's params when it loads (validation/suite.py)."""
+    from pyrosynth.validation.case_params import check_case_params
+    from pyrosynth.validation.runners import check_runner_params
+
+    check_case_params(runner, params, where)
+    check_runner_params(runner, params, where)
+
+
+def test_every_runner_that_calibrates_on_set_points_declares_them():
+    """Each runner whose params take a set-point list declares what it fits to it; the declarations give the models
+    and options the runners fit (the cavity's offset-free fit at its own exposure, the tomography's band shift)."""
+    from pyrosynth.validation.case_params import PARAMS
+    from pyrosynth.validation.runners import CALIBRATION_SETPOINTS
+
+    keys = ("setpoints_degC", "setpoints_K", "calibration_K")
+    takes = {r for r, (fields, _) in PARAMS.items() if any(k in fields for k in keys)}
+    assert takes == set(CALIBRATION_SETPOINTS)
+    tomo = _default("candle_tomography")
+    [lst] = CALIBRATION_SETPOINTS["flame_tomography"]({**tomo, "setpoints_degC": [800.0, 900.0, 900.0, 1000.0]})
+    assert lst.values == [800.0, 900.0, 1000.0] and lst.offset_K == 273.15
+    shift = float(tomo["fit_band_shift_nm"])
+    fit_offset = () if tomo.get("calibration_exposure") != "auto" else (("fit_offset", False),)
+    assert lst.models == {("band_response", tuple(sorted((("fit_shift_nm", shift), *fit_offset))))}
+    [plates] = CALIBRATION_SETPOINTS["plates_angle"]({"calibration_K": [600.0, 650.0]})
+    assert plates.models == {("ew3", ())}
+    assert CALIBRATION_SETPOINTS["plates_angle"]({}) == []
+
+
+def test_calibration_models_expects_a_compared_model_to_rank_first():
+    params = _default("calibration_models")
+    _load_check("calibration_models", params, "case 'm'")
+    with pytest.raises(ValueError, match=r"^case 'm'.params.expect_best must be one of the compared models"):
+        _load_check("calibration_models", {**params, "models": ["power", "ew2"], "expect_best": "ew3"}, "case 'm'")
 
 
 def test_the_coldest_visible_set_point_is_where_the_signal_meets_the_noise_floor():

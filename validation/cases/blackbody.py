@@ -42,6 +42,7 @@ from pyrosynth.recon.methods import MethodInputs
 from pyrosynth.recon.registry import calibrate_camera, run_method
 from pyrosynth.sim.physics.constants import C2
 from pyrosynth.sim.physics.radiometry import brightness_temperature, planck_radiance
+from pyrosynth.validation.calibration_params import SetpointList
 from pyrosynth.validation.case import Case, CaseResult
 from pyrosynth.validation.cases.harness import (
     StageTimer,
@@ -62,12 +63,21 @@ from pyrosynth.validation.sessions.recipes import integration_time_for_level
 __all__ = [
     "run_blackbody_setpoints",
     "run_calibration_models",
+    "COMPARED_MODELS",
+    "setpoint_lists_blackbody",
+    "setpoint_lists_models",
+    "check_expect_best",
     "cubic_greylevel_intensity",
     "cubic_greylevel_reading_K",
     "reading_floor_K",
     "roi_mean_bound_dn",
     "shifted_frame",
 ]
+
+#: The models ``calibration_models`` compares unless its ``models`` say otherwise.
+COMPARED_MODELS = ("polynomial", "power", "ew2", "ew3")
+#: The model ``calibration_models`` expects to rank first in Table 1 unless ``expect_best`` says otherwise.
+EXPECTED_BEST = "ew3"
 
 #: ADC rounding of a frame's ROI mean at its worst [DN]: every pixel of a noise-free ROI may round the same way.
 ROUNDING_DN = 0.5
@@ -237,6 +247,29 @@ def shifted_frame(frame: Frame, shift_dn: Mapping[str, float]) -> Frame:
         return frame
     signals = {k: np.asarray(v) + shift_dn.get(k, 0.0) for k, v in frame.signals.items()}
     return replace(frame, signals=signals)
+
+
+def setpoint_lists_blackbody(p: dict[str, Any]) -> list[SetpointList]:
+    """The set-points ``blackbody_setpoints`` calibrates on (``setpoints_degC``, each pipeline's model, default
+    fit options), for the load check (:mod:`pyrosynth.validation.calibration_params`)."""
+    if "setpoints_degC" not in p:
+        return []
+    fits: dict[str, dict[str, Any]] = {pipe["calibration"]: {} for pipe in p["pipelines"]}
+    return [SetpointList("setpoints_degC", "degC", 273.15, list(p["setpoints_degC"]), SetpointList.fits(fits))]
+
+
+def setpoint_lists_models(p: dict[str, Any]) -> list[SetpointList]:
+    """The set-points ``calibration_models`` fits every compared model to (``setpoints_K``)."""
+    fits: dict[str, dict[str, Any]] = {m: {} for m in p.get("models", COMPARED_MODELS)}
+    return [SetpointList("setpoints_K", "K", 0.0, list(p["setpoints_K"]), SetpointList.fits(fits))]
+
+
+def check_expect_best(p: dict[str, Any], where: str) -> None:
+    """ValueError (one line) unless ``calibration_models``' ``expect_best`` is one of the models it compares."""
+    models = list(p.get("models", COMPARED_MODELS))
+    best = p.get("expect_best", EXPECTED_BEST)
+    if best not in models:
+        raise ValueError(f"{where}.params.expect_best must be one of the compared models {models}; got {best!r}")
 
 
 def run_blackbody_setpoints(case: Case, workdir: Path) -> CaseResult:
@@ -445,7 +478,7 @@ def run_calibration_models(case: Case, workdir: Path) -> CaseResult:
     )
     setpoints = tuple(float(t) for t in p["setpoints_K"])
     frames = int(p.get("frames", 4))
-    models = tuple(p.get("models", ("polynomial", "power", "ew2", "ew3")))
+    models = tuple(p.get("models", COMPARED_MODELS))
     tables = {
         "table1": (float(p.get("level", 0.75)),),
         "table2": tuple(float(v) for v in p.get("levels", (0.25, 0.35, 0.45, 0.55, 0.65, 0.75))),
@@ -502,7 +535,7 @@ def run_calibration_models(case: Case, workdir: Path) -> CaseResult:
                 result.metrics[f"{name} {m}"] = temperature_metrics(est, series.temperature)
             ranking = comp.ranking()
             result.notes.append(f"{label}: ranking by mean error {' < '.join(ranking)}")
-        best = p.get("expect_best", "ew3")
+        best = p.get("expect_best", EXPECTED_BEST)
         rank1 = comparisons["table1"][1].ranking()[0]
         result.extra_checks.append(
             {"threshold": f"{best} ranks first in Table 1", "group": "table1", "value": rank1, "passed": rank1 == best}

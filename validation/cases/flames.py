@@ -38,6 +38,7 @@ from pyrosynth.recon.lab_data import BlackbodySeries
 from pyrosynth.recon.methods import MethodInputs
 from pyrosynth.recon.registry import calibrate_camera, run_method
 from pyrosynth.sim.physics.spectral import SpectralQuadrature
+from pyrosynth.validation.calibration_params import SetpointList
 from pyrosynth.validation.case import Case, CaseResult
 from pyrosynth.validation.case_params import check_cavity_exposure
 from pyrosynth.validation.cases.blackbody import reading_floor_K, roi_mean_bound_dn, shifted_frame
@@ -58,7 +59,14 @@ from pyrosynth.validation.knowledge import LabKnowledge, case_knowledge
 from pyrosynth.validation.metrics import temperature_metrics
 from pyrosynth.validation.sessions.recipes import integration_time_for_level
 
-__all__ = ["run_candle_ratio", "run_soot_ratio_bias", "CAVITY_SETPOINTS_DEGC", "cavity_fit_options"]
+__all__ = [
+    "run_candle_ratio",
+    "run_soot_ratio_bias",
+    "CAVITY_SETPOINTS_DEGC",
+    "cavity_fit_options",
+    "cavity_fits",
+    "setpoint_lists_cavity",
+]
 
 #: The cavity's calibration set-points [°C] when a case gives no ``setpoints_degC``.
 CAVITY_SETPOINTS_DEGC = (800.0, 850.0, 900.0, 950.0, 1000.0)
@@ -98,6 +106,21 @@ def cavity_fit_options(p: dict[str, Any], options: dict[str, Any] | None = None)
     if p.get("calibration_exposure", "measurement") == "auto":
         out["fit_offset"] = False
     return out
+
+
+def cavity_fits(p: dict[str, Any], options: dict[str, Any] | None = None) -> dict[str, dict[str, Any]]:
+    """{calibration model: fit options} of the cavity calibration of a case with params ``p``: each pipeline's
+    model, with :func:`cavity_fit_options`."""
+    return {pipe["calibration"]: cavity_fit_options(p, options) for pipe in p["pipelines"]}
+
+
+def setpoint_lists_cavity(p: dict[str, Any], options: dict[str, Any] | None = None) -> list[SetpointList]:
+    """The cavity set-points a flame or grey-plates case calibrates on (``setpoints_degC``, one image per distinct
+    value) with :func:`cavity_fits`, for the load check (:mod:`pyrosynth.validation.calibration_params`)."""
+    if "setpoints_degC" not in p:
+        return []
+    values = sorted(set(p["setpoints_degC"]))
+    return [SetpointList("setpoints_degC", "degC", 273.15, values, SetpointList.fits(cavity_fits(p, options)))]
 
 
 def calibrate_on_cavity(
@@ -140,7 +163,7 @@ def _cavity_calibration(
     setpoints = sorted(images)
     frames = int(p.get("calibration_frames", 4))
     check_cavity_exposure(p, "cavity calibration")
-    names = {pipe["calibration"] for pipe in p["pipelines"]}
+    fits = cavity_fits(p, options)  # the same options for every model:
     options = cavity_fit_options(p, options)
     if p.get("calibration_exposure", "measurement") == "auto":
         level = float(p.get("calibration_level", 0.8))
@@ -173,7 +196,7 @@ def _cavity_calibration(
     )
     nominal = knowledge.nominal_camera(cam)
     with timer("recon"):
-        models = {name: calibrate_camera(name, series, nominal, channels=("R", "G"), **options) for name in names}
+        models = {name: calibrate_camera(name, series, nominal, channels=("R", "G"), **o) for name, o in fits.items()}
     return _CavityCalibration(
         models=models,
         nominal=nominal,

@@ -27,6 +27,7 @@ from pyrosynth.recon.methods import MethodInputs
 from pyrosynth.recon.registry import calibrate_camera, run_method
 from pyrosynth.recon.true_temperature import EmissivityTable
 from pyrosynth.sim.physics.emissivity import directional_emissivity
+from pyrosynth.validation.calibration_params import SetpointList
 from pyrosynth.validation.case import Case, CaseResult
 from pyrosynth.validation.cases.harness import (
     StageTimer,
@@ -42,7 +43,28 @@ from pyrosynth.validation.lab import calibrator_radiance_temperature, centre_roi
 from pyrosynth.validation.metrics import temperature_metrics
 from pyrosynth.validation.sessions.recipes import flat_blackbody_scene, integration_time_for_level
 
-__all__ = ["run_plates_angle", "emissivity_table", "check_emissivity_error", "uncorrected_growth_check", "mean_valid"]
+__all__ = [
+    "run_plates_angle",
+    "emissivity_table",
+    "check_emissivity_error",
+    "uncorrected_growth_check",
+    "mean_valid",
+    "CALIBRATION_MODEL",
+    "setpoint_lists_plates",
+]
+
+#: The radiometric model a plates case (``plates_angle``, ``plates_stereo_3d``) fits to its flat-blackbody
+#: set-points unless ``calibration_model`` names another.
+CALIBRATION_MODEL = "ew3"
+
+
+def setpoint_lists_plates(p: dict[str, Any]) -> list[SetpointList]:
+    """The flat-blackbody set-points a plates case calibrates on (``calibration_K``, its ``calibration_model``),
+    for the load check (:mod:`pyrosynth.validation.calibration_params`)."""
+    if "calibration_K" not in p:
+        return []
+    fits: dict[str, dict[str, Any]] = {p.get("calibration_model", CALIBRATION_MODEL): {}}
+    return [SetpointList("calibration_K", "K", 0.0, list(p["calibration_K"]), SetpointList.fits(fits))]
 
 
 def emissivity_table(
@@ -243,7 +265,7 @@ def run_plates_angle(case: Case, workdir: Path) -> CaseResult:
             signals={ch: np.array(sig)},
             dark={ch: np.full(len(cal_T), dark.signals[ch][roi].mean())},
         )
-        models = calibrate_camera(p.get("calibration_model", "ew3"), series, nominal, channels=(ch,))
+        models = calibrate_camera(p.get("calibration_model", CALIBRATION_MODEL), series, nominal, channels=(ch,))
 
     # --- the plates at each stage angle
     lam = np.linspace(nominal[ch].wavelength[0], nominal[ch].wavelength[-1], 181)
@@ -360,7 +382,7 @@ def run_plates_angle(case: Case, workdir: Path) -> CaseResult:
     result.extra_checks.append(uncorrected_growth_check(metal, curves[f"{metal} constant ε(0°)"], angles))
     result.notes.append(
         f"camera {cam.name}: {cam.resolution[0]}×{cam.resolution[1]} px, exposure {t_int * 1e6:.3g} µs, "
-        f"{frames} frames averaged, calibration {p.get('calibration_model', 'ew3')} on "
+        f"{frames} frames averaged, calibration {p.get('calibration_model', CALIBRATION_MODEL)} on "
         f"{cal_T[0]:.0f}–{cal_T[-1]:.0f} K; emissivity table error {eps_error:+.3g}"
     )
     return result

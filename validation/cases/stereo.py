@@ -39,7 +39,7 @@ from pyrosynth.recon.stereo_pipeline import StereoPipeline
 from pyrosynth.recon.true_temperature import EmissivityTable
 from pyrosynth.validation.case import Case, CaseResult
 from pyrosynth.validation.cases.harness import StageTimer, build_series, load_doc
-from pyrosynth.validation.cases.plates import emissivity_table
+from pyrosynth.validation.cases.plates import CALIBRATION_MODEL, emissivity_table
 from pyrosynth.validation.cases.stereo_scoring import plate_regions, score_lab
 from pyrosynth.validation.knowledge import LabKnowledge, case_knowledge
 from pyrosynth.validation.sessions.board_poses import random_board_poses
@@ -205,7 +205,7 @@ def run_plates_stereo_3d(case: Case, workdir: Path) -> CaseResult:
             pipeline=pipeline,
             emissivity=tables,
             regions=plate_regions,
-            calibration_model=p.get("calibration_model", "ew3"),
+            calibration_model=p.get("calibration_model", CALIBRATION_MODEL),
             match_on=p.get("match_on", "speckle"),
             radiometry_options=radiometry,
         )

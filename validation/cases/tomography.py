@@ -51,7 +51,9 @@ import scipy.sparse as sp
 from pyrosynth.recon.plenoptic_camera import CalibratedPlenopticCamera, MicrolensArray, PlenopticIntrinsics
 from pyrosynth.recon.tomography import ReconGrid, solve, voxel_temperature_ratio
 from pyrosynth.recon.tomography_solvers import lipschitz_constant
+from pyrosynth.validation.calibration_params import SetpointList
 from pyrosynth.validation.case import Case, CaseResult
+from pyrosynth.validation.cases.flames import setpoint_lists_cavity
 from pyrosynth.validation.cases.harness import (
     StageTimer,
     auto_exposure,
@@ -74,7 +76,15 @@ from pyrosynth.validation.cases.tomography_scoring import (
 from pyrosynth.validation.knowledge import case_knowledge
 from pyrosynth.validation.tomography_lab import reconstruct_tomography, write_tomography
 
-__all__ = ["run_flame_tomography", "recon_camera_of", "metric_groups", "lab_group", "STANDIN_SIGMA", "LAB_GROUPS"]
+__all__ = [
+    "run_flame_tomography",
+    "setpoint_lists_tomography",
+    "recon_camera_of",
+    "metric_groups",
+    "lab_group",
+    "STANDIN_SIGMA",
+    "LAB_GROUPS",
+]
 
 #: 1σ of the plenoptic calibration (case plenoptic_calibration, docs/plenoptic-calibration.md) used by the
 #: ``standin`` calibrated camera: relative f, L, l_m [-]; principal point [m on the sensor] (3.3 px of 5.5 µm).
@@ -429,6 +439,21 @@ class _Scorer:
         return rows
 
 
+def _cavity_fit(p: dict[str, Any]) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """The cavity calibration's pipelines and fit options: the ``band_response`` model (carried to the flame's
+    exposure by t), with the unit's band shifts fitted when ``fit_band_shift_nm`` bounds them (else the data
+    sheet's bands)."""
+    shift = p.get("fit_band_shift_nm")
+    return [{"calibration": "band_response"}], ({} if shift is None else {"fit_shift_nm": float(shift)})
+
+
+def setpoint_lists_tomography(p: dict[str, Any]) -> list[SetpointList]:
+    """The cavity set-points ``flame_tomography`` calibrates on, with :func:`_cavity_fit`'s model and options, for
+    the load check (:mod:`pyrosynth.validation.calibration_params`)."""
+    pipelines, options = _cavity_fit(p)
+    return setpoint_lists_cavity({**p, "pipelines": pipelines}, options)
+
+
 def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
     """See the module docstring.  Params: ``scene``, ``camera`` (plenoptic table with a sensor; its
     ``resolution`` is the sensor window), ``grid`` ({bounds_min, bounds_max [m], shape [nz, ny, nx]}),
@@ -632,13 +657,10 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
         "position": list(np.asarray(cam_table["position"], float) - aim),
         "look_at": [0.0, 0.0, 0.0],
     }
-    cal_p = {**p, "camera": cal_table, "pipelines": [{"calibration": "band_response"}], "setpoints_degC": setpoints}
-    # the lab fits its unit's band shifts on the cavity series (None: the data sheet's bands)
-    shift = p.get("fit_band_shift_nm")
-    models, nominal, t_cal = calibrate_on_cavity(
-        cam, cal_p, timer, t_int, knowledge=knowledge, options=None if shift is None else {"fit_shift_nm": shift}
-    )
-    if shift is not None:  # the temperatures then come from the fitted bands
+    pipelines, options = _cavity_fit(p)
+    cal_p = {**p, "camera": cal_table, "pipelines": pipelines, "setpoints_degC": setpoints}
+    models, nominal, t_cal = calibrate_on_cavity(cam, cal_p, timer, t_int, knowledge=knowledge, options=options)
+    if "fit_shift_nm" in options:  # the temperatures then come from the fitted bands
         nominal = nominal.with_channels({b: models["band_response"][b].band for b in ("R", "G")})
     dark = lab_frame(
         cam, expose(cam, np.zeros_like(image), timer, integration_time=t_int, seed=5, frames=max(frames, 4)), t_int
@@ -672,7 +694,7 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
         **{k: float(v) for k, v in cal_info.items() if isinstance(v, (int, float))},
         **(
             {f"band_shift_{b}_nm": models["band_response"][b].band_shift_nm for b in ("R", "G")}
-            if shift is not None
+            if "fit_shift_nm" in options
             else {}
         ),
         **_ray_errors_mm(cal_cam, recon_camera_of(cam), grid),
