@@ -225,10 +225,10 @@ def test_cavity_series_at_its_own_exposure() -> None:
     t_meas = integration_time_for_level(cam, radiance_of_blackbody(cam, 1273.15), 0.05)
     fits = {}
     for mode in ("measurement", "auto"):
-        models, _, t = calibrate_on_cavity(
+        cal = calibrate_on_cavity(
             cam, {**p, "calibration_exposure": mode}, timer, t_meas, images, knowledge=LabKnowledge(oracle=True)
         )
-        fits[mode] = (models["band_response"], t)
+        fits[mode] = (cal.models["band_response"], cal.integration_time)
     (m_meas, t1), (m_auto, t2) = fits["measurement"], fits["auto"]
     assert t1 == t_meas and t2 > 10 * t_meas
     s = cam.sensor

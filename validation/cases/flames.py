@@ -63,6 +63,8 @@ __all__ = [
     "run_candle_ratio",
     "run_soot_ratio_bias",
     "CAVITY_SETPOINTS_DEGC",
+    "CavityCalibration",
+    "calibrate_on_cavity",
     "cavity_fit_options",
     "cavity_fits",
     "setpoint_lists_cavity",
@@ -86,8 +88,8 @@ def _cavity_images(cam: Any, p: dict[str, Any], timer: StageTimer) -> dict[float
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
-class _CavityCalibration:
-    """What :func:`_cavity_calibration` returns: the fitted models per calibration name, the nominal camera, the
+class CavityCalibration:
+    """What :func:`calibrate_on_cavity` returns: the fitted models per calibration name, the nominal camera, the
     series' integration time [s], the series, the bound on each set-point's ROI-mean signal per channel [DN]
     (:func:`~pyrosynth.validation.cases.blackbody.roi_mean_bound_dn`) and the options every fit was given."""
 
@@ -132,10 +134,10 @@ def calibrate_on_cavity(
     *,
     knowledge: LabKnowledge,
     options: dict[str, Any] | None = None,
-) -> tuple[dict, Any, float]:
-    """Calibrate ``cam`` on the cavity blackbody series: returns {calibration name: per-channel models}, the
-    nominal camera (the lab's data sheet, from ``knowledge``, which also gives the controller's set-points and the
-    maker's ε_eff), and the series' integration time [s]; ``options`` go to every model's fit.
+) -> CavityCalibration:
+    """Calibrate ``cam`` on the cavity blackbody series (:class:`CavityCalibration`): each pipeline's model, fitted
+    with ``options`` (:func:`cavity_fits`), the nominal camera the lab's data sheet gives (from ``knowledge``, which
+    also gives the controller's set-points and the maker's ε_eff), the series and its integration time [s].
 
     The series is exposed at the measurement's ``t_int`` (``calibration_exposure = "measurement"``, the default:
     the light-field paper's 0.3 ms for both), or (``"auto"``) at the lab's own auto-exposure on the hottest
@@ -144,21 +146,6 @@ def calibrate_on_cavity(
     calibrates the linear ``band_response`` model only (net DN = k t L_b, carried to ``t_int`` by t; darks at each
     exposure are subtracted, so no offset is fitted); the other models map grey levels at one exposure and are
     refused (:func:`~pyrosynth.validation.case_params.check_cavity_exposure`, at the parameter check and here)."""
-    c = _cavity_calibration(cam, p, timer, t_int, images, knowledge=knowledge, options=options)
-    return c.models, c.nominal, c.integration_time
-
-
-def _cavity_calibration(
-    cam: Any,
-    p: dict[str, Any],
-    timer: StageTimer,
-    t_int: float,
-    images: dict[float, np.ndarray] | None = None,
-    *,
-    knowledge: LabKnowledge,
-    options: dict[str, Any] | None = None,
-) -> _CavityCalibration:
-    """:func:`calibrate_on_cavity`, with the series, each set-point's signal bound and the fit options."""
     images = images if images is not None else _cavity_images(cam, p, timer)
     setpoints = sorted(images)
     frames = int(p.get("calibration_frames", 4))
@@ -197,7 +184,7 @@ def _cavity_calibration(
     nominal = knowledge.nominal_camera(cam)
     with timer("recon"):
         models = {name: calibrate_camera(name, series, nominal, channels=("R", "G"), **o) for name, o in fits.items()}
-    return _CavityCalibration(
+    return CavityCalibration(
         models=models,
         nominal=nominal,
         integration_time=t_int,
@@ -300,7 +287,8 @@ def run_candle_ratio(case: Case, workdir: Path) -> CaseResult:
     readouts = p.get("readouts", [{"label": "", "bayer": cam.sensor.bayer}])
     for ro in readouts:
         cam_ro = replace(cam, sensor=cam.sensor.with_overrides(bayer=ro.get("bayer", cam.sensor.bayer)))
-        models, nominal, _ = calibrate_on_cavity(cam_ro, p, timer, t_int, cavity, knowledge=knowledge)
+        cal = calibrate_on_cavity(cam_ro, p, timer, t_int, cavity, knowledge=knowledge)
+        models, nominal = cal.models, cal.nominal
         zero = np.zeros_like(image)
         dark = lab_frame(
             cam_ro, expose(cam_ro, zero, timer, integration_time=t_int, seed=5, frames=max(frames, 4)), t_int
@@ -482,7 +470,7 @@ def run_soot_ratio_bias(case: Case, workdir: Path) -> CaseResult:
         integration_time_for_level(cam, float(image[..., 0].max()), 0.8),
         integration_time_for_level(cam, radiance_of_blackbody(cam, 1273.15), 0.95),
     )
-    cal = _cavity_calibration(cam, {**p, "camera": cam_table}, timer, t_int, knowledge=knowledge)
+    cal = calibrate_on_cavity(cam, {**p, "camera": cam_table}, timer, t_int, knowledge=knowledge)
     models, nominal = cal.models, cal.nominal
     dark = lab_frame(cam, expose(cam, np.zeros_like(image), timer, integration_time=t_int, seed=2), t_int)
     frame = lab_frame(

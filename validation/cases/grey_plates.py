@@ -77,7 +77,8 @@ def run_grey_plates_ratio(case: Case, workdir: Path) -> CaseResult:
     t_int = integration_time_for_level(
         cam, max(radiance_of_blackbody(cam, T, max(emissivities)), radiance_of_blackbody(cam, 1273.15)), 0.9
     )
-    models, nominal, t_cal = calibrate_on_cavity(cam, {**p, "camera": cam_table}, timer, t_int, knowledge=knowledge)
+    cal = calibrate_on_cavity(cam, {**p, "camera": cam_table}, timer, t_int, knowledge=knowledge)
+    models, nominal, t_cal = cal.models, cal.nominal, cal.integration_time
     frames = int(p.get("frames", 1))
     dark = lab_frame(
         cam,

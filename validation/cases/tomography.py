@@ -659,7 +659,8 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
     }
     pipelines, options = _cavity_fit(p)
     cal_p = {**p, "camera": cal_table, "pipelines": pipelines, "setpoints_degC": setpoints}
-    models, nominal, t_cal = calibrate_on_cavity(cam, cal_p, timer, t_int, knowledge=knowledge, options=options)
+    cal = calibrate_on_cavity(cam, cal_p, timer, t_int, knowledge=knowledge, options=options)
+    models, nominal, t_cal = cal.models, cal.nominal, cal.integration_time
     if "fit_shift_nm" in options:  # the temperatures then come from the fitted bands
         nominal = nominal.with_channels({b: models["band_response"][b].band for b in ("R", "G")})
     dark = lab_frame(
