@@ -58,6 +58,30 @@ def test_sample_volume_is_exact_for_linear_fields() -> None:
     np.testing.assert_allclose(sample_volume(V, LO, HI, p), 3 * p[:, 0] - 2 * p[:, 1] + 5 * p[:, 2] + 1, atol=1e-12)
 
 
+def test_sample_volume_reads_a_reconstruction_where_it_has_values() -> None:
+    """With skip_nan a neighbour without a value is left out and the others' trilinear weights renormalised: a
+    constant field reads its constant with a hole beside the point; the value is the hand-computed weighted mean of
+    the seven others; with every neighbour a hole, NaN; without skip_nan one hole spoils the value."""
+    x, y, z = grid_centres(LO, HI, SHAPE)
+    q = np.array([[0.3 * x[3] + 0.7 * x[4], 0.6 * y[2] + 0.4 * y[3], 0.5 * z[5] + 0.5 * z[6]]])
+    V = np.full(SHAPE, 1500.0)
+    V[5, 2, 3] = np.nan
+    assert np.isnan(sample_volume(V, LO, HI, q)[0])
+    assert sample_volume(V, LO, HI, q, skip_nan=True)[0] == pytest.approx(1500.0, rel=1e-12)
+    Z, Y, X = np.meshgrid(z, y, x, indexing="ij")
+    L = 1e4 * X + 3e4 * Y + 2e4 * Z
+    L[5, 2, 3] = np.nan
+    num = den = 0.0
+    for iz, wz in ((5, 0.5), (6, 0.5)):
+        for iy, wy in ((2, 0.6), (3, 0.4)):
+            for ix, wx in ((3, 0.3), (4, 0.7)):
+                if np.isfinite(L[iz, iy, ix]):
+                    num, den = num + wz * wy * wx * L[iz, iy, ix], den + wz * wy * wx
+    assert sample_volume(L, LO, HI, q, skip_nan=True)[0] == pytest.approx(num / den, rel=1e-9)
+    L[5:7, 2:4, 3:5] = np.nan
+    assert np.isnan(sample_volume(L, LO, HI, q, skip_nan=True)[0])
+
+
 def test_axisymmetry_closed_form() -> None:
     r, th, Z = _polar()
     f = np.exp(-((r / 0.004) ** 2)) * (1 + Z / 0.04)

@@ -422,7 +422,9 @@ class _Scorer:
         rows = []
         lo, hi = self.grid.bounds_min_m, self.grid.bounds_max_m
         true_voxel = sample_volume(self.truth["temperature_K"], lo, hi, self.probes)
-        est = {g: sample_volume(self.volumes[g]["temperature_K"], lo, hi, self.probes) for g in groups}
+        # a reconstruction's temperature read where it has one: voxels below recon's emission cut are left out of
+        # the probe's eight neighbours (their weights renormalised), as a thermocouple reads the gas around it
+        est = {g: sample_volume(self.volumes[g]["temperature_K"], lo, hi, self.probes, skip_nan=True) for g in groups}
         for k, q in enumerate(self.probes):
             row = {
                 "probe": k + 1,
@@ -722,21 +724,43 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
             for row, ok in zip(rows, inside):
                 row["in the flame"] = bool(ok)
             errs = np.array([r[f"{g3} error [%]"] for r in rows])
-            for sel, what, informational in (
-                (inside, "inside the flame", False),
-                (~inside, "outside the flame (no emission to measure: finding)", True),
-            ):
-                if not sel.any():
-                    continue
-                e = errs[sel]
+            threshold = (
+                f"{g3}: every probe inside the flame within 3.31 % of the local gas temperature "
+                "(the light-field paper's agreement with its thermocouples)"
+            )
+            unread = [k for k in np.flatnonzero(inside) if not np.isfinite(errs[k])]
+            check: dict[str, Any] = {"threshold": threshold, "group": g3}
+            if not inside.any():
+                check |= {
+                    "value": None,
+                    "passed": False,
+                    "why": "no probe lies inside the flame (voxels >= "
+                    f"{100 * fraction:g} % of the peak G emission): none measures a temperature",
+                }
+            elif unread:
+                where = "; ".join(
+                    f"probe {k + 1} at ({', '.join(f'{1e3 * c:g}' for c in probes[k])}) mm" for k in unread
+                )
+                check |= {
+                    "value": None,
+                    "passed": False,
+                    "why": f"{where}: none of its 8 neighbouring voxels got a "
+                    "temperature (all below recon's emission cut)",
+                }
+            else:
+                e = np.abs(errs[inside])
+                check |= {"value": float(e.max()), "passed": bool(np.all(e <= 3.31))}
+            result.extra_checks.append(check)
+            if (~inside).any():
+                e = errs[~inside]
                 result.extra_checks.append(
                     {
-                        "threshold": f"{g3}: every probe {what} within 3.31 % of the local gas temperature "
-                        "(the light-field paper's agreement with its thermocouples)",
+                        "threshold": f"{g3}: every probe outside the flame (no emission to measure: finding) within "
+                        "3.31 % of the local gas temperature (the light-field paper's agreement with its thermocouples)",
                         "group": g3,
-                        "value": float(np.max(np.abs(e))) if np.isfinite(e).all() else None,
-                        "passed": None if informational else bool(np.isfinite(e).all() and np.all(np.abs(e) <= 3.31)),
-                        **({"informational": True} if informational else {}),
+                        "value": float(np.nanmax(np.abs(e))) if np.isfinite(e).any() else None,
+                        "passed": None,
+                        "informational": True,
                     }
                 )
         for name, vol in scorer.volumes.items():

@@ -99,9 +99,13 @@ def emission_metrics(estimate: NDArray, truth: NDArray, mask: NDArray) -> dict[s
     }
 
 
-def sample_volume(volume: NDArray, bounds_min: Any, bounds_max: Any, points: Any) -> NDArray[np.float64]:
+def sample_volume(
+    volume: NDArray, bounds_min: Any, bounds_max: Any, points: Any, *, skip_nan: bool = False
+) -> NDArray[np.float64]:
     """Trilinear values of ``volume`` [z, y, x] at world points (n, 3) [m], voxel-centre samples clamped at the
-    outermost centres; NaN neighbours give NaN."""
+    outermost centres.  A NaN neighbour (of non-zero weight) gives NaN, or with ``skip_nan`` is left out and the
+    other neighbours' weights renormalised (NaN only when none has a value): a reconstruction's field read where
+    it has values."""
     V = np.asarray(volume, float)
     p = np.atleast_2d(np.asarray(points, float))
     nz, ny, nx = V.shape
@@ -111,6 +115,7 @@ def sample_volume(volume: NDArray, bounds_min: Any, bounds_max: Any, points: Any
     i0 = np.minimum(np.floor(u).astype(int), np.maximum(n.astype(int) - 2, 0))
     f = u - i0
     out = np.zeros(len(p))
+    weight = np.zeros(len(p))
     for dz in (0, 1):
         for dy in (0, 1):
             for dx in (0, 1):
@@ -123,7 +128,13 @@ def sample_volume(volume: NDArray, bounds_min: Any, bounds_max: Any, points: Any
                 iy = np.minimum(i0[:, 1] + dy, ny - 1)
                 iz = np.minimum(i0[:, 2] + dz, nz - 1)
                 v = V[iz, iy, ix]
+                if skip_nan:
+                    w = np.where(np.isfinite(v), w, 0.0)
                 out += np.where(w > 0, w * v, 0.0)  # a NaN neighbour of weight 0 does not spoil the value
+                weight += w
+    if skip_nan:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(weight > 0, out / np.where(weight > 0, weight, 1.0), np.nan)
     return out
 
 
