@@ -54,6 +54,7 @@ __all__ = [
     "get_method",
     "run_method",
     "available_calibration_models",
+    "calibration_model",
     "fit_calibration",
     "calibrate_camera",
 ]
@@ -104,6 +105,8 @@ class CalibrationModelInfo:
     provides : tuple of str  Capabilities of the fitted model (``temperature``, ``spectral_radiance``, ``band_radiance``).
     single_integration_time : bool  The series must have one integration time.
     options : mapping      Option names and their defaults.
+    coefficients : callable or None  ``coefficients(**options) -> int``: how many coefficients the fit determines
+                           per channel with those options (all of them given); None: not stated.
     """
 
     name: str
@@ -113,9 +116,15 @@ class CalibrationModelInfo:
     provides: tuple[str, ...]
     single_integration_time: bool = False
     options: Mapping[str, Any] = field(default_factory=dict)
+    coefficients: Callable[..., int] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "options", ReadOnlyMapping(dict(self.options)))
+
+    def coefficient_count(self, **options: Any) -> int | None:
+        """Coefficients the fit determines per channel with ``options`` (the defaults for those not given) [-]:
+        a series of no more set-points leaves its fit no residual to show (None: not stated)."""
+        return None if self.coefficients is None else int(self.coefficients(**{**self.options, **options}))
 
 
 @dataclass(frozen=True, slots=True)
@@ -264,6 +273,7 @@ CALIBRATION_MODELS = Registry(
             provides=("temperature", "spectral_radiance"),
             single_integration_time=True,
             options={"full_scale_dn": 1.0, "wavelength": None},
+            coefficients=lambda **_: 4,
         ),
         "band_response": CalibrationModelInfo(
             name="band_response",
@@ -272,6 +282,7 @@ CALIBRATION_MODELS = Registry(
             reference="light-field paper eqs. 12-14 (H = A ∫ L Y dλ)",
             provides=("temperature", "spectral_radiance", "band_radiance"),
             options={"fit_offset": True, "fit_shift_nm": None},
+            coefficients=lambda fit_offset, fit_shift_nm: 1 + int(bool(fit_offset)) + int(fit_shift_nm is not None),
         ),
         "polynomial": CalibrationModelInfo(
             name="polynomial",
@@ -280,6 +291,7 @@ CALIBRATION_MODELS = Registry(
             reference="stereo-NIR paper eq. 13",
             provides=("temperature",),
             options={"n": 4, "m": 4},
+            coefficients=lambda n, m: n + 1 + m,
         ),
         "power": CalibrationModelInfo(
             name="power",
@@ -287,6 +299,7 @@ CALIBRATION_MODELS = Registry(
             summary="T = a I^b t^c",
             reference="stereo-NIR paper eq. 14",
             provides=("temperature",),
+            coefficients=lambda: 3,
         ),
         "ew2": CalibrationModelInfo(
             name="ew2",
@@ -294,6 +307,7 @@ CALIBRATION_MODELS = Registry(
             summary="ln(I/t) = ln D − c2 a0/T − c2 a1/T²",
             reference="stereo-NIR paper eqs. 9-11, degree 2",
             provides=("temperature",),
+            coefficients=lambda: 3,
         ),
         "ew3": CalibrationModelInfo(
             name="ew3",
@@ -301,6 +315,7 @@ CALIBRATION_MODELS = Registry(
             summary="ln(I/t) = ln D − c2 a0/T − c2 a1/T² − c2 a2/T³",
             reference="stereo-NIR paper eqs. 9-11, degree 3",
             provides=("temperature",),
+            coefficients=lambda: 4,
         ),
     },
 )
@@ -333,6 +348,11 @@ def run_method(name: str, inputs: _m.MethodInputs, *, registry: Registry | None 
     if info.needs_angle and inputs.observation_angle is None:
         raise ValueError(f"method {name!r} needs the observation angle (inputs.observation_angle is None)")
     return info.function(inputs, **options)
+
+
+def calibration_model(name: str, registry: Registry | None = None) -> CalibrationModelInfo:
+    """The :class:`CalibrationModelInfo` registered as ``name`` (ValueError listing the available ones)."""
+    return (active(CALIBRATION_MODELS) if registry is None else registry)[name]
 
 
 def available_calibration_models(registry: Registry | None = None) -> tuple[str, ...]:

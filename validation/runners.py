@@ -9,7 +9,7 @@ from pyrosynth.validation.calibration_params import SetpointList, case_cameras, 
 from pyrosynth.validation.case import Case, CaseResult
 from pyrosynth.validation.case_params import case_scene
 from pyrosynth.validation.cases.blackbody import (
-    check_expect_best,
+    check_calibration_models,
     run_blackbody_setpoints,
     run_calibration_models,
     setpoint_lists_blackbody,
@@ -44,7 +44,7 @@ RUNNERS: dict[str, Callable[[Case, Path], CaseResult]] = {
 #: per-key checks of :mod:`pyrosynth.validation.case_params`: what needs the case's scene built.
 PARAM_CHECKS: dict[str, Callable[[dict, str], None]] = {
     "plates_angle": check_emissivity_error,  # ε(1 + emissivity_error) <= 1 for every plate
-    "calibration_models": check_expect_best,  # expect_best among the compared models
+    "calibration_models": check_calibration_models,  # expect_best compared; set-points outnumber coefficients
 }
 
 #: Runner name -> ``function(params) -> [SetpointList]``: the blackbody set-point lists a case's params give and the
@@ -67,14 +67,14 @@ def check_runner_params(runner: str, params: dict, where: str) -> None:
     """ValueError (one line) when ``params`` fail their runner's whole-case check (:data:`PARAM_CHECKS`) or their
     calibration set-points are unusable (:data:`CALIBRATION_SETPOINTS`); run after
     :func:`pyrosynth.validation.case_params.check_case_params`."""
-    check = PARAM_CHECKS.get(runner)
-    if check is not None:
-        check(params, where)
     declared = CALIBRATION_SETPOINTS.get(runner)
     lists = declared(params) if declared is not None else []
     if lists:
         scene, base = case_scene(runner, params)
         check_calibration_setpoints(lists, where, case_cameras(params, scene, base))
+    check = PARAM_CHECKS.get(runner)
+    if check is not None:
+        check(params, where)
 
 
 def run_case(case: Case, workdir: Path) -> CaseResult:

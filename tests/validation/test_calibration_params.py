@@ -167,6 +167,27 @@ def test_calibration_models_expects_a_compared_model_to_rank_first():
         _load_check("calibration_models", {**params, "models": ["power", "ew2"], "expect_best": "ew3"}, "case 'm'")
 
 
+def test_calibration_models_refuses_set_points_a_compared_fit_reproduces_whatever_its_worth():
+    """Table 1 ranks fit residuals at the fitted set-points: eq. 13's polynomial (n = m = 4: 9 coefficients) on 8
+    set-points reproduces them exactly (an independent run ranked it first at 0.0001 K against ew3's 0.07 K, its
+    Table 2 error 112 K); 10 set-points leave it one residual; without the polynomial 8 are enough (ew3: 4)."""
+    from pyrosynth.recon.registry import calibration_model
+
+    from pyrosynth.recon.registry import CALIBRATION_MODELS
+
+    assert all(calibration_model(m).coefficient_count() is not None for m in CALIBRATION_MODELS)
+    assert calibration_model("polynomial").coefficient_count() == 9
+    assert calibration_model("polynomial").coefficient_count(n=2, m=1) == 4
+    assert calibration_model("band_response").coefficient_count(fit_shift_nm=10.0) == 3
+    params = _default("calibration_models")
+    eight = [548.15 + 100.0 * k for k in range(8)]
+    with pytest.raises(ValueError, match=r"^case 'm'.params.setpoints_K = .*'polynomial' fits 9 coefficients") as e:
+        _load_check("calibration_models", {**params, "setpoints_K": eight}, "case 'm'")
+    assert "give >= 10 set-points" in str(e.value) and "\n" not in str(e.value)
+    _load_check("calibration_models", {**params, "setpoints_K": eight + [1348.15, 1448.15]}, "case 'm'")
+    _load_check("calibration_models", {**params, "setpoints_K": eight, "models": ["power", "ew2", "ew3"]}, "case 'm'")
+
+
 def test_the_coldest_visible_set_point_is_where_the_signal_meets_the_noise_floor():
     """Below the reported set-point the camera's first band gets less than its read noise at 10 s, above it more:
     the refusal names a temperature the check itself accepts (the signal grows with T)."""

@@ -66,7 +66,7 @@ __all__ = [
     "COMPARED_MODELS",
     "setpoint_lists_blackbody",
     "setpoint_lists_models",
-    "check_expect_best",
+    "check_calibration_models",
     "cubic_greylevel_intensity",
     "cubic_greylevel_reading_K",
     "reading_floor_K",
@@ -264,12 +264,26 @@ def setpoint_lists_models(p: dict[str, Any]) -> list[SetpointList]:
     return [SetpointList("setpoints_K", "K", 0.0, list(p["setpoints_K"]), SetpointList.fits(fits))]
 
 
-def check_expect_best(p: dict[str, Any], where: str) -> None:
-    """ValueError (one line) unless ``calibration_models``' ``expect_best`` is one of the models it compares."""
+def check_calibration_models(p: dict[str, Any], where: str) -> None:
+    """ValueError (one line) unless ``calibration_models``' ``expect_best`` is one of the models it compares and
+    its set-points outnumber every compared model's coefficients: Table 1 ranks the models by their residuals at
+    the set-points they were fitted to (the paper's definition), and a fit with as many coefficients as set-points
+    (the 9 of eq. 13's polynomial at n = m = 4) reproduces them whatever the model's worth."""
+    from pyrosynth.recon.registry import calibration_model
+
     models = list(p.get("models", COMPARED_MODELS))
     best = p.get("expect_best", EXPECTED_BEST)
     if best not in models:
         raise ValueError(f"{where}.params.expect_best must be one of the compared models {models}; got {best!r}")
+    n = len(set(float(t) for t in p["setpoints_K"]))
+    for m in models:
+        k = calibration_model(m).coefficient_count()
+        if k is not None and n <= k:
+            raise ValueError(
+                f"{where}.params.setpoints_K = {list(p['setpoints_K'])} K: Table 1 ranks the models by their fit "
+                f"residuals at these {n} set-points, and {m!r} fits {k} coefficients, which reproduce them whatever "
+                f"the model is worth; give >= {k + 1} set-points or leave {m!r} out of models"
+            )
 
 
 def run_blackbody_setpoints(case: Case, workdir: Path) -> CaseResult:
