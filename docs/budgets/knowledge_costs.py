@@ -2,7 +2,8 @@
 
 A Monte Carlo over lab-knowledge seeds through recon's own calibration and inversion, noise-free and isolated:
 the calibration series is the exact band radiance at the true set-points, fitted with the lab's data-sheet
-band (``fit_band_response``: gain and offset, as the suite's pipelines), then inverted at the test temperatures.
+band (``fit_band_response``: gain and offset, as the suite's pipelines; for ``candle_tomography`` with each band's
+shift fitted too, and read with the fitted bands), then inverted at the test temperatures.
 Prints, per quantity, the standard deviation and the 99.73 % quantile of |error| (the 3σ coverage the
 thresholds use), and the set-point accuracy's cost at its bound.
 
@@ -33,14 +34,28 @@ def _series(bands, names, cal_T, typed_T):
     )
 
 
-def ratio_error(kn: LabKnowledge, cal_T: np.ndarray, test_T: np.ndarray, typed_T: np.ndarray | None = None):
-    """Relative error [%] of the R/G band-ratio temperature at ``test_T`` after a cavity calibration at ``cal_T``."""
+def ratio_error(
+    kn: LabKnowledge,
+    cal_T: np.ndarray,
+    test_T: np.ndarray,
+    typed_T: np.ndarray | None = None,
+    fit_shift_nm: float | None = None,
+):
+    """Relative error [%] of the R/G band-ratio temperature at ``test_T`` after a cavity calibration at ``cal_T``;
+    with ``fit_shift_nm`` the lab fits each band's shift on the series and reads with the fitted bands
+    (``candle_tomography``'s ``fit_band_shift_nm``)."""
     sheet = {c.name: kn.datasheet_channel(c, camera="rgb") for c in (RGB["R"], RGB["G"])}
     ser = _series(RGB, "RG", cal_T, cal_T if typed_T is None else typed_T)
-    m = {n: fit_band_response(ser, sheet[n]) for n in "RG"}
-    inv = band_ratio_inverter(sheet["R"], sheet["G"], 0.0)
+    m = {n: fit_band_response(ser, sheet[n], fit_shift_nm=fit_shift_nm) for n in "RG"}
+    used = sheet if fit_shift_nm is None else {n: m[n].band for n in "RG"}
+    inv = band_ratio_inverter(used["R"], used["G"], 0.0)
     L = {n: m[n].band_radiance(1e6 * T_EXPOSURE * RGB[n].band_radiance(test_T), T_EXPOSURE) for n in "RG"}
     return 100 * (inv(L["R"] / L["G"]) / test_T - 1)
+
+
+def fitted_ratio_error(kn: LabKnowledge, cal_T: np.ndarray, test_T: np.ndarray, typed_T: np.ndarray | None = None):
+    """:func:`ratio_error` with the bands fitted within ±10 nm."""
+    return ratio_error(kn, cal_T, test_T, typed_T, fit_shift_nm=10.0)
 
 
 def nir_error(kn: LabKnowledge, cal_T: np.ndarray, test_T: np.ndarray, typed_T: np.ndarray | None = None):
@@ -60,6 +75,8 @@ def main(n: int = 300) -> None:
         "ratio_band at 1200 K": (ratio_error, cavity, np.array([1200.0]), False),
         "ratio_band at 1700 K": (ratio_error, cavity, np.array([1700.0]), False),
         "ratio_band at 1800 K": (ratio_error, cavity, np.array([1800.0]), False),
+        # candle_tomography: the bands fitted on the cavity (+-10 nm), read at the candle's hottest flame voxel
+        "ratio_band at 1662 K, bands fitted (+-10 nm)": (fitted_ratio_error, cavity, np.array([1662.0]), False),
         "NIR band response, max over 800-1000 °C": (nir_error, cavity, in_range, True),
         "NIR band response at 633 K (plates, 573-698 K)": (
             nir_error,

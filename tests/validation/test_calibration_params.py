@@ -171,9 +171,7 @@ def test_calibration_models_refuses_set_points_a_compared_fit_reproduces_whateve
     """Table 1 ranks fit residuals at the fitted set-points: eq. 13's polynomial (n = m = 4: 9 coefficients) on 8
     set-points reproduces them exactly (an independent run ranked it first at 0.0001 K against ew3's 0.07 K, its
     Table 2 error 112 K); 10 set-points leave it one residual; without the polynomial 8 are enough (ew3: 4)."""
-    from pyrosynth.recon.registry import calibration_model
-
-    from pyrosynth.recon.registry import CALIBRATION_MODELS
+    from pyrosynth.recon.registry import CALIBRATION_MODELS, calibration_model
 
     assert all(calibration_model(m).coefficient_count() is not None for m in CALIBRATION_MODELS)
     assert calibration_model("polynomial").coefficient_count() == 9

@@ -763,6 +763,20 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
                         "informational": True,
                     }
                 )
+        # the tomography issue's targets for the lab run, reported beside the suite's budget-derived bounds: the
+        # lab's literature soot alpha alone reads ~2.5 % low at the candle's temperatures (docs/tomography.md)
+        lab = result.metrics.get(g3, {})
+        for metric, target in (("p50_rel_pct", 3.0), ("p95_rel_pct", 8.0)):
+            v = lab.get(metric)
+            result.extra_checks.append(
+                {
+                    "threshold": f"issue 15 target: {metric} <= {target:g} %",
+                    "group": g3,
+                    "value": v,
+                    "informational": True,
+                    "passed": v is not None and bool(v <= target),
+                }
+            )
         for name, vol in scorer.volumes.items():
             if name in (g2, g3):
                 continue  # written by recon (write_tomography)
