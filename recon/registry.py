@@ -299,7 +299,7 @@ CALIBRATION_MODELS = Registry(
             summary="T = a I^b t^c",
             reference="stereo-NIR paper eq. 14",
             provides=("temperature",),
-            coefficients=lambda: 3,
+            coefficients=lambda **_: 3,
         ),
         "ew2": CalibrationModelInfo(
             name="ew2",
@@ -307,7 +307,7 @@ CALIBRATION_MODELS = Registry(
             summary="ln(I/t) = ln D − c2 a0/T − c2 a1/T²",
             reference="stereo-NIR paper eqs. 9-11, degree 2",
             provides=("temperature",),
-            coefficients=lambda: 3,
+            coefficients=lambda **_: 3,
         ),
         "ew3": CalibrationModelInfo(
             name="ew3",
@@ -315,7 +315,7 @@ CALIBRATION_MODELS = Registry(
             summary="ln(I/t) = ln D − c2 a0/T − c2 a1/T² − c2 a2/T³",
             reference="stereo-NIR paper eqs. 9-11, degree 3",
             provides=("temperature",),
-            coefficients=lambda: 4,
+            coefficients=lambda **_: 4,
         ),
     },
 )

@@ -35,6 +35,7 @@ the keys of the simulator's ``stereo.yml`` (:func:`write_stereo_calibration`,
 from __future__ import annotations
 
 import math
+import numbers
 import os
 import tempfile
 from collections.abc import Mapping
@@ -100,7 +101,9 @@ class StereoCalibration:
     T : ndarray (3,)               Translation left → right [m].
     image_size : (cols, rows)      Image size both were calibrated at [px].
     rms_px : float                 Reprojection RMS of the stereo fit [px] (NaN when unknown, e.g. read from a file).
-    details : mapping              Per-camera fit records (``rms_px``, ``std`` of fx fy cx cy k1 k2 p1 p2 k3, views).
+    details : mapping              Per-camera fit records (``rms_px``, ``std`` of fx fy cx cy k1 k2 p1 p2 k3, the
+                                   ``views`` kept, ``view_errors_px``, ``worst_corner_px``, the ``rejected`` views;
+                                   :func:`calibrate_stereo_Zhang2000`).
     """
 
     K1: NDArray[np.float64]
@@ -318,7 +321,7 @@ def _calibrate_camera(
     """``cv2.calibrateCameraExtended`` on ``views``; while a corner reprojects further than ``max_ratio`` × the
     fit's RMS and :data:`CORNER_ERROR_FLOOR_PX`, the views holding such corners are left out and the camera
     refitted."""
-    rejected: dict[str, float] = {}
+    rejected: dict[str, dict[str, float]] = {}
     while True:
         rms, K, D, rvecs, tvecs, std, _, per_view = cv2.calibrateCameraExtended(
             [obj] * len(views),
@@ -347,7 +350,9 @@ def _calibrate_camera(
                 f"{limit:.3g} px from its reprojection (max_corner_error_ratio = {max_ratio} x the fit's RMS); "
                 f"fewer than min_views = {min_views} would remain"
             )
-        rejected |= {v: float(e) for v, e, b in zip(views, worst, bad) if b}
+        rejected |= {
+            v: {"worst_corner_px": float(e), "fit_rms_px": float(rms)} for v, e, b in zip(views, worst, bad) if b
+        }
         views = [v for v, b in zip(views, bad) if not b]
     return {
         "rms_px": float(rms),
@@ -390,15 +395,16 @@ def calibrate_stereo_Zhang2000(
     -------
     StereoCalibration  With ``details``: ``left``/``right`` → {``rms_px``, ``std`` (9,), ``views`` (those kept),
                        ``view_errors_px`` and ``worst_corner_px`` (label → the view's RMS and its worst corner's
-                       distance from its reprojection in the final fit [px]), ``rejected`` (label → the worst
-                       corner's distance [px] in the fit that left the view out)} and ``stereo_views`` (the kept labels both cameras saw).
+                       distance from its reprojection in the final fit [px]), ``rejected`` (label → {``worst_corner_px``,
+                       ``fit_rms_px``}: its worst corner's distance and the RMS of the fit that left it out [px])} and ``stereo_views`` (the kept labels both cameras saw).
     """
-    if max_corner_error_ratio is not None and not (
-        isinstance(max_corner_error_ratio, (int, float))
-        and math.isfinite(max_corner_error_ratio)
-        and max_corner_error_ratio > 1
-    ):
-        raise ValueError(f"max_corner_error_ratio must be a number > 1 [-] or None; got {max_corner_error_ratio!r}")
+    if max_corner_error_ratio is not None:
+        if isinstance(max_corner_error_ratio, bool) or not isinstance(max_corner_error_ratio, numbers.Real):
+            raise TypeError(
+                f"max_corner_error_ratio must be a number > 1 [-] or None; got {type(max_corner_error_ratio).__name__}"
+            )
+        if not (math.isfinite(max_corner_error_ratio) and max_corner_error_ratio > 1):
+            raise ValueError(f"max_corner_error_ratio must be a number > 1 [-] or None; got {max_corner_error_ratio!r}")
     obj = np.asarray(finite_array(object_points, "object_points", "m"), np.float32).reshape(-1, 3)
     left = _check_corner_sets(corners_left, len(obj), "corners_left")
     right = _check_corner_sets(corners_right, len(obj), "corners_right")
@@ -413,8 +419,15 @@ def calibrate_stereo_Zhang2000(
         cams[side] = _calibrate_camera(obj, corners, views, size, side, max_corner_error_ratio, min_views)
     common = sorted(set(cams["left"]["views"]) & set(cams["right"]["views"]))
     if len(common) < min_views:
+        found = len(set(left) & set(right))
+        dropped = sorted(set(cams["left"]["rejected"]) | set(cams["right"]["rejected"]))
+        why = (
+            f" ({found} found by both, {', '.join(dropped)} left out for a corner far from its reprojection)"
+            if dropped
+            else ""
+        )
         raise ValueError(
-            f"both cameras found the board in only {len(common)} view(s); stereo calibration needs >= {min_views}"
+            f"both cameras found the board in only {len(common)} view(s){why}; stereo calibration needs >= {min_views}"
         )
     flags = (cv2.CALIB_USE_INTRINSIC_GUESS | cv2.CALIB_FIX_K3) if refine_intrinsics else cv2.CALIB_FIX_INTRINSIC
     rms, K1, D1, K2, D2, R, T, _, _ = cv2.stereoCalibrate(

@@ -20,8 +20,9 @@ values and the unit; exit status 2 on the command line):
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
@@ -34,15 +35,28 @@ __all__ = [
 ]
 
 
-class SetpointList(NamedTuple):
+@dataclass(frozen=True, slots=True)
+class SetpointList:
     """One list of blackbody set-points a case calibrates on, as its runner declares it
-    (:data:`pyrosynth.validation.runners.CALIBRATION_SETPOINTS`, beside the code that fits them)."""
+    (:data:`pyrosynth.validation.runners.CALIBRATION_SETPOINTS`, beside the code that fits them).
 
-    key: str  #: the params key that gives the list
-    unit: str  #: the unit the values are written in ("K", "degC")
-    offset_K: float  #: written value + offset_K = K
-    values: list[Any]  #: the set-points as written (one per distinct image)
-    models: frozenset[tuple[str, tuple]]  #: (calibration model, its fit options as sorted (key, value) pairs)
+    Parameters
+    ----------
+    key : str                 The params key that gives the list.
+    unit : str                The unit the values are written in ("K", "degC").
+    offset_K : float          Written value + offset_K = K [K].
+    values : tuple            The set-points as written (one per distinct image).
+    models : frozenset        (calibration model, its fit options as sorted (key, value) pairs).
+    """
+
+    key: str
+    unit: str
+    offset_K: float
+    values: tuple[Any, ...]
+    models: frozenset[tuple[str, tuple]]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "values", tuple(self.values))
 
     @staticmethod
     def fits(fits: dict[str, dict[str, Any]]) -> frozenset[tuple[str, tuple]]:
@@ -142,7 +156,8 @@ def check_calibration_setpoints(lists: list[SetpointList], where: str, cameras: 
     """ValueError (one line) when one of a case's set-point ``lists`` is too short for one of its models (recon's
     own minimum, :func:`fit_refusal`) or a set-point lies below a camera's noise floor (:func:`check_setpoint_signal`);
     ``cameras``: the built cameras each list is seen by (name → camera), checked for the signal."""
-    for key, unit, offset, values, models in lists:
+    for sp in lists:
+        key, unit, offset, values, models = sp.key, sp.unit, sp.offset_K, list(sp.values), sp.models
         w = f"{where}.params.{key}"
         T = np.asarray(values, float) + offset
         for cam in (cameras or {}).values():

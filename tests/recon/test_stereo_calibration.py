@@ -137,7 +137,8 @@ def test_a_view_with_a_mislinked_corner_is_left_out_and_the_camera_refitted():
     bad["pose_007"][57, 0] += np.float32([3.0, 0.0])
     cal = calibrate_stereo_Zhang2000(left, bad, obj, rig.image_size)
     rejected = cal.details["right"]["rejected"]
-    assert list(rejected) == ["pose_007"] and rejected["pose_007"] > 30.0 * rms
+    assert list(rejected) == ["pose_007"] and rejected["pose_007"]["worst_corner_px"] > 30.0 * rms
+    assert rejected["pose_007"]["fit_rms_px"] > rms  # the fit that left it out still held the mis-link
     assert "pose_007" not in cal.details["right"]["views"] and "pose_007" not in cal.details["stereo_views"]
     assert "pose_007" in cal.details["left"]["views"] and cal.details["left"]["rejected"] == {}
     without = calibrate_stereo_Zhang2000(left, {k: v for k, v in right.items() if k != "pose_007"}, obj, rig.image_size)
@@ -148,9 +149,17 @@ def test_a_view_with_a_mislinked_corner_is_left_out_and_the_camera_refitted():
     kept = calibrate_stereo_Zhang2000(left, bad, obj, rig.image_size, max_corner_error_ratio=None)
     assert "pose_007" in kept.details["stereo_views"] and kept.details["right"]["rejected"] == {}
     assert np.abs(kept.K2[:2, 2] - without.K2[:2, 2]).max() > 0.1  # the kept mis-link moves the principal point
-    for value in (1.0, 0.5, float("nan"), "3"):
+    for value in (1.0, 0.5, float("nan")):
         with pytest.raises(ValueError, match="max_corner_error_ratio must be a number > 1"):
             calibrate_stereo_Zhang2000(left, right, obj, rig.image_size, max_corner_error_ratio=value)
+    for value in ("3", True):
+        with pytest.raises(TypeError, match="max_corner_error_ratio must be a number > 1"):
+            calibrate_stereo_Zhang2000(left, right, obj, rig.image_size, max_corner_error_ratio=value)
+    np.testing.assert_allclose(
+        calibrate_stereo_Zhang2000(left, bad, obj, rig.image_size, max_corner_error_ratio=np.float32(10)).K2,
+        cal.K2,
+        rtol=1e-6,
+    )
 
 
 def test_leaving_out_views_refuses_to_go_below_min_views():
@@ -170,6 +179,13 @@ def test_leaving_out_views_refuses_to_go_below_min_views():
         calibrate_stereo_Zhang2000(left, right, obj, rig.image_size, min_views=5)
     cal = calibrate_stereo_Zhang2000(left, right, obj, rig.image_size, min_views=3)
     assert sorted(cal.details["right"]["rejected"]) == ["pose_001", "pose_004"]
+    # each camera keeps >= min_views but fewer in common: the message names the views left out
+    left["pose_000"] = left["pose_000"].copy()
+    left["pose_000"][40, 0] += np.float32([7.0, 0.0])
+    with pytest.raises(
+        ValueError, match=r"only 3 view\(s\) \(6 found by both, pose_000, pose_001, pose_004 left out for a corner"
+    ):
+        calibrate_stereo_Zhang2000(left, right, obj, rig.image_size, min_views=4)
 
 
 @pytest.mark.parametrize(

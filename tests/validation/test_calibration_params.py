@@ -151,7 +151,7 @@ def test_every_runner_that_calibrates_on_set_points_declares_them():
     assert takes == set(CALIBRATION_SETPOINTS)
     tomo = _default("candle_tomography")
     [lst] = CALIBRATION_SETPOINTS["flame_tomography"]({**tomo, "setpoints_degC": [800.0, 900.0, 900.0, 1000.0]})
-    assert lst.values == [800.0, 900.0, 1000.0] and lst.offset_K == 273.15
+    assert lst.values == (800.0, 900.0, 1000.0) and lst.offset_K == 273.15
     shift = float(tomo["fit_band_shift_nm"])
     fit_offset = () if tomo.get("calibration_exposure") != "auto" else (("fit_offset", False),)
     assert lst.models == {("band_response", tuple(sorted((("fit_shift_nm", shift), *fit_offset))))}

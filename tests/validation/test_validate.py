@@ -257,7 +257,7 @@ def test_case_param_checks_accept_what_the_runners_accept():
         "position": [0.0, -0.5, 0.0],
         "look_at": [0.0, 0.0, 0.0],
     }
-    cal_K = [600.0, 633.0, 666.0, 700.0]  # the ew3 fit needs >= 4 set-points
+    cal_K = [600.0, 633.0, 666.0, 700.0]
     check_case_params("plates_angle", {"calibration_K": cal_K, "camera": cam}, "case 'p'")
     with pytest.raises(ValueError, match="case 'p'.params.camera"):
         check_case_params("plates_angle", {"calibration_K": cal_K, "camera": {**cam, "bands": "nope.csv"}}, "case 'p'")

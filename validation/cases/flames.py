@@ -150,8 +150,8 @@ def calibrate_on_cavity(
     setpoints = sorted(images)
     frames = int(p.get("calibration_frames", 4))
     check_cavity_exposure(p, "cavity calibration")
-    fits = cavity_fits(p, options)  # the same options for every model:
     options = cavity_fit_options(p, options)
+    fits = cavity_fits(p, options)  # every pipeline's model, each with those options
     if p.get("calibration_exposure", "measurement") == "auto":
         level = float(p.get("calibration_level", 0.8))
         t_int = auto_exposure(cam, images[setpoints[-1]], timer, level)  # a preview at the camera's set time,

@@ -369,10 +369,9 @@ def score_lab(
         f"median over {span}"
     )
     left_out = [
-        f"{side} {v} ({e:.2f} px; fit RMS {fit['rms_px']:.3f} px)"
+        f"{side} {v} ({r['worst_corner_px']:.2f} px; that fit's RMS {r['fit_rms_px']:.3f} px)"
         for side in ("left", "right")
-        for fit in (rec.calibration.details.get(side, {}),)
-        for v, e in sorted(fit.get("rejected", {}).items())
+        for v, r in sorted(rec.calibration.details.get(side, {}).get("rejected", {}).items())
     ]
     result.notes.append(
         f"{len(budget)} angles within {span}; calibration: {len(rec.calibration.details.get('stereo_views', ()))} "

@@ -744,7 +744,7 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
                 check |= {
                     "value": None,
                     "passed": False,
-                    "why": f"{where}: none of its 8 neighbouring voxels got a "
+                    "why": f"{where}: none of the voxels it is interpolated from got a "
                     "temperature (all below recon's emission cut)",
                 }
             else:
@@ -775,6 +775,7 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
                     "value": v,
                     "informational": True,
                     "passed": v is not None and bool(v <= target),
+                    **({} if v is not None else {"why": f"group {g3!r} has no {metric}"}),
                 }
             )
         for name, vol in scorer.volumes.items():
