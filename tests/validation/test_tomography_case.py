@@ -99,7 +99,7 @@ def test_the_true_camera_run_is_labelled_a_calibration_oracle(tmp_path) -> None:
     suite.write_text(text.replace("fit_band_shift_nm = 10.0\n", 'fit_band_shift_nm = 10.0\ncalibration = "true"\n', 1))
     with pytest.raises(
         ValueError,
-        match=r"^case 'candle_tomography' threshold '\[recon matrix, calibrated camera, lab frames\] p50_rel_pct <= 6.4 %'"
+        match=r"^case 'candle_tomography' threshold '\[recon matrix, calibrated camera, lab frames\] p50_rel_pct <= 6.5 %'"
         r": the case has no group named 'recon matrix, calibrated camera, lab frames'; its groups: \[.*'recon matrix, "
         r"true camera, lab frames \(calibration oracle\)'\]$",
     ):
