@@ -332,3 +332,21 @@ def test_lab_run_with_fitted_band_shifts(tmp_path) -> None:
     moved = float(np.median(b[both] / a[both] - 1))
     dk = cal["band_shift_R_nm"] - cal["band_shift_G_nm"]
     assert abs(moved) > 1e-4 and abs(moved) < 0.02 * max(abs(dk), 0.5), (moved, dk)
+
+
+def test_the_probe_check_fails_saying_why_without_a_reading() -> None:
+    """Inside-the-flame probes within 3.31 % pass, one beyond fails with its value; a probe inside with no reading
+    or no probe inside at all fails with why (a bare '–' before); probes outside do not count."""
+    from pyrosynth.validation.cases.tomography import probe_check
+
+    probes = np.array([[0.0, 0.0, 0.01], [0.0, 0.0, 0.04], [0.003, 0.0, 0.025]])
+    inside = np.array([False, True, True])
+    ok = probe_check(np.array([9.0, -2.1, 3.0]), inside, probes, "g", 0.05)
+    assert ok["passed"] is True and ok["value"] == pytest.approx(3.0)
+    bad = probe_check(np.array([0.0, -3.5, 1.0]), inside, probes, "g", 0.05)
+    assert bad["passed"] is False and bad["value"] == pytest.approx(3.5)
+    unread = probe_check(np.array([np.nan, np.nan, 1.0]), inside, probes, "g", 0.05)
+    assert unread["passed"] is False and unread["value"] is None
+    assert unread["why"].startswith("probe 2 at (0, 0, 40) mm: none of the voxels it is interpolated from")
+    none = probe_check(np.array([1.0, 1.0, 1.0]), np.zeros(3, bool), probes, "g", 0.05)
+    assert none["passed"] is False and "no probe lies inside the flame (voxels >= 5 %" in none["why"]

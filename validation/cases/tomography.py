@@ -79,6 +79,7 @@ from pyrosynth.validation.tomography_lab import reconstruct_tomography, write_to
 __all__ = [
     "run_flame_tomography",
     "setpoint_lists_tomography",
+    "probe_check",
     "recon_camera_of",
     "metric_groups",
     "lab_group",
@@ -441,6 +442,39 @@ class _Scorer:
         return rows
 
 
+def probe_check(
+    errors_pct: np.ndarray, inside: np.ndarray, probes: np.ndarray, group: str, fraction: float
+) -> dict[str, Any]:
+    """The check "every probe inside the flame within 3.31 % of the local gas temperature" (the light-field paper's
+    agreement with its thermocouples) on the ``group`` run's probe errors [%] (NaN: no reading); ``inside``: which
+    probes lie inside the flame (voxels >= ``fraction`` of the peak G emission).  It fails, saying why, when no probe
+    lies inside the flame or one inside has no reading."""
+    check: dict[str, Any] = {
+        "threshold": f"{group}: every probe inside the flame within 3.31 % of the local gas temperature "
+        "(the light-field paper's agreement with its thermocouples)",
+        "group": group,
+    }
+    inside = np.asarray(inside, bool)
+    unread = [k for k in np.flatnonzero(inside) if not np.isfinite(errors_pct[k])]
+    if not inside.any():
+        return check | {
+            "value": None,
+            "passed": False,
+            "why": f"no probe lies inside the flame (voxels >= {100 * fraction:g} % of the peak G emission): none "
+            "measures a temperature",
+        }
+    if unread:
+        where = "; ".join(f"probe {k + 1} at ({', '.join(f'{1e3 * c:g}' for c in probes[k])}) mm" for k in unread)
+        return check | {
+            "value": None,
+            "passed": False,
+            "why": f"{where}: none of the voxels it is interpolated from got a temperature (all below recon's "
+            "emission cut)",
+        }
+    e = np.abs(np.asarray(errors_pct, float)[inside])
+    return check | {"value": float(e.max()), "passed": bool(np.all(e <= 3.31))}
+
+
 def _cavity_fit(p: dict[str, Any]) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """The cavity calibration's pipelines and fit options: the ``band_response`` model (carried to the flame's
     exposure by t), with the unit's band shifts fitted when ``fit_band_shift_nm`` bounds them (else the data
@@ -724,33 +758,7 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
             for row, ok in zip(rows, inside):
                 row["in the flame"] = bool(ok)
             errs = np.array([r[f"{g3} error [%]"] for r in rows])
-            threshold = (
-                f"{g3}: every probe inside the flame within 3.31 % of the local gas temperature "
-                "(the light-field paper's agreement with its thermocouples)"
-            )
-            unread = [k for k in np.flatnonzero(inside) if not np.isfinite(errs[k])]
-            check: dict[str, Any] = {"threshold": threshold, "group": g3}
-            if not inside.any():
-                check |= {
-                    "value": None,
-                    "passed": False,
-                    "why": "no probe lies inside the flame (voxels >= "
-                    f"{100 * fraction:g} % of the peak G emission): none measures a temperature",
-                }
-            elif unread:
-                where = "; ".join(
-                    f"probe {k + 1} at ({', '.join(f'{1e3 * c:g}' for c in probes[k])}) mm" for k in unread
-                )
-                check |= {
-                    "value": None,
-                    "passed": False,
-                    "why": f"{where}: none of the voxels it is interpolated from got a "
-                    "temperature (all below recon's emission cut)",
-                }
-            else:
-                e = np.abs(errs[inside])
-                check |= {"value": float(e.max()), "passed": bool(np.all(e <= 3.31))}
-            result.extra_checks.append(check)
+            result.extra_checks.append(probe_check(errs, inside, probes, g3, fraction))
             if (~inside).any():
                 e = errs[~inside]
                 result.extra_checks.append(
