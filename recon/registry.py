@@ -124,6 +124,11 @@ class CalibrationModelInfo:
     def coefficient_count(self, **options: Any) -> int | None:
         """Coefficients the fit determines per channel with ``options`` (the defaults for those not given) [-]:
         a series of no more set-points leaves its fit no residual to show (None: not stated)."""
+        unknown = sorted(set(options) - set(self.options))
+        if unknown:
+            raise ValueError(
+                f"calibration model {self.name!r} has no option(s) {unknown}; its options: {sorted(self.options)}"
+            )
         return None if self.coefficients is None else int(self.coefficients(**{**self.options, **options}))
 
 

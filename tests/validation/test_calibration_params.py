@@ -177,6 +177,8 @@ def test_calibration_models_refuses_set_points_a_compared_fit_reproduces_whateve
     assert calibration_model("polynomial").coefficient_count() == 9
     assert calibration_model("polynomial").coefficient_count(n=2, m=1) == 4
     assert calibration_model("band_response").coefficient_count(fit_shift_nm=10.0) == 3
+    with pytest.raises(ValueError, match=r"calibration model 'polynomial' has no option\(s\) \['degree'\]"):
+        calibration_model("polynomial").coefficient_count(degree=3)
     params = _default("calibration_models")
     eight = [548.15 + 100.0 * k for k in range(8)]
     with pytest.raises(ValueError, match=r"^case 'm'.params.setpoints_K = .*'polynomial' fits 9 coefficients") as e:
