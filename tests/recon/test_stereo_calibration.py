@@ -112,6 +112,17 @@ def test_calibration_refuses_too_few_views_and_wrong_corner_counts():
         calibrate_stereo_Zhang2000({"p": left["pose_000"][:10]}, right, obj, rig.image_size)
 
 
+def _noisy_corners(rig: StereoCalibration, n: int, *, poses_rng: int, noise_seed: int) -> tuple[dict, dict]:
+    """Both cameras' exactly projected corners of ``n`` poses plus 0.05 px of independent noise per coordinate."""
+    poses = _poses(n, rng=poses_rng)
+    gen = np.random.default_rng(noise_seed)
+    left, right = (
+        {k: v + gen.normal(0, 0.05, v.shape).astype(np.float32) for k, v in _project(rig, poses, side).items()}
+        for side in ("left", "right")
+    )
+    return left, right
+
+
 def test_a_view_with_a_mislinked_corner_is_left_out_and_the_camera_refitted():
     """Corners projected exactly plus 0.05 px of independent noise per coordinate (the detector's ~0.046 px), 20
     poses; one right-camera view has one corner 3 px off, the smallest of findChessboardCorners' mis-links on the
@@ -119,12 +130,7 @@ def test_a_view_with_a_mislinked_corner_is_left_out_and_the_camera_refitted():
     distance's maximum over 4400 corners).  The fit leaves that view out of the right camera and of the pair and
     gives what the same corners without that view give; the noise alone leaves out nothing."""
     rig = lab_rig()
-    poses = _poses(20, rng=2)
-    gen = np.random.default_rng(5)
-    left, right = (
-        {k: v + gen.normal(0, 0.05, v.shape).astype(np.float32) for k, v in _project(rig, poses, side).items()}
-        for side in ("left", "right")
-    )
+    left, right = _noisy_corners(rig, 20, poses_rng=2, noise_seed=5)
     obj = board_object_points(BOARD, SQUARE)
     clean = calibrate_stereo_Zhang2000(left, right, obj, rig.image_size)
     assert clean.details["left"]["rejected"] == {} and clean.details["right"]["rejected"] == {}
@@ -165,12 +171,7 @@ def test_a_view_with_a_mislinked_corner_is_left_out_and_the_camera_refitted():
 def test_leaving_out_views_refuses_to_go_below_min_views():
     """Two of six right-camera views spoilt, min_views = 5: leaving them out would leave four."""
     rig = lab_rig()
-    poses = _poses(6, rng=3)
-    gen = np.random.default_rng(1)
-    left, right = (
-        {k: v + gen.normal(0, 0.05, v.shape).astype(np.float32) for k, v in _project(rig, poses, side).items()}
-        for side in ("left", "right")
-    )
+    left, right = _noisy_corners(rig, 6, poses_rng=3, noise_seed=1)
     for n, k in enumerate(("pose_001", "pose_004")):
         right[k] = right[k].copy()
         right[k][11 + 90 * n, 0] += np.float32([0.0, 9.0])
