@@ -22,9 +22,10 @@ several poses (one image per pose and camera):
    trade off without bound); a view holding a corner further than 10× the fit's RMS from its reprojection
    (:data:`CORNER_ERROR_RATIO`) is left out and the camera refitted — findChessboardCorners mis-links a corner
    by 3–8 px in about one view of 300 on the rendered sessions (45× the RMS or more, against ≤ 4.1× for any
-   corner of a good view), which moved a principal point by up to 0.26 px (σ 0.1 px) when kept; then ``cv2.stereoCalibrate`` on the kept poses both
-   cameras saw with the intrinsics fixed (or, ``refine_intrinsics=True``, refined jointly with R and T: on 40 rendered
-   poses this changed no principal point by more than 0.02 px and cost 25× the time).
+   corner of a good view), which moved a principal point by up to 0.26 px (σ 0.1 px) when kept; then
+   ``cv2.stereoCalibrate`` on the kept poses both cameras saw with the intrinsics fixed (or,
+   ``refine_intrinsics=True``, refined jointly with R and T: on 40 rendered poses this changed no principal point
+   by more than 0.02 px and cost 25× the time).
 
 :class:`StereoCalibration` holds the result in ``cv2.stereoCalibrate``'s convention
 (x_right = R x_left + T, T in metres) and is written and read as OpenCV ``FileStorage`` YAML with
@@ -389,21 +390,23 @@ def calibrate_stereo_Zhang2000(
     max_corner_error_ratio : float or None
                                    A view holding a corner further from its reprojection than this multiple of the
                                    camera fit's RMS (and :data:`CORNER_ERROR_FLOOR_PX`) is left out and the camera
-                                   refitted, until none does; None keeps every view [-].
+                                   refitted, until none does; None or inf (a pipeline file's ``inf``) keeps
+                                   every view [-].
 
     Returns
     -------
     StereoCalibration  With ``details``: ``left``/``right`` → {``rms_px``, ``std`` (9,), ``views`` (those kept),
                        ``view_errors_px`` and ``worst_corner_px`` (label → the view's RMS and its worst corner's
-                       distance from its reprojection in the final fit [px]), ``rejected`` (label → {``worst_corner_px``,
-                       ``fit_rms_px``}: its worst corner's distance and the RMS of the fit that left it out [px])} and ``stereo_views`` (the kept labels both cameras saw).
+                       distance from its reprojection in the final fit [px]), ``rejected`` (label →
+                       {``worst_corner_px``, ``fit_rms_px``}: its worst corner's distance and the RMS of the fit that
+                       left it out [px])} and ``stereo_views`` (the kept labels both cameras saw).
     """
     if max_corner_error_ratio is not None:
         if isinstance(max_corner_error_ratio, bool) or not isinstance(max_corner_error_ratio, numbers.Real):
             raise TypeError(
                 f"max_corner_error_ratio must be a number > 1 [-] or None; got {type(max_corner_error_ratio).__name__}"
             )
-        if not (math.isfinite(max_corner_error_ratio) and max_corner_error_ratio > 1):
+        if not max_corner_error_ratio > 1:  # NaN fails too; inf keeps every view
             raise ValueError(f"max_corner_error_ratio must be a number > 1 [-] or None; got {max_corner_error_ratio!r}")
     obj = np.asarray(finite_array(object_points, "object_points", "m"), np.float32).reshape(-1, 3)
     left = _check_corner_sets(corners_left, len(obj), "corners_left")

@@ -154,6 +154,8 @@ def test_a_view_with_a_mislinked_corner_is_left_out_and_the_camera_refitted():
         )  # LM's stopping point varies by ~1e-6 px from run to run
     kept = calibrate_stereo_Zhang2000(left, bad, obj, rig.image_size, max_corner_error_ratio=None)
     assert "pose_007" in kept.details["stereo_views"] and kept.details["right"]["rejected"] == {}
+    as_inf = calibrate_stereo_Zhang2000(left, bad, obj, rig.image_size, max_corner_error_ratio=float("inf"))
+    assert as_inf.details["stereo_views"] == kept.details["stereo_views"]
     assert np.abs(kept.K2[:2, 2] - without.K2[:2, 2]).max() > 0.1  # the kept mis-link moves the principal point
     for value in (1.0, 0.5, float("nan")):
         with pytest.raises(ValueError, match="max_corner_error_ratio must be a number > 1"):
