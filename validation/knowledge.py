@@ -162,6 +162,11 @@ def _centroid(lam: np.ndarray, S: np.ndarray) -> float:
     return float(np.sum(lam * S) / np.sum(S))
 
 
+def _is_visible(lam: np.ndarray, S: np.ndarray) -> bool:
+    """A colour-filter band (centroid below :data:`_VISIBLE_LIMIT`), else NIR."""
+    return _centroid(lam, S) < _VISIBLE_LIMIT
+
+
 def _rms_width(lam: np.ndarray, S: np.ndarray) -> float:
     c = _centroid(lam, S)
     return float(np.sqrt(np.sum((lam - c) ** 2 * S) / np.sum(S)))
@@ -297,6 +302,12 @@ class LabKnowledge:
             self._exact.append(name)
 
     # -- band responses ------------------------------------------------------------------------------
+    def band_centre_sigma_m(self, wavelength: Any, response: Any) -> float:
+        """The stated 1σ of a band's unit-to-data-sheet centre shift [m]: ``band_centre_sigma_visible_nm`` for a
+        colour-filter band (centroid below 1 µm), ``band_centre_sigma_nir_nm`` otherwise."""
+        visible = _is_visible(np.asarray(wavelength, float), np.asarray(response, float))
+        return 1e-9 * (self.band_centre_sigma_visible_nm if visible else self.band_centre_sigma_nir_nm)
+
     def datasheet_channel(
         self, response: Any, *, camera: str = "", effective_wavelength: float | None = None
     ) -> NominalChannel:
@@ -319,8 +330,8 @@ class LabKnowledge:
                 effective_wavelength=eff if eff is not None else float(lam[np.argmax(S)]),
             )
         c0 = _centroid(lam, S)
-        visible = c0 < _VISIBLE_LIMIT
-        sigma_c = (self.band_centre_sigma_visible_nm if visible else self.band_centre_sigma_nir_nm) * 1e-9
+        visible = _is_visible(lam, S)
+        sigma_c = self.band_centre_sigma_m(lam, S)
         step = (self.datasheet_step_visible_nm if visible else self.datasheet_step_nir_nm) * 1e-9
         rng = self._rng(name)
         # d: the sheet's centre minus the unit's [m]; wc: the sheet's relative width change [-]

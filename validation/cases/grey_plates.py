@@ -394,10 +394,7 @@ def grey_ratio_knowledge_budget(
     b0 = bias(nominal, cal_T)
     J: dict[str, np.ndarray] = {}
     for c in chans:
-        lam, S = np.asarray(nominal[c].wavelength), np.asarray(nominal[c].response)
-        # the lab's stated centre σ for a colour-filter (visible) or NIR band, split at 1 µm as LabKnowledge does
-        visible = float(np.trapezoid(lam * S, lam)) / nominal[c].response_integral < 1.0e-6
-        sigma_c = 1e-9 * (knowledge.band_centre_sigma_visible_nm if visible else knowledge.band_centre_sigma_nir_nm)
+        sigma_c = knowledge.band_centre_sigma_m(nominal[c].wavelength, nominal[c].response)
         for what, d, w in (("centre", sigma_c, 0.0), ("width", 0.0, knowledge.band_width_sigma)):
             if d == 0.0 and w == 0.0:
                 continue
