@@ -110,19 +110,20 @@ def cavity_fit_options(p: dict[str, Any], options: dict[str, Any] | None = None)
     return out
 
 
-def cavity_fits(p: dict[str, Any], options: dict[str, Any] | None = None) -> dict[str, dict[str, Any]]:
+def cavity_fits(p: dict[str, Any], options: dict[str, Any]) -> dict[str, dict[str, Any]]:
     """{calibration model: fit options} of the cavity calibration of a case with params ``p``: each pipeline's
-    model, with :func:`cavity_fit_options`."""
-    return {pipe["calibration"]: cavity_fit_options(p, options) for pipe in p["pipelines"]}
+    model, each with ``options`` (as :func:`cavity_fit_options` gives them)."""
+    return {pipe["calibration"]: dict(options) for pipe in p["pipelines"]}
 
 
 def setpoint_lists_cavity(p: dict[str, Any], options: dict[str, Any] | None = None) -> list[SetpointList]:
     """The cavity set-points a flame or grey-plates case calibrates on (``setpoints_degC``, one image per distinct
-    value) with :func:`cavity_fits`, for the load check (:mod:`pyrosynth.validation.calibration_params`)."""
+    value) with :func:`cavity_fits` and :func:`cavity_fit_options`, for the load check (:mod:`pyrosynth.validation.calibration_params`)."""
     if "setpoints_degC" not in p:
         return []
     values = sorted(set(p["setpoints_degC"]))
-    return [SetpointList("setpoints_degC", "degC", 273.15, values, SetpointList.fits(cavity_fits(p, options)))]
+    fits = cavity_fits(p, cavity_fit_options(p, options))
+    return [SetpointList("setpoints_degC", "degC", 273.15, values, SetpointList.fits(fits))]
 
 
 def calibrate_on_cavity(
@@ -136,7 +137,7 @@ def calibrate_on_cavity(
     options: dict[str, Any] | None = None,
 ) -> CavityCalibration:
     """Calibrate ``cam`` on the cavity blackbody series (:class:`CavityCalibration`): each pipeline's model, fitted
-    with ``options`` (:func:`cavity_fits`), the nominal camera the lab's data sheet gives (from ``knowledge``, which
+    with ``options`` (:func:`cavity_fit_options`, :func:`cavity_fits`), the nominal camera the lab's data sheet gives (from ``knowledge``, which
     also gives the controller's set-points and the maker's ε_eff), the series and its integration time [s].
 
     The series is exposed at the measurement's ``t_int`` (``calibration_exposure = "measurement"``, the default:
