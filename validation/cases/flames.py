@@ -118,7 +118,8 @@ def cavity_fits(p: dict[str, Any], options: dict[str, Any]) -> dict[str, dict[st
 
 def setpoint_lists_cavity(p: dict[str, Any], options: dict[str, Any] | None = None) -> list[SetpointList]:
     """The cavity set-points a flame or grey-plates case calibrates on (``setpoints_degC``, one image per distinct
-    value) with :func:`cavity_fits` and :func:`cavity_fit_options`, for the load check (:mod:`pyrosynth.validation.calibration_params`)."""
+    value) with :func:`cavity_fits` and :func:`cavity_fit_options`, for the load check
+    (:mod:`pyrosynth.validation.calibration_params`)."""
     if "setpoints_degC" not in p:
         return []
     values = sorted(set(p["setpoints_degC"]))
