@@ -252,9 +252,9 @@ def auto_exposure(
 ) -> float:
     """The lab's auto-exposure [s]: a noisy preview frame at the camera's set integration time (or ``preview_time``
     [s]), the 99.9th percentile of its brightest band above the offset scaled to ``level`` of the ADC range (the
-    preview shortened 4x while it clips), never longer than :data:`LONGEST_EXPOSURE_S` (10 s).  From a dim preview the read noise lifts the
-    percentile, so the time falls short of the level; a second call with the first's time as ``preview_time``
-    lands on it.  In the delivered frame's digital numbers (an 8-bit output mode rescales the
+    preview shortened 4x while it clips), never longer than :data:`LONGEST_EXPOSURE_S` (10 s).  From a dim preview
+    the read noise lifts the percentile, so the time falls short of the level; a second call with the first's time
+    as ``preview_time`` lands on it.  In the delivered frame's digital numbers (an 8-bit output mode rescales the
     ADC's range and black level); the rescale assumes a linear response."""
     s = cam.sensor
     if s.response != "linear":

@@ -70,6 +70,8 @@ BOARD_INNER_CORNERS = (22, 16)
 BOARD_SQUARE_M = 0.009
 #: Board poses when the case names none: what the point budget needs (docs/stereo.md).
 CALIBRATION_POSES = 80
+#: Samples per pixel of the board renders when the case names none (``checkerboard_spp``).
+CHECKERBOARD_SPP = 32
 
 
 def lab_emissivity_tables(plates: tuple, wavelength: np.ndarray, knowledge: LabKnowledge) -> dict[int, EmissivityTable]:
@@ -81,7 +83,7 @@ def lab_emissivity_tables(plates: tuple, wavelength: np.ndarray, knowledge: LabK
     }
 
 
-def calibration_board(cameras: tuple, poses: int, *, spp: int = 32, seed: int = 0) -> tuple[Any, tuple]:
+def calibration_board(cameras: tuple, poses: int, *, spp: int = CHECKERBOARD_SPP, seed: int = 0) -> tuple[Any, tuple]:
     """The lab's checkerboard scene for ``cameras`` (:data:`BOARD_INNER_CORNERS` of :data:`BOARD_SQUARE_M` at
     :data:`BOARD_DISTANCE_M`, rendered at ``spp``) and ``poses`` random poses of the board that every camera sees
     whole (:func:`pyrosynth.validation.sessions.board_poses.random_board_poses`, seeded by ``seed``: tilts 10–35°,
@@ -126,7 +128,10 @@ def record_stereo_lab(
     with timer("render"):
         tell("recording the checkerboard session")
         board_scene, boards = calibration_board(
-            cams, int(p.get("calibration_poses", CALIBRATION_POSES)), spp=int(p.get("checkerboard_spp", 32)), seed=seed
+            cams,
+            int(p.get("calibration_poses", CALIBRATION_POSES)),
+            spp=int(p.get("checkerboard_spp", CHECKERBOARD_SPP)),
+            seed=seed,
         )
         board_session = checkerboard_session(
             board_scene, boards, frames=int(p.get("checkerboard_frames", 2)), integration_time=t_board
@@ -217,7 +222,7 @@ def run_plates_stereo_3d(case: Case, workdir: Path) -> CaseResult:
         f"exposures: thermal {times['thermal_s'] * 1e6:.3g} µs, speckle pair "
         f"{times['speckle_s'] * 1e6:.3g} µs, board {times['board_s'] * 1e6:.3g} µs; "
         f"{p.get('calibration_poses', CALIBRATION_POSES)} poses of a {BOARD_INNER_CORNERS[0]} x "
-        f"{BOARD_INNER_CORNERS[1]} board at {p.get('checkerboard_spp', 32)} spp; "
+        f"{BOARD_INNER_CORNERS[1]} board at {p.get('checkerboard_spp', CHECKERBOARD_SPP)} spp; "
         f"matcher {pipeline.matcher} on the {p.get('match_on', 'speckle')} images; normals: "
         f"{pipeline.normals}, radius {pipeline.normal_radius_m * 1e3:.3g} mm"
     )

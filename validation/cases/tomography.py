@@ -764,7 +764,8 @@ def run_flame_tomography(case: Case, workdir: Path) -> CaseResult:
                 result.extra_checks.append(
                     {
                         "threshold": f"{g3}: every probe outside the flame (no emission to measure: finding) within "
-                        "3.31 % of the local gas temperature (the light-field paper's agreement with its thermocouples)",
+                        "3.31 % of the local gas temperature (the light-field paper's agreement with its "
+                        "thermocouples)",
                         "group": g3,
                         "value": float(np.nanmax(np.abs(e))) if np.isfinite(e).any() else None,
                         "passed": None,
